@@ -1,0 +1,35 @@
+"""Real-scale single-image 3D reconstruction for food portion estimation.
+
+Main job: snakemake -j2 results/metrics.csv   (see README.md)
+"""
+
+from snakemake.utils import min_version, validate
+
+min_version("9.0")
+
+
+configfile: "config/config.yaml"
+
+
+validate(config, "config/schema.yaml")
+
+
+report: "report/workflow.rst"
+
+
+include: "rules/common.smk"
+include: "rules/dataset.smk"
+include: "rules/segment.smk"
+include: "rules/reconstruct.smk"
+include: "rules/render.smk"
+include: "rules/features.smk"
+include: "rules/train.smk"
+include: "rules/predict.smk"
+include: "rules/evaluate.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        "results/metrics.csv",
+        "results/plots/est_vs_gt.png",

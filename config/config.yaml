@@ -1,0 +1,76 @@
+# Embedded default: runs offline on 2 CPU cores in about 10-15 minutes.
+# Every key is documented (with its default) in config/schema.yaml.
+# The paper-faithful settings are in config/paper.yaml.
+
+dataset:
+  adapter: synthfood
+  seed: 0
+  test_fraction: 0.25
+  frames_per_item: 3
+  synthfood:
+    foods_table: config/foods.csv
+    categories: all
+    items_per_category: 10
+    photo:
+      resolution: 224
+      samples: 8
+      denoise: true
+      distance_m: [0.20, 0.45]
+      elevation_deg: [30, 75]
+      plate_diameter_m: [0.18, 0.30]
+      cutlery: true
+
+segment:
+  method: provided
+  sam_checkpoint: ""
+
+reconstruct:
+  method: silhouette
+  frames: 1
+  command: ""
+  mesh_glob: "**/*.obj"
+  timeout_s: 900
+  external_root: ""
+  external_ext: ply
+
+render:
+  elevations_deg: [-45, 0, 45]
+  views: 15
+  resolution: 224
+  samples: 8
+  background: 0.5
+  contact_sheet: true
+
+features:
+  encoder: efficientnet-lite0
+  weights: ""
+  batch_size: 32
+
+train:
+  epochs: 300
+  batch_size: 64
+  lr: 1.0e-4
+  step_size: 10
+  gamma: 0.7
+  hidden: [512, 256]
+  dropout: 0.1
+  margin: 0.693
+  seed: 0
+
+predict:
+  views: 15
+
+evaluate:
+  methods:
+    - dataset_mean
+    - category_mean
+    - image_direct
+    - image_only
+    - render_only
+    - pairwise
+    - pairwise_geom
+    - plate_prior_nominal
+    - plate_prior_true
+  ablation_views: [3, 6, 15]
+  extra_encoders: []
+  extra_recons: []

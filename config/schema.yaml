@@ -1,0 +1,312 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: >
+  Science parameters of the real-scale portion-estimation workflow. Runtime concerns
+  (threads, memory, partitions, GPUs) live in profiles/, not here.
+type: object
+additionalProperties: false
+
+$defs:
+  range_pos:
+    type: array
+    items: {type: number, exclusiveMinimum: 0}
+    minItems: 2
+    maxItems: 2
+
+properties:
+  dataset:
+    description: Which dataset adapter builds results/items.csv and results/frames.csv, and how items are split.
+    default: {}
+    type: object
+    additionalProperties: false
+    required: [adapter]
+    properties:
+      adapter:
+        description: Dataset adapter; synthfood is the embedded procedural default.
+        default: synthfood
+        enum: [synthfood]
+      seed:
+        description: Seed for item generation, the train/test split and frame sampling.
+        default: 0
+        type: integer
+        minimum: 0
+      test_fraction:
+        description: Fraction of each category's items held out for testing (stratified by category).
+        default: 0.25
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+      frames_per_item:
+        description: Photos (frames) per item. Training uses all of them; the headline test metric uses one seeded frame per item (the paper's protocol), metrics_all_frames.csv uses all.
+        default: 3
+        type: integer
+        minimum: 1
+        maximum: 99
+      synthfood:
+        description: The embedded procedural food dataset, photographed with Blender.
+        default: {}
+        type: object
+        additionalProperties: false
+        properties:
+          foods_table:
+            description: CSV of categories with real-world size ranges, densities and energy (with sources).
+            default: config/foods.csv
+            type: string
+          categories:
+            description: Category names from the foods table, or "all".
+            default: all
+            oneOf:
+              - {const: all}
+              - {type: array, items: {type: string}, minItems: 1, uniqueItems: true}
+          items_per_category:
+            description: Items generated per category (at least 2, so each category is in both splits).
+            default: 10
+            type: integer
+            minimum: 2
+          photo:
+            description: The phone-photo-of-a-meal scene rendered for each frame.
+            default: {}
+            type: object
+            additionalProperties: false
+            properties:
+              resolution:
+                description: Photo width and height in pixels.
+                default: 224
+                type: integer
+                minimum: 32
+                maximum: 4096
+              samples:
+                description: Cycles samples per pixel.
+                default: 8
+                type: integer
+                minimum: 1
+              denoise:
+                description: Run Cycles' denoiser on each photo.
+                default: true
+                type: boolean
+              distance_m:
+                description: Camera distance range from the food, metres.
+                default: [0.20, 0.45]
+                $ref: "#/$defs/range_pos"
+              elevation_deg:
+                description: Camera elevation range above the table, degrees.
+                default: [30, 75]
+                $ref: "#/$defs/range_pos"
+              plate_diameter_m:
+                description: Plate diameter range, metres (side plates ~0.20 m, dinner plates 0.26-0.28 m).
+                default: [0.18, 0.30]
+                $ref: "#/$defs/range_pos"
+              cutlery:
+                description: Put a fork of fixed real size beside the plate as an extra size cue.
+                default: true
+                type: boolean
+
+  segment:
+    description: How the food mask is obtained from each photo.
+    default: {}
+    type: object
+    additionalProperties: false
+    properties:
+      method:
+        description: provided (mask from the dataset or alpha), grabcut (classical), or sam (local checkpoint).
+        default: provided
+        enum: [provided, grabcut, sam]
+      sam_checkpoint:
+        description: Path to a Segment Anything checkpoint, used when method is sam.
+        default: ""
+        type: string
+
+  reconstruct:
+    description: The single-view reconstructor that lifts photo + mask to a mesh at an arbitrary canonical scale.
+    default: {}
+    type: object
+    additionalProperties: false
+    properties:
+      method:
+        description: silhouette (no weights), command (external tool such as TripoSR), external (a folder of meshes), or oracle (ground-truth mesh, an upper bound).
+        default: silhouette
+        enum: [silhouette, command, external, oracle]
+      frames:
+        description: Frames reconstructed per item, "all" (the paper) or N. Other photos of the item pair with the renders of its reconstructed frame(s).
+        default: 1
+        oneOf:
+          - {const: all}
+          - {type: integer, minimum: 1}
+      command:
+        description: Command template for method command; placeholders {photo} {mask} {outdir} {item} {frame}.
+        default: ""
+        type: string
+      mesh_glob:
+        description: Glob (under {outdir}) for the mesh the external command writes.
+        default: "**/*.obj"
+        type: string
+      timeout_s:
+        description: Seconds before an external reconstructor command is killed.
+        default: 900
+        type: number
+        exclusiveMinimum: 0
+      external_root:
+        description: Folder of meshes laid out as {item}/{frame}.{ext}, for method external.
+        default: ""
+        type: string
+      external_ext:
+        description: Mesh file extension for method external.
+        default: ply
+        type: string
+
+  render:
+    description: The paper's multi-view rig around each canonical mesh.
+    default: {}
+    type: object
+    additionalProperties: false
+    properties:
+      elevations_deg:
+        description: Camera polar angles from the XY plane, degrees (paper -45, 0, +45).
+        default: [-45, 0, 45]
+        type: array
+        items: {type: number, minimum: -89, maximum: 89}
+        minItems: 1
+      views:
+        description: Views rendered per mesh, spread evenly over elevations and azimuths (paper 75).
+        default: 15
+        type: integer
+        minimum: 1
+      resolution:
+        description: Render width and height in pixels (224; 336 for CLIP@336).
+        default: 224
+        type: integer
+        minimum: 32
+        maximum: 2048
+      samples:
+        description: Cycles samples per pixel for the grey views.
+        default: 8
+        type: integer
+        minimum: 1
+      background:
+        description: Background grey level in [0, 1].
+        default: 0.5
+        type: number
+        minimum: 0
+        maximum: 1
+      contact_sheet:
+        description: Also write a contact.png grid of every mesh's views.
+        default: true
+        type: boolean
+
+  features:
+    description: The frozen image encoder.
+    default: {}
+    type: object
+    additionalProperties: false
+    properties:
+      encoder:
+        description: Encoder name (efficientnet-lite0 runs offline; clip-vit-l-14-336 is the paper's).
+        default: efficientnet-lite0
+        type: string
+        enum: [efficientnet-lite0, clip-vit-l-14-336, clip-vit-b-32, dinov2-vits14]
+      weights:
+        description: Local weights directory or checkpoint for transformer encoders; empty uses the hub id when online.
+        default: ""
+        type: string
+      batch_size:
+        description: Images per inference batch.
+        default: 32
+        type: integer
+        minimum: 1
+
+  train:
+    description: Real-Scale Module training (paper - Adam lr 1e-4, batch 64, 300 epochs, StepLR 10 / 0.7).
+    default: {}
+    type: object
+    additionalProperties: false
+    properties:
+      epochs:
+        description: Training epochs.
+        default: 300
+        type: integer
+        minimum: 1
+      batch_size:
+        description: Pairs per batch.
+        default: 64
+        type: integer
+        minimum: 1
+      lr:
+        description: Adam learning rate.
+        default: 1.0e-4
+        type: number
+        exclusiveMinimum: 0
+      step_size:
+        description: StepLR period, epochs.
+        default: 10
+        type: integer
+        minimum: 1
+      gamma:
+        description: StepLR multiplicative decay.
+        default: 0.7
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+      hidden:
+        description: Hidden layer widths of the 3-layer MLP.
+        default: [512, 256]
+        type: array
+        items: {type: integer, minimum: 1}
+        minItems: 2
+        maxItems: 2
+      dropout:
+        description: Dropout after each hidden layer.
+        default: 0.1
+        type: number
+        minimum: 0
+        maximum: 0.9
+      margin:
+        description: Natural-log margin added on each side of the training range of log v to bound the output.
+        default: 0.693
+        type: number
+        minimum: 0
+      seed:
+        description: Training seed (initialisation and shuffling).
+        default: 0
+        type: integer
+        minimum: 0
+
+  predict:
+    description: Inference on test items.
+    default: {}
+    type: object
+    additionalProperties: false
+    properties:
+      views:
+        description: Rendered views averaged at inference (m), evenly subsampled from render.views (paper 25 of 75).
+        default: 15
+        type: integer
+        minimum: 1
+
+  evaluate:
+    description: Methods, baselines and ablations in results/metrics.csv.
+    default: {}
+    type: object
+    additionalProperties: false
+    properties:
+      methods:
+        description: Methods evaluated (learned and baseline).
+        default: [dataset_mean, category_mean, image_direct, image_only, render_only, pairwise, pairwise_geom, plate_prior_nominal, plate_prior_true]
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items:
+          enum: [dataset_mean, category_mean, image_direct, image_only, render_only, pairwise, pairwise_geom, plate_prior_nominal, plate_prior_true]
+      ablation_views:
+        description: Inference view counts m for the views ablation (each at most render.views).
+        default: [3, 6, 15]
+        type: array
+        items: {type: integer, minimum: 1}
+      extra_encoders:
+        description: Further encoders for the encoder ablation (pairwise only).
+        default: []
+        type: array
+        items: {type: string, enum: [efficientnet-lite0, clip-vit-l-14-336, clip-vit-b-32, dinov2-vits14]}
+      extra_recons:
+        description: Further reconstructors for the reconstruction ablation, e.g. oracle (an upper bound).
+        default: []
+        type: array
+        items: {type: string, enum: [silhouette, command, external, oracle]}

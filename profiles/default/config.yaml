@@ -1,0 +1,15 @@
+# Local runs (used automatically: Snakemake reads profiles/default/ unless told otherwise).
+# Runtime concerns only: no science here (that is config/config.yaml).
+printshellcmds: true
+show-failed-logs: true
+rerun-incomplete: true
+default-resources:
+  mem_mb: 2000
+  runtime: 30
+set-resources:
+  train:
+    mem_mb: 4000
+  embed_photos:
+    mem_mb: 3000
+  embed_renders:
+    mem_mb: 3000

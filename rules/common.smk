@@ -1,0 +1,158 @@
+"""All workflow Python: the item plan, wildcard constraints and input functions."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(workflow.basedir) / "workflow_scripts"))
+
+from realscale import dataset as ds
+from realscale.foods import load_foods
+from realscale import versions
+
+LIB = Path(workflow.basedir) / "workflow_scripts" / "realscale"
+DATASET = config["dataset"]
+SEED = DATASET["seed"]
+FOODS = load_foods(DATASET["synthfood"]["foods_table"])
+
+
+def _synthfood_categories():
+    wanted = DATASET["synthfood"]["categories"]
+    if wanted == "all":
+        return list(FOODS)
+    unknown = [c for c in wanted if c not in FOODS]
+    if unknown:
+        raise ValueError(
+            f"config dataset.synthfood.categories: unknown categories {unknown}; "
+            f"{DATASET['synthfood']['foods_table']} has {sorted(FOODS)}"
+        )
+    return list(wanted)
+
+
+PLAN = ds.plan_synthfood(
+    _synthfood_categories(),
+    DATASET["synthfood"]["items_per_category"],
+    DATASET["frames_per_item"],
+    SEED,
+    DATASET["test_fraction"],
+)
+ITEMS = PLAN.items
+FRAMES = PLAN.frames
+TRAIN_ITEMS = list(ITEMS.item_id[ITEMS.split == "train"])
+TEST_ITEMS = list(ITEMS.item_id[ITEMS.split == "test"])
+RECON_FRAMES = {
+    item: ds.recon_frames(item, FRAMES, config["reconstruct"]["frames"], SEED)
+    for item in ITEMS.item_id
+}
+PRIMARY_FRAME = {item: ds.frame_order(item, frames, SEED)[0] for item, frames in RECON_FRAMES.items()}
+
+SEGMENT = config["segment"]["method"]
+RECON = config["reconstruct"]["method"]
+ENCODER = config["features"]["encoder"]
+LEARNED_METHODS = ["image_direct", "image_only", "render_only", "pairwise", "pairwise_geom"]
+METHODS = config["evaluate"]["methods"]
+
+
+wildcard_constraints:
+    item=r"[A-Za-z0-9][A-Za-z0-9_.\-]*",
+    frame=r"f\d\d",
+    segment=r"provided|grabcut|sam",
+    recon=r"silhouette|command|external|oracle",
+    encoder=r"[a-z0-9\-]+",
+    method=r"[a-z_]+",
+    views=r"\d+",
+
+
+def lib(*modules):
+    """Library files a rule depends on, so editing one reruns the rule (the code trigger misses imports)."""
+    return [str(LIB / f"{m}.py") for m in ("__init__", "io", "errors", *modules)]
+
+
+def recon_frame_pairs():
+    """(item, frame) for every reconstructed frame."""
+    return [(item, frame) for item, frames in RECON_FRAMES.items() for frame in frames]
+
+
+def encoder_version(wildcards):
+    return versions.feature_version(wildcards.encoder)
+
+
+def item_category(wildcards):
+    return ITEMS.loc[wildcards.item, "category"]
+
+
+def item_photos(wildcards):
+    return expand("data/synthfood/{item}/photos/{frame}.png", item=wildcards.item, frame=FRAMES)
+
+
+def dataset_masks(wildcards):
+    return expand("data/synthfood/{item}/masks/{frame}.png", item=wildcards.item, frame=FRAMES)
+
+
+def recon_inputs(wildcards):
+    inputs = {
+        "photo": f"data/synthfood/{wildcards.item}/photos/{wildcards.frame}.png",
+        "mask": f"results/masks/{SEGMENT}/{wildcards.item}/{wildcards.frame}.png",
+    }
+    if wildcards.recon == "oracle":
+        inputs["gt_mesh"] = f"data/synthfood/{wildcards.item}/mesh.ply"
+    return inputs
+
+
+def training_inputs(wildcards):
+    """Everything the Real-Scale Module reads, for all items (train and test rows are picked inside)."""
+    pairs = recon_frame_pairs()
+    return {
+        "item_sheet": "results/items.csv",
+        "frame_sheet": "results/frames.csv",
+        "photo_features": expand(
+            "results/features/{encoder}/photos/{item}/{frame}.npy",
+            encoder=wildcards.encoder,
+            item=ITEMS.item_id,
+            frame=FRAMES,
+        ),
+        "render_features": [
+            f"results/features/{wildcards.encoder}/renders/{wildcards.recon}/{item}/{frame}.npy"
+            for item, frame in pairs
+        ],
+        "sidecars": [f"results/meshes/{wildcards.recon}/{item}/{frame}.json" for item, frame in pairs],
+        "masks": expand(
+            "results/masks/{segment}/{item}/{frame}.png", segment=SEGMENT, item=ITEMS.item_id, frame=FRAMES
+        ),
+    }
+
+
+def method_combos():
+    """(encoder, recon, method) for every learned-method row of metrics.csv."""
+    combos = [(ENCODER, RECON, m) for m in METHODS if m in LEARNED_METHODS]
+    for recon in config["evaluate"]["extra_recons"]:
+        if recon != RECON:
+            combos += [(ENCODER, recon, m) for m in METHODS if m in LEARNED_METHODS and m != "image_direct"]
+    for encoder in config["evaluate"]["extra_encoders"]:
+        if encoder != ENCODER:
+            combos.append((encoder, RECON, "pairwise"))
+    return combos
+
+
+def prediction_files():
+    learned = [f"results/predictions/{e}/{r}/{m}.csv" for e, r, m in method_combos()]
+    baselines = [f"results/predictions/baselines/{m}.csv" for m in METHODS if m not in LEARNED_METHODS]
+    return baselines + learned
+
+
+def view_ablation_files():
+    views = sorted(set(config["evaluate"]["ablation_views"]) | {config["predict"]["views"]})
+    views = [v for v in views if v <= config["render"]["views"]]
+    return [f"results/predictions/{ENCODER}/{RECON}/views/pairwise_m{v}.csv" for v in views]
+
+
+def real_scale_meshes():
+    return expand("results/real_scale/{encoder}/{recon}/{item}.glb", encoder=ENCODER, recon=RECON, item=TEST_ITEMS)
+
+
+def view_count(wildcards):
+    return int(wildcards.views)
+
+
+def test_item_meshes(wildcards):
+    """The canonical mesh of each test item's headline (primary) frame."""
+    return [f"results/meshes/{wildcards.recon}/{item}/{PRIMARY_FRAME[item]}.ply" for item in TEST_ITEMS]

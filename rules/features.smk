@@ -1,0 +1,39 @@
+"""Frozen-encoder features, cached per image; the encoder is in the path so switching never re-renders."""
+
+
+rule embed_photos:
+    """Embed every frame's photo of one item (one model load per item, not per image)."""
+    input:
+        photos=item_photos,
+        lib=lib("encoders", "features"),
+    output:
+        features=expand("results/features/{{encoder}}/photos/{{item}}/{frame}.npy", frame=FRAMES),
+    params:
+        weights=config["features"]["weights"],
+        batch_size=config["features"]["batch_size"],
+        version=encoder_version,
+    log:
+        "logs/features/{encoder}/photos/{item}.log",
+    threads: 1
+    cache: True
+    script:
+        "../workflow_scripts/embed_photos.py"
+
+
+rule embed_renders:
+    """Embed the m views of one mesh, in views.json order -> (m, d)."""
+    input:
+        views="results/renders/{recon}/{item}/{frame}",
+        lib=lib("encoders", "features"),
+    output:
+        features=ensure("results/features/{encoder}/renders/{recon}/{item}/{frame}.npy", non_empty=True),
+    params:
+        weights=config["features"]["weights"],
+        batch_size=config["features"]["batch_size"],
+        version=encoder_version,
+    log:
+        "logs/features/{encoder}/renders/{recon}/{item}/{frame}.log",
+    threads: 1
+    cache: True
+    script:
+        "../workflow_scripts/embed_renders.py"

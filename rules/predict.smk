@@ -1,0 +1,67 @@
+"""Predictions on test items, the non-learned baselines, and the real-scale meshes."""
+
+
+rule predict:
+    input:
+        unpack(training_inputs),
+        model="results/models/{encoder}/{recon}/{method}/model.pt",
+        lib=lib("scale_model", "pipeline", "baselines"),
+    output:
+        predictions="results/predictions/{encoder}/{recon}/{method}.csv",
+    params:
+        views=config["predict"]["views"],
+        render=config["render"],
+        seed=SEED,
+        recon_frames=config["reconstruct"]["frames"],
+    log:
+        "logs/predict/{encoder}/{recon}/{method}.log",
+    threads: 1
+    script:
+        "../workflow_scripts/predict.py"
+
+
+use rule predict as predict_views with:
+    output:
+        predictions="results/predictions/{encoder}/{recon}/views/{method}_m{views}.csv",
+    params:
+        views=view_count,
+        render=config["render"],
+        seed=SEED,
+        recon_frames=config["reconstruct"]["frames"],
+    log:
+        "logs/predict/{encoder}/{recon}/views/{method}_m{views}.log",
+
+
+rule baseline:
+    """dataset_mean, category_mean and the plate-prior reference-object scaling (nominal and true plate)."""
+    input:
+        item_sheet="results/items.csv",
+        frame_sheet="results/frames.csv",
+        sidecars=[f"results/meshes/silhouette/{item}/{frame}.json" for item, frame in recon_frame_pairs()],
+        lib=lib("baselines", "pipeline", "metrics", "dataset", "seeding"),
+    output:
+        predictions="results/predictions/baselines/{method}.csv",
+    params:
+        seed=SEED,
+        recon_frames=config["reconstruct"]["frames"],
+    wildcard_constraints:
+        method=r"dataset_mean|category_mean|plate_prior_nominal|plate_prior_true",
+    log:
+        "logs/baseline/{method}.log",
+    localrule: True
+    script:
+        "../workflow_scripts/baseline.py"
+
+
+rule real_scale_meshes:
+    """Each test item's reconstruction scaled by cbrt(v_hat) into metres (pairwise model)."""
+    input:
+        predictions="results/predictions/{encoder}/{recon}/pairwise.csv",
+        meshes=test_item_meshes,
+        lib=lib("scale_model", "mesh", "pipeline"),
+    output:
+        meshes=expand("results/real_scale/{{encoder}}/{{recon}}/{item}.glb", item=TEST_ITEMS),
+    log:
+        "logs/real_scale/{encoder}/{recon}.log",
+    script:
+        "../workflow_scripts/real_scale_meshes.py"

@@ -1,0 +1,23 @@
+"""Single-view reconstruction: photo + mask -> closed mesh at canonical scale, with a V_recon sidecar."""
+
+
+rule reconstruct:
+    input:
+        unpack(recon_inputs),
+        lib=lib("mesh", "segment", "reconstruct"),
+    output:
+        mesh="results/meshes/{recon}/{item}/{frame}.ply",
+        sidecar="results/meshes/{recon}/{item}/{frame}.json",
+    params:
+        command=config["reconstruct"]["command"],
+        mesh_glob=config["reconstruct"]["mesh_glob"],
+        timeout_s=config["reconstruct"]["timeout_s"],
+        external_root=config["reconstruct"]["external_root"],
+        external_ext=config["reconstruct"]["external_ext"],
+    log:
+        "logs/reconstruct/{recon}/{item}/{frame}.log",
+    benchmark:
+        "benchmarks/out/reconstruct/{recon}/{item}/{frame}.tsv"
+    threads: 1
+    script:
+        "../workflow_scripts/reconstruct.py"

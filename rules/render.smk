@@ -1,0 +1,18 @@
+"""Multi-view renders of each canonical mesh: the paper's rig of elevations x evenly spaced azimuths."""
+
+
+rule render_views:
+    input:
+        mesh="results/meshes/{recon}/{item}/{frame}.ply",
+        lib=lib("mesh", "blender", "render"),
+    output:
+        views=directory("results/renders/{recon}/{item}/{frame}"),
+    params:
+        render=config["render"],
+    log:
+        "logs/render/{recon}/{item}/{frame}.log",
+    benchmark:
+        "benchmarks/out/render/{recon}/{item}/{frame}.tsv"
+    threads: 1
+    script:
+        "../workflow_scripts/render_views.py"

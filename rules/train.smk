@@ -1,0 +1,31 @@
+"""The Real-Scale Module: an MLP over [f(x), f(r_i)] -> volume scale factor v = V_gt / V_recon."""
+
+
+rule train:
+    input:
+        unpack(training_inputs),
+        lib=lib("scale_model", "pipeline", "baselines", "seeding"),
+    output:
+        model=protected("results/models/{encoder}/{recon}/{method}/model.pt"),
+        card="results/models/{encoder}/{recon}/{method}/model.json",
+        train_log="results/models/{encoder}/{recon}/{method}/train_log.csv",
+        loss_png=report(
+            "results/models/{encoder}/{recon}/{method}/loss.png",
+            caption="../report/loss.rst",
+            category="Training",
+            labels={"encoder": "{encoder}", "recon": "{recon}", "method": "{method}"},
+        ),
+    params:
+        train=config["train"],
+        render=config["render"],
+        seed=SEED,
+        recon_frames=config["reconstruct"]["frames"],
+        version=versions.MODEL,
+        feature_version=encoder_version,
+    log:
+        "logs/train/{encoder}/{recon}/{method}.log",
+    benchmark:
+        "benchmarks/out/train/{encoder}/{recon}/{method}.tsv"
+    threads: 2
+    script:
+        "../workflow_scripts/train.py"

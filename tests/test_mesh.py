@@ -1,0 +1,111 @@
+"""Mesh loading, hygiene, volume and canonical normalization."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from realscale import mesh as meshlib
+from realscale.errors import InputError
+
+
+def _holed_sphere(cap_height: float) -> tuple[trimesh.Trimesh, trimesh.Trimesh]:
+    sphere = trimesh.creation.icosphere(subdivisions=3)
+    holed = sphere.copy()
+    holed.update_faces(holed.triangles_center[:, 2] < cap_height)
+    holed.remove_unreferenced_vertices()
+    return sphere, holed
+
+
+@pytest.mark.parametrize("ext", ["ply", "obj", "stl", "off", "glb"])
+def test_load_roundtrip_keeps_volume(tmp_path, ext):
+    box = trimesh.creation.box(extents=(1.0, 2.0, 3.0))
+    path = tmp_path / f"box.{ext}"
+    meshlib.save_mesh(box, path)
+    loaded = meshlib.clean_mesh(meshlib.load_mesh(path))
+    assert meshlib.robust_volume(loaded) == (pytest.approx(6.0, rel=1e-6), "exact")
+
+
+def test_scene_parts_are_concatenated(tmp_path):
+    scene = trimesh.Scene(
+        [trimesh.creation.box(extents=(1, 1, 1)), trimesh.creation.box(extents=(1, 1, 1)).apply_translation((3, 0, 0))]
+    )
+    path = tmp_path / "two.glb"
+    scene.export(path)
+    loaded = meshlib.load_mesh(path)
+    assert len(loaded.faces) == 24
+    assert loaded.extents[0] == pytest.approx(4.0)
+
+
+@pytest.mark.parametrize("content", [b"this is not a mesh at all \x00\xff", b""])
+def test_garbage_or_empty_mesh_file_names_the_file(tmp_path, content):
+    path = tmp_path / "broken.ply"
+    path.write_bytes(content)
+    with pytest.raises(InputError, match="broken.ply"):
+        meshlib.load_mesh(path)
+
+
+def test_missing_and_faceless_mesh_files(tmp_path):
+    with pytest.raises(InputError, match="missing.obj"):
+        meshlib.load_mesh(tmp_path / "missing.obj")
+    points = tmp_path / "points.obj"
+    points.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")
+    with pytest.raises(InputError, match="points.obj"):
+        meshlib.load_mesh(points)
+
+
+def test_clean_mesh_caps_a_small_hole():
+    sphere, holed = _holed_sphere(cap_height=0.95)
+    assert not holed.is_watertight
+    closed = meshlib.clean_mesh(holed)
+    assert closed.is_watertight and closed.metadata[meshlib.REPAIR_KEY] == meshlib.REPAIR_HOLES
+    assert closed.volume == pytest.approx(sphere.volume, rel=0.02)
+
+
+def test_clean_mesh_merges_duplicates_and_fixes_inverted_winding():
+    box = trimesh.creation.box(extents=(1, 1, 1))
+    soup = trimesh.Trimesh(box.triangles.reshape(-1, 3), np.arange(36).reshape(-1, 3)[:, ::-1], process=False)
+    assert not soup.is_watertight
+    cleaned = meshlib.clean_mesh(soup)
+    assert cleaned.is_watertight and cleaned.volume == pytest.approx(1.0)
+    assert len(cleaned.vertices) == 8
+
+
+def test_large_hole_falls_back_to_voxels_and_says_so():
+    sphere, holed = _holed_sphere(cap_height=0.8)
+    closed = meshlib.clean_mesh(holed, max_hole_edges=4)
+    assert closed.metadata[meshlib.REPAIR_KEY] == meshlib.REPAIR_VOXEL
+    assert closed.is_watertight
+    cap = np.pi * 0.2**2 * (3 - 0.2) / 3  # volume of the missing spherical cap
+    assert closed.volume == pytest.approx(sphere.volume - cap, rel=0.06)
+    volume, method = meshlib.robust_volume(holed)
+    assert method == "voxel" and volume == pytest.approx(sphere.volume - cap, rel=0.06)
+
+
+def test_normalize_canonical_is_unit_sphere_and_invertible():
+    box = trimesh.creation.box(extents=(2.0, 4.0, 6.0)).apply_translation((10, -5, 3))
+    canonical, scale, offset = meshlib.normalize_canonical(box)
+    norms = np.linalg.norm(canonical.vertices, axis=1)
+    assert norms.max() == pytest.approx(1.0)
+    assert np.allclose(canonical.bounds.mean(axis=0), 0.0)
+    assert np.allclose((box.vertices + offset) * scale, canonical.vertices)
+    assert canonical.volume == pytest.approx(box.volume * scale**3)
+
+
+def test_check_mesh_refuses_degenerate_meshes():
+    flat = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], [[0, 1, 2], [1, 3, 2]])
+    with pytest.raises(InputError, match=r"no volume.*flat.ply"):
+        meshlib.check_mesh(flat, "flat.ply")
+    with pytest.raises(InputError, match="no faces"):
+        meshlib.check_mesh(trimesh.Trimesh(np.zeros((3, 3)), np.zeros((0, 3), int)), "empty.ply")
+    assert meshlib.check_mesh(trimesh.creation.box(), "box.ply") == pytest.approx(1.0)
+
+
+def test_save_mesh_leaves_no_temp_files_on_failure(tmp_path):
+    target = tmp_path / "out.ply"
+    with pytest.raises(Exception):
+        meshlib.save_mesh(trimesh.creation.box(), tmp_path / "out.unknownformat")
+    assert list(tmp_path.iterdir()) == []
+    meshlib.save_mesh(trimesh.creation.box(), target)
+    assert [p.name for p in tmp_path.iterdir()] == ["out.ply"]

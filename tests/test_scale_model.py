@@ -1,0 +1,258 @@
+"""Tests of the Real-Scale Module: model, loss, training, prediction and real-scale meshes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from realscale.errors import ConfigError, InputError
+from realscale.io import load_image
+from realscale.scale_model import (
+    PairData,
+    ScaleModel,
+    even_view_subsample,
+    load_model,
+    normalized_l1,
+    predict_scale,
+    save_model,
+    scale_to_metres,
+    write_real_scale_mesh,
+)
+from realscale.training import TrainConfig, plot_loss_curve, train_scale_model, write_train_log
+
+FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7)
+QUIET = lambda message: None  # noqa: E731
+
+
+def mape(pred: np.ndarray, target: np.ndarray) -> float:
+    return float(np.mean(np.abs(pred - target) / target))
+
+
+def loglinear_case(n_photos=600, n_views=4, dim=4, seed=0) -> PairData:
+    """log v depends on one photo feature and one render feature (shared by the mesh's views)."""
+    rng = np.random.default_rng(seed)
+    photo = rng.normal(size=(n_photos, dim)).astype(np.float32)
+    mesh_latent = rng.normal(size=(n_photos, dim)).astype(np.float32)
+    views = mesh_latent[:, None, :] + 0.05 * rng.normal(size=(n_photos, n_views, dim))
+    log_v = 1.0 + 0.5 * photo[:, 0] - 0.4 * mesh_latent[:, 1]
+    return PairData(
+        photo_feats=photo,
+        render_feats=views.astype(np.float32),
+        photo_render=np.arange(n_photos),
+        target=np.exp(log_v).astype(np.float32),
+    )
+
+
+@pytest.fixture(scope="module")
+def case() -> PairData:
+    return loglinear_case()
+
+
+TRAIN, TEST = np.arange(500), np.arange(500, 600)
+
+
+@pytest.fixture(scope="module")
+def pairwise_model(case) -> tuple[ScaleModel, list[dict]]:
+    return train_scale_model(case, TRAIN, "pairwise", TrainConfig(**FAST), log=QUIET, val_idx=TEST)
+
+
+def test_pairwise_recovers_known_scale_and_beats_single_inputs(case, pairwise_model):
+    model, history = pairwise_model
+    v_hat, _ = predict_scale(model, case, TEST)
+    assert mape(v_hat, case.target[TEST]) < 0.05
+    assert history[-1]["val_loss"] == pytest.approx(mape(v_hat, case.target[TEST]), rel=1e-5)
+    assert history[-1]["train_loss"] < history[0]["train_loss"] / 3
+    # The target needs both inputs, so either one alone must do much worse.
+    for method in ("image_only", "render_only"):
+        alone, _ = train_scale_model(case, TRAIN, method, TrainConfig(**FAST), log=QUIET)
+        assert mape(predict_scale(alone, case, TEST)[0], case.target[TEST]) > 0.15
+
+
+def test_normalized_l1_matches_hand_value():
+    pred = torch.tensor([1.5, 3.0, 2.0])
+    target = torch.tensor([2.0, 2.0, 4.0])
+    # |2-1.5|/2 + |2-3|/2 + |4-2|/4 = 0.25 + 0.5 + 0.5
+    assert float(normalized_l1(pred, target)) == pytest.approx(1.25 / 3, rel=1e-7)
+
+
+def test_view_average_is_mean_of_per_view_predictions(case, pairwise_model):
+    model, _ = pairwise_model
+    photos = TEST[:7]
+    per_view = np.stack([predict_scale(model, case, photos, [k])[0] for k in range(case.n_views)], axis=1)
+    mean, std = predict_scale(model, case, photos)
+    np.testing.assert_allclose(mean, per_view.mean(axis=1), rtol=1e-6)  # float32 batching
+    np.testing.assert_allclose(std, per_view.std(axis=1), rtol=1e-4, atol=1e-6)
+    assert np.all(std > 0)
+    sub_mean, _ = predict_scale(model, case, photos, view_idx=[0, 2])
+    np.testing.assert_allclose(sub_mean, per_view[:, [0, 2]].mean(axis=1), rtol=1e-6)
+    with pytest.raises(ConfigError, match="view_idx"):
+        predict_scale(model, case, photos, view_idx=[case.n_views])
+
+
+def test_photo_only_method_gives_one_prediction_per_photo(case):
+    model, _ = train_scale_model(case, TRAIN, "image_only", TrainConfig(**{**FAST, "epochs": 2}), log=QUIET)
+    mean, std = predict_scale(model, case, TEST[:5])
+    assert mean.shape == (5,) and np.all(std == 0)
+
+
+def test_image_direct_bounds_follow_volume_in_ml(case):
+    volumes_ml = np.linspace(20.0, 800.0, case.n_photos).astype(np.float32)
+    direct = PairData(case.photo_feats, None, None, volumes_ml)  # no mesh at all
+    cfg = TrainConfig(**{**FAST, "epochs": 1})
+    model, _ = train_scale_model(direct, TRAIN, "image_direct", cfg, log=QUIET)
+    v_hat, std = predict_scale(model, direct, TEST)
+    assert v_hat.shape == (len(TEST),) and np.all(std == 0)
+    with pytest.raises(InputError, match="render"):
+        train_scale_model(direct, TRAIN, "pairwise", cfg, log=QUIET)
+    lo, hi = model.bounds
+    assert lo == pytest.approx(volumes_ml[TRAIN].min() / 2, rel=1e-5)
+    assert hi == pytest.approx(volumes_ml[TRAIN].max() * 2, rel=1e-5)
+
+
+def test_real_scale_mesh_volume_equals_predicted_volume(tmp_path):
+    canonical = trimesh.creation.box(extents=(1.0, 0.8, 0.5))  # 0.4 canonical-unit^3
+    v_hat = 312.5  # mL per canonical-unit^3
+    scaled = scale_to_metres(canonical, v_hat)
+    assert scaled.volume * 1e6 == pytest.approx(v_hat * canonical.volume, rel=1e-9)
+    assert canonical.volume == pytest.approx(0.4)  # input untouched
+    # v_hat averaged over views -> V_est; the written mesh carries exactly that volume.
+    per_view = np.array([250.0, 300.0, 387.5])
+    src = tmp_path / "canonical.ply"
+    canonical.export(src)
+    out = tmp_path / "real" / "mesh.ply"
+    volume_ml = write_real_scale_mesh(src, float(per_view.mean()), out)
+    assert volume_ml == pytest.approx(per_view.mean() * 0.4, rel=1e-6)
+    assert trimesh.load(out).volume * 1e6 == pytest.approx(per_view.mean() * 0.4, rel=1e-5)
+    assert sorted(p.name for p in out.parent.iterdir()) == ["mesh.ply"]  # no temp files left
+    with pytest.raises(InputError, match="v_hat"):
+        scale_to_metres(canonical, -1.0)
+    with pytest.raises(InputError, match="missing.ply"):
+        write_real_scale_mesh(tmp_path / "missing.ply", 1.0, tmp_path / "x.ply")
+
+
+def test_same_seed_same_predictions(case):
+    cfg = TrainConfig(**{**FAST, "epochs": 2, "dropout": 0.1})
+    small = np.arange(200)
+    runs = [train_scale_model(case, small, "pairwise", cfg, log=QUIET)[0] for _ in range(2)]
+    first, second = (predict_scale(m, case, TEST)[0] for m in runs)
+    np.testing.assert_array_equal(first, second)
+    other = train_scale_model(case, small, "pairwise", TrainConfig(**{**FAST, "epochs": 2, "seed": 1}),
+                              log=QUIET)[0]
+    assert not np.array_equal(first, predict_scale(other, case, TEST)[0])
+
+
+def test_bound_holds_for_extreme_inputs(case, pairwise_model):
+    model, _ = pairwise_model
+    train_log = np.log(case.target[TRAIN].astype(np.float64))
+    lo, hi = model.bounds
+    assert math.log(lo) == pytest.approx(train_log.min() - math.log(2), abs=1e-6)
+    assert math.log(hi) == pytest.approx(train_log.max() + math.log(2), abs=1e-6)
+    extreme = PairData(
+        photo_feats=np.concatenate([case.photo_feats * 1e6, -case.photo_feats * 1e6]),
+        render_feats=np.concatenate([case.render_feats * 1e6, -case.render_feats * 1e6]),
+        photo_render=np.arange(2 * case.n_photos),
+        target=np.ones(2 * case.n_photos, dtype=np.float32),
+    )
+    v_hat, _ = predict_scale(model, extreme, np.arange(2 * case.n_photos))
+    assert np.all(np.isfinite(v_hat))
+    assert v_hat.min() >= lo * (1 - 1e-6) and v_hat.max() <= hi * (1 + 1e-6)
+    assert v_hat.max() > 0.9 * hi or v_hat.min() < 1.1 * lo  # saturates instead of exploding
+
+
+def test_nan_features_and_targets_raise(case):
+    feats = case.photo_feats.copy()
+    feats[7, 1] = np.nan
+    bad = PairData(feats, case.render_feats, case.photo_render, case.target)
+    with pytest.raises(InputError, match=r"photo_feats.*\[7\]"):
+        train_scale_model(bad, TRAIN, "pairwise", TrainConfig(**FAST), log=QUIET)
+    targets = case.target.copy()
+    targets[3] = 0.0
+    with pytest.raises(InputError, match=r"target.*\[3\]"):
+        train_scale_model(PairData(case.photo_feats, case.render_feats, case.photo_render, targets),
+                          TRAIN, "pairwise", TrainConfig(**FAST), log=QUIET)
+
+
+def test_diverging_loss_stops_naming_epoch(case):
+    cfg = TrainConfig(**{**FAST, "epochs": 3, "lr": 1e30})  # weights overflow to inf -> NaN loss
+    with pytest.raises(RuntimeError, match="epoch 1"):
+        train_scale_model(case, TRAIN, "pairwise", cfg, log=QUIET)
+
+
+def test_empty_training_set_and_bad_method_raise(case):
+    with pytest.raises(InputError, match="empty training set"):
+        train_scale_model(case, [], "pairwise", TrainConfig(**FAST), log=QUIET)
+    with pytest.raises(ConfigError, match="method"):
+        train_scale_model(case, TRAIN, "pairwize", TrainConfig(**FAST), log=QUIET)
+    with pytest.raises(InputError, match="geom"):
+        train_scale_model(case, TRAIN, "pairwise_geom", TrainConfig(**FAST), log=QUIET)
+
+
+def test_pairwise_geom_learns_a_geometric_cue_that_pairwise_cannot():
+    rng = np.random.default_rng(3)
+    n, views, dim = 600, 3, 32
+    area = rng.uniform(0.05, 0.6, size=n)  # mask area fraction
+    geom = np.stack([area, rng.uniform(size=n), rng.uniform(size=n)], axis=1).astype(np.float32)
+    data = PairData(
+        photo_feats=rng.normal(size=(n, dim)).astype(np.float32),  # carry no information
+        render_feats=rng.normal(size=(n, views, dim)).astype(np.float32),
+        photo_render=np.arange(n),
+        target=(50.0 * area**1.5).astype(np.float32),
+        geom=geom,
+    )
+    cfg = TrainConfig(**FAST)
+    with_cues, _ = train_scale_model(data, TRAIN, "pairwise_geom", cfg, log=QUIET)
+    without, _ = train_scale_model(data, TRAIN, "pairwise", cfg, log=QUIET)
+    err_with = mape(predict_scale(with_cues, data, TEST)[0], data.target[TEST])
+    err_without = mape(predict_scale(without, data, TEST)[0], data.target[TEST])
+    assert err_with < 0.15
+    assert err_without > 3 * err_with
+
+
+def test_save_load_round_trip(tmp_path, case, pairwise_model):
+    model, _ = pairwise_model
+    path = tmp_path / "model.pt"
+    save_model(model, path)
+    loaded = load_model(path)
+    assert loaded.method == "pairwise" and loaded.feat_dim == case.feat_dim
+    assert loaded.config["epochs"] == FAST["epochs"] and loaded.bounds == model.bounds
+    np.testing.assert_array_equal(predict_scale(loaded, case, TEST)[0], predict_scale(model, case, TEST)[0])
+    assert [p.name for p in tmp_path.iterdir()] == ["model.pt"]
+    broken = tmp_path / "broken.pt"
+    broken.write_bytes(b"not a checkpoint")
+    with pytest.raises(InputError, match="broken.pt"):
+        load_model(broken)
+    narrow = PairData(case.photo_feats[:, :2], case.render_feats[:, :, :2], case.photo_render, case.target)
+    with pytest.raises(InputError, match="encoder"):
+        predict_scale(loaded, narrow, TEST)
+
+
+def test_train_log_and_loss_plot(tmp_path, pairwise_model):
+    import pandas as pd
+
+    _, history = pairwise_model
+    write_train_log(history, tmp_path / "train.csv")
+    table = pd.read_csv(tmp_path / "train.csv")
+    assert list(table.columns) == ["epoch", "train_loss", "val_loss", "lr", "seconds"]
+    assert table["epoch"].tolist() == list(range(1, FAST["epochs"] + 1))
+    # StepLR: x0.7 every 10 epochs.
+    assert table["lr"].iloc[10] == pytest.approx(FAST["lr"] * 0.7)
+    plot_loss_curve(history, tmp_path / "loss.png")
+    assert load_image(tmp_path / "loss.png").shape[2] == 3
+
+
+def test_training_logs_progress(case):
+    lines: list[str] = []
+    train_scale_model(case, TRAIN[:50], "pairwise", TrainConfig(**{**FAST, "epochs": 3}), log=lines.append)
+    assert any("epoch 3/3" in line and "loss" in line and "lr" in line for line in lines)
+
+
+def test_even_view_subsample():
+    np.testing.assert_array_equal(even_view_subsample(75, 25), np.arange(0, 75, 3))
+    np.testing.assert_array_equal(even_view_subsample(10, 10), np.arange(10))
+    assert len(even_view_subsample(75, 7)) == 7
+    with pytest.raises(ConfigError):
+        even_view_subsample(5, 6)

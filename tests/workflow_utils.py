@@ -1,0 +1,78 @@
+"""Run the real workflow on a tiny config in a temporary directory."""
+
+from __future__ import annotations
+
+import copy
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+CODE = ("Snakefile", "rules", "workflow_scripts", "report", "profiles")
+
+TINY = {
+    "dataset": {
+        "seed": 0,
+        "test_fraction": 0.5,
+        "frames_per_item": 1,
+        "synthfood": {
+            "categories": ["apple", "cheese"],
+            "items_per_category": 2,
+            "photo": {"resolution": 96, "samples": 2, "denoise": False},
+        },
+    },
+    "render": {"views": 3, "resolution": 64, "samples": 2},
+    "features": {"batch_size": 8},
+    "train": {"epochs": 3, "hidden": [32, 16]},
+    "predict": {"views": 3},
+    "evaluate": {"ablation_views": [1, 3]},
+}
+
+
+def deep_update(base: dict, extra: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = deep_update(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def make_workdir(root: Path, overrides: dict | None = None) -> Path:
+    """A workflow checkout in ``root`` (code symlinked, config copied) with the tiny config applied."""
+    root.mkdir(parents=True, exist_ok=True)
+    for name in CODE:
+        target = root / name
+        if not target.exists():
+            target.symlink_to(REPO / name)
+    shutil.copytree(REPO / "config", root / "config", dirs_exist_ok=True)
+    base = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+    config = deep_update(deep_update(base, TINY), overrides or {})
+    (root / "config" / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    return root
+
+
+def snakemake(workdir: Path, *args: str, check: bool = True, timeout: float = 900) -> subprocess.CompletedProcess:
+    """Run ``snakemake`` in ``workdir`` with the venv's interpreter; output is captured."""
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0")
+    cmd = [sys.executable, "-m", "snakemake", *args]
+    result = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout)
+    if check and result.returncode != 0:
+        raise AssertionError(f"snakemake {' '.join(args)} failed ({result.returncode}):\n{result.stdout[-4000:]}\n{result.stderr[-6000:]}")
+    return result
+
+
+def dry_run_jobs(workdir: Path, *targets: str) -> dict[str, int]:
+    """Job counts per rule that a dry run would execute."""
+    result = snakemake(workdir, "-n", "--quiet", "rules", *targets)
+    counts: dict[str, int] = {}
+    for line in (result.stdout + result.stderr).splitlines():
+        parts = line.split()
+        if len(parts) == 2 and parts[1].isdigit() and parts[0] not in ("total", "job"):
+            counts[parts[0]] = int(parts[1])
+    return counts

@@ -1,0 +1,17 @@
+"""Rule baseline: a non-learned method's predictions (dataset/category mean, plate prior)."""
+
+from realscale import logs
+from realscale.pipeline import run_baseline
+
+log = logs.configure(snakemake.log[0], "baseline")
+with logs.reported_errors(log):
+    run_baseline(
+        snakemake.wildcards.method,
+        snakemake.input.item_sheet,
+        snakemake.input.frame_sheet,
+        list(snakemake.input.sidecars),
+        snakemake.params.recon_frames,
+        snakemake.params.seed,
+        snakemake.output.predictions,
+        log=log.info,
+    )

@@ -1,0 +1,16 @@
+"""Rule evaluate: results/metrics.csv and its breakdowns and ablation tables."""
+
+from realscale import logs
+from realscale.pipeline import evaluate_all
+
+log = logs.configure(snakemake.log[0], "evaluate")
+with logs.reported_errors(log):
+    evaluate_all(
+        snakemake.input.item_sheet,
+        list(snakemake.input.predictions),
+        list(snakemake.input.view_ablation),
+        dict(snakemake.output.items()),
+        snakemake.params.encoder,
+        snakemake.params.recon,
+        log=log.info,
+    )

@@ -1,0 +1,19 @@
+"""Rule plots: the report's figures."""
+
+from pathlib import Path
+
+from realscale import logs
+from realscale.pipeline import make_plots
+
+log = logs.configure(snakemake.log[0], "plots")
+with logs.reported_errors(log):
+    make_plots(
+        snakemake.input.frame_sheet,
+        list(snakemake.input.predictions),
+        list(snakemake.input.train_logs),
+        photo_paths={Path(p).parent.parent.name: p for p in snakemake.input.photos},
+        contact_paths={Path(p).parent.name: str(Path(p) / "contact.png") for p in snakemake.input.renders},
+        outputs=dict(snakemake.output.items()),
+        main_encoder=snakemake.params.encoder,
+        main_recon=snakemake.params.recon,
+    )

@@ -1,0 +1,207 @@
+"""Dataset planning and the item-sheet contract.
+
+The *plan* (which items exist, their category and split, and which frames each
+has) is computed from config alone, so the workflow's DAG is known without a
+checkpoint. The *sheets* (``results/items.csv`` and ``results/frames.csv``) add
+what only the generated data can tell: ground-truth volumes, photo paths and
+camera intrinsics.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Iterable, Sequence
+
+import pandas as pd
+
+from .errors import ConfigError
+from .seeding import stable_seed
+
+ITEM_COLUMNS = [
+    "item_id",
+    "category",
+    "split",
+    "gt_volume_ml",
+    "gt_mesh",
+    "food_code",
+    "density_g_per_ml",
+    "kcal_per_g",
+    "gt_kcal",
+]
+FRAME_COLUMNS = [
+    "item_id",
+    "frame_id",
+    "photo",
+    "mask",
+    "plate_mask",
+    "plate_diameter_m",
+    "camera_distance_m",
+    "elevation_deg",
+    "azimuth_deg",
+    "fx",
+    "fy",
+    "cx",
+    "cy",
+    "width",
+    "height",
+]
+ID_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+FRAME_PREFIX = "f"
+
+
+def frame_ids(frames_per_item: int) -> list[str]:
+    """Frame slot ids ``f00, f01, ...``; every item has the same slots."""
+    if frames_per_item < 1:
+        raise ConfigError(f"dataset.frames_per_item must be >= 1, got {frames_per_item}")
+    return [f"{FRAME_PREFIX}{i:02d}" for i in range(frames_per_item)]
+
+
+def check_item_id(item_id: str, source: str = "the item sheet") -> str:
+    """Refuse ids that cannot be a path component or a Snakemake wildcard value."""
+    if not ID_PATTERN.match(item_id):
+        raise ConfigError(
+            f"item id {item_id!r} in {source} is not supported: use letters, digits, '_', '-' or '.' "
+            "(no spaces, slashes or other characters), starting with a letter or digit"
+        )
+    return item_id
+
+
+def stratified_split(
+    item_ids: Sequence[str], categories: Sequence[str], seed: int, test_fraction: float
+) -> list[str]:
+    """Seeded split, stratified by category: each category with >= 2 items has both splits.
+
+    Items are ordered by a hash of (seed, item id) within their category, so the
+    split of an item does not depend on the order of the sheet and adding one item
+    moves at most the items at the category's cut-off.
+    """
+    if len(item_ids) != len(categories):
+        raise ValueError("item_ids and categories differ in length")
+    by_category: dict[str, list[str]] = {}
+    for item, category in zip(item_ids, categories):
+        by_category.setdefault(category, []).append(item)
+    split = {}
+    for category, members in by_category.items():
+        members = sorted(members, key=lambda item: (stable_seed(seed, "split", item), item))
+        n_test = round(test_fraction * len(members))
+        n_test = min(max(n_test, 1), len(members) - 1) if len(members) >= 2 else 0
+        for rank, item in enumerate(members):
+            split[item] = "test" if rank < n_test else "train"
+    return [split[item] for item in item_ids]
+
+
+def frame_order(item_id: str, frames: Sequence[str], seed: int) -> list[str]:
+    """A seeded permutation of an item's frames; its first frame is the item's primary frame.
+
+    The primary frame is reconstructed first and is the one seeded frame per test
+    item used by the headline metric (the paper samples one frame per test item).
+    """
+    return sorted(frames, key=lambda frame: (stable_seed(seed, "frame", item_id, frame), frame))
+
+
+def recon_frames(item_id: str, frames: Sequence[str], how_many: int | str, seed: int) -> list[str]:
+    """Frames of an item that are reconstructed: ``"all"`` or the first N of :func:`frame_order`."""
+    order = frame_order(item_id, frames, seed)
+    if how_many == "all":
+        return sorted(order)
+    if not isinstance(how_many, int) or how_many < 1:
+        raise ConfigError(f"reconstruct.frames must be 'all' or a positive integer, got {how_many!r}")
+    return sorted(order[: min(how_many, len(order))])
+
+
+def pairing_frame(item_id: str, frame: str, reconstructed: Sequence[str], seed: int) -> str:
+    """The reconstructed frame whose renders pair with photo ``frame``: itself if reconstructed, else the primary."""
+    if frame in reconstructed:
+        return frame
+    return frame_order(item_id, reconstructed, seed)[0]
+
+
+@dataclass(frozen=True)
+class SynthfoodPlan:
+    """The embedded dataset's items, known from config before anything is generated."""
+
+    items: pd.DataFrame  # item_id (index), category, split, index
+    frames: list[str]
+
+
+def plan_synthfood(
+    categories: Iterable[str], items_per_category: int, frames_per_item: int, seed: int, test_fraction: float
+) -> SynthfoodPlan:
+    """Item ids ``<category>_<NNN>``; adding items to a category never changes existing ones."""
+    if items_per_category < 2:
+        raise ConfigError(
+            f"dataset.synthfood.items_per_category must be >= 2 (got {items_per_category}) "
+            "so every category is in both splits"
+        )
+    rows = [
+        {"item_id": f"{category}_{index:03d}", "category": category, "index": index}
+        for category in categories
+        for index in range(items_per_category)
+    ]
+    items = pd.DataFrame(rows, columns=["item_id", "category", "index"])
+    items["split"] = stratified_split(list(items.item_id), list(items.category), seed, test_fraction)
+    return SynthfoodPlan(items=items.set_index("item_id", drop=False), frames=frame_ids(frames_per_item))
+
+
+def build_item_sheet(plan_items: pd.DataFrame, item_meta: dict[str, dict], foods) -> pd.DataFrame:
+    """``results/items.csv`` from the plan and each generated item's metadata (gt volume, mesh path).
+
+    ``foods`` maps category -> FoodSpec; the energy columns come from it.
+    """
+    rows = []
+    for item_id, plan in plan_items.iterrows():
+        meta = item_meta[item_id]
+        spec = foods[plan.category]
+        rows.append(
+            {
+                "item_id": item_id,
+                "category": plan.category,
+                "split": plan.split,
+                "gt_volume_ml": float(meta["volume_ml"]),
+                "gt_mesh": meta["mesh"],
+                "food_code": spec.fndds_code,
+                "density_g_per_ml": spec.density_g_per_ml,
+                "kcal_per_g": spec.kcal_per_g,
+                "gt_kcal": float(meta["volume_ml"]) * spec.density_g_per_ml * spec.kcal_per_g,
+            }
+        )
+    return pd.DataFrame(rows, columns=ITEM_COLUMNS)
+
+
+def build_frame_sheet(item_meta: dict[str, dict]) -> pd.DataFrame:
+    """``results/frames.csv``: one row per item/frame from each item's generation metadata."""
+    rows = []
+    for item_id, meta in item_meta.items():
+        for frame in meta["frames"]:
+            rows.append({"item_id": item_id, **{k: frame.get(k) for k in FRAME_COLUMNS if k != "item_id"}})
+    return pd.DataFrame(rows, columns=FRAME_COLUMNS)
+
+
+def write_synthfood_sheets(
+    meta_paths: Sequence[str],
+    splits: dict[str, str],
+    categories: dict[str, str],
+    foods_table: str,
+    items_csv: str,
+    frames_csv: str,
+    log=print,
+) -> None:
+    """Collect every generated item's ``meta.json`` into the two sheets (written atomically)."""
+    from .foods import load_foods
+    from .io import read_json, write_csv
+
+    foods = load_foods(foods_table)
+    item_meta = {}
+    for path in meta_paths:
+        meta = read_json(path)
+        item_meta[meta["item_id"]] = meta
+    plan = pd.DataFrame(
+        {"item_id": list(item_meta), "category": [categories[i] for i in item_meta], "split": [splits[i] for i in item_meta]}
+    ).set_index("item_id", drop=False)
+    items = build_item_sheet(plan, item_meta, foods)
+    frames = build_frame_sheet(item_meta)
+    write_csv(items_csv, items)
+    write_csv(frames_csv, frames)
+    counts = items.groupby("split").size().to_dict()
+    log(f"wrote {len(items)} items ({counts}) and {len(frames)} frames")

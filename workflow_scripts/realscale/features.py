@@ -1,0 +1,186 @@
+"""Frozen-encoder features of photos and render sets, written as float32 ``.npy`` files.
+
+A photo gives a ``(dim,)`` file; a render directory gives ``(m, dim)`` rows in the order
+of its ``views.json``. Models are loaded once per process (:func:`get_encoder`), and the
+next batch is decoded in a background thread while the current one runs.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence, Union
+
+import numpy as np
+import torch
+
+from . import encoders
+from .errors import InputError
+from .io import load_image, load_npy, read_json, save_npy
+
+ImageSource = Union[str, os.PathLike, np.ndarray]
+VIEWS_FILE = "views.json"
+
+
+@dataclass(frozen=True)
+class FeatureConfig:
+    """Defaults of the feature step."""
+
+    encoder: str = encoders.DEFAULT_ENCODER
+    batch_size: int = 32
+    device: str = "auto"  # cuda when available, else cpu
+    threads: int | None = None  # torch CPU threads; None leaves torch's default
+    max_side_px: int = 4096  # huge photos are downsized on decode to bound memory
+
+
+DEFAULTS = FeatureConfig()
+_ENCODER_CACHE: dict[tuple[str, str, str], tuple] = {}
+
+
+def get_encoder(name: str = DEFAULTS.encoder, device: str = DEFAULTS.device, weights=None):
+    """``encoders.load_encoder`` cached per (name, device, weights), so a process loads each model once."""
+    resolved = str(encoders.resolve_device(device))
+    key = (name, resolved, "" if weights is None else str(Path(weights).expanduser().resolve()))
+    if key not in _ENCODER_CACHE:
+        _ENCODER_CACHE[key] = encoders.load_encoder(name, device=resolved, weights=weights)
+    return _ENCODER_CACHE[key]
+
+
+def _describe(image: ImageSource, index: int) -> str:
+    return str(image) if not isinstance(image, np.ndarray) else f"array #{index}"
+
+
+def _prepare(image: ImageSource, index: int, preprocess: Callable) -> torch.Tensor:
+    if isinstance(image, np.ndarray):
+        try:
+            return preprocess(image)
+        except InputError as exc:
+            raise InputError(f"image array #{index}: {exc.message}") from exc
+    pixels = load_image(image, mode="RGBA", max_side=DEFAULTS.max_side_px)
+    try:
+        return preprocess(pixels)
+    except InputError as exc:
+        raise InputError(f"image {image}: {exc.message}", path=image) from exc
+
+
+def embed_images(
+    images: Sequence[ImageSource],
+    model: torch.nn.Module,
+    preprocess: Callable,
+    batch_size: int = DEFAULTS.batch_size,
+    device: str = "cpu",
+) -> np.ndarray:
+    """Embed image files or uint8 arrays in batches -> float32 ``(n, dim)``, rows in input order."""
+    if batch_size < 1:
+        raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+    images = list(images)
+    target = encoders.resolve_device(device)
+    starts = range(0, len(images), batch_size)
+
+    def decode(start: int) -> torch.Tensor:
+        chunk = images[start : start + batch_size]
+        return torch.stack([_prepare(image, start + i, preprocess) for i, image in enumerate(chunk)])
+
+    rows: list[np.ndarray] = []
+    # One worker decodes batch k+1 while the model runs batch k.
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        pending = pool.submit(decode, starts[0]) if images else None
+        for position, start in enumerate(starts):
+            batch = pending.result()
+            if position + 1 < len(starts):
+                pending = pool.submit(decode, starts[position + 1])
+            out = model(batch.to(target)).detach().to("cpu", torch.float32).numpy()
+            bad = np.flatnonzero(~np.isfinite(out).all(axis=1))
+            if bad.size:
+                index = start + int(bad[0])
+                where = images[index]
+                raise InputError(
+                    f"encoder gave NaN/Inf features for {_describe(where, index)}",
+                    path=None if isinstance(where, np.ndarray) else where,
+                )
+            rows.append(out)
+    dim = getattr(model, "dim", 0)
+    return np.concatenate(rows, axis=0) if rows else np.zeros((0, dim), dtype=np.float32)
+
+
+def _setup(encoder_name: str, device: str, weights, threads: int | None):
+    if threads is not None:
+        torch.set_num_threads(max(1, int(threads)))
+    return get_encoder(encoder_name, device=device, weights=weights)
+
+
+def embed_photos(
+    photo_paths: Sequence[str | os.PathLike],
+    out_paths: Sequence[str | os.PathLike],
+    encoder_name: str = DEFAULTS.encoder,
+    device: str = DEFAULTS.device,
+    weights: str | os.PathLike | None = None,
+    threads: int | None = DEFAULTS.threads,
+    batch_size: int = DEFAULTS.batch_size,
+) -> None:
+    """Write one ``(dim,)`` float32 feature file per photo; the model is loaded once."""
+    if len(photo_paths) != len(out_paths):
+        raise ValueError(f"{len(photo_paths)} photos but {len(out_paths)} output paths")
+    model, preprocess, _ = _setup(encoder_name, device, weights, threads)
+    features = embed_images(photo_paths, model, preprocess, batch_size=batch_size, device=device)
+    for row, out_path in zip(features, out_paths):
+        save_npy(out_path, row)
+
+
+def embed_photo(
+    photo_path: str | os.PathLike,
+    out_npy: str | os.PathLike,
+    encoder_name: str = DEFAULTS.encoder,
+    device: str = DEFAULTS.device,
+    weights: str | os.PathLike | None = None,
+    threads: int | None = DEFAULTS.threads,
+) -> None:
+    """Write the ``(dim,)`` float32 feature of one photo to ``out_npy``."""
+    embed_photos([photo_path], [out_npy], encoder_name, device, weights, threads, batch_size=1)
+
+
+def render_view_paths(render_dir: str | os.PathLike) -> list[Path]:
+    """The PNGs named by ``render_dir/views.json`` (a list of dicts with a ``file`` key), in order."""
+    render_dir = Path(render_dir)
+    views_path = render_dir / VIEWS_FILE
+    views = read_json(views_path)
+    if not isinstance(views, list) or not views:
+        raise InputError(f"{views_path} must hold a non-empty list of views", path=views_path)
+    paths = []
+    for index, view in enumerate(views):
+        name = view.get("file") if isinstance(view, dict) else None
+        if not isinstance(name, str) or not name or Path(name).is_absolute() or ".." in Path(name).parts:
+            raise InputError(
+                f"{views_path}: view #{index} needs a 'file' naming a PNG inside {render_dir}",
+                path=views_path,
+            )
+        paths.append(render_dir / name)
+    return paths
+
+
+def embed_render_dir(
+    render_dir: str | os.PathLike,
+    out_npy: str | os.PathLike,
+    encoder_name: str = DEFAULTS.encoder,
+    device: str = DEFAULTS.device,
+    weights: str | os.PathLike | None = None,
+    threads: int | None = DEFAULTS.threads,
+    batch_size: int = DEFAULTS.batch_size,
+    expected_views: int | None = None,
+) -> None:
+    """Write ``(m, dim)`` float32 features of a render set, rows in ``views.json`` order."""
+    paths = render_view_paths(render_dir)
+    if expected_views is not None and len(paths) != expected_views:
+        views_path = Path(render_dir) / VIEWS_FILE
+        raise InputError(
+            f"{views_path} lists {len(paths)} views, expected {expected_views}", path=views_path
+        )
+    model, preprocess, _ = _setup(encoder_name, device, weights, threads)
+    save_npy(out_npy, embed_images(paths, model, preprocess, batch_size=batch_size, device=device))
+
+
+def check_features(path: str | os.PathLike, dim: int, m: int | None = None) -> np.ndarray:
+    """Load a feature file and check it: ``(dim,)`` when ``m`` is None, else ``(m, dim)``."""
+    return load_npy(path, shape=(dim,) if m is None else (m, dim))

@@ -1,0 +1,287 @@
+"""Volume and energy metrics, with the paper's definitions (Vinod et al., "Size Matters").
+
+* MAE (mL)   = mean |V_est - V_gt|
+* MAPE (%)   = 100 * mean |V_est - V_gt| / V_gt
+* Pearson r  = correlation of V_est with V_gt
+* R^2        = 1 - SS_res / SS_tot, SS_res = sum (V_gt - V_est)^2, SS_tot = sum (V_gt - mean V_gt)^2
+* cos theta  = <V_est, V_gt> / (|V_est| |V_gt|), the vectors running over test items
+
+Undefined values (fewer than two items, zero variance, zero norm) are NaN, never an error.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .errors import InputError
+
+# (name, lower_ml, upper_ml, lower_inclusive, upper_inclusive); the paper's buckets.
+# Edges: small = [0, 50), medium = [50, 300], large = (300, inf).
+SIZE_BUCKETS: tuple[tuple[str, float, float, bool, bool], ...] = (
+    ("small", 0.0, 50.0, True, False),
+    ("medium", 50.0, 300.0, True, True),
+    ("large", 300.0, float("inf"), False, False),
+)
+SIZE_BUCKET_ORDER: tuple[str, ...] = tuple(bucket[0] for bucket in SIZE_BUCKETS)
+
+VOLUME_METRICS: tuple[str, ...] = ("MAE_ml", "MAPE_pct", "pearson_r", "R2", "cos_sim")
+ENERGY_METRICS: tuple[str, ...] = ("kcal_MAE", "kcal_MAPE_pct")
+TABLE_METRICS: tuple[str, ...] = ("n_items",) + VOLUME_METRICS + ENERGY_METRICS
+METHOD_KEYS: tuple[str, ...] = ("method", "encoder", "recon")
+
+# Methods that see information a user would not have; tables flag them as upper bounds.
+UPPER_BOUND_METHODS: frozenset[str] = frozenset({"plate_prior_true", "oracle"})
+UPPER_BOUND_RECONS: frozenset[str] = frozenset({"oracle"})
+
+PREDICTION_COLUMNS: tuple[str, ...] = (
+    "item_id",
+    "frame_id",
+    "category",
+    "v_hat",
+    "v_std",
+    "V_recon",
+    "V_est_ml",
+    "gt_volume_ml",
+    "headline",
+)
+
+
+@dataclass(frozen=True)
+class MetricsConfig:
+    """Which rows count: the split evaluated and the frame protocol."""
+
+    split: str | None = "test"  # None evaluates every item present in the predictions
+    all_frames: bool = False  # False: the one headline frame per item (the paper's protocol)
+
+
+def _as_float_array(values) -> np.ndarray:
+    return np.asarray(values, dtype=np.float64).reshape(-1)
+
+
+def volume_metrics(est, gt) -> dict[str, float]:
+    """MAE_ml, MAPE_pct, pearson_r, R2, cos_sim and n_items of estimates vs ground truth (mL).
+
+    Pairs where either value is not finite are left out (``n_items`` counts the rest);
+    a ground truth <= 0 is bad input since MAPE is undefined for it.
+    """
+    est = _as_float_array(est)
+    gt = _as_float_array(gt)
+    if est.shape != gt.shape:
+        raise InputError(f"{est.size} estimates but {gt.size} ground truths")
+    keep = np.isfinite(est) & np.isfinite(gt)
+    est, gt = est[keep], gt[keep]
+    if np.any(gt <= 0):
+        raise InputError(f"ground-truth volumes must be > 0 mL, got min {gt.min():g}")
+    n = int(est.size)
+    out: dict[str, float] = {name: float("nan") for name in VOLUME_METRICS}
+    out["n_items"] = n
+    if n == 0:
+        return out
+    abs_err = np.abs(est - gt)
+    out["MAE_ml"] = float(abs_err.mean())
+    out["MAPE_pct"] = float(100.0 * (abs_err / gt).mean())
+    if n >= 2:
+        est_c, gt_c = est - est.mean(), gt - gt.mean()
+        denom = np.sqrt((est_c**2).sum() * (gt_c**2).sum())
+        if denom > 0:
+            out["pearson_r"] = float((est_c * gt_c).sum() / denom)
+        ss_tot = float((gt_c**2).sum())
+        if ss_tot > 0:
+            out["R2"] = float(1.0 - ((gt - est) ** 2).sum() / ss_tot)
+    norm = float(np.linalg.norm(est) * np.linalg.norm(gt))
+    if norm > 0:
+        out["cos_sim"] = float(np.dot(est, gt) / norm)
+    return out
+
+
+def size_bucket(volume_ml: float) -> str:
+    """The paper's size bucket of a volume in mL: small [0, 50), medium [50, 300], large (300, inf)."""
+    volume = float(volume_ml)
+    if not np.isfinite(volume) or volume < 0:
+        raise InputError(f"volume {volume_ml!r} mL has no size bucket")
+    for name, lower, upper, lower_inclusive, upper_inclusive in SIZE_BUCKETS:
+        above = volume >= lower if lower_inclusive else volume > lower
+        below = volume <= upper if upper_inclusive else volume < upper
+        if above and below:
+            return name
+    raise AssertionError(f"SIZE_BUCKETS leave a gap at {volume} mL")  # the table is contiguous
+
+
+def kcal_from_volume(volume_ml, density_g_per_ml, kcal_per_g):
+    """Energy in kcal = volume (mL) * density (g/mL) * energy density (kcal/g); NaN propagates."""
+    result = (
+        np.asarray(volume_ml, dtype=np.float64)
+        * np.asarray(density_g_per_ml, dtype=np.float64)
+        * np.asarray(kcal_per_g, dtype=np.float64)
+    )
+    return float(result) if result.ndim == 0 else result
+
+
+def energy_metrics(est_kcal, gt_kcal) -> dict[str, float]:
+    """kcal_MAE and kcal_MAPE_pct over items whose energies are both finite (MAPE over gt > 0)."""
+    est = _as_float_array(est_kcal)
+    gt = _as_float_array(gt_kcal)
+    keep = np.isfinite(est) & np.isfinite(gt)
+    est, gt = est[keep], gt[keep]
+    out = {"kcal_MAE": float("nan"), "kcal_MAPE_pct": float("nan")}
+    if est.size:
+        out["kcal_MAE"] = float(np.abs(est - gt).mean())
+    positive = gt > 0
+    if positive.any():
+        out["kcal_MAPE_pct"] = float(
+            100.0 * (np.abs(est[positive] - gt[positive]) / gt[positive]).mean()
+        )
+    return out
+
+
+def load_predictions(
+    path: str | os.PathLike, method: str, encoder: str = "", recon: str = ""
+) -> pd.DataFrame:
+    """Read one predictions CSV and tag it with the method/encoder/recon named by its path."""
+    try:
+        frame = pd.read_csv(path, dtype={"item_id": str, "frame_id": str, "category": str})
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise InputError(f"cannot read predictions {path}: {exc}", path=path) from exc
+    missing = [col for col in PREDICTION_COLUMNS if col not in frame.columns]
+    if missing:
+        raise InputError(f"predictions {path} lack columns {missing}", path=path)
+    frame["headline"] = _as_bool(frame["headline"], path)
+    frame["method"], frame["encoder"], frame["recon"] = method, encoder, recon
+    return frame
+
+
+def _as_bool(column: pd.Series, path=None) -> pd.Series:
+    if column.dtype == bool:
+        return column
+    text = column.astype(str).str.strip().str.lower()
+    known = text.isin(["true", "false", "1", "0", "1.0", "0.0"])
+    if not known.all():
+        raise InputError(
+            f"headline column holds non-boolean values {sorted(set(text[~known]))}", path=path
+        )
+    return text.isin(["true", "1", "1.0"])
+
+
+def is_upper_bound(method: str, recon: str = "") -> bool:
+    """True where the method or reconstructor sees information a user lacks (true plate size, gt mesh)."""
+    return method in UPPER_BOUND_METHODS or recon in UPPER_BOUND_RECONS
+
+
+def _item_level(
+    pred_df: pd.DataFrame, items_df: pd.DataFrame, config: MetricsConfig
+) -> pd.DataFrame:
+    """One row per (method, encoder, recon, item) with V_est_ml and the item's ground truth."""
+    if "method" not in pred_df.columns:
+        raise InputError("predictions need a 'method' column (read them with load_predictions)")
+    for col in ("item_id", "V_est_ml"):
+        if col not in pred_df.columns:
+            raise InputError(f"predictions lack column {col!r}")
+    pred = pred_df.copy()
+    for key in ("encoder", "recon"):
+        if key not in pred.columns:
+            pred[key] = ""
+    pred[list(METHOD_KEYS)] = pred[list(METHOD_KEYS)].fillna("").astype(str)
+    pred["item_id"] = pred["item_id"].astype(str)
+    keys = list(METHOD_KEYS) + ["item_id"]
+    if config.all_frames:
+        per_item = pred.groupby(keys, as_index=False, sort=True)["V_est_ml"].mean()
+    else:
+        if "headline" not in pred.columns:
+            raise InputError(
+                "predictions lack the 'headline' column needed for the headline protocol"
+            )
+        per_item = pred[_as_bool(pred["headline"])][keys + ["V_est_ml"]]
+        doubled = per_item.duplicated(keys)
+        if doubled.any():
+            first = per_item[doubled].iloc[0]
+            raise InputError(
+                f"method {first['method']!r} has more than one headline frame",
+                item=first["item_id"],
+            )
+    items = items_df.copy()
+    items["item_id"] = items["item_id"].astype(str)
+    items = items.drop_duplicates("item_id").set_index("item_id")
+    unknown = sorted(set(per_item["item_id"]) - set(items.index))
+    if unknown:
+        raise InputError(
+            f"predictions name items missing from the items sheet: {unknown[:5]}", item=unknown[0]
+        )
+    merged = per_item.join(items, on="item_id", rsuffix="_items")
+    if config.split is not None and "split" in merged.columns:
+        merged = merged[merged["split"].astype(str) == config.split]
+    merged = merged.copy()
+    merged["size_bucket"] = [size_bucket(v) for v in merged["gt_volume_ml"]]
+    density = merged.get("density_g_per_ml", pd.Series(np.nan, index=merged.index))
+    kcal_per_g = merged.get("kcal_per_g", pd.Series(np.nan, index=merged.index))
+    merged["kcal_est"] = kcal_from_volume(merged["V_est_ml"], density, kcal_per_g)
+    gt_from_volume = kcal_from_volume(merged["gt_volume_ml"], density, kcal_per_g)
+    gt_kcal = merged.get("gt_kcal", pd.Series(np.nan, index=merged.index)).astype(float)
+    merged["kcal_gt"] = np.where(np.isfinite(gt_kcal), gt_kcal, gt_from_volume)
+    return merged
+
+
+def metrics_table(
+    pred_df: pd.DataFrame,
+    items_df: pd.DataFrame,
+    group_cols: Sequence[str] = (),
+    all_frames: bool = False,
+    split: str | None = "test",
+) -> pd.DataFrame:
+    """One row per method/encoder/recon (and per group, e.g. ``("size_bucket",)`` or ``("category",)``).
+
+    Columns: method, encoder, recon, *group_cols, protocol, upper_bound, n_items, MAE_ml (mL),
+    MAPE_pct (%), pearson_r, R2, cos_sim, kcal_MAE (kcal), kcal_MAPE_pct (%). Ground truth comes
+    from ``items_df``; ``all_frames`` first averages each item's V_est over all its frames.
+    """
+    config = MetricsConfig(split=split, all_frames=all_frames)
+    merged = _item_level(pred_df, items_df, config)
+    group_cols = list(group_cols)
+    missing = [col for col in group_cols if col not in merged.columns]
+    if missing:
+        raise InputError(f"cannot group by {missing}: not in predictions or items sheet")
+    keys = list(METHOD_KEYS) + group_cols
+    rows = []
+    for key_values, group in merged.groupby(keys, sort=True, dropna=False):
+        row = dict(zip(keys, key_values))
+        row["protocol"] = "all_frames" if all_frames else "headline"
+        row["upper_bound"] = is_upper_bound(row["method"], row["recon"])
+        row.update(volume_metrics(group["V_est_ml"], group["gt_volume_ml"]))
+        row.update(energy_metrics(group["kcal_est"], group["kcal_gt"]))
+        rows.append(row)
+    columns = keys + ["protocol", "upper_bound"] + list(TABLE_METRICS)
+    table = pd.DataFrame(rows, columns=columns)
+    if "size_bucket" in group_cols and len(table):
+        order = {name: rank for rank, name in enumerate(SIZE_BUCKET_ORDER)}
+        table = table.sort_values(
+            keys, key=lambda col: col.map(order) if col.name == "size_bucket" else col
+        )
+    return table.reset_index(drop=True)
+
+
+def ablation_table(
+    tables: Mapping[str, pd.DataFrame], ablation: str, metrics: Sequence[str] = TABLE_METRICS
+) -> pd.DataFrame:
+    """Stack metrics tables of one ablation (e.g. ``"views"``: {"m=5": t5, "m=25": t25}) into one tidy table.
+
+    Columns: ablation, setting, then every non-metric key column of the inputs, then ``metrics``;
+    settings keep the mapping's order.
+    """
+    if not tables:
+        raise InputError(f"ablation {ablation!r} has no tables")
+    parts = []
+    for setting, table in tables.items():
+        missing = [m for m in metrics if m not in table.columns]
+        if missing:
+            raise InputError(f"ablation {ablation!r} setting {setting!r} lacks metrics {missing}")
+        part = table.copy()
+        part.insert(0, "setting", setting)
+        part.insert(0, "ablation", ablation)
+        parts.append(part)
+    tidy = pd.concat(parts, ignore_index=True)
+    keys = [col for col in tidy.columns if col not in TABLE_METRICS]
+    return tidy[keys + list(metrics)]

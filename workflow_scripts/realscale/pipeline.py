@@ -1,0 +1,395 @@
+"""Glue between rule scripts and the library: each function is what one rule does.
+
+The functions take paths and plain config values (never the Snakemake object),
+so each rule's behaviour is testable without running Snakemake.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from . import dataset as ds
+from .errors import InputError
+from .io import load_npy, read_json, write_json
+
+Log = Callable[[str], None]
+
+
+# --------------------------------------------------------------------------- segment / render
+
+
+def segment_frames(
+    method: str,
+    item_id: str,
+    frame_ids: Sequence[str],
+    photo_paths: Sequence[str],
+    provided_mask_paths: Sequence[str],
+    out_paths: Sequence[str],
+    params: Mapping,
+    log: Log = print,
+) -> None:
+    """Write the food mask of every frame of one item; errors name the item, frame and file."""
+    from .segment import segment_to_file
+
+    extra = {"checkpoint": params["sam_checkpoint"]} if params.get("sam_checkpoint") else {}
+    for frame, photo, provided, out in zip(frame_ids, photo_paths, provided_mask_paths, out_paths):
+        stats = segment_to_file(
+            method,
+            photo,
+            out,
+            provided_mask=provided if method == "provided" else None,
+            params=extra,
+            item=item_id,
+            frame=frame,
+        )
+        log(f"{item_id}/{frame}: mask covers {100 * stats['foreground_fraction']:.1f}% of the photo")
+
+
+def render_settings(render_config: Mapping, threads: int = 1):
+    """RenderSettings from the ``render`` config section."""
+    from .render import RenderSettings
+
+    return RenderSettings(
+        elevations_deg=tuple(float(e) for e in render_config["elevations_deg"]),
+        n_views=int(render_config["views"]),
+        resolution=int(render_config["resolution"]),
+        samples=int(render_config["samples"]),
+        background_grey=float(render_config["background"]),
+        contact_sheet=bool(render_config["contact_sheet"]),
+        threads=threads,
+    )
+
+
+def render_mesh_views(mesh_path: str, out_dir: str, render_config: Mapping, threads: int = 1, log: Log = print):
+    """Render the rig views of one canonical mesh into ``out_dir``."""
+    from .mesh import load_mesh
+    from .render import render_views
+
+    mesh = load_mesh(mesh_path)
+    return render_views(
+        np.asarray(mesh.vertices), np.asarray(mesh.faces), out_dir, render_settings(render_config, threads), log=log,
+        mesh_name=str(mesh_path),
+    )
+
+
+def inference_view_indices(render_config: Mapping, m: int) -> np.ndarray:
+    """Indices (in views.json order) of the m views averaged at inference: an even subsample of the rig."""
+    from .render import camera_rig, subsample_views
+
+    rig = camera_rig(tuple(render_config["elevations_deg"]), int(render_config["views"]))
+    if m > len(rig):
+        raise InputError(f"predict.views = {m} but only {len(rig)} views are rendered (render.views)")
+    return np.array([view.index for view in subsample_views(rig, m)], dtype=np.int64)
+
+
+# --------------------------------------------------------------------------- the study tables
+
+
+def _key_from_path(path: str) -> tuple[str, str]:
+    """(item, frame) from a path laid out as ``.../{item}/{frame}.<ext>``."""
+    p = Path(path)
+    return p.parent.name, p.stem
+
+
+@dataclass
+class Study:
+    """Every photo of the dataset with its pairing, ready for the Real-Scale Module."""
+
+    photos: pd.DataFrame  # one row per photo: item_id, frame_id, category, split, headline, pair_frame, V_recon, gt_volume_ml
+    data: object  # scale_model.PairData
+
+    def index(self, split: str, headline_only: bool = False) -> np.ndarray:
+        rows = self.photos.split == split
+        if headline_only:
+            rows &= self.photos.headline
+        return np.flatnonzero(rows.to_numpy())
+
+
+def load_sheets(items_csv: str, frames_csv: str, recon_frames_setting, seed: int):
+    """The item and frame sheets, with each frame's split, headline flag and pairing frame."""
+    items = pd.read_csv(items_csv, dtype={"item_id": str, "food_code": str})
+    frames = pd.read_csv(frames_csv, dtype={"item_id": str, "frame_id": str})
+    items = items.set_index("item_id", drop=False)
+    missing = sorted(set(frames.item_id) - set(items.index))
+    if missing:
+        raise InputError(f"{frames_csv} names items missing from {items_csv}: {missing[:5]}", path=frames_csv)
+    all_frames = frames.groupby("item_id").frame_id.apply(list).to_dict()
+    recon = {item: ds.recon_frames(item, fr, recon_frames_setting, seed) for item, fr in all_frames.items()}
+    primary = {item: ds.frame_order(item, fr, seed)[0] for item, fr in all_frames.items()}
+    frames["split"] = items.loc[frames.item_id, "split"].to_numpy()
+    frames["category"] = items.loc[frames.item_id, "category"].to_numpy()
+    frames["headline"] = [primary[i] == f for i, f in zip(frames.item_id, frames.frame_id)]
+    frames["pair_frame"] = [ds.pairing_frame(i, f, recon[i], seed) for i, f in zip(frames.item_id, frames.frame_id)]
+    return items, frames
+
+
+def load_study(
+    items_csv: str,
+    frames_csv: str,
+    photo_feature_paths: Sequence[str],
+    render_feature_paths: Sequence[str],
+    sidecar_paths: Sequence[str],
+    mask_paths: Sequence[str],
+    recon_frames_setting,
+    seed: int,
+    method: str,
+) -> Study:
+    """Load features once into memory and pair each photo with its item's reconstructed frame."""
+    from .baselines import geom_cues
+    from .scale_model import PairData
+
+    items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
+    photo_path = {_key_from_path(p): p for p in photo_feature_paths}
+    render_path = {_key_from_path(p): p for p in render_feature_paths}
+    sidecar = {_key_from_path(p): p for p in sidecar_paths}
+    render_keys = sorted(render_path)
+    render_row = {key: row for row, key in enumerate(render_keys)}
+
+    def need(table: dict, key: tuple[str, str], what: str) -> str:
+        if key not in table:
+            raise InputError(f"no {what} for this frame (is it in the workflow's inputs?)", item=key[0], frame=key[1])
+        return table[key]
+
+    photo_feats = [load_npy(need(photo_path, (i, f), "photo features"), (None,)) for i, f in zip(frames.item_id, frames.frame_id)]
+    dim = photo_feats[0].shape[0]
+    for (i, f), feat in zip(zip(frames.item_id, frames.frame_id), photo_feats):
+        if feat.shape != (dim,):
+            raise InputError(f"photo features are {feat.shape}, expected ({dim},)", path=photo_path[(i, f)], item=i, frame=f)
+    render_feats = [load_npy(render_path[key], (None, dim)) for key in render_keys]
+    n_views = render_feats[0].shape[0]
+    for key, feat in zip(render_keys, render_feats):
+        if feat.shape[0] != n_views:
+            raise InputError(f"render features have {feat.shape[0]} views, expected {n_views}", path=render_path[key])
+    v_recon = {key: float(read_json(need(sidecar, key, "reconstruction sidecar"))["V_recon"]) for key in render_keys}
+    pairs = list(zip(frames.item_id, frames.pair_frame))
+    for key in pairs:
+        need(render_row, key, "render features")
+    frames["V_recon"] = [v_recon[key] for key in pairs]
+    frames["gt_volume_ml"] = items.loc[frames.item_id, "gt_volume_ml"].to_numpy(dtype=float)
+    target = frames.gt_volume_ml if method == "image_direct" else frames.gt_volume_ml / frames.V_recon
+    geom = None
+    if method == "pairwise_geom":
+        masks = {_key_from_path(p): p for p in mask_paths}
+        plate = frames.plate_mask.where(frames.plate_mask.notna(), None) if "plate_mask" in frames else [None] * len(frames)
+        geom = np.stack([geom_cues(need(masks, (i, f), "mask"), pm) for i, f, pm in zip(frames.item_id, frames.frame_id, plate)])
+    data = PairData(
+        photo_feats=np.stack(photo_feats).astype(np.float32),
+        render_feats=np.stack(render_feats).astype(np.float32),
+        photo_render=np.array([render_row[key] for key in pairs], dtype=np.int64),
+        target=target.to_numpy(dtype=np.float32),
+        geom=None if geom is None else geom.astype(np.float32),
+    )
+    return Study(photos=frames.reset_index(drop=True), data=data)
+
+
+# --------------------------------------------------------------------------- train / predict
+
+
+def train_config(train_config: Mapping, threads: int):
+    from .training import TrainConfig
+
+    known = {f.name for f in fields(TrainConfig)}
+    values = {k: v for k, v in train_config.items() if k in known}
+    values["hidden"] = tuple(values.get("hidden", (512, 256)))
+    return TrainConfig(**values, threads=threads)
+
+
+def train_method(
+    study: Study,
+    method: str,
+    train_cfg: Mapping,
+    threads: int,
+    model_path: str,
+    card_path: str,
+    train_log_csv: str,
+    loss_png: str,
+    card_extra: Mapping,
+    log: Log = print,
+) -> None:
+    """Train one method on every training photo x view pair and write its model, card, log and curve."""
+    from .scale_model import save_model
+    from .training import plot_loss_curve, train_scale_model, write_train_log
+
+    train_idx = study.index("train")
+    log(f"{method}: {len(train_idx)} training photos x {study.data.n_views} views, d = {study.data.feat_dim}")
+    model, history = train_scale_model(study.data, train_idx, method, train_config(train_cfg, threads), log=log)
+    save_model(model, model_path)
+    write_train_log(history, train_log_csv)
+    plot_loss_curve(history, loss_png)
+    write_json(card_path, {"method": method, **dict(card_extra), "info": model.info})
+
+
+def predict_method(study: Study, model_path: str, view_idx: np.ndarray, out_csv: str, log: Log = print) -> pd.DataFrame:
+    """Predict every test photo (the headline frame is flagged) and write the predictions table."""
+    from .baselines import write_predictions
+    from .scale_model import load_model, predict_scale
+
+    model = load_model(model_path)
+    test_idx = study.index("test")
+    if test_idx.size == 0:
+        raise InputError("no test photos to predict")
+    v_hat, v_std = predict_scale(model, study.data, test_idx, view_idx)
+    rows = study.photos.iloc[test_idx]
+    direct = model.method == "image_direct"
+    v_recon = np.full(len(rows), np.nan) if direct else rows.V_recon.to_numpy(dtype=float)
+    predictions = pd.DataFrame(
+        {
+            "item_id": rows.item_id.to_numpy(),
+            "frame_id": rows.frame_id.to_numpy(),
+            "category": rows.category.to_numpy(),
+            "v_hat": v_hat,
+            "v_std": v_std,
+            "V_recon": v_recon,
+            "V_est_ml": v_hat if direct else v_hat * v_recon,
+            "gt_volume_ml": rows.gt_volume_ml.to_numpy(dtype=float),
+            "headline": rows.headline.to_numpy(),
+            "pair_frame": rows.pair_frame.to_numpy(),
+        }
+    )
+    write_predictions(out_csv, predictions)
+    head = predictions[predictions.headline]
+    ape = np.abs(head.V_est_ml - head.gt_volume_ml) / head.gt_volume_ml
+    log(f"{model.method}: {len(head)} test items, headline MAPE {100 * ape.mean():.1f}% over m = {len(view_idx)} views")
+    return predictions
+
+
+
+# --------------------------------------------------------------------------- baselines / meshes
+
+
+def run_baseline(
+    method: str, items_csv: str, frames_csv: str, sidecar_paths: Sequence[str], recon_frames_setting, seed: int,
+    out_csv: str, log: Log = print,
+) -> pd.DataFrame:
+    """A non-learned baseline's predictions for every test photo (headline frame flagged)."""
+    from . import baselines
+
+    items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
+    test = frames[frames.split == "test"]
+    if method == "dataset_mean":
+        predictions = baselines.dataset_mean(items, test, seed)
+    elif method == "category_mean":
+        predictions = baselines.category_mean(items, test, seed)
+    elif method.startswith("plate_prior_"):
+        sidecars = {_key_from_path(p): read_json(p) for p in sidecar_paths}
+        predictions = baselines.plate_prior_predictions(
+            items, frames, sidecars, method.removeprefix("plate_prior_"), seed=seed
+        )
+    else:
+        raise InputError(f"unknown baseline {method!r}")
+    baselines.write_predictions(out_csv, predictions)
+    log(f"{method}: {len(predictions)} test photos")
+    return predictions
+
+
+def write_real_scale_meshes(predictions_csv: str, mesh_paths: Sequence[str], out_paths: Sequence[str], log: Log = print):
+    """Scale each test item's headline reconstruction by cbrt(v_hat) into metres; check V_est is kept."""
+    from .scale_model import write_real_scale_mesh
+
+    predictions = pd.read_csv(predictions_csv, dtype={"item_id": str, "frame_id": str})
+    headline = predictions[predictions.headline.astype(bool)].set_index("item_id")
+    for mesh_path, out_path in zip(mesh_paths, out_paths):
+        item = Path(out_path).stem
+        if item not in headline.index:
+            raise InputError(f"no headline prediction for this item in {predictions_csv}", item=item, path=predictions_csv)
+        row = headline.loc[item]
+        volume_ml = write_real_scale_mesh(mesh_path, float(row.v_hat), out_path)
+        if abs(volume_ml - row.V_est_ml) > 0.005 * row.V_est_ml:
+            raise InputError(f"scaled mesh holds {volume_ml:.2f} mL but V_est is {row.V_est_ml:.2f} mL", path=out_path, item=item)
+        log(f"{item}: {volume_ml:.1f} mL real-scale mesh -> {out_path}")
+
+
+# --------------------------------------------------------------------------- evaluation
+
+
+def _prediction_keys(path: str) -> tuple[str, str, str]:
+    """(method, encoder, recon) from ``results/predictions/{encoder}/{recon}/{method}.csv`` or ``.../baselines/{method}.csv``."""
+    p = Path(path)
+    if p.parent.name == "baselines":
+        return p.stem, "", ""
+    return p.stem, p.parent.parent.name, p.parent.name
+
+
+def load_all_predictions(prediction_paths: Sequence[str]) -> pd.DataFrame:
+    from .metrics import load_predictions
+
+    frames = [load_predictions(path, *_prediction_keys(path)) for path in prediction_paths]
+    return pd.concat(frames, ignore_index=True)
+
+
+def evaluate_all(
+    items_csv: str,
+    prediction_paths: Sequence[str],
+    view_ablation_paths: Sequence[str],
+    outputs: Mapping[str, str],
+    main_encoder: str,
+    main_recon: str,
+    log: Log = print,
+) -> pd.DataFrame:
+    """Write metrics.csv and every breakdown / ablation table; returns the headline table."""
+    from .io import write_csv
+    from .metrics import ablation_table, load_predictions, metrics_table
+
+    items = pd.read_csv(items_csv, dtype={"item_id": str, "food_code": str})
+    predictions = load_all_predictions(prediction_paths)
+    headline = metrics_table(predictions, items)
+    write_csv(outputs["metrics"], headline)
+    write_csv(outputs["all_frames"], metrics_table(predictions, items, all_frames=True))
+    write_csv(outputs["by_size"], metrics_table(predictions, items, group_cols=("size_bucket",)))
+    write_csv(outputs["by_category"], metrics_table(predictions, items, group_cols=("category",)))
+
+    views = {}
+    for path in view_ablation_paths:
+        m = Path(path).stem.rsplit("_m", 1)[1]
+        views[f"m={m}"] = metrics_table(load_predictions(path, "pairwise", main_encoder, main_recon), items)
+    write_csv(outputs["ablation_views"], ablation_table(views, "views"))
+
+    def pick(rows: pd.DataFrame) -> dict[str, pd.DataFrame]:
+        return {f"{r.method}/{r.encoder or '-'}/{r.recon or '-'}": headline.loc[[i]] for i, r in rows.iterrows()}
+
+    learned = headline[headline.encoder != ""]
+    main = learned[(learned.encoder == main_encoder) & (learned.recon == main_recon)]
+    inputs = main[main.method.isin(["image_only", "render_only", "pairwise"])]
+    encoders = learned[(learned.method == "pairwise") & (learned.recon == main_recon)]
+    recons = learned[(learned.method == "pairwise") & (learned.encoder == main_encoder)]
+    for key, rows in (("ablation_inputs", inputs), ("ablation_encoders", encoders), ("ablation_recon", recons)):
+        write_csv(outputs[key], ablation_table(pick(rows), key.removeprefix("ablation_")) if len(rows) else pd.DataFrame())
+
+    evaluated = set(predictions.item_id)
+    test_items = items[items.split == "test"]
+    failed = test_items[~test_items.item_id.isin(evaluated)][["item_id", "category"]]
+    write_csv(outputs["failed"], failed.assign(reason="no predictions (failed upstream)"))
+    log(headline[["method", "encoder", "recon", "n_items", "MAE_ml", "MAPE_pct", "R2"]].to_string(index=False))
+    return headline
+
+
+def make_plots(
+    frames_csv: str,
+    prediction_paths: Sequence[str],
+    train_log_paths: Sequence[str],
+    photo_paths: Mapping[str, str],
+    contact_paths: Mapping[str, str],
+    outputs: Mapping[str, str],
+    main_encoder: str,
+    main_recon: str,
+) -> None:
+    """Every figure of the report, from the predictions and training logs."""
+    from . import plots
+
+    predictions = load_all_predictions(prediction_paths)
+    main = predictions[(predictions.encoder == "") | ((predictions.encoder == main_encoder) & (predictions.recon == main_recon))]
+    by_method = {method: rows for method, rows in main.groupby("method", sort=False)}
+    frames = pd.read_csv(frames_csv, dtype={"item_id": str, "frame_id": str})
+    plots.plot_est_vs_gt(by_method, outputs["est_vs_gt"])
+    plots.plot_size_buckets(by_method, outputs["size_buckets"])
+    histories = {Path(p).parent.name: pd.read_csv(p) for p in train_log_paths}
+    plots.plot_loss_curves(histories, outputs["loss_curves"])
+    plate_methods = ("plate_prior_nominal", "plate_prior_true", "pairwise", "pairwise_geom")
+    plots.plot_error_vs_plate({m: by_method[m] for m in plate_methods if m in by_method}, frames, outputs["plate"])
+    best_method = "pairwise" if "pairwise" in by_method else next(iter(by_method))
+    plots.contact_sheet_best_worst(by_method[best_method], photo_paths, contact_paths, outputs["best_worst"])

@@ -1,0 +1,505 @@
+"""The Real-Scale Module (DESIGN.md step 4): an MLP from frozen features to the volume scale factor.
+
+The network maps a photo feature f(x), a render feature f(r_i), or both, to the
+volume scale factor v = V_gt / V_recon (mL per canonical-unit^3); for the
+``image_direct`` baseline it maps f(x) straight to V_gt in mL. One model class
+and one training loop (``realscale.training``) serve every method; the method
+name only selects which feature blocks form the input.
+
+Output bound: the network predicts log v through a scaled sigmoid,
+``log v_hat = lo + (hi - lo) * sigmoid(z)``, where [lo, hi] is the training range
+of log v widened by ``margin`` on each side. A prediction therefore always lies
+in [exp(lo), exp(hi)] and cannot explode the way an unbounded exp() did in a
+trial (205,757% MAPE).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from .errors import ConfigError, InputError
+from .io import atomic_path
+
+#: Methods served by the model; each name selects the input blocks.
+METHODS: tuple[str, ...] = ("image_only", "render_only", "pairwise", "pairwise_geom", "image_direct")
+#: Methods whose input has no render block: one prediction per photo.
+PHOTO_ONLY_METHODS: frozenset[str] = frozenset({"image_only", "image_direct"})
+#: Checkpoint layout version; bump when the saved dict changes.
+CHECKPOINT_FORMAT = 1
+#: A feature whose train-set std is below this is constant; it is centred but not scaled.
+MIN_FEATURE_STD = 1e-6
+#: Pairs per forward pass at prediction time (bounds memory, not results).
+PREDICT_CHUNK_PAIRS = 16384
+#: Cubic metres to millilitres.
+ML_PER_CUBIC_METRE = 1e6
+
+
+@dataclass
+class PairData:
+    """Feature tables for the Real-Scale Module (built by the workflow glue).
+
+    photo_feats:  float32 (P, d)    f(x), one row per input photo (item/frame)
+    render_feats: float32 (R, m, d) f(r_i) of the m views of each reconstructed mesh;
+                                    may be None for photo-only methods (no mesh)
+    photo_render: int (P,)          render row (mesh) each photo pairs with (None with no renders)
+    target:       float32 (P,)      v = V_gt / V_recon, or V_gt in mL for ``image_direct``;
+                                    may be NaN for photos never used for training/validation
+    geom:         float32 (P, g) or None  explicit geometric cues per photo (``pairwise_geom``)
+    """
+
+    photo_feats: np.ndarray
+    render_feats: np.ndarray | None
+    photo_render: np.ndarray | None
+    target: np.ndarray
+    geom: np.ndarray | None = None
+
+    @property
+    def n_photos(self) -> int:
+        return int(self.photo_feats.shape[0])
+
+    @property
+    def n_views(self) -> int:
+        """Views per mesh, m (1 when there are no renders)."""
+        return 1 if self.render_feats is None else int(self.render_feats.shape[1])
+
+    @property
+    def feat_dim(self) -> int:
+        return int(self.photo_feats.shape[1])
+
+    @property
+    def geom_dim(self) -> int:
+        return 0 if self.geom is None else int(self.geom.shape[1])
+
+    def validate(self, method: str, photo_idx: np.ndarray | None = None) -> None:
+        """Check shapes, and finiteness of the rows ``photo_idx`` (all rows if None) uses."""
+        check_method(method)
+        photo = np.asarray(self.photo_feats)
+        if photo.ndim != 2:
+            raise InputError(f"photo_feats must be (P, d), got shape {photo.shape}")
+        n = photo.shape[0]
+        if np.asarray(self.target).shape != (n,):
+            raise InputError(f"target must be ({n},), got shape {np.asarray(self.target).shape}")
+        rows = np.arange(n) if photo_idx is None else np.asarray(photo_idx)
+        if uses_photo(method):
+            _check_finite("photo_feats", photo[rows], rows)
+        if uses_render(method):
+            if self.render_feats is None or self.photo_render is None:
+                raise InputError(f"method {method!r} needs render features but render_feats is None")
+            render = np.asarray(self.render_feats)
+            if render.ndim != 3 or render.shape[2] != photo.shape[1] or render.shape[1] < 1:
+                raise InputError(
+                    f"render_feats must be (R, m, {photo.shape[1]}) with m >= 1, got shape {render.shape}"
+                )
+            pairing = np.asarray(self.photo_render)
+            if pairing.shape != (n,) or not np.issubdtype(pairing.dtype, np.integer):
+                raise InputError(f"photo_render must be int ({n},), got {pairing.dtype} {pairing.shape}")
+            if n and (pairing.min() < 0 or pairing.max() >= render.shape[0]):
+                raise InputError(f"photo_render points outside the {render.shape[0]} render rows")
+            render_rows = np.unique(pairing[rows])
+            for start in range(0, len(render_rows), 256):  # chunked: render tables can be GBs
+                chunk = render_rows[start : start + 256]
+                _check_finite("render_feats", render[chunk].reshape(len(chunk), -1), chunk)
+        if method == "pairwise_geom":
+            if self.geom is None:
+                raise InputError("method 'pairwise_geom' needs geometric cues but geom is None")
+            geom = np.asarray(self.geom)
+            if geom.ndim != 2 or geom.shape[0] != n or geom.shape[1] < 1:
+                raise InputError(f"geom must be ({n}, g) with g >= 1, got shape {geom.shape}")
+            _check_finite("geom", geom[rows], rows)
+
+
+def _check_finite(name: str, values: np.ndarray, rows: np.ndarray) -> None:
+    bad = ~np.isfinite(values).reshape(len(values), -1).all(axis=1)
+    if bad.any():
+        first = [int(r) for r in np.asarray(rows)[bad][:5]]
+        raise InputError(f"{name} holds NaN or Inf in row(s) {first} ({int(bad.sum())} rows in all)")
+
+
+def check_method(method: str) -> None:
+    if method not in METHODS:
+        raise ConfigError(f"method: unknown {method!r}; choose one of {', '.join(METHODS)}")
+
+
+def uses_photo(method: str) -> bool:
+    return method != "render_only"
+
+
+def uses_render(method: str) -> bool:
+    return method not in PHOTO_ONLY_METHODS
+
+
+def input_dim(method: str, feat_dim: int) -> int:
+    """Width of the feature block (photo and/or render features) for ``method``."""
+    return feat_dim * (int(uses_photo(method)) + int(uses_render(method)))
+
+
+class ScaleMLP(nn.Module):
+    """3-layer MLP: standardized features -> hidden1 -> hidden2 -> 1, bounded in log space.
+
+    With geometric cues (``geom_dim > 0``) the cues are standardized and passed
+    through a small branch of their own (g -> geom_width, ReLU); the branch and
+    the feature block enter the first hidden layer through separate linear maps,
+    each initialised for its own fan-in, so a handful of cues starts with the same
+    share of the hidden pre-activation as thousands of features, by design rather
+    than by repeating them. ``forward`` returns log v_hat in [lo, hi].
+    """
+
+    def __init__(
+        self,
+        in_dim: int,
+        hidden: tuple[int, int],
+        log_lo: float,
+        log_hi: float,
+        dropout: float = 0.0,
+        geom_dim: int = 0,
+        geom_width: int = 32,
+    ):
+        super().__init__()
+        if not log_hi > log_lo:
+            raise ConfigError(f"log bounds must satisfy hi > lo, got [{log_lo}, {log_hi}]")
+        hidden1, hidden2 = (int(h) for h in hidden)
+        self.in_dim, self.geom_dim = int(in_dim), int(geom_dim)
+        self.register_buffer("feat_mean", torch.zeros(in_dim))
+        self.register_buffer("feat_scale", torch.ones(in_dim))  # 1 / std
+        self.register_buffer("geom_mean", torch.zeros(geom_dim))
+        self.register_buffer("geom_scale", torch.ones(geom_dim))
+        self.register_buffer("log_bounds", torch.tensor([log_lo, log_hi], dtype=torch.float32))
+        self._refresh_bounds()
+        self.register_load_state_dict_post_hook(lambda module, _keys: module._refresh_bounds())
+        self.feat_in = nn.Linear(in_dim, hidden1)
+        if geom_dim:
+            self.geom_branch = nn.Sequential(nn.Linear(geom_dim, geom_width), nn.ReLU())
+            self.geom_in = nn.Linear(geom_width, hidden1, bias=False)
+        self.hidden = nn.Linear(hidden1, hidden2)
+        self.out = nn.Linear(hidden2, 1)
+        self.dropout = float(dropout)
+
+    def set_standardization(
+        self, feat_mean: np.ndarray, feat_std: np.ndarray, geom_mean=None, geom_std=None
+    ) -> None:
+        """Store train-set mean/std; features with std below MIN_FEATURE_STD are only centred."""
+        def put(mean_buf: torch.Tensor, scale_buf: torch.Tensor, mean, std) -> None:
+            std = np.asarray(std, dtype=np.float64)
+            scale = np.where(std > MIN_FEATURE_STD, 1.0 / np.maximum(std, MIN_FEATURE_STD), 1.0)
+            mean_buf.copy_(torch.as_tensor(np.asarray(mean), dtype=torch.float32))
+            scale_buf.copy_(torch.as_tensor(scale, dtype=torch.float32))
+
+        put(self.feat_mean, self.feat_scale, feat_mean, feat_std)
+        if self.geom_dim:
+            put(self.geom_mean, self.geom_scale, geom_mean, geom_std)
+
+    def _refresh_bounds(self) -> None:
+        # Python floats for the per-step arithmetic; the buffer stays the saved truth.
+        self._log_lo = float(self.log_bounds[0])
+        self._log_span = float(self.log_bounds[1] - self.log_bounds[0])
+
+    def _drop(self, h: torch.Tensor) -> torch.Tensor:
+        # Skipped entirely at p = 0: a no-op dropout still costs a kernel per step.
+        return nn.functional.dropout(h, self.dropout, self.training) if self.dropout else h
+
+    def forward(self, feats: torch.Tensor, geom: torch.Tensor | None = None) -> torch.Tensor:
+        pre = self.feat_in((feats - self.feat_mean) * self.feat_scale)
+        if self.geom_dim:
+            if geom is None:
+                raise ValueError("this model was trained with geometric cues; pass geom")
+            pre = pre + self.geom_in(self.geom_branch((geom - self.geom_mean) * self.geom_scale))
+        h = self._drop(torch.relu(pre))
+        h = self._drop(torch.relu(self.hidden(h)))
+        z = self.out(h).squeeze(-1)
+        return torch.sigmoid(z).mul(self._log_span).add(self._log_lo)
+
+
+@dataclass
+class ScaleModel:
+    """A trained Real-Scale Module: the network plus what is needed to use it."""
+
+    net: ScaleMLP
+    method: str
+    feat_dim: int
+    geom_dim: int
+    config: dict[str, Any] = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)  # training-set sizes, final loss ...
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """Prediction range [exp(lo), exp(hi)] of v_hat."""
+        lo, hi = (float(b) for b in self.net.log_bounds)
+        return math.exp(lo), math.exp(hi)
+
+
+def normalized_l1(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """The paper's loss: mean over pairs of |v - v_hat| / v (dimensionless)."""
+    return ((target - pred).abs() / target).mean()
+
+
+def log_bounds_from_targets(targets: np.ndarray, margin: float) -> tuple[float, float]:
+    """[lo, hi]: the range of log(targets) widened by ``margin`` (natural-log units) each side."""
+    if not margin > 0:
+        raise ConfigError(f"margin: must be > 0 (natural-log units), got {margin}")
+    logs = np.log(np.asarray(targets, dtype=np.float64))
+    return float(logs.min() - margin), float(logs.max() + margin)
+
+
+def check_targets(targets: np.ndarray, photo_idx: np.ndarray) -> None:
+    bad = ~(np.isfinite(targets) & (targets > 0))
+    if bad.any():
+        rows = [int(r) for r in np.asarray(photo_idx)[bad][:5]]
+        raise InputError(f"target must be finite and > 0; bad photo row(s) {rows}")
+
+
+class FeatureTables:
+    """PairData moved to tensors once; ``gather`` builds a batch of model inputs by index."""
+
+    def __init__(self, data: PairData, method: str, device: torch.device):
+        self.method = method
+        self.n_views = data.n_views
+        self.photo = torch.as_tensor(np.asarray(data.photo_feats, dtype=np.float32), device=device)
+        self.render = self.photo_render = None
+        if uses_render(method):
+            render = np.asarray(data.render_feats, dtype=np.float32)
+            # Flattened to (R * m, d) so a batch is one index_select, not a 2-D gather.
+            self.render = torch.as_tensor(render.reshape(-1, render.shape[2]), device=device)
+            self.photo_render = torch.as_tensor(np.asarray(data.photo_render, dtype=np.int64), device=device)
+        self.geom = (
+            torch.as_tensor(np.asarray(data.geom, dtype=np.float32), device=device)
+            if method == "pairwise_geom"
+            else None
+        )
+
+    def render_rows(self, photo: torch.Tensor, view: torch.Tensor) -> torch.Tensor:
+        """Row of the flattened render table for each pair (photo[k], view[k]) (view if unused)."""
+        if self.photo_render is None:
+            return view
+        return self.photo_render.index_select(0, photo) * self.n_views + view
+
+    def gather(
+        self, photo: torch.Tensor, render_row: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Inputs for pairs (photo[k], render_row[k]): (features (n, in_dim), geom (n, g) or None)."""
+        blocks = []
+        if uses_photo(self.method):
+            blocks.append(self.photo.index_select(0, photo))
+        if uses_render(self.method):
+            blocks.append(self.render.index_select(0, render_row))
+        feats = blocks[0] if len(blocks) == 1 else torch.cat(blocks, dim=1)
+        geom = None if self.geom is None else self.geom.index_select(0, photo)
+        return feats, geom
+
+
+def feature_standardization(
+    data: PairData, method: str, photo_idx: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """Mean/std of the model input over every (photo, view) pair of ``photo_idx``.
+
+    Computed in float64 from per-row sums, so the pair table is never materialised.
+    Returns (feat_mean, feat_std, geom_mean, geom_std); the geom pair is None unless
+    the method uses cues.
+    """
+    means, stds = [], []
+    if uses_photo(method):
+        photo = np.asarray(data.photo_feats)[photo_idx].astype(np.float64)
+        means.append(photo.mean(axis=0))
+        stds.append(photo.std(axis=0))
+    if uses_render(method):
+        counts = np.bincount(np.asarray(data.photo_render)[photo_idx], minlength=data.render_feats.shape[0])
+        rows = np.flatnonzero(counts)
+        total = np.zeros(data.feat_dim)
+        total_sq = np.zeros(data.feat_dim)
+        for start in range(0, len(rows), 256):  # chunked float64 accumulation
+            chunk = rows[start : start + 256]
+            views = np.asarray(data.render_feats)[chunk].astype(np.float64)
+            weight = counts[chunk][:, None]
+            total += (weight * views.sum(axis=1)).sum(axis=0)
+            total_sq += (weight * (views**2).sum(axis=1)).sum(axis=0)
+        n_pairs = len(photo_idx) * data.n_views
+        mean = total / n_pairs
+        means.append(mean)
+        stds.append(np.sqrt(np.maximum(total_sq / n_pairs - mean**2, 0.0)))
+    geom_mean = geom_std = None
+    if method == "pairwise_geom":
+        geom = np.asarray(data.geom)[photo_idx].astype(np.float64)
+        geom_mean, geom_std = geom.mean(axis=0), geom.std(axis=0)
+    return np.concatenate(means), np.concatenate(stds), geom_mean, geom_std
+
+
+def even_view_subsample(n_views: int, n_pick: int) -> np.ndarray:
+    """``n_pick`` render indices spread evenly over 0 .. n_views-1 (in render order)."""
+    if not 1 <= n_pick <= n_views:
+        raise ConfigError(f"views: need 1 <= n_pick <= {n_views}, got {n_pick}")
+    return np.unique(np.floor(np.arange(n_pick) * (n_views / n_pick)).astype(np.int64))
+
+
+def _resolve_view_idx(view_idx, n_views: int) -> np.ndarray:
+    if view_idx is None:
+        return np.arange(n_views)
+    views = np.asarray(view_idx, dtype=np.int64).reshape(-1)
+    if views.size == 0 or views.min() < 0 or views.max() >= n_views:
+        raise ConfigError(f"view_idx must be non-empty indices in [0, {n_views}), got {views.tolist()}")
+    return views
+
+
+@torch.no_grad()
+def predict_log_pairs(
+    model: ScaleModel, tables: FeatureTables, photo: np.ndarray, view: np.ndarray
+) -> np.ndarray:
+    """log v_hat for each pair (photo[k], view[k]), in chunks of PREDICT_CHUNK_PAIRS."""
+    device = tables.photo.device
+    was_training = model.net.training
+    model.net.eval()
+    out = []
+    try:
+        for start in range(0, len(photo), PREDICT_CHUNK_PAIRS):
+            p = torch.as_tensor(photo[start : start + PREDICT_CHUNK_PAIRS], device=device)
+            v = torch.as_tensor(view[start : start + PREDICT_CHUNK_PAIRS], device=device)
+            feats, geom = tables.gather(p, tables.render_rows(p, v))
+            out.append(model.net(feats, geom).double().cpu().numpy())
+    finally:
+        model.net.train(was_training)
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def predict_with_tables(
+    model: ScaleModel, tables: FeatureTables, photo_idx: np.ndarray, view_idx=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """As :func:`predict_scale`, on tables already moved to the model's device."""
+    photo_idx = np.asarray(photo_idx, dtype=np.int64).reshape(-1)
+    if uses_render(model.method):
+        views = _resolve_view_idx(view_idx, tables.n_views)
+    else:
+        views = np.zeros(1, dtype=np.int64)  # the render block is unused: one prediction per photo
+    photo = np.repeat(photo_idx, len(views))
+    view = np.tile(views, len(photo_idx))
+    per_view = np.exp(predict_log_pairs(model, tables, photo, view)).reshape(len(photo_idx), len(views))
+    return per_view.mean(axis=1), per_view.std(axis=1)
+
+
+def predict_scale(
+    model: ScaleModel, data: PairData, photo_idx, view_idx=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted scale per photo: (mean over the selected views of v_hat_i, their std).
+
+    v_hat is in the target's units (mL per canonical-unit^3; mL for ``image_direct``).
+    ``view_idx`` selects which of the m rendered views to average (all if None);
+    photo-only methods give one prediction per photo, with std 0.
+    """
+    photo_idx = np.asarray(photo_idx, dtype=np.int64).reshape(-1)
+    check_compatible(model, data)
+    if photo_idx.size and (photo_idx.min() < 0 or photo_idx.max() >= data.n_photos):
+        raise InputError(f"photo_idx points outside the {data.n_photos} photos")
+    data.validate(model.method, photo_idx)
+    device = next(model.net.parameters()).device
+    tables = FeatureTables(data, model.method, device)
+    return predict_with_tables(model, tables, photo_idx, view_idx)
+
+
+def check_compatible(model: ScaleModel, data: PairData) -> None:
+    if data.feat_dim != model.feat_dim:
+        raise InputError(
+            f"features are {data.feat_dim}-d but the model was trained on {model.feat_dim}-d features "
+            "(a different encoder?)"
+        )
+    if model.method == "pairwise_geom" and data.geom_dim != model.geom_dim:
+        raise InputError(f"geom has {data.geom_dim} cues but the model was trained on {model.geom_dim}")
+
+
+def scale_to_metres(canonical_mesh, v_hat: float):
+    """The reconstruction scaled to metres: volume [m^3] * 1e6 = v_hat * V_recon [mL].
+
+    ``v_hat`` is in mL per canonical-unit^3, so the linear factor is cbrt(v_hat * 1e-6).
+    Returns a new trimesh.Trimesh; the input is not modified.
+    """
+    if not (np.isfinite(v_hat) and v_hat > 0):
+        raise InputError(f"scale factor v_hat must be finite and > 0, got {v_hat}")
+    mesh = canonical_mesh.copy()
+    mesh.apply_scale(float(np.cbrt(float(v_hat) / ML_PER_CUBIC_METRE)))
+    return mesh
+
+
+def write_real_scale_mesh(
+    canonical_path: str | os.PathLike, v_hat: float, out_path: str | os.PathLike
+) -> float:
+    """Load a canonical mesh, scale it to metres (:func:`scale_to_metres`), write it atomically.
+
+    The output format follows ``out_path``'s extension. Returns the scaled volume in mL.
+    """
+    import trimesh
+
+    canonical_path = Path(canonical_path)
+    if not canonical_path.is_file():
+        raise InputError(f"missing mesh {canonical_path}", path=canonical_path)
+    try:
+        mesh = trimesh.load(canonical_path, force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many types for a bad file
+        raise InputError(f"cannot read mesh {canonical_path}: {exc}", path=canonical_path) from exc
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise InputError(f"mesh {canonical_path} has no faces", path=canonical_path)
+    scaled = scale_to_metres(mesh, v_hat)
+    out_path = Path(out_path)
+    with atomic_path(out_path) as tmp:
+        scaled.export(tmp, file_type=out_path.suffix.lstrip(".").lower())
+    return float(abs(scaled.volume) * ML_PER_CUBIC_METRE)
+
+
+def save_model(model: ScaleModel, path: str | os.PathLike) -> None:
+    """Write the state dict and metadata (method, dims, bounds, standardization, config) atomically."""
+    net = model.net
+    checkpoint = {
+        "format": CHECKPOINT_FORMAT,
+        "method": model.method,
+        "feat_dim": model.feat_dim,
+        "geom_dim": model.geom_dim,
+        "in_dim": net.in_dim,
+        "hidden": [net.feat_in.out_features, net.hidden.out_features],
+        "dropout": net.dropout,
+        "geom_width": net.geom_in.in_features if net.geom_dim else 0,
+        "log_bounds": [float(b) for b in net.log_bounds],
+        "config": dict(model.config),
+        "info": dict(model.info),
+        "state_dict": {k: v.detach().cpu() for k, v in net.state_dict().items()},
+    }
+    with atomic_path(path) as tmp:
+        torch.save(checkpoint, tmp)
+
+
+def load_model(path: str | os.PathLike, device: str = "cpu") -> ScaleModel:
+    """Read a checkpoint written by :func:`save_model` (tensors and plain values only)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"missing model file {path}", path=path)
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        if ckpt.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"checkpoint format {ckpt.get('format')!r}, expected {CHECKPOINT_FORMAT}")
+        lo, hi = ckpt["log_bounds"]
+        net = ScaleMLP(
+            ckpt["in_dim"],
+            tuple(ckpt["hidden"]),
+            lo,
+            hi,
+            dropout=ckpt["dropout"],
+            geom_dim=ckpt["geom_dim"] if ckpt["method"] == "pairwise_geom" else 0,
+            geom_width=ckpt["geom_width"] or 1,
+        )
+        net.load_state_dict(ckpt["state_dict"])
+    except InputError:
+        raise
+    except Exception as exc:
+        raise InputError(f"cannot load model {path}: {exc}", path=path) from exc
+    net.eval()
+    net.to(device)
+    return ScaleModel(
+        net=net,
+        method=ckpt["method"],
+        feat_dim=ckpt["feat_dim"],
+        geom_dim=ckpt["geom_dim"],
+        config=ckpt["config"],
+        info=ckpt["info"],
+    )

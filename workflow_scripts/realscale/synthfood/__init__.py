@@ -1,0 +1,1 @@
+"""The embedded ``synthfood`` dataset: procedural foods at true scale (metres, mL)."""

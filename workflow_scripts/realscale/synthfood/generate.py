@@ -1,0 +1,103 @@
+"""One synthfood item end to end: procedural mesh at true scale, then its photos.
+
+Each item's randomness comes from ``rng_for(seed, "synthfood", item_id)``, so an
+item is the same whatever else is in the dataset, and adding items never
+changes the existing ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..foods import load_foods
+from ..io import write_json
+from ..mesh import save_mesh
+from ..seeding import rng_for
+from .photo import PhotoSettings, render_item_photos, sample_frame_specs, spec_as_dict
+from .shapes import make_food_mesh
+
+
+def photo_settings(photo_config: Mapping, threads: int = 1) -> PhotoSettings:
+    """PhotoSettings from the ``dataset.synthfood.photo`` config section."""
+    base = PhotoSettings()
+    return replace(
+        base,
+        resolution=int(photo_config["resolution"]),
+        samples=int(photo_config["samples"]),
+        denoise=bool(photo_config["denoise"]),
+        distance_range_m=tuple(float(v) for v in photo_config["distance_m"]),
+        elevation_range_deg=tuple(float(v) for v in photo_config["elevation_deg"]),
+        plate_diameter_range_m=tuple(float(v) for v in photo_config["plate_diameter_m"]),
+        cutlery_probability=base.cutlery_probability if photo_config["cutlery"] else 0.0,
+        threads=threads,
+    )
+
+
+def generate_item(
+    item_id: str,
+    category: str,
+    foods_table: str,
+    frame_ids: Sequence[str],
+    seed: int,
+    photo_config: Mapping,
+    mesh_path: str,
+    meta_path: str,
+    photo_paths: Sequence[str],
+    mask_paths: Sequence[str],
+    plate_mask_paths: Sequence[str],
+    threads: int = 1,
+    log: Callable[[str], None] = print,
+) -> dict:
+    """Write the item's mesh (metres), photos, food and plate masks, and ``meta.json``; return the metadata."""
+    spec = load_foods(foods_table)[category]
+    food = make_food_mesh(spec, rng_for(seed, "synthfood", "shape", item_id))
+    settings = photo_settings(photo_config, threads)
+    frames = sample_frame_specs(rng_for(seed, "synthfood", "frames", item_id), list(frame_ids), settings)
+    log(
+        f"{item_id}: {category}, {food.volume_ml:.1f} mL, extents {np.round(food.extents_m * 100, 1).tolist()} cm"
+    )
+    records = render_item_photos(
+        np.asarray(food.mesh.vertices),
+        np.asarray(food.mesh.faces),
+        category,
+        frames,
+        photo_paths,
+        mask_paths,
+        plate_mask_paths,
+        settings,
+        log=log,
+        item_id=item_id,
+    )
+    save_mesh(food.mesh, mesh_path)
+    meta = {
+        "item_id": item_id,
+        "category": category,
+        "mesh": str(mesh_path),
+        "volume_ml": float(food.volume_ml),
+        "size": float(food.size),
+        "size_dim": spec.size_dim,
+        "extents_m": np.asarray(food.extents_m).tolist(),
+        "shape_params": food.params,
+        "frames": [
+            {
+                "frame_id": record["frame_id"],
+                "photo": str(photo),
+                "mask": str(mask),
+                "plate_mask": str(plate),
+                "plate_diameter_m": record["plate_diameter_m"],
+                "camera_distance_m": record["distance_m"],
+                "elevation_deg": record["elevation_deg"],
+                "azimuth_deg": record["azimuth_deg"],
+                **{k: record[k] for k in ("fx", "fy", "cx", "cy", "width", "height")},
+                "scene": spec_as_dict(frame),
+            }
+            for record, frame, photo, mask, plate in zip(
+                records, frames, photo_paths, mask_paths, plate_mask_paths
+            )
+        ],
+    }
+    write_json(meta_path, meta)
+    return meta

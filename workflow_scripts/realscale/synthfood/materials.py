@@ -1,0 +1,249 @@
+"""Procedural Cycles materials for the synthetic meal photos (foods, plate, table, cutlery).
+
+All texture coordinates are object coordinates in metres, so every pattern
+has a fixed physical size: the table's planks and checks are a size cue, and
+a food's grain does not grow with the food.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..blender import import_bpy, nodes_on
+
+RGB = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class FoodLook:
+    """How one food looks: two colours mixed by a pattern of fixed physical scale.
+
+    ``pattern_per_m`` is the pattern frequency in cycles per metre;
+    ``edge_darkening`` darkens grazing surfaces (bread crust, cookie rims);
+    ``bands_per_m`` > 0 adds horizontal layers (cake, sushi).
+    """
+
+    base: RGB
+    accent: RGB
+    pattern: str = "noise"  # noise | voronoi | wave
+    pattern_per_m: float = 60.0
+    roughness: float = 0.5
+    bump: float = 0.1
+    edge_darkening: float = 0.0
+    edge_color: RGB = (0.2, 0.1, 0.04)
+    bands_per_m: float = 0.0
+    coat: float = 0.0  # clearcoat weight, shiny skins
+
+
+# Linear-RGB colours picked by eye against photos of each food.
+FOOD_LOOKS: dict[str, FoodLook] = {
+    "apple": FoodLook((0.45, 0.03, 0.02), (0.5, 0.3, 0.04), "noise", 35.0, 0.35, 0.02, coat=0.4),
+    "orange": FoodLook((0.85, 0.25, 0.01), (0.7, 0.18, 0.0), "voronoi", 900.0, 0.55, 0.25),
+    "lemon": FoodLook((0.85, 0.65, 0.03), (0.7, 0.55, 0.02), "voronoi", 900.0, 0.5, 0.25),
+    "egg": FoodLook((0.78, 0.55, 0.36), (0.7, 0.48, 0.3), "noise", 300.0, 0.6, 0.03),
+    "banana": FoodLook((0.8, 0.6, 0.05), (0.35, 0.25, 0.03), "wave", 25.0, 0.5, 0.02),
+    "bread_slice": FoodLook(
+        (0.75, 0.6, 0.38), (0.6, 0.45, 0.25), "voronoi", 400.0, 0.85, 0.35, edge_darkening=0.8
+    ),
+    "cheese": FoodLook((0.85, 0.6, 0.12), (0.8, 0.55, 0.1), "noise", 80.0, 0.45, 0.05),
+    "bagel": FoodLook(
+        (0.55, 0.3, 0.1), (0.7, 0.5, 0.25), "noise", 120.0, 0.55, 0.15, edge_darkening=0.4, coat=0.2
+    ),
+    "muffin": FoodLook((0.4, 0.2, 0.07), (0.55, 0.33, 0.13), "voronoi", 200.0, 0.75, 0.4, edge_darkening=0.3),
+    "cookie": FoodLook((0.6, 0.38, 0.15), (0.12, 0.05, 0.02), "voronoi", 150.0, 0.8, 0.3, edge_darkening=0.4),
+    "sushi_roll": FoodLook(
+        (0.85, 0.85, 0.8),
+        (0.02, 0.04, 0.02),
+        "voronoi",
+        700.0,
+        0.6,
+        0.2,
+        bands_per_m=0.0,
+        edge_darkening=0.9,
+        edge_color=(0.02, 0.04, 0.02),
+    ),
+    "cake_slice": FoodLook((0.8, 0.65, 0.45), (0.35, 0.12, 0.05), "noise", 150.0, 0.6, 0.1, bands_per_m=60.0),
+    "potato": FoodLook((0.55, 0.38, 0.18), (0.4, 0.25, 0.1), "noise", 90.0, 0.8, 0.2),
+    "rice_mound": FoodLook((0.85, 0.84, 0.8), (0.65, 0.64, 0.6), "voronoi", 700.0, 0.5, 0.5),
+}
+NEUTRAL_LOOK = FoodLook((0.6, 0.55, 0.5), (0.5, 0.45, 0.4), "noise", 100.0, 0.6, 0.05)
+
+# Fixed physical table patterns (metres): a size cue in every photo.
+PLANK_WIDTH_M = 0.12
+PLANK_LENGTH_M = 0.9
+PLANK_GAP_M = 0.003
+CLOTH_CHECK_M = 0.03
+TABLE_STYLES = ("wood", "cloth")
+
+
+def food_look(category: str) -> FoodLook:
+    """The look of ``category``; a neutral beige for unknown categories."""
+    return FOOD_LOOKS.get(category, NEUTRAL_LOOK)
+
+
+def _jitter(color: Sequence[float], rng: np.random.Generator, amount: float) -> tuple[float, ...]:
+    scale = 1.0 + rng.uniform(-amount, amount)
+    return tuple(float(np.clip(c * scale, 0.0, 1.0)) for c in color) + (1.0,)
+
+
+class _Nodes:
+    """Tiny builder for one material's node tree."""
+
+    def __init__(self, name: str):
+        bpy = import_bpy()
+        self.material = bpy.data.materials.new(name)
+        nodes_on(self.material)
+        self.tree = self.material.node_tree
+        self.bsdf = self.tree.nodes["Principled BSDF"]
+        coords = self.tree.nodes.new("ShaderNodeTexCoord")
+        self.object_coords = coords.outputs["Object"]
+
+    def new(self, kind: str, **inputs):
+        node = self.tree.nodes.new(kind)
+        for key, value in inputs.items():
+            node.inputs[key].default_value = value
+        return node
+
+    def link(self, output, input_socket) -> None:
+        self.tree.links.new(output, input_socket)
+
+    def mix_color(self, factor, a, b):
+        """Linear mix of two colours (sockets or RGBA tuples) by ``factor`` socket."""
+        mix = self.tree.nodes.new("ShaderNodeMix")
+        mix.data_type = "RGBA"
+        self.link(factor, mix.inputs["Factor"])
+        for socket_name, value in (("A", a), ("B", b)):
+            socket = _rgba_input(mix, socket_name)
+            if isinstance(value, tuple):
+                socket.default_value = value
+            else:
+                self.link(value, socket)
+        return _rgba_output(mix)
+
+    def pattern(self, kind: str, frequency_per_m: float):
+        """A 0..1 pattern socket of fixed physical frequency."""
+        if kind == "voronoi":
+            node = self.new("ShaderNodeTexVoronoi", Scale=frequency_per_m)
+            out = node.outputs["Distance"]
+        elif kind == "wave":
+            node = self.new("ShaderNodeTexWave", Scale=frequency_per_m, Distortion=6.0, Detail=2.0)
+            node.bands_direction = "Z"
+            out = node.outputs["Fac"]
+        else:
+            node = self.new("ShaderNodeTexNoise", Scale=frequency_per_m, Detail=3.0)
+            out = node.outputs["Fac"]
+        self.link(self.object_coords, node.inputs["Vector"])
+        return out
+
+    def bump(self, height, strength: float, distance_m: float = 0.002) -> None:
+        if strength <= 0:
+            return
+        node = self.new("ShaderNodeBump", Strength=strength, Distance=distance_m)
+        self.link(height, node.inputs["Height"])
+        self.link(node.outputs["Normal"], self.bsdf.inputs["Normal"])
+
+
+def _rgba_input(mix, name: str):
+    # ShaderNodeMix has float, vector and colour sockets of the same name; pick the colour one.
+    return next(s for s in mix.inputs if s.name == name and s.type == "RGBA")
+
+
+def _rgba_output(mix):
+    return next(s for s in mix.outputs if s.name == "Result" and s.type == "RGBA")
+
+
+def food_material(category: str, rng: np.random.Generator):
+    """A procedural material that looks like ``category`` (slight colour jitter from ``rng``)."""
+    look = food_look(category)
+    nodes = _Nodes(f"food_{category}")
+    base = _jitter(look.base, rng, 0.08)
+    accent = _jitter(look.accent, rng, 0.08)
+    pattern = nodes.pattern(look.pattern, look.pattern_per_m)
+    color = nodes.mix_color(pattern, base, accent)
+    if look.bands_per_m > 0:
+        bands = nodes.new("ShaderNodeTexWave", Scale=look.bands_per_m, Distortion=0.5)
+        bands.bands_direction = "Z"
+        nodes.link(nodes.object_coords, bands.inputs["Vector"])
+        ramp = nodes.new("ShaderNodeMath", Value=0.5)
+        ramp.operation = "GREATER_THAN"
+        nodes.link(bands.outputs["Fac"], ramp.inputs[0])
+        color = nodes.mix_color(ramp.outputs["Value"], color, _jitter(look.accent, rng, 0.05))
+    if look.edge_darkening > 0:
+        facing = nodes.new("ShaderNodeLayerWeight", Blend=0.35)
+        edge = nodes.new("ShaderNodeMath", Value=look.edge_darkening)
+        edge.operation = "MULTIPLY"
+        edge.inputs[1].default_value = look.edge_darkening
+        nodes.link(facing.outputs["Facing"], edge.inputs[0])
+        color = nodes.mix_color(edge.outputs["Value"], color, (*look.edge_color, 1.0))
+    nodes.link(color, nodes.bsdf.inputs["Base Color"])
+    nodes.bsdf.inputs["Roughness"].default_value = look.roughness
+    nodes.bsdf.inputs["Coat Weight"].default_value = look.coat
+    nodes.bump(pattern, look.bump)
+    return nodes.material
+
+
+def table_material(style: str, rng: np.random.Generator):
+    """Wood planks (0.12 m wide) or a checked cloth (3 cm checks): fixed real size, random colour."""
+    nodes = _Nodes(f"table_{style}")
+    if style == "wood":
+        tone = rng.uniform(0.6, 1.2)
+        light = (0.45 * tone, 0.25 * tone, 0.11 * tone, 1.0)
+        dark = (0.25 * tone, 0.12 * tone, 0.05 * tone, 1.0)
+        # Brick texture sizes are in texture units; with Scale 1 and object coords they are metres.
+        planks = nodes.new(
+            "ShaderNodeTexBrick",
+            Scale=1.0,
+            **{"Mortar Size": PLANK_GAP_M, "Brick Width": PLANK_LENGTH_M, "Row Height": PLANK_WIDTH_M},
+        )
+        planks.offset = 0.37
+        planks.inputs["Color1"].default_value = light
+        planks.inputs["Color2"].default_value = (light[0] * 0.8, light[1] * 0.8, light[2] * 0.8, 1.0)
+        planks.inputs["Mortar"].default_value = (0.03, 0.015, 0.01, 1.0)
+        nodes.link(nodes.object_coords, planks.inputs["Vector"])
+        grain = nodes.new("ShaderNodeTexWave", Scale=8.0, Distortion=8.0, Detail=3.0)
+        grain.bands_direction = "Y"
+        nodes.link(nodes.object_coords, grain.inputs["Vector"])
+        color = nodes.mix_color(grain.outputs["Fac"], planks.outputs["Color"], dark)
+        color = nodes.mix_color(planks.outputs["Fac"], color, (0.03, 0.015, 0.01, 1.0))
+        nodes.link(color, nodes.bsdf.inputs["Base Color"])
+        nodes.bsdf.inputs["Roughness"].default_value = 0.45
+        nodes.bump(planks.outputs["Fac"], 0.3)
+    else:
+        hue = rng.choice(np.array([[0.5, 0.04, 0.03], [0.05, 0.12, 0.45], [0.06, 0.3, 0.08]]))
+        checker = nodes.new("ShaderNodeTexChecker", Scale=1.0 / CLOTH_CHECK_M)
+        checker.inputs["Color1"].default_value = (0.8, 0.8, 0.78, 1.0)
+        checker.inputs["Color2"].default_value = (*[float(h) for h in hue], 1.0)
+        offset = nodes.new("ShaderNodeVectorMath")
+        offset.operation = "ADD"
+        # Move off z=0, where floor() in the checker would flicker on the table plane.
+        offset.inputs[1].default_value = (0.0, 0.0, CLOTH_CHECK_M / 2.0)
+        nodes.link(nodes.object_coords, offset.inputs[0])
+        nodes.link(offset.outputs["Vector"], checker.inputs["Vector"])
+        weave = nodes.new("ShaderNodeTexNoise", Scale=1500.0, Detail=1.0)
+        nodes.link(nodes.object_coords, weave.inputs["Vector"])
+        nodes.link(checker.outputs["Color"], nodes.bsdf.inputs["Base Color"])
+        nodes.bsdf.inputs["Roughness"].default_value = 0.9
+        nodes.bump(weave.outputs["Fac"], 0.15)
+    return nodes.material
+
+
+def plate_material(rng: np.random.Generator):
+    """Glazed ceramic, white to pale cream."""
+    nodes = _Nodes("plate")
+    tint = rng.uniform(0.0, 0.06)
+    nodes.bsdf.inputs["Base Color"].default_value = (0.85, 0.85 - tint, 0.82 - 2 * tint, 1.0)
+    nodes.bsdf.inputs["Roughness"].default_value = 0.15
+    nodes.bsdf.inputs["Coat Weight"].default_value = 0.3
+    return nodes.material
+
+
+def metal_material():
+    """Brushed stainless steel for cutlery."""
+    nodes = _Nodes("steel")
+    nodes.bsdf.inputs["Base Color"].default_value = (0.75, 0.75, 0.75, 1.0)
+    nodes.bsdf.inputs["Metallic"].default_value = 1.0
+    nodes.bsdf.inputs["Roughness"].default_value = 0.25
+    return nodes.material

@@ -1,0 +1,395 @@
+"""Synthetic "phone photo of a meal": one food item on a plate on a table, rendered by Cycles.
+
+Every photo carries size cues of fixed real size (table planks or checks,
+cutlery), while the camera distance is set from a random *fill fraction* of the
+frame: the food's pixel size alone says nothing about its real size.
+Plates vary in diameter (as real plates do), so they are a weaker cue.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .. import blender
+from ..errors import InputError
+from ..io import save_image
+from ..seeding import rng_for, stable_seed
+from . import materials
+
+CUTLERY_CHOICES = ("none", "fork", "knife", "both")
+PLATE_WELL_THICKNESS_M = 0.006  # food rests on the plate's flat well at this height
+PLATE_RIM_HEIGHT_M = 0.02
+PLATE_WELL_FRACTION = 0.72  # flat well radius / plate radius
+KNIFE_LENGTH_M = 0.215  # a common table-knife length
+FORK_LENGTH_M = 0.19
+CUTLERY_GAP_M = 0.03  # from the plate's edge
+TABLE_SIZE_M = 8.0
+WALL_COLOR = (0.35, 0.33, 0.3)  # world colour seen above the table at low elevations
+
+
+@dataclass(frozen=True)
+class PhotoSettings:
+    """Camera, scene and render settings of the synthetic meal photos (metres, degrees)."""
+
+    resolution: int = 224  # pixels, square
+    samples: int = 8
+    denoise: bool = True
+    focal_mm: float = 26.0  # a phone's main camera, 35 mm-equivalent
+    sensor_mm: float = 36.0
+    distance_range_m: tuple[float, float] = (0.20, 0.45)
+    fill_range: tuple[float, float] = (0.15, 0.50)  # food width / frame width
+    elevation_range_deg: tuple[float, float] = (30.0, 75.0)
+    plate_diameter_range_m: tuple[float, float] = (0.18, 0.30)
+    look_jitter: float = 0.15  # aim offset, as a fraction of the half frame at the food
+    sun_strength_range: tuple[float, float] = (2.0, 5.0)  # W/m^2
+    sun_elevation_range_deg: tuple[float, float] = (35.0, 80.0)
+    sun_angle_range_deg: tuple[float, float] = (3.0, 15.0)  # angular size: shadow softness
+    color_temperature_range_k: tuple[float, float] = (3200.0, 6500.0)
+    ambient_range: tuple[float, float] = (0.3, 0.8)  # world light strength
+    cutlery_probability: float = 0.7
+    max_bounces: int = 3
+    threads: int = 1
+
+
+@dataclass(frozen=True)
+class FrameSpec:
+    """Everything random about one photo, drawn up front so a frame re-renders identically."""
+
+    frame_id: str
+    plate_diameter_m: float
+    distance_m: float  # used as-is when ``fill_fraction`` is None
+    fill_fraction: float | None
+    elevation_deg: float
+    azimuth_deg: float
+    look_jitter: tuple[float, float]  # in units of settings.look_jitter
+    sun_strength: float
+    sun_elevation_deg: float
+    sun_azimuth_deg: float
+    sun_angle_deg: float
+    color_temperature_k: float
+    ambient_strength: float
+    table_style: str
+    cutlery: str
+    cutlery_flip: bool
+    seed: int = 0
+
+
+def sample_frame_specs(
+    rng: np.random.Generator, frame_ids: Sequence[str], settings: PhotoSettings = PhotoSettings()
+) -> list[FrameSpec]:
+    """Draw one FrameSpec per frame id from ``rng`` (uniform within the settings' ranges)."""
+    specs = []
+    for frame_id in frame_ids:
+        use_cutlery = rng.random() < settings.cutlery_probability
+        specs.append(
+            FrameSpec(
+                frame_id=str(frame_id),
+                plate_diameter_m=float(rng.uniform(*settings.plate_diameter_range_m)),
+                distance_m=float(rng.uniform(*settings.distance_range_m)),
+                fill_fraction=float(rng.uniform(*settings.fill_range)),
+                elevation_deg=float(rng.uniform(*settings.elevation_range_deg)),
+                azimuth_deg=float(rng.uniform(0.0, 360.0)),
+                look_jitter=(float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1))),
+                sun_strength=float(rng.uniform(*settings.sun_strength_range)),
+                sun_elevation_deg=float(rng.uniform(*settings.sun_elevation_range_deg)),
+                sun_azimuth_deg=float(rng.uniform(0.0, 360.0)),
+                sun_angle_deg=float(rng.uniform(*settings.sun_angle_range_deg)),
+                color_temperature_k=float(rng.uniform(*settings.color_temperature_range_k)),
+                ambient_strength=float(rng.uniform(*settings.ambient_range)),
+                table_style=str(rng.choice(materials.TABLE_STYLES)),
+                cutlery=str(rng.choice(CUTLERY_CHOICES[1:])) if use_cutlery else "none",
+                cutlery_flip=bool(rng.random() < 0.5),
+                seed=int(rng.integers(0, 2**31 - 1)),
+            )
+        )
+    return specs
+
+
+def frame_width_per_metre(settings: PhotoSettings) -> float:
+    """Width of the frame (metres) seen at 1 m from the camera."""
+    return settings.sensor_mm / settings.focal_mm
+
+
+def camera_distance(spec: FrameSpec, food_width_m: float, settings: PhotoSettings) -> float:
+    """Distance (metres) that makes the food fill ``spec.fill_fraction`` of the frame width, clamped."""
+    if spec.fill_fraction is None:
+        return spec.distance_m
+    wanted = food_width_m / (spec.fill_fraction * frame_width_per_metre(settings))
+    low, high = settings.distance_range_m
+    return float(np.clip(wanted, low, high))
+
+
+def plate_mesh(diameter_m: float, segments: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    """A closed plate (flat well, sloped rim, foot) resting on z=0, centred on the z axis."""
+    import trimesh
+
+    radius = diameter_m / 2.0
+    well, rim, thick = PLATE_WELL_FRACTION * radius, PLATE_RIM_HEIGHT_M, PLATE_WELL_THICKNESS_M
+    # (r, z) profile from the top centre, over the rim, back along the underside.
+    profile = [
+        (0.0, thick),
+        (well, thick),
+        (well + 0.45 * (radius - well), thick + 0.45 * (rim - thick)),
+        (0.97 * radius, rim),
+        (radius, rim - 0.003),
+        (well + 0.4 * (radius - well), 0.45 * rim),
+        (0.6 * radius, 0.0015),
+        (0.55 * radius, 0.0),
+        (0.5 * radius, 0.002),
+        (0.0, 0.002),
+    ]
+    angles = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
+    top_pole, bottom_pole = profile[0], profile[-1]
+    rings = profile[1:-1]
+    vertices = [(0.0, 0.0, top_pole[1])]
+    for r, z in rings:
+        vertices.extend((r * math.cos(a), r * math.sin(a), z) for a in angles)
+    vertices.append((0.0, 0.0, bottom_pole[1]))
+    vertices = np.asarray(vertices)
+    faces = []
+    ring_start = lambda i: 1 + i * segments  # noqa: E731
+    for s in range(segments):
+        faces.append((0, ring_start(0) + s, ring_start(0) + (s + 1) % segments))
+    for i in range(len(rings) - 1):
+        a, b = ring_start(i), ring_start(i + 1)
+        for s in range(segments):
+            t = (s + 1) % segments
+            faces.append((a + s, b + s, b + t))
+            faces.append((a + s, b + t, a + t))
+    last = ring_start(len(rings) - 1)
+    for s in range(segments):
+        faces.append((len(vertices) - 1, last + (s + 1) % segments, last + s))
+    mesh = trimesh.Trimesh(vertices, np.asarray(faces), process=True)
+    mesh.fix_normals()
+    return np.asarray(mesh.vertices), np.asarray(mesh.faces)
+
+
+def _box(extents: Sequence[float], centre: Sequence[float]):
+    import trimesh
+
+    box = trimesh.creation.box(extents=extents)
+    box.apply_translation(centre)
+    return box
+
+
+def knife_mesh() -> tuple[np.ndarray, np.ndarray]:
+    """A table knife 0.215 m long along +y, lying on z=0 (handle at -y)."""
+    import trimesh
+
+    handle = _box((0.016, 0.095, 0.009), (0.0, -0.06, 0.0045))
+    blade = _box((0.02, 0.12, 0.002), (0.0, 0.0475, 0.001))
+    mesh = trimesh.util.concatenate([handle, blade])
+    return np.asarray(mesh.vertices), np.asarray(mesh.faces)
+
+
+def fork_mesh() -> tuple[np.ndarray, np.ndarray]:
+    """A table fork 0.19 m long along +y, lying on z=0 (handle at -y)."""
+    import trimesh
+
+    parts = [
+        _box((0.014, 0.1, 0.006), (0.0, -0.045, 0.003)),
+        _box((0.024, 0.045, 0.002), (0.0, 0.0275, 0.001)),
+    ]
+    for k in range(4):
+        parts.append(_box((0.0035, 0.045, 0.002), (-0.009 + 0.006 * k, 0.0725, 0.001)))
+    mesh = trimesh.util.concatenate(parts)
+    return np.asarray(mesh.vertices), np.asarray(mesh.faces)
+
+
+def _spherical(distance: float, elevation_deg: float, azimuth_deg: float) -> np.ndarray:
+    el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
+    return distance * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+
+
+class _MealScene:
+    """The bpy scene of one item; per-frame parts (plate, cutlery, lights, table) are rebuilt."""
+
+    def __init__(
+        self, vertices: np.ndarray, faces: np.ndarray, category: str, settings: PhotoSettings, seed: int
+    ):
+        bpy = blender.import_bpy()
+        self.bpy = bpy
+        self.settings = settings
+        blender.reset_scene()
+        blender.configure_cycles(
+            resolution=settings.resolution,
+            samples=settings.samples,
+            denoise=settings.denoise,
+            seed=seed,
+            threads=settings.threads,
+            background=WALL_COLOR,
+            max_bounces=settings.max_bounces,
+            view_transform="AgX",
+        )
+        lifted = np.asarray(vertices, dtype=float) + np.array([0.0, 0.0, PLATE_WELL_THICKNESS_M])
+        self.food = blender.add_trimesh(lifted, faces, "food", smooth=True)
+        blender.assign_material(self.food, materials.food_material(category, rng_for("food-look", seed)))
+        self.food_top = float(lifted[:, 2].max())
+        self.camera = blender.add_camera(settings.focal_mm, settings.sensor_mm)
+        table_v = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], dtype=float) * TABLE_SIZE_M / 2
+        self.table = blender.add_trimesh(table_v, np.array([[0, 1, 2], [0, 2, 3]]), "table", smooth=False)
+        self.table_materials = {}
+        self.metal = materials.metal_material()
+        sun_data = bpy.data.lights.new("sun", "SUN")
+        sun_data.use_temperature = True  # Blender >= 4.5: colour from a black-body temperature
+        self.sun = bpy.data.objects.new("sun", sun_data)
+        bpy.context.scene.collection.objects.link(self.sun)
+        self.frame_objects: list = []
+
+    def _clear_frame_objects(self) -> None:
+        for obj in self.frame_objects:
+            mesh = obj.data
+            self.bpy.data.objects.remove(obj)
+            self.bpy.data.meshes.remove(mesh)
+        self.frame_objects = []
+
+    def set_frame(self, spec: FrameSpec, food_width_m: float, food_height_m: float) -> dict:
+        """Lay the table for ``spec`` and aim the camera; return the camera facts of this frame."""
+        settings = self.settings
+        self._clear_frame_objects()
+        self.bpy.context.scene.cycles.seed = spec.seed % (2**31)
+        rng = rng_for("frame-look", spec.seed)
+        plate_diameter = max(spec.plate_diameter_m, food_width_m / PLATE_WELL_FRACTION)
+        plate = blender.add_trimesh(*plate_mesh(plate_diameter), "plate", smooth=True)
+        blender.assign_material(plate, materials.plate_material(rng))
+        self.plate = plate
+        self.frame_objects.append(plate)
+        self._add_cutlery(spec, plate_diameter)
+        if spec.table_style not in self.table_materials:
+            self.table_materials[spec.table_style] = materials.table_material(spec.table_style, rng)
+        blender.assign_material(self.table, self.table_materials[spec.table_style])
+        # Shift the table pattern per frame so plank seams and checks do not sit at the same spot.
+        self.table.location = (float(rng.uniform(-0.5, 0.5)), float(rng.uniform(-0.5, 0.5)), 0.0)
+
+        sun = self.sun.data
+        sun.energy = spec.sun_strength
+        sun.angle = math.radians(spec.sun_angle_deg)
+        sun.temperature = spec.color_temperature_k
+        blender.look_at(self.sun, _spherical(1.0, spec.sun_elevation_deg, spec.sun_azimuth_deg), (0, 0, 0))
+        blender.set_world_color(WALL_COLOR, spec.ambient_strength)
+
+        distance = camera_distance(spec, food_width_m, settings)
+        half_frame = 0.5 * distance * frame_width_per_metre(settings)
+        right = np.array(
+            [-math.sin(math.radians(spec.azimuth_deg)), math.cos(math.radians(spec.azimuth_deg)), 0.0]
+        )
+        toward = np.array(
+            [math.cos(math.radians(spec.azimuth_deg)), math.sin(math.radians(spec.azimuth_deg)), 0.0]
+        )
+        target = np.array([0.0, 0.0, PLATE_WELL_THICKNESS_M + 0.4 * food_height_m])
+        target += (
+            settings.look_jitter * half_frame * (spec.look_jitter[0] * right + spec.look_jitter[1] * toward)
+        )
+        position = target + _spherical(distance, spec.elevation_deg, spec.azimuth_deg)
+        blender.look_at(self.camera, position, target)
+        return {
+            "distance_m": distance,
+            "plate_diameter_m": plate_diameter,
+            "target": target,
+            "position": position,
+        }
+
+    def _add_cutlery(self, spec: FrameSpec, plate_diameter: float) -> None:
+        if spec.cutlery == "none":
+            return
+        offset = plate_diameter / 2.0 + CUTLERY_GAP_M
+        pieces = {
+            "fork": [(fork_mesh, -1)],
+            "knife": [(knife_mesh, 1)],
+            "both": [(fork_mesh, -1), (knife_mesh, 1)],
+        }
+        for make, side in pieces[spec.cutlery]:
+            side = -side if spec.cutlery_flip else side
+            vertices, faces = make()
+            vertices = vertices + np.array([side * offset, 0.0, 0.0])
+            obj = blender.add_trimesh(vertices, faces, make.__name__, smooth=False)
+            blender.assign_material(obj, self.metal)
+            self.frame_objects.append(obj)
+
+
+def render_item_photos(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    category: str,
+    frames: Sequence[FrameSpec],
+    photo_paths: Sequence[str | Path],
+    mask_paths: Sequence[str | Path],
+    plate_mask_paths: Sequence[str | Path],
+    settings: PhotoSettings = PhotoSettings(),
+    log: Callable[[str], None] = print,
+    item_id: str | None = None,
+) -> list[dict]:
+    """Photograph one food mesh (metres, resting on z=0, centred at x=y=0) for every frame, in one bpy session.
+
+    Writes per frame an RGB photo PNG, a food mask PNG and a visible-plate mask
+    PNG (uint8 0/255), each atomically. Returns one dict per frame: frame_id,
+    intrinsics in pixels (fx, fy, cx, cy, width, height), camera pose
+    (distance_m, elevation_deg, azimuth_deg, camera_to_world 4x4), plate_diameter_m,
+    food_area_fraction, plate_area_fraction, food_width_fraction, table_style,
+    cutlery, seconds.
+    """
+    name = item_id or category
+    if not (len(frames) == len(photo_paths) == len(mask_paths) == len(plate_mask_paths)):
+        raise ValueError("frames, photo_paths, mask_paths and plate_mask_paths must have the same length")
+    vertices, faces = blender.check_mesh_arrays(vertices, faces, f"food mesh of item {name}")
+    extent = vertices.max(axis=0) - vertices.min(axis=0)
+    food_width, food_height = float(max(extent[0], extent[1])), float(extent[2])
+    if food_width <= 0.0 or food_height <= 0.0:
+        raise InputError(f"food mesh of item {name} is flat (extent {extent.tolist()} m)", item=item_id)
+    intrinsics = blender.pinhole_intrinsics(
+        settings.focal_mm, settings.sensor_mm, settings.resolution, settings.resolution
+    )
+    scene = _MealScene(vertices, faces, category, settings, seed=stable_seed("item", name))
+    records = []
+    for spec, photo_path, mask_path, plate_path in zip(frames, photo_paths, mask_paths, plate_mask_paths):
+        started = time.perf_counter()
+        placed = scene.set_frame(spec, food_width, food_height)
+        with blender.scratch_directory(
+            Path(photo_path).parent if Path(photo_path).parent.exists() else None
+        ) as scratch:
+            photo = blender.render_rgba(scratch)[..., :3]
+            masks = blender.render_label_masks({"food": scene.food, "plate": scene.plate}, scratch)
+        food_mask, plate_mask = masks["food"], masks["plate"]
+        if not food_mask.any():
+            raise InputError(
+                f"food is not visible in photo {photo_path} (camera misses it)",
+                path=photo_path,
+                item=item_id,
+                frame=spec.frame_id,
+            )
+        save_image(photo_path, photo)
+        save_image(mask_path, food_mask.astype(np.uint8) * 255)
+        save_image(plate_path, plate_mask.astype(np.uint8) * 255)
+        columns = np.flatnonzero(food_mask.any(axis=0))
+        camera_to_world = np.array(scene.camera.matrix_world, dtype=float)
+        seconds = time.perf_counter() - started
+        records.append(
+            {
+                "frame_id": spec.frame_id,
+                **intrinsics.as_dict(),
+                "distance_m": placed["distance_m"],
+                "elevation_deg": spec.elevation_deg,
+                "azimuth_deg": spec.azimuth_deg,
+                "camera_to_world": camera_to_world.tolist(),
+                "plate_diameter_m": placed["plate_diameter_m"],
+                "food_area_fraction": float(food_mask.mean()),
+                "plate_area_fraction": float(plate_mask.mean()),
+                "food_width_fraction": float((columns[-1] - columns[0] + 1) / food_mask.shape[1]),
+                "table_style": spec.table_style,
+                "cutlery": spec.cutlery,
+                "seconds": seconds,
+            }
+        )
+        log(f"item {name} frame {spec.frame_id} done in {seconds:.2f} s")
+    return records
+
+
+def spec_as_dict(spec: FrameSpec) -> dict:
+    """A FrameSpec as a JSON-ready dict."""
+    return asdict(spec)

@@ -1,0 +1,263 @@
+"""Training loop of the Real-Scale Module, with its config, log table and loss plot.
+
+Defaults follow the paper (Vinod et al., "Size Matters"): Adam, 300 epochs,
+batch size 64, learning rate 1e-4, StepLR x0.7 every 10 epochs, normalized L1 loss.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import asdict, dataclass
+from typing import Callable
+
+import numpy as np
+import torch
+
+from .errors import ConfigError, InputError
+from .io import atomic_path, write_csv
+from .scale_model import (
+    FeatureTables,
+    PairData,
+    ScaleMLP,
+    ScaleModel,
+    check_method,
+    check_targets,
+    feature_standardization,
+    input_dim,
+    log_bounds_from_targets,
+    normalized_l1,
+    predict_with_tables,
+    uses_render,
+)
+from .seeding import set_seed, stable_seed
+
+#: Aim for about this many log lines when ``log_every`` is 0 (auto).
+AUTO_LOG_LINES = 50
+
+
+@dataclass
+class TrainConfig:
+    """Training settings; the defaults are the paper's (Adam + StepLR)."""
+
+    epochs: int = 300
+    batch_size: int = 64
+    lr: float = 1e-4
+    step_size: int = 10  # epochs between learning-rate decays
+    gamma: float = 0.7  # learning-rate factor per decay
+    hidden: tuple[int, int] = (512, 256)
+    dropout: float = 0.0
+    margin: float = math.log(2.0)  # widening of the log-target range each side (natural log)
+    geom_width: int = 32  # width of the geometric-cue branch (pairwise_geom only)
+    weight_decay: float = 0.0
+    seed: int = 0
+    threads: int = 1  # torch CPU threads during training
+    device: str = "auto"  # "auto": cuda if available, else cpu
+    log_every: int = 0  # epochs between log lines; 0: about AUTO_LOG_LINES lines in all
+
+    def validate(self) -> None:
+        positive_ints = {"epochs": self.epochs, "batch_size": self.batch_size, "step_size": self.step_size,
+                         "threads": self.threads, "geom_width": self.geom_width}
+        for key, value in positive_ints.items():
+            if int(value) != value or value < 1:
+                raise ConfigError(f"{key}: must be a positive integer, got {value!r}")
+        if not self.lr > 0:
+            raise ConfigError(f"lr: must be > 0, got {self.lr}")
+        if not 0 < self.gamma <= 1:
+            raise ConfigError(f"gamma: must be in (0, 1], got {self.gamma}")
+        if len(self.hidden) != 2 or min(self.hidden) < 1:
+            raise ConfigError(f"hidden: two positive layer widths expected, got {self.hidden!r}")
+        if not 0 <= self.dropout < 1:
+            raise ConfigError(f"dropout: must be in [0, 1), got {self.dropout}")
+        if not self.margin > 0:
+            raise ConfigError(f"margin: must be > 0, got {self.margin}")
+        if self.weight_decay < 0:
+            raise ConfigError(f"weight_decay: must be >= 0, got {self.weight_decay}")
+        if self.log_every < 0:
+            raise ConfigError(f"log_every: must be >= 0, got {self.log_every}")
+        resolve_device(self.device)
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"device: {name!r} requested but CUDA is not available")
+    try:
+        return torch.device(name)
+    except RuntimeError as exc:
+        raise ConfigError(f"device: invalid {name!r}: {exc}") from exc
+
+
+def _photo_indices(idx, n_photos: int, what: str) -> np.ndarray:
+    idx = np.asarray(idx if idx is not None else [], dtype=np.int64).reshape(-1)
+    if idx.size and (idx.min() < 0 or idx.max() >= n_photos):
+        raise InputError(f"{what} points outside the {n_photos} photos")
+    return idx
+
+
+def train_scale_model(
+    data: PairData,
+    train_idx,
+    method: str,
+    cfg: TrainConfig | None = None,
+    log: Callable[[str], None] = print,
+    val_idx=None,
+) -> tuple[ScaleModel, list[dict]]:
+    """Train the Real-Scale Module on every (training photo, render view) pair.
+
+    Photo-only methods (image_only, image_direct) use the same pair count, the
+    render view being ignored, so every method gets the same number of steps.
+    Returns (model, history); history rows hold epoch, train_loss, val_loss
+    (normalized L1 of the view-averaged v_hat per validation photo; NaN without
+    ``val_idx``), lr and seconds.
+    """
+    cfg = cfg or TrainConfig()
+    cfg.validate()
+    check_method(method)
+    train_idx = _photo_indices(train_idx, data.n_photos, "train_idx")
+    val_idx = _photo_indices(val_idx, data.n_photos, "val_idx")
+    if train_idx.size == 0:
+        raise InputError(f"empty training set: no training photos for method {method!r}")
+    data.validate(method, np.concatenate([train_idx, val_idx]))
+    target = np.asarray(data.target, dtype=np.float64)
+    check_targets(target[train_idx], train_idx)
+    check_targets(target[val_idx], val_idx)
+
+    device = resolve_device(cfg.device)
+    previous_threads = torch.get_num_threads()
+    torch.set_num_threads(cfg.threads)
+    try:
+        set_seed(cfg.seed)  # also turns on torch deterministic algorithms
+        log_lo, log_hi = log_bounds_from_targets(target[train_idx], cfg.margin)
+        geom_dim = data.geom_dim if method == "pairwise_geom" else 0
+        net = ScaleMLP(
+            input_dim(method, data.feat_dim),
+            tuple(cfg.hidden),
+            log_lo,
+            log_hi,
+            dropout=cfg.dropout,
+            geom_dim=geom_dim,
+            geom_width=cfg.geom_width,
+        )
+        net.set_standardization(*feature_standardization(data, method, train_idx))
+        net.to(device)
+        model = ScaleModel(
+            net=net,
+            method=method,
+            feat_dim=data.feat_dim,
+            geom_dim=geom_dim,
+            config={**asdict(cfg), "hidden": list(cfg.hidden)},
+        )
+        tables = FeatureTables(data, method, device)
+        history = _fit(model, tables, target, train_idx, val_idx, cfg, device, log)
+        model.info = {
+            "n_train_photos": int(train_idx.size),
+            "n_train_pairs": int(train_idx.size * data.n_views),
+            "n_views": data.n_views,
+            "final_train_loss": history[-1]["train_loss"],
+            "log_bounds": [log_lo, log_hi],
+        }
+        net.eval()
+        return model, history
+    finally:
+        torch.set_num_threads(previous_threads)
+
+
+def _fit(
+    model: ScaleModel,
+    tables: FeatureTables,
+    target: np.ndarray,
+    train_idx: np.ndarray,
+    val_idx: np.ndarray,
+    cfg: TrainConfig,
+    device: torch.device,
+    log: Callable[[str], None],
+) -> list[dict]:
+    net = model.net
+    n_views = tables.n_views
+    n_pairs = train_idx.size * n_views
+    pair_photo = torch.as_tensor(np.repeat(train_idx, n_views), device=device)
+    pair_view = torch.as_tensor(np.tile(np.arange(n_views), train_idx.size), device=device)
+    pair_row = tables.render_rows(pair_photo, pair_view)
+    pair_target = torch.as_tensor(target[np.repeat(train_idx, n_views)], dtype=torch.float32, device=device)
+    starts = range(0, n_pairs, cfg.batch_size)
+    batch_sizes = torch.tensor([min(cfg.batch_size, n_pairs - s) for s in starts], dtype=torch.float64,
+                               device=device)  # weights for the pair-mean epoch loss
+    optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=cfg.step_size, gamma=cfg.gamma)
+    shuffle = torch.Generator().manual_seed(stable_seed(cfg.seed, "shuffle"))
+    log_every = cfg.log_every or max(1, cfg.epochs // AUTO_LOG_LINES)
+    val_target = target[val_idx]
+    log(f"training {model.method}: {train_idx.size} photos x {n_views} views = {n_pairs} pairs, "
+        f"{sum(p.numel() for p in net.parameters())} parameters, device {device}")
+    history = []
+    for epoch in range(1, cfg.epochs + 1):
+        started = time.perf_counter()
+        lr = optimizer.param_groups[0]["lr"]
+        net.train()
+        # Shuffle the pair tables once per epoch so each batch is a slice (a view), not a gather.
+        order = torch.randperm(n_pairs, generator=shuffle).to(device)
+        photos, rows, targets = pair_photo[order], pair_row[order], pair_target[order]
+        batch_losses = []
+        for start in starts:
+            stop = start + cfg.batch_size
+            feats, geom = tables.gather(photos[start:stop], rows[start:stop])
+            loss = normalized_l1(torch.exp(net(feats, geom)), targets[start:stop])
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            batch_losses.append(loss.detach())
+        scheduler.step()
+        train_loss = float((torch.stack(batch_losses).double() * batch_sizes).sum()) / n_pairs
+        if not math.isfinite(train_loss):
+            raise RuntimeError(
+                f"training {model.method}: loss became {train_loss} at epoch {epoch} (lr {lr:g}); "
+                "lower the learning rate or check the features"
+            )
+        val_loss = float("nan")
+        if val_idx.size:
+            v_hat, _ = predict_with_tables(model, tables, val_idx)
+            val_loss = float(np.mean(np.abs(val_target - v_hat) / val_target))
+        seconds = time.perf_counter() - started
+        history.append({"epoch": epoch, "train_loss": train_loss, "val_loss": val_loss, "lr": lr,
+                        "seconds": seconds})
+        if epoch % log_every == 0 or epoch in (1, cfg.epochs):
+            val_text = f" val_loss {val_loss:.4f}" if val_idx.size else ""
+            log(f"epoch {epoch}/{cfg.epochs} loss {train_loss:.4f}{val_text} lr {lr:.3g} {seconds:.2f}s")
+    return history
+
+
+def write_train_log(history: list[dict], csv_path: str | os.PathLike) -> None:
+    """Write the per-epoch history (epoch, train_loss, val_loss, lr, seconds) as CSV, atomically."""
+    import pandas as pd
+
+    columns = ["epoch", "train_loss", "val_loss", "lr", "seconds"]
+    write_csv(csv_path, pd.DataFrame(history, columns=columns))
+
+
+def plot_loss_curve(history: list[dict], png_path: str | os.PathLike) -> None:
+    """Plot train (and validation) normalized L1 against epoch to a PNG, atomically."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    epochs = [row["epoch"] for row in history]
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
+    try:
+        ax.plot(epochs, [row["train_loss"] for row in history], label="train")
+        val = [row.get("val_loss", float("nan")) for row in history]
+        if any(math.isfinite(v) for v in val):
+            ax.plot(epochs, val, label="validation")
+        ax.set_xlabel("epoch")
+        ax.set_ylabel("normalized L1, |v - v_hat| / v")
+        ax.set_yscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        with atomic_path(png_path) as tmp:
+            fig.savefig(tmp, format="png")
+    finally:
+        plt.close(fig)

@@ -1,0 +1,17 @@
+"""Rule segment_item: a food mask for every frame of one item."""
+
+from realscale import logs
+from realscale.pipeline import segment_frames
+
+log = logs.configure(snakemake.log[0], "segment_item")
+with logs.reported_errors(log):
+    segment_frames(
+        method=snakemake.wildcards.segment,
+        item_id=snakemake.wildcards.item,
+        frame_ids=snakemake.params.frames,
+        photo_paths=list(snakemake.input.photos),
+        provided_mask_paths=list(snakemake.input.provided),
+        out_paths=list(snakemake.output.masks),
+        params={"sam_checkpoint": snakemake.params.sam_checkpoint},
+        log=log.info,
+    )

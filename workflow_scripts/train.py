@@ -1,0 +1,38 @@
+"""Rule train: fit one method of the Real-Scale Module on every training photo x view pair."""
+
+from realscale import logs
+from realscale.pipeline import load_study, train_method
+
+log = logs.configure(snakemake.log[0], "train")
+with logs.reported_errors(log):
+    method = snakemake.wildcards.method
+    study = load_study(
+        snakemake.input.item_sheet,
+        snakemake.input.frame_sheet,
+        list(snakemake.input.photo_features),
+        list(snakemake.input.render_features),
+        list(snakemake.input.sidecars),
+        list(snakemake.input.masks),
+        snakemake.params.recon_frames,
+        snakemake.params.seed,
+        method,
+    )
+    train_method(
+        study,
+        method,
+        dict(snakemake.params.train),
+        snakemake.threads,
+        snakemake.output.model,
+        snakemake.output.card,
+        snakemake.output.train_log,
+        snakemake.output.loss_png,
+        card_extra={
+            "encoder": snakemake.wildcards.encoder,
+            "feature_version": snakemake.params.feature_version,
+            "recon": snakemake.wildcards.recon,
+            "render": dict(snakemake.params.render),
+            "train": dict(snakemake.params.train),
+            "model_version": snakemake.params.version,
+        },
+        log=log.info,
+    )
