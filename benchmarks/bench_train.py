@@ -56,8 +56,9 @@ def time_bare(data: PairData, epochs: int, threads: int, device: str) -> float:
     """Fastest epoch, in seconds, of a minimal loop of the same MLP over an in-memory pair tensor."""
     torch.set_num_threads(threads)
     torch.manual_seed(0)
-    dev = torch.device("cuda" if device == "auto" and torch.cuda.is_available() else
-                       ("cpu" if device == "auto" else device))
+    dev = torch.device(
+        "cuda" if device == "auto" and torch.cuda.is_available() else ("cpu" if device == "auto" else device)
+    )
     n, m, d = data.n_photos, data.n_views, data.feat_dim
     photo = np.repeat(data.photo_feats, m, axis=0)
     render = data.render_feats.reshape(n * m, d)
@@ -66,8 +67,13 @@ def time_bare(data: PairData, epochs: int, threads: int, device: str) -> float:
     pairs = (pairs - pairs.mean(0)) / pairs.std(0)
     target = torch.as_tensor(np.repeat(data.target, m), device=dev)
     lo, hi = float(np.log(data.target).min() - np.log(2)), float(np.log(data.target).max() + np.log(2))
-    net = nn.Sequential(nn.Linear(2 * d, HIDDEN[0]), nn.ReLU(), nn.Linear(HIDDEN[0], HIDDEN[1]), nn.ReLU(),
-                        nn.Linear(HIDDEN[1], 1)).to(dev)
+    net = nn.Sequential(
+        nn.Linear(2 * d, HIDDEN[0]),
+        nn.ReLU(),
+        nn.Linear(HIDDEN[0], HIDDEN[1]),
+        nn.ReLU(),
+        nn.Linear(HIDDEN[1], 1),
+    ).to(dev)
     optimizer = torch.optim.Adam(net.parameters(), lr=1e-4)
     generator = torch.Generator().manual_seed(0)
     seconds = []
@@ -99,10 +105,14 @@ def main() -> None:
         ("default-dataset", 400, 15, 1280),
         ("metafood3d-size", 5334, 75, 1280 if args.full else 128),
     ]
-    print(f"torch {torch.__version__}, threads {args.threads}, device {args.device}, batch {BATCH_SIZE}, "
-          f"hidden {HIDDEN}, best epoch of {args.repeats} x {args.epochs} per loop")
-    print(f"{'case':<16} {'pairs':>8} {'d':>5} {'bare s/ep':>10} {'lib s/ep':>10} "
-          f"{'bare ep/s':>10} {'lib ep/s':>10} {'ratio':>6}")
+    print(
+        f"torch {torch.__version__}, threads {args.threads}, device {args.device}, batch {BATCH_SIZE}, "
+        f"hidden {HIDDEN}, best epoch of {args.repeats} x {args.epochs} per loop"
+    )
+    print(
+        f"{'case':<16} {'pairs':>8} {'d':>5} {'bare s/ep':>10} {'lib s/ep':>10} "
+        f"{'bare ep/s':>10} {'lib ep/s':>10} {'ratio':>6}"
+    )
     for name, n_photos, n_views, dim in cases:
         data = synthetic_pairs(n_photos, n_views, dim, seed=0)
         # Warm-up so neither loop pays one-off allocator / kernel start-up costs.
@@ -116,8 +126,10 @@ def main() -> None:
             bare = min(bare, time_bare(data, args.epochs, args.threads, args.device))
             lib = min(lib, time_library(data, args.epochs, args.threads, args.device))
         ratio = bare / lib
-        print(f"{name:<16} {n_photos * n_views:>8} {dim:>5} {bare:>10.3f} {lib:>10.3f} "
-              f"{1 / bare:>10.3f} {1 / lib:>10.3f} {ratio:>6.2f}")
+        print(
+            f"{name:<16} {n_photos * n_views:>8} {dim:>5} {bare:>10.3f} {lib:>10.3f} "
+            f"{1 / bare:>10.3f} {1 / lib:>10.3f} {ratio:>6.2f}"
+        )
 
 
 if __name__ == "__main__":

@@ -28,6 +28,7 @@ reconstruct:
   method: silhouette
   frames: 1
   command: ""
+  command_cwd: ""
   mesh_glob: "**/*.obj"
   timeout_s: 900
   external_root: ""

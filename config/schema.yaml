@@ -135,6 +135,10 @@ properties:
         description: Command template for method command; placeholders {photo} {mask} {outdir} {item} {frame}.
         default: ""
         type: string
+      command_cwd:
+        description: Working directory for the external command (e.g. the TripoSR checkout); empty keeps the workflow's.
+        default: ""
+        type: string
       mesh_glob:
         description: Glob (under {outdir}) for the mesh the external command writes.
         default: "**/*.obj"
@@ -202,7 +206,7 @@ properties:
         description: Encoder name (efficientnet-lite0 runs offline; clip-vit-l-14-336 is the paper's).
         default: efficientnet-lite0
         type: string
-        enum: [efficientnet-lite0, clip-vit-l-14-336, clip-vit-b-32, dinov2-vits14]
+        enum: [efficientnet-lite0, clip-vit-l-14-336, clip-vit-b-32, dinov2-vits14, deit-s]
       weights:
         description: Local weights directory or checkpoint for transformer encoders; empty uses the hub id when online.
         default: ""
@@ -304,7 +308,7 @@ properties:
         description: Further encoders for the encoder ablation (pairwise only).
         default: []
         type: array
-        items: {type: string, enum: [efficientnet-lite0, clip-vit-l-14-336, clip-vit-b-32, dinov2-vits14]}
+        items: {type: string, enum: [efficientnet-lite0, clip-vit-l-14-336, clip-vit-b-32, dinov2-vits14, deit-s]}
       extra_recons:
         description: Further reconstructors for the reconstruction ablation, e.g. oracle (an upper bound).
         default: []

@@ -43,12 +43,20 @@ RECON_FRAMES = {
     item: ds.recon_frames(item, FRAMES, config["reconstruct"]["frames"], SEED)
     for item in ITEMS.item_id
 }
-PRIMARY_FRAME = {item: ds.frame_order(item, frames, SEED)[0] for item, frames in RECON_FRAMES.items()}
+PRIMARY_FRAME = {
+    item: ds.frame_order(item, frames, SEED)[0] for item, frames in RECON_FRAMES.items()
+}
 
 SEGMENT = config["segment"]["method"]
 RECON = config["reconstruct"]["method"]
 ENCODER = config["features"]["encoder"]
-LEARNED_METHODS = ["image_direct", "image_only", "render_only", "pairwise", "pairwise_geom"]
+LEARNED_METHODS = [
+    "image_direct",
+    "image_only",
+    "render_only",
+    "pairwise",
+    "pairwise_geom",
+]
 METHODS = config["evaluate"]["methods"]
 
 
@@ -81,11 +89,15 @@ def item_category(wildcards):
 
 
 def item_photos(wildcards):
-    return expand("data/synthfood/{item}/photos/{frame}.png", item=wildcards.item, frame=FRAMES)
+    return expand(
+        "data/synthfood/{item}/photos/{frame}.png", item=wildcards.item, frame=FRAMES
+    )
 
 
 def dataset_masks(wildcards):
-    return expand("data/synthfood/{item}/masks/{frame}.png", item=wildcards.item, frame=FRAMES)
+    return expand(
+        "data/synthfood/{item}/masks/{frame}.png", item=wildcards.item, frame=FRAMES
+    )
 
 
 def recon_inputs(wildcards):
@@ -114,9 +126,15 @@ def training_inputs(wildcards):
             f"results/features/{wildcards.encoder}/renders/{wildcards.recon}/{item}/{frame}.npy"
             for item, frame in pairs
         ],
-        "sidecars": [f"results/meshes/{wildcards.recon}/{item}/{frame}.json" for item, frame in pairs],
+        "sidecars": [
+            f"results/meshes/{wildcards.recon}/{item}/{frame}.json"
+            for item, frame in pairs
+        ],
         "masks": expand(
-            "results/masks/{segment}/{item}/{frame}.png", segment=SEGMENT, item=ITEMS.item_id, frame=FRAMES
+            "results/masks/{segment}/{item}/{frame}.png",
+            segment=SEGMENT,
+            item=ITEMS.item_id,
+            frame=FRAMES,
         ),
     }
 
@@ -126,7 +144,11 @@ def method_combos():
     combos = [(ENCODER, RECON, m) for m in METHODS if m in LEARNED_METHODS]
     for recon in config["evaluate"]["extra_recons"]:
         if recon != RECON:
-            combos += [(ENCODER, recon, m) for m in METHODS if m in LEARNED_METHODS and m != "image_direct"]
+            combos += [
+                (ENCODER, recon, m)
+                for m in METHODS
+                if m in LEARNED_METHODS and m != "image_direct"
+            ]
     for encoder in config["evaluate"]["extra_encoders"]:
         if encoder != ENCODER:
             combos.append((encoder, RECON, "pairwise"))
@@ -135,18 +157,31 @@ def method_combos():
 
 def prediction_files():
     learned = [f"results/predictions/{e}/{r}/{m}.csv" for e, r, m in method_combos()]
-    baselines = [f"results/predictions/baselines/{m}.csv" for m in METHODS if m not in LEARNED_METHODS]
+    baselines = [
+        f"results/predictions/baselines/{m}.csv"
+        for m in METHODS
+        if m not in LEARNED_METHODS
+    ]
     return baselines + learned
 
 
 def view_ablation_files():
-    views = sorted(set(config["evaluate"]["ablation_views"]) | {config["predict"]["views"]})
+    views = sorted(
+        set(config["evaluate"]["ablation_views"]) | {config["predict"]["views"]}
+    )
     views = [v for v in views if v <= config["render"]["views"]]
-    return [f"results/predictions/{ENCODER}/{RECON}/views/pairwise_m{v}.csv" for v in views]
+    return [
+        f"results/predictions/{ENCODER}/{RECON}/views/pairwise_m{v}.csv" for v in views
+    ]
 
 
 def real_scale_meshes():
-    return expand("results/real_scale/{encoder}/{recon}/{item}.glb", encoder=ENCODER, recon=RECON, item=TEST_ITEMS)
+    return expand(
+        "results/real_scale/{encoder}/{recon}/{item}.glb",
+        encoder=ENCODER,
+        recon=RECON,
+        item=TEST_ITEMS,
+    )
 
 
 def view_count(wildcards):
@@ -155,4 +190,7 @@ def view_count(wildcards):
 
 def test_item_meshes(wildcards):
     """The canonical mesh of each test item's headline (primary) frame."""
-    return [f"results/meshes/{wildcards.recon}/{item}/{PRIMARY_FRAME[item]}.ply" for item in TEST_ITEMS]
+    return [
+        f"results/meshes/{wildcards.recon}/{item}/{PRIMARY_FRAME[item]}.ply"
+        for item in TEST_ITEMS
+    ]

@@ -5,23 +5,36 @@ rule synthfood_item:
     """Generate one item's mesh and photograph every frame of it in one Blender session."""
     input:
         foods=DATASET["synthfood"]["foods_table"],
-        lib=lib("foods", "seeding", "synthfood/__init__", "synthfood/shapes", "synthfood/photo", "synthfood/materials", "synthfood/generate", "blender"),
+        lib=lib(
+            "foods",
+            "seeding",
+            "synthfood/__init__",
+            "synthfood/shapes",
+            "synthfood/photo",
+            "synthfood/materials",
+            "synthfood/generate",
+            "blender",
+        ),
     output:
         mesh="data/synthfood/{item}/mesh.ply",
         meta="data/synthfood/{item}/meta.json",
         photos=expand("data/synthfood/{{item}}/photos/{frame}.png", frame=FRAMES),
         masks=expand("data/synthfood/{{item}}/masks/{frame}.png", frame=FRAMES),
-        plate_masks=expand("data/synthfood/{{item}}/plate_masks/{frame}.png", frame=FRAMES),
+        plate_masks=expand(
+            "data/synthfood/{{item}}/plate_masks/{frame}.png", frame=FRAMES
+        ),
+    log:
+        "logs/synthfood_item/{item}.log",
+    benchmark:
+        "benchmarks/out/synthfood_item/{item}.tsv"
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
     params:
         category=item_category,
         seed=SEED,
         frames=FRAMES,
         photo=DATASET["synthfood"]["photo"],
-    log:
-        "logs/synthfood_item/{item}.log",
-    benchmark:
-        "benchmarks/out/synthfood_item/{item}.tsv"
-    threads: 1
     script:
         "../workflow_scripts/synthfood_item.py"
 
@@ -35,11 +48,13 @@ rule item_sheets:
     output:
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
-    params:
-        splits=dict(zip(ITEMS.item_id, ITEMS.split)),
-        categories=dict(zip(ITEMS.item_id, ITEMS.category)),
     log:
         "logs/item_sheets.log",
     localrule: True
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        splits=dict(zip(ITEMS.item_id, ITEMS.split)),
+        categories=dict(zip(ITEMS.item_id, ITEMS.category)),
     script:
         "../workflow_scripts/item_sheets.py"

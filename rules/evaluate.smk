@@ -10,21 +10,53 @@ rule evaluate:
         real_scale=real_scale_meshes(),
         lib=lib("metrics", "pipeline"),
     output:
-        metrics=report("results/metrics.csv", caption="../report/metrics.rst", category="Metrics"),
-        all_frames=report("results/metrics_all_frames.csv", caption="../report/metrics_all_frames.rst", category="Metrics"),
-        by_size=report("results/metrics_by_size.csv", caption="../report/by_size.rst", category="Breakdowns"),
-        by_category=report("results/metrics_by_category.csv", caption="../report/by_category.rst", category="Breakdowns"),
-        ablation_views=report("results/ablation_views.csv", caption="../report/ablation.rst", category="Ablations"),
-        ablation_inputs=report("results/ablation_inputs.csv", caption="../report/ablation.rst", category="Ablations"),
-        ablation_encoders=report("results/ablation_encoders.csv", caption="../report/ablation.rst", category="Ablations"),
-        ablation_recon=report("results/ablation_recon.csv", caption="../report/ablation.rst", category="Ablations"),
+        metrics=report(
+            "results/metrics.csv", caption="../report/metrics.rst", category="Metrics"
+        ),
+        all_frames=report(
+            "results/metrics_all_frames.csv",
+            caption="../report/metrics_all_frames.rst",
+            category="Metrics",
+        ),
+        by_size=report(
+            "results/metrics_by_size.csv",
+            caption="../report/by_size.rst",
+            category="Breakdowns",
+        ),
+        by_category=report(
+            "results/metrics_by_category.csv",
+            caption="../report/by_category.rst",
+            category="Breakdowns",
+        ),
+        ablation_views=report(
+            "results/ablation_views.csv",
+            caption="../report/ablation.rst",
+            category="Ablations",
+        ),
+        ablation_inputs=report(
+            "results/ablation_inputs.csv",
+            caption="../report/ablation.rst",
+            category="Ablations",
+        ),
+        ablation_encoders=report(
+            "results/ablation_encoders.csv",
+            caption="../report/ablation.rst",
+            category="Ablations",
+        ),
+        ablation_recon=report(
+            "results/ablation_recon.csv",
+            caption="../report/ablation.rst",
+            category="Ablations",
+        ),
         failed="results/failed_items.csv",
-    params:
-        encoder=ENCODER,
-        recon=RECON,
     log:
         "logs/evaluate.log",
     localrule: True
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        encoder=ENCODER,
+        recon=RECON,
     script:
         "../workflow_scripts/evaluate.py"
 
@@ -34,21 +66,53 @@ rule plots:
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
         predictions=prediction_files(),
-        train_logs=[f"results/models/{e}/{r}/{m}/train_log.csv" for e, r, m in method_combos() if r == RECON and e == ENCODER],
-        photos=[f"data/synthfood/{item}/photos/{PRIMARY_FRAME[item]}.png" for item in TEST_ITEMS],
-        renders=[f"results/renders/{RECON}/{item}/{PRIMARY_FRAME[item]}" for item in TEST_ITEMS],
+        train_logs=[
+            f"results/models/{e}/{r}/{m}/train_log.csv"
+            for e, r, m in method_combos()
+            if r == RECON and e == ENCODER
+        ],
+        photos=[
+            f"data/synthfood/{item}/photos/{PRIMARY_FRAME[item]}.png"
+            for item in TEST_ITEMS
+        ],
+        renders=[
+            f"results/renders/{RECON}/{item}/{PRIMARY_FRAME[item]}"
+            for item in TEST_ITEMS
+        ],
         lib=lib("plots", "pipeline"),
     output:
-        est_vs_gt=report("results/plots/est_vs_gt.png", caption="../report/est_vs_gt.rst", category="Figures"),
-        size_buckets=report("results/plots/size_buckets.png", caption="../report/size_buckets.rst", category="Figures"),
-        loss_curves=report("results/plots/loss_curves.png", caption="../report/loss.rst", category="Figures"),
-        plate=report("results/plots/error_vs_plate.png", caption="../report/error_vs_plate.rst", category="Figures"),
-        best_worst=report("results/plots/best_worst.png", caption="../report/best_worst.rst", category="Figures"),
-    params:
-        recon=RECON,
-        encoder=ENCODER,
+        est_vs_gt=report(
+            "results/plots/est_vs_gt.png",
+            caption="../report/est_vs_gt.rst",
+            category="Figures",
+        ),
+        size_buckets=report(
+            "results/plots/size_buckets.png",
+            caption="../report/size_buckets.rst",
+            category="Figures",
+        ),
+        loss_curves=report(
+            "results/plots/loss_curves.png",
+            caption="../report/loss.rst",
+            category="Figures",
+        ),
+        plate=report(
+            "results/plots/error_vs_plate.png",
+            caption="../report/error_vs_plate.rst",
+            category="Figures",
+        ),
+        best_worst=report(
+            "results/plots/best_worst.png",
+            caption="../report/best_worst.rst",
+            category="Figures",
+        ),
     log:
         "logs/plots.log",
     localrule: True
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        recon=RECON,
+        encoder=ENCODER,
     script:
         "../workflow_scripts/plots.py"

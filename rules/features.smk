@@ -7,15 +7,19 @@ rule embed_photos:
         photos=item_photos,
         lib=lib("encoders", "features"),
     output:
-        features=expand("results/features/{{encoder}}/photos/{{item}}/{frame}.npy", frame=FRAMES),
+        features=expand(
+            "results/features/{{encoder}}/photos/{{item}}/{frame}.npy", frame=FRAMES
+        ),
+    log:
+        "logs/features/{encoder}/photos/{item}.log",
+    cache: True
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
     params:
         weights=config["features"]["weights"],
         batch_size=config["features"]["batch_size"],
         version=encoder_version,
-    log:
-        "logs/features/{encoder}/photos/{item}.log",
-    threads: 1
-    cache: True
     script:
         "../workflow_scripts/embed_photos.py"
 
@@ -26,14 +30,19 @@ rule embed_renders:
         views="results/renders/{recon}/{item}/{frame}",
         lib=lib("encoders", "features"),
     output:
-        features=ensure("results/features/{encoder}/renders/{recon}/{item}/{frame}.npy", non_empty=True),
+        features=ensure(
+            "results/features/{encoder}/renders/{recon}/{item}/{frame}.npy",
+            non_empty=True,
+        ),
+    log:
+        "logs/features/{encoder}/renders/{recon}/{item}/{frame}.log",
+    cache: True
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
     params:
         weights=config["features"]["weights"],
         batch_size=config["features"]["batch_size"],
         version=encoder_version,
-    log:
-        "logs/features/{encoder}/renders/{recon}/{item}/{frame}.log",
-    threads: 1
-    cache: True
     script:
         "../workflow_scripts/embed_renders.py"

@@ -5,17 +5,19 @@ rule predict:
     input:
         unpack(training_inputs),
         model="results/models/{encoder}/{recon}/{method}/model.pt",
-        lib=lib("scale_model", "pipeline", "baselines"),
+        lib=lib("scale_model", "training", "pipeline", "baselines"),
     output:
         predictions="results/predictions/{encoder}/{recon}/{method}.csv",
+    log:
+        "logs/predict/{encoder}/{recon}/{method}.log",
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
     params:
         views=config["predict"]["views"],
         render=config["render"],
         seed=SEED,
         recon_frames=config["reconstruct"]["frames"],
-    log:
-        "logs/predict/{encoder}/{recon}/{method}.log",
-    threads: 1
     script:
         "../workflow_scripts/predict.py"
 
@@ -23,13 +25,15 @@ rule predict:
 use rule predict as predict_views with:
     output:
         predictions="results/predictions/{encoder}/{recon}/views/{method}_m{views}.csv",
+    log:
+        "logs/predict/{encoder}/{recon}/views/{method}_m{views}.log",
+    conda:
+        "../envs/realscale.yaml"
     params:
         views=view_count,
         render=config["render"],
         seed=SEED,
         recon_frames=config["reconstruct"]["frames"],
-    log:
-        "logs/predict/{encoder}/{recon}/views/{method}_m{views}.log",
 
 
 rule baseline:
@@ -37,18 +41,23 @@ rule baseline:
     input:
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
-        sidecars=[f"results/meshes/silhouette/{item}/{frame}.json" for item, frame in recon_frame_pairs()],
+        sidecars=[
+            f"results/meshes/silhouette/{item}/{frame}.json"
+            for item, frame in recon_frame_pairs()
+        ],
         lib=lib("baselines", "pipeline", "metrics", "dataset", "seeding"),
     output:
         predictions="results/predictions/baselines/{method}.csv",
+    log:
+        "logs/baseline/{method}.log",
+    wildcard_constraints:
+        method=r"dataset_mean|category_mean|plate_prior_nominal|plate_prior_true",
+    localrule: True
+    conda:
+        "../envs/realscale.yaml"
     params:
         seed=SEED,
         recon_frames=config["reconstruct"]["frames"],
-    wildcard_constraints:
-        method=r"dataset_mean|category_mean|plate_prior_nominal|plate_prior_true",
-    log:
-        "logs/baseline/{method}.log",
-    localrule: True
     script:
         "../workflow_scripts/baseline.py"
 
@@ -60,8 +69,12 @@ rule real_scale_meshes:
         meshes=test_item_meshes,
         lib=lib("scale_model", "mesh", "pipeline"),
     output:
-        meshes=expand("results/real_scale/{{encoder}}/{{recon}}/{item}.glb", item=TEST_ITEMS),
+        meshes=expand(
+            "results/real_scale/{{encoder}}/{{recon}}/{item}.glb", item=TEST_ITEMS
+        ),
     log:
         "logs/real_scale/{encoder}/{recon}.log",
+    conda:
+        "../envs/realscale.yaml"
     script:
         "../workflow_scripts/real_scale_meshes.py"

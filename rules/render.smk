@@ -7,12 +7,14 @@ rule render_views:
         lib=lib("mesh", "blender", "render"),
     output:
         views=directory("results/renders/{recon}/{item}/{frame}"),
-    params:
-        render=config["render"],
     log:
         "logs/render/{recon}/{item}/{frame}.log",
     benchmark:
         "benchmarks/out/render/{recon}/{item}/{frame}.tsv"
+    conda:
+        "../envs/realscale.yaml"
     threads: 1
+    params:
+        render=config["render"],
     script:
         "../workflow_scripts/render_views.py"

@@ -8,11 +8,13 @@ rule segment_item:
         lib=lib("segment", "pipeline"),
     output:
         masks=expand("results/masks/{{segment}}/{{item}}/{frame}.png", frame=FRAMES),
+    log:
+        "logs/segment/{segment}/{item}.log",
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
     params:
         frames=FRAMES,
         sam_checkpoint=config["segment"]["sam_checkpoint"],
-    log:
-        "logs/segment/{segment}/{item}.log",
-    threads: 1
     script:
         "../workflow_scripts/segment_item.py"

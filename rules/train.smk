@@ -4,7 +4,7 @@
 rule train:
     input:
         unpack(training_inputs),
-        lib=lib("scale_model", "pipeline", "baselines", "seeding"),
+        lib=lib("scale_model", "training", "pipeline", "baselines", "seeding"),
     output:
         model=protected("results/models/{encoder}/{recon}/{method}/model.pt"),
         card="results/models/{encoder}/{recon}/{method}/model.json",
@@ -15,6 +15,13 @@ rule train:
             category="Training",
             labels={"encoder": "{encoder}", "recon": "{recon}", "method": "{method}"},
         ),
+    log:
+        "logs/train/{encoder}/{recon}/{method}.log",
+    benchmark:
+        "benchmarks/out/train/{encoder}/{recon}/{method}.tsv"
+    conda:
+        "../envs/realscale.yaml"
+    threads: 2
     params:
         train=config["train"],
         render=config["render"],
@@ -22,10 +29,5 @@ rule train:
         recon_frames=config["reconstruct"]["frames"],
         version=versions.MODEL,
         feature_version=encoder_version,
-    log:
-        "logs/train/{encoder}/{recon}/{method}.log",
-    benchmark:
-        "benchmarks/out/train/{encoder}/{recon}/{method}.tsv"
-    threads: 2
     script:
         "../workflow_scripts/train.py"

@@ -24,7 +24,7 @@ from realscale.scale_model import (
 )
 from realscale.training import TrainConfig, plot_loss_curve, train_scale_model, write_train_log
 
-FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7)
+FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7, device="cpu")
 QUIET = lambda message: None  # noqa: E731
 
 
@@ -140,8 +140,9 @@ def test_same_seed_same_predictions(case):
     runs = [train_scale_model(case, small, "pairwise", cfg, log=QUIET)[0] for _ in range(2)]
     first, second = (predict_scale(m, case, TEST)[0] for m in runs)
     np.testing.assert_array_equal(first, second)
-    other = train_scale_model(case, small, "pairwise", TrainConfig(**{**FAST, "epochs": 2, "seed": 1}),
-                              log=QUIET)[0]
+    other = train_scale_model(
+        case, small, "pairwise", TrainConfig(**{**FAST, "epochs": 2, "seed": 1}), log=QUIET
+    )[0]
     assert not np.array_equal(first, predict_scale(other, case, TEST)[0])
 
 
@@ -172,8 +173,13 @@ def test_nan_features_and_targets_raise(case):
     targets = case.target.copy()
     targets[3] = 0.0
     with pytest.raises(InputError, match=r"target.*\[3\]"):
-        train_scale_model(PairData(case.photo_feats, case.render_feats, case.photo_render, targets),
-                          TRAIN, "pairwise", TrainConfig(**FAST), log=QUIET)
+        train_scale_model(
+            PairData(case.photo_feats, case.render_feats, case.photo_render, targets),
+            TRAIN,
+            "pairwise",
+            TrainConfig(**FAST),
+            log=QUIET,
+        )
 
 
 def test_diverging_loss_stops_naming_epoch(case):
@@ -191,7 +197,7 @@ def test_empty_training_set_and_bad_method_raise(case):
         train_scale_model(case, TRAIN, "pairwise_geom", TrainConfig(**FAST), log=QUIET)
 
 
-def test_pairwise_geom_learns_a_geometric_cue_that_pairwise_cannot():
+def test_pairwise_geom_learns_a_geometric_cue_that_pairwise_cannot(tmp_path):
     rng = np.random.default_rng(3)
     n, views, dim = 600, 3, 32
     area = rng.uniform(0.05, 0.6, size=n)  # mask area fraction
@@ -208,8 +214,16 @@ def test_pairwise_geom_learns_a_geometric_cue_that_pairwise_cannot():
     without, _ = train_scale_model(data, TRAIN, "pairwise", cfg, log=QUIET)
     err_with = mape(predict_scale(with_cues, data, TEST)[0], data.target[TEST])
     err_without = mape(predict_scale(without, data, TEST)[0], data.target[TEST])
-    assert err_with < 0.15
+    assert err_with < 0.10
     assert err_without > 3 * err_with
+    save_model(with_cues, tmp_path / "geom.pt")
+    reloaded = load_model(tmp_path / "geom.pt")
+    np.testing.assert_array_equal(
+        predict_scale(reloaded, data, TEST)[0], predict_scale(with_cues, data, TEST)[0]
+    )
+    no_cues = PairData(data.photo_feats, data.render_feats, data.photo_render, data.target)
+    with pytest.raises(InputError, match="geom"):
+        predict_scale(reloaded, no_cues, TEST)
 
 
 def test_save_load_round_trip(tmp_path, case, pairwise_model):

@@ -67,12 +67,18 @@ def snakemake(workdir: Path, *args: str, check: bool = True, timeout: float = 90
     return result
 
 
-def dry_run_jobs(workdir: Path, *targets: str) -> dict[str, int]:
-    """Job counts per rule that a dry run would execute."""
-    result = snakemake(workdir, "-n", "--quiet", "rules", *targets)
+def dry_run_jobs(workdir: Path, *args: str) -> dict[str, int]:
+    """Job counts per rule that a dry run would execute ({} when there is nothing to do)."""
+    result = snakemake(workdir, "-n", *args)
     counts: dict[str, int] = {}
+    in_table = False
     for line in (result.stdout + result.stderr).splitlines():
+        if line.startswith("Job stats:"):
+            in_table, counts = True, {}
+            continue
         parts = line.split()
-        if len(parts) == 2 and parts[1].isdigit() and parts[0] not in ("total", "job"):
+        if in_table and parts and parts[0] == "total":
+            in_table = False
+        elif in_table and len(parts) == 2 and parts[1].isdigit():
             counts[parts[0]] = int(parts[1])
     return counts

@@ -28,9 +28,10 @@ import torch
 from torch import nn
 
 from .errors import ConfigError, InputError
+from . import versions
 
-# Bump when any preprocessing code changes features for every encoder.
-ENCODER_VERSION = "1"
+# Bump in versions.py when any preprocessing code changes features for every encoder.
+ENCODER_VERSION = versions.PREPROCESS
 WEIGHTS_DIR_ENV = "REALSCALE_WEIGHTS_DIR"
 WEIGHTS_CONFIG_KEY = "features.weights"
 DEFAULT_ENCODER = "efficientnet-lite0"
@@ -71,7 +72,6 @@ class EncoderSpec:
     dim: int  # embedding size of the real weights
     preprocess: PreprocessConfig
     hub_id: str | None = None
-    version: str = "1"  # bump when this encoder's loading or pooling changes
     architecture: dict = field(default_factory=dict)  # full-size config for checkpoint files
 
 
@@ -177,8 +177,7 @@ def encoder_spec(name: str) -> EncoderSpec:
 
 def encoder_version(name: str) -> str:
     """A string that changes whenever ``name``'s features would change; put it in rule params."""
-    spec = encoder_spec(name)
-    return f"{spec.name}/v{spec.version}/pre{ENCODER_VERSION}"
+    return versions.feature_version(encoder_spec(name).name)
 
 
 def resolve_device(device: str) -> torch.device:

@@ -145,11 +145,13 @@ class ScaleMLP(nn.Module):
     """3-layer MLP: standardized features -> hidden1 -> hidden2 -> 1, bounded in log space.
 
     With geometric cues (``geom_dim > 0``) the cues are standardized and passed
-    through a small branch of their own (g -> geom_width, ReLU); the branch and
+    through a small branch of their own (g -> geom_width, ReLU). The branch and
     the feature block enter the first hidden layer through separate linear maps,
     each initialised for its own fan-in, so a handful of cues starts with the same
     share of the hidden pre-activation as thousands of features, by design rather
-    than by repeating them. ``forward`` returns log v_hat in [lo, hi].
+    than by repeating them; the branch also adds linearly to the output logit, a
+    direct path for a scale that the cues alone explain.
+    ``forward`` returns log v_hat in [lo, hi].
     """
 
     def __init__(
@@ -178,6 +180,7 @@ class ScaleMLP(nn.Module):
         if geom_dim:
             self.geom_branch = nn.Sequential(nn.Linear(geom_dim, geom_width), nn.ReLU())
             self.geom_in = nn.Linear(geom_width, hidden1, bias=False)
+            self.geom_out = nn.Linear(geom_width, 1, bias=False)
         self.hidden = nn.Linear(hidden1, hidden2)
         self.out = nn.Linear(hidden2, 1)
         self.dropout = float(dropout)
@@ -186,6 +189,7 @@ class ScaleMLP(nn.Module):
         self, feat_mean: np.ndarray, feat_std: np.ndarray, geom_mean=None, geom_std=None
     ) -> None:
         """Store train-set mean/std; features with std below MIN_FEATURE_STD are only centred."""
+
         def put(mean_buf: torch.Tensor, scale_buf: torch.Tensor, mean, std) -> None:
             std = np.asarray(std, dtype=np.float64)
             scale = np.where(std > MIN_FEATURE_STD, 1.0 / np.maximum(std, MIN_FEATURE_STD), 1.0)
@@ -210,10 +214,14 @@ class ScaleMLP(nn.Module):
         if self.geom_dim:
             if geom is None:
                 raise ValueError("this model was trained with geometric cues; pass geom")
-            pre = pre + self.geom_in(self.geom_branch((geom - self.geom_mean) * self.geom_scale))
+            cues = self.geom_branch((geom - self.geom_mean) * self.geom_scale)
+            pre = pre + self.geom_in(cues)
         h = self._drop(torch.relu(pre))
         h = self._drop(torch.relu(self.hidden(h)))
-        z = self.out(h).squeeze(-1)
+        z = self.out(h)
+        if self.geom_dim:
+            z = z + self.geom_out(cues)
+        z = z.squeeze(-1)
         return torch.sigmoid(z).mul(self._log_span).add(self._log_lo)
 
 

@@ -29,7 +29,6 @@ from .scale_model import (
     log_bounds_from_targets,
     normalized_l1,
     predict_with_tables,
-    uses_render,
 )
 from .seeding import set_seed, stable_seed
 
@@ -57,8 +56,13 @@ class TrainConfig:
     log_every: int = 0  # epochs between log lines; 0: about AUTO_LOG_LINES lines in all
 
     def validate(self) -> None:
-        positive_ints = {"epochs": self.epochs, "batch_size": self.batch_size, "step_size": self.step_size,
-                         "threads": self.threads, "geom_width": self.geom_width}
+        positive_ints = {
+            "epochs": self.epochs,
+            "batch_size": self.batch_size,
+            "step_size": self.step_size,
+            "threads": self.threads,
+            "geom_width": self.geom_width,
+        }
         for key, value in positive_ints.items():
             if int(value) != value or value < 1:
                 raise ConfigError(f"{key}: must be a positive integer, got {value!r}")
@@ -183,15 +187,18 @@ def _fit(
     pair_row = tables.render_rows(pair_photo, pair_view)
     pair_target = torch.as_tensor(target[np.repeat(train_idx, n_views)], dtype=torch.float32, device=device)
     starts = range(0, n_pairs, cfg.batch_size)
-    batch_sizes = torch.tensor([min(cfg.batch_size, n_pairs - s) for s in starts], dtype=torch.float64,
-                               device=device)  # weights for the pair-mean epoch loss
+    batch_sizes = torch.tensor(
+        [min(cfg.batch_size, n_pairs - s) for s in starts], dtype=torch.float64, device=device
+    )  # weights for the pair-mean epoch loss
     optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=cfg.step_size, gamma=cfg.gamma)
     shuffle = torch.Generator().manual_seed(stable_seed(cfg.seed, "shuffle"))
     log_every = cfg.log_every or max(1, cfg.epochs // AUTO_LOG_LINES)
     val_target = target[val_idx]
-    log(f"training {model.method}: {train_idx.size} photos x {n_views} views = {n_pairs} pairs, "
-        f"{sum(p.numel() for p in net.parameters())} parameters, device {device}")
+    log(
+        f"training {model.method}: {train_idx.size} photos x {n_views} views = {n_pairs} pairs, "
+        f"{sum(p.numel() for p in net.parameters())} parameters, device {device}"
+    )
     history = []
     for epoch in range(1, cfg.epochs + 1):
         started = time.perf_counter()
@@ -221,8 +228,9 @@ def _fit(
             v_hat, _ = predict_with_tables(model, tables, val_idx)
             val_loss = float(np.mean(np.abs(val_target - v_hat) / val_target))
         seconds = time.perf_counter() - started
-        history.append({"epoch": epoch, "train_loss": train_loss, "val_loss": val_loss, "lr": lr,
-                        "seconds": seconds})
+        history.append(
+            {"epoch": epoch, "train_loss": train_loss, "val_loss": val_loss, "lr": lr, "seconds": seconds}
+        )
         if epoch % log_every == 0 or epoch in (1, cfg.epochs):
             val_text = f" val_loss {val_loss:.4f}" if val_idx.size else ""
             log(f"epoch {epoch}/{cfg.epochs} loss {train_loss:.4f}{val_text} lr {lr:.3g} {seconds:.2f}s")

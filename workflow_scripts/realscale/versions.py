@@ -5,11 +5,15 @@ reruns exactly the jobs whose output would differ. Kept free of heavy imports:
 the Snakefile reads it while building the DAG.
 """
 
-FEATURES = {
-    "efficientnet-lite0": "efficientnet-lite0/v1",
-    "clip-vit-l-14-336": "clip-vit-l-14-336/v1",
-    "clip-vit-b-32": "clip-vit-b-32/v1",
-    "dinov2-vits14": "dinov2-vits14/v1",
+#: Preprocessing shared by every encoder (resize, crop, alpha compositing).
+PREPROCESS = "1"
+#: Per-encoder loading / pooling version.
+ENCODERS = {
+    "efficientnet-lite0": "1",
+    "clip-vit-l-14-336": "1",
+    "clip-vit-b-32": "1",
+    "dinov2-vits14": "1",
+    "deit-s": "1",
 }
 RENDER = "rig/v1"
 RECONSTRUCT = "recon/v1"
@@ -18,5 +22,5 @@ MODEL = "scale-mlp/v1"
 
 
 def feature_version(encoder: str) -> str:
-    """The feature version of ``encoder``; unknown encoders fall back to their name."""
-    return FEATURES.get(encoder, f"{encoder}/v1")
+    """A tag that changes whenever ``encoder``'s features would change."""
+    return f"{encoder}/v{ENCODERS.get(encoder, '1')}/pre{PREPROCESS}"
