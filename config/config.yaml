@@ -1,4 +1,8 @@
-# Embedded default: runs offline on 2 CPU cores in about 10-15 minutes.
+# Embedded default: runs offline on 2 CPU cores (see README for the measured time).
+# Sized for that budget: 14 categories x 8 items x 3 photos, 12 rig views rendered at
+# 128 px (the encoder resizes to 224), and 100 epochs instead of the paper's 300:
+# with StepLR(10, 0.7) the learning rate is below 3% of its start after 100 epochs, so
+# later epochs barely move the weights.
 # Every key is documented (with its default) in config/schema.yaml.
 # The paper-faithful settings are in config/paper.yaml.
 
@@ -10,7 +14,7 @@ dataset:
   synthfood:
     foods_table: config/foods.csv
     categories: all
-    items_per_category: 10
+    items_per_category: 8
     photo:
       resolution: 224
       samples: 8
@@ -36,8 +40,8 @@ reconstruct:
 
 render:
   elevations_deg: [-45, 0, 45]
-  views: 15
-  resolution: 224
+  views: 12
+  resolution: 128
   samples: 8
   background: 0.5
   contact_sheet: true
@@ -48,7 +52,7 @@ features:
   batch_size: 32
 
 train:
-  epochs: 300
+  epochs: 100
   batch_size: 64
   lr: 1.0e-4
   step_size: 10
@@ -59,7 +63,7 @@ train:
   seed: 0
 
 predict:
-  views: 15
+  views: 12
 
 evaluate:
   methods:
@@ -72,6 +76,6 @@ evaluate:
     - pairwise_geom
     - plate_prior_nominal
     - plate_prior_true
-  ablation_views: [3, 6, 15]
+  ablation_views: [3, 6, 12]
   extra_encoders: []
   extra_recons: []

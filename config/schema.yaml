@@ -59,7 +59,7 @@ properties:
               - {type: array, items: {type: string}, minItems: 1, uniqueItems: true}
           items_per_category:
             description: Items generated per category (at least 2, so each category is in both splits).
-            default: 10
+            default: 8
             type: integer
             minimum: 2
           photo:
@@ -171,12 +171,12 @@ properties:
         minItems: 1
       views:
         description: Views rendered per mesh, spread evenly over elevations and azimuths (paper 75).
-        default: 15
+        default: 12
         type: integer
         minimum: 1
       resolution:
-        description: Render width and height in pixels (224; 336 for CLIP@336).
-        default: 224
+        description: Render width and height in pixels (the encoder resizes to its input; 336 for CLIP@336 in paper.yaml).
+        default: 128
         type: integer
         minimum: 32
         maximum: 2048
@@ -224,8 +224,8 @@ properties:
     additionalProperties: false
     properties:
       epochs:
-        description: Training epochs.
-        default: 300
+        description: Training epochs (paper 300; the embedded default uses 100, by when StepLR has cut the rate below 3%).
+        default: 100
         type: integer
         minimum: 1
       batch_size:
@@ -281,7 +281,7 @@ properties:
     properties:
       views:
         description: Rendered views averaged at inference (m), evenly subsampled from render.views (paper 25 of 75).
-        default: 15
+        default: 12
         type: integer
         minimum: 1
 
@@ -301,7 +301,7 @@ properties:
           enum: [dataset_mean, category_mean, image_direct, image_only, render_only, pairwise, pairwise_geom, plate_prior_nominal, plate_prior_true]
       ablation_views:
         description: Inference view counts m for the views ablation (each at most render.views).
-        default: [3, 6, 15]
+        default: [3, 6, 12]
         type: array
         items: {type: integer, minimum: 1}
       extra_encoders:

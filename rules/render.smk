@@ -4,7 +4,7 @@
 rule render_views:
     input:
         mesh="results/meshes/{recon}/{item}/{frame}.ply",
-        lib=lib("mesh", "blender", "render"),
+        lib=lib("mesh", "blender", "render", "stages"),
     output:
         views=directory("results/renders/{recon}/{item}/{frame}"),
     log:

@@ -5,7 +5,7 @@ rule segment_item:
     input:
         photos=item_photos,
         provided=dataset_masks,
-        lib=lib("segment", "pipeline"),
+        lib=lib("segment", "stages"),
     output:
         masks=expand("results/masks/{{segment}}/{{item}}/{frame}.png", frame=FRAMES),
     log:

@@ -1,7 +1,8 @@
 """Rule predict: v_hat (mean over m views), V_est_ml = v_hat * V_recon for every test photo."""
 
 from realscale import logs
-from realscale.pipeline import inference_view_indices, load_study, predict_method
+from realscale.pipeline import load_study, predict_method
+from realscale.stages import inference_view_indices
 
 log = logs.configure(snakemake.log[0], "predict")
 with logs.reported_errors(log):

@@ -1,0 +1,82 @@
+"""Glue for the per-image stages (segment, render): light imports, since these run once per item.
+
+Like :mod:`realscale.pipeline`, each function is what one rule does, with paths
+and plain config values in, so it is testable without Snakemake.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from .errors import InputError
+
+Log = Callable[[str], None]
+
+
+# --------------------------------------------------------------------------- segment / render
+
+
+def segment_frames(
+    method: str,
+    item_id: str,
+    frame_ids: Sequence[str],
+    photo_paths: Sequence[str],
+    provided_mask_paths: Sequence[str],
+    out_paths: Sequence[str],
+    params: Mapping,
+    log: Log = print,
+) -> None:
+    """Write the food mask of every frame of one item; errors name the item, frame and file."""
+    from .segment import segment_to_file
+
+    extra = {"checkpoint": params["sam_checkpoint"]} if params.get("sam_checkpoint") else {}
+    for frame, photo, provided, out in zip(frame_ids, photo_paths, provided_mask_paths, out_paths):
+        stats = segment_to_file(
+            method,
+            photo,
+            out,
+            provided_mask=provided if method == "provided" else None,
+            params=extra,
+            item=item_id,
+            frame=frame,
+        )
+        log(f"{item_id}/{frame}: mask covers {100 * stats['foreground_fraction']:.1f}% of the photo")
+
+
+def render_settings(render_config: Mapping, threads: int = 1):
+    """RenderSettings from the ``render`` config section."""
+    from .render import RenderSettings
+
+    return RenderSettings(
+        elevations_deg=tuple(float(e) for e in render_config["elevations_deg"]),
+        n_views=int(render_config["views"]),
+        resolution=int(render_config["resolution"]),
+        samples=int(render_config["samples"]),
+        background_grey=float(render_config["background"]),
+        contact_sheet=bool(render_config["contact_sheet"]),
+        threads=threads,
+    )
+
+
+def render_mesh_views(mesh_path: str, out_dir: str, render_config: Mapping, threads: int = 1, log: Log = print):
+    """Render the rig views of one canonical mesh into ``out_dir``."""
+    from .mesh import load_mesh
+    from .render import render_views
+
+    mesh = load_mesh(mesh_path)
+    return render_views(
+        np.asarray(mesh.vertices), np.asarray(mesh.faces), out_dir, render_settings(render_config, threads), log=log,
+        mesh_name=str(mesh_path),
+    )
+
+
+def inference_view_indices(render_config: Mapping, m: int) -> np.ndarray:
+    """Indices (in views.json order) of the m views averaged at inference: an even subsample of the rig."""
+    from .render import camera_rig, subsample_views
+
+    rig = camera_rig(tuple(render_config["elevations_deg"]), int(render_config["views"]))
+    if m > len(rig):
+        raise InputError(f"predict.views = {m} but only {len(rig)} views are rendered (render.views)")
+    return np.array([view.index for view in subsample_views(rig, m)], dtype=np.int64)
