@@ -26,6 +26,7 @@ include: "rules/features.smk"
 include: "rules/train.smk"
 include: "rules/predict.smk"
 include: "rules/evaluate.smk"
+include: "rules/estimate.smk"
 
 
 rule all:

@@ -17,7 +17,7 @@ dataset:
     items_per_category: 8
     photo:
       resolution: 224
-      samples: 8
+      samples: 4
       denoise: true
       distance_m: [0.20, 0.45]
       elevation_deg: [30, 75]
@@ -79,3 +79,8 @@ evaluate:
   ablation_views: [3, 6, 12]
   extra_encoders: []
   extra_recons: []
+
+estimate:
+  segment: grabcut
+  category: ""
+  model_dir: ""

@@ -75,8 +75,8 @@ properties:
                 minimum: 32
                 maximum: 4096
               samples:
-                description: Cycles samples per pixel.
-                default: 8
+                description: Cycles samples per pixel (denoised; 4 is enough for a clean 224 px photo).
+                default: 4
                 type: integer
                 minimum: 1
               denoise:
@@ -314,3 +314,22 @@ properties:
         default: []
         type: array
         items: {type: string, enum: [silhouette, command, external, oracle]}
+
+  estimate:
+    description: Estimating your own photos placed in inputs/ (snakemake estimates/<name>.json or estimates/all.csv).
+    default: {}
+    type: object
+    additionalProperties: false
+    properties:
+      segment:
+        description: Segmenter for photos without a <name>.mask.png beside them.
+        default: grabcut
+        enum: [grabcut, sam]
+      category:
+        description: Food category used when a photo has no <name>.txt; empty leaves kcal blank with a reason.
+        default: ""
+        type: string
+      model_dir:
+        description: Folder holding a trained pairwise model.pt and model.json (e.g. copied from another machine); empty trains one here.
+        default: ""
+        type: string

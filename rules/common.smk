@@ -68,6 +68,7 @@ wildcard_constraints:
     encoder=r"[a-z0-9\-]+",
     method=r"[a-z_]+",
     views=r"\d+",
+    name=r"[A-Za-z0-9][A-Za-z0-9_.\-]*",
 
 
 def lib(*modules):
@@ -194,3 +195,59 @@ def test_item_meshes(wildcards):
         f"results/meshes/{wildcards.recon}/{item}/{PRIMARY_FRAME[item]}.ply"
         for item in TEST_ITEMS
     ]
+
+
+# --------------------------------------------------------------------------- estimates of your own photos
+
+from realscale.estimate import discover_photos
+
+ESTIMATE_PHOTOS = discover_photos("inputs")
+
+
+def estimate_photo(wildcards):
+    if wildcards.name not in ESTIMATE_PHOTOS:
+        raise ValueError(f"no photo named {wildcards.name!r} in inputs/ (found: {sorted(ESTIMATE_PHOTOS)})")
+    return ESTIMATE_PHOTOS[wildcards.name]
+
+
+def _given_mask(name):
+    path = Path("inputs") / f"{name}.mask.png"
+    return str(path) if path.is_file() else None
+
+
+def estimate_mask_inputs(wildcards):
+    inputs = {"photo": f"estimates/work/{wildcards.name}/photo.png"}
+    given = _given_mask(wildcards.name)
+    if given:
+        inputs["given"] = given
+    return inputs
+
+
+def estimate_segmenter(wildcards):
+    return "provided" if _given_mask(wildcards.name) else config["estimate"]["segment"]
+
+
+def estimate_model_files():
+    """The pairwise model used for estimates: estimate.model_dir, or the one this workflow trains."""
+    folder = config["estimate"]["model_dir"] or f"results/models/{ENCODER}/{RECON}/pairwise"
+    return {"model": f"{folder}/model.pt", "card": f"{folder}/model.json"}
+
+
+def estimate_inputs(wildcards):
+    work = f"estimates/work/{wildcards.name}/{RECON}"
+    inputs = {
+        "photo": f"estimates/work/{wildcards.name}/photo.png",
+        "meta": f"estimates/work/{wildcards.name}/photo.json",
+        "mask": f"estimates/work/{wildcards.name}/mask.png",
+        "mesh": f"{work}/mesh.ply",
+        "sidecar": f"{work}/mesh.json",
+        "renders": f"{work}/renders",
+        "photo_feature": f"{work}/{ENCODER}/photo.npy",
+        "render_feature": f"{work}/{ENCODER}/renders.npy",
+        "foods": DATASET["synthfood"]["foods_table"],
+        **estimate_model_files(),
+    }
+    category_file = Path("inputs") / f"{wildcards.name}.txt"
+    if category_file.is_file():
+        inputs["category_file"] = str(category_file)
+    return inputs

@@ -56,6 +56,9 @@ def test_item_sheets_follow_the_contract(tiny_run):
 def test_metrics_has_every_method_with_finite_values(tiny_run):
     metrics = pd.read_csv(tiny_run / "results/metrics.csv")
     assert set(metrics.method) == METHODS
+    oracle = metrics[metrics.recon == "oracle"]
+    assert set(oracle.method) == {"image_only", "render_only", "pairwise", "pairwise_geom"}
+    assert oracle.upper_bound.all()
     assert (metrics.n_items == 2).all()
     for column in ("MAE_ml", "MAPE_pct", "cos_sim", "kcal_MAE", "kcal_MAPE_pct"):
         assert np.isfinite(metrics[column]).all(), column
@@ -77,6 +80,8 @@ def test_breakdowns_and_ablations_exist(tiny_run):
         assert len(table), name
     views = pd.read_csv(tiny_run / "results/ablation_views.csv")
     assert list(views.setting) == ["m=1", "m=3"]
+    recon = pd.read_csv(tiny_run / "results/ablation_recon.csv")
+    assert set(recon.recon) == {"silhouette", "oracle"}
 
 
 def test_real_scale_meshes_hold_the_estimated_volume(tiny_run):
@@ -104,14 +109,14 @@ def test_second_dry_run_has_nothing_to_do(tiny_run):
 def test_changing_lr_reruns_only_training_onwards(tiny_run):
     jobs = dry_run_jobs(tiny_run, "--configfile", override(tiny_run, "lr", {"train": {"lr": 1e-3}}), *TARGETS)
     assert jobs and set(jobs) <= {"train", "predict", "predict_views", "real_scale_meshes", "evaluate", "plots", "all"}
-    assert jobs["train"] == 5
+    assert jobs["train"] == 9  # 5 methods on silhouette, 4 on the oracle
 
 
 def test_changing_encoder_never_rerenders(tiny_run):
     jobs = dry_run_jobs(
         tiny_run, "--configfile", override(tiny_run, "enc", {"features": {"encoder": "clip-vit-b-32"}}), *TARGETS
     )
-    assert jobs["embed_photos"] == 4 and jobs["embed_renders"] == 4
+    assert jobs["embed_photos"] == 4 and jobs["embed_renders"] == 8
     assert "render_views" not in jobs and "reconstruct" not in jobs and "synthfood_item" not in jobs
 
 
@@ -119,7 +124,7 @@ def test_changing_views_rerenders_but_never_reconstructs(tiny_run):
     jobs = dry_run_jobs(
         tiny_run, "--configfile", override(tiny_run, "views", {"render": {"views": 6}}), *TARGETS
     )
-    assert jobs["render_views"] == 4 and jobs["embed_renders"] == 4
+    assert jobs["render_views"] == 8 and jobs["embed_renders"] == 8
     assert "reconstruct" not in jobs and "embed_photos" not in jobs
 
 

@@ -29,7 +29,7 @@ TINY = {
     "features": {"batch_size": 8},
     "train": {"epochs": 3, "hidden": [32, 16]},
     "predict": {"views": 3},
-    "evaluate": {"ablation_views": [1, 3]},
+    "evaluate": {"ablation_views": [1, 3], "extra_recons": ["oracle"]},
 }
 
 

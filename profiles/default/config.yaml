@@ -3,6 +3,9 @@
 printshellcmds: true
 show-failed-logs: true
 rerun-incomplete: true
+# The ILP scheduler re-solves on every finished job; with hundreds of short jobs that
+# costs more than it saves.
+scheduler: greedy
 default-resources:
   mem_mb: 2000
   runtime: 30

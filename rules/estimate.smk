@@ -1,0 +1,128 @@
+"""Estimate a user's own photo placed in inputs/: volume, kcal and a real-scale mesh."""
+
+
+rule estimate_prepare:
+    """Decode the photo (any format), downscale a huge one with a note, save it as PNG."""
+    input:
+        photo=estimate_photo,
+        lib=lib("estimate"),
+    output:
+        photo="estimates/work/{name}/photo.png",
+        meta="estimates/work/{name}/photo.json",
+    conda:
+        "../envs/realscale.yaml"
+    log:
+        "logs/estimate/{name}/prepare.log",
+    script:
+        "../workflow_scripts/estimate_prepare.py"
+
+
+rule estimate_segment:
+    """The mask given beside the photo (<name>.mask.png), or config estimate.segment."""
+    input:
+        unpack(estimate_mask_inputs),
+        lib=lib("segment", "stages"),
+    output:
+        mask="estimates/work/{name}/mask.png",
+    params:
+        method=estimate_segmenter,
+        sam_checkpoint=config["segment"]["sam_checkpoint"],
+    conda:
+        "../envs/realscale.yaml"
+    log:
+        "logs/estimate/{name}/segment.log",
+    script:
+        "../workflow_scripts/estimate_segment.py"
+
+
+rule estimate_reconstruct:
+    input:
+        photo="estimates/work/{name}/photo.png",
+        mask="estimates/work/{name}/mask.png",
+        lib=lib("mesh", "segment", "reconstruct"),
+    output:
+        mesh="estimates/work/{name}/{recon}/mesh.ply",
+        sidecar="estimates/work/{name}/{recon}/mesh.json",
+    params:
+        command=config["reconstruct"]["command"],
+        mesh_glob=config["reconstruct"]["mesh_glob"],
+        timeout_s=config["reconstruct"]["timeout_s"],
+        command_cwd=config["reconstruct"]["command_cwd"],
+    conda:
+        "../envs/realscale.yaml"
+    log:
+        "logs/estimate/{name}/{recon}/reconstruct.log",
+    script:
+        "../workflow_scripts/estimate_reconstruct.py"
+
+
+use rule render_views as estimate_render with:
+    input:
+        mesh="estimates/work/{name}/{recon}/mesh.ply",
+        lib=lib("mesh", "blender", "render", "stages"),
+    output:
+        views=directory("estimates/work/{name}/{recon}/renders"),
+    log:
+        "logs/estimate/{name}/{recon}/render.log",
+    benchmark:
+        "benchmarks/out/estimate_render/{name}/{recon}.tsv"
+
+
+rule estimate_embed:
+    input:
+        photo="estimates/work/{name}/photo.png",
+        views="estimates/work/{name}/{recon}/renders",
+        lib=lib("encoders", "features"),
+    output:
+        photo="estimates/work/{name}/{recon}/{encoder}/photo.npy",
+        renders="estimates/work/{name}/{recon}/{encoder}/renders.npy",
+    params:
+        weights=config["features"]["weights"],
+        batch_size=config["features"]["batch_size"],
+        version=encoder_version,
+    conda:
+        "../envs/realscale.yaml"
+    log:
+        "logs/estimate/{name}/{recon}/{encoder}/embed.log",
+    script:
+        "../workflow_scripts/estimate_embed.py"
+
+
+rule estimate:
+    """estimates/<name>.json, .glb (metres) and .png (the one-page picture)."""
+    input:
+        unpack(estimate_inputs),
+        lib=lib("estimate", "scale_model", "render", "stages", "foods"),
+    output:
+        answer="estimates/{name}.json",
+        mesh="estimates/{name}.glb",
+        figure="estimates/{name}.png",
+    params:
+        render=config["render"],
+        views=config["predict"]["views"],
+        encoder=ENCODER,
+        recon=RECON,
+        feature_version=versions.feature_version(ENCODER),
+        default_category=config["estimate"]["category"],
+    conda:
+        "../envs/realscale.yaml"
+    log:
+        "logs/estimate/{name}/estimate.log",
+    script:
+        "../workflow_scripts/estimate.py"
+
+
+rule estimate_all:
+    """One row per photo in inputs/; photos already estimated are not redone."""
+    input:
+        answers=expand("estimates/{name}.json", name=ESTIMATE_PHOTOS),
+        lib=lib("estimate"),
+    output:
+        table="estimates/all.csv",
+    conda:
+        "../envs/realscale.yaml"
+    log:
+        "logs/estimate/all.log",
+    localrule: True
+    script:
+        "../workflow_scripts/estimate_all.py"

@@ -1,0 +1,111 @@
+"""Estimating a user's own photos: the whole chain on fresh synthfood photos the model never saw."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import trimesh
+from PIL import Image
+
+from realscale.errors import ConfigError, InputError
+from realscale.estimate import check_model_card, discover_photos, energy, prepare_photo, read_category
+from realscale.foods import load_foods
+from workflow_utils import REPO, make_workdir, snakemake
+
+FOODS = load_foods(REPO / "config" / "foods.csv")
+
+
+def test_discover_photos_skips_masks_and_refuses_bad_names(tmp_path):
+    for name in ("meal.jpg", "meal.mask.png", "meal.txt", "b.png"):
+        (tmp_path / name).write_bytes(b"x")
+    assert discover_photos(str(tmp_path)) == {"b": str(tmp_path / "b.png"), "meal": str(tmp_path / "meal.jpg")}
+    (tmp_path / "my lunch.png").write_bytes(b"x")
+    with pytest.raises(ConfigError, match="my lunch"):
+        discover_photos(str(tmp_path))
+
+
+def test_not_an_image_is_named(tmp_path):
+    bad = tmp_path / "lunch.jpg"
+    bad.write_text("this is not a jpeg")
+    with pytest.raises(InputError, match="lunch.jpg"):
+        prepare_photo(str(bad), str(tmp_path / "out.png"))
+    assert not (tmp_path / "out.png").exists()
+
+
+def test_huge_photo_is_downscaled_with_a_note(tmp_path):
+    big = tmp_path / "big.jpg"
+    Image.new("RGB", (8000, 6000), (200, 120, 40)).save(big, quality=80)
+    meta = prepare_photo(str(big), str(tmp_path / "out.png"), max_side=1024)
+    assert "downscaled from 8000x6000" in meta["note"]
+    assert max(Image.open(tmp_path / "out.png").size) == 1024
+
+
+def test_unknown_category_keeps_volume_and_explains_kcal():
+    known = energy(100.0, "apple", FOODS)
+    assert known["kcal"] == pytest.approx(100.0 * FOODS["apple"].density_g_per_ml * FOODS["apple"].kcal_per_g)
+    unknown = energy(100.0, "pizza", FOODS)
+    assert unknown["kcal"] is None and "pizza" in unknown["kcal_reason"]
+
+
+def test_category_file(tmp_path):
+    (tmp_path / "a.txt").write_text("Apple\n")
+    assert read_category(str(tmp_path / "a.txt"), "") == "apple"
+    assert read_category(None, "egg") == "egg"
+
+
+def test_mismatched_model_is_refused(tmp_path):
+    card = tmp_path / "model.json"
+    render = {"elevations_deg": [-45, 0, 45], "views": 12, "resolution": 128, "samples": 8, "background": 0.5}
+    card.write_text(json.dumps({"method": "pairwise", "encoder": "efficientnet-lite0", "feature_version": "v",
+                                "recon": "silhouette", "render": render}))
+    ok = {"encoder": "efficientnet-lite0", "feature_version": "v", "recon": "silhouette"}
+    check_model_card(str(card), ok, render)
+    with pytest.raises(ConfigError, match="encoder"):
+        check_model_card(str(card), {**ok, "encoder": "clip-vit-l-14-336"}, render)
+    with pytest.raises(ConfigError, match="render.views"):
+        check_model_card(str(card), ok, {**render, "views": 75})
+
+
+@pytest.mark.slow
+def test_estimates_of_fresh_photos(tmp_path):
+    from realscale.synthfood.generate import generate_item
+
+    workdir = make_workdir(tmp_path / "wf", {"evaluate": {"extra_recons": []}})
+    inputs = workdir / "inputs"
+    photo_cfg = {"resolution": 160, "samples": 4, "denoise": True, "distance_m": [0.2, 0.45],
+                 "elevation_deg": [30, 75], "plate_diameter_m": [0.18, 0.3], "cutlery": True}
+    truth = {}
+    for name, category in (("lunch_apple", "apple"), ("snack_cheese", "cheese")):
+        meta = generate_item(
+            name, category, str(REPO / "config/foods.csv"), ["f00"], 99, photo_cfg,
+            str(tmp_path / f"{name}.ply"), str(tmp_path / f"{name}.json"),
+            [str(inputs / f"{name}.png")], [str(tmp_path / f"{name}.mask.png")], [str(tmp_path / f"{name}.plate.png")],
+            log=lambda *_: None,
+        )
+        truth[name] = meta["volume_ml"]
+    shutil.copy(tmp_path / "lunch_apple.mask.png", inputs / "lunch_apple.mask.png")
+    (inputs / "lunch_apple.txt").write_text("apple\n")  # the cheese has no category: kcal left empty
+
+    snakemake(workdir, "-j2", "estimates/all.csv")
+    table = pd.read_csv(workdir / "estimates/all.csv")
+    assert sorted(table.name) == sorted(truth)
+    for name in truth:
+        answer = json.loads((workdir / f"estimates/{name}.json").read_text())
+        assert answer["volume_ml"] > 0 and answer["volume_ml_std_over_views"] >= 0
+        assert answer["model"]["encoder"] == "efficientnet-lite0" and answer["reconstruction"] == "silhouette"
+        mesh = trimesh.load(workdir / f"estimates/{name}.glb", force="mesh")
+        assert abs(mesh.volume) * 1e6 == pytest.approx(answer["volume_ml"], rel=0.005)
+        with Image.open(workdir / f"estimates/{name}.png") as figure:
+            figure.verify()
+    apple = json.loads((workdir / "estimates/lunch_apple.json").read_text())
+    cheese = json.loads((workdir / "estimates/snack_cheese.json").read_text())
+    assert apple["kcal"] > 0 and apple["food"]["category"] == "apple"
+    assert cheese["kcal"] is None and cheese["kcal_reason"]
+    # photos already estimated are not redone
+    rerun = snakemake(workdir, "-n", "estimates/all.csv")
+    assert "Nothing to be done" in rerun.stdout + rerun.stderr

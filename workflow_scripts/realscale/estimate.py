@@ -1,0 +1,247 @@
+"""Estimating a user's own photo: volume (mL), energy (kcal) and a real-scale mesh.
+
+The chain is the same as for test items (segment, reconstruct, render, embed,
+predict, scale); this module holds the parts that only a single photo needs:
+preparing the photo, checking that a (possibly copied) model fits the current
+settings, writing the answer, and the one-page picture.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from .errors import ConfigError, InputError
+from .io import atomic_path, load_image, read_json, save_image, write_csv, write_json
+
+Log = Callable[[str], None]
+
+#: Photos are worked on at most this large (pixels, longest side); larger ones are downscaled with a note.
+MAX_PHOTO_SIDE = 1024
+#: Settings a model must share with the current run for its features to mean the same.
+CARD_KEYS = ("encoder", "feature_version", "recon")
+RENDER_KEYS = ("elevations_deg", "views", "resolution", "samples", "background")
+
+
+def prepare_photo(source: str, out_png: str, max_side: int = MAX_PHOTO_SIDE, log: Log = print) -> dict:
+    """Decode any image, downscale huge ones, and save an RGB PNG; returns what was done."""
+    from PIL import Image
+
+    pixels = load_image(source, mode="RGB", max_side=max_side)  # names the file if it is not an image
+    with Image.open(source) as probe:
+        original = probe.size
+    note = ""
+    if max(original) > max_side:
+        note = f"downscaled from {original[0]}x{original[1]} to {pixels.shape[1]}x{pixels.shape[0]} px"
+        log(f"{source}: {note}")
+    save_image(out_png, pixels)
+    return {"source": str(source), "original_size": list(original), "note": note}
+
+
+def check_model_card(card_path: str, expected: Mapping, render_config: Mapping) -> dict:
+    """Refuse a model trained with another encoder, reconstructor or render rig, naming the setting."""
+    card = read_json(card_path)
+    for key in CARD_KEYS:
+        if card.get(key) != expected[key]:
+            raise ConfigError(
+                f"model {card_path} was trained with {key} = {card.get(key)!r} but this run uses "
+                f"{expected[key]!r}; retrain, or set the matching {key} in config"
+            )
+    trained_render = card.get("render", {})
+    for key in RENDER_KEYS:
+        if trained_render.get(key) != render_config.get(key):
+            raise ConfigError(
+                f"model {card_path} was trained on renders with render.{key} = {trained_render.get(key)!r} "
+                f"but this run renders with {render_config.get(key)!r}"
+            )
+    if card.get("method") != "pairwise":
+        raise ConfigError(f"model {card_path} is a {card.get('method')!r} model; estimates use a pairwise model")
+    return card
+
+
+def read_category(category_file: str | None, default: str) -> str:
+    """The food category from ``<name>.txt`` (first word), else the configured default."""
+    if category_file and Path(category_file).is_file():
+        words = Path(category_file).read_text().split()
+        if words:
+            return words[0].strip().lower()
+    return default
+
+
+def energy(volume_ml: float, category: str, foods: Mapping) -> dict:
+    """kcal from volume via the category's density and energy density; empty with a reason if unknown."""
+    spec = foods.get(category)
+    if spec is None:
+        reason = f"category {category!r} is not in the foods table" if category else "no category given"
+        return {"kcal": None, "mass_g": None, "food": None, "kcal_reason": reason}
+    mass_g = volume_ml * spec.density_g_per_ml
+    return {
+        "kcal": mass_g * spec.kcal_per_g,
+        "mass_g": mass_g,
+        "food": {
+            "category": category,
+            "fndds_code": spec.fndds_code,
+            "description": spec.fndds_description,
+            "density_g_per_ml": spec.density_g_per_ml,
+            "kcal_per_g": spec.kcal_per_g,
+        },
+        "kcal_reason": "",
+    }
+
+
+def estimate_photo(
+    name: str,
+    model_path: str,
+    card_path: str,
+    photo_feature: str,
+    render_feature: str,
+    canonical_mesh: str,
+    sidecar: str,
+    category: str,
+    foods: Mapping,
+    view_idx: np.ndarray,
+    photo_meta: Mapping,
+    out_json: str,
+    out_glb: str,
+    log: Log = print,
+) -> dict:
+    """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer."""
+    from .io import load_npy
+    from .scale_model import PairData, load_model, predict_scale, write_real_scale_mesh
+
+    model = load_model(model_path)
+    photo = load_npy(photo_feature, (model.feat_dim,))
+    renders = load_npy(render_feature, (None, model.feat_dim))
+    v_recon = float(read_json(sidecar)["V_recon"])
+    data = PairData(
+        photo_feats=photo[None, :],
+        render_feats=renders[None, :, :],
+        photo_render=np.zeros(1, dtype=np.int64),
+        target=np.full(1, np.nan, dtype=np.float32),
+    )
+    v_hat, v_std = predict_scale(model, data, [0], view_idx)
+    volume_ml = float(v_hat[0] * v_recon)
+    mesh_ml = write_real_scale_mesh(canonical_mesh, float(v_hat[0]), out_glb)
+    answer = {
+        "name": name,
+        "volume_ml": volume_ml,
+        "volume_ml_std_over_views": float(v_std[0] * v_recon),
+        "views": int(len(view_idx)),
+        **energy(volume_ml, category, foods),
+        "category": category,
+        "mesh": str(out_glb),
+        "mesh_volume_ml": mesh_ml,
+        "v_hat": float(v_hat[0]),
+        "V_recon": v_recon,
+        "model": {"path": str(model_path), **{k: v for k, v in read_json(card_path).items() if k != "info"}},
+        "reconstruction": read_json(sidecar).get("backend"),
+        "photo": dict(photo_meta),
+    }
+    write_json(out_json, answer)
+    kcal = "n/a" if answer["kcal"] is None else f"{answer['kcal']:.0f} kcal"
+    log(f"{name}: {volume_ml:.1f} mL (± {answer['volume_ml_std_over_views']:.1f} over views), {kcal}")
+    return answer
+
+
+def collect_estimates(json_paths: Sequence[str], out_csv: str) -> None:
+    """One row per estimated photo."""
+    import pandas as pd
+
+    rows = []
+    for path in json_paths:
+        answer = read_json(path)
+        rows.append(
+            {
+                "name": answer["name"],
+                "category": answer["category"],
+                "volume_ml": answer["volume_ml"],
+                "volume_ml_std": answer["volume_ml_std_over_views"],
+                "kcal": answer["kcal"],
+                "kcal_reason": answer["kcal_reason"],
+                "mesh": answer["mesh"],
+                "note": answer["photo"].get("note", ""),
+            }
+        )
+    write_csv(out_csv, pd.DataFrame(rows))
+
+
+def estimate_figure(
+    answer_json: str, photo_png: str, mask_png: str, render_dir: str, render_settings, out_png: str, n_views: int = 3
+) -> None:
+    """One page: the photo with the mask outline, renders of the scaled mesh with a cm ruler, and the numbers."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .render import read_views
+
+    answer = read_json(answer_json)
+    photo = load_image(photo_png)
+    mask = load_image(mask_png, mode="L") > 127
+    views = read_views(render_dir)
+    picks = [views[int(i)] for i in np.linspace(0, len(views) - 1, n_views).round()]
+    # Canonical unit -> metres: the mesh was scaled by cbrt(v_hat * 1e-6).
+    metres_per_unit = float(np.cbrt(answer["v_hat"] * 1e-6))
+    frame_width_units = render_settings.camera_distance * render_settings.sensor_mm / render_settings.focal_mm
+    frame_width_cm = 100 * frame_width_units * metres_per_unit
+
+    fig, axes = plt.subplots(1, n_views + 1, figsize=(3.2 * (n_views + 1), 4.2))
+    axes[0].imshow(photo)
+    axes[0].contour(mask, levels=[0.5], colors="lime", linewidths=1.5)
+    axes[0].set_title("photo and mask")
+    for axis, view in zip(axes[1:], picks):
+        image = load_image(Path(render_dir) / view["file"])
+        axis.imshow(image)
+        width_px = image.shape[1]
+        ruler_cm = _nice_ruler(frame_width_cm / 3)
+        ruler_px = ruler_cm / frame_width_cm * width_px
+        y = image.shape[0] * 0.92
+        axis.plot([width_px * 0.06, width_px * 0.06 + ruler_px], [y, y], color="black", linewidth=3)
+        axis.text(width_px * 0.06, y - image.shape[0] * 0.04, f"{ruler_cm:g} cm", fontsize=9)
+        axis.set_title(f"elev {view['elevation_deg']:+.0f}°, az {view['azimuth_deg']:.0f}°", fontsize=9)
+    for axis in axes:
+        axis.axis("off")
+    kcal = "kcal: n/a (" + answer["kcal_reason"] + ")" if answer["kcal"] is None else f"{answer['kcal']:.0f} kcal"
+    fig.suptitle(
+        f"{answer['name']}: {answer['volume_ml']:.0f} mL ± {answer['volume_ml_std_over_views']:.0f} (spread over "
+        f"{answer['views']} views) · {kcal} · category {answer['category'] or 'unknown'}",
+        fontsize=11,
+    )
+    fig.tight_layout()
+    with atomic_path(out_png) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
+    plt.close(fig)
+
+
+def _nice_ruler(length_cm: float) -> float:
+    """A round ruler length (1, 2 or 5 x 10^k cm) no longer than ``length_cm``."""
+    exponent = math.floor(math.log10(max(length_cm, 1e-6)))
+    for step in (5, 2, 1):
+        if step * 10**exponent <= length_cm:
+            return step * 10**exponent
+    return 10**exponent
+
+
+PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".bmp")
+
+
+def discover_photos(folder: str) -> dict[str, str]:
+    """``{name: path}`` of the photos in ``folder`` (``<name>.mask.png`` masks are not photos)."""
+    from .dataset import check_item_id
+
+    root = Path(folder)
+    if not root.is_dir():
+        return {}
+    photos = {}
+    for path in sorted(root.iterdir()):
+        if path.suffix.lower() not in PHOTO_SUFFIXES or path.name.lower().endswith(".mask.png"):
+            continue
+        name = check_item_id(path.stem, source=str(path))
+        if name in photos:
+            raise ConfigError(f"two photos named {name!r} in {folder}: {photos[name]} and {path}")
+        photos[name] = str(path)
+    return photos
