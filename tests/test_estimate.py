@@ -88,8 +88,9 @@ def test_estimates_of_fresh_photos(tmp_path):
             log=lambda *_: None,
         )
         truth[name] = meta["volume_ml"]
-    shutil.copy(tmp_path / "lunch_apple.mask.png", inputs / "lunch_apple.mask.png")
-    (inputs / "lunch_apple.txt").write_text("apple\n")  # the cheese has no category: kcal left empty
+    # The cheese comes with its mask and no category (kcal left empty); the apple is segmented by GrabCut.
+    shutil.copy(tmp_path / "snack_cheese.mask.png", inputs / "snack_cheese.mask.png")
+    (inputs / "lunch_apple.txt").write_text("apple\n")
 
     snakemake(workdir, "-j2", "estimates/all.csv")
     table = pd.read_csv(workdir / "estimates/all.csv")

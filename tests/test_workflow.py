@@ -66,7 +66,8 @@ def test_metrics_has_every_method_with_finite_values(tiny_run):
 
 
 def test_metrics_are_computed_from_the_predictions(tiny_run):
-    metrics = pd.read_csv(tiny_run / "results/metrics.csv").set_index("method")
+    metrics = pd.read_csv(tiny_run / "results/metrics.csv")
+    metrics = metrics[metrics.recon.fillna("").isin(["", "silhouette"])].set_index("method")
     pred = pd.read_csv(tiny_run / "results/predictions/efficientnet-lite0/silhouette/pairwise.csv")
     head = pred[pred.headline]
     ape = (head.V_est_ml - head.gt_volume_ml).abs() / head.gt_volume_ml
@@ -107,14 +108,14 @@ def test_second_dry_run_has_nothing_to_do(tiny_run):
 
 
 def test_changing_lr_reruns_only_training_onwards(tiny_run):
-    jobs = dry_run_jobs(tiny_run, "--configfile", override(tiny_run, "lr", {"train": {"lr": 1e-3}}), *TARGETS)
+    jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", override(tiny_run, "lr", {"train": {"lr": 1e-3}}))
     assert jobs and set(jobs) <= {"train", "predict", "predict_views", "real_scale_meshes", "evaluate", "plots", "all"}
     assert jobs["train"] == 9  # 5 methods on silhouette, 4 on the oracle
 
 
 def test_changing_encoder_never_rerenders(tiny_run):
     jobs = dry_run_jobs(
-        tiny_run, "--configfile", override(tiny_run, "enc", {"features": {"encoder": "clip-vit-b-32"}}), *TARGETS
+        tiny_run, *TARGETS, "--configfile", override(tiny_run, "enc", {"features": {"encoder": "clip-vit-b-32"}})
     )
     assert jobs["embed_photos"] == 4 and jobs["embed_renders"] == 8
     assert "render_views" not in jobs and "reconstruct" not in jobs and "synthfood_item" not in jobs
@@ -122,7 +123,7 @@ def test_changing_encoder_never_rerenders(tiny_run):
 
 def test_changing_views_rerenders_but_never_reconstructs(tiny_run):
     jobs = dry_run_jobs(
-        tiny_run, "--configfile", override(tiny_run, "views", {"render": {"views": 6}}), *TARGETS
+        tiny_run, *TARGETS, "--configfile", override(tiny_run, "views", {"render": {"views": 6}})
     )
     assert jobs["render_views"] == 8 and jobs["embed_renders"] == 8
     assert "reconstruct" not in jobs and "embed_photos" not in jobs
