@@ -49,6 +49,11 @@ PRIMARY_FRAME = {
 
 SEGMENT = config["segment"]["method"]
 RECON = config["reconstruct"]["method"]
+# Backend settings only: which frames are reconstructed (and by which method, a wildcard) never
+# changes a mesh, so it stays out of the reconstruct rule's params.
+RECON_BACKEND = {
+    k: v for k, v in config["reconstruct"].items() if k not in ("method", "frames")
+}
 ENCODER = config["features"]["encoder"]
 LEARNED_METHODS = [
     "image_direct",
@@ -206,7 +211,9 @@ ESTIMATE_PHOTOS = discover_photos("inputs")
 
 def estimate_photo(wildcards):
     if wildcards.name not in ESTIMATE_PHOTOS:
-        raise ValueError(f"no photo named {wildcards.name!r} in inputs/ (found: {sorted(ESTIMATE_PHOTOS)})")
+        raise ValueError(
+            f"no photo named {wildcards.name!r} in inputs/ (found: {sorted(ESTIMATE_PHOTOS)})"
+        )
     return ESTIMATE_PHOTOS[wildcards.name]
 
 
@@ -229,7 +236,9 @@ def estimate_segmenter(wildcards):
 
 def estimate_model_files():
     """The pairwise model used for estimates: estimate.model_dir, or the one this workflow trains."""
-    folder = config["estimate"]["model_dir"] or f"results/models/{ENCODER}/{RECON}/pairwise"
+    folder = (
+        config["estimate"]["model_dir"] or f"results/models/{ENCODER}/{RECON}/pairwise"
+    )
     return {"model": f"{folder}/model.pt", "card": f"{folder}/model.json"}
 
 

@@ -9,10 +9,10 @@ rule estimate_prepare:
     output:
         photo="estimates/work/{name}/photo.png",
         meta="estimates/work/{name}/photo.json",
-    conda:
-        "../envs/realscale.yaml"
     log:
         "logs/estimate/{name}/prepare.log",
+    conda:
+        "../envs/realscale.yaml"
     script:
         "../workflow_scripts/estimate_prepare.py"
 
@@ -24,13 +24,13 @@ rule estimate_segment:
         lib=lib("segment", "stages"),
     output:
         mask="estimates/work/{name}/mask.png",
+    log:
+        "logs/estimate/{name}/segment.log",
+    conda:
+        "../envs/realscale.yaml"
     params:
         method=estimate_segmenter,
         sam_checkpoint=config["segment"]["sam_checkpoint"],
-    conda:
-        "../envs/realscale.yaml"
-    log:
-        "logs/estimate/{name}/segment.log",
     script:
         "../workflow_scripts/estimate_segment.py"
 
@@ -39,19 +39,16 @@ rule estimate_reconstruct:
     input:
         photo="estimates/work/{name}/photo.png",
         mask="estimates/work/{name}/mask.png",
-        lib=lib("mesh", "segment", "reconstruct"),
+        lib=lib("mesh", "segment", "reconstruct", "stages"),
     output:
         mesh="estimates/work/{name}/{recon}/mesh.ply",
         sidecar="estimates/work/{name}/{recon}/mesh.json",
-    params:
-        command=config["reconstruct"]["command"],
-        mesh_glob=config["reconstruct"]["mesh_glob"],
-        timeout_s=config["reconstruct"]["timeout_s"],
-        command_cwd=config["reconstruct"]["command_cwd"],
-    conda:
-        "../envs/realscale.yaml"
     log:
         "logs/estimate/{name}/{recon}/reconstruct.log",
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        reconstruct=RECON_BACKEND,
     script:
         "../workflow_scripts/estimate_reconstruct.py"
 
@@ -76,14 +73,14 @@ rule estimate_embed:
     output:
         photo="estimates/work/{name}/{recon}/{encoder}/photo.npy",
         renders="estimates/work/{name}/{recon}/{encoder}/renders.npy",
+    log:
+        "logs/estimate/{name}/{recon}/{encoder}/embed.log",
+    conda:
+        "../envs/realscale.yaml"
     params:
         weights=config["features"]["weights"],
         batch_size=config["features"]["batch_size"],
         version=encoder_version,
-    conda:
-        "../envs/realscale.yaml"
-    log:
-        "logs/estimate/{name}/{recon}/{encoder}/embed.log",
     script:
         "../workflow_scripts/estimate_embed.py"
 
@@ -97,6 +94,10 @@ rule estimate:
         answer="estimates/{name}.json",
         mesh="estimates/{name}.glb",
         figure="estimates/{name}.png",
+    log:
+        "logs/estimate/{name}/estimate.log",
+    conda:
+        "../envs/realscale.yaml"
     params:
         render=config["render"],
         views=config["predict"]["views"],
@@ -104,10 +105,6 @@ rule estimate:
         recon=RECON,
         feature_version=versions.feature_version(ENCODER),
         default_category=config["estimate"]["category"],
-    conda:
-        "../envs/realscale.yaml"
-    log:
-        "logs/estimate/{name}/estimate.log",
     script:
         "../workflow_scripts/estimate.py"
 
@@ -119,10 +116,10 @@ rule estimate_all:
         lib=lib("estimate"),
     output:
         table="estimates/all.csv",
-    conda:
-        "../envs/realscale.yaml"
     log:
         "logs/estimate/all.log",
     localrule: True
+    conda:
+        "../envs/realscale.yaml"
     script:
         "../workflow_scripts/estimate_all.py"

@@ -4,7 +4,7 @@
 rule reconstruct:
     input:
         unpack(recon_inputs),
-        lib=lib("mesh", "segment", "reconstruct"),
+        lib=lib("mesh", "segment", "reconstruct", "stages"),
     output:
         mesh="results/meshes/{recon}/{item}/{frame}.ply",
         sidecar="results/meshes/{recon}/{item}/{frame}.json",
@@ -16,11 +16,6 @@ rule reconstruct:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        command=config["reconstruct"]["command"],
-        mesh_glob=config["reconstruct"]["mesh_glob"],
-        timeout_s=config["reconstruct"]["timeout_s"],
-        command_cwd=config["reconstruct"]["command_cwd"],
-        external_root=config["reconstruct"]["external_root"],
-        external_ext=config["reconstruct"]["external_ext"],
+        reconstruct=RECON_BACKEND,
     script:
         "../workflow_scripts/reconstruct.py"

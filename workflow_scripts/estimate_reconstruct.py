@@ -2,16 +2,11 @@
 
 from realscale import logs
 from realscale.reconstruct import reconstruct_to_files
+from realscale.stages import reconstruct_params
 
 log = logs.configure(snakemake.log[0], "estimate_reconstruct")
 with logs.reported_errors(log):
-    config = snakemake.params
-    params = {
-        "command": config.command,
-        "mesh_glob": config.mesh_glob,
-        "timeout_s": config.timeout_s,
-        "cwd": config.command_cwd or None,
-    }
+    params = reconstruct_params(snakemake.params.reconstruct, snakemake.input.get("gt_mesh"))
     sidecar = reconstruct_to_files(
         snakemake.wildcards.recon,
         snakemake.input.photo,

@@ -1,22 +1,13 @@
 """Rule train: fit one method of the Real-Scale Module on every training photo x view pair."""
 
 from realscale import logs
-from realscale.pipeline import load_study, train_method
+from _study import study_from_rule
+from realscale.pipeline import train_method
 
 log = logs.configure(snakemake.log[0], "train")
 with logs.reported_errors(log):
     method = snakemake.wildcards.method
-    study = load_study(
-        snakemake.input.item_sheet,
-        snakemake.input.frame_sheet,
-        list(snakemake.input.photo_features),
-        list(snakemake.input.render_features),
-        list(snakemake.input.sidecars),
-        list(snakemake.input.masks),
-        snakemake.params.recon_frames,
-        snakemake.params.seed,
-        method,
-    )
+    study = study_from_rule(snakemake, method)
     train_method(
         study,
         method,
