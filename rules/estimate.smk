@@ -35,7 +35,7 @@ rule estimate_segment:
         "../workflow_scripts/estimate_segment.py"
 
 
-rule estimate_reconstruct:
+use rule reconstruct as estimate_reconstruct with:
     input:
         photo="estimates/work/{name}/photo.png",
         mask="estimates/work/{name}/mask.png",
@@ -45,12 +45,8 @@ rule estimate_reconstruct:
         sidecar="estimates/work/{name}/{recon}/mesh.json",
     log:
         "logs/estimate/{name}/{recon}/reconstruct.log",
-    conda:
-        "../envs/realscale.yaml"
-    params:
-        reconstruct=RECON_BACKEND,
-    script:
-        "../workflow_scripts/estimate_reconstruct.py"
+    benchmark:
+        "benchmarks/out/estimate_reconstruct/{name}/{recon}.tsv"
 
 
 use rule render_views as estimate_render with:

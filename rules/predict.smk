@@ -5,7 +5,15 @@ rule predict:
     input:
         unpack(training_inputs),
         model="results/models/{encoder}/{recon}/{method}/model.pt",
-        lib=lib("scale_model", "training", "pipeline", "baselines", "stages", "render", "../_study"),
+        lib=lib(
+            "scale_model",
+            "training",
+            "pipeline",
+            "baselines",
+            "stages",
+            "render",
+            "../_study",
+        ),
     output:
         predictions="results/predictions/{encoder}/{recon}/{method}.csv",
     log:

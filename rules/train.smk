@@ -4,7 +4,9 @@
 rule train:
     input:
         unpack(training_inputs),
-        lib=lib("scale_model", "training", "pipeline", "baselines", "seeding", "../_study"),
+        lib=lib(
+            "scale_model", "training", "pipeline", "baselines", "seeding", "../_study"
+        ),
     output:
         model=protected("results/models/{encoder}/{recon}/{method}/model.pt"),
         card="results/models/{encoder}/{recon}/{method}/model.json",

@@ -14,7 +14,7 @@ with logs.reported_errors(log):
         snakemake.output.mesh,
         snakemake.output.sidecar,
         params,
-        item=snakemake.wildcards.item,
-        frame=snakemake.wildcards.frame,
+        item=snakemake.wildcards.get("item") or snakemake.wildcards.get("name"),  # estimates are named photos
+        frame=snakemake.wildcards.get("frame", "photo"),
     )
     log.info("V_recon %.4f (%s), %d faces", sidecar["V_recon"], sidecar["volume_method"], sidecar["n_faces"])
