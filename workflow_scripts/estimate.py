@@ -10,12 +10,12 @@ log = logs.configure(snakemake.log[0], "estimate")
 with logs.reported_errors(log):
     inputs, params = snakemake.input, snakemake.params
     expected = {"encoder": params.encoder, "recon": params.recon, "feature_version": params.feature_version}
-    check_model_card(inputs.card, expected, params.render)
+    card = check_model_card(inputs.card, expected, params.render)
     category = read_category(inputs.get("category_file"), params.default_category)
     estimate_photo(
         snakemake.wildcards.name,
         inputs.model,
-        inputs.card,
+        card,
         inputs.photo_feature,
         inputs.render_feature,
         inputs.mesh,

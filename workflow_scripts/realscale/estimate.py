@@ -95,7 +95,7 @@ def energy(volume_ml: float, category: str, foods: Mapping) -> dict:
 def estimate_photo(
     name: str,
     model_path: str,
-    card_path: str,
+    card: Mapping,
     photo_feature: str,
     render_feature: str,
     canonical_mesh: str,
@@ -108,14 +108,18 @@ def estimate_photo(
     out_glb: str,
     log: Log = print,
 ) -> dict:
-    """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer."""
+    """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
+
+    ``card`` is the model's ``model.json``, as returned by :func:`check_model_card`.
+    """
     from .io import load_npy
     from .scale_model import PairData, load_model, predict_scale, write_real_scale_mesh
 
     model = load_model(model_path)
     photo = load_npy(photo_feature, (model.feat_dim,))
     renders = load_npy(render_feature, (None, model.feat_dim))
-    v_recon = float(read_json(sidecar)["V_recon"])
+    reconstruction = read_json(sidecar)
+    v_recon = float(reconstruction["V_recon"])
     data = PairData(
         photo_feats=photo[None, :],
         render_feats=renders[None, :, :],
@@ -136,8 +140,8 @@ def estimate_photo(
         "mesh_volume_ml": mesh_ml,
         "v_hat": float(v_hat[0]),
         "V_recon": v_recon,
-        "model": {"path": str(model_path), **{k: v for k, v in read_json(card_path).items() if k != "info"}},
-        "reconstruction": read_json(sidecar).get("backend"),
+        "model": {"path": str(model_path), **{k: v for k, v in card.items() if k != "info"}},
+        "reconstruction": reconstruction.get("backend"),
         "photo": dict(photo_meta),
     }
     write_json(out_json, answer)
