@@ -11,10 +11,12 @@ dataset:
   seed: 0
   test_fraction: 0.25
   frames_per_item: 3
+  skip_invalid: false
   synthfood:
     foods_table: config/foods.csv
     categories: all
     items_per_category: 8
+    item_counts: {}
     photo:
       resolution: 224
       samples: 4

@@ -41,6 +41,13 @@ properties:
         type: integer
         minimum: 1
         maximum: 99
+      skip_invalid:
+        description: >
+          Leave out items whose photos, given masks or ground-truth mesh fail the input
+          checks (listed in results/failed_items.csv) instead of stopping the run. The
+          same happens for one run when Snakemake is given --keep-going.
+        default: false
+        type: boolean
       synthfood:
         description: The embedded procedural food dataset, photographed with Blender.
         default: {}
@@ -62,6 +69,11 @@ properties:
             default: 8
             type: integer
             minimum: 2
+          item_counts:
+            description: Per-category item counts that override items_per_category (for example to add one item to one category).
+            default: {}
+            type: object
+            additionalProperties: {type: integer, minimum: 2}
           photo:
             description: The phone-photo-of-a-meal scene rendered for each frame.
             default: {}

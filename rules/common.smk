@@ -1,13 +1,17 @@
 """All workflow Python: the item plan, wildcard constraints and input functions."""
 
+import os
 import sys
 from pathlib import Path
+
+import pandas as pd
 
 sys.path.insert(0, str(Path(workflow.basedir) / "workflow_scripts"))
 
 from realscale import dataset as ds
 from realscale.foods import load_foods
 from realscale import versions
+from realscale.checks import EXCLUDE_ENV
 
 LIB = Path(workflow.basedir) / "workflow_scripts" / "realscale"
 DATASET = config["dataset"]
@@ -34,11 +38,10 @@ PLAN = ds.plan_synthfood(
     DATASET["frames_per_item"],
     SEED,
     DATASET["test_fraction"],
+    DATASET["synthfood"]["item_counts"],
 )
 ITEMS = PLAN.items
 FRAMES = PLAN.frames
-TRAIN_ITEMS = list(ITEMS.item_id[ITEMS.split == "train"])
-TEST_ITEMS = list(ITEMS.item_id[ITEMS.split == "test"])
 RECON_FRAMES = {
     item: ds.recon_frames(item, FRAMES, config["reconstruct"]["frames"], SEED)
     for item in ITEMS.item_id
@@ -78,12 +81,35 @@ wildcard_constraints:
 
 def lib(*modules):
     """Library files a rule depends on, so editing one reruns the rule (the code trigger misses imports)."""
-    return [str(LIB / f"{m}.py") for m in ("__init__", "io", "errors", *modules)]
+    # Relative paths, so a moved or second checkout of the same code does not look like a
+    # changed set of inputs (which would rerun every job).
+    return [
+        os.path.relpath(LIB / f"{m}.py") for m in ("__init__", "io", "errors", *modules)
+    ]
 
 
-def recon_frame_pairs():
-    """(item, frame) for every reconstructed frame."""
-    return [(item, frame) for item, frames in RECON_FRAMES.items() for frame in frames]
+_GATED_SHEET = {}
+
+
+def gated_sheet():
+    """Items that passed their input checks, from the item_sheets checkpoint (parsed once per change)."""
+    path = checkpoints.item_sheets.get().output.item_sheet
+    stamp = os.stat(path).st_mtime_ns
+    if _GATED_SHEET.get("stamp") != (path, stamp):
+        sheet = pd.read_csv(path, usecols=["item_id", "split"], dtype=str)
+        _GATED_SHEET.update(stamp=(path, stamp), sheet=sheet)
+    return _GATED_SHEET["sheet"]
+
+
+def gated_items(split=None):
+    """Ids of the items the aggregate stages use (all, or one split)."""
+    sheet = gated_sheet()
+    return list(sheet.item_id if split is None else sheet.item_id[sheet.split == split])
+
+
+def recon_frame_pairs(items):
+    """(item, frame) for every reconstructed frame of ``items``."""
+    return [(item, frame) for item in items for frame in RECON_FRAMES[item]]
 
 
 def encoder_version(wildcards):
@@ -92,6 +118,14 @@ def encoder_version(wildcards):
 
 def item_category(wildcards):
     return ITEMS.loc[wildcards.item, "category"]
+
+
+def item_check_inputs(wildcards):
+    return {
+        "photos": item_photos(wildcards),
+        "masks": dataset_masks(wildcards),
+        "gt_mesh": f"data/synthfood/{wildcards.item}/mesh.ply",
+    }
 
 
 def item_photos(wildcards):
@@ -117,15 +151,16 @@ def recon_inputs(wildcards):
 
 
 def training_inputs(wildcards):
-    """Everything the Real-Scale Module reads, for all items (train and test rows are picked inside)."""
-    pairs = recon_frame_pairs()
+    """Everything the Real-Scale Module reads, for all usable items (train and test rows are picked inside)."""
+    items = gated_items()
+    pairs = recon_frame_pairs(items)
     return {
         "item_sheet": "results/items.csv",
         "frame_sheet": "results/frames.csv",
         "photo_features": expand(
             "results/features/{encoder}/photos/{item}/{frame}.npy",
             encoder=wildcards.encoder,
-            item=ITEMS.item_id,
+            item=items,
             frame=FRAMES,
         ),
         "render_features": [
@@ -139,7 +174,7 @@ def training_inputs(wildcards):
         "masks": expand(
             "results/masks/{segment}/{item}/{frame}.png",
             segment=SEGMENT,
-            item=ITEMS.item_id,
+            item=items,
             frame=FRAMES,
         ),
     }
@@ -181,25 +216,43 @@ def view_ablation_files():
     ]
 
 
-def real_scale_meshes():
+def real_scale_meshes(wildcards):
     return expand(
         "results/real_scale/{encoder}/{recon}/{item}.glb",
         encoder=ENCODER,
         recon=RECON,
-        item=TEST_ITEMS,
+        item=gated_items("test"),
     )
+
+
+def baseline_sidecars(wildcards):
+    return [
+        f"results/meshes/silhouette/{item}/{frame}.json"
+        for item, frame in recon_frame_pairs(gated_items())
+    ]
+
+
+def test_photos(wildcards):
+    return [
+        f"data/synthfood/{item}/photos/{PRIMARY_FRAME[item]}.png"
+        for item in gated_items("test")
+    ]
+
+
+def test_renders(wildcards):
+    return [
+        f"results/renders/{RECON}/{item}/{PRIMARY_FRAME[item]}"
+        for item in gated_items("test")
+    ]
 
 
 def view_count(wildcards):
     return int(wildcards.views)
 
 
-def test_item_meshes(wildcards):
-    """The canonical mesh of each test item's headline (primary) frame."""
-    return [
-        f"results/meshes/{wildcards.recon}/{item}/{PRIMARY_FRAME[item]}.ply"
-        for item in TEST_ITEMS
-    ]
+def primary_mesh(wildcards):
+    """The canonical mesh of a test item's headline (primary) frame."""
+    return f"results/meshes/{wildcards.recon}/{wildcards.item}/{PRIMARY_FRAME[wildcards.item]}.ply"
 
 
 # --------------------------------------------------------------------------- estimates of your own photos
@@ -260,3 +313,14 @@ def estimate_inputs(wildcards):
     if category_file.is_file():
         inputs["category_file"] = str(category_file)
     return inputs
+
+
+# --------------------------------------------------------------------------- run-time switches
+
+
+onstart:
+    # --keep-going is only known once execution starts. It reaches the check_item jobs
+    # (local or on a cluster) through the environment, never a param: switching it must
+    # not rerun the checks.
+    if workflow.execution_settings.keep_going:
+        os.environ[EXCLUDE_ENV] = "1"

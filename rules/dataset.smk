@@ -39,15 +39,40 @@ rule synthfood_item:
         "../workflow_scripts/synthfood_item.py"
 
 
-rule item_sheets:
-    """results/items.csv and results/frames.csv, the contract every later stage reads."""
+rule check_item:
+    """Read one item's photos, given masks and ground-truth mesh; record (never raise) what is wrong."""
+    input:
+        unpack(item_check_inputs),
+        lib=lib("checks", "segment", "mesh"),
+    output:
+        check="results/checks/{item}.json",
+    log:
+        "logs/check_item/{item}.log",
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
+    params:
+        frames=FRAMES,
+    script:
+        "../workflow_scripts/check_item.py"
+
+
+checkpoint item_sheets:
+    """results/items.csv and results/frames.csv, the contract every later stage reads.
+
+    A checkpoint: items that failed check_item are refused (naming each bad file) or, with
+    --keep-going or dataset.skip_invalid, left out; the aggregate stages read the sheet to
+    know which items to wait for.
+    """
     input:
         metas=expand("data/synthfood/{item}/meta.json", item=ITEMS.item_id),
+        checks=expand("results/checks/{item}.json", item=ITEMS.item_id),
         foods=DATASET["synthfood"]["foods_table"],
-        lib=lib("dataset", "foods"),
+        lib=lib("dataset", "foods", "checks"),
     output:
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
+        excluded="results/excluded_items.csv",
     log:
         "logs/item_sheets.log",
     localrule: True

@@ -7,7 +7,8 @@ rule evaluate:
         frame_sheet="results/frames.csv",
         predictions=prediction_files(),
         view_ablation=view_ablation_files(),
-        real_scale=real_scale_meshes(),
+        real_scale=real_scale_meshes,
+        excluded="results/excluded_items.csv",
         lib=lib("metrics", "pipeline"),
     output:
         metrics=report(
@@ -71,14 +72,8 @@ rule plots:
             for e, r, m in method_combos()
             if r == RECON and e == ENCODER
         ],
-        photos=[
-            f"data/synthfood/{item}/photos/{PRIMARY_FRAME[item]}.png"
-            for item in TEST_ITEMS
-        ],
-        renders=[
-            f"results/renders/{RECON}/{item}/{PRIMARY_FRAME[item]}"
-            for item in TEST_ITEMS
-        ],
+        photos=test_photos,
+        renders=test_renders,
         lib=lib("plots", "pipeline"),
     output:
         est_vs_gt=report(

@@ -49,10 +49,7 @@ rule baseline:
     input:
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
-        sidecars=[
-            f"results/meshes/silhouette/{item}/{frame}.json"
-            for item, frame in recon_frame_pairs()
-        ],
+        sidecars=baseline_sidecars,
         lib=lib("baselines", "pipeline", "metrics", "dataset", "seeding"),
     output:
         predictions="results/predictions/baselines/{method}.csv",
@@ -70,19 +67,18 @@ rule baseline:
         "../workflow_scripts/baseline.py"
 
 
-rule real_scale_meshes:
-    """Each test item's reconstruction scaled by cbrt(v_hat) into metres (pairwise model)."""
+rule real_scale_mesh:
+    """A test item's reconstruction scaled by cbrt(v_hat) into metres (pairwise model)."""
     input:
         predictions="results/predictions/{encoder}/{recon}/pairwise.csv",
-        meshes=test_item_meshes,
+        mesh=primary_mesh,
         lib=lib("scale_model", "mesh", "pipeline"),
     output:
-        meshes=expand(
-            "results/real_scale/{{encoder}}/{{recon}}/{item}.glb", item=TEST_ITEMS
-        ),
+        mesh="results/real_scale/{encoder}/{recon}/{item}.glb",
     log:
-        "logs/real_scale/{encoder}/{recon}.log",
+        "logs/real_scale/{encoder}/{recon}/{item}.log",
+    localrule: True
     conda:
         "../envs/realscale.yaml"
     script:
-        "../workflow_scripts/real_scale_meshes.py"
+        "../workflow_scripts/real_scale_mesh.py"

@@ -4,8 +4,20 @@ from __future__ import annotations
 
 import os
 import sys
+
+import pytest
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "workflow_scripts"))
 os.environ.setdefault("OMP_NUM_THREADS", "2")
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory) -> Path:
+    """The real workflow run once on the tiny config; tests that change it work on a clone."""
+    from workflow_utils import TARGETS, make_workdir, snakemake
+
+    workdir = make_workdir(tmp_path_factory.mktemp("tiny"))
+    snakemake(workdir, "-j2", *TARGETS)
+    return workdir

@@ -39,8 +39,16 @@ def test_every_category_in_both_splits_even_when_tiny():
 
 
 def test_too_few_items_is_refused():
-    with pytest.raises(ConfigError, match="items_per_category"):
+    with pytest.raises(ConfigError, match="at least 2 items"):
         plan(n=1)
+
+
+def test_item_counts_add_items_to_one_category_only():
+    base = ds.plan_synthfood(["apple", "bread"], 3, 1, 0, 0.34)
+    more = ds.plan_synthfood(["apple", "bread"], 3, 1, 0, 0.34, item_counts={"apple": 4})
+    assert set(more.items.item_id) - set(base.items.item_id) == {"apple_003"}
+    with pytest.raises(ConfigError, match="not in the plan"):
+        ds.plan_synthfood(["apple"], 3, 1, 0, 0.34, item_counts={"pear": 3})
 
 
 def test_frame_ids_and_order():

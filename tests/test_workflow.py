@@ -13,28 +13,14 @@ import pytest
 import trimesh
 import yaml
 
-from workflow_utils import dry_run_jobs, make_workdir, snakemake
+from workflow_utils import TARGETS, dry_run_jobs, snakemake
 
 pytestmark = pytest.mark.slow
 
-TARGETS = ("results/metrics.csv", "results/plots/est_vs_gt.png")
 METHODS = {
     "dataset_mean", "category_mean", "image_direct", "image_only", "render_only",
     "pairwise", "pairwise_geom", "plate_prior_nominal", "plate_prior_true",
 }
-
-
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory) -> Path:
-    workdir = make_workdir(tmp_path_factory.mktemp("tiny"))
-    snakemake(workdir, "-j2", *TARGETS)
-    return workdir
-
-
-def override(workdir: Path, name: str, config: dict) -> str:
-    path = workdir / f"{name}.yaml"
-    path.write_text(yaml.safe_dump(config))
-    return str(path)
 
 
 def test_item_sheets_follow_the_contract(tiny_run):
@@ -105,28 +91,6 @@ def test_renders_have_views_json_and_contact_sheet(tiny_run):
 def test_second_dry_run_has_nothing_to_do(tiny_run):
     assert dry_run_jobs(tiny_run, *TARGETS) == {}
     assert dry_run_jobs(tiny_run, "results/items.csv", "results/frames.csv") == {}
-
-
-def test_changing_lr_reruns_only_training_onwards(tiny_run):
-    jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", override(tiny_run, "lr", {"train": {"lr": 1e-3}}))
-    assert jobs and set(jobs) <= {"train", "predict", "predict_views", "real_scale_meshes", "evaluate", "plots", "all"}
-    assert jobs["train"] == 9  # 5 methods on silhouette, 4 on the oracle
-
-
-def test_changing_encoder_never_rerenders(tiny_run):
-    jobs = dry_run_jobs(
-        tiny_run, *TARGETS, "--configfile", override(tiny_run, "enc", {"features": {"encoder": "clip-vit-b-32"}})
-    )
-    assert jobs["embed_photos"] == 4 and jobs["embed_renders"] == 8
-    assert "render_views" not in jobs and "reconstruct" not in jobs and "synthfood_item" not in jobs
-
-
-def test_changing_views_rerenders_but_never_reconstructs(tiny_run):
-    jobs = dry_run_jobs(
-        tiny_run, *TARGETS, "--configfile", override(tiny_run, "views", {"render": {"views": 6}})
-    )
-    assert jobs["render_views"] == 8 and jobs["embed_renders"] == 8
-    assert "reconstruct" not in jobs and "embed_photos" not in jobs
 
 
 def test_report_renders_in_headless_chromium(tiny_run, tmp_path):

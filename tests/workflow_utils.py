@@ -13,6 +13,7 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 CODE = ("Snakefile", "rules", "workflow_scripts", "report", "profiles")
+TARGETS = ("results/metrics.csv", "results/plots/est_vs_gt.png")
 
 TINY = {
     "dataset": {
@@ -57,9 +58,11 @@ def make_workdir(root: Path, overrides: dict | None = None) -> Path:
     return root
 
 
-def snakemake(workdir: Path, *args: str, check: bool = True, timeout: float = 900) -> subprocess.CompletedProcess:
+def snakemake(
+    workdir: Path, *args: str, check: bool = True, timeout: float = 900, env: dict | None = None
+) -> subprocess.CompletedProcess:
     """Run ``snakemake`` in ``workdir`` with the venv's interpreter; output is captured."""
-    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0")
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0", **(env or {}))
     cmd = [sys.executable, "-m", "snakemake", *args]
     result = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout)
     if check and result.returncode != 0:
@@ -82,3 +85,32 @@ def dry_run_jobs(workdir: Path, *args: str) -> dict[str, int]:
         elif in_table and len(parts) == 2 and parts[1].isdigit():
             counts[parts[0]] = int(parts[1])
     return counts
+
+
+def override(workdir: Path, name: str, config: dict) -> str:
+    """A config file in ``workdir`` for ``--configfile`` (applied on top of config/config.yaml)."""
+    path = workdir / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(config))
+    return str(path)
+
+
+def clone_workdir(source: Path, target: Path, own_code: bool = False) -> Path:
+    """A copy of a (finished) workdir with mtimes and Snakemake's metadata kept.
+
+    ``own_code`` copies the code instead of keeping the symlinks, so a test may edit it.
+    """
+    shutil.copytree(source, target, symlinks=not own_code, copy_function=shutil.copy2)
+    return target
+
+
+def executed_jobs(output: str) -> list[tuple[str, dict[str, str]]]:
+    """(rule, wildcards) of every job a real run's log says it executed."""
+    jobs: list[tuple[str, dict[str, str]]] = []
+    for line in output.splitlines():
+        words = line.split()
+        if len(words) == 2 and words[0] in ("rule", "localrule", "checkpoint", "localcheckpoint") and words[1].endswith(":"):
+            jobs.append((words[1][:-1], {}))
+        elif jobs and line.startswith("    wildcards: "):
+            pairs = (part.split("=", 1) for part in line.removeprefix("    wildcards: ").split(", "))
+            jobs[-1][1].update({key: value for key, value in pairs})
+    return jobs

@@ -7,6 +7,7 @@ log = logs.configure(snakemake.log[0], "evaluate")
 with logs.reported_errors(log):
     evaluate_all(
         snakemake.input.item_sheet,
+        snakemake.input.excluded,
         list(snakemake.input.predictions),
         list(snakemake.input.view_ablation),
         dict(snakemake.output.items()),

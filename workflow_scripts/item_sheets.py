@@ -1,4 +1,4 @@
-"""Rule item_sheets: write results/items.csv and results/frames.csv."""
+"""Checkpoint item_sheets: results/items.csv and results/frames.csv, less any item that failed its checks."""
 
 from realscale import logs
 from realscale.dataset import write_synthfood_sheets
@@ -7,10 +7,10 @@ log = logs.configure(snakemake.log[0], "item_sheets")
 with logs.reported_errors(log):
     write_synthfood_sheets(
         meta_paths=list(snakemake.input.metas),
+        check_paths=list(snakemake.input.checks),
         splits=snakemake.params.splits,
         categories=snakemake.params.categories,
         foods_table=snakemake.input.foods,
-        items_csv=snakemake.output.item_sheet,
-        frames_csv=snakemake.output.frame_sheet,
+        outputs=dict(snakemake.output.items()),
         log=log.info,
     )

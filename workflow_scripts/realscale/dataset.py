@@ -1,8 +1,8 @@
 """Dataset planning and the item-sheet contract.
 
 The *plan* (which items exist, their category and split, and which frames each
-has) is computed from config alone, so the workflow's DAG is known without a
-checkpoint. The *sheets* (``results/items.csv`` and ``results/frames.csv``) add
+has) is computed from config alone, so every per-item job is known up front. The
+*sheets* (``results/items.csv`` and ``results/frames.csv``) add
 what only the generated data can tell: ground-truth volumes, photo paths and
 camera intrinsics.
 """
@@ -126,18 +126,32 @@ class SynthfoodPlan:
 
 
 def plan_synthfood(
-    categories: Iterable[str], items_per_category: int, frames_per_item: int, seed: int, test_fraction: float
+    categories: Iterable[str],
+    items_per_category: int,
+    frames_per_item: int,
+    seed: int,
+    test_fraction: float,
+    item_counts: dict[str, int] | None = None,
 ) -> SynthfoodPlan:
-    """Item ids ``<category>_<NNN>``; adding items to a category never changes existing ones."""
-    if items_per_category < 2:
+    """Item ids ``<category>_<NNN>``; adding items to a category never changes existing ones.
+
+    ``item_counts`` overrides ``items_per_category`` for the categories it names.
+    """
+    categories = list(categories)
+    item_counts = dict(item_counts or {})
+    unknown = sorted(set(item_counts) - set(categories))
+    if unknown:
+        raise ConfigError(f"dataset.synthfood.item_counts names categories that are not in the plan: {unknown}")
+    counts = {category: item_counts.get(category, items_per_category) for category in categories}
+    too_few = {category: n for category, n in counts.items() if n < 2}
+    if too_few:
         raise ConfigError(
-            f"dataset.synthfood.items_per_category must be >= 2 (got {items_per_category}) "
-            "so every category is in both splits"
+            f"dataset.synthfood: every category needs at least 2 items so it is in both splits; got {too_few}"
         )
     rows = [
         {"item_id": f"{category}_{index:03d}", "category": category, "index": index}
         for category in categories
-        for index in range(items_per_category)
+        for index in range(counts[category])
     ]
     items = pd.DataFrame(rows, columns=["item_id", "category", "index"])
     items["split"] = stratified_split(list(items.item_id), list(items.category), seed, test_fraction)
@@ -180,14 +194,19 @@ def build_frame_sheet(item_meta: dict[str, dict]) -> pd.DataFrame:
 
 def write_synthfood_sheets(
     meta_paths: Sequence[str],
+    check_paths: Sequence[str],
     splits: dict[str, str],
     categories: dict[str, str],
     foods_table: str,
-    items_csv: str,
-    frames_csv: str,
+    outputs: dict[str, str],
     log=print,
 ) -> None:
-    """Collect every generated item's ``meta.json`` into the two sheets (written atomically)."""
+    """Collect every generated item's ``meta.json`` into the two sheets (written atomically).
+
+    Items whose input check (``results/checks/{item}.json``) recorded a problem are left out
+    of both sheets and listed in ``outputs["excluded"]``.
+    """
+    from .checks import gate_items
     from .foods import load_foods
     from .io import read_json, write_csv
 
@@ -201,7 +220,10 @@ def write_synthfood_sheets(
     ).set_index("item_id", drop=False)
     items = build_item_sheet(plan, item_meta, foods)
     frames = build_frame_sheet(item_meta)
-    write_csv(items_csv, items)
-    write_csv(frames_csv, frames)
+    records = [read_json(path) for path in check_paths]
+    items, frames, excluded = gate_items(items, frames, records, log=log)
+    write_csv(outputs["excluded"], excluded)
+    write_csv(outputs["item_sheet"], items)
+    write_csv(outputs["frame_sheet"], frames)
     counts = items.groupby("split").size().to_dict()
     log(f"wrote {len(items)} items ({counts}) and {len(frames)} frames")

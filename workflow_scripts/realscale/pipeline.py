@@ -255,8 +255,24 @@ def load_all_predictions(prediction_paths: Sequence[str]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
+def failed_items(items: pd.DataFrame, excluded: pd.DataFrame, predictions: pd.DataFrame) -> pd.DataFrame:
+    """One row per item missing from the metrics: excluded by its input checks, or test items with no prediction."""
+    columns = ["item_id", "category", "split", "stage", "path", "reason"]
+    rows = [
+        {"item_id": item, "category": group.category.iloc[0], "split": group.split.iloc[0], "stage": "check_item",
+         "path": "; ".join(group.path), "reason": "; ".join(group.reason)}
+        for item, group in excluded.groupby("item_id", sort=True)
+    ]
+    test_items = items[items.split == "test"]
+    for _, row in test_items[~test_items.item_id.isin(set(predictions.item_id))].iterrows():
+        rows.append({"item_id": row.item_id, "category": row.category, "split": "test", "stage": "predict",
+                     "path": "", "reason": "no predictions (failed upstream)"})
+    return pd.DataFrame(rows, columns=columns)
+
+
 def evaluate_all(
     items_csv: str,
+    excluded_csv: str,
     prediction_paths: Sequence[str],
     view_ablation_paths: Sequence[str],
     outputs: Mapping[str, str],
@@ -293,10 +309,10 @@ def evaluate_all(
     for key, rows in (("ablation_inputs", inputs), ("ablation_encoders", encoders), ("ablation_recon", recons)):
         write_csv(outputs[key], ablation_table(pick(rows), key.removeprefix("ablation_")) if len(rows) else pd.DataFrame())
 
-    evaluated = set(predictions.item_id)
-    test_items = items[items.split == "test"]
-    failed = test_items[~test_items.item_id.isin(evaluated)][["item_id", "category"]]
-    write_csv(outputs["failed"], failed.assign(reason="no predictions (failed upstream)"))
+    failed = failed_items(items, pd.read_csv(excluded_csv, dtype=str, keep_default_na=False), predictions)
+    write_csv(outputs["failed"], failed)
+    if len(failed):
+        log(f"{len(failed)} item(s) left out of the metrics (see {outputs['failed']}): {', '.join(failed.item_id)}")
     log(headline[["method", "encoder", "recon", "n_items", "MAE_ml", "MAPE_pct", "R2"]].to_string(index=False))
     return headline
 

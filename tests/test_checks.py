@@ -1,0 +1,108 @@
+"""The per-item input gate: what each check records, and how the sheets gate on it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+import trimesh
+from PIL import Image
+
+from realscale.checks import EXCLUDE_ENV, check_item, exclude_invalid, gate_items, refuse
+from realscale.errors import InputError
+
+
+@pytest.fixture
+def good_item(tmp_path):
+    photo = tmp_path / "photo.png"
+    Image.fromarray(np.full((32, 32, 3), 120, np.uint8)).save(photo)
+    mask = np.zeros((32, 32), np.uint8)
+    mask[8:24, 8:24] = 255
+    mask_path = tmp_path / "mask.png"
+    Image.fromarray(mask).save(mask_path)
+    mesh = tmp_path / "mesh.ply"
+    trimesh.creation.icosphere(subdivisions=2, radius=0.03).export(mesh)
+    return {"photo": photo, "mask": mask_path, "mesh": mesh}
+
+
+def _check(paths):
+    return check_item("apple_000", ["f00"], [str(paths["photo"])], [str(paths["mask"])], str(paths["mesh"]))
+
+
+def test_good_inputs_pass(good_item):
+    record = _check(good_item)
+    assert record["ok"] and record["problems"] == []
+
+
+@pytest.mark.parametrize(
+    "fault, key, expected",
+    [
+        ("garbage", "photo", "cannot decode image"),
+        ("truncated", "photo", "cannot decode image"),
+        ("empty", "mask", "empty (0 bytes)"),
+        ("all_white", "mask", "covers the whole image"),
+        ("all_black", "mask", "is empty"),
+        ("garbage", "mesh", "cannot read mesh"),
+        ("holes", "mesh", "not watertight"),
+    ],
+)
+def test_each_fault_is_recorded_with_its_file(good_item, fault, key, expected):
+    path = good_item[key]
+    if fault == "garbage":
+        path.write_bytes(b"\x00not a real file\xff" * 50)
+    elif fault == "truncated":
+        path.write_bytes(path.read_bytes()[:60])
+    elif fault == "empty":
+        path.write_bytes(b"")
+    elif fault in ("all_white", "all_black"):
+        Image.fromarray(np.full((32, 32), 255 if fault == "all_white" else 0, np.uint8)).save(path)
+    elif fault == "holes":
+        sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.03)
+        sphere.update_faces(np.arange(len(sphere.faces)) % 7 != 0)
+        sphere.export(path)
+    record = _check(good_item)
+    assert not record["ok"]
+    [problem] = record["problems"]
+    assert expected in problem["message"]
+    assert problem["path"] == str(path)
+    assert problem["item_id"] == "apple_000"
+
+
+def _sheets():
+    items = pd.DataFrame({"item_id": ["a_0", "a_1", "b_0"], "category": ["a", "a", "b"], "split": ["train", "test", "test"]})
+    frames = pd.DataFrame({"item_id": ["a_0", "a_1", "b_0"], "frame_id": ["f00"] * 3})
+    bad = {"item_id": "a_1", "ok": False, "problems": [
+        {"item_id": "a_1", "frame_id": "f00", "path": "data/a_1/photos/f00.png", "message": "cannot decode image"}]}
+    records = [{"item_id": "a_0", "ok": True, "problems": []}, bad, {"item_id": "b_0", "ok": True, "problems": []}]
+    return items, frames, records
+
+
+def test_strict_mode_refuses_naming_every_problem_and_file():
+    _, _, records = _sheets()
+    refuse(records[0])  # nothing wrong: no error
+    with pytest.raises(InputError) as err:
+        refuse(records[1])
+    assert "item 'a_1' frame 'f00'" in str(err.value)
+    assert "data/a_1/photos/f00.png" in str(err.value) and "--keep-going" in str(err.value)
+    assert err.value.path == "data/a_1/photos/f00.png" and err.value.item == "a_1"
+
+
+def test_keep_going_or_skip_invalid_turn_refusal_into_exclusion(monkeypatch):
+    monkeypatch.delenv(EXCLUDE_ENV, raising=False)
+    assert not exclude_invalid({"dataset": {"skip_invalid": False}})
+    assert exclude_invalid({"dataset": {"skip_invalid": True}})
+    monkeypatch.setenv(EXCLUDE_ENV, "1")
+    assert exclude_invalid({"dataset": {"skip_invalid": False}})
+
+
+def test_gate_excludes_and_lists_the_bad_item():
+    items, frames, records = _sheets()
+    lines = []
+    kept_items, kept_frames, excluded = gate_items(items, frames, records, log=lines.append)
+    assert list(kept_items.item_id) == ["a_0", "b_0"]
+    assert list(kept_frames.item_id) == ["a_0", "b_0"]
+    assert excluded.to_dict("records") == [
+        {"item_id": "a_1", "category": "a", "split": "test", "frame_id": "f00",
+         "path": "data/a_1/photos/f00.png", "reason": "cannot decode image"}
+    ]
+    assert any("a_1" in line for line in lines)

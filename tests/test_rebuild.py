@@ -1,0 +1,93 @@
+"""Only what changed is rebuilt: the exact rules Snakemake would run after each kind of change.
+
+Each test starts from the finished tiny run (2 categories x 2 items x 1 frame, the
+silhouette and oracle reconstructions, 9 learned models) and changes one thing.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections import Counter
+
+import pandas as pd
+import pytest
+
+from workflow_utils import TARGETS, clone_workdir, dry_run_jobs, executed_jobs, override, snakemake
+
+pytestmark = pytest.mark.slow
+
+# Downstream of the features: what any change to the model's inputs must redo (and no more).
+LEARNING = {"train": 9, "predict": 9, "predict_views": 2, "real_scale_mesh": 2, "evaluate": 1, "plots": 1}
+PER_ITEM_RULES = {
+    "synthfood_item", "check_item", "segment_item", "reconstruct", "render_views", "embed_photos", "embed_renders",
+}
+
+
+def test_changing_lr_retrains_but_never_reembeds(tiny_run):
+    jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", override(tiny_run, "lr", {"train": {"lr": 1e-3}}))
+    assert jobs == LEARNING
+
+
+def test_changing_encoder_reembeds_but_never_rerenders(tiny_run):
+    config = override(tiny_run, "enc", {"features": {"encoder": "clip-vit-b-32"}})
+    jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", config)
+    assert jobs == {"embed_photos": 4, "embed_renders": 8, **LEARNING}
+
+
+def test_changing_views_rerenders_but_never_reconstructs(tiny_run):
+    jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", override(tiny_run, "views", {"render": {"views": 6}}))
+    assert jobs == {"render_views": 8, "embed_renders": 8, **LEARNING}
+
+
+def test_editing_a_library_module_reruns_the_rules_that_import_it(tiny_run, tmp_path):
+    workdir = clone_workdir(tiny_run, tmp_path / "edited", own_code=True)
+    assert dry_run_jobs(workdir, *TARGETS) == {}
+    module = workdir / "workflow_scripts/realscale/encoders.py"
+    module.write_text(module.read_text() + "\n# an edit that changes no behaviour\n")
+    assert dry_run_jobs(workdir, *TARGETS) == {"embed_photos": 4, "embed_renders": 8, **LEARNING}
+
+
+def test_adding_one_item_builds_only_its_chain_then_retrains(tiny_run, tmp_path):
+    workdir = clone_workdir(tiny_run, tmp_path / "more")
+    config = override(workdir, "more", {"dataset": {"synthfood": {"item_counts": {"apple": 3}}}})
+    result = snakemake(workdir, "-j2", *TARGETS, "--configfile", config)
+    jobs = executed_jobs(result.stdout + result.stderr)
+    per_item = [(rule, wildcards["item"]) for rule, wildcards in jobs if rule in PER_ITEM_RULES]
+    assert {item for _, item in per_item} == {"apple_002"}
+    assert Counter(rule for rule, _ in per_item) == {
+        "synthfood_item": 1, "check_item": 1, "segment_item": 1, "embed_photos": 1,
+        "reconstruct": 2, "render_views": 2, "embed_renders": 2,  # silhouette and oracle
+    }
+    rules = Counter(rule for rule, _ in jobs)
+    assert {rule for rule in rules if rule not in PER_ITEM_RULES} == {
+        "item_sheets", "baseline", *LEARNING,
+    }
+    items = pd.read_csv(workdir / "results/items.csv")
+    assert len(items) == 5 and "apple_002" in set(items.item_id)
+    assert rules["real_scale_mesh"] == (items.split == "test").sum()
+
+
+def test_second_checkout_reuses_cached_features(tiny_run, tmp_path):
+    """A fresh checkout of the same dataset, sharing SNAKEMAKE_OUTPUT_CACHE, runs no encoder job."""
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    env = {"SNAKEMAKE_OUTPUT_CACHE": str(cache)}
+    first = clone_workdir(tiny_run, tmp_path / "first")
+    for features in (first / "results/features").rglob("*.npy"):
+        features.unlink()
+    snakemake(first, "-j2", *TARGETS, "--cache", env=env)
+    assert any(cache.iterdir()), "the first checkout stored nothing in the cache"
+
+    second = clone_workdir(tiny_run, tmp_path / "second")
+    for name in ("results", ".snakemake", "logs"):
+        shutil.rmtree(second / name)
+    result = snakemake(second, "-j2", *TARGETS, "--cache", env=env)
+    ran = Counter(rule for rule, _ in executed_jobs(result.stdout + result.stderr))
+    log_dir = second / "logs/features"
+    assert not log_dir.exists() or not any(log_dir.rglob("*.log")), "an encoder job ran in the second checkout"
+    assert ran["reconstruct"] == 8  # everything upstream of the features really ran
+    assert_frame_equal_metrics(first, second)
+
+
+def assert_frame_equal_metrics(first, second):
+    pd.testing.assert_frame_equal(pd.read_csv(first / "results/metrics.csv"), pd.read_csv(second / "results/metrics.csv"))

@@ -1,0 +1,148 @@
+"""Per-item input checks: the gate between a dataset and everything that learns from it.
+
+Each item's photos, given masks and ground-truth mesh are read once, up front.
+Every problem is collected (item, frame, file, message). By default the item's
+check then fails, naming them all; with ``--keep-going`` or ``dataset.skip_invalid``
+the record is kept instead and the item sheets leave the item out and list it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Callable, Iterable, Mapping, Sequence
+
+import pandas as pd
+
+from .errors import InputError
+
+CHECK_VERSION = "1"
+# Set by the workflow when Snakemake runs with --keep-going; an environment variable, not a
+# param, so switching the flag never reruns a check (and so it reaches cluster jobs).
+EXCLUDE_ENV = "REALSCALE_EXCLUDE_INVALID"
+EXCLUDED_COLUMNS = ["item_id", "category", "split", "frame_id", "path", "reason"]
+
+
+@dataclass(frozen=True)
+class Problem:
+    item_id: str
+    frame_id: str
+    path: str
+    message: str
+
+    def describe(self) -> str:
+        frame = f" frame {self.frame_id!r}" if self.frame_id else ""
+        where = "" if self.path in self.message else f" ({self.path})"
+        return f"item {self.item_id!r}{frame}: {self.message}{where}"
+
+
+def _recorded(item_id: str, frame_id: str, path: str, check: Callable[[], object], problems: list[Problem]) -> None:
+    try:
+        check()
+    except InputError as exc:
+        problems.append(Problem(item_id, frame_id, str(exc.path or path), exc.message))
+
+
+def check_photo(path: str) -> None:
+    from .io import load_image
+
+    load_image(path)
+
+
+def check_given_mask(path: str) -> None:
+    from .segment import load_mask, validate_mask
+
+    validate_mask(load_mask(path), path)
+
+
+def check_gt_mesh(path: str) -> float:
+    """A ground-truth mesh must load and be closed: its volume *is* the label."""
+    from .mesh import check_mesh, load_mesh
+
+    mesh = load_mesh(path)
+    mesh.merge_vertices()
+    if not mesh.is_watertight:
+        import trimesh
+
+        open_edges = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
+        raise InputError(
+            f"ground-truth mesh {path} is not watertight ({open_edges} open edges), "
+            "so its volume cannot be trusted as the label",
+            path=path,
+        )
+    return check_mesh(mesh, path)
+
+
+def check_item(
+    item_id: str,
+    frame_ids: Sequence[str],
+    photo_paths: Sequence[str],
+    mask_paths: Sequence[str] = (),
+    gt_mesh: str | None = None,
+) -> dict:
+    """Every problem with one item's inputs; ``{"ok": True}`` when there are none."""
+    problems: list[Problem] = []
+    for frame, photo in zip(frame_ids, photo_paths):
+        _recorded(item_id, frame, photo, lambda: check_photo(photo), problems)
+    for frame, mask in zip(frame_ids, mask_paths):
+        _recorded(item_id, frame, mask, lambda: check_given_mask(mask), problems)
+    if gt_mesh:
+        _recorded(item_id, "", gt_mesh, lambda: check_gt_mesh(gt_mesh), problems)
+    return {
+        "item_id": item_id,
+        "ok": not problems,
+        "problems": [asdict(p) for p in problems],
+        "version": CHECK_VERSION,
+    }
+
+
+def problems_of(records: Iterable[Mapping]) -> list[Problem]:
+    return [Problem(**p) for record in records for p in record["problems"]]
+
+
+def exclude_invalid(config: Mapping) -> bool:
+    """Whether bad items are left out (``dataset.skip_invalid`` or ``--keep-going``) rather than refused."""
+    import os
+
+    return bool(config["dataset"].get("skip_invalid")) or os.environ.get(EXCLUDE_ENV) == "1"
+
+
+def refuse(record: Mapping) -> None:
+    """Raise one InputError naming every problem of an item's check record (strict mode)."""
+    problems = problems_of([record])
+    if problems:
+        listing = "\n  ".join(p.describe() for p in problems)
+        raise InputError(
+            f"{len(problems)} problem(s) with its inputs:\n  {listing}\n"
+            "Fix or remove the file; or rerun with --keep-going (or dataset.skip_invalid: true) "
+            "to leave the item out and list it in results/failed_items.csv",
+            item=record["item_id"],
+            path=problems[0].path,
+        )
+
+
+def gate_items(
+    items: pd.DataFrame, frames: pd.DataFrame, records: Iterable[Mapping], log=print
+) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """(items, frames, excluded): the sheets without the items whose check found problems."""
+    problems = problems_of(records)
+    bad = sorted({p.item_id for p in problems})
+    for problem in problems:
+        log(f"excluded: {problem.describe()}")
+    info = items.set_index("item_id")
+    excluded = pd.DataFrame(
+        [
+            {
+                "item_id": p.item_id,
+                "category": info.category.get(p.item_id, ""),
+                "split": info.split.get(p.item_id, ""),
+                "frame_id": p.frame_id,
+                "path": p.path,
+                "reason": p.message,
+            }
+            for p in problems
+        ],
+        columns=EXCLUDED_COLUMNS,
+    )
+    if bad:
+        log(f"{len(bad)} of {len(items)} items excluded for bad input: {', '.join(bad)}")
+    return items[~items.item_id.isin(bad)], frames[~frames.item_id.isin(bad)], excluded
