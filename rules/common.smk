@@ -150,18 +150,20 @@ def recon_inputs(wildcards):
     return inputs
 
 
-def training_inputs(wildcards):
-    """Everything the Real-Scale Module reads, for all usable items (train and test rows are picked inside)."""
-    items = gated_items()
+def study_inputs(wildcards, items):
+    """What the Real-Scale Module reads for ``items``; masks only feed pairwise_geom's cues.
+
+    These lists are the largest in the DAG (every frame of every item, for each model), so
+    they hold only what the job reads.
+    """
     pairs = recon_frame_pairs(items)
-    return {
+    inputs = {
         "item_sheet": "results/items.csv",
         "frame_sheet": "results/frames.csv",
         "photo_features": expand(
-            "results/features/{encoder}/photos/{item}/{frame}.npy",
+            "results/features/{encoder}/photos/{item}.npy",
             encoder=wildcards.encoder,
             item=items,
-            frame=FRAMES,
         ),
         "render_features": [
             f"results/features/{wildcards.encoder}/renders/{wildcards.recon}/{item}/{frame}.npy"
@@ -171,13 +173,25 @@ def training_inputs(wildcards):
             f"results/meshes/{wildcards.recon}/{item}/{frame}.json"
             for item, frame in pairs
         ],
-        "masks": expand(
+    }
+    if wildcards.method == "pairwise_geom":
+        inputs["masks"] = expand(
             "results/masks/{segment}/{item}/{frame}.png",
             segment=SEGMENT,
             item=items,
             frame=FRAMES,
-        ),
-    }
+        )
+    return inputs
+
+
+def training_inputs(wildcards):
+    """Every usable item: the train rows fit the model, the test rows are logged for reference."""
+    return study_inputs(wildcards, gated_items())
+
+
+def prediction_inputs(wildcards):
+    """Only the test items: the model carries its own train-set standardization."""
+    return study_inputs(wildcards, gated_items("test"))
 
 
 def method_combos():

@@ -2,14 +2,12 @@
 
 
 rule embed_photos:
-    """Embed every frame's photo of one item (one model load per item, not per image)."""
+    """Embed every frame's photo of one item (one model load per item); rows in frame order."""
     input:
         photos=item_photos,
         lib=lib("encoders", "features"),
     output:
-        features=expand(
-            "results/features/{{encoder}}/photos/{{item}}/{frame}.npy", frame=FRAMES
-        ),
+        features=ensure("results/features/{encoder}/photos/{item}.npy", non_empty=True),
     log:
         "logs/features/{encoder}/photos/{item}.log",
     cache: True

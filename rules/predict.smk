@@ -3,7 +3,7 @@
 
 rule predict:
     input:
-        unpack(training_inputs),
+        unpack(prediction_inputs),
         model="results/models/{encoder}/{recon}/{method}/model.pt",
         lib=lib(
             "scale_model",
@@ -22,6 +22,7 @@ rule predict:
         "../envs/realscale.yaml"
     threads: 1
     params:
+        split="test",
         views=config["predict"]["views"],
         render=config["render"],
         seed=SEED,
@@ -38,6 +39,7 @@ use rule predict as predict_views with:
     conda:
         "../envs/realscale.yaml"
     params:
+        split="test",
         views=view_count,
         render=config["render"],
         seed=SEED,

@@ -90,6 +90,15 @@ def test_embed_photos_writes_one_file_each(photos, tmp_path):
         features.embed_photos(photos, outs[:1], ENCODER)
 
 
+def test_item_photos_are_one_array_in_photo_order(photos, tmp_path):
+    out = tmp_path / "item.npy"
+    features.embed_item_photos(photos, out, ENCODER, device="cpu", batch_size=2)
+    stacked = features.check_features(out, DIM, m=len(photos))
+    reversed_out = tmp_path / "reversed.npy"
+    features.embed_item_photos(photos[::-1], reversed_out, ENCODER, device="cpu", batch_size=2)
+    np.testing.assert_allclose(features.check_features(reversed_out, DIM, m=len(photos)), stacked[::-1], atol=1e-5)
+
+
 def test_render_dir_rows_follow_views_json_order(tmp_path):
     forward = _render_dir(tmp_path / "fwd", [0, 1, 2, 3])
     backward = _render_dir(tmp_path / "bwd", [3, 2, 1, 0])

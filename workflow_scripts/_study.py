@@ -11,8 +11,9 @@ def study_from_rule(smk, method: str):
         list(smk.input.photo_features),
         list(smk.input.render_features),
         list(smk.input.sidecars),
-        list(smk.input.masks),
+        list(smk.input.get("masks", [])),
         smk.params.recon_frames,
         smk.params.seed,
         method,
+        split=smk.params.get("split"),
     )

@@ -9,6 +9,9 @@ scheduler: greedy
 default-resources:
   mem_mb: 2000
   runtime: 30
+  # A fixed value: Snakemake's default (twice the input size) stats every input of every
+  # job, thousands per training job at dataset scale.
+  disk_mb: 1000
 set-resources:
   train:
     mem_mb: 4000

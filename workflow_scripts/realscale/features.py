@@ -129,6 +129,24 @@ def embed_photos(
         save_npy(out_path, row)
 
 
+def embed_item_photos(
+    photo_paths: Sequence[str | os.PathLike],
+    out_npy: str | os.PathLike,
+    encoder_name: str = DEFAULTS.encoder,
+    device: str = DEFAULTS.device,
+    weights: str | os.PathLike | None = None,
+    threads: int | None = DEFAULTS.threads,
+    batch_size: int = DEFAULTS.batch_size,
+) -> None:
+    """Write one item's photos as a ``(frames, dim)`` float32 array, rows in ``photo_paths`` order.
+
+    One file per item, not per photo: the training jobs list every item's features as
+    inputs, and at dataset scale the number of listed files is what the DAG pays for.
+    """
+    model, preprocess, _ = _setup(encoder_name, device, weights, threads)
+    save_npy(out_npy, embed_images(photo_paths, model, preprocess, batch_size=batch_size, device=device))
+
+
 def embed_photo(
     photo_path: str | os.PathLike,
     out_npy: str | os.PathLike,

@@ -61,6 +61,19 @@ def load_sheets(items_csv: str, frames_csv: str, recon_frames_setting, seed: int
     return items, frames
 
 
+def _item_photo_features(frames: pd.DataFrame, paths: Mapping[str, str], item_frames: Mapping[str, list[str]]) -> list:
+    """f(x) of every frame row, from each item's ``(frames, d)`` file (rows in frame-id order)."""
+    loaded: dict[str, np.ndarray] = {}
+    dim = None
+    for item in dict.fromkeys(frames.item_id):
+        if item not in paths:
+            raise InputError("no photo features for this item (is it in the workflow's inputs?)", item=item)
+        array = load_npy(paths[item], (len(item_frames[item]), dim))
+        dim = array.shape[1]
+        loaded[item] = array
+    return [loaded[i][item_frames[i].index(f)] for i, f in zip(frames.item_id, frames.frame_id)]
+
+
 def load_study(
     items_csv: str,
     frames_csv: str,
@@ -71,13 +84,21 @@ def load_study(
     recon_frames_setting,
     seed: int,
     method: str,
+    split: str | None = None,
 ) -> Study:
-    """Load features once into memory and pair each photo with its item's reconstructed frame."""
+    """Load features once into memory and pair each photo with its item's reconstructed frame.
+
+    ``split`` keeps only that split's photos (prediction needs no training rows).
+    """
     from .baselines import geom_cues
     from .scale_model import PairData
 
     items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
-    photo_path = {_key_from_path(p): p for p in photo_feature_paths}
+    # Every frame of an item, in the order of the rows of its photo feature file.
+    item_frames = {item: sorted(group.frame_id) for item, group in frames.groupby("item_id")}
+    if split is not None:
+        frames = frames[frames.split == split].reset_index(drop=True)
+    photo_path = {Path(p).stem: p for p in photo_feature_paths}
     render_path = {_key_from_path(p): p for p in render_feature_paths}
     sidecar = {_key_from_path(p): p for p in sidecar_paths}
     render_keys = sorted(render_path)
@@ -88,11 +109,8 @@ def load_study(
             raise InputError(f"no {what} for this frame (is it in the workflow's inputs?)", item=key[0], frame=key[1])
         return table[key]
 
-    photo_feats = [load_npy(need(photo_path, (i, f), "photo features"), (None,)) for i, f in zip(frames.item_id, frames.frame_id)]
+    photo_feats = _item_photo_features(frames, photo_path, item_frames)
     dim = photo_feats[0].shape[0]
-    for (i, f), feat in zip(zip(frames.item_id, frames.frame_id), photo_feats):
-        if feat.shape != (dim,):
-            raise InputError(f"photo features are {feat.shape}, expected ({dim},)", path=photo_path[(i, f)], item=i, frame=f)
     render_feats = [load_npy(render_path[key], (None, dim)) for key in render_keys]
     n_views = render_feats[0].shape[0]
     for key, feat in zip(render_keys, render_feats):
