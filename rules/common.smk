@@ -1,5 +1,6 @@
 """All workflow Python: the item plan, wildcard constraints and input functions."""
 
+import hashlib
 import os
 import sys
 from pathlib import Path
@@ -79,13 +80,21 @@ wildcard_constraints:
     name=r"[A-Za-z0-9][A-Za-z0-9_.\-]*",
 
 
-def lib(*modules):
-    """Library files a rule depends on, so editing one reruns the rule (the code trigger misses imports)."""
-    # Relative paths, so a moved or second checkout of the same code does not look like a
-    # changed set of inputs (which would rerun every job).
-    return [
-        os.path.relpath(LIB / f"{m}.py") for m in ("__init__", "io", "errors", *modules)
-    ]
+_MODULE_DIGESTS = {}
+
+
+def code_version(*modules):
+    """A digest of the library modules a rule imports, passed as a param so that editing one
+    reruns the rule: Snakemake's code trigger sees only the rule's own script. (As inputs, the
+    modules would cost every job of a dataset-scale DAG several more file lookups.)
+    """
+    digest = hashlib.sha256()
+    for name in ("__init__", "io", "errors", *modules):
+        if name not in _MODULE_DIGESTS:
+            source = (LIB / f"{name}.py").read_bytes()
+            _MODULE_DIGESTS[name] = hashlib.sha256(source).hexdigest()
+        digest.update(f"{name}:{_MODULE_DIGESTS[name]}\n".encode())
+    return digest.hexdigest()[:16]
 
 
 _GATED_SHEET = {}

@@ -5,16 +5,6 @@ rule synthfood_item:
     """Generate one item's mesh and photograph every frame of it in one Blender session."""
     input:
         foods=DATASET["synthfood"]["foods_table"],
-        lib=lib(
-            "foods",
-            "seeding",
-            "synthfood/__init__",
-            "synthfood/shapes",
-            "synthfood/photo",
-            "synthfood/materials",
-            "synthfood/generate",
-            "blender",
-        ),
     output:
         mesh="data/synthfood/{item}/mesh.ply",
         meta="data/synthfood/{item}/meta.json",
@@ -31,6 +21,16 @@ rule synthfood_item:
         "../envs/realscale.yaml"
     threads: 1
     params:
+        code=code_version(
+            "foods",
+            "seeding",
+            "synthfood/__init__",
+            "synthfood/shapes",
+            "synthfood/photo",
+            "synthfood/materials",
+            "synthfood/generate",
+            "blender",
+        ),
         category=item_category,
         seed=SEED,
         frames=FRAMES,
@@ -43,7 +43,6 @@ rule check_item:
     """Read one item's photos, given masks and ground-truth mesh; record (never raise) what is wrong."""
     input:
         unpack(item_check_inputs),
-        lib=lib("checks", "segment", "mesh"),
     output:
         check="results/checks/{item}.json",
     log:
@@ -52,6 +51,7 @@ rule check_item:
         "../envs/realscale.yaml"
     threads: 1
     params:
+        code=code_version("checks", "segment", "mesh"),
         frames=FRAMES,
     script:
         "../workflow_scripts/check_item.py"
@@ -68,7 +68,6 @@ checkpoint item_sheets:
         metas=expand("data/synthfood/{item}/meta.json", item=ITEMS.item_id),
         checks=expand("results/checks/{item}.json", item=ITEMS.item_id),
         foods=DATASET["synthfood"]["foods_table"],
-        lib=lib("dataset", "foods", "checks"),
     output:
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
@@ -79,6 +78,7 @@ checkpoint item_sheets:
     conda:
         "../envs/realscale.yaml"
     params:
+        code=code_version("dataset", "foods", "checks"),
         splits=dict(zip(ITEMS.item_id, ITEMS.split)),
         categories=dict(zip(ITEMS.item_id, ITEMS.category)),
     script:

@@ -5,7 +5,6 @@ rule estimate_prepare:
     """Decode the photo (any format), downscale a huge one with a note, save it as PNG."""
     input:
         photo=estimate_photo,
-        lib=lib("estimate"),
     output:
         photo="estimates/work/{name}/photo.png",
         meta="estimates/work/{name}/photo.json",
@@ -13,6 +12,8 @@ rule estimate_prepare:
         "logs/estimate/{name}/prepare.log",
     conda:
         "../envs/realscale.yaml"
+    params:
+        code=code_version("estimate"),
     script:
         "../workflow_scripts/estimate_prepare.py"
 
@@ -21,7 +22,6 @@ rule estimate_segment:
     """The mask given beside the photo (<name>.mask.png), or config estimate.segment."""
     input:
         unpack(estimate_mask_inputs),
-        lib=lib("segment", "stages"),
     output:
         mask="estimates/work/{name}/mask.png",
     log:
@@ -29,6 +29,7 @@ rule estimate_segment:
     conda:
         "../envs/realscale.yaml"
     params:
+        code=code_version("segment", "stages"),
         method=estimate_segmenter,
         sam_checkpoint=config["segment"]["sam_checkpoint"],
     script:
@@ -39,7 +40,6 @@ use rule reconstruct as estimate_reconstruct with:
     input:
         photo="estimates/work/{name}/photo.png",
         mask="estimates/work/{name}/mask.png",
-        lib=lib("mesh", "segment", "reconstruct", "stages"),
     output:
         mesh="estimates/work/{name}/{recon}/mesh.ply",
         sidecar="estimates/work/{name}/{recon}/mesh.json",
@@ -52,7 +52,6 @@ use rule reconstruct as estimate_reconstruct with:
 use rule render_views as estimate_render with:
     input:
         mesh="estimates/work/{name}/{recon}/mesh.ply",
-        lib=lib("mesh", "blender", "render", "stages"),
     output:
         views=directory("estimates/work/{name}/{recon}/renders"),
     log:
@@ -65,7 +64,6 @@ rule estimate_embed:
     input:
         photo="estimates/work/{name}/photo.png",
         views="estimates/work/{name}/{recon}/renders",
-        lib=lib("encoders", "features"),
     output:
         photo="estimates/work/{name}/{recon}/{encoder}/photo.npy",
         renders="estimates/work/{name}/{recon}/{encoder}/renders.npy",
@@ -74,6 +72,7 @@ rule estimate_embed:
     conda:
         "../envs/realscale.yaml"
     params:
+        code=code_version("encoders", "features"),
         weights=config["features"]["weights"],
         batch_size=config["features"]["batch_size"],
         version=encoder_version,
@@ -85,7 +84,6 @@ rule estimate:
     """estimates/<name>.json, .glb (metres) and .png (the one-page picture)."""
     input:
         unpack(estimate_inputs),
-        lib=lib("estimate", "scale_model", "render", "stages", "foods"),
     output:
         answer="estimates/{name}.json",
         mesh="estimates/{name}.glb",
@@ -95,6 +93,7 @@ rule estimate:
     conda:
         "../envs/realscale.yaml"
     params:
+        code=code_version("estimate", "scale_model", "render", "stages", "foods"),
         render=config["render"],
         views=config["predict"]["views"],
         encoder=ENCODER,
@@ -109,7 +108,6 @@ rule estimate_all:
     """One row per photo in inputs/; photos already estimated are not redone."""
     input:
         answers=expand("estimates/{name}.json", name=ESTIMATE_PHOTOS),
-        lib=lib("estimate"),
     output:
         table="estimates/all.csv",
     log:
@@ -117,5 +115,7 @@ rule estimate_all:
     localrule: True
     conda:
         "../envs/realscale.yaml"
+    params:
+        code=code_version("estimate"),
     script:
         "../workflow_scripts/estimate_all.py"

@@ -9,7 +9,6 @@ rule evaluate:
         view_ablation=view_ablation_files(),
         real_scale=real_scale_meshes,
         excluded="results/excluded_items.csv",
-        lib=lib("metrics", "pipeline"),
     output:
         metrics=report(
             "results/metrics.csv", caption="../report/metrics.rst", category="Metrics"
@@ -56,6 +55,7 @@ rule evaluate:
     conda:
         "../envs/realscale.yaml"
     params:
+        code=code_version("metrics", "pipeline"),
         encoder=ENCODER,
         recon=RECON,
     script:
@@ -74,7 +74,6 @@ rule plots:
         ],
         photos=test_photos,
         renders=test_renders,
-        lib=lib("plots", "pipeline"),
     output:
         est_vs_gt=report(
             "results/plots/est_vs_gt.png",
@@ -107,6 +106,7 @@ rule plots:
     conda:
         "../envs/realscale.yaml"
     params:
+        code=code_version("plots", "pipeline"),
         recon=RECON,
         encoder=ENCODER,
     script:

@@ -5,7 +5,6 @@ rule embed_photos:
     """Embed every frame's photo of one item (one model load per item); rows in frame order."""
     input:
         photos=item_photos,
-        lib=lib("encoders", "features"),
     output:
         features=ensure("results/features/{encoder}/photos/{item}.npy", non_empty=True),
     log:
@@ -15,6 +14,7 @@ rule embed_photos:
         "../envs/realscale.yaml"
     threads: 1
     params:
+        code=code_version("encoders", "features"),
         weights=config["features"]["weights"],
         batch_size=config["features"]["batch_size"],
         version=encoder_version,
@@ -26,7 +26,6 @@ rule embed_renders:
     """Embed the m views of one mesh, in views.json order -> (m, d)."""
     input:
         views="results/renders/{recon}/{item}/{frame}",
-        lib=lib("encoders", "features"),
     output:
         features=ensure(
             "results/features/{encoder}/renders/{recon}/{item}/{frame}.npy",
@@ -39,6 +38,7 @@ rule embed_renders:
         "../envs/realscale.yaml"
     threads: 1
     params:
+        code=code_version("encoders", "features"),
         weights=config["features"]["weights"],
         batch_size=config["features"]["batch_size"],
         version=encoder_version,

@@ -5,15 +5,6 @@ rule predict:
     input:
         unpack(prediction_inputs),
         model="results/models/{encoder}/{recon}/{method}/model.pt",
-        lib=lib(
-            "scale_model",
-            "training",
-            "pipeline",
-            "baselines",
-            "stages",
-            "render",
-            "../_study",
-        ),
     output:
         predictions="results/predictions/{encoder}/{recon}/{method}.csv",
     log:
@@ -22,6 +13,15 @@ rule predict:
         "../envs/realscale.yaml"
     threads: 1
     params:
+        code=code_version(
+            "scale_model",
+            "training",
+            "pipeline",
+            "baselines",
+            "stages",
+            "render",
+            "../_study",
+        ),
         split="test",
         views=config["predict"]["views"],
         render=config["render"],
@@ -39,6 +39,7 @@ use rule predict as predict_views with:
     conda:
         "../envs/realscale.yaml"
     params:
+        code=rules.predict.params.code,
         split="test",
         views=view_count,
         render=config["render"],
@@ -52,7 +53,6 @@ rule baseline:
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
         sidecars=baseline_sidecars,
-        lib=lib("baselines", "pipeline", "metrics", "dataset", "seeding"),
     output:
         predictions="results/predictions/baselines/{method}.csv",
     log:
@@ -63,6 +63,7 @@ rule baseline:
     conda:
         "../envs/realscale.yaml"
     params:
+        code=code_version("baselines", "pipeline", "metrics", "dataset", "seeding"),
         seed=SEED,
         recon_frames=config["reconstruct"]["frames"],
     script:
@@ -74,7 +75,6 @@ rule real_scale_mesh:
     input:
         predictions="results/predictions/{encoder}/{recon}/pairwise.csv",
         mesh=primary_mesh,
-        lib=lib("scale_model", "mesh", "pipeline"),
     output:
         mesh="results/real_scale/{encoder}/{recon}/{item}.glb",
     log:
@@ -82,5 +82,7 @@ rule real_scale_mesh:
     localrule: True
     conda:
         "../envs/realscale.yaml"
+    params:
+        code=code_version("scale_model", "mesh", "pipeline"),
     script:
         "../workflow_scripts/real_scale_mesh.py"

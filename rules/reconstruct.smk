@@ -4,7 +4,6 @@
 rule reconstruct:
     input:
         unpack(recon_inputs),
-        lib=lib("mesh", "segment", "reconstruct", "stages"),
     output:
         mesh="results/meshes/{recon}/{item}/{frame}.ply",
         sidecar="results/meshes/{recon}/{item}/{frame}.json",
@@ -16,6 +15,7 @@ rule reconstruct:
         "../envs/realscale.yaml"
     threads: 1
     params:
+        code=code_version("mesh", "segment", "reconstruct", "stages"),
         reconstruct=RECON_BACKEND,
     script:
         "../workflow_scripts/reconstruct.py"

@@ -4,7 +4,6 @@
 rule render_views:
     input:
         mesh="results/meshes/{recon}/{item}/{frame}.ply",
-        lib=lib("mesh", "blender", "render", "stages"),
     output:
         views=directory("results/renders/{recon}/{item}/{frame}"),
     log:
@@ -15,6 +14,7 @@ rule render_views:
         "../envs/realscale.yaml"
     threads: 1
     params:
+        code=code_version("mesh", "blender", "render", "stages"),
         render=config["render"],
     script:
         "../workflow_scripts/render_views.py"

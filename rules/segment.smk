@@ -5,7 +5,6 @@ rule segment_item:
     input:
         photos=item_photos,
         provided=dataset_masks,
-        lib=lib("segment", "stages"),
     output:
         masks=expand("results/masks/{{segment}}/{{item}}/{frame}.png", frame=FRAMES),
     log:
@@ -14,6 +13,7 @@ rule segment_item:
         "../envs/realscale.yaml"
     threads: 1
     params:
+        code=code_version("segment", "stages"),
         frames=FRAMES,
         sam_checkpoint=config["segment"]["sam_checkpoint"],
     script:

@@ -4,9 +4,6 @@
 rule train:
     input:
         unpack(training_inputs),
-        lib=lib(
-            "scale_model", "training", "pipeline", "baselines", "seeding", "../_study"
-        ),
     output:
         model=protected("results/models/{encoder}/{recon}/{method}/model.pt"),
         card="results/models/{encoder}/{recon}/{method}/model.json",
@@ -25,6 +22,9 @@ rule train:
         "../envs/realscale.yaml"
     threads: 2
     params:
+        code=code_version(
+            "scale_model", "training", "pipeline", "baselines", "seeding", "../_study"
+        ),
         train=config["train"],
         render=config["render"],
         seed=SEED,
