@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -40,12 +41,19 @@ TARGET = "results/metrics.csv"
 DIRECTORY_RULES = {"render_views"}
 
 
+CPU_SECONDS: dict[str, float] = {}
+
+
 def snakemake(workdir: Path, *args: str) -> tuple[float, str]:
+    """Wall seconds and output of one snakemake call; its CPU seconds go to CPU_SECONDS["last"]."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     result = subprocess.run(
         [sys.executable, "-m", "snakemake", *args], cwd=workdir, capture_output=True, text=True
     )
     seconds = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU_SECONDS["last"] = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     if result.returncode != 0:
         raise RuntimeError(f"snakemake {' '.join(args)} failed in {workdir}:\n{result.stderr[-3000:]}")
     return seconds, result.stdout + result.stderr
@@ -208,15 +216,21 @@ def main() -> None:
         for n in args.sizes:
             workdir = make_workdir(Path(tmp) / f"wf{n}", n)
             dry, out = snakemake(workdir, TARGET, "-n", "--quiet", "rules")
+            dry_cpu = CPU_SECONDS["last"]
             jobs = job_count(out)
             bare_dry, _ = snakemake(make_bare(Path(tmp) / f"bare{n}", jobs // len(BARE_RULES), False), "-n", "--quiet", "rules")
             finish_workdir(workdir)
             noop, out = snakemake(workdir, TARGET, "-n")
+            noop_cpu = CPU_SECONDS["last"]
             if "Nothing to be done" not in out:
                 raise RuntimeError(f"the finished workdir at n={n} still has work:\n{out[-2000:]}")
             bare_noop, _ = snakemake(make_bare(Path(tmp) / f"bare_done{n}", jobs // len(BARE_RULES), True), "-n")
             rows.append((n, jobs, dry, bare_dry, noop, bare_noop))
-            print(f"n={n}: {jobs} jobs, dry run {dry:.1f} s (bare {bare_dry:.1f} s), no-op {noop:.1f} s (bare {bare_noop:.1f} s)", flush=True)
+            print(
+                f"n={n}: {jobs} jobs, dry run {dry:.1f} s wall / {dry_cpu:.1f} s CPU (bare {bare_dry:.1f} s), "
+                f"no-op {noop:.1f} s wall / {noop_cpu:.1f} s CPU (bare {bare_noop:.1f} s)",
+                flush=True,
+            )
             shutil.rmtree(workdir)
     n0, _, dry0, _, noop0, _ = rows[0]
     print("\n| item-frames | jobs | dry run (s) | vs bare | vs linear | no-op (s) | vs bare | vs linear |")

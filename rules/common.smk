@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+from types import SimpleNamespace
 
 sys.path.insert(0, str(Path(workflow.basedir) / "workflow_scripts"))
 
@@ -98,11 +99,52 @@ def code_version(*modules):
 
 
 _GATED_SHEET = {}
+SHEETS = ("results/items.csv", "results/frames.csv", "results/excluded_items.csv")
+
+
+def _mtime(path):
+    try:
+        return os.stat(path).st_mtime
+    except FileNotFoundError:
+        return None
+
+
+def _sheets_are_current():
+    """True when item_sheets has nothing to redo: its sheets are newer than every item's
+    check record, and every record newer than the files it checked.
+
+    Then the aggregate stages read the sheet as a plain file. Only otherwise do they wait
+    on the checkpoint: Snakemake does not notice a missing or changed file among the inputs
+    that a job only learns from a checkpoint which had already run.
+    """
+    if "current" not in _GATED_SHEET:
+        sheet_times = [_mtime(path) for path in SHEETS]
+        current = None not in sheet_times
+        oldest_sheet = min(sheet_times) if current else 0
+        for item in ITEMS.item_id if current else ():
+            checked = _mtime(f"results/checks/{item}.json")
+            if checked is None or checked > oldest_sheet:
+                current = False
+                break
+            inputs = item_check_inputs(SimpleNamespace(item=item))
+            files = [
+                f
+                for value in inputs.values()
+                for f in ([value] if isinstance(value, str) else value)
+            ]
+            if any((_mtime(f) or float("inf")) > checked for f in files):
+                current = False
+                break
+        _GATED_SHEET["current"] = current
+    return _GATED_SHEET["current"]
 
 
 def gated_sheet():
-    """Items that passed their input checks, from the item_sheets checkpoint (parsed once per change)."""
-    path = checkpoints.item_sheets.get().output.item_sheet
+    """Items that passed their input checks (the item sheet; parsed once per change)."""
+    if _sheets_are_current():
+        path = SHEETS[0]
+    else:
+        path = checkpoints.item_sheets.get().output.item_sheet
     stamp = os.stat(path).st_mtime_ns
     if _GATED_SHEET.get("stamp") != (path, stamp):
         sheet = pd.read_csv(path, usecols=["item_id", "split"], dtype=str)
