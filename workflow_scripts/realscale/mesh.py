@@ -134,6 +134,11 @@ def _boundary_loops(mesh: trimesh.Trimesh) -> list[list[int]]:
     return loops
 
 
+def boundary_loops(mesh: trimesh.Trimesh) -> list[list[int]]:
+    """Open boundary loops of ``mesh`` (vertex indices in face order); [] if closed or not simple."""
+    return _boundary_loops(mesh)
+
+
 def _cap_holes(mesh: trimesh.Trimesh, max_hole_edges: int) -> bool:
     """Cap each boundary loop of <= ``max_hole_edges`` edges with a fan from its centroid."""
     loops = [loop for loop in _boundary_loops(mesh) if 3 <= len(loop) <= max_hole_edges]

@@ -1,0 +1,91 @@
+"""Dataset adapters: a layout on disk -> the items and frames the workflow builds its sheets from.
+
+``scan(name, cfg, settings)`` is cheap (listings, a workbook or a CSV) and returns a
+:class:`DatasetScan` with source paths; ``measure(name, item, cfg)`` does one item's mesh
+work (units, closing, volume). The embedded ``synthfood`` is planned from config instead
+(:func:`realscale.dataset.plan_synthfood`).
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Mapping
+
+import pandas as pd
+
+from ..errors import ConfigError, InputError
+from . import meshes_csv, metafood3d, omniobject3d, photos_csv
+from .base import SOURCE_FRAME_COLUMNS, SOURCE_ITEM_COLUMNS, DatasetScan, MeasuredMesh, ScanSettings
+
+_ADAPTERS = {
+    "metafood3d": metafood3d,
+    "omniobject3d": omniobject3d,
+    "meshes_csv": meshes_csv,
+    "photos_csv": photos_csv,
+}
+# Adapters whose items have no ground-truth mesh (so no oracle reconstruction).
+MESHLESS = {"photos_csv"}
+
+__all__ = [
+    "SOURCE_FRAME_COLUMNS",
+    "SOURCE_ITEM_COLUMNS",
+    "DatasetScan",
+    "MeasuredMesh",
+    "ScanSettings",
+    "available_adapters",
+    "measure",
+    "measure_all",
+    "scan",
+]
+
+
+def available_adapters() -> list[str]:
+    return sorted(_ADAPTERS)
+
+
+def _module(name: str):
+    try:
+        return _ADAPTERS[name]
+    except KeyError:
+        raise ConfigError(f"unknown dataset adapter {name!r}; available: {available_adapters()} (and synthfood)") from None
+
+
+def scan(name: str, cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = print) -> DatasetScan:
+    """Items and frames of dataset ``name`` from its config section ``cfg`` (``dataset.<name>``)."""
+    return _module(name).scan(cfg, settings, log)
+
+
+def measure(name: str, item: Mapping, cfg: Mapping, log: Callable[[str], None] = print) -> MeasuredMesh:
+    """One item's ground-truth mesh in metres, closed, and its volume in mL."""
+    module = _module(name)
+    if not hasattr(module, "measure"):
+        raise InputError(f"dataset {name} has no ground-truth meshes", item=item.get("item_id"))
+    return module.measure(item, cfg, log)
+
+
+def measure_all(found: DatasetScan, cfg: Mapping, skip_invalid: bool = False, log: Callable[[str], None] = print) -> pd.DataFrame:
+    """The scan's items with measured ``gt_volume_ml``, ``mesh_volume_ml`` and ``mesh_repair`` (for small sets, tests)."""
+    from .base import Skips
+
+    skips = Skips(skip_invalid, log)
+    rows = []
+    for item in found.items.to_dict("records"):
+        if not item["source_mesh"]:
+            rows.append({**item, "mesh_volume_ml": float("nan"), "mesh_repair": ""})
+            continue
+        try:
+            measured = measure(found.name, item, cfg, log)
+        except InputError as exc:
+            skips.add(exc if exc.item else exc.for_item(item["item_id"]))
+            continue
+        rows.append(
+            {
+                **item,
+                "gt_volume_ml": measured.volume_ml,
+                "mesh_volume_ml": measured.notes.get("mesh_volume_ml", measured.volume_ml),
+                "mesh_repair": measured.repair,
+                **{k: v for k, v in measured.notes.items() if k != "mesh_volume_ml"},
+            }
+        )
+    if skips.records:
+        log(f"{len(skips.records)} item(s) skipped while measuring meshes")
+    return pd.DataFrame(rows)

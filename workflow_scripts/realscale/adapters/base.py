@@ -1,0 +1,387 @@
+"""What every dataset adapter shares: the scan tables, skips, frame picking, splits, units and meshes.
+
+An adapter *scans* a layout on disk into two tables of **source** paths (cheap: folder
+listings, a workbook or a CSV, so it can run while the workflow parses) and *measures*
+one item's ground-truth mesh (loading, closing, unit conversion and volume; per item).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import pandas as pd
+import trimesh
+
+from ..dataset import check_item_id, frame_ids
+from ..errors import ConfigError, InputError
+from ..seeding import stable_seed
+
+LOG = logging.getLogger("realscale.adapters")
+
+# One row per item: where its ground truth lives and what the source says about it.
+SOURCE_ITEM_COLUMNS = [
+    "item_id",
+    "category",
+    "split",
+    "dataset",
+    "gt_volume_ml",  # the source's own measurement (workbook, CSV); NaN = measure the mesh
+    "source_mesh",  # "" when the dataset has no ground-truth mesh
+    "mesh_units",  # m, cm, mm or in
+    "texture",
+    "food_code",
+    "density_g_per_ml",
+    "kcal_per_g",
+    "has_plate",  # the photos show a plate of recorded size (plate-prior methods need one)
+]
+# One row per item/frame: canonical frame slot and the source files behind it.
+SOURCE_FRAME_COLUMNS = ["item_id", "frame_id", "source_frame", "source_photo", "source_mask", "source_camera"]
+
+METRES_PER_UNIT = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
+
+
+@dataclass(frozen=True)
+class ScanSettings:
+    """The dataset-level config every adapter obeys."""
+
+    frames_per_item: int = 3
+    seed: int = 0
+    test_fraction: float = 0.25
+    skip_invalid: bool = False
+
+
+@dataclass
+class Skips:
+    """Invalid items: an error at once, or (``skip_invalid``) a logged skip that is counted and kept."""
+
+    skip_invalid: bool
+    log: Callable[[str], None] = LOG.warning
+    records: list[dict] = field(default_factory=list)
+
+    def add(self, error: InputError) -> None:
+        if not self.skip_invalid:
+            raise error
+        self.records.append({"item_id": error.item or "", "path": error.path or "", "reason": error.message})
+        self.log(f"skipped (dataset.skip_invalid): {error}")
+
+    def table(self) -> pd.DataFrame:
+        return pd.DataFrame(self.records, columns=["item_id", "path", "reason"])
+
+
+@dataclass
+class DatasetScan:
+    """An adapter's answer: items and frames with source paths, what was skipped, and notes for the run log."""
+
+    name: str
+    items: pd.DataFrame
+    frames: pd.DataFrame
+    skipped: pd.DataFrame
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def frame_ids(self) -> list[str]:
+        return sorted(self.frames.frame_id.unique())
+
+
+def require_dir(path: Path, what: str) -> Path:
+    if not path.is_dir():
+        raise InputError(f"{what} {path} does not exist or is not a folder", path=path)
+    return path
+
+
+def require_file(path: Path, what: str, item: str | None = None) -> Path:
+    if not path.is_file():
+        raise InputError(f"{what} {path} is missing", path=path, item=item)
+    return path
+
+
+def resolve(path_text: str, base: Path) -> Path:
+    """A CSV's path, relative to the CSV's own folder unless absolute."""
+    path = Path(str(path_text).strip()).expanduser()
+    return path if path.is_absolute() else base / path
+
+
+def read_table(path: Path, required: Sequence[str], key: str) -> pd.DataFrame:
+    """A user's CSV with its required columns; paths in it are relative to its folder."""
+    if not path.is_file():
+        raise InputError(f"CSV {path} ({key}) is missing", path=path)
+    try:
+        table = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read CSV {path}: {exc}", path=path) from exc
+    table.columns = [str(c).strip() for c in table.columns]
+    missing = [c for c in required if c not in table.columns]
+    if missing:
+        raise InputError(f"CSV {path} lacks column(s) {missing}; its header is {list(table.columns)}", path=path)
+    return table
+
+
+def natural_key(text: str) -> list:
+    """Sort ``frame_2`` before ``frame_10``."""
+    return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", text)]
+
+
+def pick_evenly(paths: Sequence[Path], how_many: int, sort: bool = True) -> list[Path]:
+    """``how_many`` of ``paths`` (natural order unless ``sort`` is False), evenly spaced and centred."""
+    ordered = sorted(paths, key=lambda p: natural_key(p.name)) if sort else list(paths)
+    if how_many > len(ordered):
+        raise ValueError("more frames wanted than available")
+    return [ordered[math.floor((i + 0.5) * len(ordered) / how_many)] for i in range(how_many)]
+
+
+def frame_rows(
+    item_id: str,
+    photos: Sequence[Path],
+    settings: ScanSettings,
+    masks: Sequence[Path | None] | None = None,
+    cameras: Sequence[str] | None = None,
+    where: Path | None = None,
+    sort: bool = True,
+) -> list[dict]:
+    """Frame slots ``f00 ..`` for an item's photos; too few photos for ``dataset.frames_per_item`` is an error."""
+    wanted = settings.frames_per_item
+    if len(photos) < wanted:
+        raise InputError(
+            f"has {len(photos)} photo(s) in {where}, fewer than dataset.frames_per_item = {wanted}",
+            path=where,
+            item=item_id,
+        )
+    index = {p: i for i, p in enumerate(photos)}
+    rows = []
+    for slot, photo in zip(frame_ids(wanted), pick_evenly(photos, wanted, sort)):
+        i = index[photo]
+        mask = masks[i] if masks is not None else None
+        rows.append(
+            {
+                "item_id": item_id,
+                "frame_id": slot,
+                "source_frame": photo.stem,
+                "source_photo": str(photo),
+                "source_mask": "" if mask is None else str(mask),
+                "source_camera": "" if cameras is None else cameras[i],
+            }
+        )
+    return rows
+
+
+def unphotographed_frame_rows(item_id: str, settings: ScanSettings) -> list[dict]:
+    """Frame slots for an item the workflow photographs itself (no source photo yet)."""
+    return [
+        {"item_id": item_id, "frame_id": slot, "source_frame": "", "source_photo": "", "source_mask": "", "source_camera": ""}
+        for slot in frame_ids(settings.frames_per_item)
+    ]
+
+
+def stratified_split_count(item_ids: Sequence[str], categories: Sequence[str], seed: int, n_test: int) -> list[str]:
+    """Seeded split with exactly ``n_test`` test items, spread over categories in proportion to their size.
+
+    Each category with >= 2 items gets at least one test and one training item (when
+    ``n_test`` allows); within a category, items are ranked by a hash of (seed, id), as in
+    :func:`realscale.dataset.stratified_split`, so the split does not depend on row order.
+    """
+    if not 0 < n_test < len(item_ids):
+        raise ConfigError(f"test item count must be between 1 and {len(item_ids) - 1} (items found), got {n_test}")
+    by_category: dict[str, list[str]] = {}
+    for item, category in zip(item_ids, categories):
+        by_category.setdefault(category, []).append(item)
+    total = len(item_ids)
+    quota = {c: n_test * len(m) / total for c, m in by_category.items()}
+    counts = {c: min(max(math.floor(q), 1 if len(by_category[c]) >= 2 else 0), max(len(by_category[c]) - 1, 0)) for c, q in quota.items()}
+    # Largest remainders first; ties broken by category name so the result is deterministic.
+    order = sorted(by_category, key=lambda c: (-(quota[c] - math.floor(quota[c])), c))
+    while sum(counts.values()) < n_test:
+        grown = False
+        for category in order:
+            if sum(counts.values()) >= n_test:
+                break
+            if counts[category] < len(by_category[category]) - 1:
+                counts[category] += 1
+                grown = True
+        if not grown:
+            break
+    while sum(counts.values()) > n_test:
+        category = max(counts, key=lambda c: (counts[c] - quota[c], c))
+        counts[category] -= 1
+    split = {}
+    for category, members in by_category.items():
+        members = sorted(members, key=lambda item: (stable_seed(seed, "split", item), item))
+        for rank, item in enumerate(members):
+            split[item] = "test" if rank < counts[category] else "train"
+    return [split[item] for item in item_ids]
+
+
+def read_split_file(path: Path, item_ids: Sequence[str]) -> list[str]:
+    """Split from a file listing test ids (one per line, or a CSV with an ``item_id`` column); unknown ids refused."""
+    require_file(path, "split file")
+    lines = [line.strip() for line in path.read_text().splitlines()]
+    lines = [line for line in lines if line and not line.startswith("#")]
+    if lines and lines[0].split(",")[0].strip() == "item_id":
+        lines = [line.split(",")[0].strip() for line in lines[1:]]
+    test_ids = set(lines)
+    unknown = sorted(test_ids - set(item_ids))
+    if unknown:
+        raise InputError(f"split file {path} lists ids that are not items of the dataset: {unknown[:10]}", path=path)
+    if not test_ids:
+        raise InputError(f"split file {path} lists no test ids", path=path)
+    return ["test" if item in test_ids else "train" for item in item_ids]
+
+
+def assign_split(items: pd.DataFrame, settings: ScanSettings, split_file: str = "", test_items: int = 0) -> pd.DataFrame:
+    """The split column: ``split_file`` if given, else exactly ``test_items`` test items, else ``test_fraction``."""
+    from ..dataset import stratified_split
+
+    items = items.copy()
+    if items.empty:
+        items["split"] = []
+        return items
+    ids, cats = list(items.item_id), list(items.category)
+    if split_file:
+        items["split"] = read_split_file(Path(split_file), ids)
+    elif test_items:
+        items["split"] = stratified_split_count(ids, cats, settings.seed, int(test_items))
+    else:
+        items["split"] = stratified_split(ids, cats, settings.seed, settings.test_fraction)
+    return items
+
+
+def checked_id(item_id: str, where: Path) -> str:
+    try:
+        return check_item_id(item_id, source=str(where))
+    except ConfigError as exc:
+        raise InputError(str(exc), path=where, item=item_id) from None
+
+
+def finish_scan(name: str, item_rows: list[dict], frame_rows_: list[dict], skips: Skips, settings: ScanSettings,
+                split_file: str = "", test_items: int = 0, notes: list[str] | None = None) -> DatasetScan:
+    """Assemble the tables, add the split and say how many items were found and skipped."""
+    items = pd.DataFrame(item_rows, columns=[c for c in SOURCE_ITEM_COLUMNS if c != "split"])
+    items["dataset"] = name
+    if items.empty:
+        raise InputError(f"dataset {name}: no valid items found ({len(skips.records)} skipped)")
+    items = assign_split(items, settings, split_file, test_items)[SOURCE_ITEM_COLUMNS]
+    frames = pd.DataFrame(frame_rows_, columns=SOURCE_FRAME_COLUMNS)
+    frames = frames[frames.item_id.isin(set(items.item_id))].reset_index(drop=True)
+    notes = list(notes or [])
+    counts = items.split.value_counts().to_dict()
+    notes.insert(0, f"{name}: {len(items)} items ({counts}), {len(frames)} frames, {len(skips.records)} skipped")
+    return DatasetScan(name=name, items=items.reset_index(drop=True), frames=frames, skipped=skips.table(), notes=notes)
+
+
+# --------------------------------------------------------------------------- units and meshes
+
+
+@dataclass(frozen=True)
+class MeasuredMesh:
+    """An item's ground-truth mesh in metres, closed, with how its volume was obtained."""
+
+    mesh: trimesh.Trimesh
+    volume_ml: float
+    repair: str  # none | base_closed | holes_filled | voxel_remesh
+    notes: dict
+
+
+def metres_per_unit(units: str, item: str | None = None, path: Path | None = None) -> float:
+    try:
+        return METRES_PER_UNIT[str(units).strip().lower()]
+    except KeyError:
+        raise InputError(f"unknown units {units!r}; use one of {sorted(METRES_PER_UNIT)}", item=item, path=path) from None
+
+
+def check_plausible_extent(mesh_m: trimesh.Trimesh, units: str, extent_range_m: Sequence[float], item: str, path: Path) -> None:
+    """Refuse a mesh whose size in metres is implausible for a food/object: wrong declared units, usually."""
+    largest = float(np.max(mesh_m.extents))
+    low, high = float(extent_range_m[0]), float(extent_range_m[1])
+    if low <= largest <= high:
+        return
+    raw = largest / METRES_PER_UNIT[units]
+    # Suggest the unit that puts the size nearest the middle of the range (on a log scale).
+    middle = math.sqrt(low * high)
+    fits = sorted(
+        (u for u, scale in METRES_PER_UNIT.items() if low <= raw * scale <= high),
+        key=lambda u: abs(math.log(raw * METRES_PER_UNIT[u] / middle)),
+    )
+    hint = f" as {fits[0]} it would be {raw * METRES_PER_UNIT[fits[0]]:.3g} m across" if fits else ""
+    raise InputError(
+        f"mesh {path} is {largest:.3g} m across in its declared units {units!r}, outside the plausible "
+        f"{low:g}-{high:g} m: wrong units?{hint}",
+        item=item,
+        path=path,
+    )
+
+
+def to_metres(mesh: trimesh.Trimesh, units: str, item: str, path: Path) -> trimesh.Trimesh:
+    scaled = mesh.copy()
+    scaled.apply_scale(metres_per_unit(units, item, path))
+    return scaled
+
+
+def closed_volume_ml(mesh_m: trimesh.Trimesh) -> MeasuredMesh:
+    """Close a mesh in metres (cap holes, else voxel remesh) and measure it in mL."""
+    from ..mesh import REPAIR_KEY, clean_mesh
+
+    closed = clean_mesh(mesh_m)
+    return MeasuredMesh(closed, float(abs(closed.volume)) * 1e6, closed.metadata[REPAIR_KEY], {})
+
+
+def base_side(mesh: trimesh.Trimesh, axis: int = 2) -> int:
+    """-1 if the base (table side) is at the low end of ``axis``, +1 if at the high end.
+
+    The open cut of a scan lies on the base; without one, the base is the end with
+    more surface area within 3% of the extent (food rests on a flat side).
+    """
+    from ..mesh import boundary_loops
+
+    coords = np.asarray(mesh.vertices)[:, axis]
+    low, high = float(coords.min()), float(coords.max())
+    loops = boundary_loops(mesh)
+    if loops:
+        ring = np.concatenate([np.asarray(loop) for loop in loops])
+        middle = float(coords[ring].mean())
+        return -1 if middle - low <= high - middle else 1
+    band = 0.03 * (high - low)
+    centres = np.asarray(mesh.triangles_center)[:, axis]
+    area = np.asarray(mesh.area_faces)
+    near_low = float(area[centres <= low + band].sum())
+    near_high = float(area[centres >= high - band].sum())
+    return -1 if near_low >= near_high else 1
+
+
+def close_against_base(mesh_m: trimesh.Trimesh, z_up: bool | None = None) -> MeasuredMesh:
+    """Turn a scan so z points up with its base at z = 0, cap its open cut on that plane and measure it.
+
+    ``z_up`` None detects the sign (see :func:`base_side`). Each boundary loop is closed by a
+    fan to its centroid dropped onto the base plane, which encloses the scan down to the table.
+    """
+    from ..mesh import REPAIR_KEY, boundary_loops, clean_mesh
+
+    mesh = trimesh.Trimesh(np.asarray(mesh_m.vertices, float), np.asarray(mesh_m.faces), process=False)
+    mesh.merge_vertices()
+    mesh.update_faces(mesh.nondegenerate_faces())
+    mesh.remove_unreferenced_vertices()
+    flipped = (base_side(mesh) == 1) if z_up is None else (not z_up)
+    if flipped:  # a half-turn about x keeps the mesh a proper rotation (no mirror)
+        mesh.apply_transform(trimesh.transformations.rotation_matrix(math.pi, [1, 0, 0]))
+    mesh.apply_translation([0.0, 0.0, -float(mesh.vertices[:, 2].min())])
+    loops = boundary_loops(mesh)
+    repair = "none"
+    if loops:
+        vertices, faces = [np.asarray(mesh.vertices)], [np.asarray(mesh.faces)]
+        next_index = len(mesh.vertices)
+        for loop in loops:
+            ring = np.asarray(loop)
+            apex = mesh.vertices[ring].mean(axis=0)
+            apex[2] = 0.0
+            vertices.append(apex[None, :])
+            faces.append(np.column_stack([np.roll(ring, -1), ring, np.full(len(ring), next_index)]))
+            next_index += 1
+        mesh = trimesh.Trimesh(np.vstack(vertices), np.vstack(faces), process=False)
+        repair = "base_closed"
+    closed = clean_mesh(mesh)
+    if closed.metadata[REPAIR_KEY] == "voxel_remesh":
+        repair = "voxel_remesh"
+    return MeasuredMesh(closed, float(abs(closed.volume)) * 1e6, repair, {"z_flipped": bool(flipped)})

@@ -1,0 +1,94 @@
+"""A CSV of real-scale meshes (scans, CAD) that the workflow photographs itself.
+
+Columns: ``item_id, category, mesh_path`` and optionally ``texture``, ``volume_ml`` and
+``units`` (m, cm, mm or in; default ``dataset.meshes_csv.units``). Paths are relative to
+the CSV's folder. Without ``volume_ml`` the volume is the closed mesh's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable, Mapping
+
+import pandas as pd
+
+from ..errors import InputError
+from ..mesh import load_mesh
+from .base import (
+    DatasetScan,
+    MeasuredMesh,
+    ScanSettings,
+    Skips,
+    check_plausible_extent,
+    checked_id,
+    closed_volume_ml,
+    finish_scan,
+    metres_per_unit,
+    read_table,
+    resolve,
+    to_metres,
+    unphotographed_frame_rows,
+)
+
+REQUIRED = ["item_id", "category", "mesh_path"]
+
+
+def scan(cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = print) -> DatasetScan:
+    path = Path(cfg["csv"]).expanduser()
+    table = read_table(path, REQUIRED, "dataset.meshes_csv.csv")
+    skips = Skips(settings.skip_invalid, log)
+    default_units = cfg.get("units", "m")
+    items, frames = [], []
+    for number, row in table.iterrows():
+        item_id = str(row["item_id"]).strip()
+        try:
+            checked_id(item_id, path)
+            mesh = resolve(row["mesh_path"], path.parent)
+            if not mesh.is_file():
+                raise InputError(f"mesh {mesh} (row {number + 2} of {path}) is missing", path=mesh, item=item_id)
+            units = _cell(row, "units") or default_units
+            metres_per_unit(units, item_id, path)
+            texture = _cell(row, "texture")
+            if texture and not resolve(texture, path.parent).is_file():
+                raise InputError(f"texture {resolve(texture, path.parent)} is missing", path=path, item=item_id)
+            volume = _cell(row, "volume_ml")
+            if volume and not float(volume) > 0:
+                raise InputError(f"volume_ml {volume} in {path} must be > 0", path=path, item=item_id)
+            items.append(
+                {
+                    "item_id": item_id,
+                    "category": str(row["category"]).strip(),
+                    "gt_volume_ml": float(volume) if volume else float("nan"),
+                    "source_mesh": str(mesh),
+                    "mesh_units": units,
+                    "texture": str(resolve(texture, path.parent)) if texture else "",
+                    "food_code": "",
+                    "density_g_per_ml": float("nan"),
+                    "kcal_per_g": float("nan"),
+                    "has_plate": True,
+                }
+            )
+            frames += unphotographed_frame_rows(item_id, settings)
+        except InputError as exc:
+            skips.add(exc)
+    return finish_scan("meshes_csv", items, frames, skips, settings, cfg.get("split_file", ""), int(cfg.get("test_items", 0)))
+
+
+def _cell(row: pd.Series, column: str) -> str:
+    value = row.get(column, "")
+    return "" if pd.isna(value) else str(value).strip()
+
+
+def measure(item: Mapping, cfg: Mapping, log: Callable[[str], None] = print) -> MeasuredMesh:
+    """The mesh in metres, closed; refused when its size is implausible for its declared units."""
+    path = Path(item["source_mesh"])
+    units = str(item["mesh_units"])
+    mesh = to_metres(load_mesh(path), units, item["item_id"], path)
+    check_plausible_extent(mesh, units, cfg.get("plausible_extent_m", (0.005, 1.0)), item["item_id"], path)
+    measured = closed_volume_ml(mesh)
+    given = float(item["gt_volume_ml"])
+    if given == given:  # the CSV's volume wins over the mesh's
+        log(f"{item['item_id']}: {given:.1f} mL from the CSV, mesh {measured.volume_ml:.1f} mL, repair {measured.repair}")
+        return MeasuredMesh(measured.mesh, given, measured.repair, {"mesh_volume_ml": measured.volume_ml})
+    log(f"{item['item_id']}: {measured.volume_ml:.1f} mL from the mesh ({units}), repair {measured.repair}")
+    return measured
