@@ -277,3 +277,56 @@ def test_pick_evenly_is_spread_and_natural_ordered():
     picked = [p.stem for p in pick_evenly(paths, 3)]
     assert picked == ["frame_1", "frame_5", "frame_9"]
     assert [p.stem for p in pick_evenly(paths, 11)] == [f"frame_{k}" for k in range(11)]
+
+
+# --------------------------------------------------------------------------- staging into the canonical layout
+
+
+def test_stage_photo_item_writes_canonical_layout_and_sheets(tmp_path):
+    import numpy as np
+    import trimesh
+    from PIL import Image
+
+    from realscale.adapters import stage
+    from realscale.foods import load_foods
+
+    root = layouts.metafood3d(tmp_path / "src")
+    found = adapters.scan("metafood3d", {"root": str(root)}, SETTINGS)
+    metas = []
+    for item in found.items.to_dict("records"):
+        frames = found.frames[found.frames.item_id == item["item_id"]].to_dict("records")
+        out = tmp_path / "data/metafood3d" / item["item_id"]
+        meta = stage.stage_photo_item(
+            "metafood3d", item, frames, {}, [str(out / f"photos/{f['frame_id']}.png") for f in frames],
+            [str(out / f"masks/{f['frame_id']}.png") for f in frames], str(out / "meta.json"), str(out / "mesh.ply"),
+        )
+        metas.append(meta)
+        mesh = trimesh.load(out / "mesh.ply", process=False)
+        assert mesh.is_watertight and abs(mesh.bounds[0, 2]) < 1e-9  # closed, resting on the table plane
+        assert mesh.volume * 1e6 == pytest.approx(layouts.volume_ml(item["item_id"]), rel=0.005)
+        assert np.asarray(Image.open(out / "masks/f00.png")).max() == 255
+    items, frames = stage.build_adapter_sheets(found.items, metas, load_foods("config/foods.csv"))
+    assert list(items.columns)[:4] == ["item_id", "category", "split", "gt_volume_ml"]
+    assert items.set_index("item_id").loc["carrot_8", "gt_kcal"] == pytest.approx(layouts.volume_ml("carrot_8") * 0.8 * 1.5, rel=1e-3)
+    assert len(frames) == 12 and frames.plate_mask.eq("").all()
+
+
+def test_stage_photos_mask_from_alpha_or_refused(tmp_path):
+    import numpy as np
+    from PIL import Image
+
+    from realscale.adapters import stage
+
+    rgba = np.zeros((16, 16, 4), np.uint8)
+    rgba[4:12, 4:12] = (200, 100, 50, 255)
+    Image.fromarray(rgba).save(tmp_path / "render.png")
+    frame = {"frame_id": "f00", "source_photo": str(tmp_path / "render.png"), "source_mask": ""}
+    [record] = stage.stage_photos("x_1", [frame], [str(tmp_path / "p.png")], [str(tmp_path / "m.png")], background=0.5)
+    assert record["mask_source"] == "alpha"
+    assert (np.asarray(Image.open(tmp_path / "m.png")) > 0).sum() == 64
+    assert tuple(np.asarray(Image.open(tmp_path / "p.png"))[0, 0]) == (128, 128, 128)  # transparent -> grey
+    layouts.write_png(tmp_path / "opaque.png")
+    frame = {"frame_id": "f01", "source_photo": str(tmp_path / "opaque.png"), "source_mask": ""}
+    with pytest.raises(InputError, match=r"item 'x_1', frame 'f01': photo .*opaque.png has no mask file and no alpha"):
+        stage.stage_photos("x_1", [frame], [str(tmp_path / "p2.png")], [str(tmp_path / "m2.png")])
+    assert not (tmp_path / "p2.png").exists()

@@ -1,0 +1,252 @@
+"""Stage one adapter item into the canonical layout the workflow reads (as synthfood writes it).
+
+``data/{dataset}/{item}/``: ``photos/{frame}.png`` (RGB), ``masks/{frame}.png`` (0/255),
+``mesh.ply`` (metres, closed, resting on z = 0; datasets with a ground-truth mesh) and
+``meta.json`` (volume and one record per frame, the fields of ``results/frames.csv``).
+``meshes_csv`` items are photographed on the synthfood table scene instead, which also
+writes ``plate_masks/{frame}.png``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from ..errors import InputError
+from ..io import load_image, read_json, save_image, write_csv, write_json
+from ..mesh import save_mesh
+from . import measure
+from .base import MeasuredMesh
+
+# Longest side of a staged photo; bigger source frames are downscaled on load.
+MAX_PHOTO_SIDE = 1024
+NO_CAMERA = {k: float("nan") for k in ("plate_diameter_m", "camera_distance_m", "elevation_deg", "azimuth_deg", "fx", "fy", "cx", "cy")}
+
+
+def _resting(mesh) -> None:
+    """Centre at x = y = 0 with the lowest point on z = 0 (the photo scene and renders expect this)."""
+    bounds = np.asarray(mesh.bounds)
+    mesh.apply_translation([-(bounds[0, 0] + bounds[1, 0]) / 2, -(bounds[0, 1] + bounds[1, 1]) / 2, -bounds[0, 2]])
+
+
+def stage_mesh(dataset: str, item: Mapping, cfg: Mapping, mesh_path: str, log: Callable[[str], None] = print) -> MeasuredMesh:
+    """Measure the item's ground-truth mesh and write it (metres, closed, resting on z = 0)."""
+    measured = measure(dataset, item, cfg, log)
+    _resting(measured.mesh)
+    save_mesh(measured.mesh, mesh_path)
+    return measured
+
+
+def _mask_from(frame: Mapping, photo_rgba: np.ndarray, item_id: str, frame_id: str) -> tuple[np.ndarray, str]:
+    source = str(frame.get("source_mask") or "")
+    if source:
+        mask = load_image(source, mode="RGB", max_side=MAX_PHOTO_SIDE).max(axis=2) > 0
+        if mask.shape != photo_rgba.shape[:2]:
+            raise InputError(
+                f"mask {source} is {mask.shape[1]}x{mask.shape[0]} px but photo {frame['source_photo']} is "
+                f"{photo_rgba.shape[1]}x{photo_rgba.shape[0]} px",
+                path=source, item=item_id, frame=frame_id,
+            )
+        return mask, "file"
+    alpha = photo_rgba[..., 3]
+    if alpha.min() < 255:
+        return alpha > 0, "alpha"
+    raise InputError(
+        f"photo {frame['source_photo']} has no mask file and no alpha channel; give masks (a mask column or "
+        "folder) or use a dataset layout that has them",
+        path=frame["source_photo"], item=item_id, frame=frame_id,
+    )
+
+
+def stage_photos(
+    item_id: str,
+    frames: Sequence[Mapping],
+    photo_paths: Sequence[str],
+    mask_paths: Sequence[str],
+    background: float = 0.5,
+    log: Callable[[str], None] = print,
+) -> list[dict]:
+    """Convert each source frame to an RGB PNG and its mask (file, or the photo's alpha); one record per frame.
+
+    Transparent pixels of an RGBA render are composited on a grey of ``background``.
+    """
+    records = []
+    for frame, photo_path, mask_path in zip(frames, photo_paths, mask_paths, strict=True):
+        frame_id = frame["frame_id"]
+        try:
+            rgba = load_image(frame["source_photo"], mode="RGBA", max_side=MAX_PHOTO_SIDE)
+        except InputError as exc:
+            raise exc.for_item(item_id, frame_id) from None
+        mask, mask_source = _mask_from(frame, rgba, item_id, frame_id)
+        if not mask.any():
+            raise InputError(f"the mask of {frame['source_photo']} is empty", path=frame["source_photo"], item=item_id, frame=frame_id)
+        alpha = rgba[..., 3:4].astype(float) / 255.0
+        rgb = rgba[..., :3] * alpha + 255.0 * background * (1.0 - alpha)
+        save_image(photo_path, np.clip(np.rint(rgb), 0, 255).astype(np.uint8))
+        save_image(mask_path, mask.astype(np.uint8) * 255)
+        height, width = mask.shape
+        records.append(
+            {
+                "frame_id": frame_id,
+                "photo": str(photo_path),
+                "mask": str(mask_path),
+                "plate_mask": "",
+                **NO_CAMERA,
+                "width": width,
+                "height": height,
+                "source_photo": frame["source_photo"],
+                "mask_source": mask_source,
+            }
+        )
+        log(f"{item_id} {frame_id}: {frame['source_photo']} ({width}x{height}, mask from {mask_source})")
+    return records
+
+
+def stage_photo_item(
+    dataset: str,
+    item: Mapping,
+    frames: Sequence[Mapping],
+    cfg: Mapping,
+    photo_paths: Sequence[str],
+    mask_paths: Sequence[str],
+    meta_path: str,
+    mesh_path: str | None = None,
+    log: Callable[[str], None] = print,
+) -> dict:
+    """A dataset with its own photos (metafood3d, omniobject3d, photos_csv): photos, masks, mesh if any, meta.json."""
+    meta = _base_meta(dataset, item)
+    if mesh_path:
+        measured = stage_mesh(dataset, item, cfg, mesh_path, log)
+        meta.update(_mesh_meta(measured, mesh_path))
+    meta["frames"] = stage_photos(item["item_id"], frames, photo_paths, mask_paths, log=log)
+    write_json(meta_path, meta)
+    return meta
+
+
+def photograph_mesh_item(
+    dataset: str,
+    item: Mapping,
+    frame_ids: Sequence[str],
+    cfg: Mapping,
+    seed: int,
+    photo_config: Mapping,
+    mesh_path: str,
+    meta_path: str,
+    photo_paths: Sequence[str],
+    mask_paths: Sequence[str],
+    plate_mask_paths: Sequence[str],
+    threads: int = 1,
+    log: Callable[[str], None] = print,
+) -> dict:
+    """meshes_csv: close and write the mesh, then photograph it on the synthfood table scene (plate, camera ranges from config)."""
+    from ..seeding import rng_for
+    from ..synthfood.generate import photo_settings
+    from ..synthfood.photo import render_item_photos, sample_frame_specs, spec_as_dict
+
+    measured = stage_mesh(dataset, item, cfg, mesh_path, log)
+    settings = photo_settings(photo_config, threads)
+    specs = sample_frame_specs(rng_for(seed, dataset, "frames", item["item_id"]), list(frame_ids), settings)
+    records = render_item_photos(
+        np.asarray(measured.mesh.vertices), np.asarray(measured.mesh.faces), str(item["category"]), specs,
+        photo_paths, mask_paths, plate_mask_paths, settings, log=log, item_id=item["item_id"],
+    )
+    meta = {**_base_meta(dataset, item), **_mesh_meta(measured, mesh_path)}
+    meta["frames"] = [
+        {
+            "frame_id": record["frame_id"],
+            "photo": str(photo),
+            "mask": str(mask),
+            "plate_mask": str(plate),
+            "plate_diameter_m": record["plate_diameter_m"],
+            "camera_distance_m": record["distance_m"],
+            "elevation_deg": record["elevation_deg"],
+            "azimuth_deg": record["azimuth_deg"],
+            **{k: record[k] for k in ("fx", "fy", "cx", "cy", "width", "height")},
+            "scene": spec_as_dict(spec),
+        }
+        for record, spec, photo, mask, plate in zip(records, specs, photo_paths, mask_paths, plate_mask_paths)
+    ]
+    write_json(meta_path, meta)
+    return meta
+
+
+def _base_meta(dataset: str, item: Mapping) -> dict:
+    volume = float(item["gt_volume_ml"])
+    return {
+        "item_id": item["item_id"],
+        "category": item["category"],
+        "dataset": dataset,
+        "mesh": "",
+        "volume_ml": volume if math.isfinite(volume) else None,
+        "source_mesh": item.get("source_mesh", ""),
+    }
+
+
+def _mesh_meta(measured: MeasuredMesh, mesh_path: str) -> dict:
+    return {
+        "mesh": str(mesh_path),
+        "volume_ml": measured.volume_ml,
+        "mesh_repair": measured.repair,
+        "extents_m": np.asarray(measured.mesh.extents).tolist(),
+        **{k: v for k, v in measured.notes.items()},
+    }
+
+
+# --------------------------------------------------------------------------- the item sheets
+
+
+def build_adapter_sheets(source_items: pd.DataFrame, metas: Sequence[dict], foods: Mapping) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """``results/items.csv`` and ``results/frames.csv`` from the scan and each staged item's meta.json.
+
+    Energy: the dataset's own density and kcal/g (MetaFood3D's workbook), else the foods
+    table's entry for the category, else empty (no kcal for that item).
+    """
+    from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, build_frame_sheet
+
+    by_id = {m["item_id"]: m for m in metas}
+    rows = []
+    for item in source_items.to_dict("records"):
+        meta = by_id[item["item_id"]]
+        density, kcal_per_g, code = item["density_g_per_ml"], item["kcal_per_g"], item["food_code"]
+        spec = foods.get(item["category"])
+        if not (isinstance(density, float) and math.isfinite(density)) and spec is not None:
+            density, kcal_per_g, code = spec.density_g_per_ml, spec.kcal_per_g, code or spec.fndds_code
+        volume = float(meta["volume_ml"])
+        rows.append(
+            {
+                "item_id": item["item_id"],
+                "category": item["category"],
+                "split": item["split"],
+                "gt_volume_ml": volume,
+                "gt_mesh": meta["mesh"],
+                "food_code": code,
+                "density_g_per_ml": density,
+                "kcal_per_g": kcal_per_g,
+                "gt_kcal": volume * float(density) * float(kcal_per_g),
+            }
+        )
+    items = pd.DataFrame(rows, columns=ITEM_COLUMNS)
+    frames = build_frame_sheet(by_id)[FRAME_COLUMNS]
+    return items, frames
+
+
+def write_adapter_sheets(
+    source_items: Sequence[Mapping], meta_paths: Sequence[str], foods_table: str, items_csv: str, frames_csv: str,
+    log: Callable[[str], None] = print,
+) -> None:
+    """Write the two sheets of an adapter dataset (atomically); ``source_items`` are the scan's item rows."""
+    from ..foods import load_foods
+
+    source = pd.DataFrame([dict(r) for r in source_items]).fillna({"food_code": ""})
+    for column in ("density_g_per_ml", "kcal_per_g", "gt_volume_ml"):
+        source[column] = pd.to_numeric(source[column], errors="coerce").astype(float)
+    metas = [read_json(p) for p in meta_paths]
+    wanted = {m["item_id"] for m in metas}
+    items, frames = build_adapter_sheets(source[source.item_id.isin(wanted)], metas, load_foods(foods_table))
+    write_csv(items_csv, items)
+    write_csv(frames_csv, frames)
+    log(f"wrote {len(items)} items ({items.groupby('split').size().to_dict()}) and {len(frames)} frames")
