@@ -23,6 +23,32 @@ dataset:
       elevation_deg: [30, 75]
       plate_diameter_m: [0.18, 0.30]
       cutlery: true
+  # Other datasets (README "Datasets"); used when adapter, train_dataset or test_dataset names them.
+  train_dataset: ""
+  test_dataset: ""
+  metafood3d:
+    root: ""
+    workbook: complete_dataset_nutrition_v2.xlsx
+    split_file: ""
+    test_items: 0
+  omniobject3d:
+    root: ""
+    frames: blender_renders
+    mesh_units: mm
+    categories: []
+    plausible_extent_m: [0.005, 2.0]
+    split_file: ""
+    test_items: 0
+  meshes_csv:
+    csv: ""
+    units: m
+    plausible_extent_m: [0.005, 1.0]
+    split_file: ""
+    test_items: 0
+  photos_csv:
+    csv: ""
+    split_file: ""
+    test_items: 0
 
 segment:
   method: provided

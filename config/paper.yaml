@@ -12,6 +12,11 @@ dataset:
     photo:
       resolution: 336
       samples: 16
+  # The paper's splits when these datasets are used: MetaFood3D 535 / 102, OmniObject3D 2,763 / 654.
+  metafood3d:
+    test_items: 102
+  omniobject3d:
+    test_items: 654
 
 reconstruct:
   method: silhouette

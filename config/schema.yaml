@@ -21,9 +21,17 @@ properties:
     required: [adapter]
     properties:
       adapter:
-        description: Dataset adapter; synthfood is the embedded procedural default.
+        description: Dataset adapter (README "Datasets"); synthfood is the embedded procedural default.
         default: synthfood
-        enum: [synthfood]
+        enum: [synthfood, metafood3d, omniobject3d, meshes_csv, photos_csv]
+      train_dataset:
+        description: Cross-dataset evaluation, with test_dataset; every item of this adapter trains. Empty = adapter (its own split).
+        default: ""
+        enum: ["", synthfood, metafood3d, omniobject3d, meshes_csv, photos_csv]
+      test_dataset:
+        description: Cross-dataset evaluation, with train_dataset; every item of this adapter is tested. Empty = adapter (its own split).
+        default: ""
+        enum: ["", synthfood, metafood3d, omniobject3d, meshes_csv, photos_csv]
       seed:
         description: Seed for item generation, the train/test split and frame sampling.
         default: 0
@@ -99,6 +107,111 @@ properties:
                 description: Put a fork of fixed real size beside the plate as an extra size cue.
                 default: true
                 type: boolean
+      metafood3d:
+        description: The public MetaFood3D layout (3D_Mesh/, RGBD_videos/ and the nutrition workbook).
+        default: {}
+        type: object
+        additionalProperties: false
+        properties:
+          root:
+            description: Folder holding 3D_Mesh/, RGBD_videos/ and the workbook.
+            default: ""
+            type: string
+          workbook:
+            description: The nutrition workbook, relative to root (Object_name = category, Food_Type = object id; Volume in mL).
+            default: complete_dataset_nutrition_v2.xlsx
+            type: string
+          split_file:
+            description: A file listing the test item ids (one per line); empty = a seeded split stratified by category.
+            default: ""
+            type: string
+          test_items:
+            description: Exactly this many test items, stratified by category and seeded; 0 = use dataset.test_fraction.
+            default: 0
+            type: integer
+            minimum: 0
+      omniobject3d:
+        description: The OmniObject3D layout (raw_scans/ in millimetres, blender_renders/ or videos_processed/).
+        default: {}
+        type: object
+        additionalProperties: false
+        properties:
+          root:
+            description: Folder holding raw_scans/ and blender_renders/ or videos_processed/.
+            default: ""
+            type: string
+          frames:
+            description: Frames from blender_renders (render/images, alpha = mask) or videos (standard/images with matting).
+            default: blender_renders
+            enum: [blender_renders, videos]
+          mesh_units:
+            description: Units of Scan/Scan.obj.
+            default: mm
+            enum: [m, cm, mm, in]
+          categories:
+            description: Categories (folder names under raw_scans/) to read; empty = all.
+            default: []
+            type: array
+            items: {type: string}
+          plausible_extent_m:
+            description: Range of a mesh's largest side in metres (after units); outside it the mesh is refused as being in the wrong units.
+            default: [0.005, 2.0]
+            $ref: "#/$defs/range_pos"
+          split_file:
+            description: A file listing the test item ids (one per line); empty = a seeded split stratified by category.
+            default: ""
+            type: string
+          test_items:
+            description: Exactly this many test items, stratified by category and seeded; 0 = use dataset.test_fraction.
+            default: 0
+            type: integer
+            minimum: 0
+      meshes_csv:
+        description: 'A CSV of real-scale meshes (item_id, category, mesh_path[, texture][, volume_ml][, units]) that the workflow photographs on the synthfood scene.'
+        default: {}
+        type: object
+        additionalProperties: false
+        properties:
+          csv:
+            description: The CSV; paths in it are relative to its folder.
+            default: ""
+            type: string
+          units:
+            description: Units of meshes whose row leaves units empty.
+            default: m
+            enum: [m, cm, mm, in]
+          plausible_extent_m:
+            description: Range of a mesh's largest side in metres (after units); outside it the mesh is refused as being in the wrong units.
+            default: [0.005, 1.0]
+            $ref: "#/$defs/range_pos"
+          split_file:
+            description: A file listing the test item ids (one per line); empty = a seeded split stratified by category.
+            default: ""
+            type: string
+          test_items:
+            description: Exactly this many test items, stratified by category and seeded; 0 = use dataset.test_fraction.
+            default: 0
+            type: integer
+            minimum: 0
+      photos_csv:
+        description: 'A CSV of real photos with measured volumes (item_id, category, photo[, mask], gt_volume_ml[, frame_id]); no ground-truth mesh.'
+        default: {}
+        type: object
+        additionalProperties: false
+        properties:
+          csv:
+            description: The CSV, one row per photo; paths in it are relative to its folder.
+            default: ""
+            type: string
+          split_file:
+            description: A file listing the test item ids (one per line); empty = a seeded split stratified by category.
+            default: ""
+            type: string
+          test_items:
+            description: Exactly this many test items, stratified by category and seeded; 0 = use dataset.test_fraction.
+            default: 0
+            type: integer
+            minimum: 0
 
   segment:
     description: How the food mask is obtained from each photo.
