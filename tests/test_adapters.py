@@ -296,10 +296,13 @@ def test_stage_photo_item_writes_canonical_layout_and_sheets(tmp_path):
     for item in found.items.to_dict("records"):
         frames = found.frames[found.frames.item_id == item["item_id"]].to_dict("records")
         out = tmp_path / "data/metafood3d" / item["item_id"]
+        stage.stage_mesh_files("metafood3d", item, {}, str(out / "mesh.ply"), str(out / "mesh.json"))
         meta = stage.stage_photo_item(
-            "metafood3d", item, frames, {}, [str(out / f"photos/{f['frame_id']}.png") for f in frames],
-            [str(out / f"masks/{f['frame_id']}.png") for f in frames], str(out / "meta.json"), str(out / "mesh.ply"),
+            "metafood3d", item, frames, [str(out / f"photos/{f['frame_id']}.png") for f in frames],
+            [str(out / f"masks/{f['frame_id']}.png") for f in frames], str(out / "meta.json"),
+            str(out / "mesh.ply"), str(out / "mesh.json"),
         )
+        assert meta["mesh_repair"] == "base_closed" and "volume_disagreement_pct" in meta
         metas.append(meta)
         mesh = trimesh.load(out / "mesh.ply", process=False)
         assert mesh.is_watertight and abs(mesh.bounds[0, 2]) < 1e-9  # closed, resting on the table plane

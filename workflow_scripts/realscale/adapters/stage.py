@@ -33,12 +33,16 @@ def _resting(mesh) -> None:
     mesh.apply_translation([-(bounds[0, 0] + bounds[1, 0]) / 2, -(bounds[0, 1] + bounds[1, 1]) / 2, -bounds[0, 2]])
 
 
-def stage_mesh(dataset: str, item: Mapping, cfg: Mapping, mesh_path: str, log: Callable[[str], None] = print) -> MeasuredMesh:
-    """Measure the item's ground-truth mesh and write it (metres, closed, resting on z = 0)."""
+def stage_mesh_files(
+    dataset: str, item: Mapping, cfg: Mapping, mesh_path: str, sidecar_path: str, log: Callable[[str], None] = print
+) -> dict:
+    """Measure the item's ground-truth mesh; write it (metres, closed, resting on z = 0) and a JSON sidecar."""
     measured = measure(dataset, item, cfg, log)
     _resting(measured.mesh)
     save_mesh(measured.mesh, mesh_path)
-    return measured
+    sidecar = _mesh_meta(measured, mesh_path)
+    write_json(sidecar_path, sidecar)
+    return sidecar
 
 
 def _mask_from(frame: Mapping, photo_rgba: np.ndarray, item_id: str, frame_id: str) -> tuple[np.ndarray, str]:
@@ -110,18 +114,21 @@ def stage_photo_item(
     dataset: str,
     item: Mapping,
     frames: Sequence[Mapping],
-    cfg: Mapping,
     photo_paths: Sequence[str],
     mask_paths: Sequence[str],
     meta_path: str,
     mesh_path: str | None = None,
+    sidecar_path: str | None = None,
     log: Callable[[str], None] = print,
 ) -> dict:
-    """A dataset with its own photos (metafood3d, omniobject3d, photos_csv): photos, masks, mesh if any, meta.json."""
+    """A dataset with its own photos (metafood3d, omniobject3d, photos_csv): photos, masks and meta.json.
+
+    ``mesh_path``/``sidecar_path``: the item's staged ground-truth mesh, when the dataset has one.
+    """
     meta = _base_meta(dataset, item)
-    if mesh_path:
-        measured = stage_mesh(dataset, item, cfg, mesh_path, log)
-        meta.update(_mesh_meta(measured, mesh_path))
+    if sidecar_path:
+        meta.update(read_json(sidecar_path))
+        meta["mesh"] = str(mesh_path)
     meta["frames"] = stage_photos(item["item_id"], frames, photo_paths, mask_paths, log=log)
     write_json(meta_path, meta)
     return meta
@@ -131,10 +138,10 @@ def photograph_mesh_item(
     dataset: str,
     item: Mapping,
     frame_ids: Sequence[str],
-    cfg: Mapping,
     seed: int,
     photo_config: Mapping,
     mesh_path: str,
+    sidecar_path: str,
     meta_path: str,
     photo_paths: Sequence[str],
     mask_paths: Sequence[str],
@@ -142,19 +149,20 @@ def photograph_mesh_item(
     threads: int = 1,
     log: Callable[[str], None] = print,
 ) -> dict:
-    """meshes_csv: close and write the mesh, then photograph it on the synthfood table scene (plate, camera ranges from config)."""
+    """meshes_csv: photograph the staged mesh on the synthfood table scene (plate, table, camera ranges from config)."""
+    from ..mesh import load_mesh
     from ..seeding import rng_for
     from ..synthfood.generate import photo_settings
     from ..synthfood.photo import render_item_photos, sample_frame_specs, spec_as_dict
 
-    measured = stage_mesh(dataset, item, cfg, mesh_path, log)
+    mesh = load_mesh(mesh_path)
     settings = photo_settings(photo_config, threads)
     specs = sample_frame_specs(rng_for(seed, dataset, "frames", item["item_id"]), list(frame_ids), settings)
     records = render_item_photos(
-        np.asarray(measured.mesh.vertices), np.asarray(measured.mesh.faces), str(item["category"]), specs,
+        np.asarray(mesh.vertices), np.asarray(mesh.faces), str(item["category"]), specs,
         photo_paths, mask_paths, plate_mask_paths, settings, log=log, item_id=item["item_id"],
     )
-    meta = {**_base_meta(dataset, item), **_mesh_meta(measured, mesh_path)}
+    meta = {**_base_meta(dataset, item), **read_json(sidecar_path), "mesh": str(mesh_path)}
     meta["frames"] = [
         {
             "frame_id": record["frame_id"],

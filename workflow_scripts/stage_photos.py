@@ -1,0 +1,18 @@
+"""Rule stage_photos: one adapter item's frames as PNG photos and masks, and its meta.json."""
+
+from realscale import logs
+from realscale.adapters.stage import stage_photo_item
+
+log = logs.configure(snakemake.log[0], "stage_photos")
+with logs.reported_errors(log):
+    stage_photo_item(
+        dataset=snakemake.wildcards.dataset,
+        item=dict(snakemake.params.item),
+        frames=[dict(f) for f in snakemake.params.frames],
+        photo_paths=list(snakemake.output.photos),
+        mask_paths=list(snakemake.output.masks),
+        meta_path=snakemake.output.meta,
+        mesh_path=snakemake.input.get("mesh", None),
+        sidecar_path=snakemake.input.get("sidecar", None),
+        log=log.info,
+    )
