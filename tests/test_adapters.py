@@ -333,3 +333,25 @@ def test_stage_photos_mask_from_alpha_or_refused(tmp_path):
     with pytest.raises(InputError, match=r"item 'x_1', frame 'f01': photo .*opaque.png has no mask file and no alpha"):
         stage.stage_photos("x_1", [frame], [str(tmp_path / "p2.png")], [str(tmp_path / "m2.png")])
     assert not (tmp_path / "p2.png").exists()
+
+
+def test_cross_dataset_combination_splits_and_refuses_clashes():
+    omni = pd.DataFrame({"item_id": ["a_1", "a_2"], "category": ["a", "a"], "split": ["train", "test"]})
+    meta = pd.DataFrame({"item_id": ["b_1", "b_2"], "category": ["b", "b"], "split": ["test", "train"]})
+    both = adapters.combine_datasets({"omniobject3d": omni, "metafood3d": meta}, "omniobject3d", "metafood3d")
+    assert dict(zip(both.item_id, both.split)) == {"a_1": "train", "a_2": "train", "b_1": "test", "b_2": "test"}
+    assert dict(zip(both.item_id, both.dataset)) == {"a_1": "omniobject3d", "a_2": "omniobject3d", "b_1": "metafood3d", "b_2": "metafood3d"}
+    alone = adapters.combine_datasets({"metafood3d": meta}, "metafood3d", "metafood3d")
+    assert list(alone.split) == ["test", "train"]  # its own split stands
+    with pytest.raises(ConfigError, match=r"item ids \['a_1', 'a_2'\] occur in both"):
+        adapters.combine_datasets({"omniobject3d": omni, "metafood3d": omni}, "omniobject3d", "metafood3d")
+
+
+def test_plate_methods_and_oracle_per_dataset():
+    methods = ["pairwise", "pairwise_geom", "plate_prior_nominal", "plate_prior_true"]
+    assert adapters.methods_for(["meshes_csv"], methods) == (methods, [])
+    kept, notes = adapters.methods_for(["omniobject3d", "metafood3d"], methods)
+    assert kept == ["pairwise", "pairwise_geom"] and len(notes) == 2 and "no plate" in notes[0]
+    adapters.check_reconstructors(["metafood3d"], ["silhouette", "oracle"])
+    with pytest.raises(ConfigError, match="oracle needs ground-truth meshes.*photos_csv"):
+        adapters.check_reconstructors(["photos_csv"], ["silhouette", "oracle"])

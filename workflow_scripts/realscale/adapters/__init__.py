@@ -32,6 +32,10 @@ __all__ = [
     "MeasuredMesh",
     "ScanSettings",
     "available_adapters",
+    "check_reconstructors",
+    "combine_datasets",
+    "methods_for",
+    "params_safe",
     "measure",
     "measure_all",
     "scan",
@@ -89,3 +93,63 @@ def measure_all(found: DatasetScan, cfg: Mapping, skip_invalid: bool = False, lo
     if skips.records:
         log(f"{len(skips.records)} item(s) skipped while measuring meshes")
     return pd.DataFrame(rows)
+
+
+# Datasets whose photos show a plate of recorded size (the plate-prior methods need one).
+WITH_PLATES = {"synthfood", "meshes_csv"}
+PLATE_METHODS = ("plate_prior_nominal", "plate_prior_true")
+
+
+def combine_datasets(parts: Mapping[str, pd.DataFrame], train: str, test: str) -> pd.DataFrame:
+    """One item table (``item_id``, ``category``, ``split``, ``dataset``) from each dataset's items.
+
+    With one dataset its own split stands; with two, every item of ``train`` trains and every
+    item of ``test`` is tested. An item id in both datasets is refused (ids are paths).
+    """
+    tables = []
+    for name in dict.fromkeys([train, test]):
+        table = parts[name].copy()
+        table["dataset"] = name
+        if train != test:
+            table["split"] = "train" if name == train else "test"
+        tables.append(table.reset_index(drop=True))
+    combined = pd.concat(tables, ignore_index=True)
+    clash = sorted(combined.item_id[combined.item_id.duplicated()].unique())
+    if clash:
+        raise ConfigError(
+            f"item ids {clash[:10]} occur in both dataset.train_dataset ({train}) and dataset.test_dataset "
+            f"({test}); ids must be unique across the two (rename one dataset's items)"
+        )
+    return combined.set_index("item_id", drop=False)
+
+
+def methods_for(datasets: list[str], methods: list[str]) -> tuple[list[str], list[str]]:
+    """The methods that can run on these datasets, and a note for each one left out."""
+    without = [d for d in datasets if d not in WITH_PLATES]
+    if not without:
+        return list(methods), []
+    left_out = [m for m in methods if m in PLATE_METHODS]
+    notes = [f"{m} left out: dataset {', '.join(without)} has no plate in its photos" for m in left_out]
+    return [m for m in methods if m not in PLATE_METHODS], notes
+
+
+def check_reconstructors(datasets: list[str], recons: list[str]) -> None:
+    """Refuse the oracle when a dataset has no ground-truth mesh (before any job runs)."""
+    meshless = [d for d in datasets if d in MESHLESS]
+    if meshless and "oracle" in recons:
+        raise ConfigError(
+            f"reconstructor oracle needs ground-truth meshes, which dataset {', '.join(meshless)} does not have: "
+            f"use reconstruct.method {photos_csv.RECONSTRUCTORS} and leave oracle out of evaluate.extra_recons"
+        )
+
+
+def params_safe(record: Mapping) -> dict:
+    """A table row as plain values for Snakemake params (NaN -> None, numpy scalars -> Python)."""
+    out = {}
+    for key, value in record.items():
+        if hasattr(value, "item"):
+            value = value.item()
+        if isinstance(value, float) and value != value:
+            value = None
+        out[key] = value
+    return out
