@@ -163,12 +163,21 @@ def omniobject3d(root: Path, frames: int = 2) -> Path:
 UNITS = {"tofu_1": "m", "tofu_2": "cm", "carrot_1": "mm", "carrot_8": "m", "bun_1": "m", "bun_2": "in"}
 
 
-def meshes_csv(root: Path, items: list[str] | None = None, units: dict | None = None, given_volume: bool = True) -> Path:
-    """A meshes CSV: each mesh stored in its own units (column ``units``); bun_1's volume given in the CSV."""
+def meshes_csv(
+    root: Path,
+    items: list[str] | None = None,
+    units: dict | None = None,
+    given_volume: bool = True,
+    categories: dict | None = None,
+) -> Path:
+    """A meshes CSV: each mesh stored in its own units (column ``units``); bun_1's volume given in the CSV.
+
+    ``categories`` renames categories (e.g. to foods of config/foods.csv).
+    """
     units = units or UNITS
     lines = ["item_id,category,mesh_path,volume_ml,units"]
     for item in items or list(SOLIDS):
-        category = SOLIDS[item][0]
+        category = (categories or {}).get(SOLIDS[item][0], SOLIDS[item][0])
         mesh = solid(item)
         mesh.apply_scale(1.0 / {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}[UNITS[item]])
         export(mesh, root / "meshes" / f"{item}.ply")

@@ -263,15 +263,23 @@ def evaluate_all(
     main_encoder: str,
     main_recon: str,
     log: Log = print,
+    datasets: Mapping[str, str] | None = None,
+    notes: Sequence[str] = (),
 ) -> pd.DataFrame:
-    """Write metrics.csv and every breakdown / ablation table; returns the headline table."""
+    """Write metrics.csv and every breakdown / ablation table; returns the headline table.
+
+    ``datasets`` (``train_dataset``, ``test_dataset``) become columns of metrics.csv; ``notes``
+    (e.g. methods left out for the dataset) go to the log.
+    """
     from .io import write_csv
     from .metrics import ablation_table, load_predictions, metrics_table
 
+    for note in notes:
+        log(f"note: {note}")
     items = pd.read_csv(items_csv, dtype={"item_id": str, "food_code": str})
     predictions = load_all_predictions(prediction_paths)
     headline = metrics_table(predictions, items)
-    write_csv(outputs["metrics"], headline)
+    write_csv(outputs["metrics"], headline.assign(**dict(datasets or {})))
     write_csv(outputs["all_frames"], metrics_table(predictions, items, all_frames=True))
     write_csv(outputs["by_size"], metrics_table(predictions, items, group_cols=("size_bucket",)))
     write_csv(outputs["by_category"], metrics_table(predictions, items, group_cols=("category",)))

@@ -1,0 +1,91 @@
+"""Adapters in the workflow: meshes_csv end to end, and what the other datasets plan (dry runs)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import trimesh
+
+import adapter_layouts as layouts
+from workflow_utils import dry_run_jobs, make_workdir, snakemake
+
+pytestmark = pytest.mark.slow
+
+FOUR = ["tofu_1", "tofu_2", "carrot_1", "carrot_8"]
+FOODS = {"tofu": "cheese", "carrot": "sushi_roll"}  # categories of config/foods.csv (looks, energy)
+
+
+def test_meshes_csv_photographs_four_meshes_through_to_metrics(tmp_path):
+    csv = layouts.meshes_csv(tmp_path / "collection", items=FOUR, categories=FOODS)
+    workdir = make_workdir(tmp_path / "run", {"dataset": {"adapter": "meshes_csv", "meshes_csv": {"csv": str(csv)}}})
+    snakemake(workdir, "-j2", "results/metrics.csv")
+
+    items = pd.read_csv(workdir / "results/items.csv").set_index("item_id")
+    assert sorted(items.index) == sorted(FOUR)
+    assert dict(items.category) == {i: FOODS[layouts.SOLIDS[i][0]] for i in FOUR}
+    assert sorted(items.split) == ["test", "test", "train", "train"]
+    for item in FOUR:
+        assert items.loc[item, "gt_volume_ml"] == pytest.approx(layouts.volume_ml(item), rel=0.005), item
+        mesh = trimesh.load(workdir / items.loc[item, "gt_mesh"], force="mesh")
+        assert mesh.is_watertight and mesh.volume * 1e6 == pytest.approx(layouts.volume_ml(item), rel=0.005)
+        assert items.loc[item, "gt_mesh"].startswith(f"data/meshes_csv/{item}/")
+    frames = pd.read_csv(workdir / "results/frames.csv")
+    assert len(frames) == 4 and frames.plate_diameter_m.between(0.18, 0.30).all()
+    for row in frames.itertuples():
+        assert (workdir / row.photo).is_file() and (workdir / row.plate_mask).is_file()
+
+    metrics = pd.read_csv(workdir / "results/metrics.csv")
+    assert {"pairwise", "pairwise_geom", "plate_prior_nominal", "plate_prior_true"} <= set(metrics.method)
+    assert (metrics.train_dataset == "meshes_csv").all() and (metrics.test_dataset == "meshes_csv").all()
+    assert (metrics.n_items == 2).all() and np.isfinite(metrics.MAE_ml).all()
+    assert "oracle" in set(metrics.recon.dropna())
+
+
+def _renamed(csv: Path, old: str, new: str) -> Path:
+    csv.write_text(csv.read_text().replace(old, new))
+    return csv
+
+
+def test_datasets_without_plates_plan_without_plate_methods(tmp_path):
+    root = layouts.metafood3d(tmp_path / "metafood3d")
+    workdir = make_workdir(tmp_path / "run", {"dataset": {"adapter": "metafood3d", "frames_per_item": 2, "metafood3d": {"root": str(root)}}})
+    result = snakemake(workdir, "-n", "results/metrics.csv")
+    jobs = dry_run_jobs(workdir, "results/metrics.csv")
+    assert jobs["stage_mesh"] == 6 and jobs["stage_photos"] == 6
+    assert "plate_prior_nominal left out: dataset metafood3d has no plate" in result.stdout + result.stderr
+    assert not any(rule.startswith("baseline") and "plate" in rule for rule in jobs)
+
+
+def test_photos_csv_refuses_the_oracle_before_any_job(tmp_path):
+    csv = layouts.photos_csv(tmp_path / "photos")
+    workdir = make_workdir(tmp_path / "run", {"dataset": {"adapter": "photos_csv", "frames_per_item": 2, "photos_csv": {"csv": str(csv)}}})
+    result = snakemake(workdir, "-n", "results/metrics.csv", check=False)
+    assert result.returncode != 0
+    assert "oracle needs ground-truth meshes" in result.stdout + result.stderr
+    jobs = dry_run_jobs(workdir, "results/metrics.csv", "--config", "evaluate={'extra_recons': []}")
+    assert jobs["stage_photos"] == 6 and "stage_mesh" not in jobs
+
+
+def test_cross_dataset_trains_on_one_and_tests_on_the_other(tmp_path):
+    omni = layouts.omniobject3d(tmp_path / "omni")
+    csv = layouts.meshes_csv(tmp_path / "collection", items=FOUR, categories=FOODS)
+    for old in FOUR:
+        _renamed(csv, f"{old},", f"m{old},")
+    workdir = make_workdir(
+        tmp_path / "run",
+        {"dataset": {"train_dataset": "omniobject3d", "test_dataset": "meshes_csv", "frames_per_item": 1,
+                     "omniobject3d": {"root": str(omni)}, "meshes_csv": {"csv": str(csv)}}},
+    )
+    jobs = dry_run_jobs(workdir, "results/metrics.csv")
+    assert jobs["stage_mesh"] == 10 and jobs["stage_photos"] == 6 and jobs["photograph_mesh"] == 4
+    # The same ids in both datasets are refused.
+    clash = make_workdir(
+        tmp_path / "clash",
+        {"dataset": {"train_dataset": "omniobject3d", "test_dataset": "metafood3d", "frames_per_item": 1,
+                     "omniobject3d": {"root": str(omni)}, "metafood3d": {"root": str(layouts.metafood3d(tmp_path / "mf"))}}},
+    )
+    result = snakemake(clash, "-n", "results/metrics.csv", check=False)
+    assert result.returncode != 0 and "occur in both dataset.train_dataset" in result.stdout + result.stderr
