@@ -10,7 +10,6 @@ writes ``plate_masks/{frame}.png``.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
