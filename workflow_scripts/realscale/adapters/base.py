@@ -285,6 +285,13 @@ class MeasuredMesh:
     notes: dict
 
 
+def number_or_nan(value) -> float:
+    """A table or params value as a float; None and empty (how params carry NaN) are NaN."""
+    if value is None or (isinstance(value, str) and not value.strip()):
+        return float("nan")
+    return float(value)
+
+
 def metres_per_unit(units: str, item: str | None = None, path: Path | None = None) -> float:
     try:
         return METRES_PER_UNIT[str(units).strip().lower()]

@@ -7,6 +7,7 @@ the CSV's folder. Without ``volume_ml`` the volume is the closed mesh's.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Callable, Mapping
 
@@ -24,6 +25,7 @@ from .base import (
     closed_volume_ml,
     finish_scan,
     metres_per_unit,
+    number_or_nan,
     read_table,
     resolve,
     to_metres,
@@ -86,8 +88,8 @@ def measure(item: Mapping, cfg: Mapping, log: Callable[[str], None] = print) -> 
     mesh = to_metres(load_mesh(path), units, item["item_id"], path)
     check_plausible_extent(mesh, units, cfg.get("plausible_extent_m", (0.005, 1.0)), item["item_id"], path)
     measured = closed_volume_ml(mesh)
-    given = float(item["gt_volume_ml"])
-    if given == given:  # the CSV's volume wins over the mesh's
+    given = number_or_nan(item["gt_volume_ml"])
+    if math.isfinite(given):  # the CSV's volume wins over the mesh's
         log(f"{item['item_id']}: {given:.1f} mL from the CSV, mesh {measured.volume_ml:.1f} mL, repair {measured.repair}")
         return MeasuredMesh(measured.mesh, given, measured.repair, {"mesh_volume_ml": measured.volume_ml})
     log(f"{item['item_id']}: {measured.volume_ml:.1f} mL from the mesh ({units}), repair {measured.repair}")

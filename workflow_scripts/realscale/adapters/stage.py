@@ -19,7 +19,7 @@ from ..errors import InputError
 from ..io import load_image, read_json, save_image, write_csv, write_json
 from ..mesh import save_mesh
 from . import measure
-from .base import MeasuredMesh
+from .base import MeasuredMesh, number_or_nan
 
 # Longest side of a staged photo; bigger source frames are downscaled on load.
 MAX_PHOTO_SIDE = 1024
@@ -182,7 +182,7 @@ def photograph_mesh_item(
 
 
 def _base_meta(dataset: str, item: Mapping) -> dict:
-    volume = float(item["gt_volume_ml"])
+    volume = number_or_nan(item["gt_volume_ml"])
     return {
         "item_id": item["item_id"],
         "category": item["category"],
