@@ -12,6 +12,7 @@ from realscale import dataset as ds
 from realscale.foods import load_foods
 from realscale import versions
 from realscale.checks import EXCLUDE_ENV
+from realscale import adapters
 
 LIB = Path(workflow.basedir) / "workflow_scripts" / "realscale"
 DATASET = config["dataset"]
@@ -40,8 +41,64 @@ PLAN = ds.plan_synthfood(
     DATASET["test_fraction"],
     DATASET["synthfood"]["item_counts"],
 )
-ITEMS = PLAN.items
 FRAMES = PLAN.frames
+
+# Which datasets are read: one (dataset.adapter), or a training and a test dataset.
+TRAIN_DATASET = DATASET["train_dataset"] or DATASET["adapter"]
+TEST_DATASET = DATASET["test_dataset"] or DATASET["adapter"]
+DATASETS = list(dict.fromkeys([TRAIN_DATASET, TEST_DATASET]))
+DATASET_NOTES = []
+
+
+def _note(message):
+    DATASET_NOTES.append(message)
+    print(f"realscale: {message}", file=sys.stderr)
+
+
+def _scan_datasets():
+    """Scan every adapter dataset (folder listings, a workbook or a CSV) into source tables."""
+    settings = adapters.ScanSettings(
+        frames_per_item=DATASET["frames_per_item"],
+        seed=SEED,
+        test_fraction=DATASET["test_fraction"],
+        skip_invalid=DATASET["skip_invalid"],
+    )
+    scans = {}
+    for name in DATASETS:
+        if name != "synthfood":
+            scans[name] = adapters.scan(name, DATASET[name], settings, log=_note)
+            _note(scans[name].notes[0])
+    return scans
+
+
+SCANS = _scan_datasets()
+ITEMS = adapters.combine_datasets(
+    {
+        name: (
+            PLAN.items[["item_id", "category", "split"]]
+            if name == "synthfood"
+            else SCANS[name].items
+        )
+        for name in DATASETS
+    },
+    TRAIN_DATASET,
+    TEST_DATASET,
+)
+DATASET_OF = dict(zip(ITEMS.item_id, ITEMS.dataset))
+# Plain values (NaN as None) so they can be rule params.
+SOURCE_ITEMS = {
+    row["item_id"]: adapters.params_safe(row) for row in ITEMS.to_dict("records")
+}
+SOURCE_FRAMES = {
+    item: [adapters.params_safe(f) for f in frames.to_dict("records")]
+    for scan in SCANS.values()
+    for item, frames in scan.frames.groupby("item_id")
+}
+SKIPPED_AT_SCAN = [
+    adapters.params_safe(row)
+    for scan in SCANS.values()
+    for row in scan.skipped.to_dict("records")
+]
 RECON_FRAMES = {
     item: ds.recon_frames(item, FRAMES, config["reconstruct"]["frames"], SEED)
     for item in ITEMS.item_id
@@ -65,7 +122,10 @@ LEARNED_METHODS = [
     "pairwise",
     "pairwise_geom",
 ]
-METHODS = config["evaluate"]["methods"]
+METHODS, _left_out = adapters.methods_for(DATASETS, config["evaluate"]["methods"])
+for _line in _left_out:
+    _note(_line)
+adapters.check_reconstructors(DATASETS, [RECON, *config["evaluate"]["extra_recons"]])
 
 
 wildcard_constraints:
@@ -120,34 +180,63 @@ def item_category(wildcards):
     return ITEMS.loc[wildcards.item, "category"]
 
 
+def item_dir(item):
+    """Where an item's photos, masks and ground-truth mesh live: data/{dataset}/{item}."""
+    return f"data/{DATASET_OF[item]}/{item}"
+
+
 def item_check_inputs(wildcards):
-    return {
+    inputs = {
         "photos": item_photos(wildcards),
         "masks": dataset_masks(wildcards),
-        "gt_mesh": f"data/synthfood/{wildcards.item}/mesh.ply",
     }
+    if DATASET_OF[wildcards.item] not in adapters.MESHLESS:
+        inputs["gt_mesh"] = f"{item_dir(wildcards.item)}/mesh.ply"
+    return inputs
 
 
 def item_photos(wildcards):
-    return expand(
-        "data/synthfood/{item}/photos/{frame}.png", item=wildcards.item, frame=FRAMES
-    )
+    return [f"{item_dir(wildcards.item)}/photos/{frame}.png" for frame in FRAMES]
 
 
 def dataset_masks(wildcards):
-    return expand(
-        "data/synthfood/{item}/masks/{frame}.png", item=wildcards.item, frame=FRAMES
-    )
+    return [f"{item_dir(wildcards.item)}/masks/{frame}.png" for frame in FRAMES]
 
 
 def recon_inputs(wildcards):
     inputs = {
-        "photo": f"data/synthfood/{wildcards.item}/photos/{wildcards.frame}.png",
+        "photo": f"{item_dir(wildcards.item)}/photos/{wildcards.frame}.png",
         "mask": f"results/masks/{SEGMENT}/{wildcards.item}/{wildcards.frame}.png",
     }
     if wildcards.recon == "oracle":
-        inputs["gt_mesh"] = f"data/synthfood/{wildcards.item}/mesh.ply"
+        inputs["gt_mesh"] = f"{item_dir(wildcards.item)}/mesh.ply"
     return inputs
+
+
+def item_metas():
+    """Every item's meta.json (the item sheets are built from them)."""
+    return [f"{item_dir(item)}/meta.json" for item in ITEMS.item_id]
+
+
+def source_item(wildcards):
+    """The adapter's row for an item: source paths, units, the dataset's own measurements."""
+    return SOURCE_ITEMS[wildcards.item]
+
+
+def source_frames(wildcards):
+    return SOURCE_FRAMES[wildcards.item]
+
+
+def dataset_config(wildcards):
+    return DATASET[wildcards.dataset]
+
+
+def staged_mesh(wildcards):
+    """The staged ground-truth mesh and its sidecar, when the item's dataset has one."""
+    if wildcards.dataset in adapters.MESHLESS:
+        return {}
+    folder = f"data/{wildcards.dataset}/{wildcards.item}"
+    return {"mesh": f"{folder}/mesh.ply", "sidecar": f"{folder}/mesh.json"}
 
 
 def training_inputs(wildcards):
@@ -234,7 +323,7 @@ def baseline_sidecars(wildcards):
 
 def test_photos(wildcards):
     return [
-        f"data/synthfood/{item}/photos/{PRIMARY_FRAME[item]}.png"
+        f"{item_dir(item)}/photos/{PRIMARY_FRAME[item]}.png"
         for item in gated_items("test")
     ]
 

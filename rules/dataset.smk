@@ -65,10 +65,10 @@ checkpoint item_sheets:
     know which items to wait for.
     """
     input:
-        metas=expand("data/synthfood/{item}/meta.json", item=ITEMS.item_id),
+        metas=item_metas(),
         checks=expand("results/checks/{item}.json", item=ITEMS.item_id),
         foods=DATASET["synthfood"]["foods_table"],
-        lib=lib("dataset", "foods", "checks"),
+        lib=lib("dataset", "foods", "checks", "adapters/__init__", "adapters/stage"),
     output:
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
@@ -81,5 +81,124 @@ checkpoint item_sheets:
     params:
         splits=dict(zip(ITEMS.item_id, ITEMS.split)),
         categories=dict(zip(ITEMS.item_id, ITEMS.category)),
+        source_items=[] if DATASETS == ["synthfood"] else list(SOURCE_ITEMS.values()),
+        skipped=SKIPPED_AT_SCAN,
+        notes=DATASET_NOTES,
     script:
         "../workflow_scripts/item_sheets.py"
+
+
+# --------------------------------------------------------------------------- other datasets (README "Datasets")
+
+
+rule stage_mesh:
+    """One item's ground-truth mesh in metres, closed (against its base plane for MetaFood3D), and its volume."""
+    input:
+        lib=lib(
+            "mesh",
+            "dataset",
+            "seeding",
+            "adapters/__init__",
+            "adapters/base",
+            "adapters/stage",
+            "adapters/metafood3d",
+            "adapters/omniobject3d",
+            "adapters/meshes_csv",
+            "adapters/photos_csv",
+        ),
+    output:
+        mesh="data/{dataset}/{item}/mesh.ply",
+        sidecar="data/{dataset}/{item}/mesh.json",
+    log:
+        "logs/stage_mesh/{dataset}/{item}.log",
+    benchmark:
+        "benchmarks/out/stage_mesh/{dataset}/{item}.tsv"
+    wildcard_constraints:
+        dataset="metafood3d|omniobject3d|meshes_csv",
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
+    params:
+        item=source_item,
+        cfg=dataset_config,
+    script:
+        "../workflow_scripts/stage_mesh.py"
+
+
+rule stage_photos:
+    """One item's source frames as PNG photos and masks in the canonical layout, and its meta.json."""
+    input:
+        unpack(staged_mesh),
+        lib=lib(
+            "mesh",
+            "dataset",
+            "seeding",
+            "adapters/__init__",
+            "adapters/base",
+            "adapters/stage",
+            "adapters/metafood3d",
+            "adapters/omniobject3d",
+            "adapters/meshes_csv",
+            "adapters/photos_csv",
+        ),
+    output:
+        photos=expand("data/{{dataset}}/{{item}}/photos/{frame}.png", frame=FRAMES),
+        masks=expand("data/{{dataset}}/{{item}}/masks/{frame}.png", frame=FRAMES),
+        meta="data/{dataset}/{item}/meta.json",
+    log:
+        "logs/stage_photos/{dataset}/{item}.log",
+    wildcard_constraints:
+        dataset="metafood3d|omniobject3d|photos_csv",
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
+    params:
+        item=source_item,
+        frames=source_frames,
+    script:
+        "../workflow_scripts/stage_photos.py"
+
+
+rule photograph_mesh:
+    """meshes_csv: photograph one staged mesh on the synthfood table scene (plate, table, camera from config)."""
+    input:
+        mesh="data/meshes_csv/{item}/mesh.ply",
+        sidecar="data/meshes_csv/{item}/mesh.json",
+        lib=lib(
+            "mesh",
+            "dataset",
+            "seeding",
+            "adapters/__init__",
+            "adapters/base",
+            "adapters/stage",
+            "adapters/metafood3d",
+            "adapters/omniobject3d",
+            "adapters/meshes_csv",
+            "adapters/photos_csv",
+            "synthfood/__init__",
+            "synthfood/photo",
+            "synthfood/materials",
+            "synthfood/generate",
+            "blender",
+        ),
+    output:
+        photos=expand("data/meshes_csv/{{item}}/photos/{frame}.png", frame=FRAMES),
+        masks=expand("data/meshes_csv/{{item}}/masks/{frame}.png", frame=FRAMES),
+        plate_masks=expand(
+            "data/meshes_csv/{{item}}/plate_masks/{frame}.png", frame=FRAMES
+        ),
+        meta="data/meshes_csv/{item}/meta.json",
+    log:
+        "logs/photograph_mesh/{item}.log",
+    benchmark:
+        "benchmarks/out/photograph_mesh/{item}.tsv"
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
+    params:
+        item=source_item,
+        frames=FRAMES,
+        seed=SEED,
+        photo=DATASET["synthfood"]["photo"],
+    script:
+        "../workflow_scripts/photograph_mesh.py"

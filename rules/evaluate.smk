@@ -58,6 +58,8 @@ rule evaluate:
     params:
         encoder=ENCODER,
         recon=RECON,
+        datasets={"train_dataset": TRAIN_DATASET, "test_dataset": TEST_DATASET},
+        notes=DATASET_NOTES,
     script:
         "../workflow_scripts/evaluate.py"
 

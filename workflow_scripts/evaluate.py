@@ -14,4 +14,6 @@ with logs.reported_errors(log):
         snakemake.params.encoder,
         snakemake.params.recon,
         log=log.info,
+        datasets=dict(snakemake.params.datasets),
+        notes=list(snakemake.params.notes),
     )

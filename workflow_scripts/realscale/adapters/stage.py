@@ -242,10 +242,20 @@ def build_adapter_sheets(source_items: pd.DataFrame, metas: Sequence[dict], food
 
 
 def write_adapter_sheets(
-    source_items: Sequence[Mapping], meta_paths: Sequence[str], foods_table: str, items_csv: str, frames_csv: str,
+    source_items: Sequence[Mapping],
+    meta_paths: Sequence[str],
+    check_paths: Sequence[str],
+    skipped: Sequence[Mapping],
+    foods_table: str,
+    outputs: Mapping[str, str],
     log: Callable[[str], None] = print,
 ) -> None:
-    """Write the two sheets of an adapter dataset (atomically); ``source_items`` are the scan's item rows."""
+    """Write the sheets of an adapter dataset (atomically), less the items that failed their checks.
+
+    ``source_items`` are the scan's item rows; ``skipped`` the items the scan skipped
+    (``dataset.skip_invalid``), listed in ``outputs["excluded"]`` with the ones the checks excluded.
+    """
+    from ..checks import EXCLUDED_COLUMNS, gate_items
     from ..foods import load_foods
 
     source = pd.DataFrame([dict(r) for r in source_items]).fillna({"food_code": ""})
@@ -254,6 +264,14 @@ def write_adapter_sheets(
     metas = [read_json(p) for p in meta_paths]
     wanted = {m["item_id"] for m in metas}
     items, frames = build_adapter_sheets(source[source.item_id.isin(wanted)], metas, load_foods(foods_table))
-    write_csv(items_csv, items)
-    write_csv(frames_csv, frames)
+    items, frames, excluded = gate_items(items, frames, [read_json(p) for p in check_paths], log=log)
+    at_scan = pd.DataFrame(
+        [{"item_id": s["item_id"], "category": "", "split": "", "frame_id": "", "path": s["path"], "reason": s["reason"]} for s in skipped],
+        columns=EXCLUDED_COLUMNS,
+    )
+    if len(at_scan):
+        log(f"{len(at_scan)} item(s) or folder(s) skipped while scanning the dataset (dataset.skip_invalid)")
+    write_csv(outputs["excluded"], pd.concat([at_scan, excluded], ignore_index=True))
+    write_csv(outputs["item_sheet"], items)
+    write_csv(outputs["frame_sheet"], frames)
     log(f"wrote {len(items)} items ({items.groupby('split').size().to_dict()}) and {len(frames)} frames")
