@@ -20,7 +20,15 @@ FOODS = {"tofu": "cheese", "carrot": "sushi_roll"}  # categories of config/foods
 
 def test_meshes_csv_photographs_four_meshes_through_to_metrics(tmp_path):
     csv = layouts.meshes_csv(tmp_path / "collection", items=FOUR, categories=FOODS)
-    workdir = make_workdir(tmp_path / "run", {"dataset": {"adapter": "meshes_csv", "meshes_csv": {"csv": str(csv)}}})
+    # Fewer learned methods and no oracle than the tiny config: the photographs and the plate are the point here.
+    methods = ["dataset_mean", "category_mean", "pairwise", "pairwise_geom", "plate_prior_nominal", "plate_prior_true"]
+    workdir = make_workdir(
+        tmp_path / "run",
+        {
+            "dataset": {"adapter": "meshes_csv", "meshes_csv": {"csv": str(csv)}},
+            "evaluate": {"methods": methods, "extra_recons": [], "ablation_views": [3]},
+        },
+    )
     snakemake(workdir, "-j2", "results/metrics.csv")
 
     items = pd.read_csv(workdir / "results/items.csv").set_index("item_id")
@@ -38,10 +46,9 @@ def test_meshes_csv_photographs_four_meshes_through_to_metrics(tmp_path):
         assert (workdir / row.photo).is_file() and (workdir / row.plate_mask).is_file()
 
     metrics = pd.read_csv(workdir / "results/metrics.csv")
-    assert {"pairwise", "pairwise_geom", "plate_prior_nominal", "plate_prior_true"} <= set(metrics.method)
+    assert set(metrics.method) == set(methods)  # meshes_csv photos show a plate: plate priors run
     assert (metrics.train_dataset == "meshes_csv").all() and (metrics.test_dataset == "meshes_csv").all()
     assert (metrics.n_items == 2).all() and np.isfinite(metrics.MAE_ml).all()
-    assert "oracle" in set(metrics.recon.dropna())
 
 
 def _renamed(csv: Path, old: str, new: str) -> Path:
