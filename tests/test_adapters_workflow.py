@@ -96,3 +96,26 @@ def test_cross_dataset_trains_on_one_and_tests_on_the_other(tmp_path):
     )
     result = snakemake(clash, "-n", "results/metrics.csv", check=False)
     assert result.returncode != 0 and "occur in both dataset.train_dataset" in result.stdout + result.stderr
+
+
+def test_photos_csv_stages_photos_and_lists_a_skipped_item(tmp_path):
+    csv = layouts.photos_csv(tmp_path / "photos")
+    (tmp_path / "photos/photos/carrot_8_1.png").unlink()
+    workdir = make_workdir(
+        tmp_path / "run",
+        {
+            "dataset": {"adapter": "photos_csv", "frames_per_item": 2, "skip_invalid": True, "photos_csv": {"csv": str(csv)}},
+            "evaluate": {"extra_recons": []},
+        },
+    )
+    result = snakemake(workdir, "-j2", "results/items.csv")
+    assert "photos_csv: 5 items" in result.stderr and "1 skipped" in result.stderr
+    items = pd.read_csv(workdir / "results/items.csv").set_index("item_id")
+    assert sorted(items.index) == sorted(set(layouts.SOLIDS) - {"carrot_8"})
+    for item in items.index:
+        assert items.loc[item, "gt_volume_ml"] == pytest.approx(layouts.volume_ml(item), rel=0.005)
+    assert items.gt_mesh.isna().all()  # no ground-truth mesh in a photo collection
+    frames = pd.read_csv(workdir / "results/frames.csv")
+    assert len(frames) == 10 and all((workdir / p).is_file() for p in frames.photo) and all((workdir / m).is_file() for m in frames["mask"])
+    excluded = pd.read_csv(workdir / "results/excluded_items.csv")
+    assert list(excluded.item_id) == ["carrot_8"] and "carrot_8_1.png" in excluded.reason[0]
