@@ -173,9 +173,9 @@ def _sheets_are_current():
     """True when item_sheets has nothing to redo: its sheets are newer than every item's
     check record, and every record newer than the files it checked.
 
-    Then the aggregate stages read the sheet as a plain file. Only otherwise do they wait
-    on the checkpoint: Snakemake does not notice a missing or changed file among the inputs
-    that a job only learns from a checkpoint which had already run.
+    Then the aggregate stages read the sheet as a plain file, so a dry run shows every job
+    (none is left "to be determined") and the DAG is built once, not again after the
+    checkpoint. Otherwise they wait on the checkpoint, which decides which items go on.
     """
     if "current" not in _GATED_SHEET:
         sheet_times = [_mtime(path) for path in SHEETS]

@@ -73,9 +73,7 @@ def test_second_checkout_reuses_cached_features(tiny_run, tmp_path):
     cache.mkdir()
     env = {"SNAKEMAKE_OUTPUT_CACHE": str(cache)}
     first = clone_workdir(tiny_run, tmp_path / "first")
-    for features in (first / "results/features").rglob("*.npy"):
-        features.unlink()
-    snakemake(first, "-j2", *TARGETS, "--cache", env=env)
+    snakemake(first, "-j2", *TARGETS, "--cache", "--forcerun", "embed_photos", "embed_renders", env=env)
     assert any(cache.iterdir()), "the first checkout stored nothing in the cache"
 
     second = clone_workdir(tiny_run, tmp_path / "second")
