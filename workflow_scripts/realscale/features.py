@@ -111,6 +111,12 @@ def _setup(encoder_name: str, device: str, weights, threads: int | None):
     return get_encoder(encoder_name, device=device, weights=weights)
 
 
+def _embed_files(paths, encoder_name, device, weights, threads, batch_size) -> np.ndarray:
+    """(len(paths), dim) features of image files, with one model load."""
+    model, preprocess, _ = _setup(encoder_name, device, weights, threads)
+    return embed_images(paths, model, preprocess, batch_size=batch_size, device=device)
+
+
 def embed_photos(
     photo_paths: Sequence[str | os.PathLike],
     out_paths: Sequence[str | os.PathLike],
@@ -123,8 +129,7 @@ def embed_photos(
     """Write one ``(dim,)`` float32 feature file per photo; the model is loaded once."""
     if len(photo_paths) != len(out_paths):
         raise ValueError(f"{len(photo_paths)} photos but {len(out_paths)} output paths")
-    model, preprocess, _ = _setup(encoder_name, device, weights, threads)
-    features = embed_images(photo_paths, model, preprocess, batch_size=batch_size, device=device)
+    features = _embed_files(photo_paths, encoder_name, device, weights, threads, batch_size)
     for row, out_path in zip(features, out_paths):
         save_npy(out_path, row)
 
@@ -143,8 +148,7 @@ def embed_item_photos(
     One file per item, not per photo: the training jobs list every item's features as
     inputs, and at dataset scale the number of listed files is what the DAG pays for.
     """
-    model, preprocess, _ = _setup(encoder_name, device, weights, threads)
-    save_npy(out_npy, embed_images(photo_paths, model, preprocess, batch_size=batch_size, device=device))
+    save_npy(out_npy, _embed_files(photo_paths, encoder_name, device, weights, threads, batch_size))
 
 
 def embed_photo(
@@ -195,8 +199,7 @@ def embed_render_dir(
         raise InputError(
             f"{views_path} lists {len(paths)} views, expected {expected_views}", path=views_path
         )
-    model, preprocess, _ = _setup(encoder_name, device, weights, threads)
-    save_npy(out_npy, embed_images(paths, model, preprocess, batch_size=batch_size, device=device))
+    save_npy(out_npy, _embed_files(paths, encoder_name, device, weights, threads, batch_size))
 
 
 def check_features(path: str | os.PathLike, dim: int, m: int | None = None) -> np.ndarray:
