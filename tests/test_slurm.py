@@ -30,8 +30,9 @@ SLURM_ARGS = (
     "--slurm-status-command", "squeue",
     "--slurm-no-account",
 )
-# Fewer jobs than the tiny default (no oracle chain) so a run stays short on 2 cores.
-SLURM_TINY = {"evaluate": {"extra_recons": []}}
+# Fewer jobs than the tiny default (no oracle chain, one learned method) so a run stays
+# short on 2 cores.
+SLURM_TINY = {"evaluate": {"extra_recons": [], "methods": ["dataset_mean", "pairwise"], "ablation_views": [3]}}
 # This cluster is one small node without GPUs: requests are capped to fit it.
 NODE_CAPS = {"mem_mb": 3000, "cpus_per_task": 1}
 PER_ITEM_ROOTS = ("data/synthfood", "results/masks", "results/meshes", "results/renders", "results/features")
@@ -97,6 +98,11 @@ def submitted_ids(log: str) -> list[str]:
     return [a or b for a, b in SUBMITTED_RE.findall(log)]
 
 
+def item_group_ids(log: str) -> list[str]:
+    """SLURM ids of the grouped per-item jobs (group "items" of profiles/slurm)."""
+    return re.findall(r"SLURM jobid (\d+) \(log: \S*/group_items_", log)
+
+
 def scontrol_job(job_id: str) -> dict[str, str]:
     """``scontrol show job`` as a dict (finished jobs stay listed for MinJobAge)."""
     shown = subprocess.run(
@@ -121,16 +127,16 @@ def test_workflow_runs_through_sbatch(cluster, tmp_path):
     log = result.stdout + result.stderr
 
     metrics = pd.read_csv(workdir / "results/metrics.csv")
-    assert {"pairwise", "image_only", "render_only"} <= set(metrics.method)
+    assert set(metrics.method) == {"dataset_mean", "pairwise"}
 
     ids = submitted_ids(log)
-    assert len(ids) >= 10, f"expected many sbatch submissions, found {ids}:\n{log[-3000:]}"
-    item_groups = re.findall(r"SLURM jobid (\d+) \(log: \S*/group_items_", log)
-    assert len(item_groups) == 4, "each item's chain should be one grouped SLURM job"
+    # 4 item groups, 1 embeddings group, train, predict, predict_views, real-scale meshes...
+    assert len(ids) >= 8 and len(set(ids)) == len(ids), f"sbatch submissions: {ids}\n{log[-3000:]}"
+    assert len(item_group_ids(log)) == 4, "each item's chain should be one grouped SLURM job"
     run_id = re.search(r"SLURM run ID: (\S+)", log).group(1)
 
-    # Every job id has its SLURM log file, named by the id (array tasks: <id>_<task>).
-    logs = {p.name.split(".")[0].split("_")[0] for p in (workdir / ".snakemake/slurm_logs").rglob("*.log")}
+    # Every job id has its SLURM log file, named by the id.
+    logs = {p.stem for p in (workdir / ".snakemake/slurm_logs").rglob("*.log")}
     assert set(ids) <= logs, f"job ids without a SLURM log: {sorted(set(ids) - logs)}"
 
     # SLURM itself knows the jobs: named by this run, run in this workdir, completed.
@@ -177,16 +183,17 @@ def test_cancelled_job_resumes_without_redoing_finished_items(cluster, tmp_path)
                 first.wait(timeout=60)
     log = first_log.read_text()
     assert first.returncode != 0, f"the cancelled run should fail:\n{log[-3000:]}"
-    assert "CANCELLED" in log, log[-3000:]
+    assert "CANCELLED" in log and victim in log, log[-3000:]
     assert not (workdir / "results/metrics.csv").exists()
 
     before = per_item_files(workdir)
-    assert any("renders" in str(p) for p in before), "some renders should have finished before the cancel"
+    rendered = {p.parts[-3] for p in (workdir / "results/renders/silhouette").glob("*/*/views.json")}
+    assert 0 < len(rendered) < 4, f"the cancel should leave some items done and some not: {rendered}"
 
     rerun = snakemake(workdir, "results/metrics.csv", *SLURM_ARGS, timeout=1500)
     assert (workdir / "results/metrics.csv").exists()
     after = per_item_files(workdir)
     redone = sorted(str(p.relative_to(workdir)) for p, mtime in before.items() if after.get(p) != mtime)
     assert not redone, f"the rerun redid finished items: {redone}"
-    rerun_log = rerun.stdout + rerun.stderr
-    assert submitted_ids(rerun_log), "the rerun should submit the remaining jobs to SLURM"
+    # Only the items the cancel left unfinished go to SLURM again.
+    assert len(item_group_ids(rerun.stdout + rerun.stderr)) == 4 - len(rendered)
