@@ -112,12 +112,13 @@ def scontrol_job(job_id: str) -> dict[str, str]:
     return dict(field.split("=", 1) for field in first.split() if "=" in field)
 
 
-def per_item_files(workdir: Path) -> dict[Path, int]:
+def per_item_files(workdir: Path, items: set[str]) -> dict[Path, int]:
+    """Modification times of every per-item file of ``items``."""
     return {
         path: path.stat().st_mtime_ns
         for root in PER_ITEM_ROOTS
         for path in (workdir / root).rglob("*")
-        if path.is_file()
+        if path.is_file() and items & set(path.relative_to(workdir).parts)
     }
 
 
@@ -186,13 +187,14 @@ def test_cancelled_job_resumes_without_redoing_finished_items(cluster, tmp_path)
     assert "CANCELLED" in log and victim in log, log[-3000:]
     assert not (workdir / "results/metrics.csv").exists()
 
-    before = per_item_files(workdir)
+    # Items whose chain finished (their renders exist); the cancelled one is not among them.
     rendered = {p.parts[-3] for p in (workdir / "results/renders/silhouette").glob("*/*/views.json")}
     assert 0 < len(rendered) < 4, f"the cancel should leave some items done and some not: {rendered}"
+    before = per_item_files(workdir, rendered)
 
     rerun = snakemake(workdir, "results/metrics.csv", *SLURM_ARGS, timeout=1500)
     assert (workdir / "results/metrics.csv").exists()
-    after = per_item_files(workdir)
+    after = per_item_files(workdir, rendered)
     redone = sorted(str(p.relative_to(workdir)) for p, mtime in before.items() if after.get(p) != mtime)
     assert not redone, f"the rerun redid finished items: {redone}"
     # Only the items the cancel left unfinished go to SLURM again.
