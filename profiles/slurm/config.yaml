@@ -28,15 +28,18 @@ groups:
   embed_renders: embeddings
 group-components:
   items: 20
-  embeddings: 200
+  embeddings: 50
 # A group job runs its jobs side by side up to these limits per SLURM job (local scope:
 # they cap each group submission, not the whole workflow); the layers that do not fit
-# run one after another and add up their runtimes.
+# run one after another and add up their runtimes. gpu: 1 makes a group of encoder jobs
+# ask for one GPU and use it in turn.
 resources:
-  mem_mb: 32000
+  mem_mb: 64000
   cpus_per_task: 8
+  gpu: 1
 set-resource-scopes:
   cpus_per_task: local
+  gpu: local
 # Clusters without sacct (no accounting database) follow jobs with squeue instead:
 # slurm-status-command: squeue
 # Clusters that have no accounts (or that pick a default one) take:
@@ -66,13 +69,13 @@ set-resources:
   # The encoder and training rules are the only ones that ask for a GPU.
   embed_photos:
     mem_mb: "8000*attempt"
-    runtime: "30*attempt"
+    runtime: "5*attempt"
     cpus_per_task: 4
     gpu: 1
     # slurm_partition: "gpu"
   embed_renders:
     mem_mb: "8000*attempt"
-    runtime: "30*attempt"
+    runtime: "5*attempt"
     cpus_per_task: 4
     gpu: 1
     # slurm_partition: "gpu"
