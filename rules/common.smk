@@ -1,5 +1,6 @@
 """All workflow Python: the item plan, wildcard constraints and input functions."""
 
+import os
 import sys
 from pathlib import Path
 
@@ -9,7 +10,18 @@ from realscale import dataset as ds
 from realscale.foods import load_foods
 from realscale import versions
 
-LIB = Path(workflow.basedir) / "workflow_scripts" / "realscale"
+
+def _workdir_relative(path):
+    """``path`` relative to the working directory when it lies inside it, else absolute.
+
+    Input paths are recorded in .snakemake/metadata: absolute ones would make a moved or
+    copied run directory rebuild everything ("Set of input files has changed").
+    """
+    relative = os.path.relpath(path)
+    return Path(path) if relative.startswith("..") else Path(relative)
+
+
+LIB = _workdir_relative(Path(workflow.basedir) / "workflow_scripts" / "realscale")
 DATASET = config["dataset"]
 SEED = DATASET["seed"]
 FOODS = load_foods(DATASET["synthfood"]["foods_table"])

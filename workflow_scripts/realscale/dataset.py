@@ -139,6 +139,8 @@ def plan_synthfood(
         for category in categories
         for index in range(items_per_category)
     ]
+    for row in rows:
+        check_item_id(row["item_id"], source=f"dataset.synthfood.categories (category {row['category']!r})")
     items = pd.DataFrame(rows, columns=["item_id", "category", "index"])
     items["split"] = stratified_split(list(items.item_id), list(items.category), seed, test_fraction)
     return SynthfoodPlan(items=items.set_index("item_id", drop=False), frames=frame_ids(frames_per_item))

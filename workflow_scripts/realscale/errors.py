@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import os
 
 
@@ -47,3 +48,23 @@ class InputError(Exception):
 
 class ConfigError(ValueError):
     """An invalid configuration value; the message names the key."""
+
+
+class DiskFullError(OSError):
+    """The disk (or quota) filled up while writing a file; the message names the file."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = str(path)
+        super().__init__(
+            errno.ENOSPC,
+            f"disk full (no space left on device) while writing {self.path}; "
+            "nothing was written there: free some space and rerun",
+            self.path,
+        )
+
+    def __str__(self) -> str:
+        return self.strerror
+
+
+def is_disk_full(exc: BaseException) -> bool:
+    return isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT)

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Iterator
 
-from .errors import ConfigError, InputError
+from .errors import ConfigError, DiskFullError, InputError
 
 
 def configure(log_path: str | None, name: str) -> logging.Logger:
@@ -28,9 +28,9 @@ def configure(log_path: str | None, name: str) -> logging.Logger:
 
 @contextlib.contextmanager
 def reported_errors(logger: logging.Logger) -> Iterator[None]:
-    """Turn bad-input errors into one clear log line and a non-zero exit, not a traceback."""
+    """Turn bad-input (and disk-full) errors into one clear log line and a non-zero exit, not a traceback."""
     try:
         yield
-    except (InputError, ConfigError) as exc:
+    except (InputError, ConfigError, DiskFullError) as exc:
         logger.error("%s", exc)
         raise SystemExit(f"ERROR: {exc}") from None

@@ -88,16 +88,25 @@ def load_study(
             raise InputError(f"no {what} for this frame (is it in the workflow's inputs?)", item=key[0], frame=key[1])
         return table[key]
 
-    photo_feats = [load_npy(need(photo_path, (i, f), "photo features"), (None,)) for i, f in zip(frames.item_id, frames.frame_id)]
-    dim = photo_feats[0].shape[0]
-    for (i, f), feat in zip(zip(frames.item_id, frames.frame_id), photo_feats):
+    photo_keys = list(zip(frames.item_id, frames.frame_id))
+    photo_feats = [_load_features(need(photo_path, key, "photo features"), (None,), key) for key in photo_keys]
+    # The size most files agree on is the right one: one bad file must be the one named.
+    dim = _majority([feat.shape for feat in photo_feats])[0]
+    for key, feat in zip(photo_keys, photo_feats):
         if feat.shape != (dim,):
-            raise InputError(f"photo features are {feat.shape}, expected ({dim},)", path=photo_path[(i, f)], item=i, frame=f)
-    render_feats = [load_npy(render_path[key], (None, dim)) for key in render_keys]
-    n_views = render_feats[0].shape[0]
+            raise InputError(
+                f"photo features in {photo_path[key]} are {feat.shape}, expected ({dim},) like the other photos",
+                path=photo_path[key], item=key[0], frame=key[1],
+            )
+    render_feats = [_load_features(render_path[key], (None, None), key) for key in render_keys]
+    n_views = _majority([feat.shape[0] for feat in render_feats])
     for key, feat in zip(render_keys, render_feats):
-        if feat.shape[0] != n_views:
-            raise InputError(f"render features have {feat.shape[0]} views, expected {n_views}", path=render_path[key])
+        if feat.shape != (n_views, dim):
+            raise InputError(
+                f"render features in {render_path[key]} are {feat.shape}, expected ({n_views}, {dim}) "
+                "like the other renders",
+                path=render_path[key], item=key[0], frame=key[1],
+            )
     v_recon = {key: float(read_json(need(sidecar, key, "reconstruction sidecar"))["V_recon"]) for key in render_keys}
     pairs = list(zip(frames.item_id, frames.pair_frame))
     for key in pairs:
@@ -118,6 +127,21 @@ def load_study(
         geom=None if geom is None else geom.astype(np.float32),
     )
     return Study(photos=frames.reset_index(drop=True), data=data)
+
+
+def _load_features(path: str, shape: tuple[int | None, ...], key: tuple[str, str]) -> np.ndarray:
+    try:
+        return load_npy(path, shape)
+    except InputError as exc:
+        raise exc.for_item(*key) from None
+
+
+def _majority(values: list):
+    """The most common value (the first seen on a tie)."""
+    counts: dict = {}
+    for value in values:
+        counts[value] = counts.get(value, 0) + 1
+    return max(counts, key=counts.get)
 
 
 # --------------------------------------------------------------------------- train / predict

@@ -212,6 +212,7 @@ def render_views(
     vertices, faces = blender.check_mesh_arrays(vertices, faces, name)
     views = camera_rig(settings.elevations_deg, settings.n_views)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_temps(out_dir)
     tmp_dir = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".tmp", dir=out_dir.parent))
     try:
         camera = _setup_rig_scene(vertices, faces, settings)
@@ -245,6 +246,16 @@ def render_views(
         shutil.rmtree(tmp_dir, ignore_errors=True)
         raise
     return views
+
+
+def _remove_stale_temps(out_dir: Path) -> None:
+    """Delete half-rendered temp directories of ``out_dir`` left by a killed run.
+
+    Snakemake runs one job per output at a time, so any sibling temp of this target is stale.
+    """
+    for pattern in (f".{out_dir.name}.*.tmp", f".{out_dir.name}.old-*"):
+        for stale in out_dir.parent.glob(pattern):
+            shutil.rmtree(stale, ignore_errors=True)
 
 
 def _replace_directory(source: Path, destination: Path) -> None:

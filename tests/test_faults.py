@@ -1,0 +1,416 @@
+"""Fault injection: the real workflow on a tiny config, with bad input, killed jobs and full disks.
+
+Every fault test checks three things:
+- the run ends with a clear message naming the item and the file;
+- nothing half-written is left that a later run would take as done;
+- once the fault is fixed, a rerun completes with the metrics of a run that never had it.
+
+One clean baseline is built per module; each test works on a fresh copy of it made at the same
+path (run directories are relocatable, but one path keeps the copies cheap to reason about).
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from workflow_utils import dry_run_jobs, make_workdir, snakemake
+
+pytestmark = pytest.mark.slow
+
+TARGET = "results/metrics.csv"
+FAULT_CONFIG = {
+    # 2 categories x 3 items x 1 frame; no oracle reconstructions, to keep the DAG small.
+    "dataset": {"synthfood": {"categories": ["apple", "cheese"], "items_per_category": 3}},
+    "evaluate": {"extra_recons": []},
+}
+ENCODER, RECON = "efficientnet-lite0", "silhouette"
+
+
+@dataclass
+class Baseline:
+    work: Path  # where every test runs
+    pristine: Path  # the finished clean run, copied onto ``work`` before each test
+    metrics: pd.DataFrame
+    items: pd.DataFrame
+
+
+@pytest.fixture(scope="module")
+def baseline(tmp_path_factory) -> Baseline:
+    root = tmp_path_factory.mktemp("faults")
+    work = make_workdir(root / "work", FAULT_CONFIG)
+    snakemake(work, "-j2", TARGET)
+    pristine = root / "pristine"
+    shutil.copytree(work, pristine, symlinks=True)
+    return Baseline(
+        work=work,
+        pristine=pristine,
+        metrics=pd.read_csv(work / TARGET),
+        items=pd.read_csv(work / "results/items.csv"),
+    )
+
+
+@pytest.fixture
+def run_dir(baseline) -> Path:
+    """A fresh copy of the finished baseline (mtimes and .snakemake/ metadata kept)."""
+    shutil.rmtree(baseline.work, ignore_errors=True)
+    shutil.copytree(baseline.pristine, baseline.work, symlinks=True)
+    return baseline.work
+
+
+def first_item(baseline: Baseline, split: str) -> str:
+    return str(baseline.items.item_id[baseline.items.split == split].iloc[0])
+
+
+def output_text(result: subprocess.CompletedProcess) -> str:
+    return result.stdout + result.stderr
+
+
+def leftover_temps(workdir: Path) -> list[Path]:
+    """Temp files/directories of our atomic writers under results/ and data/."""
+    found = []
+    for top in ("results", "data"):
+        for path in (workdir / top).rglob(".*"):
+            if ".tmp" in path.name or ".old-" in path.name:
+                found.append(path)
+    return found
+
+
+def assert_nothing_pending(workdir: Path) -> None:
+    """Snakemake sees every target done, with no incomplete marks and no temp files about."""
+    assert dry_run_jobs(workdir, TARGET) == {}
+    incomplete = workdir / ".snakemake" / "incomplete"
+    assert not incomplete.exists() or not any(incomplete.iterdir())
+    assert leftover_temps(workdir) == []
+
+
+def assert_baseline_metrics(workdir: Path, baseline: Baseline) -> None:
+    metrics = pd.read_csv(workdir / TARGET)
+    pd.testing.assert_frame_equal(metrics, baseline.metrics, check_exact=False, rtol=1e-9, atol=1e-12)
+
+
+def rerun_matches_baseline(workdir: Path, baseline: Baseline) -> None:
+    snakemake(workdir, "-j2", TARGET)
+    assert_nothing_pending(workdir)
+    assert_baseline_metrics(workdir, baseline)
+
+
+def write_config(workdir: Path, name: str, config: dict) -> str:
+    path = workdir / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(config))
+    return str(path)
+
+
+# --------------------------------------------------------------------------- hanging reconstructor
+
+
+def test_hanging_reconstructor_is_killed_and_named(run_dir, baseline):
+    item = first_item(baseline, "train")
+    pid_file = run_dir / "hang.pid"
+    hang = write_config(
+        run_dir,
+        "hang",
+        {
+            "reconstruct": {
+                "method": "command",
+                "command": f"bash -c 'echo $$ > {pid_file}; exec sleep 600'",
+                "timeout_s": 2,
+            }
+        },
+    )
+    mesh = f"results/meshes/command/{item}/f00.ply"
+    started = time.monotonic()
+    result = snakemake(run_dir, "-j1", mesh, "--configfile", hang, check=False, timeout=300)
+    assert result.returncode != 0
+    text = output_text(result)
+    assert "timed out after 2 s" in text
+    assert f"item {item!r}" in text and f"data/synthfood/{item}/photos/f00.png" in text
+    assert time.monotonic() - started < 200  # killed by the timeout, not by our own
+    pid = int(pid_file.read_text())
+    with pytest.raises(ProcessLookupError):  # the whole process group was killed
+        os.kill(pid, 0)
+    assert not (run_dir / mesh).exists()
+    assert not (run_dir / mesh).with_suffix(".json").exists()
+    # Fixed (the config back to the default reconstructor): nothing to redo, same metrics.
+    assert_nothing_pending(run_dir)
+    assert_baseline_metrics(run_dir, baseline)
+
+
+# --------------------------------------------------------------------------- corrupt feature files
+
+
+def _bad_photo_feature(path: Path) -> None:
+    np.save(path, np.zeros(7, np.float32))
+
+
+def _nan_render_feature(path: Path) -> None:
+    array = np.load(path)
+    array[0, 0] = np.nan
+    np.save(path, array)
+
+
+@pytest.mark.parametrize(
+    "kind,corrupt,message",
+    [
+        ("photos", _bad_photo_feature, "are (7,), expected (1280,)"),
+        (f"renders/{RECON}", _nan_render_feature, "holds NaN or Inf"),
+    ],
+    ids=["wrong_shape", "nan"],
+)
+def test_corrupt_feature_file_is_refused_by_its_reader(run_dir, baseline, kind, corrupt, message):
+    item = first_item(baseline, "train")
+    feature = f"results/features/{ENCODER}/{kind}/{item}/f00.npy"
+    corrupt(run_dir / feature)  # newer than the models: train reruns and must refuse it
+    result = snakemake(run_dir, "-j2", TARGET, check=False)
+    assert result.returncode != 0
+    text = output_text(result)
+    assert message in text
+    assert f"item {item!r}" in text and feature in text
+    # The failed training jobs left no model behind that a later run would take as done.
+    for method_dir in (run_dir / f"results/models/{ENCODER}/{RECON}").iterdir():
+        log = run_dir / f"logs/train/{ENCODER}/{RECON}/{method_dir.name}.log"
+        if message in log.read_text():
+            assert not (method_dir / "model.pt").exists()
+    assert leftover_temps(run_dir) == []
+    # Fixed by deleting the bad file: it is recomputed, and the metrics match.
+    (run_dir / feature).unlink()
+    rerun_matches_baseline(run_dir, baseline)
+
+
+# --------------------------------------------------------------------------- SIGKILL mid-stage
+
+
+def _kill_when(workdir: Path, ready, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Start snakemake in its own process group; SIGKILL the whole group once ``ready()``."""
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0")
+    process = subprocess.Popen(
+        [sys.executable, "-m", "snakemake", "-j2", TARGET],
+        cwd=workdir, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + timeout
+    try:
+        while not ready():
+            assert process.poll() is None, "snakemake finished before the fault could be injected"
+            assert time.monotonic() < deadline, "the stage to interrupt never started"
+            time.sleep(0.05)
+    finally:
+        os.killpg(process.pid, signal.SIGKILL)
+        output, _ = process.communicate()
+    return subprocess.CompletedProcess(process.args, process.returncode, output, "")
+
+
+def unlock_after_kill(workdir: Path) -> None:
+    """A killed snakemake leaves its lock: the next run is refused with advice, then --unlock clears it."""
+    refused = snakemake(workdir, "-j1", TARGET, check=False)
+    assert refused.returncode != 0
+    text = output_text(refused)
+    assert "Directory cannot be locked" in text and "--unlock" in text
+    snakemake(workdir, "--unlock")
+
+
+def test_sigkill_mid_render_then_rerun_incomplete(run_dir, baseline):
+    render_root = run_dir / f"results/renders/{RECON}"
+    for item in baseline.items.item_id:
+        shutil.rmtree(render_root / item / "f00")
+
+    def rendering():
+        return any(render_root.glob("*/.f00.*.tmp/view_*.png"))
+
+    killed = _kill_when(run_dir, rendering)
+    assert killed.returncode == -signal.SIGKILL
+    # Every render directory that exists is complete; the half-done one is only a hidden temp.
+    for item in baseline.items.item_id:
+        done = render_root / item / "f00"
+        if done.exists():
+            views = yaml.safe_load((done / "views.json").read_text())
+            assert len(views) == 3 and all((done / v["file"]).is_file() for v in views)
+    assert dry_run_jobs(run_dir, TARGET).get("render_views", 0) >= 1
+    unlock_after_kill(run_dir)
+    # The profile sets --rerun-incomplete: the rerun finishes (and clears the stale temps).
+    rerun_matches_baseline(run_dir, baseline)
+
+
+def test_sigkill_mid_training_then_rerun_incomplete(run_dir, baseline):
+    item = first_item(baseline, "train")
+    os.utime(run_dir / f"results/features/{ENCODER}/photos/{item}/f00.npy")  # retrain everything
+    train_logs = run_dir / f"logs/train/{ENCODER}/{RECON}"
+    started = time.time()
+
+    def training():
+        return any(log.stat().st_mtime >= started and "epoch" in log.read_text() for log in train_logs.glob("*.log"))
+
+    killed = _kill_when(run_dir, training)
+    assert killed.returncode == -signal.SIGKILL
+    pending = dry_run_jobs(run_dir, TARGET)
+    assert pending.get("train", 0) >= 1 and pending.get("evaluate") == 1
+    unlock_after_kill(run_dir)
+    rerun_matches_baseline(run_dir, baseline)
+
+
+# --------------------------------------------------------------------------- disk full
+
+
+def test_disk_full_while_writing_features_leaves_nothing(tmp_path, monkeypatch):
+    """A patched writer hits ENOSPC half-way: no target, no temp, a message naming the file."""
+    from realscale import features, io
+    from realscale.errors import DiskFullError
+
+    real_save = np.save
+
+    def save_half_then_fail(handle, array):
+        real_save(handle, array)
+        handle.truncate(handle.tell() // 2)
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(io.np, "save", save_half_then_fail)
+    target = tmp_path / "photos" / "apple_000" / "f00.npy"
+    with pytest.raises(DiskFullError) as info:
+        features.save_npy(target, np.ones(1280, np.float32))
+    assert "disk full" in str(info.value) and str(target) in str(info.value)
+    assert info.value.errno == errno.ENOSPC
+    assert not target.exists()
+    assert list(target.parent.iterdir()) == []
+
+
+def test_disk_full_is_one_clear_line_from_a_rule_script(tmp_path):
+    from realscale import logs
+    from realscale.errors import DiskFullError
+
+    log = logs.configure(str(tmp_path / "rule.log"), "faults")
+    with pytest.raises(SystemExit) as info:
+        with logs.reported_errors(log):
+            raise DiskFullError(tmp_path / "x.npy")
+    assert str(info.value).startswith("ERROR: disk full")
+    assert "x.npy" in (tmp_path / "rule.log").read_text()
+
+
+def _mount_tmpfs(where: Path, size: str) -> bool:
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        return False
+    where.mkdir(parents=True, exist_ok=True)
+    result = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)], capture_output=True)
+    return result.returncode == 0
+
+
+def test_disk_full_on_a_real_small_tmpfs(run_dir, baseline):
+    """Photo features written onto a one-page tmpfs (a feature file is bigger than 4 KiB)."""
+    photos = run_dir / f"results/features/{ENCODER}/photos"
+    kept = run_dir / "kept_photo_features"
+    photos.rename(kept)
+    if not _mount_tmpfs(photos, "4k"):
+        if photos.exists():
+            photos.rmdir()
+        kept.rename(photos)
+        pytest.skip("cannot mount a tmpfs here (needs root and a sandbox that allows it)")
+    try:
+        features = [f"results/features/{ENCODER}/photos/{item}/f00.npy" for item in baseline.items.item_id]
+        result = snakemake(run_dir, "-j1", *features, check=False)
+        assert result.returncode != 0
+        text = output_text(result)
+        assert "disk full (no space left on device) while writing" in text
+        assert f"results/features/{ENCODER}/photos/" in text and "Traceback" not in text
+        assert [p for p in photos.rglob("*") if p.is_file()] == []  # no half-written feature, no temp
+    finally:
+        subprocess.run(["umount", str(photos)], check=True)
+        shutil.rmtree(photos)
+        kept.rename(photos)
+    # Space back: the rerun completes and the metrics match.
+    rerun_matches_baseline(run_dir, baseline)
+
+
+# --------------------------------------------------------------------------- invalid config
+
+
+BAD_SECTIONS = [
+    ("dataset", {"test_fraction": 1.5}, "test_fraction"),
+    ("segment", {"sam_checkpoint": 3}, "sam_checkpoint"),
+    ("reconstruct", {"timeout_s": 0}, "timeout_s"),
+    ("render", {"resolution": 8.5}, "resolution"),
+    ("features", {"batch_size": 0}, "batch_size"),
+    ("train", {"dropout": 2}, "dropout"),
+    ("predict", {"views": "all"}, "views"),
+    ("evaluate", {"ablation_views": "3"}, "ablation_views"),
+    ("estimate", {"segment": "magic"}, "segment"),
+]
+
+
+@pytest.mark.parametrize("section,value,key", BAD_SECTIONS, ids=[s for s, _, _ in BAD_SECTIONS])
+def test_invalid_config_value_is_refused_before_any_job(run_dir, tmp_path, section, value, key):
+    """Each top-level section: the schema refuses the value, naming the key, and nothing runs."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({section: value}))
+    before = {p: p.stat().st_mtime_ns for p in (run_dir / "results").rglob("*")}
+    result = snakemake(run_dir, "-n", TARGET, "--configfile", str(bad), check=False)
+    assert result.returncode != 0
+    text = output_text(result)
+    assert key in text and "schema" in text.lower()
+    assert "Job stats" not in text
+    after = {p: p.stat().st_mtime_ns for p in (run_dir / "results").rglob("*")}
+    assert after == before
+
+
+# --------------------------------------------------------------------------- item ids
+
+
+@pytest.mark.parametrize("category", ["green apple", "apple/red", "pâté"], ids=["space", "slash", "unicode"])
+def test_unusable_item_id_is_refused_up_front(tmp_path, category):
+    workdir = make_workdir(tmp_path, FAULT_CONFIG)
+    foods = workdir / "config/foods.csv"
+    table = pd.read_csv(foods, dtype=str, keep_default_na=False)
+    row = table[table.category == "apple"].copy()
+    row["category"] = category
+    pd.concat([table, row]).to_csv(foods, index=False)
+    override = write_config(workdir, "ids", {"dataset": {"synthfood": {"categories": ["apple", category]}}})
+    result = snakemake(workdir, "-n", TARGET, "--configfile", override, check=False)
+    assert result.returncode != 0
+    text = output_text(result)
+    assert f"item id '{category}_000'" in text and "not supported" in text
+    assert "Job stats" not in text and not (workdir / "results").exists()
+
+
+@pytest.mark.parametrize("category", ["green apple", "apple/red", "pâté", "-apple"])
+def test_plan_refuses_unusable_item_ids(category):
+    from realscale import dataset as ds
+    from realscale.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"item id .* not supported") as info:
+        ds.plan_synthfood(["apple", category], 2, 1, 0, 0.5)
+    assert repr(category) in str(info.value)
+
+
+# --------------------------------------------------------------------------- two snakemake processes
+
+
+def test_second_snakemake_on_the_same_directory_is_locked_out(run_dir, baseline):
+    item = first_item(baseline, "test")
+    shutil.rmtree(run_dir / f"results/renders/{RECON}/{item}/f00")  # gives the first run work to do
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0")
+    first = subprocess.Popen(
+        [sys.executable, "-m", "snakemake", "-j2", TARGET],
+        cwd=run_dir, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )
+    locks = run_dir / ".snakemake" / "locks"
+    deadline = time.monotonic() + 120
+    while not (locks.exists() and any(locks.iterdir())):
+        assert first.poll() is None and time.monotonic() < deadline, "the first run never took its lock"
+        time.sleep(0.05)
+    second = snakemake(run_dir, "-j1", TARGET, check=False)
+    first_output, _ = first.communicate(timeout=600)
+    assert second.returncode != 0
+    assert "Directory cannot be locked" in output_text(second)
+    assert first.returncode == 0, first_output[-4000:]
+    assert_nothing_pending(run_dir)
+    assert_baseline_metrics(run_dir, baseline)
