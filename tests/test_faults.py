@@ -11,7 +11,9 @@ path (run directories are relocatable, but one path keeps the copies cheap to re
 
 from __future__ import annotations
 
+import base64
 import errno
+import json
 import os
 import shutil
 import signal
@@ -107,6 +109,21 @@ def rerun_matches_baseline(workdir: Path, baseline: Baseline) -> None:
     assert_baseline_metrics(workdir, baseline)
 
 
+DOWNSTREAM_OF_FEATURES = (f"results/models/{ENCODER}", f"results/predictions/{ENCODER}", TARGET)
+# One model and its predictions: a missing intermediate is rebuilt only when a later file needs it.
+PAIRWISE_CHAIN = (
+    f"results/models/{ENCODER}/{RECON}/pairwise",
+    f"results/predictions/{ENCODER}/{RECON}/pairwise.csv",
+    TARGET,
+)
+
+
+def remove(workdir: Path, *paths: str) -> None:
+    for path in paths:
+        target = workdir / path
+        shutil.rmtree(target) if target.is_dir() else target.unlink()
+
+
 def write_config(workdir: Path, name: str, config: dict) -> str:
     path = workdir / f"{name}.yaml"
     path.write_text(yaml.safe_dump(config))
@@ -192,6 +209,19 @@ def test_corrupt_feature_file_is_refused_by_its_reader(run_dir, baseline, kind, 
 # --------------------------------------------------------------------------- SIGKILL mid-stage
 
 
+def incomplete_outputs(workdir: Path) -> list[str]:
+    """Outputs Snakemake has marked incomplete (jobs running, or killed while running)."""
+    marks = workdir / ".snakemake" / "incomplete"
+    names = [mark.name for mark in marks.iterdir()] if marks.is_dir() else []
+    decoded = []
+    for name in names:
+        try:
+            decoded.append(base64.urlsafe_b64decode(name).decode())
+        except (ValueError, UnicodeDecodeError):
+            continue  # a marker being written
+    return decoded
+
+
 def _kill_when(workdir: Path, ready, timeout: float = 300) -> subprocess.CompletedProcess:
     """Start snakemake in its own process group; SIGKILL the whole group once ``ready()``."""
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0")
@@ -223,11 +253,12 @@ def unlock_after_kill(workdir: Path) -> None:
 
 def test_sigkill_mid_render_then_rerun_incomplete(run_dir, baseline):
     render_root = run_dir / f"results/renders/{RECON}"
-    for item in baseline.items.item_id:
-        shutil.rmtree(render_root / item / "f00")
+    # The renders and everything downstream: Snakemake rebuilds a missing intermediate only when
+    # something after it needs updating.
+    remove(run_dir, f"results/renders/{RECON}", f"results/features/{ENCODER}/renders", *DOWNSTREAM_OF_FEATURES)
 
-    def rendering():
-        return any(render_root.glob("*/.f00.*.tmp/view_*.png"))
+    def rendering():  # a render job has made its temp directory and not yet renamed it
+        return any(render_root.glob("*/.f00.*.tmp"))
 
     killed = _kill_when(run_dir, rendering)
     assert killed.returncode == -signal.SIGKILL
@@ -235,7 +266,7 @@ def test_sigkill_mid_render_then_rerun_incomplete(run_dir, baseline):
     for item in baseline.items.item_id:
         done = render_root / item / "f00"
         if done.exists():
-            views = yaml.safe_load((done / "views.json").read_text())
+            views = json.loads((done / "views.json").read_text())
             assert len(views) == 3 and all((done / v["file"]).is_file() for v in views)
     assert dry_run_jobs(run_dir, TARGET).get("render_views", 0) >= 1
     unlock_after_kill(run_dir)
@@ -244,13 +275,10 @@ def test_sigkill_mid_render_then_rerun_incomplete(run_dir, baseline):
 
 
 def test_sigkill_mid_training_then_rerun_incomplete(run_dir, baseline):
-    item = first_item(baseline, "train")
-    os.utime(run_dir / f"results/features/{ENCODER}/photos/{item}/f00.npy")  # retrain everything
-    train_logs = run_dir / f"logs/train/{ENCODER}/{RECON}"
-    started = time.time()
+    remove(run_dir, *PAIRWISE_CHAIN)
 
-    def training():
-        return any(log.stat().st_mtime >= started and "epoch" in log.read_text() for log in train_logs.glob("*.log"))
+    def training():  # a train job is running: Snakemake has marked its model incomplete
+        return any(path.startswith("results/models/") for path in incomplete_outputs(run_dir))
 
     killed = _kill_when(run_dir, training)
     assert killed.returncode == -signal.SIGKILL
@@ -264,18 +292,28 @@ def test_sigkill_mid_training_then_rerun_incomplete(run_dir, baseline):
 
 
 def test_disk_full_while_writing_features_leaves_nothing(tmp_path, monkeypatch):
-    """A patched writer hits ENOSPC half-way: no target, no temp, a message naming the file."""
+    """The disk fills half-way through a feature file: no target, no temp, a message naming the file."""
     from realscale import features, io
     from realscale.errors import DiskFullError
 
-    real_save = np.save
+    class FillsUp:
+        def __init__(self, handle):
+            self.handle = handle
 
-    def save_half_then_fail(handle, array):
-        real_save(handle, array)
-        handle.truncate(handle.tell() // 2)
-        raise OSError(errno.ENOSPC, "No space left on device")
+        def write(self, data):
+            self.handle.write(bytes(data)[: len(data) // 2])
+            raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(io.np, "save", save_half_then_fail)
+        def __getattr__(self, name):
+            return getattr(self.handle, name)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.handle.close()
+
+    monkeypatch.setattr(io, "open", lambda *args, **kwargs: FillsUp(open(*args, **kwargs)), raising=False)
     target = tmp_path / "photos" / "apple_000" / "f00.npy"
     with pytest.raises(DiskFullError) as info:
         features.save_npy(target, np.ones(1280, np.float32))
@@ -395,8 +433,7 @@ def test_plan_refuses_unusable_item_ids(category):
 
 
 def test_second_snakemake_on_the_same_directory_is_locked_out(run_dir, baseline):
-    item = first_item(baseline, "test")
-    shutil.rmtree(run_dir / f"results/renders/{RECON}/{item}/f00")  # gives the first run work to do
+    remove(run_dir, *PAIRWISE_CHAIN)  # gives the first run work to do
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0")
     first = subprocess.Popen(
         [sys.executable, "-m", "snakemake", "-j2", TARGET],

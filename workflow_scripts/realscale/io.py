@@ -8,6 +8,7 @@ a killed job never leaves a file that looks finished.
 from __future__ import annotations
 
 import contextlib
+from io import BytesIO
 import json
 import os
 import tempfile
@@ -78,9 +79,13 @@ def save_npy(path: str | os.PathLike, array: np.ndarray) -> None:
     array = np.asarray(array, dtype=np.float32)
     if not np.all(np.isfinite(array)):
         raise InputError(f"refusing to write non-finite values to {path}", path=path)
+    # Serialised in memory first: numpy's own short-write error carries no errno, so a
+    # full disk would not be recognised as one.
+    buffer = BytesIO()
+    np.save(buffer, array)
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as handle:
-            np.save(handle, array)
+            handle.write(buffer.getbuffer())
             handle.flush()
             os.fsync(handle.fileno())
 
