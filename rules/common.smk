@@ -13,18 +13,7 @@ from realscale.foods import load_foods
 from realscale import versions
 from realscale.checks import EXCLUDE_ENV
 
-
-def _workdir_relative(path):
-    """``path`` relative to the working directory when it lies inside it, else absolute.
-
-    Input paths are recorded in .snakemake/metadata: absolute ones would make a moved or
-    copied run directory rebuild everything ("Set of input files has changed").
-    """
-    relative = os.path.relpath(path)
-    return Path(path) if relative.startswith("..") else Path(relative)
-
-
-LIB = _workdir_relative(Path(workflow.basedir) / "workflow_scripts" / "realscale")
+LIB = Path(workflow.basedir) / "workflow_scripts" / "realscale"
 DATASET = config["dataset"]
 SEED = DATASET["seed"]
 FOODS = load_foods(DATASET["synthfood"]["foods_table"])
