@@ -369,6 +369,87 @@ def test_disk_full_on_a_real_small_tmpfs(run_dir, baseline):
     rerun_matches_baseline(run_dir, baseline)
 
 
+# --------------------------------------------------------------------------- bad dataset files (the item gate)
+
+
+def _garbage(path: Path) -> None:
+    path.write_bytes(b"\x00not a real file\xff" * 64)
+
+
+def _truncated(path: Path) -> None:
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+
+
+def _zero_bytes(path: Path) -> None:
+    path.write_bytes(b"")
+
+
+def _all_white(path: Path) -> None:
+    from PIL import Image
+
+    with Image.open(path) as image:
+        size = image.size
+    Image.new("L", size, 255).save(path)
+
+
+def _holes(path: Path) -> None:
+    import trimesh
+
+    mesh = trimesh.load(path, force="mesh")
+    mesh.update_faces(np.arange(len(mesh.faces)) % 7 != 0)
+    mesh.export(path)
+
+
+GATE_FAULTS = [
+    ("truncated_photo", "photos/f00.png", _truncated, "cannot decode image"),
+    ("garbage_photo", "photos/f00.png", _garbage, "cannot decode image"),
+    ("zero_byte_mask", "masks/f00.png", _zero_bytes, "empty (0 bytes)"),
+    ("all_white_mask", "masks/f00.png", _all_white, "covers the whole image"),
+    ("garbage_gt_mesh", "mesh.ply", _garbage, "cannot read mesh"),
+    ("gt_mesh_with_holes", "mesh.ply", _holes, "not watertight"),
+]
+
+
+@pytest.mark.parametrize("name,file,corrupt,message", GATE_FAULTS, ids=[f[0] for f in GATE_FAULTS])
+def test_bad_dataset_file_stops_the_run_naming_item_and_file(run_dir, baseline, name, file, corrupt, message):
+    item = first_item(baseline, "test")
+    bad = f"data/synthfood/{item}/{file}"
+    corrupt(run_dir / bad)
+    result = snakemake(run_dir, "-j2", TARGET, check=False)
+    assert result.returncode != 0
+    text = output_text(result)
+    assert message in text and f"item {item!r}" in text and bad in text
+    assert "--keep-going" in text  # the message says how to go on without the item
+    # The failed check left no record, so the next run checks the item again.
+    assert not (run_dir / f"results/checks/{item}.json").exists()
+    assert leftover_temps(run_dir) == []
+    # Fixed (the original file put back, as a user would): the metrics match the clean run's.
+    shutil.copyfile(baseline.pristine / bad, run_dir / bad)
+    rerun_matches_baseline(run_dir, baseline)
+
+
+def test_keep_going_leaves_out_one_bad_item_and_says_so(run_dir, baseline):
+    item = first_item(baseline, "test")
+    bad = f"data/synthfood/{item}/photos/f00.png"
+    _garbage(run_dir / bad)
+    snakemake(run_dir, "-j2", "--keep-going", TARGET)
+    metrics = pd.read_csv(run_dir / TARGET)
+    assert (metrics.n_items == baseline.metrics.n_items - 1).all()
+    assert metrics.MAE_ml.notna().all()
+    failed = pd.read_csv(run_dir / "results/failed_items.csv")
+    assert list(failed.item_id) == [item]
+    assert bad in failed.path.iloc[0] and "cannot decode image" in failed.reason.iloc[0]
+    items = pd.read_csv(run_dir / "results/items.csv")
+    assert item not in set(items.item_id) and len(items) == len(baseline.items) - 1
+    predictions = pd.read_csv(run_dir / f"results/predictions/{ENCODER}/{RECON}/pairwise.csv")
+    assert item not in set(predictions.item_id)
+    assert set(predictions.item_id) == set(baseline.items.item_id[baseline.items.split == "test"]) - {item}
+    # Fixed: the item is checked again, comes back, and the metrics are the clean run's.
+    shutil.copyfile(baseline.pristine / bad, run_dir / bad)
+    rerun_matches_baseline(run_dir, baseline)
+    assert pd.read_csv(run_dir / "results/failed_items.csv").empty
+
+
 # --------------------------------------------------------------------------- invalid config
 
 
@@ -451,3 +532,54 @@ def test_second_snakemake_on_the_same_directory_is_locked_out(run_dir, baseline)
     assert first.returncode == 0, first_output[-4000:]
     assert_nothing_pending(run_dir)
     assert_baseline_metrics(run_dir, baseline)
+
+
+# --------------------------------------------------------------------------- atomic writes (audit)
+
+WRITER_METHODS = {"save", "savefig", "export", "to_csv", "to_json", "to_parquet", "write_text", "write_bytes", "tofile"}
+SHUTIL_WRITERS = {"copy", "copy2", "copyfile", "copytree", "move"}
+# Writers that are not outputs: an in-memory buffer, a reconstructor's captured stdout/stderr in
+# its own temp directory.
+NOT_OUTPUTS = {("io.py", "save_npy", "save"), ("reconstruct.py", "_reconstruct_command", "open")}
+
+
+def _unguarded_writes(path: Path) -> list[str]:
+    import ast
+
+    tree = ast.parse(path.read_text())
+    found = []
+
+    def guarded_by(node: ast.With) -> bool:
+        return any(
+            isinstance(item.context_expr, ast.Call)
+            and getattr(item.context_expr.func, "id", getattr(item.context_expr.func, "attr", "")) == "atomic_path"
+            for item in node.items
+        )
+
+    def visit(node, function: str, guarded: bool):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            function = node.name
+        if isinstance(node, (ast.With, ast.AsyncWith)) and guarded_by(node):
+            guarded = True
+        if isinstance(node, ast.Call) and not guarded:
+            name = getattr(node.func, "attr", getattr(node.func, "id", ""))
+            on_shutil = getattr(getattr(node.func, "value", None), "id", "") == "shutil"
+            is_method = isinstance(node.func, ast.Attribute)  # a bare write_text() is realscale.io's own
+            writes_file = (is_method and name in WRITER_METHODS) or (on_shutil and name in SHUTIL_WRITERS) or (
+                name == "open"
+                and any(isinstance(a, ast.Constant) and isinstance(a.value, str) and set(a.value) & set("wax") for a in node.args[1:2])
+            )
+            if writes_file and (path.name, function, name) not in NOT_OUTPUTS:
+                found.append(f"{path.name}:{node.lineno} {function}: {name}(...)")
+        for child in ast.iter_child_nodes(node):
+            visit(child, function, guarded)
+
+    visit(tree, "<module>", False)
+    return found
+
+
+def test_every_writer_goes_through_atomic_path():
+    """No library or rule script writes a file except inside ``with atomic_path(...)``."""
+    scripts = Path(__file__).resolve().parents[1] / "workflow_scripts"
+    offenders = [hit for path in sorted(scripts.rglob("*.py")) for hit in _unguarded_writes(path)]
+    assert offenders == [], "\n".join(offenders)
