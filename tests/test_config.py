@@ -55,6 +55,7 @@ BAD = [
     (("train", "lr"), -0.1, "lr"),
     (("predict", "views"), 0, "views"),
     (("evaluate", "methods"), ["magic"], "methods"),
+    (("estimate", "segment"), "magic", "segment"),
 ]
 
 

@@ -5,8 +5,8 @@ Every fault test checks three things:
 - nothing half-written is left that a later run would take as done;
 - once the fault is fixed, a rerun completes with the metrics of a run that never had it.
 
-One clean baseline is built per module; each test works on a fresh copy of it made at the same
-path (run directories are relocatable, but one path keeps the copies cheap to reason about).
+One clean baseline is built per module; each test works on a fresh copy of it (mtimes and
+.snakemake/ metadata kept), always at the same path.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,7 +29,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from workflow_utils import dry_run_jobs, make_workdir, snakemake
+from workflow_utils import clone_workdir, dry_run_jobs, make_workdir, override, snakemake
 
 pytestmark = pytest.mark.slow
 
@@ -54,11 +55,9 @@ def baseline(tmp_path_factory) -> Baseline:
     root = tmp_path_factory.mktemp("faults")
     work = make_workdir(root / "work", FAULT_CONFIG)
     snakemake(work, "-j2", TARGET)
-    pristine = root / "pristine"
-    shutil.copytree(work, pristine, symlinks=True)
     return Baseline(
         work=work,
-        pristine=pristine,
+        pristine=clone_workdir(work, root / "pristine"),
         metrics=pd.read_csv(work / TARGET),
         items=pd.read_csv(work / "results/items.csv"),
     )
@@ -66,10 +65,9 @@ def baseline(tmp_path_factory) -> Baseline:
 
 @pytest.fixture
 def run_dir(baseline) -> Path:
-    """A fresh copy of the finished baseline (mtimes and .snakemake/ metadata kept)."""
+    """A fresh copy of the finished baseline."""
     shutil.rmtree(baseline.work, ignore_errors=True)
-    shutil.copytree(baseline.pristine, baseline.work, symlinks=True)
-    return baseline.work
+    return clone_workdir(baseline.pristine, baseline.work)
 
 
 def first_item(baseline: Baseline, split: str) -> str:
@@ -121,13 +119,10 @@ PAIRWISE_CHAIN = (
 def remove(workdir: Path, *paths: str) -> None:
     for path in paths:
         target = workdir / path
-        shutil.rmtree(target) if target.is_dir() else target.unlink()
-
-
-def write_config(workdir: Path, name: str, config: dict) -> str:
-    path = workdir / f"{name}.yaml"
-    path.write_text(yaml.safe_dump(config))
-    return str(path)
+        if target.is_dir():
+            shutil.rmtree(target)
+        else:
+            target.unlink()
 
 
 # --------------------------------------------------------------------------- hanging reconstructor
@@ -136,7 +131,7 @@ def write_config(workdir: Path, name: str, config: dict) -> str:
 def test_hanging_reconstructor_is_killed_and_named(run_dir, baseline):
     item = first_item(baseline, "train")
     pid_file = run_dir / "hang.pid"
-    hang = write_config(
+    hang = override(
         run_dir,
         "hang",
         {
@@ -224,22 +219,27 @@ def incomplete_outputs(workdir: Path) -> list[str]:
 
 def _kill_when(workdir: Path, ready, timeout: float = 300) -> subprocess.CompletedProcess:
     """Start snakemake in its own process group; SIGKILL the whole group once ``ready()``."""
+    with tempfile.TemporaryFile("w+") as output:  # a file, not a pipe nobody reads while it runs
+        process = start_snakemake(workdir, output, start_new_session=True)
+        deadline = time.monotonic() + timeout
+        try:
+            while not ready():
+                assert process.poll() is None, "snakemake finished before the fault could be injected"
+                assert time.monotonic() < deadline, "the stage to interrupt never started"
+                time.sleep(0.05)
+        finally:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+        output.seek(0)
+        return subprocess.CompletedProcess(process.args, process.returncode, output.read(), "")
+
+
+def start_snakemake(workdir: Path, output, **popen) -> subprocess.Popen:
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0")
-    process = subprocess.Popen(
+    return subprocess.Popen(
         [sys.executable, "-m", "snakemake", "-j2", TARGET],
-        cwd=workdir, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-        start_new_session=True,
+        cwd=workdir, env=env, stdout=output, stderr=subprocess.STDOUT, text=True, **popen,
     )
-    deadline = time.monotonic() + timeout
-    try:
-        while not ready():
-            assert process.poll() is None, "snakemake finished before the fault could be injected"
-            assert time.monotonic() < deadline, "the stage to interrupt never started"
-            time.sleep(0.05)
-    finally:
-        os.killpg(process.pid, signal.SIGKILL)
-        output, _ = process.communicate()
-    return subprocess.CompletedProcess(process.args, process.returncode, output, "")
 
 
 def unlock_after_kill(workdir: Path) -> None:
@@ -253,9 +253,12 @@ def unlock_after_kill(workdir: Path) -> None:
 
 def test_sigkill_mid_render_then_rerun_incomplete(run_dir, baseline):
     render_root = run_dir / f"results/renders/{RECON}"
-    # The renders and everything downstream: Snakemake rebuilds a missing intermediate only when
-    # something after it needs updating.
-    remove(run_dir, f"results/renders/{RECON}", f"results/features/{ENCODER}/renders", *DOWNSTREAM_OF_FEATURES)
+    rerendered = [first_item(baseline, "train"), first_item(baseline, "test")]
+    # Their renders and everything downstream: Snakemake rebuilds a missing intermediate only
+    # when something after it needs updating.
+    for item in rerendered:
+        remove(run_dir, f"results/renders/{RECON}/{item}/f00", f"results/features/{ENCODER}/renders/{RECON}/{item}/f00.npy")
+    remove(run_dir, *DOWNSTREAM_OF_FEATURES)
 
     def rendering():  # a render job has made its temp directory and not yet renamed it
         return any(render_root.glob("*/.f00.*.tmp"))
@@ -263,7 +266,7 @@ def test_sigkill_mid_render_then_rerun_incomplete(run_dir, baseline):
     killed = _kill_when(run_dir, rendering)
     assert killed.returncode == -signal.SIGKILL
     # Every render directory that exists is complete; the half-done one is only a hidden temp.
-    for item in baseline.items.item_id:
+    for item in rerendered:
         done = render_root / item / "f00"
         if done.exists():
             views = json.loads((done / "views.json").read_text())
@@ -492,8 +495,8 @@ def test_unusable_item_id_is_refused_up_front(tmp_path, category):
     row = table[table.category == "apple"].copy()
     row["category"] = category
     pd.concat([table, row]).to_csv(foods, index=False)
-    override = write_config(workdir, "ids", {"dataset": {"synthfood": {"categories": ["apple", category]}}})
-    result = snakemake(workdir, "-n", TARGET, "--configfile", override, check=False)
+    categories = override(workdir, "ids", {"dataset": {"synthfood": {"categories": ["apple", category]}}})
+    result = snakemake(workdir, "-n", TARGET, "--configfile", categories, check=False)
     assert result.returncode != 0
     text = output_text(result)
     assert f"item id '{category}_000'" in text and "not supported" in text
@@ -515,21 +518,19 @@ def test_plan_refuses_unusable_item_ids(category):
 
 def test_second_snakemake_on_the_same_directory_is_locked_out(run_dir, baseline):
     remove(run_dir, *PAIRWISE_CHAIN)  # gives the first run work to do
-    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0")
-    first = subprocess.Popen(
-        [sys.executable, "-m", "snakemake", "-j2", TARGET],
-        cwd=run_dir, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-    )
     locks = run_dir / ".snakemake" / "locks"
-    deadline = time.monotonic() + 120
-    while not (locks.exists() and any(locks.iterdir())):
-        assert first.poll() is None and time.monotonic() < deadline, "the first run never took its lock"
-        time.sleep(0.05)
-    second = snakemake(run_dir, "-j1", TARGET, check=False)
-    first_output, _ = first.communicate(timeout=600)
+    with tempfile.TemporaryFile("w+") as first_output:
+        first = start_snakemake(run_dir, first_output)
+        deadline = time.monotonic() + 120
+        while not (locks.exists() and any(locks.iterdir())):
+            assert first.poll() is None and time.monotonic() < deadline, "the first run never took its lock"
+            time.sleep(0.05)
+        second = snakemake(run_dir, "-j1", TARGET, check=False)
+        first.wait(timeout=600)
+        first_output.seek(0)
+        assert first.returncode == 0, first_output.read()[-4000:]
     assert second.returncode != 0
     assert "Directory cannot be locked" in output_text(second)
-    assert first.returncode == 0, first_output[-4000:]
     assert_nothing_pending(run_dir)
     assert_baseline_metrics(run_dir, baseline)
 
