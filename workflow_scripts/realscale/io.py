@@ -8,6 +8,7 @@ a killed job never leaves a file that looks finished.
 from __future__ import annotations
 
 import contextlib
+from io import BytesIO
 import json
 import os
 import tempfile
@@ -16,7 +17,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from .errors import InputError
+from .errors import DiskFullError, InputError, is_disk_full
 
 
 @contextlib.contextmanager
@@ -25,7 +26,8 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
 
     The temp name keeps the destination's extension (or ``suffix``) so that
     writers which pick a format from the extension (PIL, trimesh) still work.
-    On any exception the temp file is removed and ``path`` is left untouched.
+    On any exception the temp file is removed and ``path`` is left untouched; a full
+    disk is reported as :class:`DiskFullError` naming ``path``.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -36,8 +38,10 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     try:
         yield tmp
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         tmp.unlink(missing_ok=True)
+        if is_disk_full(exc) and not isinstance(exc, DiskFullError):
+            raise DiskFullError(path) from exc
         raise
 
 
@@ -75,9 +79,13 @@ def save_npy(path: str | os.PathLike, array: np.ndarray) -> None:
     array = np.asarray(array, dtype=np.float32)
     if not np.all(np.isfinite(array)):
         raise InputError(f"refusing to write non-finite values to {path}", path=path)
+    # Serialised in memory first: numpy's own short-write error carries no errno, so a
+    # full disk would not be recognised as one.
+    buffer = BytesIO()
+    np.save(buffer, array)
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as handle:
-            np.save(handle, array)
+            handle.write(buffer.getbuffer())
             handle.flush()
             os.fsync(handle.fileno())
 

@@ -61,17 +61,25 @@ def load_sheets(items_csv: str, frames_csv: str, recon_frames_setting, seed: int
     return items, frames
 
 
-def _item_photo_features(frames: pd.DataFrame, paths: Mapping[str, str], item_frames: Mapping[str, list[str]]) -> list:
-    """f(x) of every frame row, from each item's ``(frames, d)`` file (rows in frame-id order)."""
+def _item_photo_features(
+    frames: pd.DataFrame, paths: Mapping[str, str], item_frames: Mapping[str, list[str]]
+) -> tuple[list[np.ndarray], int]:
+    """f(x) of every frame row, from each item's ``(frames, d)`` file (rows in frame-id order), and d."""
     loaded: dict[str, np.ndarray] = {}
-    dim = None
     for item in dict.fromkeys(frames.item_id):
         if item not in paths:
             raise InputError("no photo features for this item (is it in the workflow's inputs?)", item=item)
-        array = load_npy(paths[item], (len(item_frames[item]), dim))
-        dim = array.shape[1]
-        loaded[item] = array
-    return [loaded[i][item_frames[i].index(f)] for i, f in zip(frames.item_id, frames.frame_id)]
+        loaded[item] = _load_features(paths[item], (len(item_frames[item]), None), (item, None))
+    # The width most files agree on is the right one: one bad file must be the one named.
+    dim = _majority([array.shape[1] for array in loaded.values()])
+    for item, array in loaded.items():
+        if array.shape[1] != dim:
+            raise InputError(
+                f"photo features in {paths[item]} are {array.shape}, expected "
+                f"({len(item_frames[item])}, {dim}) like the other items",
+                path=paths[item], item=item,
+            )
+    return [loaded[i][item_frames[i].index(f)] for i, f in zip(frames.item_id, frames.frame_id)], dim
 
 
 def load_study(
@@ -109,13 +117,16 @@ def load_study(
             raise InputError(f"no {what} for this frame (is it in the workflow's inputs?)", item=key[0], frame=key[1])
         return table[key]
 
-    photo_feats = _item_photo_features(frames, photo_path, item_frames)
-    dim = photo_feats[0].shape[0]
-    render_feats = [load_npy(render_path[key], (None, dim)) for key in render_keys]
-    n_views = render_feats[0].shape[0]
+    photo_feats, dim = _item_photo_features(frames, photo_path, item_frames)
+    render_feats = [_load_features(render_path[key], (None, None), key) for key in render_keys]
+    n_views = _majority([feat.shape[0] for feat in render_feats])
     for key, feat in zip(render_keys, render_feats):
-        if feat.shape[0] != n_views:
-            raise InputError(f"render features have {feat.shape[0]} views, expected {n_views}", path=render_path[key])
+        if feat.shape != (n_views, dim):
+            raise InputError(
+                f"render features in {render_path[key]} are {feat.shape}, expected ({n_views}, {dim}) "
+                "like the other renders",
+                path=render_path[key], item=key[0], frame=key[1],
+            )
     v_recon = {key: float(read_json(need(sidecar, key, "reconstruction sidecar"))["V_recon"]) for key in render_keys}
     pairs = list(zip(frames.item_id, frames.pair_frame))
     for key in pairs:
@@ -136,6 +147,21 @@ def load_study(
         geom=None if geom is None else geom.astype(np.float32),
     )
     return Study(photos=frames.reset_index(drop=True), data=data)
+
+
+def _load_features(path: str, shape: tuple[int | None, ...], key: tuple[str, str]) -> np.ndarray:
+    try:
+        return load_npy(path, shape)
+    except InputError as exc:
+        raise exc.for_item(*key) from None
+
+
+def _majority(values: list):
+    """The most common value (the first seen on a tie)."""
+    counts: dict = {}
+    for value in values:
+        counts[value] = counts.get(value, 0) + 1
+    return max(counts, key=counts.get)
 
 
 # --------------------------------------------------------------------------- train / predict
