@@ -80,9 +80,13 @@ def test_second_checkout_reuses_cached_features(tiny_run, tmp_path):
     for name in ("results", ".snakemake", "logs"):
         shutil.rmtree(second / name)
     result = snakemake(second, "-j2", *TARGETS, "--cache", env=env)
-    ran = Counter(rule for rule, _ in executed_jobs(result.stdout + result.stderr))
-    log_dir = second / "logs/features"
-    assert not log_dir.exists() or not any(log_dir.rglob("*.log")), "an encoder job ran in the second checkout"
+    output = result.stdout + result.stderr
+    ran = Counter(rule for rule, _ in executed_jobs(output))
+    # Each feature file comes from the cache, and no encoder wrote a line to its log.
+    features = sorted((second / "results/features").rglob("*.npy"))
+    assert len(features) == 12 and all(path.is_symlink() for path in features)
+    assert output.count("from cache") == 12
+    assert all(log.stat().st_size == 0 for log in (second / "logs/features").rglob("*.log")), "an encoder ran"
     assert ran["reconstruct"] == 8  # everything upstream of the features really ran
     assert_frame_equal_metrics(first, second)
 
