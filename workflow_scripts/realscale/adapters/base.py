@@ -39,6 +39,28 @@ SOURCE_ITEM_COLUMNS = [
     "kcal_per_g",
     "has_plate",  # the photos show a plate of recorded size (plate-prior methods need one)
 ]
+
+
+def item_row(item_id: str, category: str, **known) -> dict:
+    """A source-item row: what the dataset states, and "unknown" (NaN, "", no plate) for the rest."""
+    row = {
+        "item_id": item_id,
+        "category": category,
+        "gt_volume_ml": float("nan"),
+        "source_mesh": "",
+        "mesh_units": "",
+        "texture": "",
+        "food_code": "",
+        "density_g_per_ml": float("nan"),
+        "kcal_per_g": float("nan"),
+        "has_plate": False,
+    }
+    unknown = set(known) - set(row)
+    if unknown:
+        raise TypeError(f"not source-item columns: {sorted(unknown)}")
+    return {**row, **known}
+
+
 # One row per item/frame: canonical frame slot and the source files behind it.
 SOURCE_FRAME_COLUMNS = ["item_id", "frame_id", "source_frame", "source_photo", "source_mask", "source_camera"]
 

@@ -24,6 +24,7 @@ from .base import (
     checked_id,
     closed_volume_ml,
     finish_scan,
+    item_row,
     metres_per_unit,
     number_or_nan,
     read_table,
@@ -57,18 +58,15 @@ def scan(cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = prin
             if volume and not float(volume) > 0:
                 raise InputError(f"volume_ml {volume} in {path} must be > 0", path=path, item=item_id)
             items.append(
-                {
-                    "item_id": item_id,
-                    "category": str(row["category"]).strip(),
-                    "gt_volume_ml": float(volume) if volume else float("nan"),
-                    "source_mesh": str(mesh),
-                    "mesh_units": units,
-                    "texture": str(resolve(texture, path.parent)) if texture else "",
-                    "food_code": "",
-                    "density_g_per_ml": float("nan"),
-                    "kcal_per_g": float("nan"),
-                    "has_plate": True,
-                }
+                item_row(
+                    item_id,
+                    str(row["category"]).strip(),
+                    gt_volume_ml=float(volume) if volume else float("nan"),
+                    source_mesh=str(mesh),
+                    mesh_units=units,
+                    texture=str(resolve(texture, path.parent)) if texture else "",
+                    has_plate=True,
+                )
             )
             frames += unphotographed_frame_rows(item_id, settings)
         except InputError as exc:

@@ -29,6 +29,7 @@ from .base import (
     closed_volume_ml,
     finish_scan,
     frame_rows,
+    item_row,
     require_dir,
     to_metres,
 )
@@ -63,18 +64,7 @@ def scan(cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = prin
                     raise InputError(f"scan {mesh} is missing", path=mesh, item=obj.name)
                 frames += _frames(obj.name, frame_root / category_dir.name / obj.name, source, settings)
                 items.append(
-                    {
-                        "item_id": obj.name,
-                        "category": category_dir.name,
-                        "gt_volume_ml": float("nan"),
-                        "source_mesh": str(mesh),
-                        "mesh_units": cfg.get("mesh_units", "mm"),
-                        "texture": "",
-                        "food_code": "",
-                        "density_g_per_ml": float("nan"),
-                        "kcal_per_g": float("nan"),
-                        "has_plate": False,
-                    }
+                    item_row(obj.name, category_dir.name, source_mesh=str(mesh), mesh_units=cfg.get("mesh_units", "mm"))
                 )
             except InputError as exc:
                 skips.add(exc if exc.item else exc.for_item(obj.name))

@@ -14,7 +14,18 @@ from typing import Callable, Mapping
 import pandas as pd
 
 from ..errors import InputError
-from .base import DatasetScan, ScanSettings, Skips, checked_id, finish_scan, frame_rows, natural_key, read_table, resolve
+from .base import (
+    DatasetScan,
+    ScanSettings,
+    Skips,
+    checked_id,
+    finish_scan,
+    frame_rows,
+    item_row,
+    natural_key,
+    read_table,
+    resolve,
+)
 
 REQUIRED = ["item_id", "category", "photo", "gt_volume_ml"]
 RECONSTRUCTORS = ("silhouette", "command", "external")
@@ -54,18 +65,7 @@ def scan(cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = prin
                 record["source_frame"] = labels[Path(record["source_photo"])]
             frames += picked
             items.append(
-                {
-                    "item_id": item_id,
-                    "category": categories[0],
-                    "gt_volume_ml": float(volumes[0]),
-                    "source_mesh": "",
-                    "mesh_units": "",
-                    "texture": "",
-                    "food_code": "",
-                    "density_g_per_ml": float("nan"),
-                    "kcal_per_g": float("nan"),
-                    "has_plate": False,
-                }
+                item_row(item_id, categories[0], gt_volume_ml=float(volumes[0]))
             )
         except InputError as exc:
             skips.add(exc)

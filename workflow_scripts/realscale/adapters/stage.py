@@ -151,8 +151,8 @@ def photograph_mesh_item(
     """meshes_csv: photograph the staged mesh on the synthfood table scene (plate, table, camera ranges from config)."""
     from ..mesh import load_mesh
     from ..seeding import rng_for
-    from ..synthfood.generate import photo_settings
-    from ..synthfood.photo import render_item_photos, sample_frame_specs, spec_as_dict
+    from ..synthfood.generate import frame_metas, photo_settings
+    from ..synthfood.photo import render_item_photos, sample_frame_specs
 
     mesh = load_mesh(mesh_path)
     settings = photo_settings(photo_config, threads)
@@ -162,21 +162,7 @@ def photograph_mesh_item(
         photo_paths, mask_paths, plate_mask_paths, settings, log=log, item_id=item["item_id"],
     )
     meta = {**_base_meta(dataset, item), **read_json(sidecar_path), "mesh": str(mesh_path)}
-    meta["frames"] = [
-        {
-            "frame_id": record["frame_id"],
-            "photo": str(photo),
-            "mask": str(mask),
-            "plate_mask": str(plate),
-            "plate_diameter_m": record["plate_diameter_m"],
-            "camera_distance_m": record["distance_m"],
-            "elevation_deg": record["elevation_deg"],
-            "azimuth_deg": record["azimuth_deg"],
-            **{k: record[k] for k in ("fx", "fy", "cx", "cy", "width", "height")},
-            "scene": spec_as_dict(spec),
-        }
-        for record, spec, photo, mask, plate in zip(records, specs, photo_paths, mask_paths, plate_mask_paths)
-    ]
+    meta["frames"] = frame_metas(records, specs, photo_paths, mask_paths, plate_mask_paths)
     write_json(meta_path, meta)
     return meta
 

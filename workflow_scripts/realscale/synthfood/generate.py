@@ -81,23 +81,26 @@ def generate_item(
         "size_dim": spec.size_dim,
         "extents_m": np.asarray(food.extents_m).tolist(),
         "shape_params": food.params,
-        "frames": [
-            {
-                "frame_id": record["frame_id"],
-                "photo": str(photo),
-                "mask": str(mask),
-                "plate_mask": str(plate),
-                "plate_diameter_m": record["plate_diameter_m"],
-                "camera_distance_m": record["distance_m"],
-                "elevation_deg": record["elevation_deg"],
-                "azimuth_deg": record["azimuth_deg"],
-                **{k: record[k] for k in ("fx", "fy", "cx", "cy", "width", "height")},
-                "scene": spec_as_dict(frame),
-            }
-            for record, frame, photo, mask, plate in zip(
-                records, frames, photo_paths, mask_paths, plate_mask_paths
-            )
-        ],
+        "frames": frame_metas(records, frames, photo_paths, mask_paths, plate_mask_paths),
     }
     write_json(meta_path, meta)
     return meta
+
+
+def frame_metas(records, specs, photo_paths, mask_paths, plate_mask_paths) -> list[dict]:
+    """The ``frames`` entries of an item's meta.json: files, plate size and camera of each photo."""
+    return [
+        {
+            "frame_id": record["frame_id"],
+            "photo": str(photo),
+            "mask": str(mask),
+            "plate_mask": str(plate),
+            "plate_diameter_m": record["plate_diameter_m"],
+            "camera_distance_m": record["distance_m"],
+            "elevation_deg": record["elevation_deg"],
+            "azimuth_deg": record["azimuth_deg"],
+            **{k: record[k] for k in ("fx", "fy", "cx", "cy", "width", "height")},
+            "scene": spec_as_dict(spec),
+        }
+        for record, spec, photo, mask, plate in zip(records, specs, photo_paths, mask_paths, plate_mask_paths)
+    ]
