@@ -338,36 +338,44 @@ def test_disk_full_is_one_clear_line_from_a_rule_script(tmp_path):
     assert "x.npy" in (tmp_path / "rule.log").read_text()
 
 
-def _mount_tmpfs(where: Path, size: str) -> bool:
+def _mount_tmpfs(where: Path, size: str) -> str:
+    """Mount a tmpfs of ``size`` on ``where``; the reason it could not, or "" when it did."""
     if os.geteuid() != 0 or shutil.which("mount") is None:
-        return False
+        return "needs root and mount(8)"
     where.mkdir(parents=True, exist_ok=True)
-    result = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)], capture_output=True)
-    return result.returncode == 0
+    result = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)], capture_output=True, text=True
+    )
+    return "" if result.returncode == 0 else f"mount failed: {result.stderr.strip()}"
 
 
 def test_disk_full_on_a_real_small_tmpfs(run_dir, baseline):
     """Photo features written onto a one-page tmpfs (a feature file is bigger than 4 KiB)."""
-    photos = run_dir / f"results/features/{ENCODER}/photos"
-    kept = run_dir / "kept_photo_features"
-    photos.rename(kept)
-    if not _mount_tmpfs(photos, "4k"):
-        if photos.exists():
-            photos.rmdir()
-        kept.rename(photos)
-        pytest.skip("cannot mount a tmpfs here (needs root and a sandbox that allows it)")
+    # The tmpfs holds the encoder's folder, so the photos/ folder that Snakemake tidies up
+    # after the failed job is an ordinary directory, not the mount point.
+    encoder_dir = run_dir / f"results/features/{ENCODER}"
+    kept = run_dir / "kept_features"
+    encoder_dir.rename(kept)
+    problem = _mount_tmpfs(encoder_dir, "4k")
+    if problem:
+        if encoder_dir.exists():
+            encoder_dir.rmdir()
+        kept.rename(encoder_dir)
+        pytest.skip(f"cannot mount a tmpfs here ({problem})")
+    photos = encoder_dir / "photos"
     try:
+        photos.mkdir()
         features = [f"results/features/{ENCODER}/photos/{item}.npy" for item in baseline.items.item_id]
         result = snakemake(run_dir, "-j1", *features, check=False)
         assert result.returncode != 0
         text = output_text(result)
         assert "disk full (no space left on device) while writing" in text
         assert f"results/features/{ENCODER}/photos/" in text and "Traceback" not in text
-        assert [p for p in photos.rglob("*") if p.is_file()] == []  # no half-written feature, no temp
+        assert [p for p in encoder_dir.rglob("*") if p.is_file()] == []  # no half-written feature, no temp
     finally:
-        subprocess.run(["umount", str(photos)], check=True)
-        shutil.rmtree(photos)
-        kept.rename(photos)
+        subprocess.run(["umount", str(encoder_dir)], check=True)
+        shutil.rmtree(encoder_dir)
+        kept.rename(encoder_dir)
     # Space back: the rerun completes and the metrics match.
     rerun_matches_baseline(run_dir, baseline)
 
