@@ -131,9 +131,11 @@ def test_workflow_runs_through_sbatch(cluster, tmp_path):
     assert set(metrics.method) == {"dataset_mean", "pairwise"}
 
     ids = submitted_ids(log)
-    # 4 item groups, 1 embeddings group, train, predict, predict_views, real-scale meshes...
+    # 8 item groups, 1 embeddings group, train, predict, predict_views, real-scale meshes...
     assert len(ids) >= 8 and len(set(ids)) == len(ids), f"sbatch submissions: {ids}\n{log[-3000:]}"
-    assert len(item_group_ids(log)) == 4, "each item's chain should be one grouped SLURM job"
+    # Each item is two grouped SLURM jobs: its photos and input check (before the item gate),
+    # then its mask -> mesh -> renders chain.
+    assert len(item_group_ids(log)) == 2 * 4, "each item's chain should be grouped into SLURM jobs"
     run_id = re.search(r"SLURM run ID: (\S+)", log).group(1)
 
     # Every job id has its SLURM log file, named by the id.
@@ -175,7 +177,12 @@ def test_cancelled_job_resumes_without_redoing_finished_items(cluster, tmp_path)
     with first_log.open("w") as out:
         first = subprocess.Popen(cmd, cwd=workdir, env=env, stdout=out, stderr=subprocess.STDOUT)
         try:
-            victim = running_job(workdir, "items", time.monotonic() + 900)
+            # Past the item gate, the running "items" jobs are item chains that render.
+            deadline = time.monotonic() + 900
+            while not (workdir / "results/items.csv").exists():
+                assert first.poll() is None and time.monotonic() < deadline, "the item gate never passed"
+                time.sleep(1)
+            victim = running_job(workdir, "items", deadline)
             subprocess.run(["scancel", victim], check=True)
             first.wait(timeout=900)
         finally:
