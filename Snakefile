@@ -1,6 +1,6 @@
 """Real-scale single-image 3D reconstruction for food portion estimation.
 
-Main job: snakemake -j2 results/metrics.csv   (see README.md)
+Main job: snakemake -j2   (rule all: metrics and plots; see README.md)
 """
 
 from snakemake.utils import min_version, validate

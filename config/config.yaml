@@ -12,6 +12,7 @@ dataset:
   test_fraction: 0.25
   frames_per_item: 3
   skip_invalid: false
+  reference_objects: config/reference_objects.csv
   synthfood:
     foods_table: config/foods.csv
     categories: all
@@ -89,6 +90,11 @@ train:
   dropout: 0.1
   margin: 0.693
   seed: 0
+  weight_decay: 0.0
+  val_fraction: 0.0
+  patience: 0
+  restore_best: true
+  feature_noise: 0.0
 
 predict:
   views: 12

@@ -33,6 +33,9 @@ features:
   batch_size: 64
 
 train:
+  # The paper trains for a fixed 300 epochs on every training item: no validation items, no
+  # early stopping, no feature noise or weight decay (val_fraction, patience, feature_noise
+  # and weight_decay stay at their defaults of 0).
   epochs: 300
   batch_size: 64
   lr: 1.0e-4

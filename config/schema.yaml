@@ -23,15 +23,15 @@ properties:
       adapter:
         description: Dataset adapter (README "Datasets"); synthfood is the embedded procedural default.
         default: synthfood
-        enum: [synthfood, metafood3d, omniobject3d, meshes_csv, photos_csv]
+        enum: [synthfood, metafood3d, omniobject3d, meshes_csv, photos_csv, ecustfd]
       train_dataset:
         description: Cross-dataset evaluation, with test_dataset; every item of this adapter trains. Empty = adapter (its own split).
         default: ""
-        enum: ["", synthfood, metafood3d, omniobject3d, meshes_csv, photos_csv]
+        enum: ["", synthfood, metafood3d, omniobject3d, meshes_csv, photos_csv, ecustfd]
       test_dataset:
         description: Cross-dataset evaluation, with train_dataset; every item of this adapter is tested. Empty = adapter (its own split).
         default: ""
-        enum: ["", synthfood, metafood3d, omniobject3d, meshes_csv, photos_csv]
+        enum: ["", synthfood, metafood3d, omniobject3d, meshes_csv, photos_csv, ecustfd]
       seed:
         description: Seed for item generation, the train/test split and frame sampling.
         default: 0
@@ -56,6 +56,12 @@ properties:
           same happens for one run when Snakemake is given --keep-going.
         default: false
         type: boolean
+      reference_objects:
+        description: >
+          Table of objects of known size (coins, cards, plates) that photos may show, with
+          each size's source; a frame's ref_object names a row (docs/datasets.md).
+        default: config/reference_objects.csv
+        type: string
       synthfood:
         description: The embedded procedural food dataset, photographed with Blender.
         default: {}
@@ -224,6 +230,43 @@ properties:
             default: 0
             type: integer
             minimum: 0
+      ecustfd:
+        description: >
+          ECUSTFD (Liang & Li 2017): phone photos of one food beside a 1-yuan coin, top and side views,
+          with VOC boxes and measured volumes and masses (density.xls); no ground-truth mesh.
+        default: {}
+        type: object
+        additionalProperties: false
+        properties:
+          root:
+            description: The folder holding JPEGImages/, Annotations/, ImageSets/Main/ and density.xls.
+            default: ""
+            type: string
+          split_file:
+            description: A file listing the test item ids (one per line, e.g. apple001); empty = the dataset's own split (ImageSets/Main/test.txt).
+            default: ""
+            type: string
+          test_items:
+            description: Exactly this many test items, stratified by category and seeded, instead of the dataset's own split; 0 = the dataset's split.
+            default: 0
+            type: integer
+            minimum: 0
+          views:
+            description: Which views' photos become frames; with both, frames take top and side in turn.
+            default: [top, side]
+            type: array
+            items: {enum: [top, side]}
+            minItems: 1
+            uniqueItems: true
+          max_density_g_per_ml:
+            description: Items whose workbook mass / volume exceeds this (g/mL) are flagged (the flag column); foods this dense are implausible.
+            default: 1.3
+            type: number
+            exclusiveMinimum: 0
+          include_flagged:
+            description: Keep flagged items (true) or leave them out with a logged skip (false).
+            default: true
+            type: boolean
 
   segment:
     description: How the food mask is obtained from each photo.
@@ -393,9 +436,34 @@ properties:
         type: number
         minimum: 0
       seed:
-        description: Training seed (initialisation and shuffling).
+        description: Training seed (initialisation, shuffling, feature noise and the validation items).
         default: 0
         type: integer
+        minimum: 0
+      weight_decay:
+        description: Adam L2 weight decay (paper 0).
+        default: 0.0
+        type: number
+        minimum: 0
+      val_fraction:
+        description: Share of the training items held out for validation, stratified by category, all photos of an item on one side (0 - none, as in the paper).
+        default: 0.0
+        type: number
+        minimum: 0
+        exclusiveMaximum: 1
+      patience:
+        description: Epochs without a lower validation loss before training stops (0 - never stop early, as in the paper; needs val_fraction > 0).
+        default: 0
+        type: integer
+        minimum: 0
+      restore_best:
+        description: With validation items, keep the weights of the epoch with the lowest validation loss instead of the last epoch's.
+        default: true
+        type: boolean
+      feature_noise:
+        description: Std of Gaussian noise added to the standardized input features during training only (feature augmentation; 0 - none, as in the paper).
+        default: 0.0
+        type: number
         minimum: 0
 
   predict:
@@ -417,13 +485,18 @@ properties:
     additionalProperties: false
     properties:
       methods:
-        description: Methods evaluated (learned and baseline).
+        description: >
+          Methods evaluated (learned and baseline). typical_portion is the middle of the
+          category's range in the foods table; coin_prior and coin_ridge need photos that show
+          a coin (a ref_object of kind coin) and are left out, with a note, where none does;
+          pairwise_prior is an extension (pairwise_geom's inputs, predicting relative to the
+          category's training prior).
         default: [dataset_mean, category_mean, image_direct, image_only, render_only, pairwise, pairwise_geom, plate_prior_nominal, plate_prior_true]
         type: array
         minItems: 1
         uniqueItems: true
         items:
-          enum: [dataset_mean, category_mean, image_direct, image_only, render_only, pairwise, pairwise_geom, plate_prior_nominal, plate_prior_true]
+          enum: [dataset_mean, category_mean, typical_portion, image_direct, image_only, render_only, pairwise, pairwise_geom, pairwise_prior, plate_prior_nominal, plate_prior_true, coin_prior, coin_ridge]
       ablation_views:
         description: Inference view counts m for the views ablation (each at most render.views).
         default: [3, 6, 12]

@@ -1,6 +1,5 @@
 """All workflow Python: the item plan, wildcard constraints and input functions."""
 
-import hashlib
 import os
 import sys
 from pathlib import Path
@@ -11,12 +10,12 @@ from types import SimpleNamespace
 sys.path.insert(0, str(Path(workflow.basedir) / "workflow_scripts"))
 
 from realscale import dataset as ds
-from realscale.foods import load_foods
+from realscale.foods import generated_categories, load_foods
 from realscale import versions
 from realscale.checks import EXCLUDE_ENV
 from realscale import adapters
+from realscale.code_digest import CodeGraph
 
-LIB = Path(workflow.basedir) / "workflow_scripts" / "realscale"
 DATASET = config["dataset"]
 SEED = DATASET["seed"]
 FOODS = load_foods(DATASET["synthfood"]["foods_table"])
@@ -24,13 +23,14 @@ FOODS = load_foods(DATASET["synthfood"]["foods_table"])
 
 def _synthfood_categories():
     wanted = DATASET["synthfood"]["categories"]
+    made = generated_categories(FOODS)
     if wanted == "all":
-        return list(FOODS)
-    unknown = [c for c in wanted if c not in FOODS]
+        return made
+    unknown = [c for c in wanted if c not in made]
     if unknown:
         raise ValueError(
             f"config dataset.synthfood.categories: unknown categories {unknown}; "
-            f"{DATASET['synthfood']['foods_table']} has {sorted(FOODS)}"
+            f"{DATASET['synthfood']['foods_table']} has generators for {sorted(made)}"
         )
     return list(wanted)
 
@@ -123,8 +123,20 @@ LEARNED_METHODS = [
     "render_only",
     "pairwise",
     "pairwise_geom",
+    "pairwise_prior",
 ]
 METHODS, _left_out = adapters.methods_for(DATASETS, config["evaluate"]["methods"])
+COIN_METHODS = ("coin_prior", "coin_ridge")
+_shows_reference = any(
+    (frame.get("ref_object") or "") for frames in SOURCE_FRAMES.values() for frame in frames
+)
+if not _shows_reference:
+    _left_out += [
+        f"{m} left out: no photo of dataset {', '.join(DATASETS)} shows a reference object"
+        for m in METHODS
+        if m in COIN_METHODS
+    ]
+    METHODS = [m for m in METHODS if m not in COIN_METHODS]
 for _line in _left_out:
     _note(_line)
 adapters.check_reconstructors(DATASETS, [RECON, *config["evaluate"]["extra_recons"]])
@@ -141,21 +153,15 @@ wildcard_constraints:
     name=r"[A-Za-z0-9][A-Za-z0-9_.\-]*",
 
 
-_MODULE_DIGESTS = {}
+CODE_GRAPH = CodeGraph(Path(workflow.basedir) / "workflow_scripts")
 
 
-def code_version(*modules):
-    """A digest of the library modules a rule imports, passed as a param so that editing one
-    reruns the rule: Snakemake's code trigger sees only the rule's own script. (As inputs, the
-    modules would cost every job of a dataset-scale DAG several more file lookups.)
+def code_version_of(script):
+    """A digest of a rule's script (the path its ``script:`` gives) and of every library module
+    the script imports, transitively: a param, so that editing any module a rule reaches reruns
+    it (Snakemake's code trigger sees only the script itself). Each file is read once per parse.
     """
-    digest = hashlib.sha256()
-    for name in ("__init__", "io", "errors", *modules):
-        if name not in _MODULE_DIGESTS:
-            source = (LIB / f"{name}.py").read_bytes()
-            _MODULE_DIGESTS[name] = hashlib.sha256(source).hexdigest()
-        digest.update(f"{name}:{_MODULE_DIGESTS[name]}\n".encode())
-    return digest.hexdigest()[:16]
+    return CODE_GRAPH.digest(Path(workflow.basedir) / "rules" / script)
 
 
 _GATED_SHEET = {}
@@ -327,7 +333,7 @@ def study_inputs(wildcards, items):
             for item, frame in pairs
         ],
     }
-    if wildcards.method == "pairwise_geom":
+    if wildcards.method in ("pairwise_geom", "pairwise_prior"):
         inputs["masks"] = expand(
             "results/masks/{segment}/{item}/{frame}.png",
             segment=SEGMENT,
@@ -392,7 +398,24 @@ def real_scale_meshes(wildcards):
     )
 
 
+def baseline_masks(wildcards):
+    """The food masks the coin methods measure (every frame: the training frames fit them)."""
+    if wildcards.method not in COIN_METHODS:
+        return {}
+    return {
+        "masks": expand(
+            "results/masks/{segment}/{item}/{frame}.png",
+            segment=SEGMENT,
+            item=gated_items(),
+            frame=FRAMES,
+        )
+    }
+
+
 def baseline_sidecars(wildcards):
+    """The silhouette reconstructions the plate prior scales (the other baselines need none)."""
+    if not wildcards.method.startswith("plate_prior"):
+        return []
     return [
         f"results/meshes/silhouette/{item}/{frame}.json"
         for item, frame in recon_frame_pairs(gated_items())
@@ -443,10 +466,16 @@ def _given_mask(name):
 
 
 def estimate_mask_inputs(wildcards):
-    inputs = {"photo": f"estimates/work/{wildcards.name}/photo.png"}
+    inputs = {
+        "photo": f"estimates/work/{wildcards.name}/photo.png",
+        "meta": f"estimates/work/{wildcards.name}/photo.json",
+    }
     given = _given_mask(wildcards.name)
     if given:
         inputs["given"] = given
+    box = Path("inputs") / f"{wildcards.name}.box.txt"
+    if box.is_file():
+        inputs["box"] = str(box)
     return inputs
 
 

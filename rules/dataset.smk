@@ -21,16 +21,7 @@ rule synthfood_item:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version(
-            "foods",
-            "seeding",
-            "synthfood/__init__",
-            "synthfood/shapes",
-            "synthfood/photo",
-            "synthfood/materials",
-            "synthfood/generate",
-            "blender",
-        ),
+        code=code_version_of("../workflow_scripts/synthfood_item.py"),
         category=item_category,
         seed=SEED,
         frames=FRAMES,
@@ -51,7 +42,7 @@ rule check_item:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version("checks", "segment", "mesh"),
+        code=code_version_of("../workflow_scripts/check_item.py"),
         frames=FRAMES,
     script:
         "../workflow_scripts/check_item.py"
@@ -68,6 +59,7 @@ checkpoint item_sheets:
         metas=item_metas(),
         checks=expand("results/checks/{item}.json", item=ITEMS.item_id),
         foods=DATASET["synthfood"]["foods_table"],
+        references=DATASET["reference_objects"],
     output:
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
@@ -78,9 +70,7 @@ checkpoint item_sheets:
     conda:
         "../envs/realscale.yaml"
     params:
-        code=code_version(
-            "dataset", "foods", "checks", "adapters/__init__", "adapters/stage"
-        ),
+        code=code_version_of("../workflow_scripts/item_sheets.py"),
         splits=dict(zip(ITEMS.item_id, ITEMS.split)),
         categories=dict(zip(ITEMS.item_id, ITEMS.category)),
         source_items=[] if DATASETS == ["synthfood"] else list(SOURCE_ITEMS.values()),
@@ -110,18 +100,7 @@ rule stage_mesh:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version(
-            "mesh",
-            "dataset",
-            "seeding",
-            "adapters/__init__",
-            "adapters/base",
-            "adapters/stage",
-            "adapters/metafood3d",
-            "adapters/omniobject3d",
-            "adapters/meshes_csv",
-            "adapters/photos_csv",
-        ),
+        code=code_version_of("../workflow_scripts/stage_mesh.py"),
         item=source_item,
         cfg=dataset_config,
     script:
@@ -140,23 +119,12 @@ rule stage_photos:
     log:
         "logs/stage_photos/{dataset}/{item}.log",
     wildcard_constraints:
-        dataset="metafood3d|omniobject3d|photos_csv",
+        dataset="metafood3d|omniobject3d|photos_csv|ecustfd",
     conda:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version(
-            "mesh",
-            "dataset",
-            "seeding",
-            "adapters/__init__",
-            "adapters/base",
-            "adapters/stage",
-            "adapters/metafood3d",
-            "adapters/omniobject3d",
-            "adapters/meshes_csv",
-            "adapters/photos_csv",
-        ),
+        code=code_version_of("../workflow_scripts/stage_photos.py"),
         item=source_item,
         frames=source_frames,
     script:
@@ -183,23 +151,7 @@ rule photograph_mesh:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version(
-            "mesh",
-            "dataset",
-            "seeding",
-            "adapters/__init__",
-            "adapters/base",
-            "adapters/stage",
-            "adapters/metafood3d",
-            "adapters/omniobject3d",
-            "adapters/meshes_csv",
-            "adapters/photos_csv",
-            "synthfood/__init__",
-            "synthfood/photo",
-            "synthfood/materials",
-            "synthfood/generate",
-            "blender",
-        ),
+        code=code_version_of("../workflow_scripts/photograph_mesh.py"),
         item=source_item,
         frames=FRAMES,
         seed=SEED,

@@ -13,7 +13,7 @@ rule estimate_prepare:
     conda:
         "../envs/realscale.yaml"
     params:
-        code=code_version("estimate"),
+        code=code_version_of("../workflow_scripts/estimate_prepare.py"),
     script:
         "../workflow_scripts/estimate_prepare.py"
 
@@ -29,7 +29,7 @@ rule estimate_segment:
     conda:
         "../envs/realscale.yaml"
     params:
-        code=code_version("segment", "stages"),
+        code=code_version_of("../workflow_scripts/estimate_segment.py"),
         method=estimate_segmenter,
         sam_checkpoint=config["segment"]["sam_checkpoint"],
     script:
@@ -72,7 +72,7 @@ rule estimate_embed:
     conda:
         "../envs/realscale.yaml"
     params:
-        code=code_version("encoders", "features"),
+        code=code_version_of("../workflow_scripts/estimate_embed.py"),
         weights=config["features"]["weights"],
         batch_size=config["features"]["batch_size"],
         version=encoder_version,
@@ -93,7 +93,7 @@ rule estimate:
     conda:
         "../envs/realscale.yaml"
     params:
-        code=code_version("estimate", "scale_model", "render", "stages", "foods"),
+        code=code_version_of("../workflow_scripts/estimate.py"),
         render=config["render"],
         views=config["predict"]["views"],
         encoder=ENCODER,
@@ -116,6 +116,6 @@ rule estimate_all:
     conda:
         "../envs/realscale.yaml"
     params:
-        code=code_version("estimate"),
+        code=code_version_of("../workflow_scripts/estimate_all.py"),
     script:
         "../workflow_scripts/estimate_all.py"

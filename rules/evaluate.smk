@@ -18,6 +18,11 @@ rule evaluate:
             caption="../report/metrics_all_frames.rst",
             category="Metrics",
         ),
+        per_photo=report(
+            "results/metrics_per_photo.csv",
+            caption="../report/metrics_per_photo.rst",
+            category="Metrics",
+        ),
         by_size=report(
             "results/metrics_by_size.csv",
             caption="../report/by_size.rst",
@@ -55,7 +60,7 @@ rule evaluate:
     conda:
         "../envs/realscale.yaml"
     params:
-        code=code_version("metrics", "pipeline"),
+        code=code_version_of("../workflow_scripts/evaluate.py"),
         encoder=ENCODER,
         recon=RECON,
         datasets={"train_dataset": TRAIN_DATASET, "test_dataset": TEST_DATASET},
@@ -108,7 +113,7 @@ rule plots:
     conda:
         "../envs/realscale.yaml"
     params:
-        code=code_version("plots", "pipeline"),
+        code=code_version_of("../workflow_scripts/plots.py"),
         recon=RECON,
         encoder=ENCODER,
     script:

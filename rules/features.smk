@@ -14,7 +14,7 @@ rule embed_photos:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version("encoders", "features"),
+        code=code_version_of("../workflow_scripts/embed_photos.py"),
         weights=config["features"]["weights"],
         batch_size=config["features"]["batch_size"],
         version=encoder_version,
@@ -38,7 +38,7 @@ rule embed_renders:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version("encoders", "features"),
+        code=code_version_of("../workflow_scripts/embed_renders.py"),
         weights=config["features"]["weights"],
         batch_size=config["features"]["batch_size"],
         version=encoder_version,

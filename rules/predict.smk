@@ -13,15 +13,7 @@ rule predict:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version(
-            "scale_model",
-            "training",
-            "pipeline",
-            "baselines",
-            "stages",
-            "render",
-            "../_study",
-        ),
+        code=code_version_of("../workflow_scripts/predict.py"),
         split="test",
         views=config["predict"]["views"],
         render=config["render"],
@@ -48,22 +40,25 @@ use rule predict as predict_views with:
 
 
 rule baseline:
-    """dataset_mean, category_mean and the plate-prior reference-object scaling (nominal and true plate)."""
+    """The non-learned baselines: means, the typical portion, coin and plate reference-object scaling."""
     input:
+        unpack(baseline_masks),
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
         sidecars=baseline_sidecars,
+        foods=DATASET["synthfood"]["foods_table"],
+        references=DATASET["reference_objects"],
     output:
         predictions="results/predictions/baselines/{method}.csv",
     log:
         "logs/baseline/{method}.log",
     wildcard_constraints:
-        method=r"dataset_mean|category_mean|plate_prior_nominal|plate_prior_true",
+        method=r"dataset_mean|category_mean|typical_portion|coin_prior|coin_ridge|plate_prior_nominal|plate_prior_true",
     localrule: True
     conda:
         "../envs/realscale.yaml"
     params:
-        code=code_version("baselines", "pipeline", "metrics", "dataset", "seeding"),
+        code=code_version_of("../workflow_scripts/baseline.py"),
         seed=SEED,
         recon_frames=config["reconstruct"]["frames"],
     script:
@@ -83,6 +78,6 @@ rule real_scale_mesh:
     conda:
         "../envs/realscale.yaml"
     params:
-        code=code_version("scale_model", "mesh", "pipeline"),
+        code=code_version_of("../workflow_scripts/real_scale_mesh.py"),
     script:
         "../workflow_scripts/real_scale_mesh.py"

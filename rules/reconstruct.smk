@@ -15,7 +15,7 @@ rule reconstruct:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version("mesh", "segment", "reconstruct", "stages"),
+        code=code_version_of("../workflow_scripts/reconstruct.py"),
         reconstruct=RECON_BACKEND,
     script:
         "../workflow_scripts/reconstruct.py"

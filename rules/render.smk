@@ -14,7 +14,7 @@ rule render_views:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version("mesh", "blender", "render", "stages"),
+        code=code_version_of("../workflow_scripts/render_views.py"),
         render=config["render"],
     script:
         "../workflow_scripts/render_views.py"

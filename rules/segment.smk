@@ -5,6 +5,7 @@ rule segment_item:
     input:
         photos=item_photos,
         provided=dataset_masks,
+        meta=lambda wildcards: f"{item_dir(wildcards.item)}/meta.json",
     output:
         masks=expand("results/masks/{{segment}}/{{item}}/{frame}.png", frame=FRAMES),
     log:
@@ -13,7 +14,7 @@ rule segment_item:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version("segment", "stages"),
+        code=code_version_of("../workflow_scripts/segment_item.py"),
         frames=FRAMES,
         sam_checkpoint=config["segment"]["sam_checkpoint"],
     script:

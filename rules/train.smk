@@ -22,9 +22,7 @@ rule train:
         "../envs/realscale.yaml"
     threads: 2
     params:
-        code=code_version(
-            "scale_model", "training", "pipeline", "baselines", "seeding", "../_study"
-        ),
+        code=code_version_of("../workflow_scripts/train.py"),
         train=config["train"],
         render=config["render"],
         seed=SEED,

@@ -197,3 +197,115 @@ def photos_csv(root: Path, frames: int = 2) -> Path:
             lines.append(f"{item},{category},photos/{item}_{k}.png,photos/{item}_{k}.mask.png,{volume_ml(item):.2f},v{k}")
     (root / "photos.csv").write_text("\n".join(lines) + "\n")
     return root / "photos.csv"
+
+
+# ECUSTFD: item id -> (volume mL, mass g, top shots, side shots, split list of its photos).
+# mango007 is the dataset's own implausible density (1.42 g/mL); pear001's top shots are
+# listed in trainval.txt and its side shots in test.txt; egg002's second side shot has a
+# lower-case ``s`` (as egg002s(3) in the dataset).
+ECUSTFD_ITEMS = {
+    "apple001": (310.0, 244.5, 3, 2, "trainval"),
+    "apple002": (290.0, 232.5, 2, 3, "test"),
+    "qiwi001": (180.0, 154.4, 2, 2, "trainval"),
+    "egg002": (50.0, 62.0, 2, 2, "test"),
+    "mango007": (50.0, 70.9, 2, 2, "trainval"),
+    "pear001": (260.0, 249.0, 2, 2, "both"),
+}
+ECUSTFD_SIZE = (80, 60)  # photo width, height in pixels
+ECUSTFD_FOOD_BOX = (20, 10, 60, 50)
+ECUSTFD_COIN_BOX = (2, 40, 14, 52)
+
+
+def _voc(path: Path, stem: str, objects: list[tuple[str, tuple]], size: tuple[int, int] = ECUSTFD_SIZE) -> None:
+    """A Pascal VOC annotation as ECUSTFD writes it (folder VOC2007, one <object> per box)."""
+    parts = [
+        f"<annotation><folder>VOC2007</folder><filename>{stem}.JPG</filename>",
+        f"<size><width>{size[0]}</width><height>{size[1]}</height><depth>3</depth></size><segmented>0</segmented>",
+    ]
+    for name, (x0, y0, x1, y1) in objects:
+        parts.append(
+            f"<object><name>{name}</name><pose>Unspecified</pose><truncated>0</truncated><difficult>0</difficult>"
+            f"<bndbox><xmin>{x0}</xmin><ymin>{y0}</ymin><xmax>{x1}</xmax><ymax>{y1}</ymax></bndbox></object>"
+        )
+    path.write_text("\n".join(parts) + "</annotation>\n")
+
+
+def make_ecustfd(
+    root: Path,
+    items: dict | None = None,
+    extras: bool = True,
+    zero_box: str | None = None,
+    few_photos: str | None = None,
+) -> Path:
+    """ECUSTFD's layout: tiny JPEGs, VOC XMLs with food and coin boxes, the split lists and density.xls.
+
+    Each photo's food box is ECUSTFD_FOOD_BOX shifted right by its shot number; the coin is at
+    ECUSTFD_COIN_BOX. apple001T(1) shows two foods (left out, so apple001's frames start at T(2)),
+    apple002T(2) has no coin and apple002S(2) no XML. ``extras`` adds what the scan must leave
+    out: mix001 photos and workbook rows, banana001 (photos, no workbook row), tomato001 (its XML
+    names "durian"), and a workbook row lemon009 with no photos. ``zero_box`` gives that item's
+    first top photo a food box of zero area; ``few_photos`` drops that item's side photos but one.
+    """
+    import xlwt  # tests only: writes the old .xls format the dataset ships
+
+    items = dict(ECUSTFD_ITEMS if items is None else items)
+    photo_dir, xml_dir, lists = root / "JPEGImages", root / "Annotations", root / "ImageSets" / "Main"
+    for folder in (photo_dir, xml_dir, lists):
+        folder.mkdir(parents=True, exist_ok=True)
+    listed = {"trainval": [], "test": []}
+    workbook = {}  # sheet -> rows (id, type, volume, weight)
+    photographed = dict(items)
+    if extras:
+        photographed["banana001"] = (150.0, 149.8, 2, 2, "trainval")
+        photographed["tomato001"] = (210.0, 214.5, 2, 2, "trainval")
+        photographed["mix001"] = (0.0, 0.0, 1, 1, "trainval")
+    for item, (volume, mass, tops, sides, split) in photographed.items():
+        food = item.rstrip("0123456789")
+        shots = [("T", k) for k in range(1, tops + 1)]
+        shots += [("S", k) for k in range(1, (1 if item == few_photos else sides) + 1)]
+        for letter, k in shots:
+            if item == "egg002" and letter == "S" and k == 2:
+                letter = "s"
+            stem = f"{item}{letter}({k})"
+            value = 40 + 20 * k + (60 if letter == "T" else 0)
+            pixels = np.full((ECUSTFD_SIZE[1], ECUSTFD_SIZE[0], 3), value, np.uint8)
+            # A reddish food disc inside its box and a grey coin, so box-prompted GrabCut has something to find.
+            yy, xx = np.mgrid[: ECUSTFD_SIZE[1], : ECUSTFD_SIZE[0]]
+            fx0, fy0, fx1, fy1 = ECUSTFD_FOOD_BOX
+            cx, cy, r = (fx0 + fx1) / 2 + k, (fy0 + fy1) / 2, min(fx1 - fx0, fy1 - fy0) / 2 - 3
+            pixels[(xx - cx) ** 2 + (yy - cy) ** 2 <= r**2] = (200, 40, 30)
+            qx0, qy0, qx1, qy1 = ECUSTFD_COIN_BOX
+            pixels[(xx - (qx0 + qx1) / 2) ** 2 + (yy - (qy0 + qy1) / 2) ** 2 <= ((qx1 - qx0) / 2) ** 2] = (160, 160, 170)
+            Image.fromarray(pixels).save(photo_dir / f"{stem}.JPG", format="JPEG")
+            side = "test" if split == "both" and letter != "T" else ("trainval" if split == "both" else split)
+            listed[side].append(stem)
+            if stem == "apple002S(2)":
+                continue  # a photo without an annotation
+            x0, y0, x1, y1 = ECUSTFD_FOOD_BOX
+            box = (x0 + k, y0, x1 + k, y1)
+            if item == zero_box and letter == "T" and k == 1:
+                box = (x0, y0, x0, y1)
+            name = "durian" if item == "tomato001" else food
+            objects = [(name, box)]
+            if item == "mix001" or stem == "apple001T(1)":
+                objects.append(("orange", (60, 5, 78, 25)))
+            if stem != "apple002T(2)":
+                objects.append(("coin", ECUSTFD_COIN_BOX))
+            _voc(xml_dir / f"{stem}.xml", stem, objects)
+        if item in items or item == "tomato001":
+            workbook.setdefault(food, []).append((item, "tomato" if item == "tomato001" else food, volume, mass))
+    if extras:
+        workbook.setdefault("lemon", []).append(("lemon009", "lemon", 100.0, 94.2))
+        workbook["mix"] = [("mix001", "apple", 280.0, 219.0), ("mix001", "orange", 280.0, 197.9)]
+    for name, stems in listed.items():
+        (lists / f"{name}.txt").write_text("\n".join(stems) + "\n")
+    book = xlwt.Workbook()
+    for sheet_name, rows in workbook.items():
+        sheet = book.add_sheet(sheet_name)
+        for c, head in enumerate(["id", "type", "volume(mm^3)", "weight(g)"]):
+            sheet.write(0, c, head)
+        for r, row in enumerate(rows, start=1):
+            for c, value in enumerate(row):
+                sheet.write(r, c, value)
+    book.save(str(root / "density.xls"))
+    return root

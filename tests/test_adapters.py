@@ -314,7 +314,7 @@ def test_stage_photo_item_writes_canonical_layout_and_sheets(tmp_path):
     assert len(frames) == 12 and frames.plate_mask.eq("").all()
 
 
-def test_stage_photos_mask_from_alpha_or_refused(tmp_path):
+def test_stage_photos_mask_from_alpha_or_grabcut(tmp_path):
     import numpy as np
     from PIL import Image
 
@@ -330,9 +330,10 @@ def test_stage_photos_mask_from_alpha_or_refused(tmp_path):
     assert tuple(np.asarray(Image.open(tmp_path / "p.png"))[0, 0]) == (128, 128, 128)  # transparent -> grey
     layouts.write_png(tmp_path / "opaque.png")
     frame = {"frame_id": "f01", "source_photo": str(tmp_path / "opaque.png"), "source_mask": ""}
-    with pytest.raises(InputError, match=r"item 'x_1', frame 'f01': photo .*opaque.png has no mask file and no alpha"):
+    # No mask, alpha or box: GrabCut looks for the food; on a blank photo it finds none.
+    with pytest.raises(InputError, match=r"item 'x_1', frame 'f01': GrabCut \(no mask, alpha or box\) found no food in photo .*opaque.png"):
         stage.stage_photos("x_1", [frame], [str(tmp_path / "p2.png")], [str(tmp_path / "m2.png")])
-    assert not (tmp_path / "p2.png").exists()
+    assert not (tmp_path / "p2.png").exists() and not (tmp_path / "m2.png").exists()
 
 
 def test_cross_dataset_combination_splits_and_refuses_clashes():

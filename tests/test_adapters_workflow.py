@@ -119,3 +119,43 @@ def test_photos_csv_stages_photos_and_lists_a_skipped_item(tmp_path):
     assert len(frames) == 10 and all((workdir / p).is_file() for p in frames.photo) and all((workdir / m).is_file() for m in frames["mask"])
     excluded = pd.read_csv(workdir / "results/excluded_items.csv")
     assert list(excluded.item_id) == ["carrot_8"] and "carrot_8_1.png" in excluded.reason[0]
+
+
+def test_ecustfd_real_photo_layout_runs_through_to_metrics(tmp_path):
+    """ECUSTFD's layout end to end: box-prompted masks at staging, coin and typical-portion peers,
+    the prior-relative extension with validation items, and the flagged density kept."""
+    root = layouts.make_ecustfd(tmp_path / "ecustfd")
+    methods = ["dataset_mean", "category_mean", "typical_portion", "coin_prior", "coin_ridge", "pairwise", "pairwise_prior"]
+    workdir = make_workdir(
+        tmp_path / "run",
+        {
+            "dataset": {"adapter": "ecustfd", "frames_per_item": 2, "ecustfd": {"root": str(root)}},
+            "segment": {"method": "provided"},
+            "evaluate": {"methods": methods, "extra_recons": [], "ablation_views": [3]},
+            "train": {"val_fraction": 0.34, "patience": 3},
+        },
+    )
+    snakemake(workdir, "-j2", "results/metrics.csv")
+
+    items = pd.read_csv(workdir / "results/items.csv", keep_default_na=False).set_index("item_id")
+    assert sorted(items.index) == sorted(layouts.ECUSTFD_ITEMS)
+    assert "implausible density" in items.loc["mango007", "flag"] and items.loc["apple001", "flag"] == ""
+    frames = pd.read_csv(workdir / "results/frames.csv", keep_default_na=False)
+    assert set(frames.view) == {"top", "side"}
+    with_coin = frames[frames.ref_object == "coin_cny_1yuan"]
+    assert len(with_coin) and (with_coin.ref_size_m.astype(float) == 0.025).all()
+    meta = pd.read_json(workdir / "data/ecustfd/apple001/meta.json", typ="series")
+    assert {f["mask_source"] for f in meta["frames"]} == {"grabcut_box"}
+    # The staged mask lies inside the food box it was prompted with.
+    from PIL import Image
+
+    mask = np.asarray(Image.open(workdir / frames.iloc[0]["mask"])) > 0
+    x0, y0, x1, y1 = (int(v) for v in frames.iloc[0].food_box.split(","))
+    assert mask.sum() > 0.5 * mask[y0 : y1 + 1, x0 : x1 + 1].size * 0.6
+    assert mask[y0 : y1 + 1, x0 : x1 + 1].sum() >= 0.95 * mask.sum()
+
+    metrics = pd.read_csv(workdir / "results/metrics.csv")
+    assert set(metrics.method) == set(methods)
+    assert np.isfinite(metrics.MAPE_pct).all()
+    card = pd.read_json(workdir / "results/models/efficientnet-lite0/silhouette/pairwise_prior/model.json", typ="series")
+    assert card["info"]["n_val_photos"] > 0 and card["info"]["best_epoch"] >= 1

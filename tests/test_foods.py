@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from realscale.errors import ConfigError
-from realscale.foods import COLUMNS, FoodSpec, load_foods, sample_size
+from realscale.foods import COLUMNS, FoodSpec, generated_categories, load_foods, sample_size, typical_volume_ml
 
 FOODS_CSV = Path(__file__).resolve().parents[1] / "config" / "foods.csv"
 CATEGORIES = {
@@ -35,7 +35,8 @@ def write_rows(path: Path, rows: list[dict[str, str]], columns: list[str] | None
 
 def test_shipped_table_has_the_14_categories_with_sources():
     foods = load_foods(FOODS_CSV)
-    assert set(foods) == CATEGORIES
+    assert set(generated_categories(foods)) == CATEGORIES
+    assert {"pear", "mango", "mooncake"} <= set(foods) - CATEGORIES  # real datasets' foods, not generated
     for spec in foods.values():
         assert isinstance(spec, FoodSpec)
         assert spec.size_min < spec.size_max
@@ -137,3 +138,22 @@ def test_sizes_are_log_uniform_within_the_range():
 def test_sampling_is_deterministic_given_the_rng():
     spec = load_foods(FOODS_CSV)["apple"]
     assert sample_size(spec, np.random.default_rng(3)) == sample_size(spec, np.random.default_rng(3))
+
+
+def test_typical_volume_is_the_middle_of_the_range():
+    foods = load_foods(FOODS_CSV)
+    assert typical_volume_ml(foods["rice_mound"]) == pytest.approx((45 + 450) / 2)
+    assert typical_volume_ml(foods["pear"]) == pytest.approx((140 + 240) / 2)
+    # A diameter range goes through the category's shape: an 8 cm apple is near a sphere's volume.
+    apple = typical_volume_ml(foods["apple"])
+    sphere = 4 / 3 * 3.14159 * 4.0**3
+    assert 0.6 * sphere < apple < 1.1 * sphere
+
+
+def test_rows_without_a_generator_are_not_generated(tmp_path):
+    rows = read_rows()
+    rows[0]["generator"] = ""
+    foods = load_foods(write_rows(tmp_path / "foods.csv", rows))
+    assert rows[0]["category"] not in generated_categories(foods)
+    with pytest.raises(ConfigError, match="needs a generator"):
+        typical_volume_ml(foods[rows[0]["category"]])

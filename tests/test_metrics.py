@@ -125,6 +125,9 @@ def test_metrics_table_headline_vs_all_frames():
     assert every["protocol"] == "all_frames"
     assert every["MAE_ml"] == pytest.approx((50 + 0) / 2)  # A averages to 150, B to 40
     assert every["MAPE_pct"] == pytest.approx((50 + 0) / 2)
+    photos = metrics_table(_predictions(), _items(), per_photo=True).iloc[0]
+    assert photos["protocol"] == "per_photo" and photos["n_items"] == 4  # the train item's photo is out
+    assert photos["MAE_ml"] == pytest.approx((0 + 100 + 8 + 8) / 4)
 
 
 def test_metrics_table_groups_by_size_and_category():

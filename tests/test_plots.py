@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
 from PIL import Image
 
+from realscale import plots
 from realscale.errors import InputError
 from realscale.io import save_image
 from realscale.plots import (
@@ -107,3 +109,62 @@ def test_error_vs_plate(tmp_path):
     _assert_png(tmp_path / "plate.png")
     plot_error_vs_plate(methods, frames.assign(plate_diameter_m=np.nan), tmp_path / "none.png")
     _assert_png(tmp_path / "none.png", min_side=50)
+
+
+def _figure_of(monkeypatch, plot, *args):
+    """The figure ``plot`` would save, drawn (so its tick labels are laid out)."""
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, png, config: figures.append(fig))
+    plot(*args, "never_written.png")
+    (fig,) = figures
+    fig.canvas.draw()
+    return fig
+
+
+def _assert_plain_log_labels(fig):
+    """Every log axis: at least two labels, all plain numbers ("20", "0.5"), none overlapping."""
+    renderer = fig.canvas.get_renderer()
+    checked = 0
+    for axes in fig.axes:
+        if not axes.get_visible():
+            continue
+        for axis, scale in ((axes.xaxis, axes.get_xscale()), (axes.yaxis, axes.get_yscale())):
+            if scale not in ("log", "symlog"):
+                continue
+            low, high = sorted(axis.get_view_interval())
+            ticks = zip(
+                [*axis.get_majorticklocs(), *axis.get_minorticklocs()],
+                [*axis.get_majorticklabels(), *axis.get_minorticklabels()],
+            )
+            labels = [label for loc, label in ticks if label.get_text() and low <= loc <= high]
+            texts = [t.get_text() for t in labels]
+            assert len(labels) >= 2, texts
+            for text in texts:
+                float(text.replace("\N{MINUS SIGN}", "-"))  # no "2×10¹" or mathtext
+            boxes = [t.get_window_extent(renderer) for t in labels]
+            for i, box in enumerate(boxes):
+                assert not any(box.overlaps(other) for other in boxes[i + 1 :]), texts
+            checked += 1
+    plt.close(fig)
+    return checked
+
+
+@pytest.mark.parametrize("low, high", [(8.0, 700.0), (20.0, 60.0), (30.0, 45.0), (0.5, 30000.0)])
+def test_log_axes_label_plain_numbers_without_overlap(monkeypatch, low, high):
+    """Matplotlib's default labels minor ticks on spans under a few decades, and they overlap."""
+    gt = np.geomspace(low, high, 6)
+    narrow = _predictions(1.0, 0).iloc[:6].assign(gt_volume_ml=gt, V_est_ml=gt * np.linspace(0.9, 1.2, 6))
+    methods = {"pairwise": narrow, "plate_prior_nominal": _predictions(1.4, 1)}
+    assert _assert_plain_log_labels(_figure_of(monkeypatch, plot_est_vs_gt, {"narrow": narrow})) == 2
+    assert _assert_plain_log_labels(_figure_of(monkeypatch, plot_est_vs_gt, methods)) == 4
+    assert _assert_plain_log_labels(_figure_of(monkeypatch, plot_size_buckets, methods)) == 1
+
+
+def test_loss_and_plate_axes_label_plain_numbers(monkeypatch):
+    history = pd.DataFrame({"epoch": range(1, 11), "train_loss": np.linspace(0.6, 0.3, 10)})
+    assert _assert_plain_log_labels(_figure_of(monkeypatch, plot_loss_curves, {"pairwise": history})) == 1
+    frames = pd.DataFrame(
+        {"item_id": [f"i{k}" for k in range(8)], "frame_id": "f0", "plate_diameter_m": np.linspace(0.18, 0.32, 8)}
+    )
+    figure = _figure_of(monkeypatch, plot_error_vs_plate, _methods(), frames)
+    assert _assert_plain_log_labels(figure) == 1

@@ -47,6 +47,15 @@ def test_editing_a_library_module_reruns_the_rules_that_import_it(tiny_run, tmp_
     assert dry_run_jobs(workdir, *TARGETS) == {"embed_photos": 4, "embed_renders": 8, **LEARNING}
 
 
+def test_editing_a_module_reached_only_indirectly_reruns_every_rule_that_reaches_it(tiny_run, tmp_path):
+    """No rule script imports metrics.py: train and predict reach it through pipeline.py and
+    baselines.py, inside functions. Each rule's code digest follows the imports transitively."""
+    workdir = clone_workdir(tiny_run, tmp_path / "indirect", own_code=True)
+    module = workdir / "workflow_scripts/realscale/metrics.py"
+    module.write_text(module.read_text() + "\n# an edit that changes no behaviour\n")
+    assert dry_run_jobs(workdir, *TARGETS) == {"baseline": 4, **LEARNING}
+
+
 def test_adding_one_item_builds_only_its_chain_then_retrains(tiny_run, tmp_path):
     workdir = clone_workdir(tiny_run, tmp_path / "more")
     config = override(workdir, "more", {"dataset": {"synthfood": {"item_counts": {"apple": 3}}}})

@@ -64,7 +64,8 @@ def test_pairwise_recovers_known_scale_and_beats_single_inputs(case, pairwise_mo
     model, history = pairwise_model
     v_hat, _ = predict_scale(model, case, TEST)
     assert mape(v_hat, case.target[TEST]) < 0.05
-    assert history[-1]["val_loss"] == pytest.approx(mape(v_hat, case.target[TEST]), rel=1e-5)
+    # restore_best (the default) keeps the weights of the best validation epoch.
+    assert min(row["val_loss"] for row in history) == pytest.approx(mape(v_hat, case.target[TEST]), rel=1e-5)
     assert history[-1]["train_loss"] < history[0]["train_loss"] / 3
     # The target needs both inputs, so either one alone must do much worse.
     for method in ("image_only", "render_only"):

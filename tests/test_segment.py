@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -124,3 +126,128 @@ def test_sam_without_package_or_checkpoint_says_how_to_fix(tmp_path):
     else:
         with pytest.raises(InputError, match="sam.pth"):
             seg.segment("sam", tmp_path / "photo.png", params={"checkpoint": str(tmp_path / "sam.pth")})
+
+
+# --------------------------------------------------------------------------- real-photo-like scenes
+
+SCENE_H, SCENE_W = 300, 400
+
+
+def _ellipse(centre, axes, angle_deg=0.0, shape=(SCENE_H, SCENE_W)) -> np.ndarray:
+    rows, cols = np.mgrid[: shape[0], : shape[1]].astype(float)
+    t = np.deg2rad(angle_deg)
+    dx, dy = cols - centre[0], rows - centre[1]
+    u, v = dx * np.cos(t) + dy * np.sin(t), -dx * np.sin(t) + dy * np.cos(t)
+    return (u / axes[0]) ** 2 + (v / axes[1]) ** 2 <= 1
+
+
+def _plate_scene(seed: int = 0, plate_rgb=(236, 236, 232)) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """A rendered top view: a textured food on a plate on wood grain, a grey coin beside; and its true masks."""
+    rng = np.random.default_rng(seed)
+    rows, cols = np.mgrid[:SCENE_H, :SCENE_W].astype(float)
+    grain = np.sin(cols / 7.0 + 3 * np.sin(rows / 40.0)) * 12 + rng.normal(0, 5, (SCENE_H, SCENE_W))
+    photo = np.stack([176 + grain, 124 + 0.8 * grain, 72 + 0.5 * grain], axis=2)  # light wood
+    plate = _ellipse((205, 150), (125, 115))
+    shade = 1 - 0.08 * ((cols - 205) ** 2 + (rows - 150) ** 2) / 125**2  # plates darken to the rim
+    photo[plate] = (np.array(plate_rgb, float)[None, :] * shade[plate][:, None]) + rng.normal(0, 2, (plate.sum(), 1))
+    food = _ellipse((215, 140), (62, 44), angle_deg=25)
+    spots = rng.normal(0, 14, (SCENE_H, SCENE_W))
+    photo[food] = np.stack([200 + spots, 40 + 0.6 * spots, 35 + 0.3 * spots], axis=2)[food]  # a red apple
+    coin = _ellipse((40, 250), (16, 16))
+    photo[coin] = 165 + rng.normal(0, 6, (coin.sum(), 1))
+    photo = np.clip(photo, 0, 255).astype(np.uint8)
+    return photo, {"food": food, "plate": plate & ~food, "coin": coin}
+
+
+def _bbox(mask: np.ndarray) -> tuple[int, int, int, int]:
+    ys, xs = np.nonzero(mask)
+    return int(xs.min()), int(ys.min()), int(xs.max()), int(ys.max())
+
+
+@pytest.fixture
+def scene(tmp_path):
+    photo, truth = _plate_scene()
+    Image.fromarray(photo).save(tmp_path / "scene.png")
+    return tmp_path / "scene.png", truth
+
+
+def test_box_prompt_recovers_the_food(scene):
+    path, truth = scene
+    x0, y0, x1, y1 = _bbox(truth["food"])
+    box = (x0 - 8, y0 - 8, x1 + 8, y1 + 8)
+    mask = seg.segment("grabcut", path, box=box)
+    assert _iou(mask, truth["food"]) > 0.85
+    assert not mask[:, : box[0]].any() and not mask[: box[1]].any()  # outside the box is background
+
+
+def test_box_prompt_picks_what_it_boxes(scene):
+    path, truth = scene
+    x0, y0, x1, y1 = _bbox(truth["coin"])
+    mask = seg.segment("grabcut", path, box=(x0 - 6, y0 - 6, x1 + 6, y1 + 6))  # the coin, not the food
+    assert _iou(mask, truth["coin"]) > 0.7
+    assert not (mask & truth["food"]).any()
+
+
+def test_box_is_scaled_with_the_downsized_photo(scene):
+    path, truth = scene
+    x0, y0, x1, y1 = _bbox(truth["food"])
+    mask = seg.segment("grabcut", path, box=(x0 - 8, y0 - 8, x1 + 8, y1 + 8), params={"max_side": 160})
+    assert mask.shape == truth["food"].shape
+    assert _iou(mask, truth["food"]) > 0.8
+
+
+@pytest.mark.parametrize("plate_rgb", [(236, 236, 232), (232, 132, 140)], ids=["white", "red"])
+def test_unprompted_grabcut_leaves_plate_and_coin_out(tmp_path, plate_rgb):
+    photo, truth = _plate_scene(seed=1, plate_rgb=plate_rgb)
+    Image.fromarray(photo).save(tmp_path / "scene.png")
+    mask = seg.segment("grabcut", tmp_path / "scene.png")
+    assert _iou(mask, truth["food"]) > 0.8
+    assert (mask & truth["plate"]).sum() < 0.05 * truth["plate"].sum()
+    assert not (mask & truth["coin"]).any()
+
+
+def test_find_plate_finds_the_plate_ellipse(scene):
+    path, truth = scene
+    plate = seg.find_plate(np.asarray(Image.open(path)))
+    assert plate is not None
+    assert _iou(plate.ellipse, truth["plate"] | truth["food"]) > 0.9
+
+
+@pytest.mark.parametrize(
+    "box, words",
+    [((500, 20, 600, 80), "outside"), ((-50, -50, -1, -1), "outside"), ((50, 50, 50, 90), "zero area")],
+)
+def test_bad_box_names_the_photo(scene, box, words):
+    path, _ = scene
+    with pytest.raises(InputError, match=f"scene.png.*{words}|{words}.*scene.png"):
+        seg.segment("grabcut", path, box=box)
+
+
+def test_tiny_box_prompt_error_names_photo_and_box(scene):
+    path, _ = scene
+    with pytest.raises(InputError, match=r"food box \(10, 10, 12, 12\)") as caught:
+        seg.segment("grabcut", path, box=(10, 10, 12, 12))
+    assert "scene.png" in str(caught.value)
+
+
+def test_segment_to_file_passes_the_box(scene, tmp_path):
+    path, truth = scene
+    x0, y0, x1, y1 = _bbox(truth["food"])
+    seg.segment_to_file("grabcut", path, tmp_path / "m.png", box=(x0 - 8, y0 - 8, x1 + 8, y1 + 8))
+    assert _iou(seg.load_mask(tmp_path / "m.png"), truth["food"]) > 0.85
+    with pytest.raises(InputError, match=r"item 'it', frame 'f': .*zero area"):
+        seg.segment_to_file("grabcut", path, tmp_path / "n.png", box=(5, 5, 5, 5), item="it", frame="f")
+
+
+@pytest.mark.parametrize(
+    "text, box",
+    [("", None), ("  ", None), (None, None), ("1,2,3,4", (1, 2, 3, 4)), (" 10.6, 20 ,30,40.2 ", (11, 20, 30, 40))],
+)
+def test_parse_box(text, box):
+    assert seg.parse_box(text) == box
+
+
+@pytest.mark.parametrize("text", ["1,2,3", "a,b,c,d", "1;2;3;4", "1,2,3,nan", "1,2,3,4,5"])
+def test_parse_box_refuses_malformed_text(text):
+    with pytest.raises(InputError, match=re.escape(repr(text))):
+        seg.parse_box(text)

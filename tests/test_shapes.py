@@ -15,7 +15,8 @@ from realscale.seeding import rng_for
 from realscale.synthfood import shapes
 
 FOODS_CSV = Path(__file__).resolve().parents[1] / "config" / "foods.csv"
-FOODS = load_foods(FOODS_CSV)
+# The categories synthfood makes (rows with a generator; the others are real datasets' foods).
+FOODS = {name: spec for name, spec in load_foods(FOODS_CSV).items() if spec.generator}
 PORTION_CATEGORIES = {"cheese", "bread_slice", "cake_slice", "rice_mound", "potato"}
 ITEMS_PER_CATEGORY = 6
 

@@ -1,4 +1,4 @@
-"""Rule baseline: a non-learned method's predictions (dataset/category mean, plate prior)."""
+"""Rule baseline: a non-learned method's predictions (dataset/category mean, typical portion, coin, plate prior)."""
 
 from realscale import logs
 from realscale.pipeline import run_baseline
@@ -14,4 +14,7 @@ with logs.reported_errors(log):
         snakemake.params.seed,
         snakemake.output.predictions,
         log=log.info,
+        mask_paths=list(snakemake.input.get("masks", [])),
+        foods_table=snakemake.input.foods,
+        references_table=snakemake.input.references,
     )

@@ -1,7 +1,8 @@
 """Rule estimate_segment: the food mask of a user's photo."""
 
 from realscale import logs
-from realscale.stages import segment_frames
+from realscale.io import image_size, read_json
+from realscale.stages import box_from_file, segment_frames
 
 log = logs.configure(snakemake.log[0], "estimate_segment")
 with logs.reported_errors(log):
@@ -14,4 +15,11 @@ with logs.reported_errors(log):
         out_paths=[snakemake.output.mask],
         params={"sam_checkpoint": snakemake.params.sam_checkpoint},
         log=log.info,
+        boxes=[
+            box_from_file(
+                snakemake.input.get("box"),
+                read_json(snakemake.input.meta)["original_size"],
+                image_size(snakemake.input.photo),
+            )
+        ],
     )

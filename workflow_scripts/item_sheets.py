@@ -17,6 +17,7 @@ with logs.reported_errors(log):
             foods_table=snakemake.input.foods,
             outputs=dict(snakemake.output.items()),
             log=log.info,
+            references_table=snakemake.input.references,
         )
     else:
         write_synthfood_sheets(

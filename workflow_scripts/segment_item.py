@@ -1,7 +1,7 @@
 """Rule segment_item: a food mask for every frame of one item."""
 
 from realscale import logs
-from realscale.stages import segment_frames
+from realscale.stages import frame_boxes, segment_frames
 
 log = logs.configure(snakemake.log[0], "segment_item")
 with logs.reported_errors(log):
@@ -14,4 +14,5 @@ with logs.reported_errors(log):
         out_paths=list(snakemake.output.masks),
         params={"sam_checkpoint": snakemake.params.sam_checkpoint},
         log=log.info,
+        boxes=frame_boxes(snakemake.input.get("meta"), snakemake.params.frames),
     )

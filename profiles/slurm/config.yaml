@@ -1,4 +1,4 @@
-# SLURM runs: snakemake --workflow-profile profiles/slurm results/metrics.csv
+# SLURM runs: snakemake --workflow-profile profiles/slurm
 # (see README, "Running on SLURM"). Runtime concerns only: no science here.
 # Needs snakemake-executor-plugin-slurm (pinned in environment.txt).
 executor: slurm

@@ -6,7 +6,14 @@
   the silhouette reconstruction to mL, times a per-category correction fitted on training items.
   ``plate_prior_nominal`` assumes one plate diameter (what a user knows); ``plate_prior_true``
   uses each photo's true diameter and is an upper bound.
-* ``geom_cues``: a handful of mask/plate cues per photo for the ``pairwise_geom`` model.
+* ``typical_portion``: the middle of the category's size range in the foods table, which is
+  what a dietitian without the tool writes down.
+* ``coin_prior``: a reference object of known size (the coin beside the food) gives metres
+  per pixel at the table; the food mask's area in m² gives a volume scale (A^1.5), times a
+  per-category-and-view correction fitted on training photos.
+* ``coin_ridge``: a ridge regression of log V on the coin-scaled mask area and box sides per
+  view, plus category and view, with the penalty chosen by item-wise cross-validation.
+* ``geom_cues``: a handful of mask/plate/reference cues per photo for the ``pairwise_geom`` model.
 
 Every function returns the predictions-CSV columns (see ``metrics.PREDICTION_COLUMNS``).
 """
@@ -24,8 +31,11 @@ import pandas as pd
 
 from .dataset import frame_order
 from .errors import ConfigError, InputError
+from .foods import FoodSpec, typical_volume_ml
 from .io import load_image, write_csv
 from .metrics import PREDICTION_COLUMNS
+from .references import box_measure_px
+from .segment import parse_box
 
 ML_PER_CUBIC_METRE = 1e6
 MASK_THRESHOLD = 127  # grey level above which a mask pixel is "on"
@@ -149,6 +159,217 @@ def category_mean(items: pd.DataFrame, frames_test: pd.DataFrame, seed: int = 0)
     categories = items.loc[frames_test["item_id"].astype(str), "category"].astype(str)
     estimates = categories.map(by_category).fillna(fallback).astype(float).to_numpy()
     return _prediction_frame(frames_test, items, estimates, seed)
+
+
+def typical_portion(
+    items: pd.DataFrame, frames_test: pd.DataFrame, foods: Mapping[str, FoodSpec], seed: int = 0, log=print
+) -> pd.DataFrame:
+    """Predict the category's typical portion (the middle of its range in the foods table).
+
+    Uses no training data. A category the table lacks gets the mean training volume, with a note.
+    """
+    items = _items_by_id(items)
+    frames_test = _test_frames(items, frames_test)
+    categories = items.loc[frames_test["item_id"].astype(str), "category"].astype(str)
+    typical = {c: typical_volume_ml(foods[c]) for c in sorted(set(categories)) if c in foods}
+    missing = sorted(set(categories) - set(typical))
+    if missing:
+        log(f"typical_portion: categories {missing} are not in the foods table; they get the mean training volume")
+    fallback = float(_train_volumes(items)["gt_volume_ml"].astype(float).mean())
+    estimates = categories.map(typical).fillna(fallback).astype(float).to_numpy()
+    return _prediction_frame(frames_test, items, estimates, seed)
+
+
+# --------------------------------------------------------------------------- reference objects (coin)
+
+REFERENCE_FEATURES: tuple[str, ...] = ("log_sqrt_area_m", "log_box_w_m", "log_box_h_m")
+
+
+def _cell(value) -> str:
+    return "" if value is None or (isinstance(value, float) and value != value) else str(value).strip()
+
+
+def reference_scaled_extents(
+    frames: pd.DataFrame, mask_paths: Mapping[tuple[str, str], str], kinds: Mapping[str, str] | None = None, kind: str = "coin"
+) -> pd.DataFrame:
+    """Per frame: the food mask's extent in metres, scaled by the frame's reference object.
+
+    ``kinds`` maps reference names to their kind; only references of ``kind`` count (None: any).
+    Columns: ``m_per_px`` (NaN where the frame shows no such reference), ``area_m2``,
+    ``box_w_m``, ``box_h_m`` and the logs in REFERENCE_FEATURES, indexed like ``frames``.
+    """
+    rows = []
+    for _, frame in frames.iterrows():
+        key = (str(frame["item_id"]), str(frame["frame_id"]))
+        name, box_text = _cell(frame.get("ref_object")), _cell(frame.get("ref_box"))
+        size = float(frame.get("ref_size_m", float("nan")) or float("nan"))
+        usable = bool(name and box_text and math.isfinite(size)) and (kinds is None or kinds.get(name) == kind)
+        if not usable:
+            rows.append({"m_per_px": float("nan")})
+            continue
+        box = parse_box(box_text)
+        if key not in mask_paths:
+            raise InputError("no food mask for this frame (is it in the workflow's inputs?)", item=key[0], frame=key[1])
+        food = _binary(load_image(mask_paths[key], mode="L"))
+        if not food.any():
+            raise InputError(f"food mask {mask_paths[key]} is empty", path=mask_paths[key], item=key[0], frame=key[1])
+        rows_px, cols_px = np.nonzero(food)
+        m_per_px = size / box_measure_px(box, "disc")
+        area = float(food.sum()) * m_per_px**2
+        width = float(cols_px.max() - cols_px.min() + 1) * m_per_px
+        height = float(rows_px.max() - rows_px.min() + 1) * m_per_px
+        rows.append(
+            {
+                "m_per_px": m_per_px,
+                "area_m2": area,
+                "box_w_m": width,
+                "box_h_m": height,
+                "log_sqrt_area_m": 0.5 * math.log(area),
+                "log_box_w_m": math.log(width),
+                "log_box_h_m": math.log(height),
+            }
+        )
+    return pd.DataFrame(rows, index=frames.index, columns=["m_per_px", "area_m2", "box_w_m", "box_h_m", *REFERENCE_FEATURES])
+
+
+def _view_of(frames: pd.DataFrame) -> pd.Series:
+    if "view" not in frames:
+        return pd.Series("", index=frames.index)
+    return frames["view"].map(_cell)
+
+
+def _split_reference_frames(items, frames, mask_paths, kinds, kind, what):
+    items = _items_by_id(items)
+    frames = frames.copy()
+    frames["item_id"] = frames["item_id"].astype(str)
+    frames["frame_id"] = frames["frame_id"].astype(str)
+    extents = reference_scaled_extents(frames, mask_paths, kinds, kind)
+    frames = frames.join(extents)
+    frames["view"] = _view_of(frames)
+    frames["category"] = items.loc[frames["item_id"], "category"].astype(str).to_numpy()
+    split = items.loc[frames["item_id"], "split"].astype(str).to_numpy()
+    seen = np.isfinite(frames["m_per_px"].to_numpy(dtype=float))
+    train = frames[(split == "train") & seen]
+    test_all = frames[split == "test"]
+    if train.empty:
+        raise InputError(f"{what} needs training photos that show a {kind} to fit its correction")
+    return items, frames, train, test_all[np.isfinite(test_all["m_per_px"].to_numpy(dtype=float))], test_all
+
+
+def _skipped_note(what: str, test_all: pd.DataFrame, test: pd.DataFrame, kind: str, log) -> None:
+    skipped = len(test_all) - len(test)
+    if skipped:
+        missing = test_all[~test_all.index.isin(test.index)]
+        names = ", ".join(f"{i}/{f}" for i, f in zip(missing.item_id[:5], missing.frame_id[:5]))
+        log(f"{what}: {skipped} test photo(s) show no {kind} and are skipped ({names}{' ...' if skipped > 5 else ''})")
+
+
+def coin_prior(
+    items: pd.DataFrame,
+    frames: pd.DataFrame,
+    mask_paths: Mapping[tuple[str, str], str],
+    kinds: Mapping[str, str] | None = None,
+    seed: int = 0,
+    kind: str = "coin",
+    log=print,
+) -> pd.DataFrame:
+    """Reference-object scaling: V = c(category, view) · (food area in m²)^1.5 · 10^6 mL.
+
+    The correction c is the geometric mean of V_gt / V_metric over the training photos of that
+    category and view, else of that category, else of all. Photos without the reference are
+    skipped with a note (they get no prediction).
+    """
+    items, frames, train, test, test_all = _split_reference_frames(items, frames, mask_paths, kinds, kind, "coin_prior")
+    _skipped_note("coin_prior", test_all, test, kind, log)
+
+    def metric_ml(rows: pd.DataFrame) -> np.ndarray:
+        return rows["area_m2"].to_numpy(dtype=float) ** 1.5 * ML_PER_CUBIC_METRE
+
+    log_ratio = np.log(items.loc[train.item_id, "gt_volume_ml"].to_numpy(dtype=float) / metric_ml(train))
+    train = train.assign(log_ratio=log_ratio)
+    by_both = train.groupby(["category", "view"]).log_ratio.mean().to_dict()
+    by_category = train.groupby("category").log_ratio.mean().to_dict()
+    overall = float(log_ratio.mean())
+    corrections = np.exp(
+        [by_both.get((c, v), by_category.get(c, overall)) for c, v in zip(test.category, test.view)]
+    )
+    v_est = metric_ml(test) * corrections
+    out = _prediction_frame(test, items, v_est, seed)
+    out["m_per_px"] = test["m_per_px"].to_numpy()
+    out["correction"] = corrections
+    return out
+
+
+def _ridge_design(rows: pd.DataFrame, categories: list[str], views: list[str]) -> np.ndarray:
+    """[reference features per view | category one-hot | view one-hot] (no intercept column)."""
+    feats = rows[list(REFERENCE_FEATURES)].to_numpy(dtype=float)
+    blocks = [feats * (rows["view"].to_numpy() == v)[:, None] for v in views]
+    blocks.append((rows["category"].to_numpy()[:, None] == np.asarray(categories)[None, :]).astype(float))
+    blocks.append((rows["view"].to_numpy()[:, None] == np.asarray(views)[None, :]).astype(float))
+    return np.hstack(blocks)
+
+
+def _ridge_fit(x: np.ndarray, y: np.ndarray, penalty: float) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """Ridge on standardized columns with an unpenalized intercept: (weights, intercept, mean, scale)."""
+    mean, scale = x.mean(axis=0), x.std(axis=0)
+    scale = np.where(scale > 1e-12, scale, 1.0)
+    z = (x - mean) / scale
+    y_mean = float(y.mean())
+    weights = np.linalg.solve(z.T @ z + penalty * np.eye(z.shape[1]), z.T @ (y - y_mean))
+    return weights, y_mean, mean, scale
+
+
+def _ridge_predict(fit, x: np.ndarray) -> np.ndarray:
+    weights, intercept, mean, scale = fit
+    return intercept + ((x - mean) / scale) @ weights
+
+
+RIDGE_PENALTIES: tuple[float, ...] = (0.01, 0.1, 1.0, 3.0, 10.0, 30.0, 100.0)
+
+
+def coin_ridge(
+    items: pd.DataFrame,
+    frames: pd.DataFrame,
+    mask_paths: Mapping[tuple[str, str], str],
+    kinds: Mapping[str, str] | None = None,
+    seed: int = 0,
+    kind: str = "coin",
+    folds: int = 5,
+    log=print,
+) -> pd.DataFrame:
+    """A ridge regression of log V on the coin-scaled food extent (per view), category and view.
+
+    The penalty is the one of RIDGE_PENALTIES with the lowest mean absolute percentage error in
+    item-wise ``folds``-fold cross-validation on the training photos (a fold never splits an item).
+    """
+    items, frames, train, test, test_all = _split_reference_frames(items, frames, mask_paths, kinds, kind, "coin_ridge")
+    _skipped_note("coin_ridge", test_all, test, kind, log)
+    categories = sorted(set(train.category))
+    views = sorted(set(train.view))
+    x_train = _ridge_design(train, categories, views)
+    y_train = np.log(items.loc[train.item_id, "gt_volume_ml"].to_numpy(dtype=float))
+    train_items = np.asarray(sorted(set(train.item_id)))
+    order = np.random.default_rng(seed).permutation(len(train_items))
+    fold_of = {item: int(i % folds) for i, item in zip(range(len(order)), train_items[order])}
+    fold = np.asarray([fold_of[i] for i in train.item_id])
+    scores = {}
+    for penalty in RIDGE_PENALTIES:
+        errors = []
+        for k in range(min(folds, len(train_items))):
+            held = fold == k
+            if held.all() or not held.any():
+                continue
+            fit = _ridge_fit(x_train[~held], y_train[~held], penalty)
+            estimate = np.exp(_ridge_predict(fit, x_train[held]))
+            errors.append(np.abs(estimate - np.exp(y_train[held])) / np.exp(y_train[held]))
+        scores[penalty] = float(np.mean(np.concatenate(errors))) if errors else float("nan")
+    best = min(RIDGE_PENALTIES, key=lambda p: (scores[p] if math.isfinite(scores[p]) else float("inf"), p))
+    log(f"coin_ridge: penalty {best:g} by {folds}-fold item-wise CV (MAPE {100 * scores[best]:.1f}% on held-out training photos)")
+    fit = _ridge_fit(x_train, y_train, best)
+    v_est = np.exp(_ridge_predict(fit, _ridge_design(test, categories, views)))
+    out = _prediction_frame(test, items, v_est, seed)
+    out["m_per_px"] = test["m_per_px"].to_numpy()
+    return out
 
 
 # --------------------------------------------------------------------------- plate prior
@@ -421,13 +642,24 @@ GEOM_CUE_NAMES: tuple[str, ...] = (
     "food_to_plate_area",  # food pixels / plate ellipse area (pi/4 * major * minor)
     "food_sqrt_area_to_plate_major",  # sqrt(food pixels) / plate major: food size in plate diameters
     "food_bbox_to_plate_major",  # max(food bbox side) / plate major axis
+    "has_ref",  # 1 when the photo shows a reference object of known size (a coin), else 0
+    "ref_major_frac",  # the reference's box measure / image max side
+    "food_sqrt_area_m",  # sqrt(food pixels) in metres at the reference's scale
+    "food_bbox_m",  # max(food bbox side) in metres at the reference's scale
+    "log_food_area_m2",  # log of the food's area in m^2 (V ~ A^1.5 is linear in it)
 )
 
 
 def geom_cues(
-    mask_path: str | os.PathLike, plate_mask_path: str | os.PathLike | None = None
+    mask_path: str | os.PathLike,
+    plate_mask_path: str | os.PathLike | None = None,
+    ref_box: str | None = None,
+    ref_size_m: float | None = None,
 ) -> np.ndarray:
-    """Explicit scale cues of one photo, float32 of shape (len(GEOM_CUE_NAMES),), in GEOM_CUE_NAMES order."""
+    """Explicit scale cues of one photo, float32 of shape (len(GEOM_CUE_NAMES),), in GEOM_CUE_NAMES order.
+
+    ``ref_box`` ("x0,y0,x1,y1") and ``ref_size_m``: a reference object of known size in the photo.
+    """
     food = _binary(load_image(mask_path, mode="L"))
     height, width = food.shape
     max_side = float(max(height, width))
@@ -466,4 +698,15 @@ def geom_cues(
                 food_sqrt_area_to_plate_major=math.sqrt(area) / major,
                 food_bbox_to_plate_major=max(bbox_w, bbox_h) / major,
             )
+    box = parse_box(_cell(ref_box))
+    size = float("nan") if ref_size_m is None else float(ref_size_m)
+    if box is not None and math.isfinite(size) and size > 0:
+        m_per_px = size / box_measure_px(box, "disc")
+        cues.update(
+            has_ref=1.0,
+            ref_major_frac=box_measure_px(box, "disc") / max_side,
+            food_sqrt_area_m=math.sqrt(area) * m_per_px,
+            food_bbox_m=max(bbox_w, bbox_h) * m_per_px,
+            log_food_area_m2=math.log(area * m_per_px**2),
+        )
     return np.asarray([cues[name] for name in GEOM_CUE_NAMES], dtype=np.float32)

@@ -28,6 +28,7 @@ ITEM_COLUMNS = [
     "density_g_per_ml",
     "kcal_per_g",
     "gt_kcal",
+    "flag",  # a dataset's own doubt about the item (e.g. an implausible density), kept, not dropped
 ]
 FRAME_COLUMNS = [
     "item_id",
@@ -45,6 +46,11 @@ FRAME_COLUMNS = [
     "cy",
     "width",
     "height",
+    "view",  # top / side where the dataset says
+    "food_box",  # "x0,y0,x1,y1" in staged-photo pixels: the segmenter's prompt
+    "ref_object",  # a name in config/reference_objects.csv, or empty
+    "ref_box",  # "x0,y0,x1,y1" of the reference object in staged-photo pixels
+    "ref_size_m",  # the reference object's known size (its table measure)
 ]
 ID_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 FRAME_PREFIX = "f"
@@ -180,6 +186,7 @@ def build_item_sheet(plan_items: pd.DataFrame, item_meta: dict[str, dict], foods
                 "density_g_per_ml": spec.density_g_per_ml,
                 "kcal_per_g": spec.kcal_per_g,
                 "gt_kcal": float(meta["volume_ml"]) * spec.density_g_per_ml * spec.kcal_per_g,
+                "flag": "",
             }
         )
     return pd.DataFrame(rows, columns=ITEM_COLUMNS)

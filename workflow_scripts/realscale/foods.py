@@ -54,7 +54,10 @@ class FoodSpec:
 
 COLUMNS: tuple[str, ...] = tuple(field.name for field in dataclasses.fields(FoodSpec))
 _POSITIVE_COLUMNS = ("size_min", "size_max", "density_g_per_ml", "kcal_per_g")
-_TEXT_COLUMNS = ("generator", "fndds_code", "fndds_description", "size_source", "nutrition_source")
+_TEXT_COLUMNS = ("fndds_description", "size_source", "nutrition_source")
+# Rows with no generator are foods synthfood does not make (real datasets' categories): they
+# still give energy and a typical portion. Their FNDDS code may be empty where none exists.
+_OPTIONAL_TEXT_COLUMNS = ("generator", "fndds_code")
 
 
 def load_foods(path: str | os.PathLike) -> dict[str, FoodSpec]:
@@ -84,6 +87,35 @@ def load_foods(path: str | os.PathLike) -> dict[str, FoodSpec]:
             )
         foods[spec.category] = spec
     return foods
+
+
+def generated_categories(foods: dict[str, FoodSpec]) -> list[str]:
+    """Categories synthfood can make (rows with a generator), in table order."""
+    return [name for name, spec in foods.items() if spec.generator]
+
+
+def typical_volume_ml(spec: FoodSpec, seeds: int = 5) -> float:
+    """The volume (mL) of a category's mid-range item: what a dietitian without a tool writes down.
+
+    The middle of ``size_min..size_max``; a length or diameter is turned into a volume through
+    the category's synthfood shape at that size (mean over ``seeds`` seeded shapes).
+    """
+    middle = (spec.size_min + spec.size_max) / 2.0
+    if spec.size_dim == "volume":
+        return float(middle)
+    if not spec.generator:
+        raise ConfigError(
+            f"category {spec.category!r}: a {spec.size_dim} range needs a generator to give a volume; "
+            "give the range in mL (size_dim volume)"
+        )
+    # Imported here: shapes imports this module for FoodSpec.
+    from .synthfood.shapes import DEFAULT_SHAPE_CONFIG, make_food_mesh
+
+    whole = dataclasses.replace(DEFAULT_SHAPE_CONFIG, bite_probability=0.0)  # a typical portion is uneaten
+    volumes = [
+        make_food_mesh(spec, np.random.default_rng(seed), size=middle, config=whole).volume_ml for seed in range(seeds)
+    ]
+    return float(np.mean(volumes))
 
 
 def sample_size(spec: FoodSpec, rng: np.random.Generator) -> float:
@@ -143,7 +175,8 @@ def _parse_row(path: Path, line_number: int, row: dict[str, str]) -> FoodSpec:
     if portion_text not in _TRUE_WORDS | _FALSE_WORDS:
         raise fail("portion", f"{row['portion']!r} is not true/false")
 
-    _check_generator(path, category, row["generator"])
+    if row["generator"]:
+        _check_generator(path, category, row["generator"])
     return FoodSpec(
         category=category,
         generator=row["generator"],

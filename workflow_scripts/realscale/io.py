@@ -136,6 +136,17 @@ def load_image(path: str | os.PathLike, mode: str = "RGB", max_side: int | None 
         raise InputError(f"cannot decode image {path}: {exc}", path=path) from exc
 
 
+def image_size(path: str | os.PathLike) -> tuple[int, int]:
+    """(width, height) of an image from its header, with an error naming the file."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as image:
+            return image.size
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
+        raise InputError(f"cannot decode image {path}: {exc}", path=path) from exc
+
+
 def save_image(path: str | os.PathLike, array: np.ndarray) -> None:
     """Write a uint8 (H, W[, C]) array as PNG atomically."""
     from PIL import Image

@@ -57,6 +57,7 @@ class MetricsConfig:
 
     split: str | None = "test"  # None evaluates every item present in the predictions
     all_frames: bool = False  # False: the one headline frame per item (the paper's protocol)
+    per_photo: bool = False  # every photo of every item counts once (n_items counts photos)
 
 
 def _as_float_array(values) -> np.ndarray:
@@ -188,7 +189,9 @@ def _item_level(
     pred[list(METHOD_KEYS)] = pred[list(METHOD_KEYS)].fillna("").astype(str)
     pred["item_id"] = pred["item_id"].astype(str)
     keys = list(METHOD_KEYS) + ["item_id"]
-    if config.all_frames:
+    if config.per_photo:
+        per_item = pred[keys + ["frame_id", "V_est_ml"]]
+    elif config.all_frames:
         per_item = pred.groupby(keys, as_index=False, sort=True)["V_est_ml"].mean()
     else:
         if "headline" not in pred.columns:
@@ -231,14 +234,16 @@ def metrics_table(
     group_cols: Sequence[str] = (),
     all_frames: bool = False,
     split: str | None = "test",
+    per_photo: bool = False,
 ) -> pd.DataFrame:
     """One row per method/encoder/recon (and per group, e.g. ``("size_bucket",)`` or ``("category",)``).
 
     Columns: method, encoder, recon, *group_cols, protocol, upper_bound, n_items, MAE_ml (mL),
     MAPE_pct (%), pearson_r, R2, cos_sim, kcal_MAE (kcal), kcal_MAPE_pct (%). Ground truth comes
-    from ``items_df``; ``all_frames`` first averages each item's V_est over all its frames.
+    from ``items_df``; ``all_frames`` first averages each item's V_est over all its frames, and
+    ``per_photo`` counts every photo (frame) as its own sample.
     """
-    config = MetricsConfig(split=split, all_frames=all_frames)
+    config = MetricsConfig(split=split, all_frames=all_frames, per_photo=per_photo)
     merged = _item_level(pred_df, items_df, config)
     group_cols = list(group_cols)
     missing = [col for col in group_cols if col not in merged.columns]
@@ -248,7 +253,7 @@ def metrics_table(
     rows = []
     for key_values, group in merged.groupby(keys, sort=True, dropna=False):
         row = dict(zip(keys, key_values))
-        row["protocol"] = "all_frames" if all_frames else "headline"
+        row["protocol"] = "per_photo" if per_photo else ("all_frames" if all_frames else "headline")
         row["upper_bound"] = is_upper_bound(row["method"], row["recon"])
         row.update(volume_metrics(group["V_est_ml"], group["gt_volume_ml"]))
         row.update(energy_metrics(group["kcal_est"], group["kcal_gt"]))

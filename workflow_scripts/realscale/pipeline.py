@@ -14,8 +14,9 @@ import numpy as np
 import pandas as pd
 
 from . import dataset as ds
-from .errors import InputError
+from .errors import ConfigError, InputError
 from .io import load_npy, read_json, write_json
+from .seeding import rng_for, stable_seed
 
 Log = Callable[[str], None]
 
@@ -35,6 +36,7 @@ class Study:
 
     photos: pd.DataFrame  # one row per photo: item_id, frame_id, category, split, headline, pair_frame, V_recon, gt_volume_ml
     data: object  # scale_model.PairData
+    priors: object = None  # scale_model.CategoryPriors of the train rows (prior-relative methods only)
 
     def index(self, split: str, headline_only: bool = False) -> np.ndarray:
         rows = self.photos.split == split
@@ -99,7 +101,7 @@ def load_study(
     ``split`` keeps only that split's photos (prediction needs no training rows).
     """
     from .baselines import geom_cues
-    from .scale_model import PairData
+    from .scale_model import PairData, uses_geom, uses_prior
 
     items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
     # Every frame of an item, in the order of the rows of its photo feature file.
@@ -133,12 +135,29 @@ def load_study(
         need(render_row, key, "render features")
     frames["V_recon"] = [v_recon[key] for key in pairs]
     frames["gt_volume_ml"] = items.loc[frames.item_id, "gt_volume_ml"].to_numpy(dtype=float)
-    target = frames.gt_volume_ml if method == "image_direct" else frames.gt_volume_ml / frames.V_recon
+    priors = None
+    if method == "image_direct":
+        target = frames.gt_volume_ml
+    elif uses_prior(method):
+        # Relative to the train rows' category priors; NaN where there are none (a test-only study,
+        # whose predictions use the priors stored in the model).
+        priors = training_priors(frames)
+        prior_ml = priors.lookup(frames.category) if priors is not None else np.nan
+        target = frames.gt_volume_ml / prior_ml
+    else:
+        target = frames.gt_volume_ml / frames.V_recon
     geom = None
-    if method == "pairwise_geom":
+    if uses_geom(method):
         masks = {_key_from_path(p): p for p in mask_paths}
         plate = frames.plate_mask.where(frames.plate_mask.notna(), None) if "plate_mask" in frames else [None] * len(frames)
-        geom = np.stack([geom_cues(need(masks, (i, f), "mask"), pm) for i, f, pm in zip(frames.item_id, frames.frame_id, plate)])
+        ref_box = frames.ref_box if "ref_box" in frames else [None] * len(frames)
+        ref_size = frames.ref_size_m if "ref_size_m" in frames else [None] * len(frames)
+        geom = np.stack(
+            [
+                geom_cues(need(masks, (i, f), "mask"), pm, rb, rs)
+                for i, f, pm, rb, rs in zip(frames.item_id, frames.frame_id, plate, ref_box, ref_size)
+            ]
+        )
     data = PairData(
         photo_feats=np.stack(photo_feats).astype(np.float32),
         render_feats=np.stack(render_feats).astype(np.float32),
@@ -146,7 +165,58 @@ def load_study(
         target=target.to_numpy(dtype=np.float32),
         geom=None if geom is None else geom.astype(np.float32),
     )
-    return Study(photos=frames.reset_index(drop=True), data=data)
+    return Study(photos=frames.reset_index(drop=True), data=data, priors=priors)
+
+
+def training_priors(photos: pd.DataFrame):
+    """Category priors (mL) from the ``split == "train"`` rows, one gt volume per item; None without any.
+
+    Returns a :class:`scale_model.CategoryPriors`: per category the geometric mean of its
+    training items' gt volumes, and that of all training items as the fallback.
+    """
+    from .scale_model import CategoryPriors
+
+    train = photos[photos.split == "train"].drop_duplicates("item_id")
+    if train.empty:
+        return None
+    return CategoryPriors.from_items(train.category.astype(str), train.gt_volume_ml.to_numpy(dtype=float))
+
+
+def split_validation(photos: pd.DataFrame, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Hold out about ``fraction`` of the items of ``photos``, stratified by category.
+
+    Every photo of an item goes to the same side. round(fraction x items) items are held
+    out in all, shared among the categories by largest remainder of fraction x their
+    item count, and every category keeps at least one training item. Which items go is
+    drawn per category from ``seed``, independent of row order. Returns (train, val)
+    positional row indices into ``photos``, each ascending.
+    """
+    if not 0 <= fraction < 1:
+        raise ConfigError(f"val_fraction: must be in [0, 1), got {fraction}")
+    items = photos[["item_id", "category"]].astype(str).drop_duplicates()
+    mixed = items.item_id[items.item_id.duplicated()]
+    if len(mixed):
+        raise InputError(f"item {mixed.iloc[0]!r} has photos in more than one category", item=mixed.iloc[0])
+    by_category = {cat: sorted(group.item_id) for cat, group in items.groupby("category", sort=True)}
+    quota = {cat: fraction * len(ids) for cat, ids in by_category.items()}
+    n_val = {cat: min(int(np.floor(quota[cat])), len(ids) - 1) for cat, ids in by_category.items()}
+    left = int(np.floor(fraction * len(items) + 0.5)) - sum(n_val.values())
+    # Largest remainders first; seeded ties, so no category is favoured by its name.
+    def remainder_first(cat: str) -> tuple[float, int]:
+        return -(quota[cat] - np.floor(quota[cat])), stable_seed(seed, "val-tie", cat)
+
+    for cat in sorted(by_category, key=remainder_first):
+        if left <= 0:
+            break
+        if n_val[cat] < len(by_category[cat]) - 1:
+            n_val[cat] += 1
+            left -= 1
+    val_items = set()
+    for cat, ids in by_category.items():
+        pick = rng_for(seed, "validation", cat).permutation(len(ids))[: n_val[cat]]
+        val_items.update(ids[i] for i in pick)
+    is_val = photos.item_id.astype(str).isin(val_items).to_numpy()
+    return np.flatnonzero(~is_val), np.flatnonzero(is_val)
 
 
 def _load_features(path: str, shape: tuple[int | None, ...], key: tuple[str, str]) -> np.ndarray:
@@ -188,13 +258,38 @@ def train_method(
     card_extra: Mapping,
     log: Log = print,
 ) -> None:
-    """Train one method on every training photo x view pair and write its model, card, log and curve."""
-    from .scale_model import save_model
+    """Train one method on the training photo x view pairs and write its model, card, log and curve.
+
+    With ``val_fraction`` > 0, that share of the training items (stratified by category,
+    seeded by the train seed) is held out for validation and early stopping; the card's
+    ``info`` then records ``best_epoch``, ``best_val_loss`` and ``stopped_epoch``.
+    """
+    from .scale_model import save_model, uses_prior
     from .training import plot_loss_curve, train_scale_model, write_train_log
 
+    cfg = train_config(train_cfg, threads)
+    cfg.validate()
     train_idx = study.index("train")
+    val_idx = np.zeros(0, dtype=np.int64)
+    if cfg.val_fraction > 0:
+        fit_rows, val_rows = split_validation(study.photos.iloc[train_idx], cfg.val_fraction, cfg.seed)
+        train_idx, val_idx = train_idx[fit_rows], train_idx[val_rows]
+        n_items = study.photos.item_id.iloc[val_idx].nunique()
+        log(f"{method}: {n_items} training items ({len(val_idx)} photos) held out for validation")
+        if not len(val_idx):
+            log(f"{method}: val_fraction {cfg.val_fraction} holds out no item; training without validation")
     log(f"{method}: {len(train_idx)} training photos x {study.data.n_views} views, d = {study.data.feat_dim}")
-    model, history = train_scale_model(study.data, train_idx, method, train_config(train_cfg, threads), log=log)
+    priors = None
+    if uses_prior(method):
+        if study.priors is None:
+            raise InputError(f"{method}: the study has no training items to take category priors from")
+        priors = study.priors
+    model, history = train_scale_model(study.data, train_idx, method, cfg, log=log, val_idx=val_idx, priors=priors)
+    if model.info["best_epoch"] is not None:
+        log(
+            f"{method}: best val_loss {model.info['best_val_loss']:.4f} at epoch {model.info['best_epoch']}, "
+            f"stopped at epoch {model.info['stopped_epoch']}"
+        )
     save_model(model, model_path)
     write_train_log(history, train_log_csv)
     plot_loss_curve(history, loss_png)
@@ -202,9 +297,14 @@ def train_method(
 
 
 def predict_method(study: Study, model_path: str, view_idx: np.ndarray, out_csv: str, log: Log = print) -> pd.DataFrame:
-    """Predict every test photo (the headline frame is flagged) and write the predictions table."""
+    """Predict every test photo (the headline frame is flagged) and write the predictions table.
+
+    V_est_ml is v_hat x V_recon, v_hat itself for ``image_direct``, and v_hat x V_prior for
+    the prior-relative methods, whose table gains a ``V_prior`` column: the category prior
+    stored in the model at training (never the study's own volumes).
+    """
     from .baselines import write_predictions
-    from .scale_model import load_model, predict_scale
+    from .scale_model import load_model, predict_scale, uses_prior
 
     model = load_model(model_path)
     test_idx = study.index("test")
@@ -214,6 +314,13 @@ def predict_method(study: Study, model_path: str, view_idx: np.ndarray, out_csv:
     rows = study.photos.iloc[test_idx]
     direct = model.method == "image_direct"
     v_recon = np.full(len(rows), np.nan) if direct else rows.V_recon.to_numpy(dtype=float)
+    if direct:
+        v_est = v_hat
+    elif uses_prior(model.method):
+        v_prior = model.priors.lookup(rows.category.astype(str))
+        v_est = v_hat * v_prior
+    else:
+        v_est = v_hat * v_recon
     predictions = pd.DataFrame(
         {
             "item_id": rows.item_id.to_numpy(),
@@ -222,12 +329,14 @@ def predict_method(study: Study, model_path: str, view_idx: np.ndarray, out_csv:
             "v_hat": v_hat,
             "v_std": v_std,
             "V_recon": v_recon,
-            "V_est_ml": v_hat if direct else v_hat * v_recon,
+            "V_est_ml": v_est,
             "gt_volume_ml": rows.gt_volume_ml.to_numpy(dtype=float),
             "headline": rows.headline.to_numpy(),
             "pair_frame": rows.pair_frame.to_numpy(),
         }
     )
+    if uses_prior(model.method):
+        predictions["V_prior"] = v_prior
     write_predictions(out_csv, predictions)
     head = predictions[predictions.headline]
     ape = np.abs(head.V_est_ml - head.gt_volume_ml) / head.gt_volume_ml
@@ -241,9 +350,13 @@ def predict_method(study: Study, model_path: str, view_idx: np.ndarray, out_csv:
 
 def run_baseline(
     method: str, items_csv: str, frames_csv: str, sidecar_paths: Sequence[str], recon_frames_setting, seed: int,
-    out_csv: str, log: Log = print,
+    out_csv: str, log: Log = print, *, mask_paths: Sequence[str] = (), foods_table: str = "", references_table: str = "",
 ) -> pd.DataFrame:
-    """A non-learned baseline's predictions for every test photo (headline frame flagged)."""
+    """A non-learned baseline's predictions for every test photo (headline frame flagged).
+
+    ``mask_paths`` (food masks) feed the coin methods; ``foods_table`` typical_portion;
+    ``references_table`` says which reference objects are coins.
+    """
     from . import baselines
 
     items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
@@ -252,6 +365,17 @@ def run_baseline(
         predictions = baselines.dataset_mean(items, test, seed)
     elif method == "category_mean":
         predictions = baselines.category_mean(items, test, seed)
+    elif method == "typical_portion":
+        from .foods import load_foods
+
+        predictions = baselines.typical_portion(items, test, load_foods(foods_table), seed, log=log)
+    elif method in ("coin_prior", "coin_ridge"):
+        from .references import load_references
+
+        kinds = {name: ref.kind for name, ref in load_references(references_table).items()}
+        masks = {_key_from_path(p): p for p in mask_paths}
+        fit = baselines.coin_prior if method == "coin_prior" else baselines.coin_ridge
+        predictions = fit(items, frames, masks, kinds, seed=seed, log=log)
     elif method.startswith("plate_prior_"):
         sidecars = {_key_from_path(p): read_json(p) for p in sidecar_paths}
         predictions = baselines.plate_prior_predictions(
@@ -341,6 +465,7 @@ def evaluate_all(
     headline = metrics_table(predictions, items)
     write_csv(outputs["metrics"], headline.assign(**dict(datasets or {})))
     write_csv(outputs["all_frames"], metrics_table(predictions, items, all_frames=True))
+    write_csv(outputs["per_photo"], metrics_table(predictions, items, per_photo=True))
     write_csv(outputs["by_size"], metrics_table(predictions, items, group_cols=("size_bucket",)))
     write_csv(outputs["by_category"], metrics_table(predictions, items, group_cols=("category",)))
 

@@ -16,6 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib import ticker  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .errors import InputError  # noqa: E402
@@ -46,6 +47,41 @@ def _save(fig: plt.Figure, png: str | os.PathLike, config: PlotConfig) -> None:
     with atomic_path(png) as tmp:
         fig.savefig(tmp, format="png", dpi=config.dpi, bbox_inches="tight")
     plt.close(fig)
+
+
+#: Mantissas tried for labelled ticks on a log axis, coarsest first.
+LOG_TICK_STEPS = ((1.0,), (1.0, 2.0, 5.0), (1.0, 1.5, 2.0, 3.0, 5.0, 7.0))
+
+
+def _plain_number(value: float, _position: int | None = None) -> str:
+    return f"{value:g}"
+
+
+def label_log_axis(axis: plt.Axes, which: str = "y", max_labels: int = 6) -> None:
+    """Plain-number labels (10, 20, 50, 100 ...) on a log axis, minor ticks unlabelled.
+
+    Matplotlib's default labels minor ticks too when the axis spans less than a few decades, and
+    they overlap ("2x10^1 3x10^1 ..."). Call after the limits are final: the ticks are fixed.
+    """
+    target = axis.xaxis if which == "x" else axis.yaxis
+    low, high = sorted(axis.get_xlim() if which == "x" else axis.get_ylim())
+    decades = range(math.floor(math.log10(low)), math.ceil(math.log10(high)) + 1)
+    ticks: list[float] = []
+    for steps in LOG_TICK_STEPS:
+        candidates = [step * 10.0**k for k in decades for step in steps]
+        candidates = [t for t in candidates if low <= t <= high]
+        if ticks and len(candidates) > max_labels:
+            break
+        ticks = candidates
+        if len(ticks) >= 3:
+            break
+    ticks = ticks[:: math.ceil(len(ticks) / max_labels) or 1]  # many decades: every n-th
+    if len(ticks) < 2:  # under a factor of ~2: evenly spaced plain ticks read best
+        linear = ticker.MaxNLocator(nbins=3).tick_values(low, high)
+        ticks = [t for t in linear if low <= t <= high and t > 0]
+    target.set_major_locator(ticker.FixedLocator(ticks))
+    target.set_major_formatter(ticker.FuncFormatter(_plain_number))
+    target.set_minor_formatter(ticker.NullFormatter())
 
 
 def _headline(frame: pd.DataFrame) -> pd.DataFrame:
@@ -137,6 +173,8 @@ def plot_est_vs_gt(
         axis.set_xlim(low, high)
         axis.set_ylim(low, high)
         axis.set_aspect("equal")
+        label_log_axis(axis, "x")
+        label_log_axis(axis, "y")
         axis.set_title(
             f"{method}\nMAPE {scores['MAPE_pct']:.1f}%  MAE {scores['MAE_ml']:.0f} mL  n={gt.size}"
         )
@@ -186,6 +224,7 @@ def plot_size_buckets(
     axis.axhline(1.0, color="black", linewidth=1)
     if drew_any:
         axis.set_yscale("log")
+        label_log_axis(axis, "y")
     axis.set_xticks(range(len(SIZE_BUCKET_ORDER)))
     axis.set_xticklabels(["small\n(<50 mL)", "medium\n(50-300 mL)", "large\n(>300 mL)"])
     axis.set_ylabel("estimated / true volume")
@@ -221,6 +260,7 @@ def plot_loss_curves(
             axis.plot(epochs, values, style, color=cmap(index % 10), label=f"{method} {col}")
     if histories and positive:
         axis.set_yscale("log")
+        label_log_axis(axis, "y")
     axis.set_xlabel("epoch")
     axis.set_ylabel("loss (normalised L1)")
     axis.set_title("Training curves")
@@ -363,6 +403,7 @@ def plot_error_vs_plate(
     axis.set_xlabel("true plate diameter (cm)")
     axis.set_ylabel("absolute % error of volume")
     axis.set_yscale("symlog", linthresh=10.0)
+    axis.yaxis.set_major_formatter(ticker.FuncFormatter(_plain_number))
     axis.set_title("Where each method wins as plate size varies (lower is better)")
     axis.legend(fontsize=8)
     axis.grid(True, alpha=0.3)

@@ -2,7 +2,9 @@
 
 The network maps a photo feature f(x), a render feature f(r_i), or both, to the
 volume scale factor v = V_gt / V_recon (mL per canonical-unit^3); for the
-``image_direct`` baseline it maps f(x) straight to V_gt in mL. One model class
+``image_direct`` baseline it maps f(x) straight to V_gt in mL, and for the
+``pairwise_prior`` extension to v = V_gt / V_prior, the volume relative to its
+category's training prior (:class:`CategoryPriors`, stored with the model). One model class
 and one training loop (``realscale.training``) serve every method; the method
 name only selects which feature blocks form the input.
 
@@ -29,7 +31,13 @@ from .errors import ConfigError, InputError
 from .io import atomic_path
 
 #: Methods served by the model; each name selects the input blocks.
-METHODS: tuple[str, ...] = ("image_only", "render_only", "pairwise", "pairwise_geom", "image_direct")
+METHODS: tuple[str, ...] = (
+    "image_only", "render_only", "pairwise", "pairwise_geom", "pairwise_prior", "image_direct"
+)
+#: Methods whose input carries the explicit geometric cues ``geom``.
+GEOM_METHODS: frozenset[str] = frozenset({"pairwise_geom", "pairwise_prior"})
+#: Methods whose target is relative to the category prior: v = V_gt / V_prior.
+PRIOR_METHODS: frozenset[str] = frozenset({"pairwise_prior"})
 #: Methods whose input has no render block: one prediction per photo.
 PHOTO_ONLY_METHODS: frozenset[str] = frozenset({"image_only", "image_direct"})
 #: Checkpoint layout version; bump when the saved dict changes.
@@ -50,9 +58,10 @@ class PairData:
     render_feats: float32 (R, m, d) f(r_i) of the m views of each reconstructed mesh;
                                     may be None for photo-only methods (no mesh)
     photo_render: int (P,)          render row (mesh) each photo pairs with (None with no renders)
-    target:       float32 (P,)      v = V_gt / V_recon, or V_gt in mL for ``image_direct``;
+    target:       float32 (P,)      v = V_gt / V_recon, V_gt in mL for ``image_direct``, or
+                                    V_gt / V_prior for ``pairwise_prior``;
                                     may be NaN for photos never used for training/validation
-    geom:         float32 (P, g) or None  explicit geometric cues per photo (``pairwise_geom``)
+    geom:         float32 (P, g) or None  explicit geometric cues per photo (GEOM_METHODS)
     """
 
     photo_feats: np.ndarray
@@ -107,9 +116,9 @@ class PairData:
             for start in range(0, len(render_rows), 256):  # chunked: render tables can be GBs
                 chunk = render_rows[start : start + 256]
                 _check_finite("render_feats", render[chunk].reshape(len(chunk), -1), chunk)
-        if method == "pairwise_geom":
+        if uses_geom(method):
             if self.geom is None:
-                raise InputError("method 'pairwise_geom' needs geometric cues but geom is None")
+                raise InputError(f"method {method!r} needs geometric cues but geom is None")
             geom = np.asarray(self.geom)
             if geom.ndim != 2 or geom.shape[0] != n or geom.shape[1] < 1:
                 raise InputError(f"geom must be ({n}, g) with g >= 1, got shape {geom.shape}")
@@ -134,6 +143,14 @@ def uses_photo(method: str) -> bool:
 
 def uses_render(method: str) -> bool:
     return method not in PHOTO_ONLY_METHODS
+
+
+def uses_geom(method: str) -> bool:
+    return method in GEOM_METHODS
+
+
+def uses_prior(method: str) -> bool:
+    return method in PRIOR_METHODS
 
 
 def input_dim(method: str, feat_dim: int) -> int:
@@ -225,6 +242,51 @@ class ScaleMLP(nn.Module):
         return torch.sigmoid(z).mul(self._log_span).add(self._log_lo)
 
 
+@dataclass(frozen=True)
+class CategoryPriors:
+    """Prior volume per category, mL: the geometric mean of the training items' gt volumes.
+
+    ``fallback`` (the geometric mean over every training item) serves categories that
+    no training item has. Built from training items only, and saved with the model, so
+    a prediction never sees a test item's ground truth.
+    """
+
+    by_category: dict[str, float]
+    fallback: float
+
+    @classmethod
+    def from_items(cls, categories, volumes_ml) -> CategoryPriors:
+        """Priors from one (category, gt volume in mL) pair per training item."""
+        categories = np.array([str(cat) for cat in np.asarray(categories, dtype=object).reshape(-1)])
+        logs = np.log(np.asarray(volumes_ml, dtype=np.float64).reshape(-1))
+        if categories.size == 0 or categories.size != logs.size:
+            raise InputError(
+                f"category priors need one volume per training item, got {logs.size} volumes "
+                f"for {categories.size} items"
+            )
+        if not np.isfinite(logs).all():
+            raise InputError("category priors need finite gt volumes > 0 for every training item")
+        by_category = {
+            cat: float(np.exp(logs[categories == cat].mean())) for cat in sorted(set(categories.tolist()))
+        }
+        return cls(by_category=by_category, fallback=float(np.exp(logs.mean())))
+
+    def lookup(self, categories) -> np.ndarray:
+        """V_prior (mL) for each category (the fallback for unseen ones), float64."""
+        categories = np.asarray(categories, dtype=object).reshape(-1)
+        return np.array([self.by_category.get(str(cat), self.fallback) for cat in categories], dtype=np.float64)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"by_category": dict(self.by_category), "fallback": float(self.fallback)}
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> CategoryPriors:
+        return cls(
+            by_category={str(k): float(v) for k, v in values["by_category"].items()},
+            fallback=float(values["fallback"]),
+        )
+
+
 @dataclass
 class ScaleModel:
     """A trained Real-Scale Module: the network plus what is needed to use it."""
@@ -235,6 +297,7 @@ class ScaleModel:
     geom_dim: int
     config: dict[str, Any] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)  # training-set sizes, final loss ...
+    priors: CategoryPriors | None = None  # the training priors (PRIOR_METHODS only)
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -278,7 +341,7 @@ class FeatureTables:
             self.photo_render = torch.as_tensor(np.asarray(data.photo_render, dtype=np.int64), device=device)
         self.geom = (
             torch.as_tensor(np.asarray(data.geom, dtype=np.float32), device=device)
-            if method == "pairwise_geom"
+            if uses_geom(method)
             else None
         )
 
@@ -332,7 +395,7 @@ def feature_standardization(
         means.append(mean)
         stds.append(np.sqrt(np.maximum(total_sq / n_pairs - mean**2, 0.0)))
     geom_mean = geom_std = None
-    if method == "pairwise_geom":
+    if uses_geom(method):
         geom = np.asarray(data.geom)[photo_idx].astype(np.float64)
         geom_mean, geom_std = geom.mean(axis=0), geom.std(axis=0)
     return np.concatenate(means), np.concatenate(stds), geom_mean, geom_std
@@ -414,7 +477,7 @@ def check_compatible(model: ScaleModel, data: PairData) -> None:
             f"features are {data.feat_dim}-d but the model was trained on {model.feat_dim}-d features "
             "(a different encoder?)"
         )
-    if model.method == "pairwise_geom" and data.geom_dim != model.geom_dim:
+    if uses_geom(model.method) and data.geom_dim != model.geom_dim:
         raise InputError(f"geom has {data.geom_dim} cues but the model was trained on {model.geom_dim}")
 
 
@@ -457,7 +520,7 @@ def write_real_scale_mesh(
 
 
 def save_model(model: ScaleModel, path: str | os.PathLike) -> None:
-    """Write the state dict and metadata (method, dims, bounds, standardization, config) atomically."""
+    """Write the state dict and metadata (method, dims, bounds, standardization, config, priors) atomically."""
     net = model.net
     checkpoint = {
         "format": CHECKPOINT_FORMAT,
@@ -471,6 +534,7 @@ def save_model(model: ScaleModel, path: str | os.PathLike) -> None:
         "log_bounds": [float(b) for b in net.log_bounds],
         "config": dict(model.config),
         "info": dict(model.info),
+        "priors": None if model.priors is None else model.priors.to_dict(),
         "state_dict": {k: v.detach().cpu() for k, v in net.state_dict().items()},
     }
     with atomic_path(path) as tmp:
@@ -493,10 +557,14 @@ def load_model(path: str | os.PathLike, device: str = "cpu") -> ScaleModel:
             lo,
             hi,
             dropout=ckpt["dropout"],
-            geom_dim=ckpt["geom_dim"] if ckpt["method"] == "pairwise_geom" else 0,
+            geom_dim=ckpt["geom_dim"] if uses_geom(ckpt["method"]) else 0,
             geom_width=ckpt["geom_width"] or 1,
         )
         net.load_state_dict(ckpt["state_dict"])
+        priors = ckpt.get("priors")  # absent in checkpoints from before PRIOR_METHODS
+        priors = None if priors is None else CategoryPriors.from_dict(priors)
+        if uses_prior(ckpt["method"]) and priors is None:
+            raise ValueError(f"method {ckpt['method']!r} checkpoint holds no category priors")
     except InputError:
         raise
     except Exception as exc:
@@ -510,4 +578,5 @@ def load_model(path: str | os.PathLike, device: str = "cpu") -> ScaleModel:
         geom_dim=ckpt["geom_dim"],
         config=ckpt["config"],
         info=ckpt["info"],
+        priors=priors,
     )

@@ -27,12 +27,18 @@ def segment_frames(
     out_paths: Sequence[str],
     params: Mapping,
     log: Log = print,
+    boxes: Sequence[tuple[int, int, int, int] | None] | None = None,
 ) -> None:
-    """Write the food mask of every frame of one item; errors name the item, frame and file."""
+    """Write the food mask of every frame of one item; errors name the item, frame and file.
+
+    ``boxes``: a food box per frame (photo pixels) or None; grabcut and sam take it as their prompt.
+    """
     from .segment import segment_to_file
 
     extra = {"checkpoint": params["sam_checkpoint"]} if params.get("sam_checkpoint") else {}
-    for frame, photo, provided, out in zip(frame_ids, photo_paths, provided_mask_paths, out_paths):
+    boxes = list(boxes) if boxes is not None else [None] * len(frame_ids)
+    for frame, photo, provided, out, box in zip(frame_ids, photo_paths, provided_mask_paths, out_paths, boxes, strict=True):
+        prompt = box if method in ("grabcut", "sam") else None
         stats = segment_to_file(
             method,
             photo,
@@ -41,8 +47,40 @@ def segment_frames(
             params=extra,
             item=item_id,
             frame=frame,
+            box=prompt,
         )
-        log(f"{item_id}/{frame}: mask covers {100 * stats['foreground_fraction']:.1f}% of the photo")
+        how = f" (prompted by the food box {prompt})" if prompt else ""
+        log(f"{item_id}/{frame}: mask covers {100 * stats['foreground_fraction']:.1f}% of the photo{how}")
+
+
+def frame_boxes(meta_path: str | None, frame_ids: Sequence[str]) -> list[tuple[int, int, int, int] | None]:
+    """Each frame's food box from an item's meta.json (None where the dataset gives none)."""
+    from .io import read_json
+    from .segment import parse_box
+
+    if not meta_path:
+        return [None] * len(frame_ids)
+    by_frame = {f["frame_id"]: f for f in read_json(meta_path).get("frames", [])}
+    return [parse_box(str(by_frame.get(frame, {}).get("food_box") or "")) for frame in frame_ids]
+
+
+def box_from_file(box_path: str | None, original_size: Sequence[int], photo_size: Sequence[int]):
+    """A user's food box ``<name>.box.txt`` ("x0,y0,x1,y1" in the original photo's pixels),
+    in the prepared photo's pixels (which may be downscaled); None without a file."""
+    from pathlib import Path
+
+    from .segment import parse_box
+
+    if not box_path:
+        return None
+    try:
+        box = parse_box(Path(box_path).read_text().strip())
+    except (InputError, ValueError) as exc:
+        raise InputError(f"box file {box_path}: {exc}", path=box_path) from None
+    if box is None:
+        raise InputError(f"box file {box_path} is empty; write x0,y0,x1,y1 in pixels of the photo", path=box_path)
+    factor = photo_size[0] / original_size[0]
+    return tuple(int(round(v * factor)) for v in box)
 
 
 def render_settings(render_config: Mapping, threads: int = 1):

@@ -1,7 +1,10 @@
 """Training loop of the Real-Scale Module, with its config, log table and loss plot.
 
 Defaults follow the paper (Vinod et al., "Size Matters"): Adam, 300 epochs,
-batch size 64, learning rate 1e-4, StepLR x0.7 every 10 epochs, normalized L1 loss.
+batch size 64, learning rate 1e-4, StepLR x0.7 every 10 epochs, normalized L1 loss,
+no early stopping. Regularisation for small datasets is opt-in: validation items
+with early stopping (``patience``), best-epoch weights (``restore_best``), Gaussian
+feature noise (``feature_noise``), ``weight_decay`` and ``dropout``.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import torch
 from .errors import ConfigError, InputError
 from .io import atomic_path, write_csv
 from .scale_model import (
+    CategoryPriors,
     FeatureTables,
     PairData,
     ScaleMLP,
@@ -29,6 +33,8 @@ from .scale_model import (
     log_bounds_from_targets,
     normalized_l1,
     predict_with_tables,
+    uses_geom,
+    uses_prior,
 )
 from .seeding import set_seed, stable_seed
 
@@ -48,8 +54,12 @@ class TrainConfig:
     hidden: tuple[int, int] = (512, 256)
     dropout: float = 0.0
     margin: float = math.log(2.0)  # widening of the log-target range each side (natural log)
-    geom_width: int = 32  # width of the geometric-cue branch (pairwise_geom only)
-    weight_decay: float = 0.0
+    geom_width: int = 32  # width of the geometric-cue branch (GEOM_METHODS only)
+    weight_decay: float = 0.0  # Adam L2 penalty
+    val_fraction: float = 0.0  # share of training items held out for validation (0: none)
+    patience: int = 0  # epochs without a val improvement before stopping; 0: never stop early
+    restore_best: bool = True  # with validation photos, keep the weights of the best-val epoch
+    feature_noise: float = 0.0  # std of Gaussian noise on the standardized features, training only
     seed: int = 0
     threads: int = 1  # torch CPU threads during training
     device: str = "auto"  # "auto": cuda if available, else cpu
@@ -80,6 +90,14 @@ class TrainConfig:
             raise ConfigError(f"weight_decay: must be >= 0, got {self.weight_decay}")
         if self.log_every < 0:
             raise ConfigError(f"log_every: must be >= 0, got {self.log_every}")
+        if not 0 <= self.val_fraction < 1:
+            raise ConfigError(f"val_fraction: must be in [0, 1), got {self.val_fraction}")
+        if int(self.patience) != self.patience or self.patience < 0:
+            raise ConfigError(f"patience: must be an integer >= 0, got {self.patience!r}")
+        if not isinstance(self.restore_best, bool):
+            raise ConfigError(f"restore_best: must be true or false, got {self.restore_best!r}")
+        if not self.feature_noise >= 0:
+            raise ConfigError(f"feature_noise: must be >= 0, got {self.feature_noise}")
         resolve_device(self.device)
 
 
@@ -92,6 +110,28 @@ def resolve_device(name: str) -> torch.device:
         return torch.device(name)
     except RuntimeError as exc:
         raise ConfigError(f"device: invalid {name!r}: {exc}") from exc
+
+
+@dataclass
+class EarlyStopping:
+    """The best validation loss so far, and whether ``patience`` epochs have passed without beating it.
+
+    Only a strictly lower, finite loss is an improvement; ``patience`` 0 never stops.
+    """
+
+    patience: int = 0
+    best_loss: float = math.inf
+    best_epoch: int = 0  # 0: no finite validation loss seen yet
+
+    def update(self, epoch: int, loss: float) -> bool:
+        """Record ``epoch``'s validation loss; True when it is the new best."""
+        if math.isfinite(loss) and loss < self.best_loss:
+            self.best_loss, self.best_epoch = float(loss), int(epoch)
+            return True
+        return False
+
+    def should_stop(self, epoch: int) -> bool:
+        return self.patience > 0 and self.best_epoch > 0 and epoch - self.best_epoch >= self.patience
 
 
 def _photo_indices(idx, n_photos: int, what: str) -> np.ndarray:
@@ -108,14 +148,19 @@ def train_scale_model(
     cfg: TrainConfig | None = None,
     log: Callable[[str], None] = print,
     val_idx=None,
+    priors: CategoryPriors | None = None,
 ) -> tuple[ScaleModel, list[dict]]:
     """Train the Real-Scale Module on every (training photo, render view) pair.
 
     Photo-only methods (image_only, image_direct) use the same pair count, the
     render view being ignored, so every method gets the same number of steps.
+    With ``val_idx`` photos, training stops after ``cfg.patience`` epochs without a
+    better validation loss (never, for patience 0) and, with ``cfg.restore_best``,
+    returns the weights of the best-validation epoch. ``priors`` (required by the
+    prior-relative methods, whose targets are V_gt / V_prior) are stored in the model.
     Returns (model, history); history rows hold epoch, train_loss, val_loss
     (normalized L1 of the view-averaged v_hat per validation photo; NaN without
-    ``val_idx``), lr and seconds.
+    ``val_idx``), lr and seconds, one row per epoch trained.
     """
     cfg = cfg or TrainConfig()
     cfg.validate()
@@ -128,6 +173,8 @@ def train_scale_model(
     target = np.asarray(data.target, dtype=np.float64)
     check_targets(target[train_idx], train_idx)
     check_targets(target[val_idx], val_idx)
+    if uses_prior(method) and priors is None:
+        raise InputError(f"method {method!r} predicts relative to category priors; pass the training priors")
 
     device = resolve_device(cfg.device)
     previous_threads = torch.get_num_threads()
@@ -135,7 +182,7 @@ def train_scale_model(
     try:
         set_seed(cfg.seed)  # also turns on torch deterministic algorithms
         log_lo, log_hi = log_bounds_from_targets(target[train_idx], cfg.margin)
-        geom_dim = data.geom_dim if method == "pairwise_geom" else 0
+        geom_dim = data.geom_dim if uses_geom(method) else 0
         net = ScaleMLP(
             input_dim(method, data.feat_dim),
             tuple(cfg.hidden),
@@ -153,16 +200,25 @@ def train_scale_model(
             feat_dim=data.feat_dim,
             geom_dim=geom_dim,
             config={**asdict(cfg), "hidden": list(cfg.hidden)},
+            priors=priors if uses_prior(method) else None,
         )
         tables = FeatureTables(data, method, device)
-        history = _fit(model, tables, target, train_idx, val_idx, cfg, device, log)
+        history, stopper = _fit(model, tables, target, train_idx, val_idx, cfg, device, log)
         model.info = {
             "n_train_photos": int(train_idx.size),
             "n_train_pairs": int(train_idx.size * data.n_views),
+            "n_val_photos": int(val_idx.size),
             "n_views": data.n_views,
             "final_train_loss": history[-1]["train_loss"],
             "log_bounds": [log_lo, log_hi],
+            # null without validation photos; stopped_epoch is the last epoch trained.
+            "best_epoch": stopper.best_epoch or None,
+            "best_val_loss": stopper.best_loss if stopper.best_epoch else None,
+            "stopped_epoch": len(history),
+            "restored_best": bool(stopper.best_epoch and cfg.restore_best),
         }
+        if model.priors is not None:
+            model.info["category_priors_ml"] = dict(model.priors.by_category)
         net.eval()
         return model, history
     finally:
@@ -178,7 +234,12 @@ def _fit(
     cfg: TrainConfig,
     device: torch.device,
     log: Callable[[str], None],
-) -> list[dict]:
+) -> tuple[list[dict], EarlyStopping]:
+    """Run the epochs; returns the per-epoch history and the validation tracker.
+
+    Leaves ``model.net`` with the best-validation weights when there are validation
+    photos and ``cfg.restore_best`` holds, else with the last epoch's.
+    """
     net = model.net
     n_views = tables.n_views
     n_pairs = train_idx.size * n_views
@@ -195,6 +256,15 @@ def _fit(
     shuffle = torch.Generator().manual_seed(stable_seed(cfg.seed, "shuffle"))
     log_every = cfg.log_every or max(1, cfg.epochs // AUTO_LOG_LINES)
     val_target = target[val_idx]
+    stopper = EarlyStopping(patience=int(cfg.patience) if val_idx.size else 0)
+    best_state = None
+    # Noise of std feature_noise in standardized units is feature_noise / feat_scale in raw units.
+    noise_std = noise_gen = None
+    if cfg.feature_noise > 0:
+        noise_std = cfg.feature_noise / net.feat_scale
+        noise_gen = torch.Generator(device=device).manual_seed(stable_seed(cfg.seed, "feature_noise"))
+    if cfg.patience and not val_idx.size:
+        log(f"patience {cfg.patience} ignored: no validation photos, so training runs all {cfg.epochs} epochs")
     log(
         f"training {model.method}: {train_idx.size} photos x {n_views} views = {n_pairs} pairs, "
         f"{sum(p.numel() for p in net.parameters())} parameters, device {device}"
@@ -211,6 +281,9 @@ def _fit(
         for start in starts:
             stop = start + cfg.batch_size
             feats, geom = tables.gather(photos[start:stop], rows[start:stop])
+            if noise_std is not None:  # feature augmentation, in standardized units
+                noise = torch.randn(feats.shape, generator=noise_gen, device=device, dtype=feats.dtype)
+                feats = feats + noise * noise_std
             loss = normalized_l1(torch.exp(net(feats, geom)), targets[start:stop])
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
@@ -227,14 +300,26 @@ def _fit(
         if val_idx.size:
             v_hat, _ = predict_with_tables(model, tables, val_idx)
             val_loss = float(np.mean(np.abs(val_target - v_hat) / val_target))
+            if stopper.update(epoch, val_loss) and cfg.restore_best:
+                best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
         seconds = time.perf_counter() - started
         history.append(
             {"epoch": epoch, "train_loss": train_loss, "val_loss": val_loss, "lr": lr, "seconds": seconds}
         )
-        if epoch % log_every == 0 or epoch in (1, cfg.epochs):
+        stopping = stopper.should_stop(epoch)
+        if epoch % log_every == 0 or epoch in (1, cfg.epochs) or stopping:
             val_text = f" val_loss {val_loss:.4f}" if val_idx.size else ""
             log(f"epoch {epoch}/{cfg.epochs} loss {train_loss:.4f}{val_text} lr {lr:.3g} {seconds:.2f}s")
-    return history
+        if stopping:
+            log(
+                f"early stop at epoch {epoch}: no val improvement for {cfg.patience} epochs "
+                f"(best {stopper.best_loss:.4f} at epoch {stopper.best_epoch})"
+            )
+            break
+    if best_state is not None:
+        net.load_state_dict(best_state)
+        log(f"restored the weights of epoch {stopper.best_epoch} (val_loss {stopper.best_loss:.4f})")
+    return history, stopper
 
 
 def write_train_log(history: list[dict], csv_path: str | os.PathLike) -> None:

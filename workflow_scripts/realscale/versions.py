@@ -15,9 +15,6 @@ ENCODERS = {
     "dinov2-vits14": "1",
     "deit-s": "1",
 }
-RENDER = "rig/v1"
-RECONSTRUCT = "recon/v1"
-SYNTHFOOD = "synthfood/v1"
 MODEL = "scale-mlp/v1"
 
 

@@ -13,7 +13,7 @@ from typing import Callable, Mapping
 import pandas as pd
 
 from ..errors import ConfigError, InputError
-from . import meshes_csv, metafood3d, omniobject3d, photos_csv
+from . import ecustfd, meshes_csv, metafood3d, omniobject3d, photos_csv
 from .base import SOURCE_FRAME_COLUMNS, SOURCE_ITEM_COLUMNS, DatasetScan, MeasuredMesh, ScanSettings
 
 _ADAPTERS = {
@@ -21,9 +21,10 @@ _ADAPTERS = {
     "omniobject3d": omniobject3d,
     "meshes_csv": meshes_csv,
     "photos_csv": photos_csv,
+    "ecustfd": ecustfd,
 }
 # Adapters whose items have no ground-truth mesh (so no oracle reconstruction).
-MESHLESS = {"photos_csv"}
+MESHLESS = {"photos_csv", "ecustfd"}
 
 __all__ = [
     "SOURCE_FRAME_COLUMNS",

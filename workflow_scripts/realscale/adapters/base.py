@@ -12,7 +12,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -38,6 +38,7 @@ SOURCE_ITEM_COLUMNS = [
     "density_g_per_ml",
     "kcal_per_g",
     "has_plate",  # the photos show a plate of recorded size (plate-prior methods need one)
+    "flag",  # the adapter's doubt about the source's numbers (e.g. an implausible density); kept, not dropped
 ]
 
 
@@ -54,6 +55,7 @@ def item_row(item_id: str, category: str, **known) -> dict:
         "density_g_per_ml": float("nan"),
         "kcal_per_g": float("nan"),
         "has_plate": False,
+        "flag": "",
     }
     unknown = set(known) - set(row)
     if unknown:
@@ -61,8 +63,24 @@ def item_row(item_id: str, category: str, **known) -> dict:
     return {**row, **known}
 
 
-# One row per item/frame: canonical frame slot and the source files behind it.
-SOURCE_FRAME_COLUMNS = ["item_id", "frame_id", "source_frame", "source_photo", "source_mask", "source_camera"]
+# One row per item/frame: canonical frame slot and the source files behind it, then what the
+# source says about the photo ("" where it says nothing).
+FRAME_DETAIL_COLUMNS = [
+    "view",  # top / side
+    "food_box",  # "x0,y0,x1,y1" in source-photo pixels: the segmenter's prompt
+    "ref_object",  # a name in config/reference_objects.csv (the object in ref_box)
+    "ref_box",  # "x0,y0,x1,y1" of the reference object in source-photo pixels
+]
+SOURCE_FRAME_COLUMNS = [
+    "item_id",
+    "frame_id",
+    "source_frame",
+    "source_photo",
+    "source_mask",
+    "source_camera",
+    *FRAME_DETAIL_COLUMNS,
+]
+VIEWS = ("top", "side")
 
 METRES_PER_UNIT = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 
@@ -90,6 +108,11 @@ class Skips:
             raise error
         self.records.append({"item_id": error.item or "", "path": error.path or "", "reason": error.message})
         self.log(f"skipped (dataset.skip_invalid): {error}")
+
+    def leave_out(self, item_id: str, path: Path | str, reason: str) -> None:
+        """An item the dataset itself rules out (no ground truth, excluded by config): recorded and logged, never an error."""
+        self.records.append({"item_id": item_id, "path": str(path), "reason": reason})
+        self.log(f"left out: item {item_id!r}: {reason}")
 
     def table(self) -> pd.DataFrame:
         return pd.DataFrame(self.records, columns=["item_id", "path", "reason"])
@@ -148,6 +171,32 @@ def natural_key(text: str) -> list:
     return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", text)]
 
 
+def box_text(values: Sequence[float]) -> str:
+    """A box as the frame tables carry it: ``"x0,y0,x1,y1"`` in whole pixels."""
+    return ",".join(str(int(round(float(v)))) for v in values)
+
+
+def checked_box(text: str, where: Path, item: str, column: str) -> str:
+    """A user's ``x0,y0,x1,y1`` box in pixels, normalized; "" is no box; a malformed or empty box is an error."""
+    text = str(text).strip()
+    if not text:
+        return ""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 4 or not all(math.isfinite(v) for v in values):
+        raise InputError(f"{column} {text!r} in {where} is not four numbers x0,y0,x1,y1 (pixels)", path=where, item=item)
+    x0, y0, x1, y1 = values
+    if min(values) < 0 or x1 <= x0 or y1 <= y0:
+        raise InputError(
+            f"{column} {text!r} in {where} has no area or lies outside the photo (need 0 <= x0 < x1, 0 <= y0 < y1)",
+            path=where,
+            item=item,
+        )
+    return box_text(values)
+
+
 def pick_evenly(paths: Sequence[Path], how_many: int, sort: bool = True) -> list[Path]:
     """``how_many`` of ``paths`` (natural order unless ``sort`` is False), evenly spaced and centred."""
     ordered = sorted(paths, key=lambda p: natural_key(p.name)) if sort else list(paths)
@@ -164,8 +213,14 @@ def frame_rows(
     cameras: Sequence[str] | None = None,
     where: Path | None = None,
     sort: bool = True,
+    details: Sequence[Mapping[str, str]] | None = None,
+    spread: bool = True,
 ) -> list[dict]:
-    """Frame slots ``f00 ..`` for an item's photos; too few photos for ``dataset.frames_per_item`` is an error."""
+    """Frame slots ``f00 ..`` for an item's photos; too few photos for ``dataset.frames_per_item`` is an error.
+
+    ``details`` gives each photo's :data:`FRAME_DETAIL_COLUMNS` (view, boxes). ``spread`` picks
+    evenly spaced photos; False takes the first ones (the caller has put them in its order of choice).
+    """
     wanted = settings.frames_per_item
     if len(photos) < wanted:
         raise InputError(
@@ -174,10 +229,15 @@ def frame_rows(
             item=item_id,
         )
     index = {p: i for i, p in enumerate(photos)}
+    picked = pick_evenly(photos, wanted, sort) if spread else list(photos)[:wanted]
     rows = []
-    for slot, photo in zip(frame_ids(wanted), pick_evenly(photos, wanted, sort)):
+    for slot, photo in zip(frame_ids(wanted), picked):
         i = index[photo]
         mask = masks[i] if masks is not None else None
+        extra = dict(details[i]) if details is not None else {}
+        unknown = set(extra) - set(FRAME_DETAIL_COLUMNS)
+        if unknown:
+            raise TypeError(f"not frame detail columns: {sorted(unknown)}")
         rows.append(
             {
                 "item_id": item_id,
@@ -186,6 +246,7 @@ def frame_rows(
                 "source_photo": str(photo),
                 "source_mask": "" if mask is None else str(mask),
                 "source_camera": "" if cameras is None else cameras[i],
+                **{c: str(extra.get(c, "")) for c in FRAME_DETAIL_COLUMNS},
             }
         )
     return rows
@@ -193,10 +254,8 @@ def frame_rows(
 
 def unphotographed_frame_rows(item_id: str, settings: ScanSettings) -> list[dict]:
     """Frame slots for an item the workflow photographs itself (no source photo yet)."""
-    return [
-        {"item_id": item_id, "frame_id": slot, "source_frame": "", "source_photo": "", "source_mask": "", "source_camera": ""}
-        for slot in frame_ids(settings.frames_per_item)
-    ]
+    blank = {c: "" for c in SOURCE_FRAME_COLUMNS}
+    return [{**blank, "item_id": item_id, "frame_id": slot} for slot in frame_ids(settings.frames_per_item)]
 
 
 def stratified_split_count(item_ids: Sequence[str], categories: Sequence[str], seed: int, n_test: int) -> list[str]:
@@ -253,8 +312,15 @@ def read_split_file(path: Path, item_ids: Sequence[str]) -> list[str]:
     return ["test" if item in test_ids else "train" for item in item_ids]
 
 
-def assign_split(items: pd.DataFrame, settings: ScanSettings, split_file: str = "", test_items: int = 0) -> pd.DataFrame:
-    """The split column: ``split_file`` if given, else exactly ``test_items`` test items, else ``test_fraction``."""
+def assign_split(
+    items: pd.DataFrame,
+    settings: ScanSettings,
+    split_file: str = "",
+    test_items: int = 0,
+    splits: Mapping[str, str] | None = None,
+) -> pd.DataFrame:
+    """The split column: ``split_file`` if given, else exactly ``test_items`` test items, else the dataset's
+    own ``splits`` (item id -> train/test) where it has one, else ``test_fraction``."""
     from ..dataset import stratified_split
 
     items = items.copy()
@@ -266,6 +332,11 @@ def assign_split(items: pd.DataFrame, settings: ScanSettings, split_file: str = 
         items["split"] = read_split_file(Path(split_file), ids)
     elif test_items:
         items["split"] = stratified_split_count(ids, cats, settings.seed, int(test_items))
+    elif splits is not None:
+        missing = [item for item in ids if splits.get(item) not in ("train", "test")]
+        if missing:
+            raise ValueError(f"the dataset's own split has no train/test for items {missing[:10]}")
+        items["split"] = [splits[item] for item in ids]
     else:
         items["split"] = stratified_split(ids, cats, settings.seed, settings.test_fraction)
     return items
@@ -279,13 +350,15 @@ def checked_id(item_id: str, where: Path) -> str:
 
 
 def finish_scan(name: str, item_rows: list[dict], frame_rows_: list[dict], skips: Skips, settings: ScanSettings,
-                split_file: str = "", test_items: int = 0, notes: list[str] | None = None) -> DatasetScan:
-    """Assemble the tables, add the split and say how many items were found and skipped."""
+                split_file: str = "", test_items: int = 0, notes: list[str] | None = None,
+                splits: Mapping[str, str] | None = None) -> DatasetScan:
+    """Assemble the tables, add the split (``splits``: the dataset's own) and say how many items were found and skipped."""
     items = pd.DataFrame(item_rows, columns=[c for c in SOURCE_ITEM_COLUMNS if c != "split"])
     items["dataset"] = name
     if items.empty:
         raise InputError(f"dataset {name}: no valid items found ({len(skips.records)} skipped)")
-    items = assign_split(items, settings, split_file, test_items)[SOURCE_ITEM_COLUMNS]
+    items = assign_split(items, settings, split_file, test_items, splits)[SOURCE_ITEM_COLUMNS]
+    items["flag"] = items.flag.fillna("")  # rows built without item_row have no flag
     frames = pd.DataFrame(frame_rows_, columns=SOURCE_FRAME_COLUMNS)
     frames = frames[frames.item_id.isin(set(items.item_id))].reset_index(drop=True)
     notes = list(notes or [])

@@ -1,8 +1,10 @@
 """A CSV of real photos with measured volumes and no ground-truth mesh.
 
-Columns: ``item_id, category, photo, gt_volume_ml`` and optionally ``mask`` and ``frame_id``;
-one row per photo (several rows per item for several frames). Paths are relative to the
-CSV's folder. With no mesh, only the silhouette, command and external reconstructors
+Columns: ``item_id, category, photo, gt_volume_ml`` and optionally ``mask``, ``frame_id``,
+``box`` (the food's ``x0,y0,x1,y1`` in photo pixels, GrabCut's prompt), ``view`` (top or side),
+``ref_object`` (a name in config/reference_objects.csv) and ``ref_box`` (its box); one row per
+photo (several rows per item for several frames). Paths are relative to the CSV's folder.
+With no mesh, only the silhouette, command and external reconstructors
 apply; the oracle is refused.
 """
 
@@ -15,9 +17,11 @@ import pandas as pd
 
 from ..errors import InputError
 from .base import (
+    VIEWS,
     DatasetScan,
     ScanSettings,
     Skips,
+    checked_box,
     checked_id,
     finish_scan,
     frame_rows,
@@ -48,7 +52,7 @@ def scan(cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = prin
                 raise InputError(f"gt_volume_ml in {path} must be a number > 0, got {rows.gt_volume_ml.iloc[0]!r}", path=path, item=item_id)
             if "frame_id" in rows and (rows.frame_id.str.strip() != "").all():
                 rows = rows.loc[sorted(rows.index, key=lambda i: natural_key(rows.frame_id[i]))]
-            photos, masks, labels = [], [], {}
+            photos, masks, details, labels = [], [], [], {}
             for _, row in rows.iterrows():
                 photo = resolve(row["photo"], path.parent)
                 if not photo.is_file():
@@ -59,8 +63,9 @@ def scan(cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = prin
                     raise InputError(f"mask {mask} listed in {path} is missing", path=mask, item=item_id)
                 photos.append(photo)
                 masks.append(mask)
+                details.append(_details(row, path, item_id))
                 labels[photo] = str(row.get("frame_id", "")).strip() or photo.stem
-            picked = frame_rows(item_id, photos, settings, masks=masks, where=path, sort=False)
+            picked = frame_rows(item_id, photos, settings, masks=masks, where=path, sort=False, details=details)
             for record in picked:
                 record["source_frame"] = labels[Path(record["source_photo"])]
             frames += picked
@@ -70,3 +75,18 @@ def scan(cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = prin
         except InputError as exc:
             skips.add(exc)
     return finish_scan("photos_csv", items, frames, skips, settings, cfg.get("split_file", ""), int(cfg.get("test_items", 0)))
+
+
+def _details(row: pd.Series, path: Path, item_id: str) -> dict:
+    """A photo's optional view, food box and reference object; "" where the CSV says nothing."""
+    view = str(row.get("view", "")).strip().lower()
+    if view not in ("", *VIEWS):
+        raise InputError(f"view {view!r} in {path} is not one of {list(VIEWS)} (or empty)", path=path, item=item_id)
+    ref_object = str(row.get("ref_object", "")).strip()
+    ref_box = checked_box(row.get("ref_box", ""), path, item_id, "ref_box")
+    if bool(ref_object) != bool(ref_box):
+        raise InputError(
+            f"ref_object and ref_box in {path} go together; got {ref_object!r} and {ref_box!r}", path=path, item=item_id
+        )
+    food_box = checked_box(row.get("box", ""), path, item_id, "box")
+    return {"view": view, "food_box": food_box, "ref_object": ref_object, "ref_box": ref_box}

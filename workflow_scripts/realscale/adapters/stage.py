@@ -10,13 +10,16 @@ writes ``plate_masks/{frame}.png``.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
-from ..io import load_image, read_json, save_image, write_csv, write_json
+from ..errors import ConfigError, InputError
+from ..io import image_size, load_image, read_json, save_image, write_csv, write_json
+from ..references import load_references
+from ..segment import parse_box, segment
 from ..mesh import save_mesh
 from . import measure
 from .base import MeasuredMesh, number_or_nan
@@ -44,7 +47,30 @@ def stage_mesh_files(
     return sidecar
 
 
-def _mask_from(frame: Mapping, photo_rgba: np.ndarray, item_id: str, frame_id: str) -> tuple[np.ndarray, str]:
+def _text(value) -> str:
+    """A table cell as text: NaN and None are empty."""
+    return "" if value is None or (isinstance(value, float) and value != value) else str(value).strip()
+
+
+def _staged_box(text, factor: float, where: str, item_id: str, frame_id: str) -> tuple[int, int, int, int] | None:
+    """A source-pixel box in the staged photo's pixels (the photo may have been downscaled)."""
+    try:
+        box = parse_box(_text(text))
+    except (InputError, ConfigError) as exc:
+        raise InputError(f"bad box {text!r} for photo {where}: {exc}", path=where, item=item_id, frame=frame_id) from None
+    if box is None:
+        return None
+    return tuple(int(round(v * factor)) for v in box)
+
+
+def _box_text(box) -> str:
+    return "" if box is None else ",".join(str(v) for v in box)
+
+
+def _mask_from(
+    frame: Mapping, photo_rgba: np.ndarray, item_id: str, frame_id: str, photo_path: str, food_box
+) -> tuple[np.ndarray, str]:
+    """The frame's mask: its file, the photo's alpha, GrabCut from the food box, or unprompted GrabCut."""
     source = str(frame.get("source_mask") or "")
     if source:
         mask = load_image(source, mode="RGB", max_side=MAX_PHOTO_SIDE).max(axis=2) > 0
@@ -58,11 +84,15 @@ def _mask_from(frame: Mapping, photo_rgba: np.ndarray, item_id: str, frame_id: s
     alpha = photo_rgba[..., 3]
     if alpha.min() < 255:
         return alpha > 0, "alpha"
-    raise InputError(
-        f"photo {frame['source_photo']} has no mask file and no alpha channel; give masks (a mask column or "
-        "folder) or use a dataset layout that has them",
-        path=frame["source_photo"], item=item_id, frame=frame_id,
-    )
+    try:
+        mask = segment("grabcut", photo_path, box=food_box)
+    except InputError as exc:
+        how = f"GrabCut from the food box {_box_text(food_box)}" if food_box else "GrabCut (no mask, alpha or box)"
+        raise InputError(
+            f"{how} found no food in photo {frame['source_photo']}: {exc.message}",
+            path=frame["source_photo"], item=item_id, frame=frame_id,
+        ) from None
+    return mask, ("grabcut_box" if food_box else "grabcut")
 
 
 def stage_photos(
@@ -84,12 +114,20 @@ def stage_photos(
             rgba = load_image(frame["source_photo"], mode="RGBA", max_side=MAX_PHOTO_SIDE)
         except InputError as exc:
             raise exc.for_item(item_id, frame_id) from None
-        mask, mask_source = _mask_from(frame, rgba, item_id, frame_id)
-        if not mask.any():
-            raise InputError(f"the mask of {frame['source_photo']} is empty", path=frame["source_photo"], item=item_id, frame=frame_id)
+        factor = rgba.shape[1] / image_size(frame["source_photo"])[0]
+        food_box = _staged_box(frame.get("food_box"), factor, frame["source_photo"], item_id, frame_id)
+        ref_box = _staged_box(frame.get("ref_box"), factor, frame["source_photo"], item_id, frame_id)
         alpha = rgba[..., 3:4].astype(float) / 255.0
         rgb = rgba[..., :3] * alpha + 255.0 * background * (1.0 - alpha)
+        # The photo is written first: the box-prompted segmenter reads what the workflow will read.
         save_image(photo_path, np.clip(np.rint(rgb), 0, 255).astype(np.uint8))
+        try:
+            mask, mask_source = _mask_from(frame, rgba, item_id, frame_id, photo_path, food_box)
+            if not mask.any():
+                raise InputError(f"the mask of {frame['source_photo']} is empty", path=frame["source_photo"], item=item_id, frame=frame_id)
+        except BaseException:
+            Path(photo_path).unlink(missing_ok=True)  # a photo without its mask must not look staged
+            raise
         save_image(mask_path, mask.astype(np.uint8) * 255)
         height, width = mask.shape
         records.append(
@@ -101,6 +139,10 @@ def stage_photos(
                 **NO_CAMERA,
                 "width": width,
                 "height": height,
+                "view": _text(frame.get("view")),
+                "food_box": _box_text(food_box),
+                "ref_object": _text(frame.get("ref_object")) if ref_box else "",
+                "ref_box": _box_text(ref_box),
                 "source_photo": frame["source_photo"],
                 "mask_source": mask_source,
             }
@@ -192,11 +234,15 @@ def _mesh_meta(measured: MeasuredMesh, mesh_path: str) -> dict:
 # --------------------------------------------------------------------------- the item sheets
 
 
-def build_adapter_sheets(source_items: pd.DataFrame, metas: Sequence[dict], foods: Mapping) -> tuple[pd.DataFrame, pd.DataFrame]:
+def build_adapter_sheets(
+    source_items: pd.DataFrame, metas: Sequence[dict], foods: Mapping, references: Mapping | None = None
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """``results/items.csv`` and ``results/frames.csv`` from the scan and each staged item's meta.json.
 
     Energy: the dataset's own density and kcal/g (MetaFood3D's workbook), else the foods
-    table's entry for the category, else empty (no kcal for that item).
+    table's entry for the category, else empty (no kcal for that item). A frame's reference
+    object gets its known size from ``references`` (name -> ReferenceObject); a name the
+    table lacks is an error naming it.
     """
     from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, build_frame_sheet
 
@@ -206,8 +252,12 @@ def build_adapter_sheets(source_items: pd.DataFrame, metas: Sequence[dict], food
         meta = by_id[item["item_id"]]
         density, kcal_per_g, code = item["density_g_per_ml"], item["kcal_per_g"], item["food_code"]
         spec = foods.get(item["category"])
-        if not (isinstance(density, float) and math.isfinite(density)) and spec is not None:
+        known_density = isinstance(density, float) and math.isfinite(density)
+        if spec is not None and not known_density:
             density, kcal_per_g, code = spec.density_g_per_ml, spec.kcal_per_g, code or spec.fndds_code
+        elif spec is not None and not (isinstance(kcal_per_g, float) and math.isfinite(kcal_per_g)):
+            # The dataset weighed the item (its own density) but gives no energy density.
+            kcal_per_g, code = spec.kcal_per_g, code or spec.fndds_code
         volume = float(meta["volume_ml"])
         rows.append(
             {
@@ -220,11 +270,22 @@ def build_adapter_sheets(source_items: pd.DataFrame, metas: Sequence[dict], food
                 "density_g_per_ml": density,
                 "kcal_per_g": kcal_per_g,
                 "gt_kcal": volume * float(density) * float(kcal_per_g),
+                "flag": _text(item.get("flag")),
             }
         )
     items = pd.DataFrame(rows, columns=ITEM_COLUMNS)
     frames = build_frame_sheet(by_id)[FRAME_COLUMNS]
+    frames["ref_size_m"] = [_reference_size(name, references or {}) for name in frames.ref_object]
     return items, frames
+
+
+def _reference_size(name, references: Mapping) -> float:
+    name = _text(name)
+    if not name:
+        return float("nan")
+    if name not in references:
+        raise InputError(f"reference object {name!r} is not in the reference-object table (known: {sorted(references)})")
+    return float(references[name].size_m)
 
 
 def write_adapter_sheets(
@@ -235,6 +296,7 @@ def write_adapter_sheets(
     foods_table: str,
     outputs: Mapping[str, str],
     log: Callable[[str], None] = print,
+    references_table: str | None = None,
 ) -> None:
     """Write the sheets of an adapter dataset (atomically), less the items that failed their checks.
 
@@ -244,12 +306,17 @@ def write_adapter_sheets(
     from ..checks import EXCLUDED_COLUMNS, gate_items
     from ..foods import load_foods
 
-    source = pd.DataFrame([dict(r) for r in source_items]).fillna({"food_code": ""})
+    source = pd.DataFrame([dict(r) for r in source_items]).fillna({"food_code": "", "flag": ""})
+    if "flag" in source:
+        flagged = source[source.flag.astype(str).str.strip() != ""]
+        for row in flagged.itertuples():
+            log(f"item {row.item_id!r} flagged by the dataset adapter: {row.flag}")
     for column in ("density_g_per_ml", "kcal_per_g", "gt_volume_ml"):
         source[column] = pd.to_numeric(source[column], errors="coerce").astype(float)
     metas = [read_json(p) for p in meta_paths]
     wanted = {m["item_id"] for m in metas}
-    items, frames = build_adapter_sheets(source[source.item_id.isin(wanted)], metas, load_foods(foods_table))
+    references = load_references(references_table) if references_table else {}
+    items, frames = build_adapter_sheets(source[source.item_id.isin(wanted)], metas, load_foods(foods_table), references)
     items, frames, excluded = gate_items(items, frames, [read_json(p) for p in check_paths], log=log)
     at_scan = pd.DataFrame(
         [{"item_id": s["item_id"], "category": "", "split": "", "frame_id": "", "path": s["path"], "reason": s["reason"]} for s in skipped],

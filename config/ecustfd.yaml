@@ -1,0 +1,39 @@
+# ECUSTFD's real phone photos (Liang & Li 2017, arXiv:1705.07632): 19 foods on a plate beside
+# a 1-yuan coin, top and side views, measured volumes. Run on top of the default config:
+#   snakemake -j2 results/metrics.csv --configfile config/ecustfd.yaml \
+#       --config 'dataset={"ecustfd": {"root": "/path/to/ECUSTFD-resized-"}}'
+# (or edit root below). The dataset's own trainval/test split is used. Masks are GrabCut from
+# the dataset's food boxes, made when the photos are staged (segment.method: provided).
+# Training settings below were chosen on validation items held out of trainval
+# (docs/datasets.md, "ECUSTFD"); no choice looked at the test items.
+
+dataset:
+  adapter: ecustfd
+  frames_per_item: 4
+  ecustfd:
+    root: ../scratch/ecustfd
+
+segment:
+  method: provided
+
+evaluate:
+  methods:
+    - dataset_mean
+    - category_mean
+    - typical_portion
+    - coin_prior
+    - coin_ridge
+    - image_direct
+    - image_only
+    - render_only
+    - pairwise
+    - pairwise_geom
+    - pairwise_prior
+  ablation_views: [12]
+
+train:
+  val_fraction: 0.2
+  patience: 15
+  weight_decay: 1.0e-4
+  dropout: 0.3
+  feature_noise: 0.1

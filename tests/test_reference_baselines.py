@@ -1,0 +1,140 @@
+"""Reference objects and the baselines a user would pick on real photos (typical portion, coin)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from PIL import Image
+
+from realscale import baselines
+from realscale.errors import ConfigError
+from realscale.foods import load_foods
+from realscale.references import load_references, metres_per_pixel
+
+REPO_TABLE = "config/reference_objects.csv"
+FOODS = "config/foods.csv"
+
+
+def _mask(path, side_px: int, size: int = 64) -> str:
+    mask = np.zeros((size, size), np.uint8)
+    mask[:side_px, :side_px] = 255
+    Image.fromarray(mask).save(path)
+    return str(path)
+
+
+def _study(tmp_path, rows):
+    """items, frames and masks for (item, split, category, view, food side px, coin px, gt mL) rows."""
+    items, frames, masks = [], [], {}
+    for item, split, category, view, side, coin, gt in rows:
+        if item not in {i["item_id"] for i in items}:
+            items.append({"item_id": item, "category": category, "split": split, "gt_volume_ml": gt})
+        frame = f"f{sum(f['item_id'] == item for f in frames):02d}"
+        masks[(item, frame)] = _mask(tmp_path / f"{item}_{frame}.png", side)
+        frames.append(
+            {
+                "item_id": item,
+                "frame_id": frame,
+                "view": view,
+                "ref_object": "coin_cny_1yuan" if coin else "",
+                "ref_box": f"5,5,{5 + coin},{5 + coin}" if coin else "",
+                "ref_size_m": 0.025 if coin else float("nan"),
+                "headline": frame == "f00",
+            }
+        )
+    return pd.DataFrame(items), pd.DataFrame(frames), masks
+
+
+KINDS = {"coin_cny_1yuan": "coin"}
+
+
+def test_reference_table_has_sourced_sizes():
+    table = load_references(REPO_TABLE)
+    coin = table["coin_cny_1yuan"]
+    assert coin.size_m == pytest.approx(0.025) and coin.kind == "coin" and coin.source
+    assert metres_per_pixel(coin, (10, 10, 60, 58)) == pytest.approx(0.025 / 50)
+
+
+def test_reference_table_refuses_a_size_without_source(tmp_path):
+    bad = tmp_path / "refs.csv"
+    bad.write_text("name,kind,shape,size_m,measure,source\ncoin_x,coin,disc,0.02,diameter,\n")
+    with pytest.raises(ConfigError, match="source"):
+        load_references(bad)
+
+
+def test_coin_prior_matches_a_hand_computed_example(tmp_path):
+    # Train: 20 px food with a 10 px coin, and 40 px with 20 px: both 2.5e-3 m^2, V_metric =
+    # (2.5e-3)^1.5 * 1e6 = 125 mL, gt 250 mL -> correction 2. Test: 30 px with a 10 px coin:
+    # 900 * (0.0025 m)^2 = 5.625e-3 m^2 -> 421.875 mL * 2 = 843.75 mL.
+    items, frames, masks = _study(
+        tmp_path,
+        [
+            ("a1", "train", "apple", "top", 20, 10, 250.0),
+            ("a2", "train", "apple", "top", 40, 20, 250.0),
+            ("a3", "test", "apple", "top", 30, 10, 800.0),
+        ],
+    )
+    out = baselines.coin_prior(items, frames, masks, KINDS, log=lambda _: None)
+    assert list(out.item_id) == ["a3"]
+    assert out.V_est_ml.iloc[0] == pytest.approx(843.75)
+    assert out.correction.iloc[0] == pytest.approx(2.0)
+
+
+def test_coin_prior_corrects_per_view_and_skips_photos_without_a_coin(tmp_path):
+    items, frames, masks = _study(
+        tmp_path,
+        [
+            ("a1", "train", "apple", "top", 20, 10, 250.0),
+            ("a1", "train", "apple", "side", 20, 10, 250.0),
+            ("a2", "train", "apple", "side", 20, 10, 500.0),  # side views: correction sqrt(2*4)
+            ("a3", "test", "apple", "side", 20, 10, 300.0),
+            ("a3", "test", "apple", "top", 20, 0, 300.0),  # no coin in this photo
+        ],
+    )
+    notes = []
+    out = baselines.coin_prior(items, frames, masks, KINDS, log=notes.append)
+    assert list(out.frame_id) == ["f00"]
+    assert out.correction.iloc[0] == pytest.approx(math.sqrt(2.0 * 4.0))
+    assert any("show no coin" in n and "a3/f01" in n for n in notes)
+
+
+def test_coin_ridge_recovers_a_power_law(tmp_path):
+    rng = np.random.default_rng(0)
+    rows = []
+    for i in range(24):
+        side = int(rng.integers(12, 40))
+        category = "apple" if i % 2 else "pear"
+        gt = (side * 0.0025) ** 3 * 1e6 * (1.0 if category == "apple" else 1.5)
+        rows.append((f"x{i:02d}", "test" if i >= 20 else "train", category, "top", side, 10, gt))
+    items, frames, masks = _study(tmp_path, rows)
+    out = baselines.coin_ridge(items, frames, masks, KINDS, folds=4, log=lambda _: None)
+    ape = np.abs(out.V_est_ml - out.gt_volume_ml) / out.gt_volume_ml
+    assert len(out) == 4 and ape.max() < 0.1
+
+
+def test_typical_portion_is_the_middle_of_the_foods_range(tmp_path):
+    items = pd.DataFrame(
+        [
+            {"item_id": "p1", "category": "pear", "split": "train", "gt_volume_ml": 999.0},
+            {"item_id": "p2", "category": "pear", "split": "test", "gt_volume_ml": 150.0},
+            {"item_id": "z1", "category": "zucchini", "split": "test", "gt_volume_ml": 150.0},
+        ]
+    )
+    frames = pd.DataFrame([{"item_id": i, "frame_id": "f00", "headline": True} for i in ("p2", "z1")])
+    notes = []
+    out = baselines.typical_portion(items, frames, load_foods(FOODS), log=notes.append)
+    by_item = dict(zip(out.item_id, out.V_est_ml))
+    assert by_item["p2"] == pytest.approx((140 + 240) / 2)  # no training volume is used
+    assert by_item["z1"] == pytest.approx(999.0) and "zucchini" in notes[0]
+
+
+def test_geom_cues_carry_the_reference_scale(tmp_path):
+    mask = _mask(tmp_path / "m.png", 20)
+    plain = baselines.geom_cues(mask)
+    cued = baselines.geom_cues(mask, None, "0,0,10,8", 0.025)
+    names = list(baselines.GEOM_CUE_NAMES)
+    assert plain[names.index("has_ref")] == 0 and cued[names.index("has_ref")] == 1
+    assert cued[names.index("food_sqrt_area_m")] == pytest.approx(20 * 0.0025)
+    assert cued[names.index("log_food_area_m2")] == pytest.approx(math.log(400 * 0.0025**2), rel=1e-5)

@@ -1,0 +1,268 @@
+"""Tests of the small-data training controls (validation items, early stopping, feature noise)
+and of the prior-relative method ``pairwise_prior``."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from realscale.errors import ConfigError, InputError
+from realscale.pipeline import Study, predict_method, split_validation, train_method, training_priors
+from realscale.scale_model import CategoryPriors, PairData, load_model, predict_scale, save_model
+from realscale.training import EarlyStopping, TrainConfig, train_scale_model
+
+FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7, device="cpu")
+QUIET = lambda message: None  # noqa: E731
+
+
+def photo_sheet(items_per_category: dict[str, int], photos_per_item: int = 4, seed: int = 0) -> pd.DataFrame:
+    """One row per photo (item_id, category), rows shuffled so nothing relies on their order."""
+    rows = [
+        {"item_id": f"{cat}_{i:02d}", "frame_id": f"f{k:02d}", "category": cat}
+        for cat, n in items_per_category.items()
+        for i in range(n)
+        for k in range(photos_per_item)
+    ]
+    table = pd.DataFrame(rows)
+    return table.iloc[np.random.default_rng(seed).permutation(len(table))].reset_index(drop=True)
+
+
+# --------------------------------------------------------------------------- validation items
+
+
+def test_split_validation_is_itemwise_stratified_and_deterministic():
+    photos = photo_sheet({"apple": 10, "bread": 4, "egg": 1})
+    train, val = split_validation(photos, 0.25, seed=0)
+    assert sorted(np.concatenate([train, val]).tolist()) == list(range(len(photos)))
+    val_items = set(photos.item_id.iloc[val])
+    # All four photos of an item are on one side.
+    assert not val_items & set(photos.item_id.iloc[train])
+    assert len(val) == 4 * len(val_items)
+    # round(0.25 x 15) = 4 items: apple 2.5 -> 3 (largest remainder), bread 1, egg (one item) none.
+    per_category = pd.Series(sorted(val_items)).str.split("_").str[0].value_counts().to_dict()
+    assert per_category == {"apple": 3, "bread": 1}
+    assert set(photos.category.iloc[train]) == {"apple", "bread", "egg"}  # each keeps a train item
+    # Same seed -> same items, whatever the row order; another seed -> other items.
+    again = photo_sheet({"apple": 10, "bread": 4, "egg": 1}, seed=5)
+    assert set(again.item_id.iloc[split_validation(again, 0.25, seed=0)[1]]) == val_items
+    assert set(photos.item_id.iloc[split_validation(photos, 0.25, seed=1)[1]]) != val_items
+
+
+def test_split_validation_keeps_a_train_item_per_category_and_checks_fraction():
+    photos = photo_sheet({"apple": 2, "bread": 3}, photos_per_item=2)
+    train, val = split_validation(photos, 0.9, seed=0)
+    assert set(photos.category.iloc[train]) == {"apple", "bread"}
+    assert photos.item_id.iloc[val].nunique() == 3  # 1 of 2 apples, 2 of 3 breads
+    train, val = split_validation(photos, 0.0, seed=0)
+    assert len(val) == 0 and len(train) == len(photos)
+    with pytest.raises(ConfigError, match="val_fraction"):
+        split_validation(photos, 1.0, seed=0)
+    with pytest.raises(ConfigError, match="val_fraction"):
+        TrainConfig(val_fraction=-0.1).validate()
+    with pytest.raises(ConfigError, match="patience"):
+        TrainConfig(patience=-1).validate()
+
+
+# --------------------------------------------------------------------------- early stopping
+
+
+def test_early_stopping_counts_epochs_since_a_strict_improvement():
+    stopper = EarlyStopping(patience=3)
+    stopped = None
+    for epoch, loss in enumerate([1.0, 0.8, 0.9, 0.8, 0.85, 0.7], start=1):
+        stopper.update(epoch, loss)
+        if stopper.should_stop(epoch):
+            stopped = epoch
+            break
+    # 0.8 again at epoch 4 is no improvement, so epochs 3-5 are the three without one.
+    assert (stopper.best_epoch, stopper.best_loss, stopped) == (2, 0.8, 5)
+    never = EarlyStopping(patience=0)
+    for epoch, loss in enumerate([1.0, 2.0, 3.0, 4.0], start=1):
+        never.update(epoch, loss)
+        assert not never.should_stop(epoch)
+    assert not EarlyStopping(patience=1).update(1, math.nan)
+
+
+def overshoot_case(seed: int = 0) -> tuple[PairData, np.ndarray, np.ndarray]:
+    """Train: feature 0 < 0 -> v = 1, else v = 16. Validation: feature 0 < 0 but v = 2.
+
+    The prediction for the first group starts near the middle of the log bounds (about 4),
+    passes 2 on its way down to 1, so the validation loss falls, then rises.
+    """
+    rng = np.random.default_rng(seed)
+    n, dim = 200, 4
+    photo = rng.normal(size=(n, dim)).astype(np.float32)
+    target = np.where(photo[:, 0] > 0, 16.0, 1.0).astype(np.float32)
+    train = np.arange(160)
+    val = np.arange(160, n)[photo[160:, 0] <= 0]
+    target[val] = 2.0
+    data = PairData(photo, rng.normal(size=(n, 2, dim)).astype(np.float32), np.arange(n), target)
+    return data, train, val
+
+
+def val_mape(model, data: PairData, val: np.ndarray) -> float:
+    v_hat, _ = predict_scale(model, data, val)
+    return float(np.mean(np.abs(data.target[val] - v_hat) / data.target[val]))
+
+
+def test_training_stops_after_patience_and_restores_the_best_weights():
+    data, train, val = overshoot_case()
+    patience = 3
+    cfg = TrainConfig(**{**FAST, "epochs": 40, "patience": patience})
+    model, history = train_scale_model(data, train, "pairwise", cfg, log=QUIET, val_idx=val)
+    losses = [row["val_loss"] for row in history]
+    best = int(np.argmin(losses)) + 1
+    assert best > 1  # the constructed case improves first ...
+    assert all(np.diff(losses[:best]) < 0) and all(np.diff(losses[best - 1 :]) > 0)  # ... then worsens
+    assert len(history) == best + patience < cfg.epochs
+    assert [row["epoch"] for row in history] == list(range(1, best + patience + 1))
+    info = model.info
+    assert (info["best_epoch"], info["stopped_epoch"], info["restored_best"]) == (best, best + patience, True)
+    assert info["best_val_loss"] == min(losses)
+    assert val_mape(model, data, val) == pytest.approx(min(losses), rel=1e-12)  # the best epoch's weights
+    last, last_history = train_scale_model(
+        data, train, "pairwise", TrainConfig(**{**cfg.__dict__, "restore_best": False}), log=QUIET, val_idx=val
+    )
+    assert val_mape(last, data, val) == pytest.approx(last_history[-1]["val_loss"], rel=1e-12)
+    assert last_history[-1]["val_loss"] > min(losses)
+
+
+def test_without_validation_patience_never_stops():
+    data, train, _ = overshoot_case()
+    lines: list[str] = []
+    cfg = TrainConfig(**{**FAST, "epochs": 8, "patience": 2})
+    model, history = train_scale_model(data, train, "pairwise", cfg, log=lines.append)
+    assert len(history) == 8 and all(math.isnan(row["val_loss"]) for row in history)
+    assert (model.info["best_epoch"], model.info["best_val_loss"], model.info["stopped_epoch"]) == (None, None, 8)
+    assert any("patience 2 ignored" in line for line in lines)
+
+
+# --------------------------------------------------------------------------- feature noise
+
+
+def test_feature_noise_zero_is_todays_training_and_noise_is_seeded():
+    data, train, val = overshoot_case()
+    base = dict(FAST, epochs=4, dropout=0.1)
+    today, _ = train_scale_model(data, train, "pairwise", TrainConfig(**base), log=QUIET)
+    explicit, _ = train_scale_model(
+        data, train, "pairwise",
+        TrainConfig(**base, feature_noise=0.0, val_fraction=0.0, patience=0, restore_best=True), log=QUIET,
+    )
+    np.testing.assert_array_equal(predict_scale(today, data, val)[0], predict_scale(explicit, data, val)[0])
+    noisy = [
+        train_scale_model(data, train, "pairwise", TrainConfig(**base, feature_noise=0.5), log=QUIET)[0]
+        for _ in range(2)
+    ]
+    first, second = (predict_scale(m, data, val)[0] for m in noisy)
+    np.testing.assert_array_equal(first, second)  # seeded: the same noise each run
+    assert not np.array_equal(first, predict_scale(today, data, val)[0])  # and it is applied
+    np.testing.assert_array_equal(first, predict_scale(noisy[0], data, val)[0])  # never at prediction
+
+
+# --------------------------------------------------------------------------- pairwise_prior
+
+PRIORS_ML = {"apple": 180.0, "bread": 60.0, "cake": 320.0, "egg": 50.0}
+
+
+def prior_study(seed: int = 0, n_items: int = 40, photos_per_item: int = 3) -> Study:
+    """Items whose volume is their category's prior times a factor set by the first geometric cue.
+
+    The photo and render features carry no information, so only the prior and the cue can
+    explain a volume; reconstructions have arbitrary V_recon.
+    """
+    rng = np.random.default_rng(seed)
+    rows, cues = [], []
+    for cat, prior in PRIORS_ML.items():
+        for i in range(n_items):
+            cue = rng.uniform(-1.0, 1.0)
+            volume = prior * math.exp(0.3 * cue)
+            split = "test" if i >= 30 else "train"
+            for k in range(photos_per_item):
+                rows.append(
+                    {"item_id": f"{cat}_{i:02d}", "frame_id": f"f{k:02d}", "category": cat, "split": split,
+                     "headline": k == 0, "pair_frame": "f00", "V_recon": rng.uniform(0.5, 2.0),
+                     "gt_volume_ml": volume}
+                )
+                cues.append([cue + 0.01 * rng.normal(), rng.uniform(), rng.uniform()])
+    photos = pd.DataFrame(rows)
+    n, views, dim = len(photos), 2, 8
+    priors = training_priors(photos)
+    data = PairData(
+        photo_feats=rng.normal(size=(n, dim)).astype(np.float32),
+        render_feats=rng.normal(size=(n, views, dim)).astype(np.float32),
+        photo_render=np.arange(n),
+        target=(photos.gt_volume_ml / priors.lookup(photos.category)).to_numpy(dtype=np.float32),
+        geom=np.array(cues, dtype=np.float32),
+    )
+    return Study(photos=photos, data=data, priors=priors)
+
+
+def test_training_priors_are_train_item_geometric_means():
+    photos = pd.DataFrame(
+        {"item_id": ["a1", "a1", "a2", "b1", "t1"], "category": ["apple", "apple", "apple", "bread", "apple"],
+         "split": ["train", "train", "train", "train", "test"], "gt_volume_ml": [100.0, 100.0, 400.0, 50.0, 1e6]}
+    )
+    priors = training_priors(photos)
+    # One volume per item (a1's two photos count once); the test item's volume is never used.
+    assert priors.by_category == pytest.approx({"apple": 200.0, "bread": 50.0})
+    assert priors.fallback == pytest.approx((100.0 * 400.0 * 50.0) ** (1 / 3))
+    np.testing.assert_allclose(priors.lookup(["bread", "kiwi"]), [50.0, priors.fallback])
+    assert training_priors(photos[photos.split == "test"]) is None
+    assert CategoryPriors.from_dict(priors.to_dict()) == priors
+
+
+def test_pairwise_prior_learns_the_cue_factor_and_predicts_with_its_training_priors(tmp_path):
+    study = prior_study()
+    paths = {k: str(tmp_path / f"{k}") for k in ("model.pt", "card.json", "train.csv", "loss.png")}
+    train_cfg = dict(FAST, epochs=40, val_fraction=0.2, patience=8)
+    train_method(study, "pairwise_prior", train_cfg, 1, paths["model.pt"], paths["card.json"],
+                 paths["train.csv"], paths["loss.png"], card_extra={}, log=QUIET)
+    card = json.loads(open(paths["card.json"]).read())
+    assert card["info"]["n_val_photos"] == 0.2 * 30 * 4 * 3  # 6 of 30 train items per category, 3 photos each
+    assert 1 <= card["info"]["best_epoch"] <= card["info"]["stopped_epoch"] <= 40
+    assert pd.read_csv(paths["train.csv"]).val_loss.notna().all()
+    stored = load_model(paths["model.pt"]).priors
+    assert stored == study.priors
+
+    views = np.arange(study.data.n_views)
+    predictions = predict_method(study, paths["model.pt"], views, str(tmp_path / "pred.csv"), log=QUIET)
+    test = study.photos[study.photos.split == "test"]
+    np.testing.assert_allclose(predictions.V_prior, stored.lookup(test.category))
+    np.testing.assert_allclose(predictions.V_est_ml, predictions.v_hat * predictions.V_prior)
+    np.testing.assert_allclose(predictions.V_recon, test.V_recon)  # the reconstruction's, kept as is
+    ape = np.abs(predictions.V_est_ml - predictions.gt_volume_ml) / predictions.gt_volume_ml
+    prior_ape = np.abs(predictions.V_prior - predictions.gt_volume_ml) / predictions.gt_volume_ml
+    assert ape.mean() < 0.05 and ape.mean() < prior_ape.mean() / 2  # the cue factor was learned
+
+    # A test-only study whose gt volumes are wrong and which has no priors of its own: the
+    # predictions come from the model's stored training priors, so they do not move.
+    is_test = study.photos.split == "test"
+    photos = study.photos.assign(gt_volume_ml=np.where(is_test, 7.0, study.photos.gt_volume_ml))
+    no_targets = np.full(study.data.n_photos, np.nan, dtype=np.float32)
+    data = PairData(study.data.photo_feats, study.data.render_feats, study.data.photo_render, no_targets, study.data.geom)
+    moved = predict_method(Study(photos, data), paths["model.pt"], views, str(tmp_path / "p2.csv"), log=QUIET)
+    np.testing.assert_array_equal(moved.V_est_ml, predictions.V_est_ml)
+    assert (moved.gt_volume_ml == 7.0).all()
+
+
+def test_pairwise_prior_needs_priors_and_geom_and_saves_them(tmp_path):
+    study = prior_study(n_items=32, photos_per_item=1)
+    train = np.flatnonzero(study.photos.split == "train")
+    cfg = TrainConfig(**{**FAST, "epochs": 2})
+    with pytest.raises(InputError, match="priors"):
+        train_scale_model(study.data, train, "pairwise_prior", cfg, log=QUIET)
+    no_cues = PairData(study.data.photo_feats, study.data.render_feats, study.data.photo_render, study.data.target)
+    with pytest.raises(InputError, match="geom"):
+        train_scale_model(no_cues, train, "pairwise_prior", cfg, log=QUIET, priors=study.priors)
+    model, _ = train_scale_model(study.data, train, "pairwise_prior", cfg, log=QUIET, priors=study.priors)
+    assert model.info["category_priors_ml"] == study.priors.by_category
+    save_model(model, tmp_path / "prior.pt")
+    loaded = load_model(tmp_path / "prior.pt")
+    assert loaded.priors == study.priors and loaded.geom_dim == 3
+    np.testing.assert_array_equal(
+        predict_scale(loaded, study.data, train)[0], predict_scale(model, study.data, train)[0]
+    )
