@@ -123,7 +123,7 @@ def test_photos_csv_stages_photos_and_lists_a_skipped_item(tmp_path):
 
 def test_ecustfd_real_photo_layout_runs_through_to_metrics(tmp_path):
     """ECUSTFD's layout end to end: box-prompted masks at staging, coin and typical-portion peers,
-    the prior-relative extension with validation items, and the flagged density kept."""
+    the prior-relative extension, and the flagged density kept."""
     root = layouts.make_ecustfd(tmp_path / "ecustfd")
     methods = ["dataset_mean", "category_mean", "typical_portion", "coin_prior", "coin_ridge", "pairwise", "pairwise_prior"]
     workdir = make_workdir(
@@ -158,4 +158,6 @@ def test_ecustfd_real_photo_layout_runs_through_to_metrics(tmp_path):
     assert set(metrics.method) == set(methods)
     assert np.isfinite(metrics.MAPE_pct).all()
     card = pd.read_json(workdir / "results/models/efficientnet-lite0/silhouette/pairwise_prior/model.json", typ="series")
-    assert card["info"]["n_val_photos"] > 0 and card["info"]["best_epoch"] >= 1
+    # Three training items in three categories: each category keeps its one item, so none is held out.
+    assert card["info"]["n_val_photos"] == 0 and card["info"]["best_epoch"] is None
+    assert "category_priors_ml" in card["info"] and card["info"]["stopped_epoch"] >= 1

@@ -76,7 +76,7 @@ def test_coin_prior_matches_a_hand_computed_example(tmp_path):
             ("a3", "test", "apple", "top", 30, 10, 800.0),
         ],
     )
-    out = baselines.coin_prior(items, frames, masks, KINDS, log=lambda _: None)
+    out = baselines.coin_prior(baselines.reference_study(items, frames, masks, KINDS, log=lambda _: None))
     assert list(out.item_id) == ["a3"]
     assert out.V_est_ml.iloc[0] == pytest.approx(843.75)
     assert out.correction.iloc[0] == pytest.approx(2.0)
@@ -94,7 +94,7 @@ def test_coin_prior_corrects_per_view_and_skips_photos_without_a_coin(tmp_path):
         ],
     )
     notes = []
-    out = baselines.coin_prior(items, frames, masks, KINDS, log=notes.append)
+    out = baselines.coin_prior(baselines.reference_study(items, frames, masks, KINDS, log=notes.append))
     assert list(out.frame_id) == ["f00"]
     assert out.correction.iloc[0] == pytest.approx(math.sqrt(2.0 * 4.0))
     assert any("show no coin" in n and "a3/f01" in n for n in notes)
@@ -109,7 +109,8 @@ def test_coin_ridge_recovers_a_power_law(tmp_path):
         gt = (side * 0.0025) ** 3 * 1e6 * (1.0 if category == "apple" else 1.5)
         rows.append((f"x{i:02d}", "test" if i >= 20 else "train", category, "top", side, 10, gt))
     items, frames, masks = _study(tmp_path, rows)
-    out = baselines.coin_ridge(items, frames, masks, KINDS, folds=4, log=lambda _: None)
+    study = baselines.reference_study(items, frames, masks, KINDS, what="coin_ridge", log=lambda _: None)
+    out = baselines.coin_ridge(study, folds=4, log=lambda _: None)
     ape = np.abs(out.V_est_ml - out.gt_volume_ml) / out.gt_volume_ml
     assert len(out) == 4 and ape.max() < 0.1
 

@@ -238,49 +238,56 @@ def _view_of(frames: pd.DataFrame) -> pd.Series:
     return frames["view"].map(_cell)
 
 
-def _split_reference_frames(items, frames, mask_paths, kinds, kind, what):
-    items = _items_by_id(items)
-    frames = frames.copy()
-    frames["item_id"] = frames["item_id"].astype(str)
-    frames["frame_id"] = frames["frame_id"].astype(str)
-    extents = reference_scaled_extents(frames, mask_paths, kinds, kind)
-    frames = frames.join(extents)
-    frames["view"] = _view_of(frames)
-    frames["category"] = items.loc[frames["item_id"], "category"].astype(str).to_numpy()
-    split = items.loc[frames["item_id"], "split"].astype(str).to_numpy()
-    seen = np.isfinite(frames["m_per_px"].to_numpy(dtype=float))
-    train = frames[(split == "train") & seen]
-    test_all = frames[split == "test"]
-    if train.empty:
-        raise InputError(f"{what} needs training photos that show a {kind} to fit its correction")
-    return items, frames, train, test_all[np.isfinite(test_all["m_per_px"].to_numpy(dtype=float))], test_all
+@dataclass(frozen=True)
+class ReferenceStudy:
+    """The photos a coin method fits and predicts, each with its reference-scaled food extent."""
+
+    items: pd.DataFrame  # by item_id
+    train: pd.DataFrame  # training photos that show the reference
+    test: pd.DataFrame  # test photos that show it (the others get no prediction)
 
 
-def _skipped_note(what: str, test_all: pd.DataFrame, test: pd.DataFrame, kind: str, log) -> None:
-    skipped = len(test_all) - len(test)
-    if skipped:
-        missing = test_all[~test_all.index.isin(test.index)]
-        names = ", ".join(f"{i}/{f}" for i, f in zip(missing.item_id[:5], missing.frame_id[:5]))
-        log(f"{what}: {skipped} test photo(s) show no {kind} and are skipped ({names}{' ...' if skipped > 5 else ''})")
-
-
-def coin_prior(
+def reference_study(
     items: pd.DataFrame,
     frames: pd.DataFrame,
     mask_paths: Mapping[tuple[str, str], str],
     kinds: Mapping[str, str] | None = None,
-    seed: int = 0,
     kind: str = "coin",
+    what: str = "coin_prior",
     log=print,
-) -> pd.DataFrame:
+) -> ReferenceStudy:
+    """Measure every photo's food extent at its reference's scale; say which test photos lack one.
+
+    ``kinds`` maps reference names to their kind; only references of ``kind`` count (None: any).
+    """
+    items = _items_by_id(items)
+    frames = frames.copy()
+    frames["item_id"] = frames["item_id"].astype(str)
+    frames["frame_id"] = frames["frame_id"].astype(str)
+    frames = frames.join(reference_scaled_extents(frames, mask_paths, kinds, kind))
+    frames["view"] = _view_of(frames)
+    frames["category"] = items.loc[frames["item_id"], "category"].astype(str).to_numpy()
+    split = items.loc[frames["item_id"], "split"].astype(str).to_numpy()
+    seen = np.isfinite(frames["m_per_px"].to_numpy(dtype=float))
+    train, test = frames[(split == "train") & seen], frames[(split == "test") & seen]
+    if train.empty:
+        raise InputError(f"{what} needs training photos that show a {kind} to fit its correction")
+    missing = frames[(split == "test") & ~seen]
+    if len(missing):
+        names = ", ".join(f"{i}/{f}" for i, f in zip(missing.item_id[:5], missing.frame_id[:5]))
+        more = " ..." if len(missing) > 5 else ""
+        log(f"{what}: {len(missing)} test photo(s) show no {kind} and are skipped ({names}{more})")
+    return ReferenceStudy(items=items, train=train, test=test)
+
+
+def coin_prior(study: ReferenceStudy, seed: int = 0) -> pd.DataFrame:
     """Reference-object scaling: V = c(category, view) · (food area in m²)^1.5 · 10^6 mL.
 
     The correction c is the geometric mean of V_gt / V_metric over the training photos of that
     category and view, else of that category, else of all. Photos without the reference are
     skipped with a note (they get no prediction).
     """
-    items, frames, train, test, test_all = _split_reference_frames(items, frames, mask_paths, kinds, kind, "coin_prior")
-    _skipped_note("coin_prior", test_all, test, kind, log)
+    items, train, test = study.items, study.train, study.test
 
     def metric_ml(rows: pd.DataFrame) -> np.ndarray:
         return rows["area_m2"].to_numpy(dtype=float) ** 1.5 * ML_PER_CUBIC_METRE
@@ -327,23 +334,13 @@ def _ridge_predict(fit, x: np.ndarray) -> np.ndarray:
 RIDGE_PENALTIES: tuple[float, ...] = (0.01, 0.1, 1.0, 3.0, 10.0, 30.0, 100.0)
 
 
-def coin_ridge(
-    items: pd.DataFrame,
-    frames: pd.DataFrame,
-    mask_paths: Mapping[tuple[str, str], str],
-    kinds: Mapping[str, str] | None = None,
-    seed: int = 0,
-    kind: str = "coin",
-    folds: int = 5,
-    log=print,
-) -> pd.DataFrame:
+def coin_ridge(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=print) -> pd.DataFrame:
     """A ridge regression of log V on the coin-scaled food extent (per view), category and view.
 
     The penalty is the one of RIDGE_PENALTIES with the lowest mean absolute percentage error in
     item-wise ``folds``-fold cross-validation on the training photos (a fold never splits an item).
     """
-    items, frames, train, test, test_all = _split_reference_frames(items, frames, mask_paths, kinds, kind, "coin_ridge")
-    _skipped_note("coin_ridge", test_all, test, kind, log)
+    items, train, test = study.items, study.train, study.test
     categories = sorted(set(train.category))
     views = sorted(set(train.view))
     x_train = _ridge_design(train, categories, views)

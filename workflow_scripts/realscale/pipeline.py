@@ -284,7 +284,8 @@ def train_method(
         if study.priors is None:
             raise InputError(f"{method}: the study has no training items to take category priors from")
         priors = study.priors
-    model, history = train_scale_model(study.data, train_idx, method, cfg, log=log, val_idx=val_idx, priors=priors)
+    data = with_prior_cue(study.data, study.photos.category, priors) if priors is not None else study.data
+    model, history = train_scale_model(data, train_idx, method, cfg, log=log, val_idx=val_idx, priors=priors)
     if model.info["best_epoch"] is not None:
         log(
             f"{method}: best val_loss {model.info['best_val_loss']:.4f} at epoch {model.info['best_epoch']}, "
@@ -294,6 +295,19 @@ def train_method(
     write_train_log(history, train_log_csv)
     plot_loss_curve(history, loss_png)
     write_json(card_path, {"method": method, **dict(card_extra), "info": model.info})
+
+
+def with_prior_cue(data, categories, priors):
+    """The study's pairs with log V_prior(category) appended to each photo's cues.
+
+    A prior-relative model predicts log(V / V_prior); with the prior itself as a cue, a food
+    that is small for its category (a small coin-scaled area for a large prior) is a linear
+    read-out rather than a category lookup the network must learn from 75 items.
+    """
+    import dataclasses
+
+    column = np.log(priors.lookup(np.asarray(categories).astype(str))).astype(np.float32)[:, None]
+    return dataclasses.replace(data, geom=np.hstack([np.asarray(data.geom, np.float32), column]))
 
 
 def predict_method(study: Study, model_path: str, view_idx: np.ndarray, out_csv: str, log: Log = print) -> pd.DataFrame:
@@ -310,7 +324,10 @@ def predict_method(study: Study, model_path: str, view_idx: np.ndarray, out_csv:
     test_idx = study.index("test")
     if test_idx.size == 0:
         raise InputError("no test photos to predict")
-    v_hat, v_std = predict_scale(model, study.data, test_idx, view_idx)
+    data = study.data
+    if uses_prior(model.method):
+        data = with_prior_cue(data, study.photos.category, model.priors)
+    v_hat, v_std = predict_scale(model, data, test_idx, view_idx)
     rows = study.photos.iloc[test_idx]
     direct = model.method == "image_direct"
     v_recon = np.full(len(rows), np.nan) if direct else rows.V_recon.to_numpy(dtype=float)
@@ -374,8 +391,11 @@ def run_baseline(
 
         kinds = {name: ref.kind for name, ref in load_references(references_table).items()}
         masks = {_key_from_path(p): p for p in mask_paths}
-        fit = baselines.coin_prior if method == "coin_prior" else baselines.coin_ridge
-        predictions = fit(items, frames, masks, kinds, seed=seed, log=log)
+        study = baselines.reference_study(items, frames, masks, kinds, "coin", method, log=log)
+        if method == "coin_prior":
+            predictions = baselines.coin_prior(study, seed=seed)
+        else:
+            predictions = baselines.coin_ridge(study, seed=seed, log=log)
     elif method.startswith("plate_prior_"):
         sidecars = {_key_from_path(p): read_json(p) for p in sidecar_paths}
         predictions = baselines.plate_prior_predictions(
