@@ -2,7 +2,7 @@
 # a 1-yuan coin, top and side views, measured volumes. Run on top of the default config:
 #   snakemake -j2 results/metrics.csv --configfile config/ecustfd.yaml \
 #       --config 'dataset={"ecustfd": {"root": "/path/to/ECUSTFD-resized-"}}'
-# (or edit root below). The dataset's own trainval/test split is used. Masks are GrabCut from
+# (or clone it beside this repository, where root below points). The dataset's own trainval/test split is used. Masks are GrabCut from
 # the dataset's food boxes, made when the photos are staged (segment.method: provided).
 # Training settings below were chosen on validation items held out of trainval
 # (docs/datasets.md, "ECUSTFD"); no choice looked at the test items.
@@ -11,7 +11,7 @@ dataset:
   adapter: ecustfd
   frames_per_item: 4
   ecustfd:
-    root: ../scratch/ecustfd
+    root: ../ECUSTFD-resized-  # a clone beside this repository; or set it with --config
 
 segment:
   method: provided

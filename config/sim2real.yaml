@@ -13,7 +13,7 @@ dataset:
   train_dataset: synthfood
   test_dataset: ecustfd
   ecustfd:
-    root: ../scratch/ecustfd
+    root: ../ECUSTFD-resized-  # a clone beside this repository; or set it with --config
 
 segment:
   method: provided
