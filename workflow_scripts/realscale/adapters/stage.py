@@ -22,7 +22,7 @@ from ..references import load_references
 from ..segment import parse_box, segment
 from ..mesh import save_mesh
 from . import measure
-from .base import MeasuredMesh, number_or_nan
+from .base import MeasuredMesh, box_text, number_or_nan
 
 # Longest side of a staged photo; bigger source frames are downscaled on load.
 MAX_PHOTO_SIDE = 1024
@@ -63,10 +63,6 @@ def _staged_box(text, factor: float, where: str, item_id: str, frame_id: str) ->
     return tuple(int(round(v * factor)) for v in box)
 
 
-def _box_text(box) -> str:
-    return "" if box is None else ",".join(str(v) for v in box)
-
-
 def _mask_from(
     frame: Mapping, photo_rgba: np.ndarray, item_id: str, frame_id: str, photo_path: str, food_box
 ) -> tuple[np.ndarray, str]:
@@ -87,7 +83,7 @@ def _mask_from(
     try:
         mask = segment("grabcut", photo_path, box=food_box)
     except InputError as exc:
-        how = f"GrabCut from the food box {_box_text(food_box)}" if food_box else "GrabCut (no mask, alpha or box)"
+        how = f"GrabCut from the food box {box_text(food_box)}" if food_box else "GrabCut (no mask, alpha or box)"
         raise InputError(
             f"{how} found no food in photo {frame['source_photo']}: {exc.message}",
             path=frame["source_photo"], item=item_id, frame=frame_id,
@@ -140,9 +136,9 @@ def stage_photos(
                 "width": width,
                 "height": height,
                 "view": _text(frame.get("view")),
-                "food_box": _box_text(food_box),
+                "food_box": box_text(food_box) if food_box else "",
                 "ref_object": _text(frame.get("ref_object")) if ref_box else "",
-                "ref_box": _box_text(ref_box),
+                "ref_box": box_text(ref_box) if ref_box else "",
                 "source_photo": frame["source_photo"],
                 "mask_source": mask_source,
             }
