@@ -52,8 +52,9 @@ properties:
       skip_invalid:
         description: >
           Leave out items whose photos, given masks or ground-truth mesh fail the input
-          checks (listed in results/failed_items.csv) instead of stopping the run. The
-          same happens for one run when Snakemake is given --keep-going.
+          checks (listed in results/failed_items.csv) instead of stopping the run. For one
+          run: --config 'dataset={"skip_invalid": true}'. (--keep-going keeps its Snakemake
+          meaning: independent jobs go on, but a refused item still stops the item sheets.)
         default: false
         type: boolean
       reference_objects:

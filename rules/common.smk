@@ -5,14 +5,12 @@ import sys
 from pathlib import Path
 
 import pandas as pd
-from types import SimpleNamespace
 
 sys.path.insert(0, str(Path(workflow.basedir) / "workflow_scripts"))
 
 from realscale import dataset as ds
 from realscale.foods import generated_categories, load_foods
 from realscale import versions
-from realscale.checks import EXCLUDE_ENV
 from realscale import adapters
 from realscale.code_digest import CodeGraph
 
@@ -117,6 +115,8 @@ RECON_BACKEND = {
     k: v for k, v in config["reconstruct"].items() if k not in ("method", "frames")
 }
 ENCODER = config["features"]["encoder"]
+# Every reconstructor whose renders are embedded: the main one, then the ablations'.
+RECONS = list(dict.fromkeys([RECON, *config["evaluate"]["extra_recons"]]))
 LEARNED_METHODS = [
     "image_direct",
     "image_only",
@@ -165,52 +165,15 @@ def code_version_of(script):
 
 
 _GATED_SHEET = {}
-SHEETS = ("results/items.csv", "results/frames.csv", "results/excluded_items.csv")
-
-
-def _mtime(path):
-    try:
-        return os.stat(path).st_mtime
-    except FileNotFoundError:
-        return None
-
-
-def _sheets_are_current():
-    """True when item_sheets has nothing to redo: its sheets are newer than every item's
-    check record, and every record newer than the files it checked.
-
-    Then the aggregate stages read the sheet as a plain file, so a dry run shows every job
-    (none is left "to be determined") and the DAG is built once, not again after the
-    checkpoint. Otherwise they wait on the checkpoint, which decides which items go on.
-    """
-    if "current" not in _GATED_SHEET:
-        sheet_times = [_mtime(path) for path in SHEETS]
-        current = None not in sheet_times
-        oldest_sheet = min(sheet_times) if current else 0
-        for item in ITEMS.item_id if current else ():
-            checked = _mtime(f"results/checks/{item}.json")
-            if checked is None or checked > oldest_sheet:
-                current = False
-                break
-            inputs = item_check_inputs(SimpleNamespace(item=item))
-            files = [
-                f
-                for value in inputs.values()
-                for f in ([value] if isinstance(value, str) else value)
-            ]
-            if any((_mtime(f) or float("inf")) > checked for f in files):
-                current = False
-                break
-        _GATED_SHEET["current"] = current
-    return _GATED_SHEET["current"]
 
 
 def gated_sheet():
-    """Items that passed their input checks (the item sheet; parsed once per change)."""
-    if _sheets_are_current():
-        path = SHEETS[0]
-    else:
-        path = checkpoints.item_sheets.get().output.item_sheet
+    """Items that passed their input checks: the item_sheets checkpoint's sheet (read once per change).
+
+    While the checkpoint is still to run, Snakemake defers the jobs that ask, and builds
+    them once it has run.
+    """
+    path = checkpoints.item_sheets.get().output.item_sheet
     stamp = os.stat(path).st_mtime_ns
     if _GATED_SHEET.get("stamp") != (path, stamp):
         sheet = pd.read_csv(path, usecols=["item_id", "split"], dtype=str)
@@ -258,6 +221,17 @@ def item_photos(wildcards):
 
 def dataset_masks(wildcards):
     return [f"{item_dir(wildcards.item)}/masks/{frame}.png" for frame in FRAMES]
+
+
+def embed_inputs(wildcards):
+    """An item's photos and, per reconstructor, the render folders of its reconstructed frames."""
+    inputs = {"photos": item_photos(wildcards)}
+    for recon in RECONS:
+        inputs[f"renders_{recon}"] = [
+            f"results/renders/{recon}/{wildcards.item}/{frame}"
+            for frame in RECON_FRAMES[wildcards.item]  # sorted: the rows of the output
+        ]
+    return inputs
 
 
 def recon_inputs(wildcards):
@@ -324,10 +298,12 @@ def study_inputs(wildcards, items):
             encoder=wildcards.encoder,
             item=items,
         ),
-        "render_features": [
-            f"results/features/{wildcards.encoder}/renders/{wildcards.recon}/{item}/{frame}.npy"
-            for item, frame in pairs
-        ],
+        "render_features": expand(
+            "results/features/{encoder}/renders/{recon}/{item}.npy",
+            encoder=wildcards.encoder,
+            recon=wildcards.recon,
+            item=items,
+        ),
         "sidecars": [
             f"results/meshes/{wildcards.recon}/{item}/{frame}.json"
             for item, frame in pairs
@@ -389,15 +365,6 @@ def view_ablation_files():
     ]
 
 
-def real_scale_meshes(wildcards):
-    return expand(
-        "results/real_scale/{encoder}/{recon}/{item}.glb",
-        encoder=ENCODER,
-        recon=RECON,
-        item=gated_items("test"),
-    )
-
-
 def baseline_masks(wildcards):
     """The food masks the coin methods measure (every frame: the training frames fit them)."""
     if wildcards.method not in COIN_METHODS:
@@ -440,9 +407,12 @@ def view_count(wildcards):
     return int(wildcards.views)
 
 
-def primary_mesh(wildcards):
-    """The canonical mesh of a test item's headline (primary) frame."""
-    return f"results/meshes/{wildcards.recon}/{wildcards.item}/{PRIMARY_FRAME[wildcards.item]}.ply"
+def primary_meshes(wildcards):
+    """The canonical mesh of every test item's headline (primary) frame."""
+    return [
+        f"results/meshes/{wildcards.recon}/{item}/{PRIMARY_FRAME[item]}.ply"
+        for item in gated_items("test")
+    ]
 
 
 # --------------------------------------------------------------------------- estimates of your own photos
@@ -509,14 +479,3 @@ def estimate_inputs(wildcards):
     if category_file.is_file():
         inputs["category_file"] = str(category_file)
     return inputs
-
-
-# --------------------------------------------------------------------------- run-time switches
-
-
-onstart:
-    # --keep-going is only known once execution starts. It reaches the check_item jobs
-    # (local or on a cluster) through the environment, never a param: switching it must
-    # not rerun the checks.
-    if workflow.execution_settings.keep_going:
-        os.environ[EXCLUDE_ENV] = "1"

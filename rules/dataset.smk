@@ -31,7 +31,10 @@ rule synthfood_item:
 
 
 rule check_item:
-    """Read one item's photos, given masks and ground-truth mesh; record (never raise) what is wrong."""
+    """Read one item's photos, given masks and ground-truth mesh; record (never raise) what is wrong.
+
+    It runs once per change of those files, whatever dataset.skip_invalid says.
+    """
     input:
         unpack(item_check_inputs),
     output:
@@ -51,8 +54,8 @@ rule check_item:
 checkpoint item_sheets:
     """results/items.csv and results/frames.csv, the contract every later stage reads.
 
-    A checkpoint: items that failed check_item are refused (naming each bad file) or, with
-    --keep-going or dataset.skip_invalid, left out; the aggregate stages read the sheet to
+    A checkpoint: items whose check_item record lists problems are refused (naming each bad
+    file) or, with dataset.skip_invalid, left out; the aggregate stages read the sheet to
     know which items to wait for.
     """
     input:
@@ -76,6 +79,7 @@ checkpoint item_sheets:
         source_items=[] if DATASETS == ["synthfood"] else list(SOURCE_ITEMS.values()),
         skipped=SKIPPED_AT_SCAN,
         notes=DATASET_NOTES,
+        skip_invalid=DATASET["skip_invalid"],
     script:
         "../workflow_scripts/item_sheets.py"
 

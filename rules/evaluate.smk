@@ -7,7 +7,7 @@ rule evaluate:
         frame_sheet="results/frames.csv",
         predictions=prediction_files(),
         view_ablation=view_ablation_files(),
-        real_scale=real_scale_meshes,
+        real_scale=f"results/real_scale/{ENCODER}/{RECON}",
         excluded="results/excluded_items.csv",
     output:
         metrics=report(

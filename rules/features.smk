@@ -1,46 +1,33 @@
-"""Frozen-encoder features, cached per image; the encoder is in the path so switching never re-renders."""
+"""Frozen-encoder features, cached per item; the encoder is in the path so switching never re-renders."""
 
 
-rule embed_photos:
-    """Embed every frame's photo of one item (one model load per item); rows in frame order."""
+rule embed_item:
+    """Embed one item's photos and the render sets of its reconstructions (one model load).
+
+    photos/{item}.npy holds (frames, d) rows in frame order; renders/{recon}/{item}.npy holds
+    (reconstructed frames, m, d) in frame order, for the main and every extra reconstructor.
+    """
     input:
-        photos=item_photos,
+        unpack(embed_inputs),
     output:
-        features=ensure("results/features/{encoder}/photos/{item}.npy", non_empty=True),
+        photos=ensure("results/features/{encoder}/photos/{item}.npy", non_empty=True),
+        **{
+            f"renders_{recon}": ensure(
+                f"results/features/{{encoder}}/renders/{recon}/{{item}}.npy", non_empty=True
+            )
+            for recon in RECONS
+        },
     log:
-        "logs/features/{encoder}/photos/{item}.log",
+        "logs/features/{encoder}/{item}.log",
     cache: True
     conda:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version_of("../workflow_scripts/embed_photos.py"),
+        code=code_version_of("../workflow_scripts/embed_item.py"),
         weights=config["features"]["weights"],
         batch_size=config["features"]["batch_size"],
         version=encoder_version,
+        recons=RECONS,
     script:
-        "../workflow_scripts/embed_photos.py"
-
-
-rule embed_renders:
-    """Embed the m views of one mesh, in views.json order -> (m, d)."""
-    input:
-        views="results/renders/{recon}/{item}/{frame}",
-    output:
-        features=ensure(
-            "results/features/{encoder}/renders/{recon}/{item}/{frame}.npy",
-            non_empty=True,
-        ),
-    log:
-        "logs/features/{encoder}/renders/{recon}/{item}/{frame}.log",
-    cache: True
-    conda:
-        "../envs/realscale.yaml"
-    threads: 1
-    params:
-        code=code_version_of("../workflow_scripts/embed_renders.py"),
-        weights=config["features"]["weights"],
-        batch_size=config["features"]["batch_size"],
-        version=encoder_version,
-    script:
-        "../workflow_scripts/embed_renders.py"
+        "../workflow_scripts/embed_item.py"

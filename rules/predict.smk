@@ -65,15 +65,16 @@ rule baseline:
         "../workflow_scripts/baseline.py"
 
 
-rule real_scale_mesh:
-    """A test item's reconstruction scaled by cbrt(v_hat) into metres (pairwise model)."""
+rule real_scale_meshes:
+    """Every test item's headline reconstruction scaled by cbrt(v_hat) into metres (pairwise model),
+    {item}.glb each, in one job: the work per mesh is far below a process start-up."""
     input:
         predictions="results/predictions/{encoder}/{recon}/pairwise.csv",
-        mesh=primary_mesh,
+        meshes=primary_meshes,
     output:
-        mesh="results/real_scale/{encoder}/{recon}/{item}.glb",
+        meshes=directory("results/real_scale/{encoder}/{recon}"),
     log:
-        "logs/real_scale/{encoder}/{recon}/{item}.log",
+        "logs/real_scale/{encoder}/{recon}.log",
     localrule: True
     conda:
         "../envs/realscale.yaml"

@@ -8,12 +8,6 @@ rule train:
         model=protected("results/models/{encoder}/{recon}/{method}/model.pt"),
         card="results/models/{encoder}/{recon}/{method}/model.json",
         train_log="results/models/{encoder}/{recon}/{method}/train_log.csv",
-        loss_png=report(
-            "results/models/{encoder}/{recon}/{method}/loss.png",
-            caption="../report/loss.rst",
-            category="Training",
-            labels={"encoder": "{encoder}", "recon": "{recon}", "method": "{method}"},
-        ),
     log:
         "logs/train/{encoder}/{recon}/{method}.log",
     benchmark:

@@ -15,9 +15,11 @@ os.environ.setdefault("OMP_NUM_THREADS", "2")
 
 @pytest.fixture(scope="session")
 def tiny_run(tmp_path_factory) -> Path:
-    """The real workflow run once on the tiny config; tests that change it work on a clone."""
-    from workflow_utils import TARGETS, make_workdir, snakemake
+    """The real workflow run once on the tiny config by exactly the README's quick-start command;
+    tests that change it work on a clone."""
+    from workflow_utils import make_workdir, readme_commands, snakemake
 
     workdir = make_workdir(tmp_path_factory.mktemp("tiny"))
-    snakemake(workdir, "-j2", *TARGETS)
+    quick_start, _ = readme_commands()
+    snakemake(workdir, *quick_start, exact=True, timeout=2400)
     return workdir

@@ -8,7 +8,7 @@ import pytest
 import trimesh
 from PIL import Image
 
-from realscale.checks import EXCLUDE_ENV, check_item, exclude_invalid, gate_items, refuse
+from realscale.checks import check_item, gate_items, problems_of, refuse
 from realscale.errors import InputError
 
 
@@ -78,27 +78,19 @@ def _sheets():
 
 
 def test_strict_mode_refuses_naming_every_problem_and_file():
-    _, _, records = _sheets()
-    refuse(records[0])  # nothing wrong: no error
+    items, frames, records = _sheets()
+    refuse(problems_of(records[:1]))  # nothing wrong: no error
     with pytest.raises(InputError) as err:
-        refuse(records[1])
+        gate_items(items, frames, records, skip_invalid=False)
     assert "item 'a_1' frame 'f00'" in str(err.value)
-    assert "data/a_1/photos/f00.png" in str(err.value) and "--keep-going" in str(err.value)
+    assert "data/a_1/photos/f00.png" in str(err.value) and "skip_invalid" in str(err.value)
     assert err.value.path == "data/a_1/photos/f00.png" and err.value.item == "a_1"
-
-
-def test_keep_going_or_skip_invalid_turn_refusal_into_exclusion(monkeypatch):
-    monkeypatch.delenv(EXCLUDE_ENV, raising=False)
-    assert not exclude_invalid({"dataset": {"skip_invalid": False}})
-    assert exclude_invalid({"dataset": {"skip_invalid": True}})
-    monkeypatch.setenv(EXCLUDE_ENV, "1")
-    assert exclude_invalid({"dataset": {"skip_invalid": False}})
 
 
 def test_gate_excludes_and_lists_the_bad_item():
     items, frames, records = _sheets()
     lines = []
-    kept_items, kept_frames, excluded = gate_items(items, frames, records, log=lines.append)
+    kept_items, kept_frames, excluded = gate_items(items, frames, records, skip_invalid=True, log=lines.append)
     assert list(kept_items.item_id) == ["a_0", "b_0"]
     assert list(kept_frames.item_id) == ["a_0", "b_0"]
     assert excluded.to_dict("records") == [

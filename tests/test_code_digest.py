@@ -176,5 +176,5 @@ def test_train_and_predict_cover_the_modules_the_hand_kept_lists_left_out():
         for module in ("_study.py", "realscale/__init__.py", "realscale/dataset.py", "realscale/metrics.py"):
             assert module in reached, (script, module)
     # The encoder is reached only by the embedding scripts, so editing it never retrains.
-    assert "realscale/encoders.py" in _names(graph, SCRIPTS / "embed_photos.py")
+    assert "realscale/encoders.py" in _names(graph, SCRIPTS / "embed_item.py")
     assert "realscale/encoders.py" not in _names(graph, SCRIPTS / "train.py")

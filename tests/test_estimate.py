@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -13,7 +14,15 @@ import trimesh
 from PIL import Image
 
 from realscale.errors import ConfigError, InputError
-from realscale.estimate import check_model_card, discover_photos, energy, prepare_photo, read_category
+from realscale.estimate import (
+    EstimateInputs,
+    check_model_card,
+    discover_photos,
+    energy,
+    estimate_photo,
+    prepare_photo,
+    read_category,
+)
 from realscale.foods import load_foods
 from workflow_utils import REPO, make_workdir, snakemake
 
@@ -69,6 +78,42 @@ def test_mismatched_model_is_refused(tmp_path):
         check_model_card(str(card), {**ok, "encoder": "clip-vit-l-14-336"}, render)
     with pytest.raises(ConfigError, match="render.views"):
         check_model_card(str(card), ok, {**render, "views": 75})
+
+
+def test_estimate_photo_scales_the_reconstruction_and_answers(tmp_path):
+    from realscale.scale_model import ScaleMLP, ScaleModel, input_dim, save_model
+
+    dim, views = 8, 4
+    # Bounds this tight make the untrained net predict v_hat = 50 mL per canonical unit^3.
+    net = ScaleMLP(input_dim("pairwise", dim), (16, 8), math.log(50.0), math.log(50.0) + 1e-6)
+    save_model(ScaleModel(net=net, method="pairwise", feat_dim=dim, geom_dim=0), tmp_path / "model.pt")
+    rng = np.random.default_rng(0)
+    np.save(tmp_path / "photo.npy", rng.normal(size=dim).astype(np.float32))
+    np.save(tmp_path / "renders.npy", rng.normal(size=(views, dim)).astype(np.float32))
+    sphere = trimesh.creation.icosphere(subdivisions=3)
+    sphere.export(tmp_path / "canonical.ply")
+    (tmp_path / "recon.json").write_text(json.dumps({"V_recon": float(sphere.volume), "backend": "silhouette"}))
+    (tmp_path / "meta.json").write_text(json.dumps({"source": "lunch.jpg", "note": ""}))
+    inputs = EstimateInputs(
+        model=str(tmp_path / "model.pt"),
+        photo_feature=str(tmp_path / "photo.npy"),
+        render_feature=str(tmp_path / "renders.npy"),
+        mesh=str(tmp_path / "canonical.ply"),
+        sidecar=str(tmp_path / "recon.json"),
+        meta=str(tmp_path / "meta.json"),
+    )
+    card = {"method": "pairwise", "encoder": "efficientnet-lite0", "info": {"epochs": 1}}
+    answer = estimate_photo(
+        "lunch", inputs, card, "apple", FOODS, np.arange(views), str(tmp_path / "lunch.json"),
+        str(tmp_path / "lunch.glb"), log=lambda *_: None,
+    )
+    assert answer == json.loads((tmp_path / "lunch.json").read_text())
+    assert answer["v_hat"] == pytest.approx(50.0, rel=1e-5)
+    assert answer["volume_ml"] == pytest.approx(50.0 * sphere.volume, rel=1e-5)
+    assert answer["mesh_volume_ml"] == pytest.approx(answer["volume_ml"], rel=1e-4)
+    assert answer["kcal"] == pytest.approx(energy(answer["volume_ml"], "apple", FOODS)["kcal"])
+    assert answer["photo"] == {"source": "lunch.jpg", "note": ""} and answer["reconstruction"] == "silhouette"
+    assert answer["model"] == {"path": inputs.model, "method": "pairwise", "encoder": "efficientnet-lite0"}
 
 
 @pytest.mark.slow

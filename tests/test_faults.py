@@ -177,7 +177,7 @@ def _nan_render_feature(path: Path) -> None:
     "kind,corrupt,message",
     [
         ("photos/{item}.npy", _bad_photo_feature, "are (1, 7), expected (1, 1280)"),
-        (f"renders/{RECON}/{{item}}/f00.npy", _nan_render_feature, "holds NaN or Inf"),
+        (f"renders/{RECON}/{{item}}.npy", _nan_render_feature, "holds NaN or Inf"),
     ],
     ids=["wrong_shape", "nan"],
 )
@@ -257,7 +257,7 @@ def test_sigkill_mid_render_then_rerun_incomplete(run_dir, baseline):
     # Their renders and everything downstream: Snakemake rebuilds a missing intermediate only
     # when something after it needs updating.
     for item in rerendered:
-        remove(run_dir, f"results/renders/{RECON}/{item}/f00", f"results/features/{ENCODER}/renders/{RECON}/{item}/f00.npy")
+        remove(run_dir, f"results/renders/{RECON}/{item}/f00", f"results/features/{ENCODER}/renders/{RECON}/{item}.npy")
     remove(run_dir, *DOWNSTREAM_OF_FEATURES)
 
     def rendering():  # a render job has made its temp directory and not yet renamed it
@@ -430,20 +430,22 @@ def test_bad_dataset_file_stops_the_run_naming_item_and_file(run_dir, baseline, 
     assert result.returncode != 0
     text = output_text(result)
     assert message in text and f"item {item!r}" in text and bad in text
-    assert "--keep-going" in text  # the message says how to go on without the item
-    # The failed check left no record, so the next run checks the item again.
-    assert not (run_dir / f"results/checks/{item}.json").exists()
+    assert "skip_invalid" in text  # the message says how to go on without the item
+    # The check recorded the problem and the gate refused it: no item sheet is left behind.
+    record = json.loads((run_dir / f"results/checks/{item}.json").read_text())
+    assert not record["ok"] and record["problems"][0]["path"] == bad
+    assert not (run_dir / "results/items.csv").exists()
     assert leftover_temps(run_dir) == []
     # Fixed (the original file put back, as a user would): the metrics match the clean run's.
     shutil.copyfile(baseline.pristine / bad, run_dir / bad)
     rerun_matches_baseline(run_dir, baseline)
 
 
-def test_keep_going_leaves_out_one_bad_item_and_says_so(run_dir, baseline):
+def test_skip_invalid_leaves_out_one_bad_item_and_says_so(run_dir, baseline):
     item = first_item(baseline, "test")
     bad = f"data/synthfood/{item}/photos/f00.png"
     _garbage(run_dir / bad)
-    snakemake(run_dir, "-j2", "--keep-going", TARGET)
+    snakemake(run_dir, "-j2", "--config", 'dataset={"skip_invalid": true}', TARGET)
     metrics = pd.read_csv(run_dir / TARGET)
     assert (metrics.n_items == baseline.metrics.n_items - 1).all()
     assert metrics.MAE_ml.notna().all()
@@ -455,7 +457,8 @@ def test_keep_going_leaves_out_one_bad_item_and_says_so(run_dir, baseline):
     predictions = pd.read_csv(run_dir / f"results/predictions/{ENCODER}/{RECON}/pairwise.csv")
     assert item not in set(predictions.item_id)
     assert set(predictions.item_id) == set(baseline.items.item_id[baseline.items.split == "test"]) - {item}
-    # Fixed: the item is checked again, comes back, and the metrics are the clean run's.
+    # Fixed, and without the setting: the item is checked again, comes back, and the metrics
+    # are the clean run's.
     shutil.copyfile(baseline.pristine / bad, run_dir / bad)
     rerun_matches_baseline(run_dir, baseline)
     assert pd.read_csv(run_dir / "results/failed_items.csv").empty

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import csv
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from realscale.errors import ConfigError
-from realscale.foods import COLUMNS, FoodSpec, generated_categories, load_foods, sample_size, typical_volume_ml
+from realscale.foods import COLUMNS, FoodSpec, generated_categories, load_foods, sample_size
+from realscale.synthfood.shapes import typical_volume_ml
 
 FOODS_CSV = Path(__file__).resolve().parents[1] / "config" / "foods.csv"
 CATEGORIES = {
@@ -104,6 +107,16 @@ def test_duplicate_category_is_rejected(tmp_path):
     bad = write_rows(tmp_path / "foods.csv", rows + [rows[2]])
     with pytest.raises(ConfigError, match=rf"'{rows[2]['category']}'.*duplicate"):
         load_foods(bad)
+
+
+def test_reading_the_table_does_not_import_trimesh():
+    """Generator names are checked against foods.GENERATORS, not the shapes module (~1.8 s of trimesh)."""
+    code = "import sys; from realscale.foods import load_foods; load_foods(sys.argv[1]); print('trimesh' in sys.modules)"
+    found = subprocess.run(
+        [sys.executable, "-c", code, str(FOODS_CSV)],
+        cwd=FOODS_CSV.parents[1] / "workflow_scripts", capture_output=True, text=True, check=True,
+    )
+    assert found.stdout.strip() == "False"
 
 
 def test_unknown_generator_is_rejected(tmp_path):

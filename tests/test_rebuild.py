@@ -17,9 +17,9 @@ from workflow_utils import TARGETS, clone_workdir, dry_run_jobs, executed_jobs, 
 pytestmark = pytest.mark.slow
 
 # Downstream of the features: what any change to the model's inputs must redo (and no more).
-LEARNING = {"train": 9, "predict": 9, "predict_views": 2, "real_scale_mesh": 2, "evaluate": 1, "plots": 1}
+LEARNING = {"train": 9, "predict": 9, "predict_views": 2, "real_scale_meshes": 1, "evaluate": 1, "plots": 1}
 PER_ITEM_RULES = {
-    "synthfood_item", "check_item", "segment_item", "reconstruct", "render_views", "embed_photos", "embed_renders",
+    "synthfood_item", "check_item", "segment_item", "reconstruct", "render_views", "embed_item",
 }
 
 
@@ -31,12 +31,14 @@ def test_changing_lr_retrains_but_never_reembeds(tiny_run):
 def test_changing_encoder_reembeds_but_never_rerenders(tiny_run):
     config = override(tiny_run, "enc", {"features": {"encoder": "clip-vit-b-32"}})
     jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", config)
-    assert jobs == {"embed_photos": 4, "embed_renders": 8, **LEARNING}
+    assert jobs == {"embed_item": 4, **LEARNING}
 
 
 def test_changing_views_rerenders_but_never_reconstructs(tiny_run):
+    """The item's one embedding job also re-embeds its photos (a few images, far below the
+    cost of a second process start-up per item)."""
     jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", override(tiny_run, "views", {"render": {"views": 6}}))
-    assert jobs == {"render_views": 8, "embed_renders": 8, **LEARNING}
+    assert jobs == {"render_views": 8, "embed_item": 4, **LEARNING}
 
 
 def test_editing_a_library_module_reruns_the_rules_that_import_it(tiny_run, tmp_path):
@@ -44,7 +46,7 @@ def test_editing_a_library_module_reruns_the_rules_that_import_it(tiny_run, tmp_
     assert dry_run_jobs(workdir, *TARGETS) == {}
     module = workdir / "workflow_scripts/realscale/encoders.py"
     module.write_text(module.read_text() + "\n# an edit that changes no behaviour\n")
-    assert dry_run_jobs(workdir, *TARGETS) == {"embed_photos": 4, "embed_renders": 8, **LEARNING}
+    assert dry_run_jobs(workdir, *TARGETS) == {"embed_item": 4, **LEARNING}
 
 
 def test_editing_a_module_reached_only_indirectly_reruns_every_rule_that_reaches_it(tiny_run, tmp_path):
@@ -64,8 +66,8 @@ def test_adding_one_item_builds_only_its_chain_then_retrains(tiny_run, tmp_path)
     per_item = [(rule, wildcards["item"]) for rule, wildcards in jobs if rule in PER_ITEM_RULES]
     assert {item for _, item in per_item} == {"apple_002"}
     assert Counter(rule for rule, _ in per_item) == {
-        "synthfood_item": 1, "check_item": 1, "segment_item": 1, "embed_photos": 1,
-        "reconstruct": 2, "render_views": 2, "embed_renders": 2,  # silhouette and oracle
+        "synthfood_item": 1, "check_item": 1, "segment_item": 1, "embed_item": 1,
+        "reconstruct": 2, "render_views": 2,  # silhouette and oracle
     }
     rules = Counter(rule for rule, _ in jobs)
     assert {rule for rule in rules if rule not in PER_ITEM_RULES} == {
@@ -73,7 +75,8 @@ def test_adding_one_item_builds_only_its_chain_then_retrains(tiny_run, tmp_path)
     }
     items = pd.read_csv(workdir / "results/items.csv")
     assert len(items) == 5 and "apple_002" in set(items.item_id)
-    assert rules["real_scale_mesh"] == (items.split == "test").sum()
+    assert rules["real_scale_meshes"] == 1
+    assert len(list((workdir / "results/real_scale/efficientnet-lite0/silhouette").glob("*.glb"))) == (items.split == "test").sum()
 
 
 def test_second_checkout_reuses_cached_features(tiny_run, tmp_path):
@@ -82,7 +85,7 @@ def test_second_checkout_reuses_cached_features(tiny_run, tmp_path):
     cache.mkdir()
     env = {"SNAKEMAKE_OUTPUT_CACHE": str(cache)}
     first = clone_workdir(tiny_run, tmp_path / "first")
-    snakemake(first, "-j2", *TARGETS, "--cache", "--forcerun", "embed_photos", "embed_renders", env=env)
+    snakemake(first, "-j2", *TARGETS, "--cache", "--forcerun", "embed_item", env=env)
     assert any(cache.iterdir()), "the first checkout stored nothing in the cache"
 
     second = clone_workdir(tiny_run, tmp_path / "second")

@@ -10,7 +10,6 @@ import torch
 import trimesh
 
 from realscale.errors import ConfigError, InputError
-from realscale.io import load_image
 from realscale.scale_model import (
     PairData,
     ScaleModel,
@@ -22,7 +21,7 @@ from realscale.scale_model import (
     scale_to_metres,
     write_real_scale_mesh,
 )
-from realscale.training import TrainConfig, plot_loss_curve, train_scale_model, write_train_log
+from realscale.training import TrainConfig, train_scale_model, write_train_log
 
 FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7, device="cpu")
 QUIET = lambda message: None  # noqa: E731
@@ -245,7 +244,7 @@ def test_save_load_round_trip(tmp_path, case, pairwise_model):
         predict_scale(loaded, narrow, TEST)
 
 
-def test_train_log_and_loss_plot(tmp_path, pairwise_model):
+def test_train_log(tmp_path, pairwise_model):
     import pandas as pd
 
     _, history = pairwise_model
@@ -255,8 +254,6 @@ def test_train_log_and_loss_plot(tmp_path, pairwise_model):
     assert table["epoch"].tolist() == list(range(1, FAST["epochs"] + 1))
     # StepLR: x0.7 every 10 epochs.
     assert table["lr"].iloc[10] == pytest.approx(FAST["lr"] * 0.7)
-    plot_loss_curve(history, tmp_path / "loss.png")
-    assert load_image(tmp_path / "loss.png").shape[2] == 3
 
 
 def test_training_logs_progress(case):

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from realscale.foods import load_foods
+from realscale.foods import GENERATORS, load_foods
 from realscale.seeding import rng_for
 from realscale.synthfood import shapes
 
@@ -59,6 +59,10 @@ def test_rounded_box_is_smaller_than_sharp_box_by_the_formula():
 
 def test_every_food_table_generator_exists():
     assert {spec.generator for spec in FOODS.values()} <= set(shapes.available_generators())
+
+
+def test_the_food_table_knows_exactly_the_registered_generators():
+    assert shapes.available_generators() == list(GENERATORS)
 
 
 @pytest.mark.parametrize("category", sorted(FOODS))

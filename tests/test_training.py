@@ -217,10 +217,10 @@ def test_training_priors_are_train_item_geometric_means():
 
 def test_pairwise_prior_learns_the_cue_factor_and_predicts_with_its_training_priors(tmp_path):
     study = prior_study()
-    paths = {k: str(tmp_path / f"{k}") for k in ("model.pt", "card.json", "train.csv", "loss.png")}
+    paths = {k: str(tmp_path / f"{k}") for k in ("model.pt", "card.json", "train.csv")}
     train_cfg = dict(FAST, epochs=40, val_fraction=0.2, patience=8)
     train_method(study, "pairwise_prior", train_cfg, 1, paths["model.pt"], paths["card.json"],
-                 paths["train.csv"], paths["loss.png"], card_extra={}, log=QUIET)
+                 paths["train.csv"], card_extra={}, log=QUIET)
     card = json.loads(open(paths["card.json"]).read())
     assert card["info"]["n_val_photos"] == 0.2 * 30 * 4 * 3  # 6 of 30 train items per category, 3 photos each
     assert 1 <= card["info"]["best_epoch"] <= card["info"]["stopped_epoch"] <= 40
@@ -266,3 +266,50 @@ def test_pairwise_prior_needs_priors_and_geom_and_saves_them(tmp_path):
     np.testing.assert_array_equal(
         predict_scale(loaded, study.data, train)[0], predict_scale(model, study.data, train)[0]
     )
+
+
+@pytest.mark.parametrize("weight_decay", [0.0, 1e-3])
+def test_own_adam_and_step_schedule_match_torch_optim_bit_for_bit(weight_decay):
+    import torch
+
+    from realscale.training import Adam
+
+    def run(make):
+        torch.manual_seed(0)
+        net = torch.nn.Sequential(torch.nn.Linear(6, 8), torch.nn.ReLU(), torch.nn.Linear(8, 1))
+        step, end_epoch, lr = make(net)
+        data = torch.randn(40, 6, generator=torch.Generator().manual_seed(1))
+        lrs = []
+        for _ in range(7):
+            for batch in data.split(16):
+                loss = net(batch).abs().mean()
+                loss.backward()
+                step()
+            lrs.append(lr())
+            end_epoch()
+        return [p.detach().clone() for p in net.parameters()], lrs
+
+    def ours(net):
+        opt = Adam(net.parameters(), lr=1e-2, weight_decay=weight_decay, step_size=3, gamma=0.7)
+
+        def step():
+            opt.step()
+            opt.zero_grad()
+
+        return step, opt.end_epoch, lambda: opt.lr
+
+    def theirs(net):
+        opt = torch.optim.Adam(net.parameters(), lr=1e-2, weight_decay=weight_decay)
+        sched = torch.optim.lr_scheduler.StepLR(opt, step_size=3, gamma=0.7)
+
+        def step():
+            opt.step()
+            opt.zero_grad(set_to_none=True)
+
+        return step, sched.step, lambda: opt.param_groups[0]["lr"]
+
+    mine, my_lrs = run(ours)
+    ref, ref_lrs = run(theirs)
+    assert my_lrs == ref_lrs
+    for a, b in zip(mine, ref):
+        assert torch.equal(a, b)

@@ -84,8 +84,9 @@ def test_renders_have_views_json_and_contact_sheet(tiny_run):
     rig = yaml.safe_load(views[0].read_text())
     assert [v["elevation_deg"] for v in rig] == [-45, 0, 45] or len(rig) == 3
     assert (views[0].parent / "contact.png").is_file()
-    features = np.load(tiny_run / "results/features/efficientnet-lite0/renders/silhouette/apple_000/f00.npy")
-    assert features.shape == (3, 1280) and features.dtype == np.float32
+    # One file per item and reconstructor: (reconstructed frames, views, d).
+    features = np.load(tiny_run / "results/features/efficientnet-lite0/renders/silhouette/apple_000.npy")
+    assert features.shape == (1, 3, 1280) and features.dtype == np.float32
 
 
 def test_second_dry_run_has_nothing_to_do(tiny_run):

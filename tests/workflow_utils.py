@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import copy
 import os
+import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -58,12 +60,35 @@ def make_workdir(root: Path, overrides: dict | None = None) -> Path:
     return root
 
 
+def readme_commands() -> tuple[list[str], list[str]]:
+    """The arguments of the README's quick-start ``snakemake`` command and of its report command."""
+    readme = (REPO / "README.md").read_text()
+    section = readme.split("## Quick start", 1)[1].split("\n## ", 1)[0]
+    block = re.search(r"```bash\n(.*?)```", section, re.S)
+    assert block, "README's Quick start has no ```bash block"
+    runs = [part.strip() for part in block.group(1).split("&&") if part.strip().startswith("snakemake")]
+    assert runs, f"README's quick start runs no snakemake command: {block.group(1)!r}"
+    report = re.findall(r"`(snakemake --report [^`]+)`", readme)
+    assert report, "README names no `snakemake --report ...` command"
+    return shlex.split(runs[-1])[1:], shlex.split(report[0])[1:]
+
+
 def snakemake(
-    workdir: Path, *args: str, check: bool = True, timeout: float = 900, env: dict | None = None
+    workdir: Path,
+    *args: str,
+    check: bool = True,
+    timeout: float = 900,
+    env: dict | None = None,
+    exact: bool = False,
 ) -> subprocess.CompletedProcess:
-    """Run ``snakemake`` in ``workdir`` with the venv's interpreter; output is captured."""
+    """Run ``snakemake`` in ``workdir`` with the venv's interpreter; output is captured.
+
+    Unless ``exact``, training jobs get one thread: on the tiny config two of them then run
+    side by side (threads are no rerun trigger, so nothing else changes).
+    """
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0", **(env or {}))
-    cmd = [sys.executable, "-m", "snakemake", *args]
+    extra = [] if exact or "-n" in args or "--unlock" in args else ["--set-threads", "train=1"]
+    cmd = [sys.executable, "-m", "snakemake", *args, *extra]
     result = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout)
     if check and result.returncode != 0:
         raise AssertionError(f"snakemake {' '.join(args)} failed ({result.returncode}):\n{result.stdout[-4000:]}\n{result.stderr[-6000:]}")

@@ -1,9 +1,8 @@
 """Rule estimate: volume (mL), kcal and the real-scale mesh of one user photo, plus its picture."""
 
 from realscale import logs
-from realscale.estimate import check_model_card, estimate_figure, estimate_photo, read_category
+from realscale.estimate import EstimateInputs, check_model_card, estimate_figure, estimate_photo, read_category
 from realscale.foods import load_foods
-from realscale.io import read_json
 from realscale.stages import inference_view_indices, render_settings
 
 log = logs.configure(snakemake.log[0], "estimate")
@@ -12,18 +11,21 @@ with logs.reported_errors(log):
     expected = {"encoder": params.encoder, "recon": params.recon, "feature_version": params.feature_version}
     card = check_model_card(inputs.card, expected, params.render)
     category = read_category(inputs.get("category_file"), params.default_category)
+    files = EstimateInputs(
+        model=inputs.model,
+        photo_feature=inputs.photo_feature,
+        render_feature=inputs.render_feature,
+        mesh=inputs.mesh,
+        sidecar=inputs.sidecar,
+        meta=inputs.meta,
+    )
     estimate_photo(
         snakemake.wildcards.name,
-        inputs.model,
+        files,
         card,
-        inputs.photo_feature,
-        inputs.render_feature,
-        inputs.mesh,
-        inputs.sidecar,
         category,
         load_foods(inputs.foods),
         inference_view_indices(params.render, params.views),
-        read_json(inputs.meta),
         snakemake.output.answer,
         snakemake.output.mesh,
         log=log.info,

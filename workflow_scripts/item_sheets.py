@@ -18,6 +18,7 @@ with logs.reported_errors(log):
             outputs=dict(snakemake.output.items()),
             log=log.info,
             references_table=snakemake.input.references,
+            skip_invalid=snakemake.params.skip_invalid,
         )
     else:
         write_synthfood_sheets(
@@ -27,5 +28,6 @@ with logs.reported_errors(log):
             categories=snakemake.params.categories,
             foods_table=snakemake.input.foods,
             outputs=dict(snakemake.output.items()),
+            skip_invalid=snakemake.params.skip_invalid,
             log=log.info,
         )

@@ -1,8 +1,13 @@
-"""Rule real_scale_mesh: one test item's reconstruction scaled to metres by cbrt(v_hat)."""
+"""Rule real_scale_meshes: each test item's reconstruction scaled to metres by cbrt(v_hat)."""
+
+from pathlib import Path
 
 from realscale import logs
 from realscale.pipeline import write_real_scale_meshes
 
-log = logs.configure(snakemake.log[0], "real_scale_mesh")
+log = logs.configure(snakemake.log[0], "real_scale_meshes")
 with logs.reported_errors(log):
-    write_real_scale_meshes(snakemake.input.predictions, [snakemake.input.mesh], [snakemake.output.mesh], log=log.info)
+    meshes = list(snakemake.input.meshes)
+    # results/meshes/{recon}/{item}/{frame}.ply -> {output}/{item}.glb
+    outs = [str(Path(snakemake.output.meshes) / f"{Path(mesh).parent.name}.glb") for mesh in meshes]
+    write_real_scale_meshes(snakemake.input.predictions, meshes, outs, log=log.info)

@@ -16,7 +16,6 @@ with logs.reported_errors(log):
         snakemake.output.model,
         snakemake.output.card,
         snakemake.output.train_log,
-        snakemake.output.loss_png,
         card_extra={
             "encoder": snakemake.wildcards.encoder,
             "feature_version": snakemake.params.feature_version,

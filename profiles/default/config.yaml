@@ -15,7 +15,5 @@ default-resources:
 set-resources:
   train:
     mem_mb: 4000
-  embed_photos:
-    mem_mb: 3000
-  embed_renders:
+  embed_item:
     mem_mb: 3000

@@ -25,8 +25,7 @@ groups:
   segment_item: items
   reconstruct: items
   render_views: items
-  embed_photos: embeddings
-  embed_renders: embeddings
+  embed_item: embeddings
 group-components:
   items: 20
   embeddings: 50
@@ -68,15 +67,9 @@ set-resources:
     mem_mb: "3000*attempt"
     runtime: "15*attempt"
   # The encoder and training rules are the only ones that ask for a GPU.
-  embed_photos:
+  embed_item:
     mem_mb: "8000*attempt"
-    runtime: "5*attempt"
-    cpus_per_task: 4
-    gpu: 1
-    # slurm_partition: "gpu"
-  embed_renders:
-    mem_mb: "8000*attempt"
-    runtime: "5*attempt"
+    runtime: "10*attempt"
     cpus_per_task: 4
     gpu: 1
     # slurm_partition: "gpu"

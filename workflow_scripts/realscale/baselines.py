@@ -31,7 +31,7 @@ import pandas as pd
 
 from .dataset import frame_order
 from .errors import ConfigError, InputError
-from .foods import FoodSpec, typical_volume_ml
+from .foods import FoodSpec
 from .io import load_image, write_csv
 from .metrics import PREDICTION_COLUMNS
 from .references import box_measure_px
@@ -168,6 +168,10 @@ def typical_portion(
 
     Uses no training data. A category the table lacks gets the mean training volume, with a note.
     """
+    # Imported here: the shapes bring trimesh (~1.8 s), which train and predict jobs (geom_cues,
+    # write_predictions) and the other baselines never need.
+    from .synthfood.shapes import typical_volume_ml
+
     items = _items_by_id(items)
     frames_test = _test_frames(items, frames_test)
     categories = items.loc[frames_test["item_id"].astype(str), "category"].astype(str)

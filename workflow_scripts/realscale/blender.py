@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence
 
 import numpy as np
+from PIL import Image
 
 from .errors import InputError
 
@@ -43,8 +45,6 @@ def quiet_stdout(enabled: bool = True) -> Iterator[None]:
     if not enabled:
         yield
         return
-    import sys
-
     sys.stdout.flush()
     saved = os.dup(1)
     devnull = os.open(os.devnull, os.O_WRONLY)
@@ -272,8 +272,6 @@ def project_points(points: np.ndarray, camera_matrix_world: np.ndarray, intrinsi
 
 def render_rgba(scratch_dir: str | os.PathLike, quiet: bool = True) -> np.ndarray:
     """Render the scene camera and return an (H, W, 4) uint8 array (straight alpha)."""
-    from PIL import Image
-
     bpy = import_bpy()
     scene = bpy.context.scene
     target = Path(scratch_dir) / "render.png"

@@ -1,9 +1,9 @@
 """Per-item input checks: the gate between a dataset and everything that learns from it.
 
-Each item's photos, given masks and ground-truth mesh are read once, up front.
-Every problem is collected (item, frame, file, message). By default the item's
-check then fails, naming them all; with ``--keep-going`` or ``dataset.skip_invalid``
-the record is kept instead and the item sheets leave the item out and list it.
+Each item's photos, given masks and ground-truth mesh are read once, up front, and
+every problem is recorded (item, frame, file, message), never raised: the check of one
+item does not depend on any setting. The item sheets then refuse the dataset, naming
+every bad file, or with ``dataset.skip_invalid`` leave those items out and list them.
 """
 
 from __future__ import annotations
@@ -16,9 +16,6 @@ import pandas as pd
 from .errors import InputError
 
 CHECK_VERSION = "1"
-# Set by the workflow when Snakemake runs with --keep-going; an environment variable, not a
-# param, so switching the flag never reruns a check (and so it reaches cluster jobs).
-EXCLUDE_ENV = "REALSCALE_EXCLUDE_INVALID"
 EXCLUDED_COLUMNS = ["item_id", "category", "split", "frame_id", "path", "reason"]
 
 
@@ -99,32 +96,31 @@ def problems_of(records: Iterable[Mapping]) -> list[Problem]:
     return [Problem(**p) for record in records for p in record["problems"]]
 
 
-def exclude_invalid(config: Mapping) -> bool:
-    """Whether bad items are left out (``dataset.skip_invalid`` or ``--keep-going``) rather than refused."""
-    import os
-
-    return bool(config["dataset"].get("skip_invalid")) or os.environ.get(EXCLUDE_ENV) == "1"
-
-
-def refuse(record: Mapping) -> None:
-    """Raise one InputError naming every problem of an item's check record (strict mode)."""
-    problems = problems_of([record])
+def refuse(problems: Sequence[Problem]) -> None:
+    """Raise one InputError naming every problem (strict mode); nothing when there is none."""
     if problems:
+        items = sorted({p.item_id for p in problems})
         listing = "\n  ".join(p.describe() for p in problems)
         raise InputError(
-            f"{len(problems)} problem(s) with its inputs:\n  {listing}\n"
-            "Fix or remove the file; or rerun with --keep-going (or dataset.skip_invalid: true) "
-            "to leave the item out and list it in results/failed_items.csv",
-            item=record["item_id"],
+            f"{len(problems)} problem(s) with the inputs of {len(items)} item(s):\n  {listing}\n"
+            "Fix or remove the file; or set dataset.skip_invalid: true (for one run: "
+            "--config 'dataset={\"skip_invalid\": true}') to leave the item out and list it "
+            "in results/failed_items.csv",
+            item=problems[0].item_id,
             path=problems[0].path,
         )
 
 
 def gate_items(
-    items: pd.DataFrame, frames: pd.DataFrame, records: Iterable[Mapping], log=print
+    items: pd.DataFrame, frames: pd.DataFrame, records: Iterable[Mapping], skip_invalid: bool, log=print
 ) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
-    """(items, frames, excluded): the sheets without the items whose check found problems."""
+    """(items, frames, excluded): the sheets without the items whose check found problems.
+
+    Without ``skip_invalid`` any problem is refused instead (:func:`refuse`).
+    """
     problems = problems_of(records)
+    if not skip_invalid:
+        refuse(problems)
     bad = sorted({p.item_id for p in problems})
     for problem in problems:
         log(f"excluded: {problem.describe()}")

@@ -208,12 +208,13 @@ def write_synthfood_sheets(
     categories: dict[str, str],
     foods_table: str,
     outputs: dict[str, str],
+    skip_invalid: bool = False,
     log=print,
 ) -> None:
     """Collect every generated item's ``meta.json`` into the two sheets (written atomically).
 
-    Items whose input check (``results/checks/{item}.json``) recorded a problem are left out
-    of both sheets and listed in ``outputs["excluded"]``.
+    An item whose input check (``results/checks/{item}.json``) recorded a problem is refused,
+    or with ``skip_invalid`` left out of both sheets and listed in ``outputs["excluded"]``.
     """
     from .checks import gate_items
     from .foods import load_foods
@@ -230,7 +231,7 @@ def write_synthfood_sheets(
     items = build_item_sheet(plan, item_meta, foods)
     frames = build_frame_sheet(item_meta)
     records = [read_json(path) for path in check_paths]
-    items, frames, excluded = gate_items(items, frames, records, log=log)
+    items, frames, excluded = gate_items(items, frames, records, skip_invalid, log=log)
     write_csv(outputs["excluded"], excluded)
     write_csv(outputs["item_sheet"], items)
     write_csv(outputs["frame_sheet"], frames)

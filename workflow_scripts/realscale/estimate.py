@@ -9,13 +9,16 @@ settings, writing the answer, and the one-page picture.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
+from PIL import Image
 
-from .errors import ConfigError, InputError
-from .io import atomic_path, load_image, read_json, save_image, write_csv, write_json
+from .errors import ConfigError
+from .io import atomic_path, load_image, load_npy, read_json, save_image, write_csv, write_json
+from .render import read_views
 
 Log = Callable[[str], None]
 
@@ -28,8 +31,6 @@ RENDER_KEYS = ("elevations_deg", "views", "resolution", "samples", "background")
 
 def prepare_photo(source: str, out_png: str, max_side: int = MAX_PHOTO_SIDE, log: Log = print) -> dict:
     """Decode any image, downscale huge ones, and save an RGB PNG; returns what was done."""
-    from PIL import Image
-
     pixels = load_image(source, mode="RGB", max_side=max_side)  # names the file if it is not an image
     with Image.open(source) as probe:
         original = probe.size
@@ -92,18 +93,25 @@ def energy(volume_ml: float, category: str, foods: Mapping) -> dict:
     }
 
 
+@dataclass(frozen=True)
+class EstimateInputs:
+    """The files one photo's estimate reads: the model and what the chain made of the photo."""
+
+    model: str  # the pairwise model (model.pt)
+    photo_feature: str  # the photo's embedding (.npy, (d,))
+    render_feature: str  # the embeddings of the views of its reconstruction (.npy, (views, d))
+    mesh: str  # the canonical reconstruction
+    sidecar: str  # the reconstruction's JSON (V_recon, backend)
+    meta: str  # what preparing the photo did (:func:`prepare_photo`'s JSON)
+
+
 def estimate_photo(
     name: str,
-    model_path: str,
+    inputs: EstimateInputs,
     card: Mapping,
-    photo_feature: str,
-    render_feature: str,
-    canonical_mesh: str,
-    sidecar: str,
     category: str,
     foods: Mapping,
     view_idx: np.ndarray,
-    photo_meta: Mapping,
     out_json: str,
     out_glb: str,
     log: Log = print,
@@ -112,13 +120,14 @@ def estimate_photo(
 
     ``card`` is the model's ``model.json``, as returned by :func:`check_model_card`.
     """
-    from .io import load_npy
+    # Deferred: the scale model brings torch (~3.5 s), which the other estimate jobs never need.
     from .scale_model import PairData, load_model, predict_scale, write_real_scale_mesh
 
-    model = load_model(model_path)
-    photo = load_npy(photo_feature, (model.feat_dim,))
-    renders = load_npy(render_feature, (None, model.feat_dim))
-    reconstruction = read_json(sidecar)
+    photo_meta = read_json(inputs.meta)
+    model = load_model(inputs.model)
+    photo = load_npy(inputs.photo_feature, (model.feat_dim,))
+    renders = load_npy(inputs.render_feature, (None, model.feat_dim))
+    reconstruction = read_json(inputs.sidecar)
     v_recon = float(reconstruction["V_recon"])
     data = PairData(
         photo_feats=photo[None, :],
@@ -128,7 +137,7 @@ def estimate_photo(
     )
     v_hat, v_std = predict_scale(model, data, [0], view_idx)
     volume_ml = float(v_hat[0] * v_recon)
-    mesh_ml = write_real_scale_mesh(canonical_mesh, float(v_hat[0]), out_glb)
+    mesh_ml = write_real_scale_mesh(inputs.mesh, float(v_hat[0]), out_glb)
     answer = {
         "name": name,
         "volume_ml": volume_ml,
@@ -140,7 +149,7 @@ def estimate_photo(
         "mesh_volume_ml": mesh_ml,
         "v_hat": float(v_hat[0]),
         "V_recon": v_recon,
-        "model": {"path": str(model_path), **{k: v for k, v in card.items() if k != "info"}},
+        "model": {"path": str(inputs.model), **{k: v for k, v in card.items() if k != "info"}},
         "reconstruction": reconstruction.get("backend"),
         "photo": dict(photo_meta),
     }
@@ -152,7 +161,7 @@ def estimate_photo(
 
 def collect_estimates(json_paths: Sequence[str], out_csv: str) -> None:
     """One row per estimated photo."""
-    import pandas as pd
+    import pandas as pd  # deferred (~1.2 s): the other estimate jobs write no table
 
     rows = []
     for path in json_paths:
@@ -176,12 +185,10 @@ def estimate_figure(
     answer_json: str, photo_png: str, mask_png: str, render_dir: str, render_settings, out_png: str, n_views: int = 3
 ) -> None:
     """One page: the photo with the mask outline, renders of the scaled mesh with a cm ruler, and the numbers."""
-    import matplotlib
+    import matplotlib  # deferred (~1.5 s): only the figure draws
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from .render import read_views
 
     answer = read_json(answer_json)
     photo = load_image(photo_png)
@@ -235,7 +242,7 @@ PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".bmp")
 
 def discover_photos(folder: str) -> dict[str, str]:
     """``{name: path}`` of the photos in ``folder`` (``<name>.mask.png`` masks are not photos)."""
-    from .dataset import check_item_id
+    from .dataset import check_item_id  # deferred: .dataset imports pandas (~1.2 s)
 
     root = Path(folder)
     if not root.is_dir():

@@ -11,7 +11,7 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence, Union
+from typing import Callable, Mapping, Sequence, Union
 
 import numpy as np
 import torch
@@ -134,33 +134,46 @@ def embed_photos(
         save_npy(out_path, row)
 
 
-def embed_item_photos(
+def embed_item(
     photo_paths: Sequence[str | os.PathLike],
-    out_npy: str | os.PathLike,
+    render_dirs: Mapping[str, Sequence[str | os.PathLike]],
+    out_photos: str | os.PathLike,
+    out_renders: Mapping[str, str | os.PathLike],
     encoder_name: str = DEFAULTS.encoder,
     device: str = DEFAULTS.device,
     weights: str | os.PathLike | None = None,
     threads: int | None = DEFAULTS.threads,
     batch_size: int = DEFAULTS.batch_size,
 ) -> None:
-    """Write one item's photos as a ``(frames, dim)`` float32 array, rows in ``photo_paths`` order.
+    """Embed one item with one model load: its photos and the render sets of its reconstructions.
 
-    One file per item, not per photo: the training jobs list every item's features as
-    inputs, and at dataset scale the number of listed files is what the DAG pays for.
+    ``out_photos`` gets ``(frames, dim)`` rows in ``photo_paths`` order. For each
+    reconstructor in ``render_dirs`` (its reconstructed frames' render folders, in order),
+    ``out_renders[recon]`` gets ``(frames, m, dim)``. One file per item, not per photo or
+    render set: training lists every item's features as inputs, and at dataset scale the
+    number of listed files is what the DAG pays for.
     """
-    save_npy(out_npy, _embed_files(photo_paths, encoder_name, device, weights, threads, batch_size))
+    if set(render_dirs) != set(out_renders):
+        raise ValueError(f"render sets for {sorted(render_dirs)} but outputs for {sorted(out_renders)}")
+    model, preprocess, _ = _setup(encoder_name, device, weights, threads)
 
+    def embed(paths):
+        return embed_images(paths, model, preprocess, batch_size=batch_size, device=device)
 
-def embed_photo(
-    photo_path: str | os.PathLike,
-    out_npy: str | os.PathLike,
-    encoder_name: str = DEFAULTS.encoder,
-    device: str = DEFAULTS.device,
-    weights: str | os.PathLike | None = None,
-    threads: int | None = DEFAULTS.threads,
-) -> None:
-    """Write the ``(dim,)`` float32 feature of one photo to ``out_npy``."""
-    embed_photos([photo_path], [out_npy], encoder_name, device, weights, threads, batch_size=1)
+    stacks = {}
+    for recon, dirs in render_dirs.items():
+        view_lists = [render_view_paths(folder) for folder in dirs]
+        counts = [len(views) for views in view_lists]
+        if len(set(counts)) > 1:
+            odd = Path(dirs[counts.index(min(counts))]) / VIEWS_FILE
+            raise InputError(f"{odd} lists {min(counts)} views, the item's other render sets {max(counts)}", path=odd)
+        # One batch per render set, as before, so the features match per-set embedding bit for bit.
+        stacks[recon] = np.stack([embed(views) for views in view_lists]) if view_lists else np.zeros((0, 0, 0))
+    photos = embed(photo_paths)
+    # Written only once everything is embedded, so a failure leaves no output of this job.
+    save_npy(out_photos, photos)
+    for recon, stack in stacks.items():
+        save_npy(out_renders[recon], stack)
 
 
 def render_view_paths(render_dir: str | os.PathLike) -> list[Path]:

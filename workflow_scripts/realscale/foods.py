@@ -22,6 +22,13 @@ from .errors import ConfigError
 #: diameter: widest horizontal extent (m); length: longest extent (m); volume: mL.
 SIZE_DIMS = ("diameter", "length", "volume")
 
+#: The values of the ``generator`` column: the shapes :mod:`realscale.synthfood.shapes` makes.
+#: Listed here so that reading the table does not import trimesh; shapes registers exactly these.
+GENERATORS = (
+    "apple", "bagel", "banana", "bread_slice", "cake_slice", "cheese", "cookie",
+    "egg", "lemon", "muffin", "orange", "potato", "rice_mound", "sushi_roll",
+)
+
 _TRUE_WORDS = {"true", "yes", "1"}
 _FALSE_WORDS = {"false", "no", "0"}
 
@@ -92,30 +99,6 @@ def load_foods(path: str | os.PathLike) -> dict[str, FoodSpec]:
 def generated_categories(foods: dict[str, FoodSpec]) -> list[str]:
     """Categories synthfood can make (rows with a generator), in table order."""
     return [name for name, spec in foods.items() if spec.generator]
-
-
-def typical_volume_ml(spec: FoodSpec, seeds: int = 5) -> float:
-    """The volume (mL) of a category's mid-range item: what a dietitian without a tool writes down.
-
-    The middle of ``size_min..size_max``; a length or diameter is turned into a volume through
-    the category's synthfood shape at that size (mean over ``seeds`` seeded shapes).
-    """
-    middle = (spec.size_min + spec.size_max) / 2.0
-    if spec.size_dim == "volume":
-        return float(middle)
-    if not spec.generator:
-        raise ConfigError(
-            f"category {spec.category!r}: a {spec.size_dim} range needs a generator to give a volume; "
-            "give the range in mL (size_dim volume)"
-        )
-    # Imported here: shapes imports this module for FoodSpec.
-    from .synthfood.shapes import DEFAULT_SHAPE_CONFIG, make_food_mesh
-
-    whole = dataclasses.replace(DEFAULT_SHAPE_CONFIG, bite_probability=0.0)  # a typical portion is uneaten
-    volumes = [
-        make_food_mesh(spec, np.random.default_rng(seed), size=middle, config=whole).volume_ml for seed in range(seeds)
-    ]
-    return float(np.mean(volumes))
 
 
 def sample_size(spec: FoodSpec, rng: np.random.Generator) -> float:
@@ -194,12 +177,8 @@ def _parse_row(path: Path, line_number: int, row: dict[str, str]) -> FoodSpec:
 
 
 def _check_generator(path: Path, category: str, generator: str) -> None:
-    # Imported here: shapes imports this module for FoodSpec.
-    from .synthfood.shapes import available_generators
-
-    known = available_generators()
-    if generator not in known:
+    if generator not in GENERATORS:
         raise ConfigError(
             f"{path}: category {category!r}, column 'generator': unknown generator {generator!r}; "
-            f"known: {', '.join(known)}"
+            f"known: {', '.join(GENERATORS)}"
         )

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
+from PIL import Image, UnidentifiedImageError
 
 from .errors import DiskFullError, InputError, is_disk_full
 
@@ -64,10 +65,11 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
-def read_json(path: str | os.PathLike) -> Any:
+def read_json(path: str | os.PathLike, what: str = "file") -> Any:
+    """Parse a JSON file; ``what`` names it in the error when it is missing."""
     path = Path(path)
     if not path.is_file():
-        raise InputError(f"missing file {path}", path=path)
+        raise InputError(f"missing {what} {path}", path=path)
     try:
         return json.loads(path.read_text())
     except json.JSONDecodeError as exc:
@@ -113,18 +115,22 @@ def load_npy(path: str | os.PathLike, shape: tuple[int | None, ...] | None = Non
     return array.astype(np.float32, copy=False)
 
 
+def nonempty_file(path: str | os.PathLike, what: str) -> Path:
+    """``path`` as a Path, refused (naming it as ``what``) when it is missing or 0 bytes long."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"missing {what} {path}", path=path)
+    if path.stat().st_size == 0:
+        raise InputError(f"{what} {path} is empty (0 bytes)", path=path)
+    return path
+
+
 def load_image(path: str | os.PathLike, mode: str = "RGB", max_side: int | None = None) -> np.ndarray:
     """Decode an image to a uint8 array, with an error naming the file if it is not one.
 
     ``max_side`` downsizes huge photos on load so they cannot exhaust memory.
     """
-    from PIL import Image, UnidentifiedImageError
-
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"missing image {path}", path=path)
-    if path.stat().st_size == 0:
-        raise InputError(f"image {path} is empty (0 bytes)", path=path)
+    path = nonempty_file(path, "image")
     try:
         with Image.open(path) as image:
             if max_side is not None and max(image.size) > max_side:
@@ -138,8 +144,6 @@ def load_image(path: str | os.PathLike, mode: str = "RGB", max_side: int | None 
 
 def image_size(path: str | os.PathLike) -> tuple[int, int]:
     """(width, height) of an image from its header, with an error naming the file."""
-    from PIL import Image, UnidentifiedImageError
-
     try:
         with Image.open(path) as image:
             return image.size
@@ -149,8 +153,6 @@ def image_size(path: str | os.PathLike) -> tuple[int, int]:
 
 def save_image(path: str | os.PathLike, array: np.ndarray) -> None:
     """Write a uint8 (H, W[, C]) array as PNG atomically."""
-    from PIL import Image
-
     with atomic_path(path) as tmp:
         Image.fromarray(np.asarray(array)).save(tmp, format="PNG")
 

@@ -19,9 +19,11 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+from scipy import ndimage
+from skimage import measure
 
 from .errors import InputError
-from .io import atomic_path
+from .io import atomic_path, nonempty_file
 
 REPAIR_KEY = "realscale_repair"
 REPAIR_NONE = "none"
@@ -46,11 +48,7 @@ DEFAULT_MESH_CONFIG = MeshConfig()
 
 def load_mesh(path: str | os.PathLike) -> trimesh.Trimesh:
     """Load any trimesh format (ply, obj, glb, stl, off); scenes are concatenated in world space."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"missing mesh file {path}", path=path)
-    if path.stat().st_size == 0:
-        raise InputError(f"mesh file {path} is empty (0 bytes)", path=path)
+    path = nonempty_file(path, "mesh file")
     try:
         loaded = trimesh.load(path, process=False)
     except Exception as exc:  # trimesh raises many types on garbage input
@@ -165,8 +163,6 @@ def _filled_voxels(mesh: trimesh.Trimesh, config: MeshConfig) -> tuple[np.ndarra
     the flood in (almost nothing gets filled), a voxel counts as inside if surface
     voxels enclose it on both sides along at least two of the three axes.
     """
-    from scipy import ndimage
-
     pitch = float(mesh.extents.max()) / config.voxel_resolution
     surface_grid = mesh.voxelized(pitch)
     pad = config.closing_iterations + 1
@@ -192,8 +188,6 @@ def _axis_vote_fill(surface: np.ndarray) -> np.ndarray:
 
 def voxel_closed_mesh(mesh: trimesh.Trimesh, config: MeshConfig = DEFAULT_MESH_CONFIG) -> trimesh.Trimesh:
     """A watertight marching-cubes surface of ``mesh``'s voxelized, filled volume (same units)."""
-    from skimage import measure
-
     filled, surface, pitch, origin = _filled_voxels(mesh, config)
     # Surface voxels straddle the true surface, so put the iso-level through them.
     field = np.where(filled & ~surface, 1.0, np.where(surface, 0.5, 0.0))

@@ -109,9 +109,14 @@ def load_study(
     if split is not None:
         frames = frames[frames.split == split].reset_index(drop=True)
     photo_path = {Path(p).stem: p for p in photo_feature_paths}
-    render_path = {_key_from_path(p): p for p in render_feature_paths}
+    render_path = {Path(p).stem: p for p in render_feature_paths}
     sidecar = {_key_from_path(p): p for p in sidecar_paths}
-    render_keys = sorted(render_path)
+    # An item's render file holds one (m, d) set per reconstructed frame, in frame order.
+    recon = {
+        item: ds.recon_frames(item, item_frames[item], recon_frames_setting, seed)
+        for item in dict.fromkeys(frames.item_id)
+    }
+    render_keys = [(item, frame) for item in sorted(recon) for frame in recon[item]]
     render_row = {key: row for row, key in enumerate(render_keys)}
 
     def need(table: dict, key: tuple[str, str], what: str) -> str:
@@ -120,15 +125,20 @@ def load_study(
         return table[key]
 
     photo_feats, dim = _item_photo_features(frames, photo_path, item_frames)
-    render_feats = [_load_features(render_path[key], (None, None), key) for key in render_keys]
-    n_views = _majority([feat.shape[0] for feat in render_feats])
-    for key, feat in zip(render_keys, render_feats):
-        if feat.shape != (n_views, dim):
+    item_renders = {}
+    for item in sorted(recon):
+        if item not in render_path:
+            raise InputError("no render features for this item (is it in the workflow's inputs?)", item=item)
+        item_renders[item] = _load_features(render_path[item], (len(recon[item]), None, None), (item, None))
+    n_views = _majority([array.shape[1] for array in item_renders.values()])
+    for item, array in item_renders.items():
+        if array.shape[1:] != (n_views, dim):
             raise InputError(
-                f"render features in {render_path[key]} are {feat.shape}, expected ({n_views}, {dim}) "
-                "like the other renders",
-                path=render_path[key], item=key[0], frame=key[1],
+                f"render features in {render_path[item]} are {array.shape}, expected "
+                f"({len(recon[item])}, {n_views}, {dim}) like the other items",
+                path=render_path[item], item=item,
             )
+    render_feats = [item_renders[item][recon[item].index(frame)] for item, frame in render_keys]
     v_recon = {key: float(read_json(need(sidecar, key, "reconstruction sidecar"))["V_recon"]) for key in render_keys}
     pairs = list(zip(frames.item_id, frames.pair_frame))
     for key in pairs:
@@ -254,18 +264,17 @@ def train_method(
     model_path: str,
     card_path: str,
     train_log_csv: str,
-    loss_png: str,
     card_extra: Mapping,
     log: Log = print,
 ) -> None:
-    """Train one method on the training photo x view pairs and write its model, card, log and curve.
+    """Train one method on the training photo x view pairs and write its model, card and log.
 
     With ``val_fraction`` > 0, that share of the training items (stratified by category,
     seeded by the train seed) is held out for validation and early stopping; the card's
     ``info`` then records ``best_epoch``, ``best_val_loss`` and ``stopped_epoch``.
     """
     from .scale_model import save_model, uses_prior
-    from .training import plot_loss_curve, train_scale_model, write_train_log
+    from .training import train_scale_model, write_train_log
 
     cfg = train_config(train_cfg, threads)
     cfg.validate()
@@ -293,7 +302,6 @@ def train_method(
         )
     save_model(model, model_path)
     write_train_log(history, train_log_csv)
-    plot_loss_curve(history, loss_png)
     write_json(card_path, {"method": method, **dict(card_extra), "info": model.info})
 
 

@@ -65,8 +65,11 @@ from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Callable
 
+import cv2
 import numpy as np
 import trimesh
+from scipy import ndimage
+from skimage import measure
 
 from . import mesh as meshlib
 from .errors import ConfigError, InputError
@@ -117,10 +120,6 @@ def _dataclass_from(default: Any, params: dict[str, Any]) -> Any:
 
 def inflate_mask(mask: np.ndarray, config: SilhouetteConfig = DEFAULT_SILHOUETTE_CONFIG) -> trimesh.Trimesh:
     """Closed mesh of the circular-arc inflation of ``mask``, in input-mask pixel units."""
-    import cv2
-    from scipy import ndimage
-    from skimage import measure
-
     mask = np.asarray(mask, bool)
     rows, cols = np.nonzero(mask)
     if rows.size == 0:

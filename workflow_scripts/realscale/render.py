@@ -12,7 +12,6 @@ the elevations taking turns.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import shutil
@@ -26,7 +25,7 @@ import numpy as np
 
 from . import blender
 from .errors import ConfigError, InputError
-from .io import save_image, write_json
+from .io import read_json, save_image, write_json
 
 
 @dataclass(frozen=True)
@@ -271,10 +270,4 @@ def _replace_directory(source: Path, destination: Path) -> None:
 
 def read_views(out_dir: str | os.PathLike) -> list[dict]:
     """Read ``views.json`` of a render directory (list of index/elevation/azimuth/file)."""
-    path = Path(out_dir) / "views.json"
-    if not path.is_file():
-        raise InputError(f"missing render index {path}", path=path)
-    try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise InputError(f"invalid render index {path}: {exc}", path=path) from exc
+    return read_json(Path(out_dir) / "views.json", what="render index")

@@ -501,7 +501,7 @@ def write_real_scale_mesh(
 
     The output format follows ``out_path``'s extension. Returns the scaled volume in mL.
     """
-    import trimesh
+    import trimesh  # deferred (~1.8 s): train and predict jobs import this module but write no mesh
 
     canonical_path = Path(canonical_path)
     if not canonical_path.is_file():

@@ -20,7 +20,11 @@ def rng_for(*parts: object) -> np.random.Generator:
 
 
 def set_seed(seed: int) -> None:
-    """Seed python, numpy and (if imported) torch, and make torch deterministic on the CPU."""
+    """Seed python, numpy and (if imported) torch; on a GPU also make torch deterministic.
+
+    The CPU kernels the scale model uses (linear, ReLU, dropout, Adam) are deterministic
+    already, and the switch costs some 3 s per process: it imports torch's compiler.
+    """
     random.seed(seed)
     np.random.seed(seed % (2**32))
     try:
@@ -28,4 +32,5 @@ def set_seed(seed: int) -> None:
     except ImportError:
         return
     torch.manual_seed(seed)
-    torch.use_deterministic_algorithms(True, warn_only=True)
+    if torch.cuda.is_available():
+        torch.use_deterministic_algorithms(True, warn_only=True)

@@ -25,9 +25,13 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+from PIL import Image
 
 from .errors import ConfigError, InputError
 from .io import load_image, save_image
+
+# cv2 and scipy.ndimage (~0.45 s) are imported inside the segmenters that use them: the jobs
+# that only read or check masks (item checks, given masks, alpha) never load them.
 
 
 @dataclass(frozen=True)
@@ -123,7 +127,7 @@ def validate_mask(
 
 def largest_component_filled(mask: np.ndarray) -> np.ndarray:
     """The largest 8-connected foreground component, with its holes filled."""
-    from scipy import ndimage
+    from scipy import ndimage  # deferred: see the imports
 
     labels, count = ndimage.label(mask, structure=np.ones((3, 3), bool))
     if count == 0:
@@ -133,8 +137,6 @@ def largest_component_filled(mask: np.ndarray) -> np.ndarray:
 
 
 def _photo_alpha(photo_path: Path) -> np.ndarray:
-    from PIL import Image
-
     load_image(photo_path)  # decodes, or raises an InputError naming the photo
     with Image.open(photo_path) as image:
         has_alpha = "A" in image.getbands() or "transparency" in image.info
@@ -189,7 +191,7 @@ def parse_box(text: str | None) -> Box | None:
 
 def _load_small(photo_path: Path, config: SegmentConfig) -> tuple[np.ndarray, tuple[int, int]]:
     """The photo downsized to at most ``max_side`` pixels, and its full (H, W)."""
-    import cv2
+    import cv2  # deferred: see the imports
 
     photo = load_image(photo_path, mode="RGB")
     full = photo.shape[:2]
@@ -221,7 +223,7 @@ def _small_box(box: Box, full: tuple[int, int], small: tuple[int, int], photo_pa
 
 
 def _upsample(mask: np.ndarray, full: tuple[int, int]) -> np.ndarray:
-    import cv2
+    import cv2  # deferred: see the imports
 
     if mask.shape == full:
         return mask
@@ -230,7 +232,7 @@ def _upsample(mask: np.ndarray, full: tuple[int, int]) -> np.ndarray:
 
 def _lab(photo: np.ndarray) -> np.ndarray:
     """CIE L*a*b* (L in 0..100, a and b signed) of an RGB uint8 photo."""
-    import cv2
+    import cv2  # deferred: see the imports
 
     return cv2.cvtColor(photo.astype(np.float32) / 255.0, cv2.COLOR_RGB2LAB)
 
@@ -248,7 +250,7 @@ def _border(values: np.ndarray, band: int) -> list[np.ndarray]:
 
 def _salient_blob(photo: np.ndarray, config: SegmentConfig) -> np.ndarray:
     """Largest blob whose colour is far from the median border colour (Otsu threshold)."""
-    import cv2
+    import cv2  # deferred: see the imports
 
     height, width = photo.shape[:2]
     lab = cv2.cvtColor(photo, cv2.COLOR_RGB2LAB).astype(np.float32)
@@ -308,7 +310,7 @@ def _ellipse_of(region: np.ndarray, config: SegmentConfig) -> tuple[np.ndarray, 
 
     "Elliptical" allows a few pixels' slack, so the thin ellipse of a plate seen from the
     side passes."""
-    import cv2
+    import cv2  # deferred: see the imports
 
     height, width = region.shape
     contours, _ = cv2.findContours(region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
@@ -347,7 +349,7 @@ def _ellipse_of(region: np.ndarray, config: SegmentConfig) -> tuple[np.ndarray, 
 
 def _edges(lab: np.ndarray, config: SegmentConfig) -> np.ndarray:
     """Pixels on a strong colour edge (Lab gradient, units per pixel), which split plate from table."""
-    import cv2
+    import cv2  # deferred: see the imports
 
     gx = cv2.Sobel(lab, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(lab, cv2.CV_32F, 0, 1, ksize=3)
@@ -365,7 +367,7 @@ def _plate_regions(masks: list[np.ndarray], min_pixels: float, per_mask: int = 3
     """Plate candidates in each mask (opened): its few largest components with at least
     ``min_pixels``, and the union of those near the largest's size (a plate seen from the side
     falls apart into pieces left and right of the food)."""
-    from scipy import ndimage
+    from scipy import ndimage  # deferred: see the imports
 
     regions = []
     for mask in masks:
@@ -382,7 +384,7 @@ def _plate_regions(masks: list[np.ndarray], min_pixels: float, per_mask: int = 3
 def _boundary_contrast(lab: np.ndarray, region: np.ndarray, config: SegmentConfig) -> float:
     """Lab distance (L weighted) between the colour just inside a region's edge and just outside:
     a plate stands out from the table; a patch of table in brighter light fades into it."""
-    from scipy import ndimage
+    from scipy import ndimage  # deferred: see the imports
 
     inside = region & ~ndimage.binary_erosion(region, iterations=3)
     outside = ndimage.binary_dilation(region, iterations=6) & ~ndimage.binary_dilation(region, iterations=2)
@@ -404,8 +406,8 @@ def find_plate(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG
     out from what lies beyond it. The widest candidate wins, since a plate is wider than the
     food on it (a coloured one must be clearly wider than a white one). None if none passes.
     """
-    import cv2
-    from scipy import ndimage
+    import cv2  # deferred: see the imports
+    from scipy import ndimage  # deferred: see the imports
 
     height, width = photo.shape[:2]
     lab = _lab(cv2.GaussianBlur(photo, (0, 0), 1.5))
@@ -469,8 +471,8 @@ def food_seed(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG)
 
 def _food_candidates(photo: np.ndarray, config: SegmentConfig) -> tuple[np.ndarray, np.ndarray]:
     """(the food seed, every pixel that differs from plate and table); see :func:`food_seed`."""
-    import cv2
-    from scipy import ndimage
+    import cv2  # deferred: see the imports
+    from scipy import ndimage  # deferred: see the imports
 
     height, width = photo.shape[:2]
     lab = _lab(cv2.GaussianBlur(photo, (0, 0), 1.0))
@@ -505,7 +507,7 @@ def _food_candidates(photo: np.ndarray, config: SegmentConfig) -> tuple[np.ndarr
 def _support_zone(plate: Plate, grow_px: int, config: SegmentConfig) -> np.ndarray:
     """Where food on the plate can be: its ellipse, grown; for a plate seen from the side (a flat
     ellipse) also a box above its middle."""
-    from scipy import ndimage
+    from scipy import ndimage  # deferred: see the imports
 
     zone = ndimage.binary_dilation(plate.ellipse, iterations=grow_px)
     if plate.seen_from_side:
@@ -544,7 +546,7 @@ def prompt_box(
 
 def _grabcut(photo: np.ndarray, labels: np.ndarray, photo_path: Path, config: SegmentConfig) -> np.ndarray:
     """GrabCut from initial labels (cv2.GC_*); the largest filled foreground blob."""
-    import cv2
+    import cv2  # deferred: see the imports
 
     background_model = np.zeros((1, 65), np.float64)
     foreground_model = np.zeros((1, 65), np.float64)
@@ -562,7 +564,7 @@ def _grabcut(photo: np.ndarray, labels: np.ndarray, photo_path: Path, config: Se
 def _segment_grabcut(
     photo_path: Path, mask_path: Path | None, box: Box | None, config: SegmentConfig, extra: dict
 ) -> np.ndarray:
-    import cv2
+    import cv2  # deferred: see the imports
 
     photo, full = _load_small(photo_path, config)
     height, width = photo.shape[:2]

@@ -6,11 +6,15 @@ and plain config values in, so it is testable without Snakemake.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
 from .errors import InputError
+from .io import read_json
+from .render import RenderSettings, camera_rig, render_views, subsample_views
+from .segment import parse_box, segment_to_file
 
 Log = Callable[[str], None]
 
@@ -33,8 +37,6 @@ def segment_frames(
 
     ``boxes``: a food box per frame (photo pixels) or None; grabcut and sam take it as their prompt.
     """
-    from .segment import segment_to_file
-
     extra = {"checkpoint": params["sam_checkpoint"]} if params.get("sam_checkpoint") else {}
     boxes = list(boxes) if boxes is not None else [None] * len(frame_ids)
     for frame, photo, provided, out, box in zip(frame_ids, photo_paths, provided_mask_paths, out_paths, boxes, strict=True):
@@ -55,9 +57,6 @@ def segment_frames(
 
 def frame_boxes(meta_path: str | None, frame_ids: Sequence[str]) -> list[tuple[int, int, int, int] | None]:
     """Each frame's food box from an item's meta.json (None where the dataset gives none)."""
-    from .io import read_json
-    from .segment import parse_box
-
     if not meta_path:
         return [None] * len(frame_ids)
     by_frame = {f["frame_id"]: f for f in read_json(meta_path).get("frames", [])}
@@ -67,10 +66,6 @@ def frame_boxes(meta_path: str | None, frame_ids: Sequence[str]) -> list[tuple[i
 def box_from_file(box_path: str | None, original_size: Sequence[int], photo_size: Sequence[int]):
     """A user's food box ``<name>.box.txt`` ("x0,y0,x1,y1" in the original photo's pixels),
     in the prepared photo's pixels (which may be downscaled); None without a file."""
-    from pathlib import Path
-
-    from .segment import parse_box
-
     if not box_path:
         return None
     try:
@@ -85,8 +80,6 @@ def box_from_file(box_path: str | None, original_size: Sequence[int], photo_size
 
 def render_settings(render_config: Mapping, threads: int = 1):
     """RenderSettings from the ``render`` config section."""
-    from .render import RenderSettings
-
     return RenderSettings(
         elevations_deg=tuple(float(e) for e in render_config["elevations_deg"]),
         n_views=int(render_config["views"]),
@@ -100,8 +93,7 @@ def render_settings(render_config: Mapping, threads: int = 1):
 
 def render_mesh_views(mesh_path: str, out_dir: str, render_config: Mapping, threads: int = 1, log: Log = print):
     """Render the rig views of one canonical mesh into ``out_dir``."""
-    from .mesh import load_mesh
-    from .render import render_views
+    from .mesh import load_mesh  # deferred: trimesh (~1.8 s), which only the render jobs need
 
     mesh = load_mesh(mesh_path)
     return render_views(
@@ -112,8 +104,6 @@ def render_mesh_views(mesh_path: str, out_dir: str, render_config: Mapping, thre
 
 def inference_view_indices(render_config: Mapping, m: int) -> np.ndarray:
     """Indices (in views.json order) of the m views averaged at inference: an even subsample of the rig."""
-    from .render import camera_rig, subsample_views
-
     rig = camera_rig(tuple(render_config["elevations_deg"]), int(render_config["views"]))
     if m > len(rig):
         raise InputError(f"predict.views = {m} but only {len(rig)} views are rendered (render.views)")

@@ -1,4 +1,4 @@
-"""Training loop of the Real-Scale Module, with its config, log table and loss plot.
+"""Training loop of the Real-Scale Module, with its config and log table (the plots job draws the curves).
 
 Defaults follow the paper (Vinod et al., "Size Matters"): Adam, 300 epochs,
 batch size 64, learning rate 1e-4, StepLR x0.7 every 10 epochs, normalized L1 loss,
@@ -225,6 +225,53 @@ def train_scale_model(
         torch.set_num_threads(previous_threads)
 
 
+class Adam:
+    """Adam with L2 weight decay and a StepLR schedule: torch.optim.Adam's single-tensor update
+    (the one it takes on the CPU) and StepLR's decay, step for step.
+
+    Written out because every torch.optim optimizer imports torch's compiler when it is
+    built, some 3 s per training process, more than the whole fit takes on a small dataset.
+    """
+
+    def __init__(self, params, lr: float, weight_decay: float = 0.0, betas=(0.9, 0.999), eps: float = 1e-8,
+                 step_size: int = 1, gamma: float = 1.0):
+        self.params = [p for p in params if p.requires_grad]
+        self.lr, self.weight_decay, self.betas, self.eps = lr, weight_decay, betas, eps
+        self.step_size, self.gamma = step_size, gamma
+        self.steps = 0
+        self.epochs = 0
+        self.exp_avg = [torch.zeros_like(p) for p in self.params]
+        self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
+
+    def zero_grad(self) -> None:
+        for param in self.params:
+            param.grad = None
+
+    @torch.no_grad()
+    def step(self) -> None:
+        beta1, beta2 = self.betas
+        self.steps += 1
+        bias_correction1 = 1 - beta1**self.steps
+        bias_correction2_sqrt = (1 - beta2**self.steps) ** 0.5
+        step_size = self.lr / bias_correction1
+        for param, exp_avg, exp_avg_sq in zip(self.params, self.exp_avg, self.exp_avg_sq):
+            grad = param.grad
+            if grad is None:
+                continue
+            if self.weight_decay:
+                grad = grad.add(param, alpha=self.weight_decay)
+            exp_avg.lerp_(grad, 1 - beta1)
+            exp_avg_sq.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
+            denom = (exp_avg_sq.sqrt() / bias_correction2_sqrt).add_(self.eps)
+            param.addcdiv_(exp_avg, denom, value=-step_size)
+
+    def end_epoch(self) -> None:
+        """StepLR: the learning rate times gamma every ``step_size`` epochs (multiplied, as StepLR does)."""
+        self.epochs += 1
+        if self.epochs % self.step_size == 0:
+            self.lr *= self.gamma
+
+
 def _fit(
     model: ScaleModel,
     tables: FeatureTables,
@@ -251,8 +298,7 @@ def _fit(
     batch_sizes = torch.tensor(
         [min(cfg.batch_size, n_pairs - s) for s in starts], dtype=torch.float64, device=device
     )  # weights for the pair-mean epoch loss
-    optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=cfg.step_size, gamma=cfg.gamma)
+    optimizer = Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay, step_size=cfg.step_size, gamma=cfg.gamma)
     shuffle = torch.Generator().manual_seed(stable_seed(cfg.seed, "shuffle"))
     log_every = cfg.log_every or max(1, cfg.epochs // AUTO_LOG_LINES)
     val_target = target[val_idx]
@@ -272,7 +318,7 @@ def _fit(
     history = []
     for epoch in range(1, cfg.epochs + 1):
         started = time.perf_counter()
-        lr = optimizer.param_groups[0]["lr"]
+        lr = optimizer.lr
         net.train()
         # Shuffle the pair tables once per epoch so each batch is a slice (a view), not a gather.
         order = torch.randperm(n_pairs, generator=shuffle).to(device)
@@ -285,11 +331,11 @@ def _fit(
                 noise = torch.randn(feats.shape, generator=noise_gen, device=device, dtype=feats.dtype)
                 feats = feats + noise * noise_std
             loss = normalized_l1(torch.exp(net(feats, geom)), targets[start:stop])
-            optimizer.zero_grad(set_to_none=True)
+            optimizer.zero_grad()
             loss.backward()
             optimizer.step()
             batch_losses.append(loss.detach())
-        scheduler.step()
+        optimizer.end_epoch()
         train_loss = float((torch.stack(batch_losses).double() * batch_sizes).sum()) / n_pairs
         if not math.isfinite(train_loss):
             raise RuntimeError(
@@ -328,29 +374,3 @@ def write_train_log(history: list[dict], csv_path: str | os.PathLike) -> None:
 
     columns = ["epoch", "train_loss", "val_loss", "lr", "seconds"]
     write_csv(csv_path, pd.DataFrame(history, columns=columns))
-
-
-def plot_loss_curve(history: list[dict], png_path: str | os.PathLike) -> None:
-    """Plot train (and validation) normalized L1 against epoch to a PNG, atomically."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    epochs = [row["epoch"] for row in history]
-    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
-    try:
-        ax.plot(epochs, [row["train_loss"] for row in history], label="train")
-        val = [row.get("val_loss", float("nan")) for row in history]
-        if any(math.isfinite(v) for v in val):
-            ax.plot(epochs, val, label="validation")
-        ax.set_xlabel("epoch")
-        ax.set_ylabel("normalized L1, |v - v_hat| / v")
-        ax.set_yscale("log")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend()
-        fig.tight_layout()
-        with atomic_path(png_path) as tmp:
-            fig.savefig(tmp, format="png")
-    finally:
-        plt.close(fig)

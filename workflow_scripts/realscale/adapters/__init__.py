@@ -14,7 +14,7 @@ import pandas as pd
 
 from ..errors import ConfigError, InputError
 from . import ecustfd, meshes_csv, metafood3d, omniobject3d, photos_csv
-from .base import SOURCE_FRAME_COLUMNS, SOURCE_ITEM_COLUMNS, DatasetScan, MeasuredMesh, ScanSettings
+from .base import SOURCE_FRAME_COLUMNS, SOURCE_ITEM_COLUMNS, DatasetScan, MeasuredMesh, ScanSettings, Skips
 
 _ADAPTERS = {
     "metafood3d": metafood3d,
@@ -69,8 +69,6 @@ def measure(name: str, item: Mapping, cfg: Mapping, log: Callable[[str], None] =
 
 def measure_all(found: DatasetScan, cfg: Mapping, skip_invalid: bool = False, log: Callable[[str], None] = print) -> pd.DataFrame:
     """The scan's items with measured ``gt_volume_ml``, ``mesh_volume_ml`` and ``mesh_repair`` (for small sets, tests)."""
-    from .base import Skips
-
     skips = Skips(skip_invalid, log)
     rows = []
     for item in found.items.to_dict("records"):

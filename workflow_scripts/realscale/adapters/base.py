@@ -12,15 +12,21 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
-import trimesh
 
-from ..dataset import check_item_id, frame_ids
+from ..dataset import check_item_id, frame_ids, stratified_split
 from ..errors import ConfigError, InputError
 from ..seeding import stable_seed
+
+if TYPE_CHECKING:
+    import trimesh
+
+# The mesh helpers below run in staging jobs only. They import trimesh (and ..mesh, which
+# needs it) when called: the Snakefile imports this module on every parse, and trimesh
+# costs some 1.5 s there.
 
 LOG = logging.getLogger("realscale.adapters")
 
@@ -321,8 +327,6 @@ def assign_split(
 ) -> pd.DataFrame:
     """The split column: ``split_file`` if given, else exactly ``test_items`` test items, else the dataset's
     own ``splits`` (item id -> train/test) where it has one, else ``test_fraction``."""
-    from ..dataset import stratified_split
-
     items = items.copy()
     if items.empty:
         items["split"] = []
@@ -430,6 +434,17 @@ def closed_volume_ml(mesh_m: trimesh.Trimesh) -> MeasuredMesh:
     return MeasuredMesh(closed, float(abs(closed.volume)) * 1e6, closed.metadata[REPAIR_KEY], {})
 
 
+def closed_source_mesh(item: Mapping, extent_range_m: Sequence[float]) -> MeasuredMesh:
+    """An item's source mesh in metres, refused when implausibly sized for its units, then closed and measured."""
+    from ..mesh import load_mesh
+
+    path = Path(item["source_mesh"])
+    units = str(item["mesh_units"])
+    mesh = to_metres(load_mesh(path), units, item["item_id"], path)
+    check_plausible_extent(mesh, units, extent_range_m, item["item_id"], path)
+    return closed_volume_ml(mesh)
+
+
 def base_side(mesh: trimesh.Trimesh, axis: int = 2) -> int:
     """-1 if the base (table side) is at the low end of ``axis``, +1 if at the high end.
 
@@ -459,6 +474,8 @@ def close_against_base(mesh_m: trimesh.Trimesh, z_up: bool | None = None) -> Mea
     ``z_up`` None detects the sign (see :func:`base_side`). Each boundary loop is closed by a
     fan to its centroid dropped onto the base plane, which encloses the scan down to the table.
     """
+    import trimesh
+
     from ..mesh import REPAIR_KEY, boundary_loops, clean_mesh
 
     mesh = trimesh.Trimesh(np.asarray(mesh_m.vertices, float), np.asarray(mesh_m.faces), process=False)

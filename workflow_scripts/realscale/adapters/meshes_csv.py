@@ -14,22 +14,19 @@ from typing import Callable, Mapping
 import pandas as pd
 
 from ..errors import InputError
-from ..mesh import load_mesh
 from .base import (
     DatasetScan,
     MeasuredMesh,
     ScanSettings,
     Skips,
-    check_plausible_extent,
     checked_id,
-    closed_volume_ml,
+    closed_source_mesh,
     finish_scan,
     item_row,
     metres_per_unit,
     number_or_nan,
     read_table,
     resolve,
-    to_metres,
     unphotographed_frame_rows,
 )
 
@@ -81,14 +78,10 @@ def _cell(row: pd.Series, column: str) -> str:
 
 def measure(item: Mapping, cfg: Mapping, log: Callable[[str], None] = print) -> MeasuredMesh:
     """The mesh in metres, closed; refused when its size is implausible for its declared units."""
-    path = Path(item["source_mesh"])
-    units = str(item["mesh_units"])
-    mesh = to_metres(load_mesh(path), units, item["item_id"], path)
-    check_plausible_extent(mesh, units, cfg.get("plausible_extent_m", (0.005, 1.0)), item["item_id"], path)
-    measured = closed_volume_ml(mesh)
+    measured = closed_source_mesh(item, cfg.get("plausible_extent_m", (0.005, 1.0)))
     given = number_or_nan(item["gt_volume_ml"])
     if math.isfinite(given):  # the CSV's volume wins over the mesh's
         log(f"{item['item_id']}: {given:.1f} mL from the CSV, mesh {measured.volume_ml:.1f} mL, repair {measured.repair}")
         return MeasuredMesh(measured.mesh, given, measured.repair, {"mesh_volume_ml": measured.volume_ml})
-    log(f"{item['item_id']}: {measured.volume_ml:.1f} mL from the mesh ({units}), repair {measured.repair}")
+    log(f"{item['item_id']}: {measured.volume_ml:.1f} mL from the mesh ({item['mesh_units']}), repair {measured.repair}")
     return measured

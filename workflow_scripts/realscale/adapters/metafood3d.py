@@ -23,7 +23,6 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
-from ..mesh import load_mesh
 from .base import (
     DatasetScan,
     MeasuredMesh,
@@ -230,6 +229,8 @@ def _frames(object_id: str, video_dir: Path, settings: ScanSettings) -> list[dic
 def measure(item: Mapping, cfg: Mapping, log: Callable[[str], None] = print) -> MeasuredMesh:
     """Close the scan against its base plane (z sign detected), and cross-check it against the workbook volume."""
     path = Path(item["source_mesh"])
+    from ..mesh import load_mesh  # trimesh: not at parse time (see base.py)
+
     mesh = to_metres(load_mesh(path), item["mesh_units"], item["item_id"], path)
     measured = close_against_base(mesh)
     workbook = float(item["gt_volume_ml"])

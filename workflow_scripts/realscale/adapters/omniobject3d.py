@@ -18,20 +18,17 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 from ..errors import InputError
-from ..mesh import load_mesh
 from .base import (
     DatasetScan,
     MeasuredMesh,
     ScanSettings,
     Skips,
-    check_plausible_extent,
     checked_id,
-    closed_volume_ml,
+    closed_source_mesh,
     finish_scan,
     frame_rows,
     item_row,
     require_dir,
-    to_metres,
 )
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg"}
@@ -99,10 +96,6 @@ def _frames(item_id: str, folder: Path, source: str, settings: ScanSettings) -> 
 
 def measure(item: Mapping, cfg: Mapping, log: Callable[[str], None] = print) -> MeasuredMesh:
     """The scan in metres, closed (repair flagged), its volume in mL; implausible sizes refused."""
-    path = Path(item["source_mesh"])
-    units = str(item["mesh_units"])
-    mesh = to_metres(load_mesh(path), units, item["item_id"], path)
-    check_plausible_extent(mesh, units, cfg.get("plausible_extent_m", (0.005, 2.0)), item["item_id"], path)
-    measured = closed_volume_ml(mesh)
-    log(f"{item['item_id']}: {measured.volume_ml:.1f} mL from the scan ({units}), repair {measured.repair}")
+    measured = closed_source_mesh(item, cfg.get("plausible_extent_m", (0.005, 2.0)))
+    log(f"{item['item_id']}: {measured.volume_ml:.1f} mL from the scan ({item['mesh_units']}), repair {measured.repair}")
     return measured

@@ -16,11 +16,16 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from ..checks import EXCLUDED_COLUMNS, gate_items
+from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, build_frame_sheet
 from ..errors import ConfigError, InputError
+from ..foods import load_foods
 from ..io import image_size, load_image, read_json, save_image, write_csv, write_json
+from ..mesh import load_mesh, save_mesh
 from ..references import load_references
+from ..seeding import rng_for
 from ..segment import parse_box, segment
-from ..mesh import save_mesh
+from ..synthfood.generate import photograph
 from . import measure
 from .base import MeasuredMesh, box_text, number_or_nan
 
@@ -187,20 +192,11 @@ def photograph_mesh_item(
     log: Callable[[str], None] = print,
 ) -> dict:
     """meshes_csv: photograph the staged mesh on the synthfood table scene (plate, table, camera ranges from config)."""
-    from ..mesh import load_mesh
-    from ..seeding import rng_for
-    from ..synthfood.generate import frame_metas, photo_settings
-    from ..synthfood.photo import render_item_photos, sample_frame_specs
-
-    mesh = load_mesh(mesh_path)
-    settings = photo_settings(photo_config, threads)
-    specs = sample_frame_specs(rng_for(seed, dataset, "frames", item["item_id"]), list(frame_ids), settings)
-    records = render_item_photos(
-        np.asarray(mesh.vertices), np.asarray(mesh.faces), str(item["category"]), specs,
-        photo_paths, mask_paths, plate_mask_paths, settings, log=log, item_id=item["item_id"],
+    frames = photograph(
+        item["item_id"], load_mesh(mesh_path), str(item["category"]), rng_for(seed, dataset, "frames", item["item_id"]),
+        frame_ids, photo_config, photo_paths, mask_paths, plate_mask_paths, threads, log,
     )
-    meta = {**_base_meta(dataset, item), **read_json(sidecar_path), "mesh": str(mesh_path)}
-    meta["frames"] = frame_metas(records, specs, photo_paths, mask_paths, plate_mask_paths)
+    meta = {**_base_meta(dataset, item), **read_json(sidecar_path), "mesh": str(mesh_path), "frames": frames}
     write_json(meta_path, meta)
     return meta
 
@@ -240,8 +236,6 @@ def build_adapter_sheets(
     object gets its known size from ``references`` (name -> ReferenceObject); a name the
     table lacks is an error naming it.
     """
-    from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, build_frame_sheet
-
     by_id = {m["item_id"]: m for m in metas}
     rows = []
     for item in source_items.to_dict("records"):
@@ -293,15 +287,14 @@ def write_adapter_sheets(
     outputs: Mapping[str, str],
     log: Callable[[str], None] = print,
     references_table: str | None = None,
+    skip_invalid: bool = False,
 ) -> None:
-    """Write the sheets of an adapter dataset (atomically), less the items that failed their checks.
+    """Write the sheets of an adapter dataset (atomically), less the items that failed their checks
+    (refused unless ``skip_invalid``).
 
     ``source_items`` are the scan's item rows; ``skipped`` the items the scan skipped
     (``dataset.skip_invalid``), listed in ``outputs["excluded"]`` with the ones the checks excluded.
     """
-    from ..checks import EXCLUDED_COLUMNS, gate_items
-    from ..foods import load_foods
-
     source = pd.DataFrame([dict(r) for r in source_items]).fillna({"food_code": "", "flag": ""})
     if "flag" in source:
         flagged = source[source.flag.astype(str).str.strip() != ""]
@@ -313,7 +306,7 @@ def write_adapter_sheets(
     wanted = {m["item_id"] for m in metas}
     references = load_references(references_table) if references_table else {}
     items, frames = build_adapter_sheets(source[source.item_id.isin(wanted)], metas, load_foods(foods_table), references)
-    items, frames, excluded = gate_items(items, frames, [read_json(p) for p in check_paths], log=log)
+    items, frames, excluded = gate_items(items, frames, [read_json(p) for p in check_paths], skip_invalid, log=log)
     at_scan = pd.DataFrame(
         [{"item_id": s["item_id"], "category": "", "split": "", "frame_id": "", "path": s["path"], "reason": s["reason"]} for s in skipped],
         columns=EXCLUDED_COLUMNS,

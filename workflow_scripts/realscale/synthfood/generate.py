@@ -54,22 +54,12 @@ def generate_item(
     """Write the item's mesh (metres), photos, food and plate masks, and ``meta.json``; return the metadata."""
     spec = load_foods(foods_table)[category]
     food = make_food_mesh(spec, rng_for(seed, "synthfood", "shape", item_id))
-    settings = photo_settings(photo_config, threads)
-    frames = sample_frame_specs(rng_for(seed, "synthfood", "frames", item_id), list(frame_ids), settings)
     log(
         f"{item_id}: {category}, {food.volume_ml:.1f} mL, extents {np.round(food.extents_m * 100, 1).tolist()} cm"
     )
-    records = render_item_photos(
-        np.asarray(food.mesh.vertices),
-        np.asarray(food.mesh.faces),
-        category,
-        frames,
-        photo_paths,
-        mask_paths,
-        plate_mask_paths,
-        settings,
-        log=log,
-        item_id=item_id,
+    frames = photograph(
+        item_id, food.mesh, category, rng_for(seed, "synthfood", "frames", item_id), frame_ids, photo_config,
+        photo_paths, mask_paths, plate_mask_paths, threads, log,
     )
     save_mesh(food.mesh, mesh_path)
     meta = {
@@ -81,10 +71,42 @@ def generate_item(
         "size_dim": spec.size_dim,
         "extents_m": np.asarray(food.extents_m).tolist(),
         "shape_params": food.params,
-        "frames": frame_metas(records, frames, photo_paths, mask_paths, plate_mask_paths),
+        "frames": frames,
     }
     write_json(meta_path, meta)
     return meta
+
+
+def photograph(
+    item_id: str,
+    mesh,
+    category: str,
+    frames_rng: np.random.Generator,
+    frame_ids: Sequence[str],
+    photo_config: Mapping,
+    photo_paths: Sequence[str],
+    mask_paths: Sequence[str],
+    plate_mask_paths: Sequence[str],
+    threads: int = 1,
+    log: Callable[[str], None] = print,
+) -> list[dict]:
+    """Photograph a mesh (metres, resting on z=0) on the table scene, one frame drawn from
+    ``frames_rng`` per frame id; returns the ``frames`` entries of its meta.json."""
+    settings = photo_settings(photo_config, threads)
+    specs = sample_frame_specs(frames_rng, list(frame_ids), settings)
+    records = render_item_photos(
+        np.asarray(mesh.vertices),
+        np.asarray(mesh.faces),
+        category,
+        specs,
+        photo_paths,
+        mask_paths,
+        plate_mask_paths,
+        settings,
+        log=log,
+        item_id=item_id,
+    )
+    return frame_metas(records, specs, photo_paths, mask_paths, plate_mask_paths)
 
 
 def frame_metas(records, specs, photo_paths, mask_paths, plate_mask_paths) -> list[dict]:

@@ -22,6 +22,9 @@ from ..io import save_image
 from ..seeding import rng_for, stable_seed
 from . import materials
 
+# trimesh (~1.8 s) is imported by the plate and cutlery builders only, so that importing this
+# module for its settings and frame specs stays light.
+
 CUTLERY_CHOICES = ("none", "fork", "knife", "both")
 PLATE_WELL_THICKNESS_M = 0.006  # food rests on the plate's flat well at this height
 PLATE_RIM_HEIGHT_M = 0.02
@@ -127,7 +130,7 @@ def camera_distance(spec: FrameSpec, food_width_m: float, settings: PhotoSetting
 
 def plate_mesh(diameter_m: float, segments: int = 64) -> tuple[np.ndarray, np.ndarray]:
     """A closed plate (flat well, sloped rim, foot) resting on z=0, centred on the z axis."""
-    import trimesh
+    import trimesh  # deferred: see the imports
 
     radius = diameter_m / 2.0
     well, rim, thick = PLATE_WELL_FRACTION * radius, PLATE_RIM_HEIGHT_M, PLATE_WELL_THICKNESS_M
@@ -171,7 +174,7 @@ def plate_mesh(diameter_m: float, segments: int = 64) -> tuple[np.ndarray, np.nd
 
 
 def _box(extents: Sequence[float], centre: Sequence[float]):
-    import trimesh
+    import trimesh  # deferred: see the imports
 
     box = trimesh.creation.box(extents=extents)
     box.apply_translation(centre)
@@ -180,7 +183,7 @@ def _box(extents: Sequence[float], centre: Sequence[float]):
 
 def knife_mesh() -> tuple[np.ndarray, np.ndarray]:
     """A table knife 0.215 m long along +y, lying on z=0 (handle at -y)."""
-    import trimesh
+    import trimesh  # deferred: see the imports
 
     handle = _box((0.016, 0.095, 0.009), (0.0, -0.06, 0.0045))
     blade = _box((0.02, 0.12, 0.002), (0.0, 0.0475, 0.001))
@@ -190,7 +193,7 @@ def knife_mesh() -> tuple[np.ndarray, np.ndarray]:
 
 def fork_mesh() -> tuple[np.ndarray, np.ndarray]:
     """A table fork 0.19 m long along +y, lying on z=0 (handle at -y)."""
-    import trimesh
+    import trimesh  # deferred: see the imports
 
     parts = [
         _box((0.014, 0.1, 0.006), (0.0, -0.045, 0.003)),

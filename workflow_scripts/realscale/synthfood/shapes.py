@@ -16,14 +16,15 @@ volume (``*_volume``) that the tests compare against.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
+import manifold3d
 import numpy as np
 import trimesh
 
 from ..errors import ConfigError
-from ..foods import FoodSpec, sample_size
+from ..foods import GENERATORS, FoodSpec, sample_size
 
 M3_TO_ML = 1e6
 
@@ -276,8 +277,17 @@ class SmoothNoise:
         return np.cos(directions @ self.waves.T + self.phases) @ self.weights
 
 
-def _lumpy(mesh: trimesh.Trimesh, noise: SmoothNoise, centre: np.ndarray) -> trimesh.Trimesh:
-    """Scale each vertex about ``centre`` by 1 + noise(direction); a centre on z=0 keeps a flat base flat."""
+def _lumpy(
+    mesh: trimesh.Trimesh,
+    rng: np.random.Generator,
+    amplitude: float,
+    config: ShapeConfig,
+    centre: np.ndarray | None = None,
+) -> trimesh.Trimesh:
+    """Scale each vertex about ``centre`` (default the origin) by 1 + a :class:`SmoothNoise` of
+    ``amplitude`` over its direction; a centre on z=0 keeps a flat base flat."""
+    noise = SmoothNoise(rng, amplitude, config.noise_terms, config.noise_frequency)
+    centre = np.zeros(3) if centre is None else centre
     offsets = mesh.vertices - centre
     half = np.maximum(np.abs(offsets).max(axis=0), 1e-12)
     directions = offsets / half
@@ -288,7 +298,6 @@ def _lumpy(mesh: trimesh.Trimesh, noise: SmoothNoise, centre: np.ndarray) -> tri
 
 def _subtract(mesh: trimesh.Trimesh, cutter: trimesh.Trimesh) -> trimesh.Trimesh:
     """Boolean difference mesh - cutter with manifold3d (both watertight)."""
-    import manifold3d
 
     def to_manifold(m: trimesh.Trimesh) -> "manifold3d.Manifold":
         return manifold3d.Manifold(
@@ -329,6 +338,9 @@ _GENERATORS: dict[str, Generator] = {}
 
 
 def _generator(name: str) -> Callable[[Generator], Generator]:
+    if name not in GENERATORS:
+        raise RuntimeError(f"generator {name!r} is not listed in realscale.foods.GENERATORS")
+
     def register(function: Generator) -> Generator:
         _GENERATORS[name] = function
         return function
@@ -356,8 +368,7 @@ def _round_fruit(
     heights = aspect * radius * np.cos(theta) * (1.0 - dimple)
     radii[0] = radii[-1] = 0.0
     mesh = lathe(radii[::-1], heights[::-1], config.segments)
-    noise = SmoothNoise(rng, noise_amplitude, config.noise_terms, config.noise_frequency)
-    return _lumpy(mesh, noise, np.zeros(3))
+    return _lumpy(mesh, rng, noise_amplitude, config)
 
 
 @dataclass(frozen=True)
@@ -447,8 +458,7 @@ def _lemon(rng, size, size_dim, config):
     heights = 0.5 * length * np.cos(theta) * (1.0 + tips) / (1.0 + params["tip_top"])
     radii[0] = radii[-1] = 0.0
     mesh = _rotate_axis_z_to_x(lathe(radii[::-1], heights[::-1], config.segments))
-    noise = SmoothNoise(rng, params["noise_amplitude"], config.noise_terms, config.noise_frequency)
-    return _lumpy(mesh, noise, np.zeros(3)), params, None
+    return _lumpy(mesh, rng, params["noise_amplitude"], config), params, None
 
 
 @_generator("egg")
@@ -470,8 +480,7 @@ def _egg(rng, size, size_dim, config):
     )
     radii[0] = radii[-1] = 0.0
     mesh = _rotate_axis_z_to_x(lathe(radii, x, config.segments))
-    noise = SmoothNoise(rng, params["noise_amplitude"], config.noise_terms, config.noise_frequency)
-    return _lumpy(mesh, noise, np.zeros(3)), params, None
+    return _lumpy(mesh, rng, params["noise_amplitude"], config), params, None
 
 
 @_generator("banana")
@@ -506,8 +515,7 @@ def _banana(rng, size, size_dim, config):
         np.array([arc_radius * math.sin(b), arc_radius * math.cos(b), 0.0]) for b in (-bend / 2.0, bend / 2.0)
     ]
     mesh = _closed_tube(rings, ends[0], ends[1])
-    noise = SmoothNoise(rng, params["noise_amplitude"], config.noise_terms, config.noise_frequency)
-    return _lumpy(mesh, noise, mesh.bounds.mean(axis=0)), params, None
+    return _lumpy(mesh, rng, params["noise_amplitude"], config, mesh.bounds.mean(axis=0)), params, None
 
 
 def _loaf_outline(
@@ -570,8 +578,7 @@ def _bread_slice(rng, size, size_dim, config):
     )
     thickness = width * params["thickness_ratio"]
     mesh = slab(outline, thickness, params["chamfer_frac"] * thickness)
-    noise = SmoothNoise(rng, params["noise_amplitude"], config.noise_terms, config.noise_frequency)
-    return _lumpy(mesh, noise, np.zeros(3)), params, None
+    return _lumpy(mesh, rng, params["noise_amplitude"], config), params, None
 
 
 def _wedge(rng, config: ShapeConfig, angle_deg: tuple[float, float], height_ratio: tuple[float, float]):
@@ -585,8 +592,7 @@ def _wedge(rng, config: ShapeConfig, angle_deg: tuple[float, float], height_rati
     outline = _sector_outline(radius, math.radians(params["angle_deg"]), config.slab_outline_points)
     height = radius * params["height_ratio"]
     mesh = slab(outline, height, params["chamfer_frac"] * height)
-    noise = SmoothNoise(rng, params["noise_amplitude"], config.noise_terms, config.noise_frequency)
-    return _lumpy(mesh, noise, np.zeros(3)), params
+    return _lumpy(mesh, rng, params["noise_amplitude"], config), params
 
 
 @_generator("cake_slice")
@@ -673,8 +679,7 @@ def _muffin(rng, size, size_dim, config):
     ring_scale = np.ones((len(radii) - 2, config.segments))
     ring_scale[: len(wall)] += params["pleat_amplitude"] * np.cos(params["pleats"] * phi)[None, :]
     mesh = lathe(radii, heights, config.segments, ring_scale)
-    noise = SmoothNoise(rng, params["noise_amplitude"], config.noise_terms, config.noise_frequency)
-    return _lumpy(mesh, noise, np.zeros(3)), params, None
+    return _lumpy(mesh, rng, params["noise_amplitude"], config), params, None
 
 
 @_generator("cookie")
@@ -696,8 +701,7 @@ def _cookie(rng, size, size_dim, config):
         [[0.0], edge_r + edge_r * np.sin(rim), top_height, [thickness * (1.0 + params["dome_frac"])]]
     )
     mesh = lathe(radii, heights, config.segments)
-    noise = SmoothNoise(rng, params["noise_amplitude"], config.noise_terms, config.noise_frequency)
-    return _lumpy(mesh, noise, np.zeros(3)), params, BiteStyle(radius_frac=(0.18, 0.3), flat=True)
+    return _lumpy(mesh, rng, params["noise_amplitude"], config), params, BiteStyle(radius_frac=(0.18, 0.3), flat=True)
 
 
 @_generator("sushi_roll")
@@ -721,8 +725,7 @@ def _sushi_roll(rng, size, size_dim, config):
     )
     mesh = lathe(radii, heights, config.segments)
     mesh.apply_scale([1.0, params["ellipticity"], 1.0])
-    noise = SmoothNoise(rng, params["noise_amplitude"], config.noise_terms, config.noise_frequency)
-    return _lumpy(mesh, noise, np.zeros(3)), params, None
+    return _lumpy(mesh, rng, params["noise_amplitude"], config), params, None
 
 
 @_generator("potato")
@@ -736,8 +739,7 @@ def _potato(rng, size, size_dim, config):
     long_r = 0.5 * _nominal_length(size, size_dim)
     mid_r = long_r * params["width_ratio"]
     mesh = ellipsoid((long_r, mid_r, mid_r * params["height_ratio"]), config.segments, config.rings)
-    noise = SmoothNoise(rng, params["noise_amplitude"], config.noise_terms, config.noise_frequency)
-    return _lumpy(mesh, noise, np.zeros(3)), params, None
+    return _lumpy(mesh, rng, params["noise_amplitude"], config), params, None
 
 
 @_generator("rice_mound")
@@ -751,8 +753,7 @@ def _rice_mound(rng, size, size_dim, config):
     base_r = _nominal_length(size, size_dim)
     mesh = spherical_cap(base_r, base_r * params["height_ratio"], config.segments)
     mesh.apply_scale([1.0, params["ellipticity"], 1.0])
-    noise = SmoothNoise(rng, params["noise_amplitude"], config.noise_terms, config.noise_frequency)
-    return _lumpy(mesh, noise, np.zeros(3)), params, None
+    return _lumpy(mesh, rng, params["noise_amplitude"], config), params, None
 
 
 # --------------------------------------------------------------------------- public face
@@ -822,6 +823,27 @@ def make_food_mesh(
         extents_m=np.asarray(mesh.extents, float).copy(),
         params=params,
     )
+
+
+def typical_volume_ml(spec: FoodSpec, seeds: int = 5) -> float:
+    """The volume (mL) of a category's mid-range item: what a dietitian without a tool writes down.
+
+    The middle of ``size_min..size_max``; a length or diameter is turned into a volume through
+    the category's shape at that size (mean over ``seeds`` seeded shapes).
+    """
+    middle = (spec.size_min + spec.size_max) / 2.0
+    if spec.size_dim == "volume":
+        return float(middle)
+    if not spec.generator:
+        raise ConfigError(
+            f"category {spec.category!r}: a {spec.size_dim} range needs a generator to give a volume; "
+            "give the range in mL (size_dim volume)"
+        )
+    whole = replace(DEFAULT_SHAPE_CONFIG, bite_probability=0.0)  # a typical portion is uneaten
+    volumes = [
+        make_food_mesh(spec, np.random.default_rng(seed), size=middle, config=whole).volume_ml for seed in range(seeds)
+    ]
+    return float(np.mean(volumes))
 
 
 def _check_solid(mesh: trimesh.Trimesh, category: str, config: ShapeConfig) -> None:

@@ -1,0 +1,22 @@
+"""Rule embed_item: f(x) of one item's photos and f(r_i) of its render sets, with one model load."""
+
+from realscale import logs
+from realscale.features import embed_item
+
+log = logs.configure(snakemake.log[0], "embed_item")
+with logs.reported_errors(log):
+    recons = list(snakemake.params.recons)
+    embed_item(
+        list(snakemake.input.photos),
+        {recon: list(snakemake.input[f"renders_{recon}"]) for recon in recons},
+        snakemake.output.photos,
+        {recon: snakemake.output[f"renders_{recon}"] for recon in recons},
+        encoder_name=snakemake.wildcards.encoder,
+        weights=snakemake.params.weights or None,
+        batch_size=snakemake.params.batch_size,
+        threads=snakemake.threads,
+    )
+    log.info(
+        "%s: embedded %d photos and the renders of %s with %s",
+        snakemake.wildcards.item, len(snakemake.input.photos), ", ".join(recons), snakemake.wildcards.encoder,
+    )
