@@ -53,7 +53,7 @@ properties:
         description: >
           Leave out items whose photos, given masks or ground-truth mesh fail the input
           checks (listed in results/failed_items.csv) instead of stopping the run. For one
-          run: --config 'dataset={"skip_invalid": true}'. (--keep-going keeps its Snakemake
+          run, set it in a file given with --configfile. (--keep-going keeps its Snakemake
           meaning: independent jobs go on, but a refused item still stops the item sheets.)
         default: false
         type: boolean

@@ -445,7 +445,8 @@ def test_skip_invalid_leaves_out_one_bad_item_and_says_so(run_dir, baseline):
     item = first_item(baseline, "test")
     bad = f"data/synthfood/{item}/photos/f00.png"
     _garbage(run_dir / bad)
-    snakemake(run_dir, "-j2", "--config", 'dataset={"skip_invalid": true}', TARGET)
+    skip = override(run_dir, "skip", {"dataset": {"skip_invalid": True}})
+    snakemake(run_dir, "-j2", TARGET, "--configfile", skip)
     metrics = pd.read_csv(run_dir / TARGET)
     assert (metrics.n_items == baseline.metrics.n_items - 1).all()
     assert metrics.MAE_ml.notna().all()

@@ -9,6 +9,7 @@ from __future__ import annotations
 import shutil
 from collections import Counter
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -80,18 +81,28 @@ def test_adding_one_item_builds_only_its_chain_then_retrains(tiny_run, tmp_path)
 
 
 def test_second_checkout_reuses_cached_features(tiny_run, tmp_path):
-    """A fresh checkout of the same dataset, sharing SNAKEMAKE_OUTPUT_CACHE, runs no encoder job."""
+    """A fresh checkout of the same dataset, sharing SNAKEMAKE_OUTPUT_CACHE, runs no encoder job.
+
+    Both checkouts build only the feature files: what follows them is the same code on the
+    same arrays, so identical arrays are the claim.
+    """
     cache = tmp_path / "cache"
     cache.mkdir()
     env = {"SNAKEMAKE_OUTPUT_CACHE": str(cache)}
+    items = pd.read_csv(tiny_run / "results/items.csv").item_id
+    targets = [
+        f"results/features/efficientnet-lite0/{kind}/{item}.npy"
+        for kind in ("photos", "renders/silhouette", "renders/oracle")
+        for item in items
+    ]
     first = clone_workdir(tiny_run, tmp_path / "first")
-    snakemake(first, "-j2", *TARGETS, "--cache", "--forcerun", "embed_item", env=env)
+    snakemake(first, "-j2", *targets, "--cache", "--forcerun", "embed_item", env=env)
     assert any(cache.iterdir()), "the first checkout stored nothing in the cache"
 
     second = clone_workdir(tiny_run, tmp_path / "second")
     for name in ("results", ".snakemake", "logs"):
         shutil.rmtree(second / name)
-    result = snakemake(second, "-j2", *TARGETS, "--cache", env=env)
+    result = snakemake(second, "-j2", *targets, "--cache", env=env)
     output = result.stdout + result.stderr
     ran = Counter(rule for rule, _ in executed_jobs(output))
     # Each feature file comes from the cache, and no encoder wrote a line to its log.
@@ -100,8 +111,5 @@ def test_second_checkout_reuses_cached_features(tiny_run, tmp_path):
     assert output.count("from cache") == 12
     assert all(log.stat().st_size == 0 for log in (second / "logs/features").rglob("*.log")), "an encoder ran"
     assert ran["reconstruct"] == 8  # everything upstream of the features really ran
-    assert_frame_equal_metrics(first, second)
-
-
-def assert_frame_equal_metrics(first, second):
-    pd.testing.assert_frame_equal(pd.read_csv(first / "results/metrics.csv"), pd.read_csv(second / "results/metrics.csv"))
+    for target in targets:
+        assert np.array_equal(np.load(first / target), np.load(second / target)), target

@@ -103,9 +103,8 @@ def refuse(problems: Sequence[Problem]) -> None:
         listing = "\n  ".join(p.describe() for p in problems)
         raise InputError(
             f"{len(problems)} problem(s) with the inputs of {len(items)} item(s):\n  {listing}\n"
-            "Fix or remove the file; or set dataset.skip_invalid: true (for one run: "
-            "--config 'dataset={\"skip_invalid\": true}') to leave the item out and list it "
-            "in results/failed_items.csv",
+            "Fix or remove the file; or set dataset.skip_invalid: true (for one run, in a file "
+            "given with --configfile) to leave the item out and list it in results/failed_items.csv",
             item=problems[0].item_id,
             path=problems[0].path,
         )
