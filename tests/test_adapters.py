@@ -13,6 +13,7 @@ import adapter_layouts as layouts
 from realscale import adapters
 from realscale.adapters import ScanSettings
 from realscale.adapters.base import pick_evenly, stratified_split_count
+from realscale.dataset import ItemFiles
 from realscale.errors import ConfigError, InputError
 
 SETTINGS = ScanSettings(frames_per_item=2, seed=0, test_fraction=0.5)
@@ -297,11 +298,11 @@ def test_stage_photo_item_writes_canonical_layout_and_sheets(tmp_path):
         frames = found.frames[found.frames.item_id == item["item_id"]].to_dict("records")
         out = tmp_path / "data/metafood3d" / item["item_id"]
         stage.stage_mesh_files("metafood3d", item, {}, str(out / "mesh.ply"), str(out / "mesh.json"))
-        meta = stage.stage_photo_item(
-            "metafood3d", item, frames, [str(out / f"photos/{f['frame_id']}.png") for f in frames],
-            [str(out / f"masks/{f['frame_id']}.png") for f in frames], str(out / "meta.json"),
-            str(out / "mesh.ply"), str(out / "mesh.json"),
+        files = ItemFiles(
+            str(out / "meta.json"), [str(out / f"photos/{f['frame_id']}.png") for f in frames],
+            [str(out / f"masks/{f['frame_id']}.png") for f in frames], mesh=str(out / "mesh.ply"),
         )
+        meta = stage.stage_photo_item("metafood3d", item, frames, files, str(out / "mesh.json"))
         assert meta["mesh_repair"] == "base_closed" and "volume_disagreement_pct" in meta
         metas.append(meta)
         mesh = trimesh.load(out / "mesh.ply", process=False)
@@ -324,7 +325,7 @@ def test_stage_photos_mask_from_alpha_or_grabcut(tmp_path):
     rgba[4:12, 4:12] = (200, 100, 50, 255)
     Image.fromarray(rgba).save(tmp_path / "render.png")
     frame = {"frame_id": "f00", "source_photo": str(tmp_path / "render.png"), "source_mask": ""}
-    [record] = stage.stage_photos("x_1", [frame], [str(tmp_path / "p.png")], [str(tmp_path / "m.png")], background=0.5)
+    [record] = stage.stage_photos("x_1", [frame], ItemFiles("", [str(tmp_path / "p.png")], [str(tmp_path / "m.png")]), background=0.5)
     assert record["mask_source"] == "alpha"
     assert (np.asarray(Image.open(tmp_path / "m.png")) > 0).sum() == 64
     assert tuple(np.asarray(Image.open(tmp_path / "p.png"))[0, 0]) == (128, 128, 128)  # transparent -> grey
@@ -332,7 +333,7 @@ def test_stage_photos_mask_from_alpha_or_grabcut(tmp_path):
     frame = {"frame_id": "f01", "source_photo": str(tmp_path / "opaque.png"), "source_mask": ""}
     # No mask, alpha or box: GrabCut looks for the food; on a blank photo it finds none.
     with pytest.raises(InputError, match=r"item 'x_1', frame 'f01': GrabCut \(no mask, alpha or box\) found no food in photo .*opaque.png"):
-        stage.stage_photos("x_1", [frame], [str(tmp_path / "p2.png")], [str(tmp_path / "m2.png")])
+        stage.stage_photos("x_1", [frame], ItemFiles("", [str(tmp_path / "p2.png")], [str(tmp_path / "m2.png")]))
     assert not (tmp_path / "p2.png").exists() and not (tmp_path / "m2.png").exists()
 
 

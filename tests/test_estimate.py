@@ -118,7 +118,8 @@ def test_estimate_photo_scales_the_reconstruction_and_answers(tmp_path):
 
 @pytest.mark.slow
 def test_estimates_of_fresh_photos(tmp_path):
-    from realscale.synthfood.generate import generate_item
+    from realscale.dataset import ItemFiles
+    from realscale.synthfood.generate import PhotoShoot, generate_item
 
     workdir = make_workdir(tmp_path / "wf", {"evaluate": {"extra_recons": []}})
     inputs = workdir / "inputs"
@@ -127,9 +128,9 @@ def test_estimates_of_fresh_photos(tmp_path):
     truth = {}
     for name, category in (("lunch_apple", "apple"), ("snack_cheese", "cheese")):
         meta = generate_item(
-            name, category, str(REPO / "config/foods.csv"), ["f00"], 99, photo_cfg,
-            str(tmp_path / f"{name}.ply"), str(tmp_path / f"{name}.json"),
-            [str(inputs / f"{name}.png")], [str(tmp_path / f"{name}.mask.png")], [str(tmp_path / f"{name}.plate.png")],
+            name, category, str(REPO / "config/foods.csv"), 99, PhotoShoot(["f00"], photo_cfg),
+            ItemFiles(str(tmp_path / f"{name}.json"), [str(inputs / f"{name}.png")], [str(tmp_path / f"{name}.mask.png")],
+                      [str(tmp_path / f"{name}.plate.png")], mesh=str(tmp_path / f"{name}.ply")),
             log=lambda *_: None,
         )
         truth[name] = meta["volume_ml"]

@@ -73,8 +73,8 @@ def test_batch_size_does_not_change_features(encoder, photos):
 def test_embed_photo_writes_vector_and_is_byte_identical_on_rerun(encoder, photos, tmp_path):
     model, preprocess, _ = encoder
     first, second = tmp_path / "a" / "f.npy", tmp_path / "b" / "f.npy"
-    features.embed_photos([photos[1]], [first], ENCODER, device="cpu", threads=2)
-    features.embed_photos([photos[1]], [second], ENCODER, device="cpu", threads=2)
+    features.embed_photos([photos[1]], [first], features.Encoding(ENCODER, device="cpu", threads=2))
+    features.embed_photos([photos[1]], [second], features.Encoding(ENCODER, device="cpu", threads=2))
     assert first.read_bytes() == second.read_bytes()
     vector = features.check_features(first, DIM)
     assert vector.shape == (DIM,) and vector.dtype == np.float32
@@ -83,19 +83,19 @@ def test_embed_photo_writes_vector_and_is_byte_identical_on_rerun(encoder, photo
 
 def test_embed_photos_writes_one_file_each(photos, tmp_path):
     outs = [tmp_path / "out" / f"{p.stem}.npy" for p in photos]
-    features.embed_photos(photos, outs, ENCODER, device="cpu", batch_size=2)
+    features.embed_photos(photos, outs, features.Encoding(ENCODER, device="cpu", batch_size=2))
     rows = [features.check_features(o, DIM) for o in outs]
     assert not np.allclose(rows[0], rows[2])
     with pytest.raises(ValueError):
-        features.embed_photos(photos, outs[:1], ENCODER)
+        features.embed_photos(photos, outs[:1], features.Encoding(ENCODER))
 
 
 def test_item_photos_are_one_array_in_photo_order(photos, tmp_path):
     out = tmp_path / "item.npy"
-    features.embed_item(photos, {}, out, {}, ENCODER, device="cpu", batch_size=2)
+    features.embed_item(photos, {}, out, {}, features.Encoding(ENCODER, device="cpu", batch_size=2))
     stacked = features.check_features(out, DIM, m=len(photos))
     reversed_out = tmp_path / "reversed.npy"
-    features.embed_item(photos[::-1], {}, reversed_out, {}, ENCODER, device="cpu", batch_size=2)
+    features.embed_item(photos[::-1], {}, reversed_out, {}, features.Encoding(ENCODER, device="cpu", batch_size=2))
     np.testing.assert_allclose(features.check_features(reversed_out, DIM, m=len(photos)), stacked[::-1], atol=1e-5)
 
 
@@ -105,11 +105,11 @@ def test_item_render_sets_match_embedding_each_set_alone(photos, tmp_path):
     outs = {"silhouette": tmp_path / "sil.npy", "oracle": tmp_path / "ora.npy"}
     features.embed_item(
         photos, {"silhouette": [first, second], "oracle": [second]}, tmp_path / "photos.npy", outs,
-        ENCODER, device="cpu", batch_size=8,
+        features.Encoding(ENCODER, device="cpu", batch_size=8),
     )
     stack = np.load(outs["silhouette"])
     assert stack.shape == (2, 3, DIM) and np.load(outs["oracle"]).shape == (1, 3, DIM)
-    features.embed_render_dir(second, tmp_path / "alone.npy", ENCODER, device="cpu", batch_size=8)
+    features.embed_render_dir(second, tmp_path / "alone.npy", features.Encoding(ENCODER, device="cpu", batch_size=8))
     np.testing.assert_allclose(stack[1], np.load(tmp_path / "alone.npy"), atol=1e-6)
     np.testing.assert_allclose(stack[0], stack[1][::-1], atol=1e-5)
 
@@ -117,15 +117,15 @@ def test_item_render_sets_match_embedding_each_set_alone(photos, tmp_path):
 def test_item_render_sets_with_different_view_counts_are_refused(photos, tmp_path):
     sets = [_render_dir(tmp_path / "f00", [0, 1, 2]), _render_dir(tmp_path / "f01", [0, 1])]
     with pytest.raises(InputError, match="f01/views.json lists 2 views"):
-        features.embed_item(photos, {"silhouette": sets}, tmp_path / "p.npy", {"silhouette": tmp_path / "r.npy"}, ENCODER)
+        features.embed_item(photos, {"silhouette": sets}, tmp_path / "p.npy", {"silhouette": tmp_path / "r.npy"}, features.Encoding(ENCODER))
     assert not (tmp_path / "p.npy").exists()
 
 
 def test_render_dir_rows_follow_views_json_order(tmp_path):
     forward = _render_dir(tmp_path / "fwd", [0, 1, 2, 3])
     backward = _render_dir(tmp_path / "bwd", [3, 2, 1, 0])
-    features.embed_render_dir(forward, tmp_path / "fwd.npy", ENCODER, device="cpu", batch_size=3)
-    features.embed_render_dir(backward, tmp_path / "bwd.npy", ENCODER, device="cpu", batch_size=3,
+    features.embed_render_dir(forward, tmp_path / "fwd.npy", features.Encoding(ENCODER, device="cpu", batch_size=3))
+    features.embed_render_dir(backward, tmp_path / "bwd.npy", features.Encoding(ENCODER, device="cpu", batch_size=3),
                               expected_views=4)
     rows_fwd = features.check_features(tmp_path / "fwd.npy", DIM, m=4)
     rows_bwd = features.check_features(tmp_path / "bwd.npy", DIM, m=4)
@@ -136,13 +136,13 @@ def test_render_dir_rows_follow_views_json_order(tmp_path):
 def test_render_dir_problems_name_views_json(tmp_path):
     folder = _render_dir(tmp_path / "r", [0, 1])
     with pytest.raises(InputError, match="lists 2 views, expected 3"):
-        features.embed_render_dir(folder, tmp_path / "x.npy", ENCODER, expected_views=3)
+        features.embed_render_dir(folder, tmp_path / "x.npy", features.Encoding(ENCODER), expected_views=3)
     (folder / "views.json").write_text(json.dumps([{"file": "../escape.png"}]))
     with pytest.raises(InputError, match="views.json"):
-        features.embed_render_dir(folder, tmp_path / "x.npy", ENCODER)
+        features.embed_render_dir(folder, tmp_path / "x.npy", features.Encoding(ENCODER))
     (folder / "views.json").unlink()
     with pytest.raises(InputError, match="views.json"):
-        features.embed_render_dir(folder, tmp_path / "x.npy", ENCODER)
+        features.embed_render_dir(folder, tmp_path / "x.npy", features.Encoding(ENCODER))
     assert not (tmp_path / "x.npy").exists()
 
 
@@ -151,7 +151,7 @@ def test_undecodable_image_is_named_and_nothing_written(photos, tmp_path):
     broken.write_bytes(b"\x89PNG\r\n\x1a\n not really")
     out = tmp_path / "feat.npy"
     with pytest.raises(InputError, match="broken.png"):
-        features.embed_photos([broken], [out], ENCODER, device="cpu")
+        features.embed_photos([broken], [out], features.Encoding(ENCODER, device="cpu"))
     assert not out.exists() and not list(tmp_path.glob(".feat*"))
 
 

@@ -1,7 +1,7 @@
 """Rule embed_item: f(x) of one item's photos and f(r_i) of its render sets, with one model load."""
 
 from realscale import logs
-from realscale.features import embed_item
+from realscale.features import Encoding, embed_item
 
 log = logs.configure(snakemake.log[0], "embed_item")
 with logs.reported_errors(log):
@@ -11,10 +11,12 @@ with logs.reported_errors(log):
         {recon: list(snakemake.input[f"renders_{recon}"]) for recon in recons},
         snakemake.output.photos,
         {recon: snakemake.output[f"renders_{recon}"] for recon in recons},
-        encoder_name=snakemake.wildcards.encoder,
-        weights=snakemake.params.weights or None,
-        batch_size=snakemake.params.batch_size,
-        threads=snakemake.threads,
+        Encoding(
+            snakemake.wildcards.encoder,
+            weights=snakemake.params.weights or None,
+            batch_size=snakemake.params.batch_size,
+            threads=snakemake.threads,
+        ),
     )
     log.info(
         "%s: embedded %d photos and the renders of %s with %s",

@@ -2,21 +2,17 @@
 
 from realscale import logs
 from realscale.adapters.stage import photograph_mesh_item
+from realscale.dataset import ItemFiles
+from realscale.synthfood.generate import PhotoShoot
 
 log = logs.configure(snakemake.log[0], "photograph_mesh")
 with logs.reported_errors(log):
     photograph_mesh_item(
         dataset="meshes_csv",
         item=dict(snakemake.params.item),
-        frame_ids=snakemake.params.frames,
         seed=snakemake.params.seed,
-        photo_config=dict(snakemake.params.photo),
-        mesh_path=snakemake.input.mesh,
+        shoot=PhotoShoot(snakemake.params.frames, dict(snakemake.params.photo), snakemake.threads),
+        files=ItemFiles.of(snakemake.output, mesh=snakemake.input.mesh),
         sidecar_path=snakemake.input.sidecar,
-        meta_path=snakemake.output.meta,
-        photo_paths=list(snakemake.output.photos),
-        mask_paths=list(snakemake.output.masks),
-        plate_mask_paths=list(snakemake.output.plate_masks),
-        threads=snakemake.threads,
         log=log.info,
     )

@@ -2,6 +2,7 @@
 
 from realscale import logs
 from realscale.adapters.stage import stage_photo_item
+from realscale.dataset import ItemFiles
 
 log = logs.configure(snakemake.log[0], "stage_photos")
 with logs.reported_errors(log):
@@ -9,10 +10,7 @@ with logs.reported_errors(log):
         dataset=snakemake.wildcards.dataset,
         item=dict(snakemake.params.item),
         frames=[dict(f) for f in snakemake.params.frames],
-        photo_paths=list(snakemake.output.photos),
-        mask_paths=list(snakemake.output.masks),
-        meta_path=snakemake.output.meta,
-        mesh_path=snakemake.input.get("mesh", None),
+        files=ItemFiles.of(snakemake.output, mesh=snakemake.input.get("mesh", None)),
         sidecar_path=snakemake.input.get("sidecar", None),
         log=log.info,
     )

@@ -65,6 +65,21 @@ def reset_scene():
     return bpy.context.scene
 
 
+def fresh_cycles_scene(settings, seed: int, **look):
+    """:func:`reset_scene`, then :func:`configure_cycles` from ``settings``' resolution, samples,
+    denoise, threads and max_bounces; ``look`` passes the other options (background, view transform)."""
+    reset_scene()
+    configure_cycles(
+        resolution=settings.resolution,
+        samples=settings.samples,
+        denoise=settings.denoise,
+        seed=seed,
+        threads=settings.threads,
+        max_bounces=settings.max_bounces,
+        **look,
+    )
+
+
 def configure_cycles(
     resolution: int | tuple[int, int],
     samples: int,

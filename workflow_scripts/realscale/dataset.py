@@ -56,6 +56,31 @@ ID_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 FRAME_PREFIX = "f"
 
 
+@dataclass(frozen=True)
+class ItemFiles:
+    """One item's files in the canonical layout ``data/{dataset}/{item}/`` that a staging job writes.
+
+    ``photos``, ``masks`` and ``plate_masks`` have one path per frame, in frame order
+    (``plate_masks`` is empty for datasets that bring their own photos); ``mesh`` is the
+    item's ground-truth mesh in the layout, where it has one.
+    """
+
+    meta: str
+    photos: Sequence[str]
+    masks: Sequence[str]
+    plate_masks: Sequence[str] = ()
+    mesh: str | None = None
+
+    @classmethod
+    def of(cls, named, mesh: str | None = None) -> ItemFiles:
+        """From a job's named outputs (``meta``, ``photos``, ``masks``, optionally ``plate_masks``)."""
+        plates = getattr(named, "plate_masks", ())
+        return cls(
+            str(named.meta), [str(p) for p in named.photos], [str(p) for p in named.masks], [str(p) for p in plates],
+            None if mesh is None else str(mesh),
+        )
+
+
 def frame_ids(frames_per_item: int) -> list[str]:
     """Frame slot ids ``f00, f01, ...``; every item has the same slots."""
     if frames_per_item < 1:

@@ -105,32 +105,31 @@ def embed_images(
     return np.concatenate(rows, axis=0) if rows else np.zeros((0, dim), dtype=np.float32)
 
 
-def _setup(encoder_name: str, device: str, weights, threads: int | None):
-    if threads is not None:
-        torch.set_num_threads(max(1, int(threads)))
-    return get_encoder(encoder_name, device=device, weights=weights)
+@dataclass(frozen=True)
+class Encoding:
+    """Which encoder embeds, and how: the options every embedding entry point shares."""
 
+    encoder: str = DEFAULTS.encoder
+    device: str = DEFAULTS.device
+    weights: str | os.PathLike | None = None  # local folder or checkpoint; None: $REALSCALE_WEIGHTS_DIR or the hub
+    threads: int | None = DEFAULTS.threads
+    batch_size: int = DEFAULTS.batch_size
 
-def _embed_files(paths, encoder_name, device, weights, threads, batch_size) -> np.ndarray:
-    """(len(paths), dim) features of image files, with one model load."""
-    model, preprocess, _ = _setup(encoder_name, device, weights, threads)
-    return embed_images(paths, model, preprocess, batch_size=batch_size, device=device)
+    def embedder(self) -> Callable[[Sequence[ImageSource]], np.ndarray]:
+        """A function from images to ``(n, dim)`` features; the model is loaded once, here."""
+        if self.threads is not None:
+            torch.set_num_threads(max(1, int(self.threads)))
+        model, preprocess, _ = get_encoder(self.encoder, device=self.device, weights=self.weights)
+        return lambda images: embed_images(images, model, preprocess, batch_size=self.batch_size, device=self.device)
 
 
 def embed_photos(
-    photo_paths: Sequence[str | os.PathLike],
-    out_paths: Sequence[str | os.PathLike],
-    encoder_name: str = DEFAULTS.encoder,
-    device: str = DEFAULTS.device,
-    weights: str | os.PathLike | None = None,
-    threads: int | None = DEFAULTS.threads,
-    batch_size: int = DEFAULTS.batch_size,
+    photo_paths: Sequence[str | os.PathLike], out_paths: Sequence[str | os.PathLike], encoding: Encoding = Encoding()
 ) -> None:
     """Write one ``(dim,)`` float32 feature file per photo; the model is loaded once."""
     if len(photo_paths) != len(out_paths):
         raise ValueError(f"{len(photo_paths)} photos but {len(out_paths)} output paths")
-    features = _embed_files(photo_paths, encoder_name, device, weights, threads, batch_size)
-    for row, out_path in zip(features, out_paths):
+    for row, out_path in zip(encoding.embedder()(photo_paths), out_paths):
         save_npy(out_path, row)
 
 
@@ -139,11 +138,7 @@ def embed_item(
     render_dirs: Mapping[str, Sequence[str | os.PathLike]],
     out_photos: str | os.PathLike,
     out_renders: Mapping[str, str | os.PathLike],
-    encoder_name: str = DEFAULTS.encoder,
-    device: str = DEFAULTS.device,
-    weights: str | os.PathLike | None = None,
-    threads: int | None = DEFAULTS.threads,
-    batch_size: int = DEFAULTS.batch_size,
+    encoding: Encoding = Encoding(),
 ) -> None:
     """Embed one item with one model load: its photos and the render sets of its reconstructions.
 
@@ -155,11 +150,7 @@ def embed_item(
     """
     if set(render_dirs) != set(out_renders):
         raise ValueError(f"render sets for {sorted(render_dirs)} but outputs for {sorted(out_renders)}")
-    model, preprocess, _ = _setup(encoder_name, device, weights, threads)
-
-    def embed(paths):
-        return embed_images(paths, model, preprocess, batch_size=batch_size, device=device)
-
+    embed = encoding.embedder()
     stacks = {}
     for recon, dirs in render_dirs.items():
         view_lists = [render_view_paths(folder) for folder in dirs]
@@ -198,11 +189,7 @@ def render_view_paths(render_dir: str | os.PathLike) -> list[Path]:
 def embed_render_dir(
     render_dir: str | os.PathLike,
     out_npy: str | os.PathLike,
-    encoder_name: str = DEFAULTS.encoder,
-    device: str = DEFAULTS.device,
-    weights: str | os.PathLike | None = None,
-    threads: int | None = DEFAULTS.threads,
-    batch_size: int = DEFAULTS.batch_size,
+    encoding: Encoding = Encoding(),
     expected_views: int | None = None,
 ) -> None:
     """Write ``(m, dim)`` float32 features of a render set, rows in ``views.json`` order."""
@@ -212,7 +199,7 @@ def embed_render_dir(
         raise InputError(
             f"{views_path} lists {len(paths)} views, expected {expected_views}", path=views_path
         )
-    save_npy(out_npy, _embed_files(paths, encoder_name, device, weights, threads, batch_size))
+    save_npy(out_npy, encoding.embedder()(paths))
 
 
 def check_features(path: str | os.PathLike, dim: int, m: int | None = None) -> np.ndarray:

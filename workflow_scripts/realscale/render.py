@@ -142,18 +142,8 @@ def _setup_rig_scene(vertices: np.ndarray, faces: np.ndarray, settings: RenderSe
     bpy = blender.import_bpy()
     if settings.engine.upper() != "CYCLES":
         raise ConfigError(f"render.engine={settings.engine!r}: only CYCLES (CPU) is supported")
-    blender.reset_scene()
-    ambient = (1.0, 1.0, 1.0)
-    blender.configure_cycles(
-        resolution=settings.resolution,
-        samples=settings.samples,
-        denoise=settings.denoise,
-        seed=settings.seed,
-        threads=settings.threads,
-        background=ambient,
-        background_strength=settings.ambient,
-        film_transparent=True,
-        max_bounces=settings.max_bounces,
+    blender.fresh_cycles_scene(
+        settings, settings.seed, background=(1.0, 1.0, 1.0), background_strength=settings.ambient, film_transparent=True
     )
     obj = blender.add_trimesh(vertices, faces, "object", smooth=True)
     blender.assign_material(obj, _grey_material(settings.mesh_grey))

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from ..checks import EXCLUDED_COLUMNS, gate_items
-from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, build_frame_sheet
+from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, ItemFiles, build_frame_sheet
 from ..errors import ConfigError, InputError
 from ..foods import load_foods
 from ..io import image_size, load_image, read_json, save_image, write_csv, write_json
@@ -25,7 +25,7 @@ from ..mesh import load_mesh, save_mesh
 from ..references import load_references
 from ..seeding import rng_for
 from ..segment import parse_box, segment
-from ..synthfood.generate import photograph
+from ..synthfood.generate import PhotoShoot, photograph
 from . import measure
 from .base import MeasuredMesh, box_text, number_or_nan
 
@@ -97,19 +97,15 @@ def _mask_from(
 
 
 def stage_photos(
-    item_id: str,
-    frames: Sequence[Mapping],
-    photo_paths: Sequence[str],
-    mask_paths: Sequence[str],
-    background: float = 0.5,
-    log: Callable[[str], None] = print,
+    item_id: str, frames: Sequence[Mapping], files: ItemFiles, background: float = 0.5, log: Callable[[str], None] = print
 ) -> list[dict]:
-    """Convert each source frame to an RGB PNG and its mask (file, or the photo's alpha); one record per frame.
+    """Convert each source frame to an RGB PNG and its mask (file, or the photo's alpha) at ``files``'
+    photo and mask paths; one record per frame.
 
     Transparent pixels of an RGBA render are composited on a grey of ``background``.
     """
     records = []
-    for frame, photo_path, mask_path in zip(frames, photo_paths, mask_paths, strict=True):
+    for frame, photo_path, mask_path in zip(frames, files.photos, files.masks, strict=True):
         frame_id = frame["frame_id"]
         try:
             rgba = load_image(frame["source_photo"], mode="RGBA", max_side=MAX_PHOTO_SIDE)
@@ -156,48 +152,39 @@ def stage_photo_item(
     dataset: str,
     item: Mapping,
     frames: Sequence[Mapping],
-    photo_paths: Sequence[str],
-    mask_paths: Sequence[str],
-    meta_path: str,
-    mesh_path: str | None = None,
+    files: ItemFiles,
     sidecar_path: str | None = None,
     log: Callable[[str], None] = print,
 ) -> dict:
-    """A dataset with its own photos (metafood3d, omniobject3d, photos_csv): photos, masks and meta.json.
+    """A dataset with its own photos (metafood3d, omniobject3d, photos_csv, ecustfd): photos, masks, meta.json.
 
-    ``mesh_path``/``sidecar_path``: the item's staged ground-truth mesh, when the dataset has one.
+    ``sidecar_path``: the sidecar of the item's staged ground-truth mesh (``files.mesh``), when it has one.
     """
     meta = _base_meta(dataset, item)
     if sidecar_path:
         meta.update(read_json(sidecar_path))
-        meta["mesh"] = str(mesh_path)
-    meta["frames"] = stage_photos(item["item_id"], frames, photo_paths, mask_paths, log=log)
-    write_json(meta_path, meta)
+        meta["mesh"] = str(files.mesh)
+    meta["frames"] = stage_photos(item["item_id"], frames, files, log=log)
+    write_json(files.meta, meta)
     return meta
 
 
 def photograph_mesh_item(
     dataset: str,
     item: Mapping,
-    frame_ids: Sequence[str],
     seed: int,
-    photo_config: Mapping,
-    mesh_path: str,
+    shoot: PhotoShoot,
+    files: ItemFiles,
     sidecar_path: str,
-    meta_path: str,
-    photo_paths: Sequence[str],
-    mask_paths: Sequence[str],
-    plate_mask_paths: Sequence[str],
-    threads: int = 1,
     log: Callable[[str], None] = print,
 ) -> dict:
     """meshes_csv: photograph the staged mesh on the synthfood table scene (plate, table, camera ranges from config)."""
     frames = photograph(
-        item["item_id"], load_mesh(mesh_path), str(item["category"]), rng_for(seed, dataset, "frames", item["item_id"]),
-        frame_ids, photo_config, photo_paths, mask_paths, plate_mask_paths, threads, log,
+        item["item_id"], load_mesh(files.mesh), str(item["category"]), rng_for(seed, dataset, "frames", item["item_id"]),
+        shoot, files, log,
     )
-    meta = {**_base_meta(dataset, item), **read_json(sidecar_path), "mesh": str(mesh_path), "frames": frames}
-    write_json(meta_path, meta)
+    meta = {**_base_meta(dataset, item), **read_json(sidecar_path), "mesh": str(files.mesh), "frames": frames}
+    write_json(files.meta, meta)
     return meta
 
 

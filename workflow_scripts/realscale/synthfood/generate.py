@@ -7,17 +7,27 @@ changes the existing ones.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
+from ..dataset import ItemFiles
 from ..foods import load_foods
 from ..io import write_json
 from ..mesh import save_mesh
 from ..seeding import rng_for
 from .photo import PhotoSettings, render_item_photos, sample_frame_specs, spec_as_dict
 from .shapes import make_food_mesh
+
+
+@dataclass(frozen=True)
+class PhotoShoot:
+    """What to photograph of an item: its frame ids, the ``dataset.synthfood.photo`` config, CPU threads."""
+
+    frame_ids: Sequence[str]
+    photo_config: Mapping
+    threads: int = 1
 
 
 def photo_settings(photo_config: Mapping, threads: int = 1) -> PhotoSettings:
@@ -40,32 +50,23 @@ def generate_item(
     item_id: str,
     category: str,
     foods_table: str,
-    frame_ids: Sequence[str],
     seed: int,
-    photo_config: Mapping,
-    mesh_path: str,
-    meta_path: str,
-    photo_paths: Sequence[str],
-    mask_paths: Sequence[str],
-    plate_mask_paths: Sequence[str],
-    threads: int = 1,
+    shoot: PhotoShoot,
+    files: ItemFiles,
     log: Callable[[str], None] = print,
 ) -> dict:
-    """Write the item's mesh (metres), photos, food and plate masks, and ``meta.json``; return the metadata."""
+    """Write the item's mesh (metres, ``files.mesh``), photos, food and plate masks, and ``meta.json``."""
     spec = load_foods(foods_table)[category]
     food = make_food_mesh(spec, rng_for(seed, "synthfood", "shape", item_id))
     log(
         f"{item_id}: {category}, {food.volume_ml:.1f} mL, extents {np.round(food.extents_m * 100, 1).tolist()} cm"
     )
-    frames = photograph(
-        item_id, food.mesh, category, rng_for(seed, "synthfood", "frames", item_id), frame_ids, photo_config,
-        photo_paths, mask_paths, plate_mask_paths, threads, log,
-    )
-    save_mesh(food.mesh, mesh_path)
+    frames = photograph(item_id, food.mesh, category, rng_for(seed, "synthfood", "frames", item_id), shoot, files, log)
+    save_mesh(food.mesh, files.mesh)
     meta = {
         "item_id": item_id,
         "category": category,
-        "mesh": str(mesh_path),
+        "mesh": str(files.mesh),
         "volume_ml": float(food.volume_ml),
         "size": float(food.size),
         "size_dim": spec.size_dim,
@@ -73,7 +74,7 @@ def generate_item(
         "shape_params": food.params,
         "frames": frames,
     }
-    write_json(meta_path, meta)
+    write_json(files.meta, meta)
     return meta
 
 
@@ -82,34 +83,30 @@ def photograph(
     mesh,
     category: str,
     frames_rng: np.random.Generator,
-    frame_ids: Sequence[str],
-    photo_config: Mapping,
-    photo_paths: Sequence[str],
-    mask_paths: Sequence[str],
-    plate_mask_paths: Sequence[str],
-    threads: int = 1,
+    shoot: PhotoShoot,
+    files: ItemFiles,
     log: Callable[[str], None] = print,
 ) -> list[dict]:
     """Photograph a mesh (metres, resting on z=0) on the table scene, one frame drawn from
     ``frames_rng`` per frame id; returns the ``frames`` entries of its meta.json."""
-    settings = photo_settings(photo_config, threads)
-    specs = sample_frame_specs(frames_rng, list(frame_ids), settings)
+    settings = photo_settings(shoot.photo_config, shoot.threads)
+    specs = sample_frame_specs(frames_rng, list(shoot.frame_ids), settings)
     records = render_item_photos(
         np.asarray(mesh.vertices),
         np.asarray(mesh.faces),
         category,
         specs,
-        photo_paths,
-        mask_paths,
-        plate_mask_paths,
+        files.photos,
+        files.masks,
+        files.plate_masks,
         settings,
         log=log,
         item_id=item_id,
     )
-    return frame_metas(records, specs, photo_paths, mask_paths, plate_mask_paths)
+    return frame_metas(records, specs, files)
 
 
-def frame_metas(records, specs, photo_paths, mask_paths, plate_mask_paths) -> list[dict]:
+def frame_metas(records, specs, files: ItemFiles) -> list[dict]:
     """The ``frames`` entries of an item's meta.json: files, plate size and camera of each photo."""
     return [
         {
@@ -124,5 +121,5 @@ def frame_metas(records, specs, photo_paths, mask_paths, plate_mask_paths) -> li
             **{k: record[k] for k in ("fx", "fy", "cx", "cy", "width", "height")},
             "scene": spec_as_dict(spec),
         }
-        for record, spec, photo, mask, plate in zip(records, specs, photo_paths, mask_paths, plate_mask_paths)
+        for record, spec, photo, mask, plate in zip(records, specs, files.photos, files.masks, files.plate_masks)
     ]

@@ -219,17 +219,7 @@ class _MealScene:
         bpy = blender.import_bpy()
         self.bpy = bpy
         self.settings = settings
-        blender.reset_scene()
-        blender.configure_cycles(
-            resolution=settings.resolution,
-            samples=settings.samples,
-            denoise=settings.denoise,
-            seed=seed,
-            threads=settings.threads,
-            background=WALL_COLOR,
-            max_bounces=settings.max_bounces,
-            view_transform="AgX",
-        )
+        blender.fresh_cycles_scene(settings, seed, background=WALL_COLOR, view_transform="AgX")
         lifted = np.asarray(vertices, dtype=float) + np.array([0.0, 0.0, PLATE_WELL_THICKNESS_M])
         self.food = blender.add_trimesh(lifted, faces, "food", smooth=True)
         blender.assign_material(self.food, materials.food_material(category, rng_for("food-look", seed)))
