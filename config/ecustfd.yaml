@@ -23,6 +23,8 @@ evaluate:
     - typical_portion
     - coin_prior
     - coin_ridge
+    - plate_prior_nominal
+    - plate_prior_true
     - image_direct
     - image_only
     - render_only

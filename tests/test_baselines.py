@@ -162,11 +162,17 @@ def test_plate_prior_nominal_is_off_by_the_cube_of_the_diameter_ratio(tmp_path):
     np.testing.assert_allclose(out["V_est_ml"] / out["gt_volume_ml"], expected, rtol=0.04)
 
 
-def test_plate_prior_errors_name_the_frame(tmp_path):
+def test_plate_prior_skips_photos_without_a_plate_and_errors_name_the_frame(tmp_path):
+    items, frames, sidecars = _plate_case(tmp_path)
+    full = plate_prior_predictions(items, frames, sidecars, "true")
+    frames.loc[frames.item_id.isin(["b", "e"]), "plate_mask"] = ""  # no plate found in these photos
+    notes = []
+    out = plate_prior_predictions(items, frames, sidecars, "true", log=notes.append)
+    assert list(out.item_id) == ["d"] and notes == ["plate_prior_true: 1 test photo(s) have no plate mask and are skipped (e/f0)"]
+    assert out.V_est_ml.iloc[0] == pytest.approx(full.V_est_ml.iloc[0], rel=0.03)  # b's absence moves d little
     items, frames, sidecars = _plate_case(tmp_path, with_plate_masks=False)
-    with pytest.raises(InputError) as info:
+    with pytest.raises(InputError, match="training frames with a plate mask"):
         plate_prior_predictions(items, frames, sidecars, "true")
-    assert info.value.item == "a" and info.value.frame == "f0" and "plate mask" in str(info.value)
     items, frames, sidecars = _plate_case(tmp_path)
     del sidecars[("d", "f0")]
     with pytest.raises(InputError, match="sidecar") as info:
@@ -203,6 +209,13 @@ def test_geom_cues_with_and_without_plate(tmp_path):
     assert cues["plate_major_frac"] == pytest.approx(161 / 400, rel=0.02)
     assert cues["plate_minor_to_major"] == pytest.approx(1.0, rel=0.02)
     assert cues["food_bbox_to_plate_major"] == pytest.approx(80 / 161, rel=0.02)
+    assert cues["has_known_plate"] == 0.0 and cues["food_sqrt_area_m_plate"] == 0.0  # a plate of unknown size
+    known = dict(zip(GEOM_CUE_NAMES, geom_cues(food_path, plate_path, plate_size_m=0.207)))
+    assert known["has_known_plate"] == 1.0
+    assert known["food_sqrt_area_m_plate"] == pytest.approx(np.sqrt(3200) * 0.207 / 161, rel=0.02)
+    assert known["log_food_area_m2_plate"] == pytest.approx(np.log(3200 * (0.207 / 161) ** 2), abs=0.04)
+    new_cues = {"has_known_plate", "food_sqrt_area_m_plate", "log_food_area_m2_plate"}
+    assert {k: v for k, v in known.items() if k not in new_cues} == {k: v for k, v in cues.items() if k not in new_cues}
     bare = dict(zip(GEOM_CUE_NAMES, geom_cues(food_path)))
     assert bare["has_plate"] == 0.0 and bare["plate_major_frac"] == 0.0
     assert bare["food_area_frac"] == cues["food_area_frac"]

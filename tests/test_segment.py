@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 
 import numpy as np
+import pandas as pd
 import pytest
 from PIL import Image
 
@@ -211,6 +212,57 @@ def test_find_plate_finds_the_plate_ellipse(scene):
     plate = seg.find_plate(np.asarray(Image.open(path)))
     assert plate is not None
     assert _iou(plate.ellipse, truth["plate"] | truth["food"]) > 0.9
+
+
+@pytest.mark.parametrize("plate_rgb, white", [((236, 236, 232), True), ((232, 132, 140), False)], ids=["white", "red"])
+def test_plate_in_photo_gives_the_full_size_ellipse_and_its_colour(tmp_path, plate_rgb, white):
+    photo, truth = _plate_scene(seed=2, plate_rgb=plate_rgb)
+    Image.fromarray(photo).save(tmp_path / "scene.png")
+    mask, is_white = seg.plate_in_photo(tmp_path / "scene.png")  # found at 320 px, upsampled
+    assert mask.shape == truth["food"].shape and is_white is white
+    assert _iou(mask, truth["plate"] | truth["food"]) > 0.9
+
+
+def test_staging_names_the_known_plate_by_its_colour_and_writes_black_without_one(tmp_path):
+    from realscale.adapters import stage
+    from realscale.dataset import ItemFiles
+    from realscale.references import load_references
+
+    frames, truths = [], []
+    for k, rgb in enumerate([(236, 236, 232), (232, 132, 140)]):
+        photo, truth = _plate_scene(seed=3 + k, plate_rgb=rgb)
+        Image.fromarray(photo).save(tmp_path / f"src{k}.png")
+        x0, y0, x1, y1 = _bbox(truth["food"])
+        frames.append({"frame_id": f"f0{k}", "source_photo": str(tmp_path / f"src{k}.png"), "source_mask": "",
+                       "food_box": f"{x0 - 8},{y0 - 8},{x1 + 8},{y1 + 8}",
+                       "plate_objects": "white:plate_ecustfd_white,coloured:plate_ecustfd_red"})
+        truths.append(truth)
+    frames.append({**frames[0], "frame_id": "f02", "plate_objects": ""})  # names no known plate
+    files = ItemFiles("", *([str(tmp_path / f"{kind}/f0{k}.png") for k in range(3)] for kind in ("p", "m", "pm")))
+    records = stage.stage_photos("x_1", frames, files, log=lambda *_: None)
+    assert [r["plate_object"] for r in records] == ["plate_ecustfd_white", "plate_ecustfd_red", ""]
+    assert [r["plate_mask"] for r in records] == [files.plate_masks[0], files.plate_masks[1], ""]
+    for k in range(2):
+        plate = np.asarray(Image.open(files.plate_masks[k])) > 127
+        assert _iou(plate, truths[k]["plate"] | truths[k]["food"]) > 0.9
+    assert not np.asarray(Image.open(files.plate_masks[2])).any()  # written, all black
+    # The sheets give a known plate its diameter from the reference-object table.
+    meta = {"item_id": "x_1", "mesh": "", "volume_ml": 100.0, "frames": records}
+    items = pd.DataFrame([{"item_id": "x_1", "category": "apple", "split": "test", "gt_volume_ml": 100.0,
+                           "density_g_per_ml": float("nan"), "kcal_per_g": float("nan"), "food_code": "", "flag": ""}])
+    from realscale.foods import load_foods
+
+    _, sheet = stage.build_adapter_sheets(items, [meta], load_foods("config/foods.csv"),
+                                          load_references("config/reference_objects.csv"))
+    assert sheet.plate_diameter_m.tolist()[:2] == [0.207, 0.187] and np.isnan(sheet.plate_diameter_m.iloc[2])
+
+
+def test_a_malformed_plate_objects_entry_is_refused():
+    from realscale.adapters import stage
+
+    assert stage.parse_plate_objects("white:a, coloured:b") == {"white": "a", "coloured": "b"}
+    with pytest.raises(InputError, match="'blue:c'"):
+        stage.parse_plate_objects("white:a,blue:c")
 
 
 @pytest.mark.parametrize(

@@ -531,8 +531,11 @@ def plate_prior_predictions(
     variant: str,
     config: PlatePriorConfig = PlatePriorConfig(),
     seed: int = 0,
+    log=print,
 ) -> pd.DataFrame:
-    """Plate-scaled volumes (mL) for every test frame; ``variant`` is "nominal" or "true" (upper bound).
+    """Plate-scaled volumes (mL) for every test frame with a plate; ``variant`` is "nominal" or "true" (upper bound).
+
+    A photo whose reconstructed frame has no plate mask (no plate was found) is left out, with a note.
 
     ``frames`` holds train and test frames; training frames fit the per-category correction
     V_gt / V_metric (and the nominal diameter). ``recon_sidecars[(item_id, frame_id)]`` is the
@@ -561,10 +564,18 @@ def plate_prior_predictions(
         source_frame = frames["frame_id"]
     frames["source_key"] = list(zip(frames["item_id"], source_frame.astype(str)))
     by_key = frames.drop_duplicates(["item_id", "frame_id"]).set_index(["item_id", "frame_id"])
+    plate_masks = by_key["plate_mask"] if "plate_mask" in by_key else pd.Series(dtype=object)
+    has_plate = np.array(
+        [key not in plate_masks.index or _nonempty_path(plate_masks.loc[key]) is not None for key in frames["source_key"]]
+    )  # a source frame missing from the sheet is named by uncorrected() below
     split = items.loc[frames["item_id"], "split"].astype(str).to_numpy()
-    train, test = frames[split == "train"], frames[split == "test"]
+    plateless = frames[(split == "test") & ~has_plate]
+    if len(plateless):
+        names = ", ".join(f"{i}/{f}" for i, f in zip(plateless.item_id[:5], plateless.frame_id[:5]))
+        log(f"plate_prior_{variant}: {len(plateless)} test photo(s) have no plate mask and are skipped ({names}{' ...' if len(plateless) > 5 else ''})")
+    train, test = frames[(split == "train") & has_plate], frames[(split == "test") & has_plate]
     if train.empty:
-        raise InputError("plate_prior needs training frames to fit its correction")
+        raise InputError("plate_prior needs training frames with a plate mask to fit its correction")
 
     nominal_m = config.nominal_diameter_m
     if variant == "nominal" and nominal_m is None:
@@ -648,6 +659,9 @@ GEOM_CUE_NAMES: tuple[str, ...] = (
     "food_sqrt_area_m",  # sqrt(food pixels) in metres at the reference's scale
     "food_bbox_m",  # max(food bbox side) in metres at the reference's scale
     "log_food_area_m2",  # log of the food's area in m^2 (V ~ A^1.5 is linear in it)
+    "has_known_plate",  # 1 when the plate is a known object of recorded size (ECUSTFD's two plates), else 0
+    "food_sqrt_area_m_plate",  # sqrt(food pixels) in metres at the known plate's scale
+    "log_food_area_m2_plate",  # log of the food's area in m^2 at the known plate's scale
 )
 
 
@@ -656,10 +670,13 @@ def geom_cues(
     plate_mask_path: str | os.PathLike | None = None,
     ref_box: str | None = None,
     ref_size_m: float | None = None,
+    plate_size_m: float | None = None,
 ) -> np.ndarray:
     """Explicit scale cues of one photo, float32 of shape (len(GEOM_CUE_NAMES),), in GEOM_CUE_NAMES order.
 
     ``ref_box`` ("x0,y0,x1,y1") and ``ref_size_m``: a reference object of known size in the photo.
+    ``plate_size_m``: the plate's diameter where it is a known object (never a rendered plate's
+    true size, which a photo does not tell).
     """
     food = _binary(load_image(mask_path, mode="L"))
     height, width = food.shape
@@ -699,6 +716,14 @@ def geom_cues(
                 food_sqrt_area_to_plate_major=math.sqrt(area) / major,
                 food_bbox_to_plate_major=max(bbox_w, bbox_h) / major,
             )
+            plate_size = float("nan") if plate_size_m is None else float(plate_size_m)
+            if math.isfinite(plate_size) and plate_size > 0:
+                m_per_px = plate_size / major
+                cues.update(
+                    has_known_plate=1.0,
+                    food_sqrt_area_m_plate=math.sqrt(area) * m_per_px,
+                    log_food_area_m2_plate=math.log(area * m_per_px**2),
+                )
     box = parse_box(_cell(ref_box))
     size = float("nan") if ref_size_m is None else float(ref_size_m)
     if box is not None and math.isfinite(size) and size > 0:

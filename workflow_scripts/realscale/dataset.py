@@ -51,6 +51,7 @@ FRAME_COLUMNS = [
     "ref_object",  # a name in config/reference_objects.csv, or empty
     "ref_box",  # "x0,y0,x1,y1" of the reference object in staged-photo pixels
     "ref_size_m",  # the reference object's known size (its table measure)
+    "plate_object",  # the plate's name in config/reference_objects.csv where it is a known one, else empty
 ]
 ID_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 FRAME_PREFIX = "f"

@@ -162,10 +162,15 @@ def load_study(
         plate = frames.plate_mask.where(frames.plate_mask.notna(), None) if "plate_mask" in frames else [None] * len(frames)
         ref_box = frames.ref_box if "ref_box" in frames else [None] * len(frames)
         ref_size = frames.ref_size_m if "ref_size_m" in frames else [None] * len(frames)
+        # Only a known plate's size is a cue: a rendered plate's true size is hidden from the model.
+        known_plate = frames.plate_object.fillna("").astype(str).str.strip() != "" if "plate_object" in frames else None
+        plate_size = (
+            frames.plate_diameter_m.where(known_plate, None) if known_plate is not None else [None] * len(frames)
+        )
         geom = np.stack(
             [
-                geom_cues(need(masks, (i, f), "mask"), pm, rb, rs)
-                for i, f, pm, rb, rs in zip(frames.item_id, frames.frame_id, plate, ref_box, ref_size)
+                geom_cues(need(masks, (i, f), "mask"), pm, rb, rs, ps)
+                for i, f, pm, rb, rs, ps in zip(frames.item_id, frames.frame_id, plate, ref_box, ref_size, plate_size)
             ]
         )
     data = PairData(
@@ -407,7 +412,7 @@ def run_baseline(
     elif method.startswith("plate_prior_"):
         sidecars = {_key_from_path(p): read_json(p) for p in sidecar_paths}
         predictions = baselines.plate_prior_predictions(
-            items, frames, sidecars, method.removeprefix("plate_prior_"), seed=seed
+            items, frames, sidecars, method.removeprefix("plate_prior_"), seed=seed, log=log
         )
     else:
         raise InputError(f"unknown baseline {method!r}")

@@ -41,6 +41,7 @@ class SegmentConfig:
     min_foreground_fraction: float = 0.001  # below this the mask is "empty"
     max_foreground_fraction: float = 0.98  # above this the mask is "the whole image"
     max_side: int = 512  # photos are segmented at most this large (pixels), then upsampled
+    plate_max_side: int = 320  # plates are found at most this large: 1 px is 0.3% of the scale
     centre_box_margin: float = 0.15  # centre box leaves this share of each side as background
     salient_box_padding: float = 0.1  # unprompted food box grows by this share of its size
     border_width: float = 0.02  # this share of each side is sure background
@@ -285,6 +286,10 @@ class Plate:
         """Pixels of the plate's colour, shadows included; too dark to tell is not plate."""
         return (self.distance(lab) < self.radius) & (lab[..., 0] >= config.shadow_min_lightness)
 
+    def is_white(self, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG) -> bool:
+        """Its colour is neutral (a white or grey plate), not a coloured one."""
+        return bool(np.hypot(*self.colour) < config.plate_neutral_chroma)
+
     @property
     def seen_from_side(self) -> bool:
         """Its ellipse is flat: the camera looks at the plate from the side."""
@@ -456,6 +461,18 @@ def find_plate(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG
                 continue  # a patch of table in other light, not an object on it
             best = (rank, Plate(colour, radius, float(np.median(lab[..., 0][region])), ellipse, major))
     return None if best is None else best[1]
+
+
+def plate_in_photo(
+    photo_path: str | os.PathLike, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG
+) -> tuple[np.ndarray, bool] | None:
+    """The plate of a photo file as a full-size bool mask of its fitted ellipse, and whether it is
+    white; None if :func:`find_plate` finds none. Found at ``plate_max_side`` pixels, then upsampled."""
+    small, full = _load_small(Path(photo_path), replace(config, max_side=config.plate_max_side))
+    plate = find_plate(small, config)
+    if plate is None:
+        return None
+    return _upsample(plate.ellipse, full), plate.is_white(config)
 
 
 def food_seed(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG) -> np.ndarray:

@@ -95,7 +95,8 @@ def measure_all(found: DatasetScan, cfg: Mapping, skip_invalid: bool = False, lo
 
 
 # Datasets whose photos show a plate of recorded size (the plate-prior methods need one).
-WITH_PLATES = {"synthfood", "meshes_csv"}
+# Datasets whose photos have plate masks: rendered (synthfood, meshes_csv) or found at staging (ECUSTFD).
+WITH_PLATES = {"synthfood", "meshes_csv", "ecustfd"}
 PLATE_METHODS = ("plate_prior_nominal", "plate_prior_true")
 
 

@@ -76,6 +76,8 @@ FRAME_DETAIL_COLUMNS = [
     "food_box",  # "x0,y0,x1,y1" in source-photo pixels: the segmenter's prompt
     "ref_object",  # a name in config/reference_objects.csv (the object in ref_box)
     "ref_box",  # "x0,y0,x1,y1" of the reference object in source-photo pixels
+    "plate_objects",  # the known plates the photo may show: "white:<name>,coloured:<name>" (names in
+    # config/reference_objects.csv); staging finds the plate and names the one it is
 ]
 SOURCE_FRAME_COLUMNS = [
     "item_id",

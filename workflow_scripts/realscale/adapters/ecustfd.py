@@ -49,6 +49,8 @@ VIEW_LETTERS = {"t": "top", "s": "side"}
 MIXED_FOOD = "mix"
 COIN = "coin"  # the VOC object name of the coin
 REF_OBJECT = "coin_cny_1yuan"  # its row in config/reference_objects.csv
+# The dataset's two plates (README: a white plate 20.7 cm across, a red one 18.7 cm), by colour.
+PLATE_OBJECTS = "white:plate_ecustfd_white,coloured:plate_ecustfd_red"
 PHOTO_SUFFIXES = {".jpg", ".jpeg"}
 WORKBOOK = "density.xls"
 # Header cells of each workbook sheet, matched by how they begin (lower case).
@@ -394,7 +396,13 @@ def _pick(
 
 def _frame_rows(item_id: str, picked: list[Photo], photo_dir: Path, settings: ScanSettings) -> list[dict]:
     details = [
-        {"view": p.view, "food_box": p.food_box, "ref_object": REF_OBJECT if p.ref_box else "", "ref_box": p.ref_box}
+        {
+            "view": p.view,
+            "food_box": p.food_box,
+            "ref_object": REF_OBJECT if p.ref_box else "",
+            "ref_box": p.ref_box,
+            "plate_objects": PLATE_OBJECTS,
+        }
         for p in picked
     ]
     return frame_rows(

@@ -24,7 +24,7 @@ from ..io import image_size, load_image, read_json, save_image, write_csv, write
 from ..mesh import load_mesh, save_mesh
 from ..references import load_references
 from ..seeding import rng_for
-from ..segment import parse_box, segment
+from ..segment import parse_box, plate_in_photo, segment
 from ..synthfood.generate import PhotoShoot, photograph
 from . import measure
 from .base import MeasuredMesh, box_text, number_or_nan
@@ -105,7 +105,8 @@ def stage_photos(
     Transparent pixels of an RGBA render are composited on a grey of ``background``.
     """
     records = []
-    for frame, photo_path, mask_path in zip(frames, files.photos, files.masks, strict=True):
+    plate_paths = files.plate_masks or [None] * len(files.photos)
+    for frame, photo_path, mask_path, plate_path in zip(frames, files.photos, files.masks, plate_paths, strict=True):
         frame_id = frame["frame_id"]
         try:
             rgba = load_image(frame["source_photo"], mode="RGBA", max_side=MAX_PHOTO_SIDE)
@@ -127,12 +128,14 @@ def stage_photos(
             raise
         save_image(mask_path, mask.astype(np.uint8) * 255)
         height, width = mask.shape
+        plate_mask, plate_object = _stage_plate(frame, photo_path, plate_path, mask.shape, log)
         records.append(
             {
                 "frame_id": frame_id,
                 "photo": str(photo_path),
                 "mask": str(mask_path),
-                "plate_mask": "",
+                "plate_mask": plate_mask,
+                "plate_object": plate_object,
                 **NO_CAMERA,
                 "width": width,
                 "height": height,
@@ -144,8 +147,43 @@ def stage_photos(
                 "mask_source": mask_source,
             }
         )
-        log(f"{item_id} {frame_id}: {frame['source_photo']} ({width}x{height}, mask from {mask_source})")
+        plate_note = f", plate {plate_object}" if plate_object else ""
+        log(f"{item_id} {frame_id}: {frame['source_photo']} ({width}x{height}, mask from {mask_source}{plate_note})")
     return records
+
+
+PLATE_COLOURS = ("white", "coloured")
+
+
+def parse_plate_objects(text) -> dict[str, str]:
+    """``"white:<name>,coloured:<name>"`` (a frame's ``plate_objects``) -> {"white": name, ...}."""
+    known = {}
+    for part in filter(None, (piece.strip() for piece in _text(text).split(","))):
+        colour, _, name = part.partition(":")
+        if colour.strip() not in PLATE_COLOURS or not name.strip():
+            raise InputError(f"plate_objects entry {part!r} must be 'white:<name>' or 'coloured:<name>'")
+        known[colour.strip()] = name.strip()
+    return known
+
+
+def _stage_plate(frame: Mapping, photo_path: str, out_path: str | None, shape, log) -> tuple[str, str]:
+    """Find the frame's known plate in its staged photo and write its mask to ``out_path``: the
+    fitted ellipse, or all black where no known plate is found or the frame names none.
+
+    Returns (the plate mask's path, the plate's name), both empty without a known plate.
+    """
+    if out_path is None:
+        return "", ""
+    known = parse_plate_objects(frame.get("plate_objects"))
+    found = plate_in_photo(photo_path) if known else None
+    name = "" if found is None else known.get("white" if found[1] else "coloured", "")
+    if not name:
+        save_image(out_path, np.zeros(shape, np.uint8))
+        if known:
+            log(f"{frame['frame_id']}: no known plate found in {frame['source_photo']}; its plate cues stay empty")
+        return "", ""
+    save_image(out_path, found[0].astype(np.uint8) * 255)
+    return str(out_path), name
 
 
 def stage_photo_item(
@@ -253,6 +291,11 @@ def build_adapter_sheets(
     items = pd.DataFrame(rows, columns=ITEM_COLUMNS)
     frames = build_frame_sheet(by_id)[FRAME_COLUMNS]
     frames["ref_size_m"] = [_reference_size(name, references or {}) for name in frames.ref_object]
+    frames["plate_object"] = frames.plate_object.map(_text)
+    known_plates = frames.plate_object != ""
+    frames.loc[known_plates, "plate_diameter_m"] = [
+        _reference_size(name, references or {}) for name in frames.plate_object[known_plates]
+    ]
     return items, frames
 
 
