@@ -29,7 +29,7 @@ from torch import nn
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts"))
 
 from realscale.scale_model import PairData, normalized_l1  # noqa: E402
-from realscale.training import TrainConfig, train_scale_model  # noqa: E402
+from realscale.train import TrainConfig, train_scale_model  # noqa: E402
 
 BATCH_SIZE = 64
 HIDDEN = (512, 256)

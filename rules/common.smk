@@ -9,39 +9,13 @@ import pandas as pd
 sys.path.insert(0, str(Path(workflow.basedir) / "workflow_scripts"))
 
 from realscale import dataset as ds
-from realscale.foods import generated_categories, load_foods
 from realscale import versions
 from realscale import adapters
 from realscale.code_digest import CodeGraph
 
 DATASET = config["dataset"]
 SEED = DATASET["seed"]
-FOODS = load_foods(DATASET["synthfood"]["foods_table"])
-
-
-def _synthfood_categories():
-    wanted = DATASET["synthfood"]["categories"]
-    made = generated_categories(FOODS)
-    if wanted == "all":
-        return made
-    unknown = [c for c in wanted if c not in made]
-    if unknown:
-        raise ValueError(
-            f"config dataset.synthfood.categories: unknown categories {unknown}; "
-            f"{DATASET['synthfood']['foods_table']} has generators for {sorted(made)}"
-        )
-    return list(wanted)
-
-
-PLAN = ds.plan_synthfood(
-    _synthfood_categories(),
-    DATASET["synthfood"]["items_per_category"],
-    DATASET["frames_per_item"],
-    SEED,
-    DATASET["test_fraction"],
-    DATASET["synthfood"]["item_counts"],
-)
-FRAMES = PLAN.frames
+FRAMES = ds.frame_ids(DATASET["frames_per_item"])
 
 # Which datasets are read: one (dataset.adapter), or a training and a test dataset.
 TRAIN_DATASET = DATASET["train_dataset"] or DATASET["adapter"]
@@ -65,24 +39,15 @@ def _scan_datasets():
     )
     scans = {}
     for name in DATASETS:
-        if name != "synthfood":
-            scans[name] = adapters.scan(name, DATASET[name], settings, log=_note)
+        scans[name] = adapters.scan(name, DATASET[name], settings, log=_note)
+        if name != "synthfood":  # its count is the plan's: nothing was read
             _note(scans[name].notes[0])
     return scans
 
 
 SCANS = _scan_datasets()
 ITEMS = adapters.combine_datasets(
-    {
-        name: (
-            PLAN.items[["item_id", "category", "split"]]
-            if name == "synthfood"
-            else SCANS[name].items
-        )
-        for name in DATASETS
-    },
-    TRAIN_DATASET,
-    TEST_DATASET,
+    {name: SCANS[name].items for name in DATASETS}, TRAIN_DATASET, TEST_DATASET
 )
 DATASET_OF = dict(zip(ITEMS.item_id, ITEMS.dataset))
 # Plain values (NaN as None) so they can be rule params.

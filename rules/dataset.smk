@@ -1,4 +1,8 @@
-"""The embedded synthfood dataset: procedural foods at true scale, photographed with Blender."""
+"""The dataset step: every adapter's items in the canonical layout, checked, then the item sheets.
+
+synthfood generates its items (procedural foods at true scale, photographed with Blender); the
+other adapters stage theirs from their source files.
+"""
 
 
 rule synthfood_item:
@@ -74,9 +78,7 @@ checkpoint item_sheets:
         "../envs/realscale.yaml"
     params:
         code=code_version_of("../workflow_scripts/item_sheets.py"),
-        splits=dict(zip(ITEMS.item_id, ITEMS.split)),
-        categories=dict(zip(ITEMS.item_id, ITEMS.category)),
-        source_items=[] if DATASETS == ["synthfood"] else list(SOURCE_ITEMS.values()),
+        source_items=list(SOURCE_ITEMS.values()),
         skipped=SKIPPED_AT_SCAN,
         notes=DATASET_NOTES,
         skip_invalid=DATASET["skip_invalid"],

@@ -8,21 +8,18 @@ import pandas as pd
 import pytest
 
 from realscale.baselines import (
-    GEOM_CUE_NAMES,
     PlatePriorConfig,
     category_mean,
     choose_headline_frames,
     dataset_mean,
-    fit_ellipse_major_axis_px,
-    geom_cues,
     metric_volume_ml,
     plate_prior_predictions,
-    write_predictions,
 )
 from realscale.dataset import frame_order
 from realscale.errors import InputError
+from realscale.evaluate import PREDICTION_COLUMNS, write_predictions
 from realscale.io import save_image
-from realscale.metrics import PREDICTION_COLUMNS
+from realscale.references import GEOM_CUE_NAMES, fit_ellipse_major_axis_px, geom_cues
 
 SIDE_PX = 400
 

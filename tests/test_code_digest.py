@@ -173,7 +173,7 @@ def test_train_and_predict_cover_the_modules_the_hand_kept_lists_left_out():
     graph = CodeGraph(SCRIPTS)
     for script in ("train.py", "predict.py"):
         reached = _names(graph, SCRIPTS / script)
-        for module in ("_study.py", "realscale/__init__.py", "realscale/dataset.py", "realscale/metrics.py"):
+        for module in ("realscale/__init__.py", "realscale/dataset.py", "realscale/references.py", "realscale/scale_model.py"):
             assert module in reached, (script, module)
     # The encoder is reached only by the embedding scripts, so editing it never retrains.
     assert "realscale/encoders.py" in _names(graph, SCRIPTS / "embed_item.py")

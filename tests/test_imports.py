@@ -10,7 +10,7 @@ from realscale.code_digest import CodeGraph, imported_names
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "workflow_scripts"
 # Imported by the per-item jobs (segment, render, estimate) and by reading the food table.
-LIGHT_MODULES = ("realscale.foods", "realscale.io", "realscale.stages", "realscale.estimate", "realscale.segment")
+LIGHT_MODULES = ("realscale.foods", "realscale.io", "realscale.estimate", "realscale.segment")
 HEAVY_PACKAGES = ("torch", "trimesh", "matplotlib", "pandas", "cv2", "scipy")
 
 

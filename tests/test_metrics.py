@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from realscale.errors import InputError
-from realscale.metrics import (
+from realscale.evaluate import (
     ablation_table,
     energy_metrics,
     kcal_from_volume,

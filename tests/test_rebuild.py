@@ -51,12 +51,14 @@ def test_editing_a_library_module_reruns_the_rules_that_import_it(tiny_run, tmp_
 
 
 def test_editing_a_module_reached_only_indirectly_reruns_every_rule_that_reaches_it(tiny_run, tmp_path):
-    """No rule script imports metrics.py: train and predict reach it through pipeline.py and
-    baselines.py, inside functions. Each rule's code digest follows the imports transitively."""
+    """evaluate.py (the predictions table's contract and the metrics) is imported directly only by
+    the evaluate script; the baseline, predict, real-scale-mesh and plots jobs reach it through
+    baselines.py, predict.py and plots.py. Each rule's code digest follows the imports
+    transitively, and train, which never reaches it, is not rerun."""
     workdir = clone_workdir(tiny_run, tmp_path / "indirect", own_code=True)
-    module = workdir / "workflow_scripts/realscale/metrics.py"
+    module = workdir / "workflow_scripts/realscale/evaluate.py"
     module.write_text(module.read_text() + "\n# an edit that changes no behaviour\n")
-    assert dry_run_jobs(workdir, *TARGETS) == {"baseline": 4, **LEARNING}
+    assert dry_run_jobs(workdir, *TARGETS) == {"baseline": 4, **{k: v for k, v in LEARNING.items() if k != "train"}}
 
 
 def test_adding_one_item_builds_only_its_chain_then_retrains(tiny_run, tmp_path):

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-from realscale import baselines
+from realscale import baselines, references
 from realscale.errors import ConfigError
 from realscale.foods import load_foods
 from realscale.references import load_references, metres_per_pixel
@@ -133,9 +133,9 @@ def test_typical_portion_is_the_middle_of_the_foods_range(tmp_path):
 
 def test_geom_cues_carry_the_reference_scale(tmp_path):
     mask = _mask(tmp_path / "m.png", 20)
-    plain = baselines.geom_cues(mask)
-    cued = baselines.geom_cues(mask, None, "0,0,10,8", 0.025)
-    names = list(baselines.GEOM_CUE_NAMES)
+    plain = references.geom_cues(mask)
+    cued = references.geom_cues(mask, None, "0,0,10,8", 0.025)
+    names = list(references.GEOM_CUE_NAMES)
     assert plain[names.index("has_ref")] == 0 and cued[names.index("has_ref")] == 1
     assert cued[names.index("food_sqrt_area_m")] == pytest.approx(20 * 0.0025)
     assert cued[names.index("log_food_area_m2")] == pytest.approx(math.log(400 * 0.0025**2), rel=1e-5)

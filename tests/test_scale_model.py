@@ -21,7 +21,7 @@ from realscale.scale_model import (
     scale_to_metres,
     write_real_scale_mesh,
 )
-from realscale.training import TrainConfig, train_scale_model, write_train_log
+from realscale.train import TrainConfig, train_scale_model, write_train_log
 
 FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7, device="cpu")
 QUIET = lambda message: None  # noqa: E731

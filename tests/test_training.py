@@ -11,9 +11,17 @@ import pandas as pd
 import pytest
 
 from realscale.errors import ConfigError, InputError
-from realscale.pipeline import Study, predict_method, split_validation, train_method, training_priors
+from realscale.predict import predict_method
 from realscale.scale_model import CategoryPriors, PairData, load_model, predict_scale, save_model
-from realscale.training import EarlyStopping, TrainConfig, train_scale_model
+from realscale.train import (
+    EarlyStopping,
+    Study,
+    TrainConfig,
+    split_validation,
+    train_method,
+    train_scale_model,
+    training_priors,
+)
 
 FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7, device="cpu")
 QUIET = lambda message: None  # noqa: E731
@@ -272,7 +280,7 @@ def test_pairwise_prior_needs_priors_and_geom_and_saves_them(tmp_path):
 def test_own_adam_and_step_schedule_match_torch_optim_bit_for_bit(weight_decay):
     import torch
 
-    from realscale.training import Adam
+    from realscale.train import Adam
 
     def run(make):
         torch.manual_seed(0)

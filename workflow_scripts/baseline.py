@@ -1,7 +1,7 @@
 """Rule baseline: a non-learned method's predictions (dataset/category mean, typical portion, coin, plate prior)."""
 
 from realscale import logs
-from realscale.pipeline import run_baseline
+from realscale.baselines import run_baseline
 
 log = logs.configure(snakemake.log[0], "baseline")
 with logs.reported_errors(log):

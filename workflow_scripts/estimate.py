@@ -3,7 +3,7 @@
 from realscale import logs
 from realscale.estimate import EstimateInputs, check_model_card, estimate_figure, estimate_photo, read_category
 from realscale.foods import load_foods
-from realscale.stages import inference_view_indices, render_settings
+from realscale.render import inference_view_indices, render_settings
 
 log = logs.configure(snakemake.log[0], "estimate")
 with logs.reported_errors(log):

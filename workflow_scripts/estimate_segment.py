@@ -2,7 +2,7 @@
 
 from realscale import logs
 from realscale.io import image_size, read_json
-from realscale.stages import box_from_file, segment_frames
+from realscale.segment import box_from_file, segment_frames
 
 log = logs.configure(snakemake.log[0], "estimate_segment")
 with logs.reported_errors(log):

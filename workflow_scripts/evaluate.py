@@ -1,7 +1,7 @@
 """Rule evaluate: results/metrics.csv and its breakdowns and ablation tables."""
 
 from realscale import logs
-from realscale.pipeline import evaluate_all
+from realscale.evaluate import evaluate_all
 
 log = logs.configure(snakemake.log[0], "evaluate")
 with logs.reported_errors(log):

@@ -2,32 +2,19 @@
 
 from realscale import logs
 from realscale.adapters.stage import write_adapter_sheets
-from realscale.dataset import write_synthfood_sheets
 
 log = logs.configure(snakemake.log[0], "item_sheets")
 with logs.reported_errors(log):
     for note in snakemake.params.notes:
         log.info(note)
-    if snakemake.params.source_items:
-        write_adapter_sheets(
-            source_items=list(snakemake.params.source_items),
-            meta_paths=list(snakemake.input.metas),
-            check_paths=list(snakemake.input.checks),
-            skipped=list(snakemake.params.skipped),
-            foods_table=snakemake.input.foods,
-            outputs=dict(snakemake.output.items()),
-            log=log.info,
-            references_table=snakemake.input.references,
-            skip_invalid=snakemake.params.skip_invalid,
-        )
-    else:
-        write_synthfood_sheets(
-            meta_paths=list(snakemake.input.metas),
-            check_paths=list(snakemake.input.checks),
-            splits=snakemake.params.splits,
-            categories=snakemake.params.categories,
-            foods_table=snakemake.input.foods,
-            outputs=dict(snakemake.output.items()),
-            skip_invalid=snakemake.params.skip_invalid,
-            log=log.info,
-        )
+    write_adapter_sheets(
+        source_items=list(snakemake.params.source_items),
+        meta_paths=list(snakemake.input.metas),
+        check_paths=list(snakemake.input.checks),
+        skipped=list(snakemake.params.skipped),
+        foods_table=snakemake.input.foods,
+        outputs=dict(snakemake.output.items()),
+        log=log.info,
+        references_table=snakemake.input.references,
+        skip_invalid=snakemake.params.skip_invalid,
+    )

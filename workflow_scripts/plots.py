@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from realscale import logs
-from realscale.pipeline import make_plots
+from realscale.plots import make_plots
 
 log = logs.configure(snakemake.log[0], "plots")
 with logs.reported_errors(log):

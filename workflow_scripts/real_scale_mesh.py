@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from realscale import logs
-from realscale.pipeline import write_real_scale_meshes
+from realscale.predict import write_real_scale_meshes
 
 log = logs.configure(snakemake.log[0], "real_scale_meshes")
 with logs.reported_errors(log):

@@ -1,8 +1,7 @@
 """Rule reconstruct: one photo + mask -> canonical mesh (.ply) and its V_recon sidecar (.json)."""
 
 from realscale import logs
-from realscale.reconstruct import reconstruct_to_files
-from realscale.stages import reconstruct_params
+from realscale.reconstruct import reconstruct_params, reconstruct_to_files
 
 log = logs.configure(snakemake.log[0], "reconstruct")
 with logs.reported_errors(log):

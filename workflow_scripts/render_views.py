@@ -1,7 +1,7 @@
 """Rule render_views: render every view of one canonical mesh in a single Blender session."""
 
 from realscale import logs
-from realscale.stages import render_mesh_views
+from realscale.render import render_mesh_views
 
 log = logs.configure(snakemake.log[0], "render_views")
 with logs.reported_errors(log):

@@ -1,7 +1,7 @@
 """Rule segment_item: a food mask for every frame of one item."""
 
 from realscale import logs
-from realscale.stages import frame_boxes, segment_frames
+from realscale.segment import frame_boxes, segment_frames
 
 log = logs.configure(snakemake.log[0], "segment_item")
 with logs.reported_errors(log):

@@ -1,13 +1,12 @@
 """Rule train: fit one method of the Real-Scale Module on every training photo x view pair."""
 
 from realscale import logs
-from _study import study_from_rule
-from realscale.pipeline import train_method
+from realscale.train import study_of_job, train_method
 
 log = logs.configure(snakemake.log[0], "train")
 with logs.reported_errors(log):
     method = snakemake.wildcards.method
-    study = study_from_rule(snakemake, method)
+    study = study_of_job(snakemake.input, snakemake.params, method)
     train_method(
         study,
         method,

@@ -1,4 +1,4 @@
-"""Non-learned baselines and explicit geometric cues.
+"""The non-learned baselines, each a function from the sheets to the predictions table.
 
 * ``dataset_mean`` / ``category_mean``: the paper's trivial baselines (mean training volume).
 * ``plate_prior``: reference-object scaling as users do it today (CrossRecon, MonoBite,
@@ -13,34 +13,28 @@
   per-category-and-view correction fitted on training photos.
 * ``coin_ridge``: a ridge regression of log V on the coin-scaled mask area and box sides per
   view, plus category and view, with the penalty chosen by item-wise cross-validation.
-* ``geom_cues``: a handful of mask/plate/reference cues per photo for the ``pairwise_geom`` model.
-
-Every function returns the predictions-CSV columns (see ``metrics.PREDICTION_COLUMNS``).
+Every function returns the predictions-CSV columns (``evaluate.PREDICTION_COLUMNS``);
+:func:`run_baseline` runs one by name, as the baseline job does.
 """
 
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 import pandas as pd
 
-from .dataset import frame_order
+from .dataset import frame_order, item_frame_of, load_sheets
 from .errors import ConfigError, InputError
-from .foods import FoodSpec
-from .io import load_image, write_csv
-from .metrics import PREDICTION_COLUMNS
-from .references import box_measure_px
+from .evaluate import PREDICTION_COLUMNS, write_predictions
+from .foods import FoodSpec, load_foods
+from .io import cell_text, load_image, read_json
+from .references import binary_mask, box_measure_px, fit_ellipse_major_axis_px, load_references
 from .segment import parse_box
 
 ML_PER_CUBIC_METRE = 1e6
-MASK_THRESHOLD = 127  # grey level above which a mask pixel is "on"
-MIN_ELLIPSE_POINTS = 5  # cv2.fitEllipse needs at least five points
-BORDER_MARGIN_PX = 0.5  # outline points this close to the image edge are crop, not rim
 PLATE_PRIOR_VARIANTS: tuple[str, ...] = ("nominal", "true")
 
 
@@ -109,15 +103,6 @@ def _prediction_frame(
         }
     )
     return out[list(PREDICTION_COLUMNS)]
-
-
-def write_predictions(path: str | os.PathLike, predictions: pd.DataFrame) -> None:
-    """Write a predictions table atomically after checking it has every contract column."""
-    missing = [col for col in PREDICTION_COLUMNS if col not in predictions.columns]
-    if missing:
-        raise InputError(f"predictions for {path} lack columns {missing}", path=path)
-    extra = [col for col in predictions.columns if col not in PREDICTION_COLUMNS]
-    write_csv(path, predictions[list(PREDICTION_COLUMNS) + extra])
 
 
 def _train_volumes(items: pd.DataFrame) -> pd.DataFrame:
@@ -189,10 +174,6 @@ def typical_portion(
 REFERENCE_FEATURES: tuple[str, ...] = ("log_sqrt_area_m", "log_box_w_m", "log_box_h_m")
 
 
-def _cell(value) -> str:
-    return "" if value is None or (isinstance(value, float) and value != value) else str(value).strip()
-
-
 def reference_scaled_extents(
     frames: pd.DataFrame, mask_paths: Mapping[tuple[str, str], str], kinds: Mapping[str, str] | None = None, kind: str = "coin"
 ) -> pd.DataFrame:
@@ -205,7 +186,7 @@ def reference_scaled_extents(
     rows = []
     for _, frame in frames.iterrows():
         key = (str(frame["item_id"]), str(frame["frame_id"]))
-        name, box_text = _cell(frame.get("ref_object")), _cell(frame.get("ref_box"))
+        name, box_text = cell_text(frame.get("ref_object")), cell_text(frame.get("ref_box"))
         size = float(frame.get("ref_size_m", float("nan")) or float("nan"))
         usable = bool(name and box_text and math.isfinite(size)) and (kinds is None or kinds.get(name) == kind)
         if not usable:
@@ -214,7 +195,7 @@ def reference_scaled_extents(
         box = parse_box(box_text)
         if key not in mask_paths:
             raise InputError("no food mask for this frame (is it in the workflow's inputs?)", item=key[0], frame=key[1])
-        food = _binary(load_image(mask_paths[key], mode="L"))
+        food = binary_mask(load_image(mask_paths[key], mode="L"))
         if not food.any():
             raise InputError(f"food mask {mask_paths[key]} is empty", path=mask_paths[key], item=key[0], frame=key[1])
         rows_px, cols_px = np.nonzero(food)
@@ -239,7 +220,7 @@ def reference_scaled_extents(
 def _view_of(frames: pd.DataFrame) -> pd.Series:
     if "view" not in frames:
         return pd.Series("", index=frames.index)
-    return frames["view"].map(_cell)
+    return frames["view"].map(cell_text)
 
 
 @dataclass(frozen=True)
@@ -376,78 +357,9 @@ def coin_ridge(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=print) 
 # --------------------------------------------------------------------------- plate prior
 
 
-def _binary(mask: np.ndarray) -> np.ndarray:
-    mask = np.asarray(mask)
-    if mask.ndim == 3:
-        mask = mask.max(axis=2)
-    if mask.dtype == bool:
-        return mask.astype(np.uint8)
-    threshold = 0.5 if mask.max(initial=0) <= 1 else MASK_THRESHOLD
-    return (mask > threshold).astype(np.uint8)
-
-
-def _plate_hull(plate_mask: np.ndarray) -> np.ndarray:
-    """Convex hull (N, 1, 2) of the plate's largest outer contour; fills the food-occluded centre."""
-    binary = _binary(plate_mask)
-    contours, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    if not contours:
-        raise InputError("plate mask is empty")
-    largest = max(contours, key=cv2.contourArea)
-    return cv2.convexHull(largest)
-
-
-def _hull_ellipse_axes_px(plate_mask: np.ndarray) -> tuple[float, float]:
-    """(major, minor) full axis lengths in pixels of the ellipse fitted to the plate's outline."""
-    hull = _plate_hull(plate_mask)
-    if len(hull) >= MIN_ELLIPSE_POINTS:
-        # Densify the hull's edges so long straight chords across occluded rims weigh like arcs.
-        points = _densify(hull.reshape(-1, 2).astype(np.float64))
-        # Where the photo crops the plate the outline runs along the image border: not plate rim.
-        height, width = np.shape(plate_mask)[:2]
-        inside = (
-            (points[:, 0] > BORDER_MARGIN_PX)
-            & (points[:, 0] < width - 1 - BORDER_MARGIN_PX)
-            & (points[:, 1] > BORDER_MARGIN_PX)
-            & (points[:, 1] < height - 1 - BORDER_MARGIN_PX)
-        )
-        if inside.sum() >= MIN_ELLIPSE_POINTS:
-            points = points[inside]
-        _, (axis_a, axis_b), _ = cv2.fitEllipse(points.astype(np.float32))
-        major, minor = max(axis_a, axis_b), min(axis_a, axis_b)
-    else:
-        major = minor = 0.0
-    if not (np.isfinite(major) and major > 0):
-        raise InputError("plate mask is too small to fit an ellipse")
-    # Contour points sit on the centres of the boundary pixels, half a pixel inside the edge.
-    return float(major + 1.0), float(minor + 1.0)
-
-
-def _densify(polygon: np.ndarray, step_px: float = 1.0) -> np.ndarray:
-    closed = np.vstack([polygon, polygon[:1]])
-    out = []
-    for start, end in zip(closed[:-1], closed[1:]):
-        count = max(1, int(math.ceil(np.linalg.norm(end - start) / step_px)))
-        fractions = np.arange(count)[:, None] / count
-        out.append(start + fractions * (end - start))
-    return np.vstack(out)
-
-
-def fit_ellipse_major_axis_px(plate_mask: np.ndarray) -> float:
-    """Apparent major axis (full length, pixels) of the plate: ellipse fit to the convex hull of
-    the largest outer contour, so food covering the centre or the rim does not shrink it."""
-    return _hull_ellipse_axes_px(plate_mask)[0]
-
-
-def _nonempty_path(value) -> str | None:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return None
-    text = str(value).strip()
-    return text or None
-
-
 def _plate_major_px_in_frame_pixels(row: pd.Series, config: PlatePriorConfig) -> float:
     """Plate major axis in the frame's pixel units (the unit of the mask the recon was built from)."""
-    path = _nonempty_path(row.get("plate_mask"))
+    path = cell_text(row.get("plate_mask")) or None
     if path is None:
         raise InputError(
             "frame has no plate mask; plate_prior needs one",
@@ -566,7 +478,7 @@ def plate_prior_predictions(
     by_key = frames.drop_duplicates(["item_id", "frame_id"]).set_index(["item_id", "frame_id"])
     plate_masks = by_key["plate_mask"] if "plate_mask" in by_key else pd.Series(dtype=object)
     has_plate = np.array(
-        [key not in plate_masks.index or _nonempty_path(plate_masks.loc[key]) is not None for key in frames["source_key"]]
+        [key not in plate_masks.index or cell_text(plate_masks.loc[key]) != "" for key in frames["source_key"]]
     )  # a source frame missing from the sheet is named by uncorrected() below
     split = items.loc[frames["item_id"], "split"].astype(str).to_numpy()
     plateless = frames[(split == "test") & ~has_plate]
@@ -643,96 +555,42 @@ def plate_prior_predictions(
 
 # --------------------------------------------------------------------------- geometric cues
 
-GEOM_CUE_NAMES: tuple[str, ...] = (
-    "food_area_frac",  # food pixels / image pixels
-    "food_bbox_w_frac",  # food bounding-box width / image width
-    "food_bbox_h_frac",  # food bounding-box height / image height
-    "food_sqrt_area_frac",  # sqrt(food pixels) / image max side: a linear size in image units
-    "has_plate",  # 1 when a plate mask was given and non-empty, else 0 (plate cues are then 0)
-    "plate_major_frac",  # plate ellipse major axis / image max side
-    "plate_minor_to_major",  # plate ellipse minor / major axis: cos of the camera's tilt to the plate
-    "food_to_plate_area",  # food pixels / plate ellipse area (pi/4 * major * minor)
-    "food_sqrt_area_to_plate_major",  # sqrt(food pixels) / plate major: food size in plate diameters
-    "food_bbox_to_plate_major",  # max(food bbox side) / plate major axis
-    "has_ref",  # 1 when the photo shows a reference object of known size (a coin), else 0
-    "ref_major_frac",  # the reference's box measure / image max side
-    "food_sqrt_area_m",  # sqrt(food pixels) in metres at the reference's scale
-    "food_bbox_m",  # max(food bbox side) in metres at the reference's scale
-    "log_food_area_m2",  # log of the food's area in m^2 (V ~ A^1.5 is linear in it)
-    "has_known_plate",  # 1 when the plate is a known object of recorded size (ECUSTFD's two plates), else 0
-    "food_sqrt_area_m_plate",  # sqrt(food pixels) in metres at the known plate's scale
-    "log_food_area_m2_plate",  # log of the food's area in m^2 at the known plate's scale
-)
+
+# --------------------------------------------------------------------------- one baseline by name
 
 
-def geom_cues(
-    mask_path: str | os.PathLike,
-    plate_mask_path: str | os.PathLike | None = None,
-    ref_box: str | None = None,
-    ref_size_m: float | None = None,
-    plate_size_m: float | None = None,
-) -> np.ndarray:
-    """Explicit scale cues of one photo, float32 of shape (len(GEOM_CUE_NAMES),), in GEOM_CUE_NAMES order.
+def run_baseline(
+    method: str, items_csv: str, frames_csv: str, sidecar_paths: Sequence[str], recon_frames_setting, seed: int,
+    out_csv: str, log: Callable[[str], None] = print, *, mask_paths: Sequence[str] = (), foods_table: str = "", references_table: str = "",
+) -> pd.DataFrame:
+    """A non-learned baseline's predictions for every test photo (headline frame flagged).
 
-    ``ref_box`` ("x0,y0,x1,y1") and ``ref_size_m``: a reference object of known size in the photo.
-    ``plate_size_m``: the plate's diameter where it is a known object (never a rendered plate's
-    true size, which a photo does not tell).
+    ``mask_paths`` (food masks) feed the coin methods; ``foods_table`` typical_portion;
+    ``references_table`` says which reference objects are coins.
     """
-    food = _binary(load_image(mask_path, mode="L"))
-    height, width = food.shape
-    max_side = float(max(height, width))
-    area = float(food.sum())
-    if area == 0:
-        raise InputError(f"food mask {mask_path} is empty", path=mask_path)
-    rows, cols = np.nonzero(food)
-    bbox_w = float(cols.max() - cols.min() + 1)
-    bbox_h = float(rows.max() - rows.min() + 1)
-    cues = dict.fromkeys(GEOM_CUE_NAMES, 0.0)
-    cues.update(
-        food_area_frac=area / (height * width),
-        food_bbox_w_frac=bbox_w / width,
-        food_bbox_h_frac=bbox_h / height,
-        food_sqrt_area_frac=math.sqrt(area) / max_side,
-    )
-    plate_path = _nonempty_path(plate_mask_path)
-    if plate_path is not None:
-        plate = load_image(plate_path, mode="L")
-        if plate.shape != food.shape:
-            raise InputError(
-                f"plate mask {plate_path} is {plate.shape[1]}x{plate.shape[0]} but food mask {mask_path} "
-                f"is {width}x{height}",
-                path=plate_path,
-            )
-        if _binary(plate).any():
-            try:
-                major, minor = _hull_ellipse_axes_px(plate)
-            except InputError as exc:
-                raise InputError(f"{exc.message} in {plate_path}", path=plate_path) from exc
-            cues.update(
-                has_plate=1.0,
-                plate_major_frac=major / max_side,
-                plate_minor_to_major=minor / major,
-                food_to_plate_area=area / (math.pi / 4.0 * major * minor),
-                food_sqrt_area_to_plate_major=math.sqrt(area) / major,
-                food_bbox_to_plate_major=max(bbox_w, bbox_h) / major,
-            )
-            plate_size = float("nan") if plate_size_m is None else float(plate_size_m)
-            if math.isfinite(plate_size) and plate_size > 0:
-                m_per_px = plate_size / major
-                cues.update(
-                    has_known_plate=1.0,
-                    food_sqrt_area_m_plate=math.sqrt(area) * m_per_px,
-                    log_food_area_m2_plate=math.log(area * m_per_px**2),
-                )
-    box = parse_box(_cell(ref_box))
-    size = float("nan") if ref_size_m is None else float(ref_size_m)
-    if box is not None and math.isfinite(size) and size > 0:
-        m_per_px = size / box_measure_px(box, "disc")
-        cues.update(
-            has_ref=1.0,
-            ref_major_frac=box_measure_px(box, "disc") / max_side,
-            food_sqrt_area_m=math.sqrt(area) * m_per_px,
-            food_bbox_m=max(bbox_w, bbox_h) * m_per_px,
-            log_food_area_m2=math.log(area * m_per_px**2),
+    items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
+    test = frames[frames.split == "test"]
+    if method == "dataset_mean":
+        predictions = dataset_mean(items, test, seed)
+    elif method == "category_mean":
+        predictions = category_mean(items, test, seed)
+    elif method == "typical_portion":
+        predictions = typical_portion(items, test, load_foods(foods_table), seed, log=log)
+    elif method in ("coin_prior", "coin_ridge"):
+        kinds = {name: ref.kind for name, ref in load_references(references_table).items()}
+        masks = {item_frame_of(p): p for p in mask_paths}
+        study = reference_study(items, frames, masks, kinds, "coin", method, log=log)
+        if method == "coin_prior":
+            predictions = coin_prior(study, seed=seed)
+        else:
+            predictions = coin_ridge(study, seed=seed, log=log)
+    elif method.startswith("plate_prior_"):
+        sidecars = {item_frame_of(p): read_json(p) for p in sidecar_paths}
+        predictions = plate_prior_predictions(
+            items, frames, sidecars, method.removeprefix("plate_prior_"), seed=seed, log=log
         )
-    return np.asarray([cues[name] for name in GEOM_CUE_NAMES], dtype=np.float32)
+    else:
+        raise InputError(f"unknown baseline {method!r}")
+    write_predictions(out_csv, predictions)
+    log(f"{method}: {len(predictions)} test photos")
+    return predictions

@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Iterable, Sequence
 
 import pandas as pd
 
-from .errors import ConfigError
+from .errors import ConfigError, InputError
 from .seeding import stable_seed
 
 ITEM_COLUMNS = [
@@ -192,32 +193,6 @@ def plan_synthfood(
     return SynthfoodPlan(items=items.set_index("item_id", drop=False), frames=frame_ids(frames_per_item))
 
 
-def build_item_sheet(plan_items: pd.DataFrame, item_meta: dict[str, dict], foods) -> pd.DataFrame:
-    """``results/items.csv`` from the plan and each generated item's metadata (gt volume, mesh path).
-
-    ``foods`` maps category -> FoodSpec; the energy columns come from it.
-    """
-    rows = []
-    for item_id, plan in plan_items.iterrows():
-        meta = item_meta[item_id]
-        spec = foods[plan.category]
-        rows.append(
-            {
-                "item_id": item_id,
-                "category": plan.category,
-                "split": plan.split,
-                "gt_volume_ml": float(meta["volume_ml"]),
-                "gt_mesh": meta["mesh"],
-                "food_code": spec.fndds_code,
-                "density_g_per_ml": spec.density_g_per_ml,
-                "kcal_per_g": spec.kcal_per_g,
-                "gt_kcal": float(meta["volume_ml"]) * spec.density_g_per_ml * spec.kcal_per_g,
-                "flag": "",
-            }
-        )
-    return pd.DataFrame(rows, columns=ITEM_COLUMNS)
-
-
 def build_frame_sheet(item_meta: dict[str, dict]) -> pd.DataFrame:
     """``results/frames.csv``: one row per item/frame from each item's generation metadata."""
     rows = []
@@ -227,39 +202,28 @@ def build_frame_sheet(item_meta: dict[str, dict]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=FRAME_COLUMNS)
 
 
-def write_synthfood_sheets(
-    meta_paths: Sequence[str],
-    check_paths: Sequence[str],
-    splits: dict[str, str],
-    categories: dict[str, str],
-    foods_table: str,
-    outputs: dict[str, str],
-    skip_invalid: bool = False,
-    log=print,
-) -> None:
-    """Collect every generated item's ``meta.json`` into the two sheets (written atomically).
+# --------------------------------------------------------------------------- reading the sheets back
 
-    An item whose input check (``results/checks/{item}.json``) recorded a problem is refused,
-    or with ``skip_invalid`` left out of both sheets and listed in ``outputs["excluded"]``.
-    """
-    from .checks import gate_items
-    from .foods import load_foods
-    from .io import read_json, write_csv
 
-    foods = load_foods(foods_table)
-    item_meta = {}
-    for path in meta_paths:
-        meta = read_json(path)
-        item_meta[meta["item_id"]] = meta
-    plan = pd.DataFrame(
-        {"item_id": list(item_meta), "category": [categories[i] for i in item_meta], "split": [splits[i] for i in item_meta]}
-    ).set_index("item_id", drop=False)
-    items = build_item_sheet(plan, item_meta, foods)
-    frames = build_frame_sheet(item_meta)
-    records = [read_json(path) for path in check_paths]
-    items, frames, excluded = gate_items(items, frames, records, skip_invalid, log=log)
-    write_csv(outputs["excluded"], excluded)
-    write_csv(outputs["item_sheet"], items)
-    write_csv(outputs["frame_sheet"], frames)
-    counts = items.groupby("split").size().to_dict()
-    log(f"wrote {len(items)} items ({counts}) and {len(frames)} frames")
+def item_frame_of(path: str) -> tuple[str, str]:
+    """(item, frame) from a path laid out as ``.../{item}/{frame}.<ext>``."""
+    p = Path(path)
+    return p.parent.name, p.stem
+
+
+def load_sheets(items_csv: str, frames_csv: str, recon_frames_setting, seed: int):
+    """The item and frame sheets, with each frame's split, headline flag and pairing frame."""
+    items = pd.read_csv(items_csv, dtype={"item_id": str, "food_code": str})
+    frames = pd.read_csv(frames_csv, dtype={"item_id": str, "frame_id": str})
+    items = items.set_index("item_id", drop=False)
+    missing = sorted(set(frames.item_id) - set(items.index))
+    if missing:
+        raise InputError(f"{frames_csv} names items missing from {items_csv}: {missing[:5]}", path=frames_csv)
+    all_frames = frames.groupby("item_id").frame_id.apply(list).to_dict()
+    recon = {item: recon_frames(item, fr, recon_frames_setting, seed) for item, fr in all_frames.items()}
+    primary = {item: frame_order(item, fr, seed)[0] for item, fr in all_frames.items()}
+    frames["split"] = items.loc[frames.item_id, "split"].to_numpy()
+    frames["category"] = items.loc[frames.item_id, "category"].to_numpy()
+    frames["headline"] = [primary[i] == f for i, f in zip(frames.item_id, frames.frame_id)]
+    frames["pair_frame"] = [pairing_frame(i, f, recon[i], seed) for i, f in zip(frames.item_id, frames.frame_id)]
+    return items, frames

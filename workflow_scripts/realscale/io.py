@@ -161,3 +161,8 @@ def write_csv(path: str | os.PathLike, frame) -> None:
     """Write a pandas DataFrame atomically, without its index."""
     with atomic_path(path) as tmp:
         frame.to_csv(tmp, index=False)
+
+
+def cell_text(value) -> str:
+    """A table cell as text: None and NaN are empty, the rest is stripped."""
+    return "" if value is None or (isinstance(value, float) and value != value) else str(value).strip()

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import matplotlib
 
@@ -20,8 +21,8 @@ from matplotlib import ticker  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .errors import InputError  # noqa: E402
+from .evaluate import SIZE_BUCKET_ORDER, load_all_predictions, size_bucket, volume_metrics  # noqa: E402
 from .io import atomic_path, load_image  # noqa: E402
-from .metrics import SIZE_BUCKET_ORDER, size_bucket, volume_metrics  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -409,3 +410,31 @@ def plot_error_vs_plate(
     axis.grid(True, alpha=0.3)
     fig.tight_layout()
     _save(fig, png, config)
+
+
+# --------------------------------------------------------------------------- the plots job
+
+
+def make_plots(
+    frames_csv: str,
+    prediction_paths: Sequence[str],
+    train_log_paths: Sequence[str],
+    photo_paths: Mapping[str, str],
+    contact_paths: Mapping[str, str],
+    outputs: Mapping[str, str],
+    main_encoder: str,
+    main_recon: str,
+) -> None:
+    """Every figure of the report, from the predictions and training logs."""
+    predictions = load_all_predictions(prediction_paths)
+    main = predictions[(predictions.encoder == "") | ((predictions.encoder == main_encoder) & (predictions.recon == main_recon))]
+    by_method = {method: rows for method, rows in main.groupby("method", sort=False)}
+    frames = pd.read_csv(frames_csv, dtype={"item_id": str, "frame_id": str})
+    plot_est_vs_gt(by_method, outputs["est_vs_gt"])
+    plot_size_buckets(by_method, outputs["size_buckets"])
+    histories = {Path(p).parent.name: pd.read_csv(p) for p in train_log_paths}
+    plot_loss_curves(histories, outputs["loss_curves"])
+    plate_methods = ("plate_prior_nominal", "plate_prior_true", "pairwise", "pairwise_geom")
+    plot_error_vs_plate({m: by_method[m] for m in plate_methods if m in by_method}, frames, outputs["plate"])
+    best_method = "pairwise" if "pairwise" in by_method else next(iter(by_method))
+    contact_sheet_best_worst(by_method[best_method], photo_paths, contact_paths, outputs["best_worst"])

@@ -411,3 +411,18 @@ def reconstruct_to_files(
     meshlib.save_mesh(canonical, out_mesh)
     write_json(out_sidecar, sidecar)
     return sidecar
+
+
+def reconstruct_params(recon_config: Mapping, gt_mesh: str | None = None) -> dict:
+    """Backend params for :func:`realscale.reconstruct.reconstruct_to_files` from the ``reconstruct`` config section."""
+    params = {
+        "command": recon_config.get("command", ""),
+        "mesh_glob": recon_config.get("mesh_glob", "**/*.obj"),
+        "timeout_s": recon_config.get("timeout_s", 900),
+        "cwd": recon_config.get("command_cwd") or None,
+        "root": recon_config.get("external_root", ""),
+        "ext": recon_config.get("external_ext", "ply"),
+    }
+    if gt_mesh:
+        params["gt_mesh"] = gt_mesh
+    return params

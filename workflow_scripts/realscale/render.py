@@ -19,13 +19,15 @@ import tempfile
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
 from . import blender
 from .errors import ConfigError, InputError
 from .io import read_json, save_image, write_json
+
+Log = Callable[[str], None]
 
 
 @dataclass(frozen=True)
@@ -261,3 +263,38 @@ def _replace_directory(source: Path, destination: Path) -> None:
 def read_views(out_dir: str | os.PathLike) -> list[dict]:
     """Read ``views.json`` of a render directory (list of index/elevation/azimuth/file)."""
     return read_json(Path(out_dir) / "views.json", what="render index")
+
+
+# --------------------------------------------------------------------------- from config
+
+
+def render_settings(render_config: Mapping, threads: int = 1):
+    """RenderSettings from the ``render`` config section."""
+    return RenderSettings(
+        elevations_deg=tuple(float(e) for e in render_config["elevations_deg"]),
+        n_views=int(render_config["views"]),
+        resolution=int(render_config["resolution"]),
+        samples=int(render_config["samples"]),
+        background_grey=float(render_config["background"]),
+        contact_sheet=bool(render_config["contact_sheet"]),
+        threads=threads,
+    )
+
+
+def render_mesh_views(mesh_path: str, out_dir: str, render_config: Mapping, threads: int = 1, log: Log = print):
+    """Render the rig views of one canonical mesh into ``out_dir``."""
+    from .mesh import load_mesh  # deferred: trimesh (~1.8 s), which only the render jobs need
+
+    mesh = load_mesh(mesh_path)
+    return render_views(
+        np.asarray(mesh.vertices), np.asarray(mesh.faces), out_dir, render_settings(render_config, threads), log=log,
+        mesh_name=str(mesh_path),
+    )
+
+
+def inference_view_indices(render_config: Mapping, m: int) -> np.ndarray:
+    """Indices (in views.json order) of the m views averaged at inference: an even subsample of the rig."""
+    rig = camera_rig(tuple(render_config["elevations_deg"]), int(render_config["views"]))
+    if m > len(rig):
+        raise InputError(f"predict.views = {m} but only {len(rig)} views are rendered (render.views)")
+    return np.array([view.index for view in subsample_views(rig, m)], dtype=np.int64)

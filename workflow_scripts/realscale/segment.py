@@ -22,13 +22,15 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 from PIL import Image
 
 from .errors import ConfigError, InputError
-from .io import load_image, save_image
+from .io import load_image, read_json, save_image
+
+Log = Callable[[str], None]
 
 # cv2 and scipy.ndimage (~0.45 s) are imported inside the segmenters that use them: the jobs
 # that only read or check masks (item checks, given masks, alpha) never load them.
@@ -707,3 +709,62 @@ def segment_to_file(
         raise exc.for_item(item, frame) from exc
     save_mask(mask, out_mask)
     return {"foreground_fraction": float(mask.mean()), "height": mask.shape[0], "width": mask.shape[1]}
+
+
+# --------------------------------------------------------------------------- per-item jobs
+
+
+def segment_frames(
+    method: str,
+    item_id: str,
+    frame_ids: Sequence[str],
+    photo_paths: Sequence[str],
+    provided_mask_paths: Sequence[str],
+    out_paths: Sequence[str],
+    params: Mapping,
+    log: Log = print,
+    boxes: Sequence[tuple[int, int, int, int] | None] | None = None,
+) -> None:
+    """Write the food mask of every frame of one item; errors name the item, frame and file.
+
+    ``boxes``: a food box per frame (photo pixels) or None; grabcut and sam take it as their prompt.
+    """
+    extra = {"checkpoint": params["sam_checkpoint"]} if params.get("sam_checkpoint") else {}
+    boxes = list(boxes) if boxes is not None else [None] * len(frame_ids)
+    for frame, photo, provided, out, box in zip(frame_ids, photo_paths, provided_mask_paths, out_paths, boxes, strict=True):
+        prompt = box if method in ("grabcut", "sam") else None
+        stats = segment_to_file(
+            method,
+            photo,
+            out,
+            provided_mask=provided if method == "provided" else None,
+            params=extra,
+            item=item_id,
+            frame=frame,
+            box=prompt,
+        )
+        how = f" (prompted by the food box {prompt})" if prompt else ""
+        log(f"{item_id}/{frame}: mask covers {100 * stats['foreground_fraction']:.1f}% of the photo{how}")
+
+
+def frame_boxes(meta_path: str | None, frame_ids: Sequence[str]) -> list[tuple[int, int, int, int] | None]:
+    """Each frame's food box from an item's meta.json (None where the dataset gives none)."""
+    if not meta_path:
+        return [None] * len(frame_ids)
+    by_frame = {f["frame_id"]: f for f in read_json(meta_path).get("frames", [])}
+    return [parse_box(str(by_frame.get(frame, {}).get("food_box") or "")) for frame in frame_ids]
+
+
+def box_from_file(box_path: str | None, original_size: Sequence[int], photo_size: Sequence[int]):
+    """A user's food box ``<name>.box.txt`` ("x0,y0,x1,y1" in the original photo's pixels),
+    in the prepared photo's pixels (which may be downscaled); None without a file."""
+    if not box_path:
+        return None
+    try:
+        box = parse_box(Path(box_path).read_text().strip())
+    except (InputError, ValueError) as exc:
+        raise InputError(f"box file {box_path}: {exc}", path=box_path) from None
+    if box is None:
+        raise InputError(f"box file {box_path} is empty; write x0,y0,x1,y1 in pixels of the photo", path=box_path)
+    factor = photo_size[0] / original_size[0]
+    return tuple(int(round(v * factor)) for v in box)

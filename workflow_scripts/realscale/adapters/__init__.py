@@ -2,8 +2,8 @@
 
 ``scan(name, cfg, settings)`` is cheap (listings, a workbook or a CSV) and returns a
 :class:`DatasetScan` with source paths; ``measure(name, item, cfg)`` does one item's mesh
-work (units, closing, volume). The embedded ``synthfood`` is planned from config instead
-(:func:`realscale.dataset.plan_synthfood`).
+work (units, closing, volume). The embedded ``synthfood`` is one of them: its scan is the plan
+from config, and the workflow photographs its items.
 """
 
 from __future__ import annotations
@@ -13,10 +13,11 @@ from typing import Callable, Mapping
 import pandas as pd
 
 from ..errors import ConfigError, InputError
-from . import ecustfd, meshes_csv, metafood3d, omniobject3d, photos_csv
+from . import ecustfd, meshes_csv, metafood3d, omniobject3d, photos_csv, synthfood
 from .base import SOURCE_FRAME_COLUMNS, SOURCE_ITEM_COLUMNS, DatasetScan, MeasuredMesh, ScanSettings, Skips
 
 _ADAPTERS = {
+    "synthfood": synthfood,
     "metafood3d": metafood3d,
     "omniobject3d": omniobject3d,
     "meshes_csv": meshes_csv,
@@ -51,7 +52,7 @@ def _module(name: str):
     try:
         return _ADAPTERS[name]
     except KeyError:
-        raise ConfigError(f"unknown dataset adapter {name!r}; available: {available_adapters()} (and synthfood)") from None
+        raise ConfigError(f"unknown dataset adapter {name!r}; available: {available_adapters()}") from None
 
 
 def scan(name: str, cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = print) -> DatasetScan:

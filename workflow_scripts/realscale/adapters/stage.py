@@ -20,7 +20,7 @@ from ..checks import EXCLUDED_COLUMNS, gate_items
 from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, ItemFiles, build_frame_sheet
 from ..errors import ConfigError, InputError
 from ..foods import load_foods
-from ..io import image_size, load_image, read_json, save_image, write_csv, write_json
+from ..io import cell_text, image_size, load_image, read_json, save_image, write_csv, write_json
 from ..mesh import load_mesh, save_mesh
 from ..references import load_references
 from ..seeding import rng_for
@@ -52,15 +52,10 @@ def stage_mesh_files(
     return sidecar
 
 
-def _text(value) -> str:
-    """A table cell as text: NaN and None are empty."""
-    return "" if value is None or (isinstance(value, float) and value != value) else str(value).strip()
-
-
 def _staged_box(text, factor: float, where: str, item_id: str, frame_id: str) -> tuple[int, int, int, int] | None:
     """A source-pixel box in the staged photo's pixels (the photo may have been downscaled)."""
     try:
-        box = parse_box(_text(text))
+        box = parse_box(cell_text(text))
     except (InputError, ConfigError) as exc:
         raise InputError(f"bad box {text!r} for photo {where}: {exc}", path=where, item=item_id, frame=frame_id) from None
     if box is None:
@@ -139,9 +134,9 @@ def stage_photos(
                 **NO_CAMERA,
                 "width": width,
                 "height": height,
-                "view": _text(frame.get("view")),
+                "view": cell_text(frame.get("view")),
                 "food_box": box_text(food_box) if food_box else "",
-                "ref_object": _text(frame.get("ref_object")) if ref_box else "",
+                "ref_object": cell_text(frame.get("ref_object")) if ref_box else "",
                 "ref_box": box_text(ref_box) if ref_box else "",
                 "source_photo": frame["source_photo"],
                 "mask_source": mask_source,
@@ -158,7 +153,7 @@ PLATE_COLOURS = ("white", "coloured")
 def parse_plate_objects(text) -> dict[str, str]:
     """``"white:<name>,coloured:<name>"`` (a frame's ``plate_objects``) -> {"white": name, ...}."""
     known = {}
-    for part in filter(None, (piece.strip() for piece in _text(text).split(","))):
+    for part in filter(None, (piece.strip() for piece in cell_text(text).split(","))):
         colour, _, name = part.partition(":")
         if colour.strip() not in PLATE_COLOURS or not name.strip():
             raise InputError(f"plate_objects entry {part!r} must be 'white:<name>' or 'coloured:<name>'")
@@ -285,13 +280,13 @@ def build_adapter_sheets(
                 "density_g_per_ml": density,
                 "kcal_per_g": kcal_per_g,
                 "gt_kcal": volume * float(density) * float(kcal_per_g),
-                "flag": _text(item.get("flag")),
+                "flag": cell_text(item.get("flag")),
             }
         )
     items = pd.DataFrame(rows, columns=ITEM_COLUMNS)
     frames = build_frame_sheet(by_id)[FRAME_COLUMNS]
     frames["ref_size_m"] = [_reference_size(name, references or {}) for name in frames.ref_object]
-    frames["plate_object"] = frames.plate_object.map(_text)
+    frames["plate_object"] = frames.plate_object.map(cell_text)
     known_plates = frames.plate_object != ""
     frames.loc[known_plates, "plate_diameter_m"] = [
         _reference_size(name, references or {}) for name in frames.plate_object[known_plates]
@@ -300,7 +295,7 @@ def build_adapter_sheets(
 
 
 def _reference_size(name, references: Mapping) -> float:
-    name = _text(name)
+    name = cell_text(name)
     if not name:
         return float("nan")
     if name not in references:

@@ -1,4 +1,6 @@
-"""Training loop of the Real-Scale Module, with its config and log table (the plots job draws the curves).
+"""The train step: the study (every photo with its features, cues and pairing), the validation
+hold-out, and the training loop of the Real-Scale Module with its config and log table (the
+plots job draws the curves).
 
 Defaults follow the paper (Vinod et al., "Size Matters"): Adam, 300 epochs,
 batch size 64, learning rate 1e-4, StepLR x0.7 every 10 epochs, normalized L1 loss,
@@ -12,14 +14,18 @@ from __future__ import annotations
 import math
 import os
 import time
-from dataclasses import asdict, dataclass
-from typing import Callable
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
+import pandas as pd
 import torch
 
+from .dataset import item_frame_of, load_sheets, recon_frames
 from .errors import ConfigError, InputError
-from .io import atomic_path, write_csv
+from .io import atomic_path, load_npy, read_json, write_csv, write_json
+from .references import geom_cues
 from .scale_model import (
     CategoryPriors,
     FeatureTables,
@@ -33,10 +39,11 @@ from .scale_model import (
     log_bounds_from_targets,
     normalized_l1,
     predict_with_tables,
+    save_model,
     uses_geom,
     uses_prior,
 )
-from .seeding import set_seed, stable_seed
+from .seeding import rng_for, set_seed, stable_seed
 
 #: Aim for about this many log lines when ``log_every`` is 0 (auto).
 AUTO_LOG_LINES = 50
@@ -374,3 +381,286 @@ def write_train_log(history: list[dict], csv_path: str | os.PathLike) -> None:
 
     columns = ["epoch", "train_loss", "val_loss", "lr", "seconds"]
     write_csv(csv_path, pd.DataFrame(history, columns=columns))
+
+
+# --------------------------------------------------------------------------- the train job
+
+
+@dataclass
+class Study:
+    """Every photo of the dataset with its pairing, ready for the Real-Scale Module."""
+
+    photos: pd.DataFrame  # one row per photo: item_id, frame_id, category, split, headline, pair_frame, V_recon, gt_volume_ml
+    data: object  # scale_model.PairData
+    priors: object = None  # scale_model.CategoryPriors of the train rows (prior-relative methods only)
+
+    def index(self, split: str, headline_only: bool = False) -> np.ndarray:
+        rows = self.photos.split == split
+        if headline_only:
+            rows &= self.photos.headline
+        return np.flatnonzero(rows.to_numpy())
+
+
+def _item_photo_features(
+    frames: pd.DataFrame, paths: Mapping[str, str], item_frames: Mapping[str, list[str]]
+) -> tuple[list[np.ndarray], int]:
+    """f(x) of every frame row, from each item's ``(frames, d)`` file (rows in frame-id order), and d."""
+    loaded: dict[str, np.ndarray] = {}
+    for item in dict.fromkeys(frames.item_id):
+        if item not in paths:
+            raise InputError("no photo features for this item (is it in the workflow's inputs?)", item=item)
+        loaded[item] = _load_features(paths[item], (len(item_frames[item]), None), (item, None))
+    # The width most files agree on is the right one: one bad file must be the one named.
+    dim = _majority([array.shape[1] for array in loaded.values()])
+    for item, array in loaded.items():
+        if array.shape[1] != dim:
+            raise InputError(
+                f"photo features in {paths[item]} are {array.shape}, expected "
+                f"({len(item_frames[item])}, {dim}) like the other items",
+                path=paths[item], item=item,
+            )
+    return [loaded[i][item_frames[i].index(f)] for i, f in zip(frames.item_id, frames.frame_id)], dim
+
+
+def load_study(
+    items_csv: str,
+    frames_csv: str,
+    photo_feature_paths: Sequence[str],
+    render_feature_paths: Sequence[str],
+    sidecar_paths: Sequence[str],
+    mask_paths: Sequence[str],
+    recon_frames_setting,
+    seed: int,
+    method: str,
+    split: str | None = None,
+) -> Study:
+    """Load features once into memory and pair each photo with its item's reconstructed frame.
+
+    ``split`` keeps only that split's photos (prediction needs no training rows).
+    """
+
+    items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
+    # Every frame of an item, in the order of the rows of its photo feature file.
+    item_frames = {item: sorted(group.frame_id) for item, group in frames.groupby("item_id")}
+    if split is not None:
+        frames = frames[frames.split == split].reset_index(drop=True)
+    photo_path = {Path(p).stem: p for p in photo_feature_paths}
+    render_path = {Path(p).stem: p for p in render_feature_paths}
+    sidecar = {item_frame_of(p): p for p in sidecar_paths}
+    # An item's render file holds one (m, d) set per reconstructed frame, in frame order.
+    recon = {
+        item: recon_frames(item, item_frames[item], recon_frames_setting, seed)
+        for item in dict.fromkeys(frames.item_id)
+    }
+    render_keys = [(item, frame) for item in sorted(recon) for frame in recon[item]]
+    render_row = {key: row for row, key in enumerate(render_keys)}
+
+    def need(table: dict, key: tuple[str, str], what: str) -> str:
+        if key not in table:
+            raise InputError(f"no {what} for this frame (is it in the workflow's inputs?)", item=key[0], frame=key[1])
+        return table[key]
+
+    photo_feats, dim = _item_photo_features(frames, photo_path, item_frames)
+    item_renders = {}
+    for item in sorted(recon):
+        if item not in render_path:
+            raise InputError("no render features for this item (is it in the workflow's inputs?)", item=item)
+        item_renders[item] = _load_features(render_path[item], (len(recon[item]), None, None), (item, None))
+    n_views = _majority([array.shape[1] for array in item_renders.values()])
+    for item, array in item_renders.items():
+        if array.shape[1:] != (n_views, dim):
+            raise InputError(
+                f"render features in {render_path[item]} are {array.shape}, expected "
+                f"({len(recon[item])}, {n_views}, {dim}) like the other items",
+                path=render_path[item], item=item,
+            )
+    render_feats = [item_renders[item][recon[item].index(frame)] for item, frame in render_keys]
+    v_recon = {key: float(read_json(need(sidecar, key, "reconstruction sidecar"))["V_recon"]) for key in render_keys}
+    pairs = list(zip(frames.item_id, frames.pair_frame))
+    for key in pairs:
+        need(render_row, key, "render features")
+    frames["V_recon"] = [v_recon[key] for key in pairs]
+    frames["gt_volume_ml"] = items.loc[frames.item_id, "gt_volume_ml"].to_numpy(dtype=float)
+    priors = None
+    if method == "image_direct":
+        target = frames.gt_volume_ml
+    elif uses_prior(method):
+        # Relative to the train rows' category priors; NaN where there are none (a test-only study,
+        # whose predictions use the priors stored in the model).
+        priors = training_priors(frames)
+        prior_ml = priors.lookup(frames.category) if priors is not None else np.nan
+        target = frames.gt_volume_ml / prior_ml
+    else:
+        target = frames.gt_volume_ml / frames.V_recon
+    geom = None
+    if uses_geom(method):
+        masks = {item_frame_of(p): p for p in mask_paths}
+        plate = frames.plate_mask.where(frames.plate_mask.notna(), None) if "plate_mask" in frames else [None] * len(frames)
+        ref_box = frames.ref_box if "ref_box" in frames else [None] * len(frames)
+        ref_size = frames.ref_size_m if "ref_size_m" in frames else [None] * len(frames)
+        # Only a known plate's size is a cue: a rendered plate's true size is hidden from the model.
+        known_plate = frames.plate_object.fillna("").astype(str).str.strip() != "" if "plate_object" in frames else None
+        plate_size = (
+            frames.plate_diameter_m.where(known_plate, None) if known_plate is not None else [None] * len(frames)
+        )
+        geom = np.stack(
+            [
+                geom_cues(need(masks, (i, f), "mask"), pm, rb, rs, ps)
+                for i, f, pm, rb, rs, ps in zip(frames.item_id, frames.frame_id, plate, ref_box, ref_size, plate_size)
+            ]
+        )
+    data = PairData(
+        photo_feats=np.stack(photo_feats).astype(np.float32),
+        render_feats=np.stack(render_feats).astype(np.float32),
+        photo_render=np.array([render_row[key] for key in pairs], dtype=np.int64),
+        target=target.to_numpy(dtype=np.float32),
+        geom=None if geom is None else geom.astype(np.float32),
+    )
+    return Study(photos=frames.reset_index(drop=True), data=data, priors=priors)
+
+
+def study_of_job(inputs, params, method: str) -> Study:
+    """:func:`load_study` on a train or predict job's named inputs and params (``item_sheet``,
+    ``frame_sheet``, ``photo_features``, ``render_features``, ``sidecars``, optional ``masks``;
+    ``recon_frames``, ``seed``, optional ``split``)."""
+    return load_study(
+        inputs.item_sheet,
+        inputs.frame_sheet,
+        list(inputs.photo_features),
+        list(inputs.render_features),
+        list(inputs.sidecars),
+        list(inputs.get("masks", [])),
+        params.recon_frames,
+        params.seed,
+        method,
+        split=params.get("split"),
+    )
+
+
+def training_priors(photos: pd.DataFrame):
+    """Category priors (mL) from the ``split == "train"`` rows, one gt volume per item; None without any.
+
+    Returns a :class:`scale_model.CategoryPriors`: per category the geometric mean of its
+    training items' gt volumes, and that of all training items as the fallback.
+    """
+    train = photos[photos.split == "train"].drop_duplicates("item_id")
+    if train.empty:
+        return None
+    return CategoryPriors.from_items(train.category.astype(str), train.gt_volume_ml.to_numpy(dtype=float))
+
+
+def split_validation(photos: pd.DataFrame, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Hold out about ``fraction`` of the items of ``photos``, stratified by category.
+
+    Every photo of an item goes to the same side. round(fraction x items) items are held
+    out in all, shared among the categories by largest remainder of fraction x their
+    item count, and every category keeps at least one training item. Which items go is
+    drawn per category from ``seed``, independent of row order. Returns (train, val)
+    positional row indices into ``photos``, each ascending.
+    """
+    if not 0 <= fraction < 1:
+        raise ConfigError(f"val_fraction: must be in [0, 1), got {fraction}")
+    items = photos[["item_id", "category"]].astype(str).drop_duplicates()
+    mixed = items.item_id[items.item_id.duplicated()]
+    if len(mixed):
+        raise InputError(f"item {mixed.iloc[0]!r} has photos in more than one category", item=mixed.iloc[0])
+    by_category = {cat: sorted(group.item_id) for cat, group in items.groupby("category", sort=True)}
+    quota = {cat: fraction * len(ids) for cat, ids in by_category.items()}
+    n_val = {cat: min(int(np.floor(quota[cat])), len(ids) - 1) for cat, ids in by_category.items()}
+    left = int(np.floor(fraction * len(items) + 0.5)) - sum(n_val.values())
+    # Largest remainders first; seeded ties, so no category is favoured by its name.
+    def remainder_first(cat: str) -> tuple[float, int]:
+        return -(quota[cat] - np.floor(quota[cat])), stable_seed(seed, "val-tie", cat)
+
+    for cat in sorted(by_category, key=remainder_first):
+        if left <= 0:
+            break
+        if n_val[cat] < len(by_category[cat]) - 1:
+            n_val[cat] += 1
+            left -= 1
+    val_items = set()
+    for cat, ids in by_category.items():
+        pick = rng_for(seed, "validation", cat).permutation(len(ids))[: n_val[cat]]
+        val_items.update(ids[i] for i in pick)
+    is_val = photos.item_id.astype(str).isin(val_items).to_numpy()
+    return np.flatnonzero(~is_val), np.flatnonzero(is_val)
+
+
+def _load_features(path: str, shape: tuple[int | None, ...], key: tuple[str, str]) -> np.ndarray:
+    try:
+        return load_npy(path, shape)
+    except InputError as exc:
+        raise exc.for_item(*key) from None
+
+
+def _majority(values: list):
+    """The most common value (the first seen on a tie)."""
+    counts: dict = {}
+    for value in values:
+        counts[value] = counts.get(value, 0) + 1
+    return max(counts, key=counts.get)
+
+
+def train_config(train_config: Mapping, threads: int):
+    known = {f.name for f in fields(TrainConfig)}
+    values = {k: v for k, v in train_config.items() if k in known}
+    values["hidden"] = tuple(values.get("hidden", (512, 256)))
+    return TrainConfig(**values, threads=threads)
+
+
+def train_method(
+    study: Study,
+    method: str,
+    train_cfg: Mapping,
+    threads: int,
+    model_path: str,
+    card_path: str,
+    train_log_csv: str,
+    card_extra: Mapping,
+    log: Callable[[str], None] = print,
+) -> None:
+    """Train one method on the training photo x view pairs and write its model, card and log.
+
+    With ``val_fraction`` > 0, that share of the training items (stratified by category,
+    seeded by the train seed) is held out for validation and early stopping; the card's
+    ``info`` then records ``best_epoch``, ``best_val_loss`` and ``stopped_epoch``.
+    """
+
+    cfg = train_config(train_cfg, threads)
+    cfg.validate()
+    train_idx = study.index("train")
+    val_idx = np.zeros(0, dtype=np.int64)
+    if cfg.val_fraction > 0:
+        fit_rows, val_rows = split_validation(study.photos.iloc[train_idx], cfg.val_fraction, cfg.seed)
+        train_idx, val_idx = train_idx[fit_rows], train_idx[val_rows]
+        n_items = study.photos.item_id.iloc[val_idx].nunique()
+        log(f"{method}: {n_items} training items ({len(val_idx)} photos) held out for validation")
+        if not len(val_idx):
+            log(f"{method}: val_fraction {cfg.val_fraction} holds out no item; training without validation")
+    log(f"{method}: {len(train_idx)} training photos x {study.data.n_views} views, d = {study.data.feat_dim}")
+    priors = None
+    if uses_prior(method):
+        if study.priors is None:
+            raise InputError(f"{method}: the study has no training items to take category priors from")
+        priors = study.priors
+    data = with_prior_cue(study.data, study.photos.category, priors) if priors is not None else study.data
+    model, history = train_scale_model(data, train_idx, method, cfg, log=log, val_idx=val_idx, priors=priors)
+    if model.info["best_epoch"] is not None:
+        log(
+            f"{method}: best val_loss {model.info['best_val_loss']:.4f} at epoch {model.info['best_epoch']}, "
+            f"stopped at epoch {model.info['stopped_epoch']}"
+        )
+    save_model(model, model_path)
+    write_train_log(history, train_log_csv)
+    write_json(card_path, {"method": method, **dict(card_extra), "info": model.info})
+
+
+def with_prior_cue(data, categories, priors):
+    """The study's pairs with log V_prior(category) appended to each photo's cues.
+
+    A prior-relative model predicts log(V / V_prior); with the prior itself as a cue, a food
+    that is small for its category (a small coin-scaled area for a large prior) is a linear
+    read-out rather than a category lookup the network must learn from 75 items.
+    """
+    column = np.log(priors.lookup(np.asarray(categories).astype(str))).astype(np.float32)[:, None]
+    return replace(data, geom=np.hstack([np.asarray(data.geom, np.float32), column]))

@@ -1,4 +1,5 @@
-"""Volume and energy metrics, with the paper's definitions (Vinod et al., "Size Matters").
+"""The evaluate step: the predictions table, and the volume and energy metrics with the paper's
+definitions (Vinod et al., "Size Matters").
 
 * MAE (mL)   = mean |V_est - V_gt|
 * MAPE (%)   = 100 * mean |V_est - V_gt| / V_gt
@@ -12,13 +13,17 @@ Undefined values (fewer than two items, zero variance, zero norm) are NaN, never
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from .errors import InputError
+from .io import write_csv
+
+Log = Callable[[str], None]
 
 # (name, lower_ml, upper_ml, lower_inclusive, upper_inclusive); the paper's buckets.
 # Edges: small = [0, 50), medium = [50, 300], large = (300, inf).
@@ -290,3 +295,100 @@ def ablation_table(
     tidy = pd.concat(parts, ignore_index=True)
     keys = [col for col in tidy.columns if col not in TABLE_METRICS]
     return tidy[keys + list(metrics)]
+
+
+# --------------------------------------------------------------------------- the predictions table
+
+
+def write_predictions(path: str | os.PathLike, predictions: pd.DataFrame) -> None:
+    """Write a predictions table atomically after checking it has every contract column."""
+    missing = [col for col in PREDICTION_COLUMNS if col not in predictions.columns]
+    if missing:
+        raise InputError(f"predictions for {path} lack columns {missing}", path=path)
+    extra = [col for col in predictions.columns if col not in PREDICTION_COLUMNS]
+    write_csv(path, predictions[list(PREDICTION_COLUMNS) + extra])
+
+
+# --------------------------------------------------------------------------- the evaluate job
+
+
+def _prediction_keys(path: str) -> tuple[str, str, str]:
+    """(method, encoder, recon) from ``results/predictions/{encoder}/{recon}/{method}.csv`` or ``.../baselines/{method}.csv``."""
+    p = Path(path)
+    if p.parent.name == "baselines":
+        return p.stem, "", ""
+    return p.stem, p.parent.parent.name, p.parent.name
+
+
+def load_all_predictions(prediction_paths: Sequence[str]) -> pd.DataFrame:
+    """Every predictions table, keyed by method, encoder and recon (from its path)."""
+    frames = [load_predictions(path, *_prediction_keys(path)) for path in prediction_paths]
+    return pd.concat(frames, ignore_index=True)
+
+
+def failed_items(items: pd.DataFrame, excluded: pd.DataFrame, predictions: pd.DataFrame) -> pd.DataFrame:
+    """One row per item missing from the metrics: excluded by its input checks, or test items with no prediction."""
+    columns = ["item_id", "category", "split", "stage", "path", "reason"]
+    rows = [
+        {"item_id": item, "category": group.category.iloc[0], "split": group.split.iloc[0], "stage": "check_item",
+         "path": "; ".join(group.path), "reason": "; ".join(group.reason)}
+        for item, group in excluded.groupby("item_id", sort=True)
+    ]
+    test_items = items[items.split == "test"]
+    for _, row in test_items[~test_items.item_id.isin(set(predictions.item_id))].iterrows():
+        rows.append({"item_id": row.item_id, "category": row.category, "split": "test", "stage": "predict",
+                     "path": "", "reason": "no predictions (failed upstream)"})
+    return pd.DataFrame(rows, columns=columns)
+
+
+def evaluate_all(
+    items_csv: str,
+    excluded_csv: str,
+    prediction_paths: Sequence[str],
+    view_ablation_paths: Sequence[str],
+    outputs: Mapping[str, str],
+    main_encoder: str,
+    main_recon: str,
+    log: Log = print,
+    datasets: Mapping[str, str] | None = None,
+    notes: Sequence[str] = (),
+) -> pd.DataFrame:
+    """Write metrics.csv and every breakdown / ablation table; returns the headline table.
+
+    ``datasets`` (``train_dataset``, ``test_dataset``) become columns of metrics.csv; ``notes``
+    (e.g. methods left out for the dataset) go to the log.
+    """
+    for note in notes:
+        log(f"note: {note}")
+    items = pd.read_csv(items_csv, dtype={"item_id": str, "food_code": str})
+    predictions = load_all_predictions(prediction_paths)
+    headline = metrics_table(predictions, items)
+    write_csv(outputs["metrics"], headline.assign(**dict(datasets or {})))
+    write_csv(outputs["all_frames"], metrics_table(predictions, items, all_frames=True))
+    write_csv(outputs["per_photo"], metrics_table(predictions, items, per_photo=True))
+    write_csv(outputs["by_size"], metrics_table(predictions, items, group_cols=("size_bucket",)))
+    write_csv(outputs["by_category"], metrics_table(predictions, items, group_cols=("category",)))
+
+    views = {}
+    for path in view_ablation_paths:
+        m = Path(path).stem.rsplit("_m", 1)[1]
+        views[f"m={m}"] = metrics_table(load_predictions(path, "pairwise", main_encoder, main_recon), items)
+    write_csv(outputs["ablation_views"], ablation_table(views, "views"))
+
+    def pick(rows: pd.DataFrame) -> dict[str, pd.DataFrame]:
+        return {f"{r.method}/{r.encoder or '-'}/{r.recon or '-'}": headline.loc[[i]] for i, r in rows.iterrows()}
+
+    learned = headline[headline.encoder != ""]
+    main = learned[(learned.encoder == main_encoder) & (learned.recon == main_recon)]
+    inputs = main[main.method.isin(["image_only", "render_only", "pairwise"])]
+    encoders = learned[(learned.method == "pairwise") & (learned.recon == main_recon)]
+    recons = learned[(learned.method == "pairwise") & (learned.encoder == main_encoder)]
+    for key, rows in (("ablation_inputs", inputs), ("ablation_encoders", encoders), ("ablation_recon", recons)):
+        write_csv(outputs[key], ablation_table(pick(rows), key.removeprefix("ablation_")) if len(rows) else pd.DataFrame())
+
+    failed = failed_items(items, pd.read_csv(excluded_csv, dtype=str, keep_default_na=False), predictions)
+    write_csv(outputs["failed"], failed)
+    if len(failed):
+        log(f"{len(failed)} item(s) left out of the metrics (see {outputs['failed']}): {', '.join(failed.item_id)}")
+    log(headline[["method", "encoder", "recon", "n_items", "MAE_ml", "MAPE_pct", "R2"]].to_string(index=False))
+    return headline

@@ -1,0 +1,79 @@
+"""The predict step: a trained Real-Scale Module's predictions for every test photo, and the
+real-scale meshes (each test item's reconstruction scaled by the cube root of its v_hat).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from .errors import InputError
+from .evaluate import write_predictions
+from .scale_model import load_model, predict_scale, uses_prior, write_real_scale_mesh
+from .train import Study, with_prior_cue
+
+
+def predict_method(study: Study, model_path: str, view_idx: np.ndarray, out_csv: str, log: Callable[[str], None] = print) -> pd.DataFrame:
+    """Predict every test photo (the headline frame is flagged) and write the predictions table.
+
+    V_est_ml is v_hat x V_recon, v_hat itself for ``image_direct``, and v_hat x V_prior for
+    the prior-relative methods, whose table gains a ``V_prior`` column: the category prior
+    stored in the model at training (never the study's own volumes).
+    """
+    model = load_model(model_path)
+    test_idx = study.index("test")
+    if test_idx.size == 0:
+        raise InputError("no test photos to predict")
+    data = study.data
+    if uses_prior(model.method):
+        data = with_prior_cue(data, study.photos.category, model.priors)
+    v_hat, v_std = predict_scale(model, data, test_idx, view_idx)
+    rows = study.photos.iloc[test_idx]
+    direct = model.method == "image_direct"
+    v_recon = np.full(len(rows), np.nan) if direct else rows.V_recon.to_numpy(dtype=float)
+    if direct:
+        v_est = v_hat
+    elif uses_prior(model.method):
+        v_prior = model.priors.lookup(rows.category.astype(str))
+        v_est = v_hat * v_prior
+    else:
+        v_est = v_hat * v_recon
+    predictions = pd.DataFrame(
+        {
+            "item_id": rows.item_id.to_numpy(),
+            "frame_id": rows.frame_id.to_numpy(),
+            "category": rows.category.to_numpy(),
+            "v_hat": v_hat,
+            "v_std": v_std,
+            "V_recon": v_recon,
+            "V_est_ml": v_est,
+            "gt_volume_ml": rows.gt_volume_ml.to_numpy(dtype=float),
+            "headline": rows.headline.to_numpy(),
+            "pair_frame": rows.pair_frame.to_numpy(),
+        }
+    )
+    if uses_prior(model.method):
+        predictions["V_prior"] = v_prior
+    write_predictions(out_csv, predictions)
+    head = predictions[predictions.headline]
+    ape = np.abs(head.V_est_ml - head.gt_volume_ml) / head.gt_volume_ml
+    log(f"{model.method}: {len(head)} test items, headline MAPE {100 * ape.mean():.1f}% over m = {len(view_idx)} views")
+    return predictions
+
+
+def write_real_scale_meshes(predictions_csv: str, mesh_paths: Sequence[str], out_paths: Sequence[str], log: Callable[[str], None] = print):
+    """Scale each test item's headline reconstruction by cbrt(v_hat) into metres; check V_est is kept."""
+    predictions = pd.read_csv(predictions_csv, dtype={"item_id": str, "frame_id": str})
+    headline = predictions[predictions.headline.astype(bool)].set_index("item_id")
+    for mesh_path, out_path in zip(mesh_paths, out_paths):
+        item = Path(out_path).stem
+        if item not in headline.index:
+            raise InputError(f"no headline prediction for this item in {predictions_csv}", item=item, path=predictions_csv)
+        row = headline.loc[item]
+        volume_ml = write_real_scale_mesh(mesh_path, float(row.v_hat), out_path)
+        if abs(volume_ml - row.V_est_ml) > 0.005 * row.V_est_ml:
+            raise InputError(f"scaled mesh holds {volume_ml:.2f} mL but V_est is {row.V_est_ml:.2f} mL", path=out_path, item=item)
+        log(f"{item}: {volume_ml:.1f} mL real-scale mesh -> {out_path}")
