@@ -145,6 +145,17 @@ def test_plate_prior_true_recovers_scale(tmp_path):
     np.testing.assert_allclose(out["v_hat"] * out["V_recon"], out["V_est_ml"])
 
 
+def test_plate_prior_corrects_per_category_and_view_where_photos_say_their_view(tmp_path):
+    items, frames, sidecars = _plate_case(tmp_path)
+    frames["view"] = ["top", "side", "top", "side", "top"]  # items a..e
+    side = items.item_id.isin(["b", "d"])
+    items.loc[side, "gt_volume_ml"] *= 2.0  # a side-view silhouette misses twice as much here
+    out = plate_prior_predictions(items, frames, sidecars, "true").set_index("item_id")
+    assert out.loc["d", "correction"] == pytest.approx(2.6, rel=0.03)
+    assert out.loc["e", "correction"] == pytest.approx(1.3, rel=0.03)
+    np.testing.assert_allclose(out.V_est_ml, out.gt_volume_ml, rtol=0.03)
+
+
 def test_plate_prior_nominal_is_off_by_the_cube_of_the_diameter_ratio(tmp_path):
     items, frames, sidecars = _plate_case(tmp_path)
     out = plate_prior_predictions(items, frames, sidecars, "nominal")

@@ -533,16 +533,35 @@ def plate_prior_predictions(
     train_metric = uncorrected(train_keys)
     train_gt = items.loc[[item for item, _ in train_keys], "gt_volume_ml"].astype(float).to_numpy()
     ratios = pd.Series(train_gt / train_metric["V_metric_ml"].to_numpy())
-    train_categories = items.loc[[item for item, _ in train_keys], "category"].astype(str)
+    train_categories = items.loc[[item for item, _ in train_keys], "category"].astype(str).to_numpy()
     global_factor = _pool_ratios(ratios.to_numpy(), config.correction)
-    factors: dict[str, float] = {}
-    for category, group in ratios.groupby(train_categories.to_numpy()):
-        if len(group) >= config.min_category_frames:
-            factors[category] = _pool_ratios(group.to_numpy(), config.correction)
 
-    test_metric = uncorrected(sorted(set(test["source_key"]))).loc[list(test["source_key"])]
-    test_categories = items.loc[test["item_id"], "category"].astype(str)
-    correction = test_categories.map(factors).fillna(global_factor).to_numpy(dtype=float)
+    def pooled(labels) -> dict:
+        groups: dict = {}
+        for label, ratio in zip(labels, ratios.to_numpy()):
+            groups.setdefault(label, []).append(ratio)
+        return {
+            label: _pool_ratios(np.asarray(values), config.correction)
+            for label, values in groups.items()
+            if len(values) >= config.min_category_frames
+        }
+
+    # A silhouette reconstructed from a top view and one from a side view are off by different
+    # factors, so where the photos say their view the correction is per category and view.
+    views = by_key["view"].map(cell_text) if "view" in by_key else pd.Series("", index=by_key.index)
+    by_category = pooled(train_categories)
+    by_view = pooled(zip(train_categories, views.loc[train_keys].to_numpy()))
+
+    test_keys = list(test["source_key"])
+    test_metric = uncorrected(sorted(set(test_keys))).loc[test_keys]
+    test_categories = items.loc[test["item_id"], "category"].astype(str).to_numpy()
+    correction = np.array(
+        [
+            by_view.get((category, view), by_category.get(category, global_factor))
+            for category, view in zip(test_categories, views.loc[test_keys].to_numpy())
+        ],
+        dtype=float,
+    )
     v_est = test_metric["V_metric_ml"].to_numpy() * correction
     v_recon = test_metric["V_recon"].to_numpy()
     out = _prediction_frame(test, items, v_est, seed, v_hat=v_est / v_recon, v_recon=v_recon)
