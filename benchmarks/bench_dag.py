@@ -34,7 +34,7 @@ sys.path.insert(0, str(REPO / "workflow_scripts"))
 sys.path.insert(0, str(REPO / "tests"))
 
 from realscale import dataset as ds  # noqa: E402
-from realscale.foods import load_foods  # noqa: E402
+from realscale.foods import generated_categories, load_foods  # noqa: E402
 from workflow_utils import deep_update  # noqa: E402
 
 TARGET = "results/metrics.csv"
@@ -73,7 +73,7 @@ def make_workdir(root: Path, item_frames: int, frames_per_item: int = 10) -> Pat
     for name in ("Snakefile", "rules", "workflow_scripts", "report", "profiles"):
         (root / name).symlink_to(REPO / name)
     shutil.copytree(REPO / "config", root / "config")
-    foods = load_foods(REPO / "config/foods.csv")
+    foods = generated_categories(load_foods(REPO / "config/foods.csv"))  # the categories synthfood plans
     per_category = max(2, round(item_frames / frames_per_item / len(foods)))
     config = deep_update(
         yaml.safe_load((REPO / "config/config.yaml").read_text()),
@@ -81,10 +81,10 @@ def make_workdir(root: Path, item_frames: int, frames_per_item: int = 10) -> Pat
     )
     (root / "config/config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     plan = ds.plan_synthfood(
-        list(foods), per_category, frames_per_item, config["dataset"]["seed"], config["dataset"]["test_fraction"]
+        foods, per_category, frames_per_item, config["dataset"]["seed"], config["dataset"]["test_fraction"]
     )
     items = plan.items.assign(
-        gt_volume_ml=100.0, gt_mesh="", food_code="", density_g_per_ml=1.0, kcal_per_g=1.0, gt_kcal=100.0
+        gt_volume_ml=100.0, gt_mesh="", food_code="", density_g_per_ml=1.0, kcal_per_g=1.0, gt_kcal=100.0, flag=""
     )
     for item in items.item_id:
         base = root / "data/synthfood" / item
