@@ -123,7 +123,10 @@ def stage_photos(
             raise
         save_image(mask_path, mask.astype(np.uint8) * 255)
         height, width = mask.shape
-        plate_mask, plate_object = _stage_plate(frame, photo_path, plate_path, mask.shape, log)
+        try:
+            plate_mask, plate_object = _stage_plate(frame, photo_path, plate_path, mask.shape, log)
+        except InputError as exc:
+            raise exc.for_item(item_id, frame_id) from None
         records.append(
             {
                 "frame_id": frame_id,
