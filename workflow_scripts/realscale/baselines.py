@@ -174,6 +174,14 @@ def typical_portion(
 REFERENCE_FEATURES: tuple[str, ...] = ("log_sqrt_area_m", "log_box_w_m", "log_box_h_m")
 
 
+def _note_skipped(skipped: pd.DataFrame, message: str, log) -> None:
+    """Log ``message`` (``{n}``: how many) with the first five skipped photos, when there are any."""
+    if len(skipped):
+        names = ", ".join(f"{i}/{f}" for i, f in zip(skipped.item_id[:5], skipped.frame_id[:5]))
+        more = " ..." if len(skipped) > 5 else ""
+        log(f"{message.format(n=len(skipped))} ({names}{more})")
+
+
 def reference_scaled_extents(
     frames: pd.DataFrame, mask_paths: Mapping[tuple[str, str], str], kinds: Mapping[str, str] | None = None, kind: str = "coin"
 ) -> pd.DataFrame:
@@ -257,11 +265,7 @@ def reference_study(
     train, test = frames[(split == "train") & seen], frames[(split == "test") & seen]
     if train.empty:
         raise InputError(f"{what} needs training photos that show a {kind} to fit its correction")
-    missing = frames[(split == "test") & ~seen]
-    if len(missing):
-        names = ", ".join(f"{i}/{f}" for i, f in zip(missing.item_id[:5], missing.frame_id[:5]))
-        more = " ..." if len(missing) > 5 else ""
-        log(f"{what}: {len(missing)} test photo(s) show no {kind} and are skipped ({names}{more})")
+    _note_skipped(frames[(split == "test") & ~seen], f"{what}: {{n}} test photo(s) show no {kind} and are skipped", log)
     return ReferenceStudy(items=items, train=train, test=test)
 
 
@@ -481,10 +485,8 @@ def plate_prior_predictions(
         [key not in plate_masks.index or cell_text(plate_masks.loc[key]) != "" for key in frames["source_key"]]
     )  # a source frame missing from the sheet is named by uncorrected() below
     split = items.loc[frames["item_id"], "split"].astype(str).to_numpy()
-    plateless = frames[(split == "test") & ~has_plate]
-    if len(plateless):
-        names = ", ".join(f"{i}/{f}" for i, f in zip(plateless.item_id[:5], plateless.frame_id[:5]))
-        log(f"plate_prior_{variant}: {len(plateless)} test photo(s) have no plate mask and are skipped ({names}{' ...' if len(plateless) > 5 else ''})")
+    message = f"plate_prior_{variant}: {{n}} test photo(s) have no plate mask and are skipped"
+    _note_skipped(frames[(split == "test") & ~has_plate], message, log)
     train, test = frames[(split == "train") & has_plate], frames[(split == "test") & has_plate]
     if train.empty:
         raise InputError("plate_prior needs training frames with a plate mask to fit its correction")
