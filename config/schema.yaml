@@ -126,6 +126,81 @@ properties:
                 description: Put a fork of fixed real size beside the plate as an extra size cue.
                 default: true
                 type: boolean
+              views:
+                description: Weights of the camera's view kinds (top = overhead, oblique = elevation_deg, side = a low side view), as people photograph food.
+                default: {oblique: 1.0, top: 0.0, side: 0.0}
+                type: object
+                additionalProperties: false
+                properties:
+                  oblique: {description: Weight of the oblique views (elevation_deg)., type: number, minimum: 0, default: 1.0}
+                  top: {description: Weight of the overhead views (top_elevation_deg)., type: number, minimum: 0, default: 0.0}
+                  side: {description: Weight of the low side views (side_elevation_deg)., type: number, minimum: 0, default: 0.0}
+              top_elevation_deg:
+                description: Camera elevation range of the overhead (top) views, degrees.
+                default: [80, 89.5]
+                $ref: "#/$defs/range_pos"
+              side_elevation_deg:
+                description: Camera elevation range of the low side views, degrees.
+                default: [5, 20]
+                $ref: "#/$defs/range_pos"
+              coins:
+                description: A coin of real size beside the food, recorded as the frame's reference object where it is wholly seen.
+                default: {}
+                type: object
+                additionalProperties: false
+                properties:
+                  probability:
+                    description: Chance that a photo has a coin (0 = never).
+                    default: 0.0
+                    type: number
+                    minimum: 0
+                    maximum: 1
+                  objects:
+                    description: Coins to draw from, by name in dataset.reference_objects (discs).
+                    default: [coin_cny_1yuan, coin_usd_quarter, coin_eur_1]
+                    type: array
+                    items: {type: string}
+              sensor:
+                description: A phone camera's effects on the clean render, drawn per photo.
+                default: {}
+                type: object
+                additionalProperties: false
+                properties:
+                  enabled:
+                    description: Apply exposure, white balance, blur, noise and JPEG to each photo.
+                    default: false
+                    type: boolean
+                  exposure:
+                    description: Exposure gain range on linear light (drawn log-uniformly).
+                    default: [0.75, 1.3]
+                    $ref: "#/$defs/range_pos"
+                  white_balance:
+                    description: Red and blue gains are each drawn within 1 +- this.
+                    default: 0.08
+                    type: number
+                    minimum: 0
+                    maximum: 0.5
+                  blur_sigma_px:
+                    description: Gaussian blur sigma range, pixels.
+                    default: [0.0, 0.8]
+                    type: array
+                    items: {type: number, minimum: 0}
+                    minItems: 2
+                    maxItems: 2
+                  noise_sigma:
+                    description: Gaussian sensor-noise sigma range, in 8-bit levels.
+                    default: [0.0, 4.0]
+                    type: array
+                    items: {type: number, minimum: 0}
+                    minItems: 2
+                    maxItems: 2
+                  jpeg_quality:
+                    description: JPEG quality range (the photo is saved as PNG after the JPEG round trip).
+                    default: [60, 95]
+                    type: array
+                    items: {type: integer, minimum: 1, maximum: 100}
+                    minItems: 2
+                    maxItems: 2
       metafood3d:
         description: The public MetaFood3D layout (3D_Mesh/, RGBD_videos/ and the nutrition workbook).
         default: {}

@@ -9,6 +9,7 @@ rule synthfood_item:
     """Generate one item's mesh and photograph every frame of it in one Blender session."""
     input:
         foods=DATASET["synthfood"]["foods_table"],
+        references=DATASET["reference_objects"],
     output:
         mesh="data/synthfood/{item}/mesh.ply",
         meta="data/synthfood/{item}/meta.json",
@@ -144,6 +145,7 @@ rule photograph_mesh:
     input:
         mesh="data/meshes_csv/{item}/mesh.ply",
         sidecar="data/meshes_csv/{item}/mesh.json",
+        references=DATASET["reference_objects"],
     output:
         photos=expand("data/meshes_csv/{{item}}/photos/{frame}.png", frame=FRAMES),
         masks=expand("data/meshes_csv/{{item}}/masks/{frame}.png", frame=FRAMES),

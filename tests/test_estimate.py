@@ -20,8 +20,10 @@ from realscale.estimate import (
     discover_photos,
     energy,
     estimate_photo,
+    photo_warnings,
     prepare_photo,
     read_category,
+    trained_on,
 )
 from realscale.foods import load_foods
 from workflow_utils import REPO, make_workdir, snakemake
@@ -114,6 +116,24 @@ def test_estimate_photo_scales_the_reconstruction_and_answers(tmp_path):
     assert answer["kcal"] == pytest.approx(energy(answer["volume_ml"], "apple", FOODS)["kcal"])
     assert answer["photo"] == {"source": "lunch.jpg", "note": ""} and answer["reconstruction"] == "silhouette"
     assert answer["model"] == {"path": inputs.model, "method": "pairwise", "encoder": "efficientnet-lite0"}
+    # No photo was given to search for a plate, and the card predates training_data.
+    assert answer["plate_found"] is False and answer["confident"] is False
+    assert len(answer["warnings"]) == 1 and "no plate or reference object" in answer["warnings"][0]
+    assert answer["trained_on"].startswith("unknown")
+
+
+SUMMARY = {"datasets": ["synthfood"], "items": 84, "photos": 252, "categories": ["apple", "cheese"],
+           "views": {"oblique": 252}, "share_with_reference_object": 0.0, "reference_objects": []}
+
+
+def test_warnings_say_when_a_photo_is_outside_the_training_data():
+    assert photo_warnings(SUMMARY, "apple", plate_found=True, has_reference=False) == []
+    unseen = photo_warnings(SUMMARY, "mango", plate_found=True, has_reference=False)
+    assert len(unseen) == 1 and "'mango'" in unseen[0] and "apple, cheese" in unseen[0]
+    no_scale = photo_warnings(SUMMARY, "apple", plate_found=False, has_reference=False)
+    assert len(no_scale) == 1 and "no plate or reference object" in no_scale[0]
+    assert photo_warnings(SUMMARY, "apple", plate_found=False, has_reference=True) == []
+    assert trained_on(SUMMARY) == "synthfood (procedural foods photographed by Blender): 84 items, 252 photos, 2 categories"
 
 
 @pytest.mark.slow
@@ -150,6 +170,9 @@ def test_estimates_of_fresh_photos(tmp_path):
         with Image.open(workdir / f"estimates/{name}.png") as figure:
             figure.verify()
     apple = json.loads((workdir / "estimates/lunch_apple.json").read_text())
+    assert apple["trained_on"].startswith("synthfood (procedural foods photographed by Blender)")
+    assert apple["model"]["training_data"]["categories"] == ["apple", "cheese"]
+    assert apple["confident"] == (not apple["warnings"])
     cheese = json.loads((workdir / "estimates/snack_cheese.json").read_text())
     assert apple["kcal"] > 0 and apple["food"]["category"] == "apple"
     assert cheese["kcal"] is None and cheese["kcal_reason"]

@@ -13,10 +13,15 @@ from realscale.synthfood.photo import (
     FrameSpec,
     PhotoSettings,
     camera_distance,
+    coin_box,
+    coin_mesh,
+    coin_position,
     plate_mesh,
     render_item_photos,
     sample_frame_specs,
+    stand_coin,
 )
+from realscale.synthfood.sensor import SensorEffects, SensorRanges, apply_sensor, sample_sensor
 
 TINY = PhotoSettings(resolution=64, samples=2, denoise=False)
 
@@ -101,3 +106,106 @@ def test_rerendering_a_denoised_frame_is_pixel_identical(tmp_path):
         images.append([np.asarray(Image.open(p[0])) for p in paths])
     for first, second in zip(*images):
         assert np.array_equal(first, second)
+
+
+# --------------------------------------------------------------------------- views, coins, sensor
+
+
+def test_options_off_keep_the_frames_of_before():
+    ids = [f"f{i}" for i in range(8)]
+    plain = sample_frame_specs(rng_for(5, "x"), ids, PhotoSettings())
+    assert all(s.view == "oblique" and s.coin == "" and s.sensor is None for s in plain)
+    # Turning an option on draws from each frame's own stream: the shared draws are unchanged.
+    coins = PhotoSettings(coin_probability=1.0, coins=(("coin_cny_1yuan", 0.025),))
+    with_coins = sample_frame_specs(rng_for(5, "x"), ids, coins)
+    for a, b in zip(plain, with_coins):
+        assert (a.elevation_deg, a.distance_m, a.seed) == (b.elevation_deg, b.distance_m, b.seed)
+        assert b.coin == "coin_cny_1yuan" and b.coin_diameter_m == 0.025
+
+
+def test_view_mix_draws_each_kind_within_its_elevation_range():
+    settings = PhotoSettings(view_mix=(("top", 1.0), ("oblique", 1.0), ("side", 1.0)))
+    specs = sample_frame_specs(rng_for(0), [f"f{i}" for i in range(60)], settings)
+    kinds = {s.view for s in specs}
+    assert kinds == {"top", "oblique", "side"}
+    ranges = {
+        "top": settings.top_elevation_range_deg,
+        "oblique": settings.elevation_range_deg,
+        "side": settings.side_elevation_range_deg,
+    }
+    for spec in specs:
+        low, high = ranges[spec.view]
+        assert low <= spec.elevation_deg <= high, spec
+    only_top = sample_frame_specs(rng_for(0), ["a", "b"], PhotoSettings(view_mix=(("top", 1.0), ("side", 0.0))))
+    assert {s.view for s in only_top} == {"top"}
+
+
+def test_coin_box_is_given_only_for_a_wholly_seen_coin():
+    mask = np.zeros((40, 50), dtype=bool)
+    yy, xx = np.mgrid[:40, :50]
+    disc = (xx - 20) ** 2 + (yy - 15) ** 2 <= 6**2
+    assert coin_box(disc) == "14,9,27,22"
+    assert coin_box(mask) == ""
+    cut = (xx - 2) ** 2 + (yy - 15) ** 2 <= 6**2  # runs off the left edge
+    assert coin_box(cut) == ""
+    half = disc & (xx < 20)  # half hidden behind the food
+    assert coin_box(half | (disc & (yy < 10))) == ""
+    assert coin_box((xx - 20) ** 2 + (yy - 15) ** 2 <= 2**2) == ""  # too small to measure
+
+
+def test_standing_coin_faces_the_camera_and_rests_on_its_edge():
+    vertices, faces = coin_mesh(0.025)
+    lying = trimesh.Trimesh(vertices, faces)
+    assert lying.is_watertight and lying.extents[0] == pytest.approx(0.025, rel=0.01)
+    standing = trimesh.Trimesh(stand_coin(vertices, 90.0, 0.025), faces)
+    assert standing.is_volume and standing.volume == pytest.approx(lying.volume)
+    # Facing a camera on +y: thin along y, a full disc in x and z, its lowest point on the table.
+    assert standing.extents[1] == pytest.approx(0.0019, rel=0.01)
+    assert standing.extents[0] == pytest.approx(0.025, rel=0.01)
+    assert standing.bounds[0, 2] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_coin_lies_on_the_plate_when_there_is_room_else_beyond_the_rim():
+    base = sample_frame_specs(rng_for(0), ["f"], PhotoSettings())[0]
+    spec = FrameSpec(**{**base.__dict__, "coin": "c", "coin_diameter_m": 0.025, "coin_gap_m": 0.01,
+                        "coin_bearing_deg": 0.0, "coin_on_plate": True, "azimuth_deg": 0.0})
+    x, y, z = coin_position(spec, food_width_m=0.06, plate_diameter_m=0.26)
+    assert (x, y) == pytest.approx((0.03 + 0.01 + 0.0125, 0.0)) and z > 0
+    x, _, z = coin_position(spec, food_width_m=0.16, plate_diameter_m=0.26)  # no room on the well
+    assert x == pytest.approx(0.13 + 0.01 + 0.0125) and z == 0.0
+
+
+def test_a_frame_with_a_coin_records_its_box_and_view(tmp_path):
+    apple = _apple()
+    settings = PhotoSettings(resolution=96, samples=2, denoise=False, coin_probability=1.0,
+                             coins=(("coin_cny_1yuan", 0.025),), view_mix=(("top", 1.0),))
+    spec = sample_frame_specs(rng_for(4), ["f0"], settings)[0]
+    spec = FrameSpec(**{**spec.__dict__, "coin_on_plate": True, "coin_gap_m": 0.01, "fill_fraction": 0.2, "cutlery": "none"})
+    paths = [[tmp_path / f"{kind}.png"] for kind in ("photo", "mask", "plate")]
+    record = render_item_photos(apple.vertices, apple.faces, "apple", [spec], *paths, settings, log=lambda _: None)[0]
+    assert record["view"] == "top" and record["ref_object"] == "coin_cny_1yuan"
+    x0, y0, x1, y1 = (int(v) for v in record["ref_box"].split(","))
+    # From overhead the coin is a near-circle; its pixel width against the apple's gives their
+    # real widths' ratio (0.025 m / 0.08 m), up to the apple's greater height (perspective).
+    food = np.asarray(Image.open(paths[1][0])) > 0
+    cols = np.flatnonzero(food.any(axis=0))
+    ratio = (x1 - x0) / (cols[-1] - cols[0] + 1)
+    assert abs((x1 - x0) - (y1 - y0)) <= 2
+    assert 0.2 < ratio < 0.34
+
+
+def test_sensor_effects_are_deterministic_and_change_the_pixels_not_the_scene():
+    rng = np.random.default_rng(0)
+    clean = (np.mgrid[:48, :64][1] * 4).astype(np.uint8)[..., None].repeat(3, axis=2)
+    effects = sample_sensor(rng, SensorRanges())
+    once, twice = apply_sensor(clean, effects), apply_sensor(clean, effects)
+    assert once.shape == clean.shape and once.dtype == np.uint8
+    assert np.array_equal(once, twice)
+    assert np.abs(once.astype(int) - clean).mean() > 1
+    assert np.array_equal(apply_sensor(clean, SensorEffects()), clean)  # the identity camera
+    darker = apply_sensor(clean, SensorEffects(exposure=0.5))
+    assert darker.mean() < clean.mean()
+    warm = apply_sensor(clean, SensorEffects(gain_r=1.1, gain_b=0.9))
+    assert warm[..., 0].mean() > clean[..., 0].mean() > warm[..., 2].mean()
+    with pytest.raises(ValueError):
+        apply_sensor(clean[..., 0], effects)

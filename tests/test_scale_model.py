@@ -226,6 +226,30 @@ def test_pairwise_geom_learns_a_geometric_cue_that_pairwise_cannot(tmp_path):
         predict_scale(reloaded, no_cues, TEST)
 
 
+def test_a_cue_constant_in_training_cannot_move_a_test_prediction():
+    # Training photos never had a coin (has_ref 0); a test photo has one. The cue's weights
+    # learned nothing, so the prediction must be the same with or without it.
+    rng = np.random.default_rng(4)
+    n, views, dim = 600, 3, 8
+    area = rng.uniform(0.05, 0.6, size=n)
+    geom = np.stack([area, np.zeros(n)], axis=1).astype(np.float32)
+    data = PairData(
+        photo_feats=rng.normal(size=(n, dim)).astype(np.float32),
+        render_feats=rng.normal(size=(n, views, dim)).astype(np.float32),
+        photo_render=np.arange(n),
+        target=(50.0 * area**1.5).astype(np.float32),
+        geom=geom,
+    )
+    model, _ = train_scale_model(data, TRAIN, "pairwise_geom", TrainConfig(**FAST), log=QUIET)
+    with_coin = PairData(data.photo_feats, data.render_feats, data.photo_render, data.target, geom=geom.copy())
+    with_coin.geom[TEST, 1] = 5.0
+    np.testing.assert_array_equal(predict_scale(model, with_coin, TEST)[0], predict_scale(model, data, TEST)[0])
+    # A cue that did vary in training does move it.
+    moved = PairData(data.photo_feats, data.render_feats, data.photo_render, data.target, geom=geom.copy())
+    moved.geom[TEST, 0] *= 2.0
+    assert not np.allclose(predict_scale(model, moved, TEST)[0], predict_scale(model, data, TEST)[0])
+
+
 def test_save_load_round_trip(tmp_path, case, pairwise_model):
     model, _ = pairwise_model
     path = tmp_path / "model.pt"

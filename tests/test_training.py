@@ -321,3 +321,30 @@ def test_own_adam_and_step_schedule_match_torch_optim_bit_for_bit(weight_decay):
     assert my_lrs == ref_lrs
     for a, b in zip(mine, ref):
         assert torch.equal(a, b)
+
+
+def test_training_summary_says_what_the_photos_were():
+    import pandas as pd
+
+    from realscale.train import training_summary
+
+    photos = pd.DataFrame(
+        {
+            "item_id": ["a1", "a1", "b1", "e1"],
+            "category": ["apple", "apple", "bagel", "egg"],
+            "photo": ["data/synthfood/a1/photos/f00.png", "data/synthfood/a1/photos/f01.png",
+                      "data/synthfood/b1/photos/f00.png", "data/ecustfd/e1/photos/f00.png"],
+            "view": ["top", "side", "", "top"],
+            "ref_object": ["coin_cny_1yuan", "", "", "coin_eur_1"],
+        }
+    )
+    summary = training_summary(photos)
+    assert summary == {
+        "datasets": ["ecustfd", "synthfood"],
+        "items": 3,
+        "photos": 4,
+        "categories": ["apple", "bagel", "egg"],
+        "views": {"side": 1, "top": 2, "unrecorded": 1},
+        "share_with_reference_object": 0.5,
+        "reference_objects": ["coin_cny_1yuan", "coin_eur_1"],
+    }

@@ -18,6 +18,7 @@ with logs.reported_errors(log):
         mesh=inputs.mesh,
         sidecar=inputs.sidecar,
         meta=inputs.meta,
+        photo=inputs.photo,
     )
     estimate_photo(
         snakemake.wildcards.name,

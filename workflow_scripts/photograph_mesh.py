@@ -11,7 +11,9 @@ with logs.reported_errors(log):
         dataset="meshes_csv",
         item=dict(snakemake.params.item),
         seed=snakemake.params.seed,
-        shoot=PhotoShoot(snakemake.params.frames, dict(snakemake.params.photo), snakemake.threads),
+        shoot=PhotoShoot(
+            snakemake.params.frames, dict(snakemake.params.photo), snakemake.threads, snakemake.input.references
+        ),
         files=ItemFiles.of(snakemake.output, mesh=snakemake.input.mesh),
         sidecar_path=snakemake.input.sidecar,
         log=log.info,

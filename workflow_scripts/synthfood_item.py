@@ -11,7 +11,9 @@ with logs.reported_errors(log):
         category=snakemake.params.category,
         foods_table=snakemake.input.foods,
         seed=snakemake.params.seed,
-        shoot=PhotoShoot(snakemake.params.frames, dict(snakemake.params.photo), snakemake.threads),
+        shoot=PhotoShoot(
+            snakemake.params.frames, dict(snakemake.params.photo), snakemake.threads, snakemake.input.references
+        ),
         files=ItemFiles.of(snakemake.output, mesh=snakemake.output.mesh),
         log=log.info,
     )

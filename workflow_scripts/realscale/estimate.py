@@ -103,6 +103,7 @@ class EstimateInputs:
     mesh: str  # the canonical reconstruction
     sidecar: str  # the reconstruction's JSON (V_recon, backend)
     meta: str  # what preparing the photo did (:func:`prepare_photo`'s JSON)
+    photo: str = ""  # the prepared photo (PNG), searched for a plate; "" skips the search
 
 
 def estimate_photo(
@@ -122,6 +123,7 @@ def estimate_photo(
     """
     # Deferred: the scale model brings torch (~3.5 s), which the other estimate jobs never need.
     from .scale_model import PairData, load_model, predict_scale, write_real_scale_mesh
+    from .segment import plate_in_photo  # deferred with it: cv2 and scipy
 
     photo_meta = read_json(inputs.meta)
     model = load_model(inputs.model)
@@ -137,6 +139,8 @@ def estimate_photo(
     )
     v_hat, v_std = predict_scale(model, data, [0], view_idx)
     volume_ml = float(v_hat[0] * v_recon)
+    plate_found = bool(inputs.photo) and plate_in_photo(inputs.photo) is not None
+    warnings = photo_warnings(card.get("training_data"), category, plate_found, has_reference=False)
     mesh_ml = write_real_scale_mesh(inputs.mesh, float(v_hat[0]), out_glb)
     answer = {
         "name": name,
@@ -149,6 +153,10 @@ def estimate_photo(
         "mesh_volume_ml": mesh_ml,
         "v_hat": float(v_hat[0]),
         "V_recon": v_recon,
+        "trained_on": trained_on(card.get("training_data")),
+        "plate_found": plate_found,
+        "confident": not warnings,
+        "warnings": warnings,
         "model": {"path": str(inputs.model), **{k: v for k, v in card.items() if k != "info"}},
         "reconstruction": reconstruction.get("backend"),
         "photo": dict(photo_meta),
@@ -156,7 +164,39 @@ def estimate_photo(
     write_json(out_json, answer)
     kcal = "n/a" if answer["kcal"] is None else f"{answer['kcal']:.0f} kcal"
     log(f"{name}: {volume_ml:.1f} mL (± {answer['volume_ml_std_over_views']:.1f} over views), {kcal}")
+    for warning in warnings:
+        log(f"{name}: warning: {warning}")
     return answer
+
+
+def trained_on(summary: Mapping | None) -> str:
+    """One line on the model's training data, from its card's ``training_data``."""
+    if not summary:
+        return "unknown (the model card predates training_data)"
+    datasets = ", ".join(summary["datasets"]) or "unknown"
+    synthetic = " (procedural foods photographed by Blender)" if summary["datasets"] == ["synthfood"] else ""
+    return f"{datasets}{synthetic}: {summary['items']} items, {summary['photos']} photos, {len(summary['categories'])} categories"
+
+
+def photo_warnings(summary: Mapping | None, category: str, plate_found: bool, has_reference: bool) -> list[str]:
+    """Why an estimate of this photo should not be trusted as a confident number, if it should not.
+
+    A photo outside what the model saw in training gets no less of a number, but the answer
+    says so: a food category it never saw, or a photo with nothing of known size in it.
+    """
+    warnings = []
+    categories = list((summary or {}).get("categories", []))
+    if categories and category and category not in categories:
+        warnings.append(
+            f"the model never saw a {category!r} in training (it saw {', '.join(categories)}); its size "
+            "is guessed from other foods"
+        )
+    if not plate_found and not has_reference:
+        warnings.append(
+            "no plate or reference object was found in the photo: nothing in it has a known size, so "
+            "the volume rests on how far away the training photos' cameras were"
+        )
+    return warnings
 
 
 def collect_estimates(json_paths: Sequence[str], out_csv: str) -> None:

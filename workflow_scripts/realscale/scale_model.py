@@ -205,17 +205,22 @@ class ScaleMLP(nn.Module):
     def set_standardization(
         self, feat_mean: np.ndarray, feat_std: np.ndarray, geom_mean=None, geom_std=None
     ) -> None:
-        """Store train-set mean/std; features with std below MIN_FEATURE_STD are only centred."""
+        """Store train-set mean/std; features with std below MIN_FEATURE_STD are only centred.
 
-        def put(mean_buf: torch.Tensor, scale_buf: torch.Tensor, mean, std) -> None:
+        A geometric cue that never varied over the training photos is switched off (scale 0):
+        its weights never learned anything, so a test photo where it does vary (a coin or a
+        known plate that the training photos lacked) must not feed them.
+        """
+
+        def put(mean_buf: torch.Tensor, scale_buf: torch.Tensor, mean, std, constant_scale: float) -> None:
             std = np.asarray(std, dtype=np.float64)
-            scale = np.where(std > MIN_FEATURE_STD, 1.0 / np.maximum(std, MIN_FEATURE_STD), 1.0)
+            scale = np.where(std > MIN_FEATURE_STD, 1.0 / np.maximum(std, MIN_FEATURE_STD), constant_scale)
             mean_buf.copy_(torch.as_tensor(np.asarray(mean), dtype=torch.float32))
             scale_buf.copy_(torch.as_tensor(scale, dtype=torch.float32))
 
-        put(self.feat_mean, self.feat_scale, feat_mean, feat_std)
+        put(self.feat_mean, self.feat_scale, feat_mean, feat_std, 1.0)
         if self.geom_dim:
-            put(self.geom_mean, self.geom_scale, geom_mean, geom_std)
+            put(self.geom_mean, self.geom_scale, geom_mean, geom_std, 0.0)
 
     def _refresh_bounds(self) -> None:
         # Python floats for the per-step arithmetic; the buffer stays the saved truth.

@@ -24,7 +24,7 @@ import torch
 
 from .dataset import item_frame_of, load_sheets, recon_frames
 from .errors import ConfigError, InputError
-from .io import atomic_path, load_npy, read_json, write_csv, write_json
+from .io import atomic_path, cell_text, load_npy, read_json, write_csv, write_json
 from .references import geom_cues
 from .scale_model import (
     CategoryPriors,
@@ -652,7 +652,30 @@ def train_method(
         )
     save_model(model, model_path)
     write_train_log(history, train_log_csv)
-    write_json(card_path, {"method": method, **dict(card_extra), "info": model.info})
+    card = {"method": method, **dict(card_extra), "training_data": training_summary(study.photos.iloc[train_idx])}
+    write_json(card_path, {**card, "info": model.info})
+
+
+def training_summary(photos: pd.DataFrame) -> dict:
+    """What the training photos were, for a model card: an estimate compares a user's photo to it.
+
+    Datasets come from the photos' paths (``data/{dataset}/{item}/photos/...``); views and
+    reference objects from the frame sheet, where the dataset records them.
+    """
+    def text(column: str) -> pd.Series:
+        return photos[column].map(cell_text) if column in photos else pd.Series("", index=photos.index)
+
+    views = text("view").replace("", "unrecorded")
+    refs = text("ref_object")
+    return {
+        "datasets": sorted({Path(p).parts[1] for p in text("photo") if len(Path(p).parts) > 2}),
+        "items": int(photos.item_id.nunique()),
+        "photos": int(len(photos)),
+        "categories": sorted(set(photos.category.astype(str))),
+        "views": {str(k): int(v) for k, v in views.value_counts().sort_index().items()},
+        "share_with_reference_object": round(float((refs != "").mean()), 4) if len(photos) else 0.0,
+        "reference_objects": sorted(set(refs) - {""}),
+    }
 
 
 def with_prior_cue(data, categories, priors):

@@ -15,24 +15,55 @@ import numpy as np
 from ..dataset import ItemFiles
 from ..foods import load_foods
 from ..io import write_json
+from ..errors import ConfigError
 from ..mesh import save_mesh
+from ..references import load_references
 from ..seeding import rng_for
-from .photo import PhotoSettings, render_item_photos, sample_frame_specs, spec_as_dict
+from .photo import VIEW_KINDS, PhotoSettings, render_item_photos, sample_frame_specs, spec_as_dict
+from .sensor import SensorRanges
 from .shapes import make_food_mesh
 
 
 @dataclass(frozen=True)
 class PhotoShoot:
-    """What to photograph of an item: its frame ids, the ``dataset.synthfood.photo`` config, CPU threads."""
+    """What to photograph of an item: its frame ids, the ``dataset.synthfood.photo`` config, CPU
+    threads, and the reference-object table (the coins' sizes)."""
 
     frame_ids: Sequence[str]
     photo_config: Mapping
     threads: int = 1
+    references_table: str | None = None
 
 
-def photo_settings(photo_config: Mapping, threads: int = 1) -> PhotoSettings:
-    """PhotoSettings from the ``dataset.synthfood.photo`` config section."""
+def photo_settings(photo_config: Mapping, threads: int = 1, references_table: str | None = None) -> PhotoSettings:
+    """PhotoSettings from the ``dataset.synthfood.photo`` config section.
+
+    Keys added after the first release (views, coins, sensor) may be absent: they then keep
+    today's photos (oblique views, no coin, the clean render).
+    """
     base = PhotoSettings()
+    views = dict(photo_config.get("views") or {"oblique": 1.0})
+    unknown = sorted(set(views) - set(VIEW_KINDS))
+    if unknown or not any(float(w) > 0 for w in views.values()):
+        raise ConfigError(
+            f"dataset.synthfood.photo.views = {views}: give a weight >= 0 to some of {list(VIEW_KINDS)}, "
+            "at least one of them positive"
+        )
+    coins = photo_config.get("coins") or {}
+    coin_names = list(coins.get("objects", []))
+    coin_sizes = ()
+    if float(coins.get("probability", 0.0)) > 0:
+        if not references_table:
+            raise ConfigError("dataset.synthfood.photo.coins needs the reference-object table (dataset.reference_objects)")
+        table = load_references(references_table)
+        missing = [n for n in coin_names if n not in table or table[n].shape != "disc"]
+        if missing or not coin_names:
+            raise ConfigError(
+                f"dataset.synthfood.photo.coins.objects = {coin_names}: each must be a disc in {references_table} "
+                f"(not found or not a disc: {missing})"
+            )
+        coin_sizes = tuple((n, float(table[n].size_m)) for n in coin_names)
+    sensor = photo_config.get("sensor") or {}
     return replace(
         base,
         resolution=int(photo_config["resolution"]),
@@ -42,6 +73,20 @@ def photo_settings(photo_config: Mapping, threads: int = 1) -> PhotoSettings:
         elevation_range_deg=tuple(float(v) for v in photo_config["elevation_deg"]),
         plate_diameter_range_m=tuple(float(v) for v in photo_config["plate_diameter_m"]),
         cutlery_probability=base.cutlery_probability if photo_config["cutlery"] else 0.0,
+        view_mix=tuple((kind, float(views.get(kind, 0.0))) for kind in VIEW_KINDS),
+        top_elevation_range_deg=tuple(float(v) for v in photo_config.get("top_elevation_deg", base.top_elevation_range_deg)),
+        side_elevation_range_deg=tuple(float(v) for v in photo_config.get("side_elevation_deg", base.side_elevation_range_deg)),
+        coin_probability=float(coins.get("probability", 0.0)),
+        coins=coin_sizes,
+        sensor=SensorRanges(
+            exposure=tuple(float(v) for v in sensor.get("exposure", SensorRanges.exposure)),
+            white_balance=float(sensor.get("white_balance", SensorRanges.white_balance)),
+            blur_sigma_px=tuple(float(v) for v in sensor.get("blur_sigma_px", SensorRanges.blur_sigma_px)),
+            noise_sigma=tuple(float(v) for v in sensor.get("noise_sigma", SensorRanges.noise_sigma)),
+            jpeg_quality=tuple(int(v) for v in sensor.get("jpeg_quality", SensorRanges.jpeg_quality)),
+        )
+        if sensor.get("enabled", False)
+        else None,
         threads=threads,
     )
 
@@ -89,7 +134,7 @@ def photograph(
 ) -> list[dict]:
     """Photograph a mesh (metres, resting on z=0) on the table scene, one frame drawn from
     ``frames_rng`` per frame id; returns the ``frames`` entries of its meta.json."""
-    settings = photo_settings(shoot.photo_config, shoot.threads)
+    settings = photo_settings(shoot.photo_config, shoot.threads, shoot.references_table)
     specs = sample_frame_specs(frames_rng, list(shoot.frame_ids), settings)
     records = render_item_photos(
         np.asarray(mesh.vertices),
@@ -119,6 +164,9 @@ def frame_metas(records, specs, files: ItemFiles) -> list[dict]:
             "elevation_deg": record["elevation_deg"],
             "azimuth_deg": record["azimuth_deg"],
             **{k: record[k] for k in ("fx", "fy", "cx", "cy", "width", "height")},
+            "view": record["view"],
+            "ref_object": record["ref_object"],
+            "ref_box": record["ref_box"],
             "scene": spec_as_dict(spec),
         }
         for record, spec, photo, mask, plate in zip(records, specs, files.photos, files.masks, files.plate_masks)

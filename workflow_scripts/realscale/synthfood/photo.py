@@ -3,14 +3,17 @@
 Every photo carries size cues of fixed real size (table planks or checks,
 cutlery), while the camera distance is set from a random *fill fraction* of the
 frame: the food's pixel size alone says nothing about its real size.
-Plates vary in diameter (as real plates do), so they are a weaker cue.
+Plates vary in diameter (as real plates do), so they are a weaker cue. Optionally a coin
+of real size lies beside the food (its box is recorded as the frame's reference object), the
+camera takes the overhead and low side views people take, and the clean render goes through
+a phone camera's exposure, white balance, blur, noise and JPEG (:mod:`.sensor`).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -21,11 +24,17 @@ from ..errors import InputError
 from ..io import save_image
 from ..seeding import rng_for, stable_seed
 from . import materials
+from .sensor import SensorEffects, SensorRanges, apply_sensor, sample_sensor
 
 # trimesh (~1.8 s) is imported by the plate and cutlery builders only, so that importing this
 # module for its settings and frame specs stays light.
 
 CUTLERY_CHOICES = ("none", "fork", "knife", "both")
+VIEW_KINDS = ("top", "oblique", "side")  # overhead, today's three-quarter view, low side view
+COIN_THICKNESS_M = 0.0019  # ~1.85 mm (1 yuan), 1.75 mm (US quarter), 2.33 mm (1 euro)
+COIN_GAP_RANGE_M = (0.005, 0.03)  # from the food's (or the plate's) edge
+COIN_MIN_PX = 6  # a coin narrower than this in the photo gives no usable scale
+COIN_MIN_VISIBLE = 0.85  # visible pixels / the box's ellipse: below it the coin is partly hidden
 PLATE_WELL_THICKNESS_M = 0.006  # food rests on the plate's flat well at this height
 PLATE_RIM_HEIGHT_M = 0.02
 PLATE_WELL_FRACTION = 0.72  # flat well radius / plate radius
@@ -56,6 +65,13 @@ class PhotoSettings:
     color_temperature_range_k: tuple[float, float] = (3200.0, 6500.0)
     ambient_range: tuple[float, float] = (0.3, 0.8)  # world light strength
     cutlery_probability: float = 0.7
+    # (kind, weight) over VIEW_KINDS; "oblique" uses elevation_range_deg.
+    view_mix: tuple[tuple[str, float], ...] = (("oblique", 1.0),)
+    top_elevation_range_deg: tuple[float, float] = (80.0, 89.5)
+    side_elevation_range_deg: tuple[float, float] = (5.0, 20.0)
+    coin_probability: float = 0.0
+    coins: tuple[tuple[str, float], ...] = ()  # (reference-object name, diameter m)
+    sensor: SensorRanges | None = None  # None: the clean render is the photo
     max_bounces: int = 3
     threads: int = 1
 
@@ -81,6 +97,14 @@ class FrameSpec:
     cutlery: str
     cutlery_flip: bool
     seed: int = 0
+    view: str = "oblique"
+    coin: str = ""  # reference-object name of the coin on the table, or "" for none
+    coin_diameter_m: float = 0.0
+    coin_bearing_deg: float = 0.0  # from the camera's side of the food, so it is rarely hidden
+    coin_gap_m: float = 0.0
+    coin_on_plate: bool = False  # on the plate's well where there is room, else on the table
+    coin_standing: bool = False  # on its edge facing the camera, as ECUSTFD's side views show it
+    sensor: SensorEffects | None = None
 
 
 def sample_frame_specs(
@@ -111,7 +135,37 @@ def sample_frame_specs(
                 seed=int(rng.integers(0, 2**31 - 1)),
             )
         )
-    return specs
+    # The options below draw from each frame's own stream, so with all of them off the frames
+    # (and the photos) are exactly those of before the options existed.
+    return [_with_options(spec, settings) for spec in specs]
+
+
+def _with_options(spec: FrameSpec, settings: PhotoSettings) -> FrameSpec:
+    """The view kind, the coin and the sensor of one frame, drawn from its seed."""
+    rng = rng_for("frame-options", spec.seed)
+    changes: dict = {}
+    kinds = [kind for kind, weight in settings.view_mix if weight > 0]
+    if kinds != ["oblique"]:
+        weights = np.array([weight for _, weight in settings.view_mix if weight > 0], dtype=float)
+        kind = str(rng.choice(kinds, p=weights / weights.sum()))
+        changes["view"] = kind
+        if kind == "top":
+            changes["elevation_deg"] = float(rng.uniform(*settings.top_elevation_range_deg))
+        elif kind == "side":
+            changes["elevation_deg"] = float(rng.uniform(*settings.side_elevation_range_deg))
+    if settings.coins and rng.random() < settings.coin_probability:
+        name, diameter = settings.coins[int(rng.integers(len(settings.coins)))]
+        changes.update(
+            coin=str(name),
+            coin_diameter_m=float(diameter),
+            coin_bearing_deg=float(rng.uniform(-100.0, 100.0)),
+            coin_gap_m=float(rng.uniform(*COIN_GAP_RANGE_M)),
+            coin_on_plate=bool(rng.random() < 0.5),
+            coin_standing=changes.get("view") == "side",
+        )
+    if settings.sensor is not None:
+        changes["sensor"] = sample_sensor(rng, settings.sensor)
+    return replace(spec, **changes) if changes else spec
 
 
 def frame_width_per_metre(settings: PhotoSettings) -> float:
@@ -205,6 +259,59 @@ def fork_mesh() -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(mesh.vertices), np.asarray(mesh.faces)
 
 
+def coin_mesh(diameter_m: float, sections: int = 48) -> tuple[np.ndarray, np.ndarray]:
+    """A coin (closed disc) of ``diameter_m`` lying on z=0, centred on the z axis."""
+    import trimesh  # deferred: see the imports
+
+    coin = trimesh.creation.cylinder(radius=diameter_m / 2.0, height=COIN_THICKNESS_M, sections=sections)
+    coin.apply_translation((0.0, 0.0, COIN_THICKNESS_M / 2.0))
+    return np.asarray(coin.vertices), np.asarray(coin.faces)
+
+
+def stand_coin(vertices: np.ndarray, azimuth_deg: float, diameter_m: float) -> np.ndarray:
+    """A :func:`coin_mesh` turned onto its edge, its face toward a camera at ``azimuth_deg``."""
+    v = np.asarray(vertices, dtype=float) - np.array([0.0, 0.0, COIN_THICKNESS_M / 2.0])
+    v = np.column_stack([v[:, 2], v[:, 1], -v[:, 0]])  # the disc's axis from z to x (a proper rotation)
+    c, s = math.cos(math.radians(azimuth_deg)), math.sin(math.radians(azimuth_deg))
+    return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1], v[:, 2] + diameter_m / 2.0])
+
+
+def coin_position(spec: FrameSpec, food_width_m: float, plate_diameter_m: float) -> tuple[float, float, float]:
+    """Where the coin's centre lies (metres): beside the food on the plate's well when asked and
+    there is room, else on the table just beyond the plate's rim, at ``coin_bearing_deg`` from the
+    camera's azimuth."""
+    radius = spec.coin_diameter_m / 2.0
+    well = PLATE_WELL_FRACTION * plate_diameter_m / 2.0
+    on_plate = food_width_m / 2.0 + spec.coin_gap_m + 2.0 * radius
+    if spec.coin_on_plate and on_plate <= well:
+        distance, height = on_plate - radius, PLATE_WELL_THICKNESS_M
+    else:
+        distance, height = plate_diameter_m / 2.0 + spec.coin_gap_m + radius, 0.0
+    bearing = math.radians(spec.azimuth_deg + spec.coin_bearing_deg)
+    return distance * math.cos(bearing), distance * math.sin(bearing), height
+
+
+def coin_box(coin_mask: np.ndarray) -> str:
+    """The coin's box "x0,y0,x1,y1" (x1, y1 exclusive) when the whole coin is seen, else "".
+
+    A coin cut by the frame's edge, hidden in part behind the food, or only a few pixels wide
+    would give a wrong scale, so such a frame records no reference object.
+    """
+    if not coin_mask.any():
+        return ""
+    rows, cols = np.nonzero(coin_mask)
+    x0, x1, y0, y1 = int(cols.min()), int(cols.max()) + 1, int(rows.min()), int(rows.max()) + 1
+    height, width = coin_mask.shape
+    if x0 == 0 or y0 == 0 or x1 == width or y1 == height:
+        return ""
+    if max(x1 - x0, y1 - y0) < COIN_MIN_PX:
+        return ""
+    ellipse = math.pi / 4.0 * (x1 - x0) * (y1 - y0)
+    if coin_mask.sum() < COIN_MIN_VISIBLE * ellipse:
+        return ""
+    return f"{x0},{y0},{x1},{y1}"
+
+
 def _spherical(distance: float, elevation_deg: float, azimuth_deg: float) -> np.ndarray:
     el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
     return distance * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
@@ -254,6 +361,15 @@ class _MealScene:
         self.plate = plate
         self.frame_objects.append(plate)
         self._add_cutlery(spec, plate_diameter)
+        self.coin = None
+        if spec.coin:
+            vertices, faces = coin_mesh(spec.coin_diameter_m)
+            if spec.coin_standing:
+                vertices = stand_coin(vertices, spec.azimuth_deg + spec.coin_bearing_deg, spec.coin_diameter_m)
+            vertices = vertices + np.array(coin_position(spec, food_width_m, plate_diameter))
+            self.coin = blender.add_trimesh(vertices, faces, "coin", smooth=False)
+            blender.assign_material(self.coin, self.metal)
+            self.frame_objects.append(self.coin)
         if spec.table_style not in self.table_materials:
             self.table_materials[spec.table_style] = materials.table_material(spec.table_style, rng)
         blender.assign_material(self.table, self.table_materials[spec.table_style])
@@ -325,7 +441,7 @@ def render_item_photos(
     intrinsics in pixels (fx, fy, cx, cy, width, height), camera pose
     (distance_m, elevation_deg, azimuth_deg, camera_to_world 4x4), plate_diameter_m,
     food_area_fraction, plate_area_fraction, food_width_fraction, table_style,
-    cutlery, seconds.
+    cutlery, view, ref_object and ref_box (the coin, where it is wholly seen), seconds.
     """
     name = item_id or category
     if not (len(frames) == len(photo_paths) == len(mask_paths) == len(plate_mask_paths)):
@@ -347,8 +463,14 @@ def render_item_photos(
             Path(photo_path).parent if Path(photo_path).parent.exists() else None
         ) as scratch:
             photo = blender.render_rgba(scratch)[..., :3]
-            masks = blender.render_label_masks({"food": scene.food, "plate": scene.plate}, scratch)
+            labelled = {"food": scene.food, "plate": scene.plate}
+            if scene.coin is not None:
+                labelled["coin"] = scene.coin
+            masks = blender.render_label_masks(labelled, scratch)
         food_mask, plate_mask = masks["food"], masks["plate"]
+        ref_box = coin_box(masks["coin"]) if "coin" in masks else ""
+        if spec.sensor is not None:
+            photo = apply_sensor(np.ascontiguousarray(photo), spec.sensor)
         if not food_mask.any():
             raise InputError(
                 f"food is not visible in photo {photo_path} (camera misses it)",
@@ -376,6 +498,9 @@ def render_item_photos(
                 "food_width_fraction": float((columns[-1] - columns[0] + 1) / food_mask.shape[1]),
                 "table_style": spec.table_style,
                 "cutlery": spec.cutlery,
+                "view": spec.view,
+                "ref_object": spec.coin if ref_box else "",
+                "ref_box": ref_box,
                 "seconds": seconds,
             }
         )
