@@ -15,7 +15,9 @@ dataset:
   reference_objects: config/reference_objects.csv
   synthfood:
     foods_table: config/foods.csv
-    categories: all
+    # The embedded default's 14 foods; "all" adds the 12 ECUSTFD-like foods (config/sim2real.yaml).
+    categories: [apple, orange, lemon, egg, banana, bread_slice, cheese, bagel, muffin, cookie, sushi_roll,
+                 cake_slice, potato, rice_mound]
     items_per_category: 8
     item_counts: {}
     photo:

@@ -215,8 +215,10 @@ def item_metas():
 
 
 def source_item(wildcards):
-    """The adapter's row for an item: source paths, units, the dataset's own measurements."""
-    return SOURCE_ITEMS[wildcards.item]
+    """The adapter's row for an item (source paths, units, the dataset's own measurements), less its
+    split: the split decides training, not staging, so a new split (a cross-dataset run) never
+    restages an item."""
+    return {key: value for key, value in SOURCE_ITEMS[wildcards.item].items() if key != "split"}
 
 
 def source_frames(wildcards):

@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import trimesh
+import yaml
 
 import adapter_layouts as layouts
 from workflow_utils import dry_run_jobs, make_workdir, snakemake
@@ -161,3 +162,8 @@ def test_ecustfd_real_photo_layout_runs_through_to_metrics(tmp_path):
     # Three training items in three categories: each category keeps its one item, so none is held out.
     assert card["info"]["n_val_photos"] == 0 and card["info"]["best_epoch"] is None
     assert "category_priors_ml" in card["info"] and card["info"]["stopped_epoch"] >= 1
+    # A cross-dataset run tests every item (a new split): it stages synthfood, and restages nothing.
+    cross = workdir / "cross.yaml"
+    cross.write_text(yaml.safe_dump({"dataset": {"train_dataset": "synthfood", "test_dataset": "ecustfd"}}))
+    jobs = dry_run_jobs(workdir, "results/metrics.csv", "--configfile", str(cross))
+    assert jobs.get("synthfood_item", 0) > 0 and "stage_photos" not in jobs, jobs

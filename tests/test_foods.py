@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from realscale.errors import ConfigError
 from realscale.foods import COLUMNS, FoodSpec, generated_categories, load_foods, sample_size
@@ -19,6 +20,10 @@ FOODS_CSV = Path(__file__).resolve().parents[1] / "config" / "foods.csv"
 CATEGORIES = {
     "apple", "orange", "lemon", "egg", "banana", "bread_slice", "cheese",
     "bagel", "muffin", "cookie", "sushi_roll", "cake_slice", "potato", "rice_mound",
+}  # fmt: skip
+#: ECUSTFD's foods that synthfood also makes, each with an existing generator's shape (config/sim2real.yaml).
+ECUSTFD_LIKE = {
+    "pear", "peach", "plum", "kiwi", "mango", "tomato", "litchi", "doughnut", "bread", "bun", "mooncake", "sachima",
 }  # fmt: skip
 
 
@@ -36,10 +41,13 @@ def write_rows(path: Path, rows: list[dict[str, str]], columns: list[str] | None
     return path
 
 
-def test_shipped_table_has_the_14_categories_with_sources():
+def test_shipped_table_has_the_26_categories_with_sources():
     foods = load_foods(FOODS_CSV)
-    assert set(generated_categories(foods)) == CATEGORIES
-    assert {"pear", "mango", "mooncake"} <= set(foods) - CATEGORIES  # real datasets' foods, not generated
+    assert set(generated_categories(foods)) == CATEGORIES | ECUSTFD_LIKE
+    assert {"grape", "fried_dough_twist"} <= set(foods) - set(generated_categories(foods))  # not generated
+    # The embedded default makes the first 14 only; its config lists them.
+    config = yaml.safe_load((FOODS_CSV.parent / "config.yaml").read_text())
+    assert set(config["dataset"]["synthfood"]["categories"]) == CATEGORIES
     for spec in foods.values():
         assert isinstance(spec, FoodSpec)
         assert spec.size_min < spec.size_max

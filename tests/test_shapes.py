@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import yaml
 import pytest
 
 from realscale.foods import GENERATORS, load_foods
@@ -17,6 +18,8 @@ from realscale.synthfood import shapes
 FOODS_CSV = Path(__file__).resolve().parents[1] / "config" / "foods.csv"
 # The categories synthfood makes (rows with a generator; the others are real datasets' foods).
 FOODS = {name: spec for name, spec in load_foods(FOODS_CSV).items() if spec.generator}
+#: The embedded default's foods (config.yaml), whose size ranges are wide on purpose.
+DEFAULT_CATEGORIES = set(yaml.safe_load((FOODS_CSV.parent / "config.yaml").read_text())["dataset"]["synthfood"]["categories"])
 PORTION_CATEGORIES = {"cheese", "bread_slice", "cake_slice", "rice_mound", "potato"}
 ITEMS_PER_CATEGORY = 6
 
@@ -148,6 +151,8 @@ def category_mean_mape(items_per_category: int = 10, seed: int = 0) -> dict[str,
     """Leave-one-out category-mean volume baseline: MAPE (fraction) per category."""
     mape = {}
     for category, spec in sorted(FOODS.items()):
+        if category not in DEFAULT_CATEGORIES:
+            continue  # ECUSTFD's foods come in narrower ranges, as ECUSTFD's own items do
         volumes = np.array(
             [
                 shapes.make_food_mesh(spec, rng_for(seed, "mape", category, i)).volume_ml

@@ -1,9 +1,8 @@
 """Rule photograph_mesh: photograph one staged meshes_csv mesh on the synthfood table scene."""
 
 from realscale import logs
-from realscale.adapters.stage import photograph_mesh_item
 from realscale.dataset import ItemFiles
-from realscale.synthfood.generate import PhotoShoot
+from realscale.synthfood.generate import PhotoShoot, photograph_mesh_item
 
 log = logs.configure(snakemake.log[0], "photograph_mesh")
 with logs.reported_errors(log):

@@ -9,6 +9,7 @@ camera intrinsics.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -200,6 +201,20 @@ def build_frame_sheet(item_meta: dict[str, dict]) -> pd.DataFrame:
         for frame in meta["frames"]:
             rows.append({"item_id": item_id, **{k: frame.get(k) for k in FRAME_COLUMNS if k != "item_id"}})
     return pd.DataFrame(rows, columns=FRAME_COLUMNS)
+
+
+def base_meta(dataset: str, item: dict) -> dict:
+    """The fields of a staged item's meta.json that come from its scan row (volume None when unknown)."""
+    value = item["gt_volume_ml"]
+    volume = float("nan") if value is None or (isinstance(value, str) and not value.strip()) else float(value)
+    return {
+        "item_id": item["item_id"],
+        "category": item["category"],
+        "dataset": dataset,
+        "mesh": "",
+        "volume_ml": volume if math.isfinite(volume) else None,
+        "source_mesh": item.get("source_mesh", ""),
+    }
 
 
 # --------------------------------------------------------------------------- reading the sheets back

@@ -3,8 +3,10 @@
 ``data/{dataset}/{item}/``: ``photos/{frame}.png`` (RGB), ``masks/{frame}.png`` (0/255),
 ``mesh.ply`` (metres, closed, resting on z = 0; datasets with a ground-truth mesh) and
 ``meta.json`` (volume and one record per frame, the fields of ``results/frames.csv``).
-``meshes_csv`` items are photographed on the synthfood table scene instead, which also
-writes ``plate_masks/{frame}.png``.
+``meshes_csv`` items are photographed on the synthfood table scene instead
+(:func:`realscale.synthfood.generate.photograph_mesh_item`), which also writes
+``plate_masks/{frame}.png``; staging never imports the photographer, so editing it never
+restages a dataset's own photos.
 """
 
 from __future__ import annotations
@@ -17,15 +19,13 @@ import numpy as np
 import pandas as pd
 
 from ..checks import EXCLUDED_COLUMNS, gate_items
-from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, ItemFiles, build_frame_sheet
+from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, ItemFiles, base_meta, build_frame_sheet
 from ..errors import ConfigError, InputError
 from ..foods import load_foods
 from ..io import cell_text, image_size, load_image, read_json, save_image, write_csv, write_json
 from ..mesh import load_mesh, save_mesh
 from ..references import load_references
-from ..seeding import rng_for
 from ..segment import parse_box, plate_in_photo, segment
-from ..synthfood.generate import PhotoShoot, photograph
 from . import measure
 from .base import MeasuredMesh, box_text, number_or_nan
 
@@ -196,44 +196,13 @@ def stage_photo_item(
 
     ``sidecar_path``: the sidecar of the item's staged ground-truth mesh (``files.mesh``), when it has one.
     """
-    meta = _base_meta(dataset, item)
+    meta = base_meta(dataset, item)
     if sidecar_path:
         meta.update(read_json(sidecar_path))
         meta["mesh"] = str(files.mesh)
     meta["frames"] = stage_photos(item["item_id"], frames, files, log=log)
     write_json(files.meta, meta)
     return meta
-
-
-def photograph_mesh_item(
-    dataset: str,
-    item: Mapping,
-    seed: int,
-    shoot: PhotoShoot,
-    files: ItemFiles,
-    sidecar_path: str,
-    log: Callable[[str], None] = print,
-) -> dict:
-    """meshes_csv: photograph the staged mesh on the synthfood table scene (plate, table, camera ranges from config)."""
-    frames = photograph(
-        item["item_id"], load_mesh(files.mesh), str(item["category"]), rng_for(seed, dataset, "frames", item["item_id"]),
-        shoot, files, log,
-    )
-    meta = {**_base_meta(dataset, item), **read_json(sidecar_path), "mesh": str(files.mesh), "frames": frames}
-    write_json(files.meta, meta)
-    return meta
-
-
-def _base_meta(dataset: str, item: Mapping) -> dict:
-    volume = number_or_nan(item["gt_volume_ml"])
-    return {
-        "item_id": item["item_id"],
-        "category": item["category"],
-        "dataset": dataset,
-        "mesh": "",
-        "volume_ml": volume if math.isfinite(volume) else None,
-        "source_mesh": item.get("source_mesh", ""),
-    }
 
 
 def _mesh_meta(measured: MeasuredMesh, mesh_path: str) -> dict:

@@ -12,11 +12,11 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..dataset import ItemFiles
+from ..dataset import ItemFiles, base_meta
 from ..foods import load_foods
-from ..io import write_json
+from ..io import read_json, write_json
 from ..errors import ConfigError
-from ..mesh import save_mesh
+from ..mesh import load_mesh, save_mesh
 from ..references import load_references
 from ..seeding import rng_for
 from .photo import VIEW_KINDS, PhotoSettings, render_item_photos, sample_frame_specs, spec_as_dict
@@ -171,3 +171,22 @@ def frame_metas(records, specs, files: ItemFiles) -> list[dict]:
         }
         for record, spec, photo, mask, plate in zip(records, specs, files.photos, files.masks, files.plate_masks)
     ]
+
+
+def photograph_mesh_item(
+    dataset: str,
+    item: Mapping,
+    seed: int,
+    shoot: PhotoShoot,
+    files: ItemFiles,
+    sidecar_path: str,
+    log: Callable[[str], None] = print,
+) -> dict:
+    """meshes_csv: photograph the staged mesh on the synthfood table scene (plate, table, camera ranges from config)."""
+    frames = photograph(
+        item["item_id"], load_mesh(files.mesh), str(item["category"]), rng_for(seed, dataset, "frames", item["item_id"]),
+        shoot, files, log,
+    )
+    meta = {**base_meta(dataset, item), **read_json(sidecar_path), "mesh": str(files.mesh), "frames": frames}
+    write_json(files.meta, meta)
+    return meta

@@ -68,6 +68,23 @@ FOOD_LOOKS: dict[str, FoodLook] = {
     "cake_slice": FoodLook((0.8, 0.65, 0.45), (0.35, 0.12, 0.05), "noise", 150.0, 0.6, 0.1, bands_per_m=60.0),
     "potato": FoodLook((0.55, 0.38, 0.18), (0.4, 0.25, 0.1), "noise", 90.0, 0.8, 0.2),
     "rice_mound": FoodLook((0.85, 0.84, 0.8), (0.65, 0.64, 0.6), "voronoi", 700.0, 0.5, 0.5),
+    # ECUSTFD's foods that the rows above lack (shapes: their generator in config/foods.csv).
+    "pear": FoodLook((0.55, 0.55, 0.08), (0.45, 0.3, 0.05), "noise", 40.0, 0.45, 0.03, coat=0.2),
+    "peach": FoodLook((0.75, 0.2, 0.06), (0.85, 0.5, 0.12), "noise", 25.0, 0.75, 0.02),
+    "plum": FoodLook((0.22, 0.02, 0.07), (0.35, 0.06, 0.12), "noise", 40.0, 0.35, 0.02, coat=0.3),
+    "kiwi": FoodLook((0.3, 0.19, 0.07), (0.2, 0.12, 0.04), "noise", 300.0, 0.9, 0.25),
+    "mango": FoodLook((0.75, 0.42, 0.04), (0.3, 0.42, 0.05), "noise", 25.0, 0.4, 0.02, coat=0.2),
+    "tomato": FoodLook((0.7, 0.04, 0.02), (0.6, 0.12, 0.02), "noise", 40.0, 0.25, 0.01, coat=0.6),
+    "litchi": FoodLook((0.55, 0.08, 0.06), (0.4, 0.12, 0.05), "voronoi", 600.0, 0.7, 0.4),
+    "doughnut": FoodLook(
+        (0.6, 0.32, 0.09), (0.8, 0.6, 0.3), "noise", 100.0, 0.5, 0.1, edge_darkening=0.3, coat=0.3
+    ),
+    "bread": FoodLook((0.75, 0.6, 0.38), (0.6, 0.45, 0.25), "voronoi", 400.0, 0.85, 0.35, edge_darkening=0.8),
+    "bun": FoodLook((0.88, 0.86, 0.8), (0.8, 0.78, 0.72), "noise", 150.0, 0.7, 0.05),
+    "mooncake": FoodLook(
+        (0.6, 0.33, 0.1), (0.45, 0.24, 0.06), "voronoi", 200.0, 0.6, 0.2, edge_darkening=0.3, coat=0.2
+    ),
+    "sachima": FoodLook((0.8, 0.58, 0.22), (0.65, 0.42, 0.12), "voronoi", 300.0, 0.6, 0.5),
 }
 NEUTRAL_LOOK = FoodLook((0.6, 0.55, 0.5), (0.5, 0.45, 0.4), "noise", 100.0, 0.6, 0.05)
 
