@@ -1,17 +1,27 @@
-# Sim-to-real: train on the embedded synthfood, test on every ECUSTFD item (real phone photos).
+# Sim-to-real: train on synthfood only, test on every ECUSTFD item (real phone photos).
 #   snakemake -j2 results/metrics.csv --configfile config/sim2real.yaml \
 #       --config 'dataset={"ecustfd": {"root": "/path/to/ECUSTFD-resized-"}}'
+# synthfood is photographed as people photograph food (issue 16): overhead, oblique and low
+# side views, a coin of real size in most photos, a phone camera's exposure, white balance,
+# blur, noise and JPEG, and all 26 foods of config/foods.csv (the embedded default's 14 plus
+# 12 that ECUSTFD has), 5 items each. None of these settings was tuned on ECUSTFD.
 # ECUSTFD keeps config/ecustfd.yaml's 4 photos per item (2 top, 2 side), so this run shares
 # that run's staged photos, masks, renders and features; synthfood is then photographed 4
 # times per item too (the main job takes 3). ECUSTFD's masks are box-prompted GrabCut.
-# The training split is synthfood's, so category_mean knows a category only where ECUSTFD's
-# food is one of synthfood's (apple, orange, lemon, egg, banana; the rest get the dataset
-# mean); typical_portion needs no training data (config/foods.csv has every ECUSTFD food).
+# The training split is synthfood's; every ECUSTFD food but grape and fried_dough_twist is a
+# synthfood category, so category_mean knows them; typical_portion needs no training data.
 
 dataset:
   frames_per_item: 4
   train_dataset: synthfood
   test_dataset: ecustfd
+  synthfood:
+    categories: all
+    items_per_category: 5
+    photo:
+      views: {oblique: 0.3, top: 0.4, side: 0.3}
+      coins: {probability: 0.8}
+      sensor: {enabled: true}
   ecustfd:
     root: ../ECUSTFD-resized-  # a clone beside this repository; or set it with --config
 
@@ -23,9 +33,12 @@ evaluate:
     - dataset_mean
     - category_mean
     - typical_portion
+    - coin_prior
+    - coin_ridge
     - image_direct
     - image_only
     - render_only
     - pairwise
     - pairwise_geom
+    - pairwise_prior
   ablation_views: [12]
