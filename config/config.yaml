@@ -126,4 +126,5 @@ evaluate:
 estimate:
   segment: grabcut
   category: ""
+  method: pairwise
   model_dir: ""

@@ -603,7 +603,11 @@ properties:
         description: Food category used when a photo has no <name>.txt; empty leaves kcal blank with a reason.
         default: ""
         type: string
+      method:
+        description: The model an estimate uses; pairwise_geom also reads the plate found in the photo and a reference object given in <name>.ref.txt.
+        default: pairwise
+        enum: [pairwise, pairwise_geom]
       model_dir:
-        description: Folder holding a trained pairwise model.pt and model.json (e.g. copied from another machine); empty trains one here.
+        description: Folder holding a trained model.pt and model.json of estimate.method (e.g. copied from another machine); empty trains one here.
         default: ""
         type: string

@@ -421,9 +421,10 @@ def estimate_segmenter(wildcards):
 
 
 def estimate_model_files():
-    """The pairwise model used for estimates: estimate.model_dir, or the one this workflow trains."""
+    """The model used for estimates (estimate.method): estimate.model_dir, or the one this workflow trains."""
     folder = (
-        config["estimate"]["model_dir"] or f"results/models/{ENCODER}/{RECON}/pairwise"
+        config["estimate"]["model_dir"]
+        or f"results/models/{ENCODER}/{RECON}/{config['estimate']['method']}"
     )
     return {"model": f"{folder}/model.pt", "card": f"{folder}/model.json"}
 
@@ -434,6 +435,8 @@ def estimate_inputs(wildcards):
         "photo": f"estimates/work/{wildcards.name}/photo.png",
         "meta": f"estimates/work/{wildcards.name}/photo.json",
         "mask": f"estimates/work/{wildcards.name}/mask.png",
+        "plate_mask": f"estimates/work/{wildcards.name}/plate_mask.png",
+        "references": DATASET["reference_objects"],
         "mesh": f"{work}/mesh.ply",
         "sidecar": f"{work}/mesh.json",
         "renders": f"{work}/renders",
@@ -445,4 +448,7 @@ def estimate_inputs(wildcards):
     category_file = Path("inputs") / f"{wildcards.name}.txt"
     if category_file.is_file():
         inputs["category_file"] = str(category_file)
+    ref_file = Path("inputs") / f"{wildcards.name}.ref.txt"
+    if ref_file.is_file():
+        inputs["ref_file"] = str(ref_file)
     return inputs

@@ -19,11 +19,13 @@ rule estimate_prepare:
 
 
 rule estimate_segment:
-    """The mask given beside the photo (<name>.mask.png), or config estimate.segment."""
+    """The mask given beside the photo (<name>.mask.png), or config estimate.segment; and the plate."""
     input:
         unpack(estimate_mask_inputs),
     output:
         mask="estimates/work/{name}/mask.png",
+        # the plate's fitted ellipse (all black where none is found): a scale cue, and the warning's test
+        plate_mask="estimates/work/{name}/plate_mask.png",
     log:
         "logs/estimate/{name}/segment.log",
     conda:
@@ -100,6 +102,7 @@ rule estimate:
         recon=RECON,
         feature_version=versions.feature_version(ENCODER),
         default_category=config["estimate"]["category"],
+        method=config["estimate"]["method"],
     script:
         "../workflow_scripts/estimate.py"
 

@@ -10,22 +10,27 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import torch
 import trimesh
 from PIL import Image
 
 from realscale.errors import ConfigError, InputError
 from realscale.estimate import (
     EstimateInputs,
+    Reference,
     check_model_card,
     discover_photos,
     energy,
     estimate_photo,
+    find_plate_mask,
     photo_warnings,
     prepare_photo,
     read_category,
+    read_reference,
     trained_on,
 )
 from realscale.foods import load_foods
+from realscale.references import load_references
 from workflow_utils import REPO, make_workdir, snakemake
 
 FOODS = load_foods(REPO / "config" / "foods.csv")
@@ -80,6 +85,41 @@ def test_mismatched_model_is_refused(tmp_path):
         check_model_card(str(card), {**ok, "encoder": "clip-vit-l-14-336"}, render)
     with pytest.raises(ConfigError, match="render.views"):
         check_model_card(str(card), ok, {**render, "views": 75})
+    with pytest.raises(ConfigError, match="estimate.method = 'pairwise_geom'"):
+        check_model_card(str(card), ok, render, "pairwise_geom")
+
+
+def test_reference_file_names_a_known_object_and_its_box(tmp_path):
+    references = load_references(REPO / "config" / "reference_objects.csv")
+    ref = tmp_path / "lunch.ref.txt"
+    ref.write_text("coin_cny_1yuan 100,40,160,100\n")
+    # The photo was prepared at half its size: the box follows.
+    found = read_reference(str(ref), references, (1600, 1200), (800, 600))
+    assert found == Reference(name="coin_cny_1yuan", box="50,20,80,50", size_m=0.025)
+    assert read_reference(None, references, (1, 1), (1, 1)) is None
+    for text, message in (("coin_cny_1yuan", "write '<object> x0,y0,x1,y1'"), ("doubloon 1,2,3,4", "'doubloon' is not a known"),
+                          ("coin_eur_1 9,9,3,4", str(ref))):
+        ref.write_text(text)
+        with pytest.raises(InputError, match=message):
+            read_reference(str(ref), references, (10, 10), (10, 10))
+
+
+def test_plate_mask_of_a_photo_with_and_without_a_plate(tmp_path):
+    height, width = 240, 320
+    yy, xx = np.mgrid[:height, :width]
+    table = np.zeros((height, width, 3), np.uint8) + np.array([120, 80, 40], np.uint8)  # brown wood
+    plate = ((xx - 160) / 110.0) ** 2 + ((yy - 120) / 80.0) ** 2 <= 1.0
+    photo = table.copy()
+    photo[plate] = (235, 235, 230)
+    food = ((xx - 160) / 30.0) ** 2 + ((yy - 115) / 25.0) ** 2 <= 1.0
+    photo[food] = (200, 40, 30)
+    Image.fromarray(photo).save(tmp_path / "with.png")
+    Image.fromarray(table).save(tmp_path / "without.png")
+    assert find_plate_mask(str(tmp_path / "with.png"), str(tmp_path / "with_plate.png"))
+    found = np.asarray(Image.open(tmp_path / "with_plate.png")) > 0
+    assert (found & plate).sum() > 0.8 * plate.sum() and (found & ~plate).sum() < 0.1 * plate.sum()
+    assert not find_plate_mask(str(tmp_path / "without.png"), str(tmp_path / "without_plate.png"))
+    assert not np.asarray(Image.open(tmp_path / "without_plate.png")).any()
 
 
 def test_estimate_photo_scales_the_reconstruction_and_answers(tmp_path):
@@ -179,3 +219,50 @@ def test_estimates_of_fresh_photos(tmp_path):
     # photos already estimated are not redone
     rerun = snakemake(workdir, "-n", "estimates/all.csv")
     assert "Nothing to be done" in rerun.stdout + rerun.stderr
+
+
+def test_a_geometric_model_reads_the_coin_and_the_plate_of_the_photo(tmp_path):
+    from realscale.references import GEOM_CUE_NAMES, geom_cues
+    from realscale.scale_model import ScaleMLP, ScaleModel, input_dim, save_model
+
+    dim, views, n_cues = 8, 4, len(GEOM_CUE_NAMES)
+    torch.manual_seed(0)
+    net = ScaleMLP(input_dim("pairwise_geom", dim), (16, 8), 0.0, 10.0, geom_dim=n_cues)
+    save_model(ScaleModel(net=net, method="pairwise_geom", feat_dim=dim, geom_dim=n_cues), tmp_path / "model.pt")
+    rng = np.random.default_rng(0)
+    np.save(tmp_path / "photo.npy", rng.normal(size=dim).astype(np.float32))
+    np.save(tmp_path / "renders.npy", rng.normal(size=(views, dim)).astype(np.float32))
+    trimesh.creation.icosphere(subdivisions=2).export(tmp_path / "canonical.ply")
+    (tmp_path / "recon.json").write_text(json.dumps({"V_recon": 4.0, "backend": "silhouette"}))
+    (tmp_path / "meta.json").write_text(json.dumps({"source": "lunch.jpg", "note": ""}))
+    mask = np.zeros((120, 160), np.uint8)
+    mask[40:80, 60:110] = 255
+    Image.fromarray(mask).save(tmp_path / "mask.png")
+    Image.fromarray(np.zeros_like(mask)).save(tmp_path / "no_plate.png")
+    inputs = EstimateInputs(
+        model=str(tmp_path / "model.pt"), photo_feature=str(tmp_path / "photo.npy"),
+        render_feature=str(tmp_path / "renders.npy"), mesh=str(tmp_path / "canonical.ply"),
+        sidecar=str(tmp_path / "recon.json"), meta=str(tmp_path / "meta.json"),
+        mask=str(tmp_path / "mask.png"), plate_mask=str(tmp_path / "no_plate.png"),
+    )
+    card = {"method": "pairwise_geom", "encoder": "efficientnet-lite0"}
+    coin = Reference(name="coin_cny_1yuan", box="10,10,30,30", size_m=0.025)
+
+    def answer(reference):
+        return estimate_photo("lunch", inputs, card, "apple", FOODS, np.arange(views), str(tmp_path / "lunch.json"),
+                              str(tmp_path / "lunch.glb"), log=lambda *_: None, reference=reference)
+
+    with_coin, without = answer(coin), answer(None)
+    assert with_coin["volume_ml"] != pytest.approx(without["volume_ml"])  # the coin's cues reach the model
+    assert with_coin["reference_object"] == {"name": "coin_cny_1yuan", "box": "10,10,30,30", "size_m": 0.025}
+    assert with_coin["confident"] and not with_coin["warnings"]
+    assert not without["confident"] and "no plate or reference object" in without["warnings"][0]
+    # The cues are those the training photos' cues were computed with.
+    cues = geom_cues(inputs.mask, None, coin.box, coin.size_m)
+    assert cues[GEOM_CUE_NAMES.index("has_ref")] == 1.0
+    from realscale.scale_model import PairData, load_model, predict_scale
+
+    model = load_model(inputs.model)
+    data = PairData(np.load(inputs.photo_feature)[None], np.load(inputs.render_feature)[None], np.zeros(1, np.int64),
+                    np.full(1, np.nan, np.float32), geom=cues[None])
+    assert with_coin["v_hat"] == pytest.approx(float(predict_scale(model, data, [0], np.arange(views))[0][0]))

@@ -1,15 +1,24 @@
 """Rule estimate: volume (mL), kcal and the real-scale mesh of one user photo, plus its picture."""
 
 from realscale import logs
-from realscale.estimate import EstimateInputs, check_model_card, estimate_figure, estimate_photo, read_category
+from realscale.estimate import (
+    EstimateInputs,
+    check_model_card,
+    estimate_figure,
+    estimate_photo,
+    read_category,
+    read_reference,
+)
 from realscale.foods import load_foods
+from realscale.io import image_size, read_json
+from realscale.references import load_references
 from realscale.render import inference_view_indices, render_settings
 
 log = logs.configure(snakemake.log[0], "estimate")
 with logs.reported_errors(log):
     inputs, params = snakemake.input, snakemake.params
     expected = {"encoder": params.encoder, "recon": params.recon, "feature_version": params.feature_version}
-    card = check_model_card(inputs.card, expected, params.render)
+    card = check_model_card(inputs.card, expected, params.render, params.method)
     category = read_category(inputs.get("category_file"), params.default_category)
     files = EstimateInputs(
         model=inputs.model,
@@ -18,7 +27,14 @@ with logs.reported_errors(log):
         mesh=inputs.mesh,
         sidecar=inputs.sidecar,
         meta=inputs.meta,
-        photo=inputs.photo,
+        mask=inputs.mask,
+        plate_mask=inputs.plate_mask,
+    )
+    reference = read_reference(
+        inputs.get("ref_file"),
+        load_references(inputs.references),
+        read_json(inputs.meta)["original_size"],
+        image_size(inputs.photo),
     )
     estimate_photo(
         snakemake.wildcards.name,
@@ -30,6 +46,7 @@ with logs.reported_errors(log):
         snakemake.output.answer,
         snakemake.output.mesh,
         log=log.info,
+        reference=reference,
     )
     estimate_figure(
         snakemake.output.answer, inputs.photo, inputs.mask, inputs.renders, render_settings(params.render),

@@ -1,6 +1,7 @@
 """Rule estimate_segment: the food mask of a user's photo."""
 
 from realscale import logs
+from realscale.estimate import find_plate_mask
 from realscale.io import image_size, read_json
 from realscale.segment import box_from_file, segment_frames
 
@@ -23,3 +24,5 @@ with logs.reported_errors(log):
             )
         ],
     )
+    found = find_plate_mask(snakemake.input.photo, snakemake.output.plate_mask)
+    log.info("%s: %s", snakemake.wildcards.name, "plate found" if found else "no plate found")

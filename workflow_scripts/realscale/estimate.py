@@ -16,9 +16,11 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 from PIL import Image
 
-from .errors import ConfigError
+from .errors import ConfigError, InputError
 from .io import atomic_path, load_image, load_npy, read_json, save_image, write_csv, write_json
+from .references import geom_cues
 from .render import read_views
+from .segment import parse_box, plate_in_photo
 
 Log = Callable[[str], None]
 
@@ -26,6 +28,9 @@ Log = Callable[[str], None]
 MAX_PHOTO_SIDE = 1024
 #: Settings a model must share with the current run for its features to mean the same.
 CARD_KEYS = ("encoder", "feature_version", "recon")
+#: Models an estimate can use: the paper's pairwise model, and the one that also reads the photo's
+#: plate and reference-object cues.
+ESTIMATE_METHODS = ("pairwise", "pairwise_geom")
 RENDER_KEYS = ("elevations_deg", "views", "resolution", "samples", "background")
 
 
@@ -42,8 +47,8 @@ def prepare_photo(source: str, out_png: str, max_side: int = MAX_PHOTO_SIDE, log
     return {"source": str(source), "original_size": list(original), "note": note}
 
 
-def check_model_card(card_path: str, expected: Mapping, render_config: Mapping) -> dict:
-    """Refuse a model trained with another encoder, reconstructor or render rig, naming the setting."""
+def check_model_card(card_path: str, expected: Mapping, render_config: Mapping, method: str = "pairwise") -> dict:
+    """Refuse a model trained with another encoder, reconstructor, render rig or method, naming the setting."""
     card = read_json(card_path)
     for key in CARD_KEYS:
         if card.get(key) != expected[key]:
@@ -58,9 +63,61 @@ def check_model_card(card_path: str, expected: Mapping, render_config: Mapping) 
                 f"model {card_path} was trained on renders with render.{key} = {trained_render.get(key)!r} "
                 f"but this run renders with {render_config.get(key)!r}"
             )
-    if card.get("method") != "pairwise":
-        raise ConfigError(f"model {card_path} is a {card.get('method')!r} model; estimates use a pairwise model")
+    if card.get("method") != method:
+        raise ConfigError(
+            f"model {card_path} is a {card.get('method')!r} model but estimate.method = {method!r}; "
+            f"point estimate.model_dir at a {method} model"
+        )
     return card
+
+
+@dataclass(frozen=True)
+class Reference:
+    """An object of known size in a user's photo: its name, box (prepared-photo pixels) and size."""
+
+    name: str
+    box: str  # "x0,y0,x1,y1"
+    size_m: float
+
+
+def read_reference(
+    ref_file: str | None, references: Mapping, original_size: Sequence[int], photo_size: Sequence[int]
+) -> Reference | None:
+    """``<name>.ref.txt``: an object of ``config/reference_objects.csv`` and its box in the original
+    photo's pixels, e.g. ``coin_cny_1yuan 82,334,144,392``; None without the file."""
+    if not ref_file:
+        return None
+    words = Path(ref_file).read_text().split()
+    if len(words) != 2:
+        raise InputError(
+            f"reference file {ref_file}: write '<object> x0,y0,x1,y1' (an object of the reference-object "
+            f"table, e.g. coin_cny_1yuan), got {' '.join(words)!r}",
+            path=ref_file,
+        )
+    name, box_text = words
+    if name not in references:
+        raise InputError(f"reference file {ref_file}: {name!r} is not a known object ({', '.join(sorted(references))})", path=ref_file)
+    try:
+        box = parse_box(box_text)
+    except (InputError, ValueError) as exc:
+        raise InputError(f"reference file {ref_file}: {exc}", path=ref_file) from None
+    if not (box[2] > box[0] and box[3] > box[1]):
+        raise InputError(f"reference file {ref_file}: box {box_text!r} has no area (x1 <= x0 or y1 <= y0)", path=ref_file)
+    factor = photo_size[0] / original_size[0]
+    scaled = [int(round(v * factor)) for v in box]
+    return Reference(name=name, box=",".join(str(v) for v in scaled), size_m=float(references[name].size_m))
+
+
+def find_plate_mask(photo_png: str, out_png: str) -> bool:
+    """Write the plate of a user's photo as a mask of its fitted ellipse (all black when none is
+    found); return whether one was found."""
+    plate = plate_in_photo(photo_png)
+    if plate is None:
+        height, width = load_image(photo_png, mode="L").shape
+        save_image(out_png, np.zeros((height, width), dtype=np.uint8))
+        return False
+    save_image(out_png, plate[0].astype(np.uint8) * 255)
+    return True
 
 
 def read_category(category_file: str | None, default: str) -> str:
@@ -103,7 +160,8 @@ class EstimateInputs:
     mesh: str  # the canonical reconstruction
     sidecar: str  # the reconstruction's JSON (V_recon, backend)
     meta: str  # what preparing the photo did (:func:`prepare_photo`'s JSON)
-    photo: str = ""  # the prepared photo (PNG), searched for a plate; "" skips the search
+    mask: str = ""  # the food mask (the geometric cues of pairwise_geom)
+    plate_mask: str = ""  # the plate found in the photo (all black: none); "" when not searched
 
 
 def estimate_photo(
@@ -116,14 +174,16 @@ def estimate_photo(
     out_json: str,
     out_glb: str,
     log: Log = print,
+    reference: Reference | None = None,
 ) -> dict:
     """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
 
-    ``card`` is the model's ``model.json``, as returned by :func:`check_model_card`.
+    ``card`` is the model's ``model.json``, as returned by :func:`check_model_card`. A model
+    with geometric cues (pairwise_geom) reads them from the food mask, the plate mask and the
+    ``reference`` object, as its training photos' cues were read.
     """
     # Deferred: the scale model brings torch (~3.5 s), which the other estimate jobs never need.
     from .scale_model import PairData, load_model, predict_scale, write_real_scale_mesh
-    from .segment import plate_in_photo  # deferred with it: cv2 and scipy
 
     photo_meta = read_json(inputs.meta)
     model = load_model(inputs.model)
@@ -131,16 +191,26 @@ def estimate_photo(
     renders = load_npy(inputs.render_feature, (None, model.feat_dim))
     reconstruction = read_json(inputs.sidecar)
     v_recon = float(reconstruction["V_recon"])
+    plate_found = bool(inputs.plate_mask) and bool((load_image(inputs.plate_mask, mode="L") > 127).any())
+    geom = None
+    if model.geom_dim:
+        cues = geom_cues(
+            inputs.mask,
+            inputs.plate_mask if plate_found else None,
+            reference.box if reference else None,
+            reference.size_m if reference else None,
+        )
+        geom = cues[None, :]
     data = PairData(
         photo_feats=photo[None, :],
         render_feats=renders[None, :, :],
         photo_render=np.zeros(1, dtype=np.int64),
         target=np.full(1, np.nan, dtype=np.float32),
+        geom=geom,
     )
     v_hat, v_std = predict_scale(model, data, [0], view_idx)
     volume_ml = float(v_hat[0] * v_recon)
-    plate_found = bool(inputs.photo) and plate_in_photo(inputs.photo) is not None
-    warnings = photo_warnings(card.get("training_data"), category, plate_found, has_reference=False)
+    warnings = photo_warnings(card.get("training_data"), category, plate_found, has_reference=reference is not None)
     mesh_ml = write_real_scale_mesh(inputs.mesh, float(v_hat[0]), out_glb)
     answer = {
         "name": name,
@@ -155,6 +225,7 @@ def estimate_photo(
         "V_recon": v_recon,
         "trained_on": trained_on(card.get("training_data")),
         "plate_found": plate_found,
+        "reference_object": None if reference is None else {"name": reference.name, "box": reference.box, "size_m": reference.size_m},
         "confident": not warnings,
         "warnings": warnings,
         "model": {"path": str(inputs.model), **{k: v for k, v in card.items() if k != "info"}},
