@@ -28,12 +28,13 @@ dataset:
       elevation_deg: [30, 75]
       plate_diameter_m: [0.18, 0.30]
       cutlery: true
-      # How people photograph food (issue 16); the defaults keep the oblique-only photos.
-      views: {oblique: 1.0, top: 0.0, side: 0.0}
+      # As people photograph food: overhead, oblique and low side views, a coin of real size in
+      # most photos, and a phone camera's exposure, white balance, blur, noise and JPEG.
+      views: {oblique: 0.3, top: 0.4, side: 0.3}
       top_elevation_deg: [80, 89.5]
-      side_elevation_deg: [5, 20]
-      coins: {probability: 0.0, objects: [coin_cny_1yuan, coin_usd_quarter, coin_eur_1]}
-      sensor: {enabled: false, exposure: [0.75, 1.3], white_balance: 0.08, blur_sigma_px: [0.0, 0.8],
+      side_elevation_deg: [10, 25]
+      coins: {probability: 0.7, objects: [coin_cny_1yuan, coin_usd_quarter, coin_eur_1]}
+      sensor: {enabled: true, exposure: [0.75, 1.3], white_balance: 0.08, blur_sigma_px: [0.0, 0.8],
                noise_sigma: [0.0, 4.0], jpeg_quality: [60, 95]}
   # Other datasets (README "Datasets"); used when adapter, train_dataset or test_dataset names them.
   train_dataset: ""

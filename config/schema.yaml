@@ -128,20 +128,20 @@ properties:
                 type: boolean
               views:
                 description: Weights of the camera's view kinds (top = overhead, oblique = elevation_deg, side = a low side view), as people photograph food.
-                default: {oblique: 1.0, top: 0.0, side: 0.0}
+                default: {oblique: 0.3, top: 0.4, side: 0.3}
                 type: object
                 additionalProperties: false
                 properties:
-                  oblique: {description: Weight of the oblique views (elevation_deg)., type: number, minimum: 0, default: 1.0}
-                  top: {description: Weight of the overhead views (top_elevation_deg)., type: number, minimum: 0, default: 0.0}
-                  side: {description: Weight of the low side views (side_elevation_deg)., type: number, minimum: 0, default: 0.0}
+                  oblique: {description: Weight of the oblique views (elevation_deg)., type: number, minimum: 0, default: 0.3}
+                  top: {description: Weight of the overhead views (top_elevation_deg)., type: number, minimum: 0, default: 0.4}
+                  side: {description: Weight of the low side views (side_elevation_deg)., type: number, minimum: 0, default: 0.3}
               top_elevation_deg:
                 description: Camera elevation range of the overhead (top) views, degrees.
                 default: [80, 89.5]
                 $ref: "#/$defs/range_pos"
               side_elevation_deg:
-                description: Camera elevation range of the low side views, degrees.
-                default: [5, 20]
+                description: Camera elevation range of the low side views, degrees (below ~10 deg a plate's rim can hide a flat food).
+                default: [10, 25]
                 $ref: "#/$defs/range_pos"
               coins:
                 description: A coin of real size beside the food, recorded as the frame's reference object where it is wholly seen.
@@ -151,7 +151,7 @@ properties:
                 properties:
                   probability:
                     description: Chance that a photo has a coin (0 = never).
-                    default: 0.0
+                    default: 0.7
                     type: number
                     minimum: 0
                     maximum: 1
@@ -168,7 +168,7 @@ properties:
                 properties:
                   enabled:
                     description: Apply exposure, white balance, blur, noise and JPEG to each photo.
-                    default: false
+                    default: true
                     type: boolean
                   exposure:
                     description: Exposure gain range on linear light (drawn log-uniformly).

@@ -92,8 +92,13 @@ LEARNED_METHODS = [
 ]
 METHODS, _left_out = adapters.methods_for(DATASETS, config["evaluate"]["methods"])
 COIN_METHODS = ("coin_prior", "coin_ridge")
+# A dataset's own photos say so in their frames; synthfood and meshes_csv photos show a coin
+# only once rendered, when dataset.synthfood.photo.coins asks for one.
 _shows_reference = any(
     (frame.get("ref_object") or "") for frames in SOURCE_FRAMES.values() for frame in frames
+) or (
+    bool({"synthfood", "meshes_csv"} & set(DATASETS))
+    and float(DATASET["synthfood"]["photo"]["coins"]["probability"]) > 0
 )
 if not _shows_reference:
     _left_out += [

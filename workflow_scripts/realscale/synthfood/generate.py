@@ -38,8 +38,8 @@ class PhotoShoot:
 def photo_settings(photo_config: Mapping, threads: int = 1, references_table: str | None = None) -> PhotoSettings:
     """PhotoSettings from the ``dataset.synthfood.photo`` config section.
 
-    Keys added after the first release (views, coins, sensor) may be absent: they then keep
-    today's photos (oblique views, no coin, the clean render).
+    Keys added after the first release (views, coins, sensor) may be absent: they then give
+    the photos of before (oblique views, no coin, the clean render).
     """
     base = PhotoSettings()
     views = dict(photo_config.get("views") or {"oblique": 1.0})

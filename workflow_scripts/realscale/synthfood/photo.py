@@ -68,7 +68,7 @@ class PhotoSettings:
     # (kind, weight) over VIEW_KINDS; "oblique" uses elevation_range_deg.
     view_mix: tuple[tuple[str, float], ...] = (("oblique", 1.0),)
     top_elevation_range_deg: tuple[float, float] = (80.0, 89.5)
-    side_elevation_range_deg: tuple[float, float] = (5.0, 20.0)
+    side_elevation_range_deg: tuple[float, float] = (10.0, 25.0)  # lower, a plate's rim can hide a flat food
     coin_probability: float = 0.0
     coins: tuple[tuple[str, float], ...] = ()  # (reference-object name, diameter m)
     sensor: SensorRanges | None = None  # None: the clean render is the photo
