@@ -5,6 +5,7 @@
 # side views, a coin of real size in most photos, a phone camera's exposure, white balance,
 # blur, noise and JPEG, and all 26 foods of config/foods.csv (the embedded default's 14 plus
 # 12 that ECUSTFD has), 5 items each. None of these settings was tuned on ECUSTFD.
+# Measured figures: docs/datasets.md, "Sim-to-real" (no learned method below the priors yet).
 # ECUSTFD keeps config/ecustfd.yaml's 4 photos per item (2 top, 2 side), so this run shares
 # that run's staged photos, masks, renders and features; synthfood is then photographed 4
 # times per item too (the main job takes 3). ECUSTFD's masks are box-prompted GrabCut.
@@ -20,6 +21,7 @@ dataset:
     items_per_category: 5
     photo:
       views: {oblique: 0.3, top: 0.4, side: 0.3}
+      side_elevation_deg: [5, 20]  # as measured; the default is [10, 25]
       coins: {probability: 0.8}
       sensor: {enabled: true}
   ecustfd:
