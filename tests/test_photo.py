@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import trimesh
@@ -24,6 +26,7 @@ from realscale.synthfood.photo import (
 from realscale.synthfood.sensor import SensorEffects, SensorRanges, apply_sensor, sample_sensor
 
 TINY = PhotoSettings(resolution=64, samples=2, denoise=False)
+REFERENCES = Path(__file__).resolve().parents[1] / "config" / "reference_objects.csv"
 
 
 def _apple() -> trimesh.Trimesh:
@@ -209,3 +212,24 @@ def test_sensor_effects_are_deterministic_and_change_the_pixels_not_the_scene():
     assert warm[..., 0].mean() > clean[..., 0].mean() > warm[..., 2].mean()
     with pytest.raises(ValueError):
         apply_sensor(clean[..., 0], effects)
+
+
+def test_photo_config_of_views_and_coins_is_checked_by_name():
+    from realscale.errors import ConfigError
+    from realscale.synthfood.generate import photo_settings
+
+    base = {"resolution": 64, "samples": 2, "denoise": False, "distance_m": [0.2, 0.45], "elevation_deg": [30, 75],
+            "plate_diameter_m": [0.18, 0.3], "cutlery": True}
+    table = str(REFERENCES)
+    plain = photo_settings(base)
+    assert plain.view_mix == (("top", 0.0), ("oblique", 1.0), ("side", 0.0)) and plain.coins == () and plain.sensor is None
+    mixed = photo_settings({**base, "views": {"top": 2, "side": 1}, "coins": {"probability": 0.5, "objects": ["coin_eur_1"]},
+                            "sensor": {"enabled": True}}, references_table=table)
+    assert dict(mixed.view_mix) == {"top": 2.0, "oblique": 0.0, "side": 1.0}
+    assert mixed.coins == (("coin_eur_1", 0.02325),) and mixed.sensor == SensorRanges()
+    with pytest.raises(ConfigError, match="photo.views"):
+        photo_settings({**base, "views": {"aerial": 1.0}})
+    with pytest.raises(ConfigError, match="card_id1"):
+        photo_settings({**base, "coins": {"probability": 0.5, "objects": ["card_id1"]}}, references_table=table)
+    with pytest.raises(ConfigError, match="reference-object table"):
+        photo_settings({**base, "coins": {"probability": 0.5, "objects": ["coin_eur_1"]}})
