@@ -18,9 +18,11 @@ from PIL import Image
 
 from .errors import ConfigError, InputError
 from .io import atomic_path, load_image, load_npy, read_json, save_image, write_csv, write_json
-from .references import geom_cues
 from .render import read_views
-from .segment import parse_box, plate_in_photo
+
+# The workflow's parse imports this module (to find the photos in inputs/), so the modules that
+# bring cv2 (references, segment) and torch (scale_model) are imported inside the functions that
+# need them.
 
 Log = Callable[[str], None]
 
@@ -88,6 +90,8 @@ def read_reference(
     if not ref_file:
         return None
     words = Path(ref_file).read_text().split()
+    from .segment import parse_box  # deferred: see the imports
+
     if len(words) != 2:
         raise InputError(
             f"reference file {ref_file}: write '<object> x0,y0,x1,y1' (an object of the reference-object "
@@ -111,6 +115,8 @@ def read_reference(
 def find_plate_mask(photo_png: str, out_png: str) -> bool:
     """Write the plate of a user's photo as a mask of its fitted ellipse (all black when none is
     found); return whether one was found."""
+    from .segment import plate_in_photo  # deferred: see the imports
+
     plate = plate_in_photo(photo_png)
     if plate is None:
         height, width = load_image(photo_png, mode="L").shape
@@ -183,6 +189,7 @@ def estimate_photo(
     ``reference`` object, as its training photos' cues were read.
     """
     # Deferred: the scale model brings torch (~3.5 s), which the other estimate jobs never need.
+    from .references import geom_cues
     from .scale_model import PairData, load_model, predict_scale, write_real_scale_mesh
 
     photo_meta = read_json(inputs.meta)

@@ -8,13 +8,13 @@ effects change the pixels' values, not where the food is.
 
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass
 
 import numpy as np
-from PIL import Image
-from scipy import ndimage
+
+# cv2 and scipy are imported by apply_sensor only: the workflow's parse imports this module (through
+# the photo settings) and must stay light.
 
 
 @dataclass(frozen=True)
@@ -66,6 +66,9 @@ def _to_srgb(linear: np.ndarray) -> np.ndarray:
 
 def apply_sensor(rgb: np.ndarray, effects: SensorEffects) -> np.ndarray:
     """``rgb`` (H, W, 3) uint8 as the camera of ``effects`` would have recorded it (uint8)."""
+    import cv2  # deferred: see the imports
+    from scipy import ndimage  # deferred: see the imports
+
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
         raise ValueError(f"expected an (H, W, 3) uint8 image, got {rgb.shape} {rgb.dtype}")
     # Exposure and white balance act on light, so on linear values; highlights clip as on a sensor.
@@ -79,9 +82,9 @@ def apply_sensor(rgb: np.ndarray, effects: SensorEffects) -> np.ndarray:
         image = image + noise.astype(np.float32)
     out = np.clip(np.rint(image), 0, 255).astype(np.uint8)
     if effects.jpeg_quality > 0:
-        buffer = io.BytesIO()
-        Image.fromarray(out).save(buffer, format="JPEG", quality=int(effects.jpeg_quality))
-        buffer.seek(0)
-        with Image.open(buffer) as decoded:
-            out = np.asarray(decoded.convert("RGB")).copy()
+        # In memory (no file is written): OpenCV's codec wants BGR.
+        ok, encoded = cv2.imencode(".jpg", cv2.cvtColor(out, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, int(effects.jpeg_quality)])
+        if not ok:
+            raise RuntimeError("JPEG encoding of a photo failed")
+        out = cv2.cvtColor(cv2.imdecode(encoded, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
     return out
