@@ -18,6 +18,7 @@ from typing import Iterable, Sequence
 import pandas as pd
 
 from .errors import ConfigError, InputError
+from .io import number_or_nan
 from .seeding import stable_seed
 
 ITEM_COLUMNS = [
@@ -205,8 +206,7 @@ def build_frame_sheet(item_meta: dict[str, dict]) -> pd.DataFrame:
 
 def base_meta(dataset: str, item: dict) -> dict:
     """The fields of a staged item's meta.json that come from its scan row (volume None when unknown)."""
-    value = item["gt_volume_ml"]
-    volume = float("nan") if value is None or (isinstance(value, str) and not value.strip()) else float(value)
+    volume = number_or_nan(item["gt_volume_ml"])
     return {
         "item_id": item["item_id"],
         "category": item["category"],

@@ -19,10 +19,10 @@ from PIL import Image
 from .errors import ConfigError, InputError
 from .io import atomic_path, load_image, load_npy, read_json, save_image, write_csv, write_json
 from .render import read_views
+from .segment import box_text, checked_box, parse_box, plate_in_photo, scaled_box
 
-# The workflow's parse imports this module (to find the photos in inputs/), so the modules that
-# bring cv2 (references, segment) and torch (scale_model) are imported inside the functions that
-# need them.
+# The workflow's parse imports this module (to find the photos in inputs/), so references (cv2)
+# and scale_model (torch) are imported inside the functions that need them.
 
 Log = Callable[[str], None]
 
@@ -30,9 +30,6 @@ Log = Callable[[str], None]
 MAX_PHOTO_SIDE = 1024
 #: Settings a model must share with the current run for its features to mean the same.
 CARD_KEYS = ("encoder", "feature_version", "recon")
-#: Models an estimate can use: the paper's pairwise model, and the one that also reads the photo's
-#: plate and reference-object cues.
-ESTIMATE_METHODS = ("pairwise", "pairwise_geom")
 RENDER_KEYS = ("elevations_deg", "views", "resolution", "samples", "background")
 
 
@@ -90,33 +87,22 @@ def read_reference(
     if not ref_file:
         return None
     words = Path(ref_file).read_text().split()
-    from .segment import parse_box  # deferred: see the imports
-
     if len(words) != 2:
         raise InputError(
             f"reference file {ref_file}: write '<object> x0,y0,x1,y1' (an object of the reference-object "
             f"table, e.g. coin_cny_1yuan), got {' '.join(words)!r}",
             path=ref_file,
         )
-    name, box_text = words
+    name, given = words
     if name not in references:
         raise InputError(f"reference file {ref_file}: {name!r} is not a known object ({', '.join(sorted(references))})", path=ref_file)
-    try:
-        box = parse_box(box_text)
-    except (InputError, ValueError) as exc:
-        raise InputError(f"reference file {ref_file}: {exc}", path=ref_file) from None
-    if not (box[2] > box[0] and box[3] > box[1]):
-        raise InputError(f"reference file {ref_file}: box {box_text!r} has no area (x1 <= x0 or y1 <= y0)", path=ref_file)
-    factor = photo_size[0] / original_size[0]
-    scaled = [int(round(v * factor)) for v in box]
-    return Reference(name=name, box=",".join(str(v) for v in scaled), size_m=float(references[name].size_m))
+    box = scaled_box(parse_box(checked_box(given, ref_file, None, f"the {name} box")), original_size, photo_size)
+    return Reference(name=name, box=box_text(box), size_m=float(references[name].size_m))
 
 
 def find_plate_mask(photo_png: str, out_png: str) -> bool:
     """Write the plate of a user's photo as a mask of its fitted ellipse (all black when none is
     found); return whether one was found."""
-    from .segment import plate_in_photo  # deferred: see the imports
-
     plate = plate_in_photo(photo_png)
     if plate is None:
         height, width = load_image(photo_png, mode="L").shape

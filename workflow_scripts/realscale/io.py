@@ -166,3 +166,10 @@ def write_csv(path: str | os.PathLike, frame) -> None:
 def cell_text(value) -> str:
     """A table cell as text: None and NaN are empty, the rest is stripped."""
     return "" if value is None or (isinstance(value, float) and value != value) else str(value).strip()
+
+
+def number_or_nan(value) -> float:
+    """A table or params value as a float; None and empty (how params carry NaN) are NaN."""
+    if value is None or (isinstance(value, str) and not value.strip()):
+        return float("nan")
+    return float(value)

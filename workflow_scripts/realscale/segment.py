@@ -19,6 +19,7 @@ its holes, since a plate of food is photographed as one blob.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
@@ -190,6 +191,39 @@ def parse_box(text: str | None) -> Box | None:
         raise InputError(f"food box {text!r} is not four numbers 'x0,y0,x1,y1' (pixels)")
     x0, y0, x1, y1 = (int(round(v)) for v in values)
     return x0, y0, x1, y1
+
+
+def box_text(values: Sequence[float]) -> str:
+    """A box as the frame tables carry it: ``"x0,y0,x1,y1"`` in whole pixels."""
+    return ",".join(str(int(round(float(v)))) for v in values)
+
+
+def checked_box(text: str, where, item: str | None, column: str) -> str:
+    """A user's ``x0,y0,x1,y1`` box in pixels, normalized; "" is no box; a malformed or empty box is an error."""
+    text = str(text).strip()
+    if not text:
+        return ""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 4 or not all(math.isfinite(v) for v in values):
+        raise InputError(f"{column} {text!r} in {where} is not four numbers x0,y0,x1,y1 (pixels)", path=where, item=item)
+    x0, y0, x1, y1 = values
+    if min(values) < 0 or x1 <= x0 or y1 <= y0:
+        raise InputError(
+            f"{column} {text!r} in {where} has no area or lies outside the photo (need 0 <= x0 < x1, 0 <= y0 < y1)",
+            path=where,
+            item=item,
+        )
+    return box_text(values)
+
+
+def scaled_box(box: Box, original_size: Sequence[int], photo_size: Sequence[int]) -> Box:
+    """A box in a user's original photo (pixels), in the prepared photo's pixels, which may be
+    downscaled (sizes are width, height)."""
+    factor = photo_size[0] / original_size[0]
+    return tuple(int(round(v * factor)) for v in box)
 
 
 def _load_small(photo_path: Path, config: SegmentConfig) -> tuple[np.ndarray, tuple[int, int]]:
@@ -766,5 +800,4 @@ def box_from_file(box_path: str | None, original_size: Sequence[int], photo_size
         raise InputError(f"box file {box_path}: {exc}", path=box_path) from None
     if box is None:
         raise InputError(f"box file {box_path} is empty; write x0,y0,x1,y1 in pixels of the photo", path=box_path)
-    factor = photo_size[0] / original_size[0]
-    return tuple(int(round(v * factor)) for v in box)
+    return scaled_box(box, original_size, photo_size)

@@ -179,30 +179,7 @@ def natural_key(text: str) -> list:
     return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", text)]
 
 
-def box_text(values: Sequence[float]) -> str:
-    """A box as the frame tables carry it: ``"x0,y0,x1,y1"`` in whole pixels."""
-    return ",".join(str(int(round(float(v)))) for v in values)
 
-
-def checked_box(text: str, where: Path, item: str, column: str) -> str:
-    """A user's ``x0,y0,x1,y1`` box in pixels, normalized; "" is no box; a malformed or empty box is an error."""
-    text = str(text).strip()
-    if not text:
-        return ""
-    try:
-        values = [float(v) for v in text.split(",")]
-    except ValueError:
-        values = []
-    if len(values) != 4 or not all(math.isfinite(v) for v in values):
-        raise InputError(f"{column} {text!r} in {where} is not four numbers x0,y0,x1,y1 (pixels)", path=where, item=item)
-    x0, y0, x1, y1 = values
-    if min(values) < 0 or x1 <= x0 or y1 <= y0:
-        raise InputError(
-            f"{column} {text!r} in {where} has no area or lies outside the photo (need 0 <= x0 < x1, 0 <= y0 < y1)",
-            path=where,
-            item=item,
-        )
-    return box_text(values)
 
 
 def pick_evenly(paths: Sequence[Path], how_many: int, sort: bool = True) -> list[Path]:
@@ -384,13 +361,6 @@ class MeasuredMesh:
     volume_ml: float
     repair: str  # none | base_closed | holes_filled | voxel_remesh
     notes: dict
-
-
-def number_or_nan(value) -> float:
-    """A table or params value as a float; None and empty (how params carry NaN) are NaN."""
-    if value is None or (isinstance(value, str) and not value.strip()):
-        return float("nan")
-    return float(value)
 
 
 def metres_per_unit(units: str, item: str | None = None, path: Path | None = None) -> float:

@@ -27,12 +27,12 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 from ..errors import ConfigError, InputError
+from ..segment import box_text
 from .base import (
     VIEWS,
     DatasetScan,
     ScanSettings,
     Skips,
-    box_text,
     checked_id,
     finish_scan,
     frame_rows,

@@ -14,6 +14,7 @@ from typing import Callable, Mapping
 import pandas as pd
 
 from ..errors import InputError
+from ..io import number_or_nan
 from .base import (
     DatasetScan,
     MeasuredMesh,
@@ -24,7 +25,6 @@ from .base import (
     finish_scan,
     item_row,
     metres_per_unit,
-    number_or_nan,
     read_table,
     resolve,
     unphotographed_frame_rows,

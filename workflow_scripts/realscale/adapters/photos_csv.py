@@ -16,12 +16,12 @@ from typing import Callable, Mapping
 import pandas as pd
 
 from ..errors import InputError
+from ..segment import checked_box
 from .base import (
     VIEWS,
     DatasetScan,
     ScanSettings,
     Skips,
-    checked_box,
     checked_id,
     finish_scan,
     frame_rows,

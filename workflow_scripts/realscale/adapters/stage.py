@@ -22,12 +22,12 @@ from ..checks import EXCLUDED_COLUMNS, gate_items
 from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, ItemFiles, base_meta, build_frame_sheet
 from ..errors import ConfigError, InputError
 from ..foods import load_foods
-from ..io import cell_text, image_size, load_image, read_json, save_image, write_csv, write_json
+from ..io import cell_text, image_size, load_image, number_or_nan, read_json, save_image, write_csv, write_json
 from ..mesh import load_mesh, save_mesh
 from ..references import load_references
-from ..segment import parse_box, plate_in_photo, segment
+from ..segment import box_text, parse_box, plate_in_photo, segment
 from . import measure
-from .base import MeasuredMesh, box_text, number_or_nan
+from .base import MeasuredMesh
 
 # Longest side of a staged photo; bigger source frames are downscaled on load.
 MAX_PHOTO_SIDE = 1024
