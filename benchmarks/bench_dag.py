@@ -15,7 +15,6 @@ Run: python benchmarks/bench_dag.py [--sizes 1000 10000 50000]
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import resource
 import shutil
@@ -94,15 +93,11 @@ def make_workdir(root: Path, item_frames: int, frames_per_item: int = 10) -> Pat
                 (base / sub / f"{frame}.png").touch()
         (base / "mesh.ply").touch()
         (base / "meta.json").touch()
-    checks = root / "results/checks"
-    checks.mkdir(parents=True)
-    for item in items.item_id:
-        (checks / f"{item}.json").write_text(json.dumps({"item_id": item, "ok": True, "problems": []}))
     items[ds.ITEM_COLUMNS].to_csv(root / "results/items.csv", index=False)
     frames = items[["item_id"]].merge(pd.DataFrame({"frame_id": plan.frames}), how="cross")
     frames.reindex(columns=ds.FRAME_COLUMNS).to_csv(root / "results/frames.csv", index=False)
     (root / "results/excluded_items.csv").write_text("item_id,category,split,frame_id,path,reason\n")
-    _stagger(root, [root / "data"], [checks], [root / "results" / n for n in ("items.csv", "frames.csv", "excluded_items.csv")])
+    _stagger(root, [root / "data"], [root / "results" / n for n in ("items.csv", "frames.csv", "excluded_items.csv")])
     return root
 
 
@@ -170,7 +165,7 @@ def _rule_order(workdir: Path) -> list[str]:
             if node not in placed and all(a in placed for a, b in edges if b == node):
                 order.append(names[node])
                 placed.add(node)
-    return order + [r for r in ("item_sheets", "check_item", "synthfood_item") if r not in order]
+    return order + [r for r in ("item_sheets", "synthfood_item") if r not in order]
 
 
 BARE_RULES = ("a", "b", "c", "d", "e")

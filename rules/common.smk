@@ -175,22 +175,32 @@ def item_dir(item):
     return f"data/{DATASET_OF[item]}/{item}"
 
 
-def item_check_inputs(wildcards):
-    inputs = {
-        "photos": item_photos(wildcards),
-        "masks": dataset_masks(wildcards),
-    }
-    if DATASET_OF[wildcards.item] not in adapters.MESHLESS:
-        inputs["gt_mesh"] = f"{item_dir(wildcards.item)}/mesh.ply"
-    return inputs
-
-
 def item_photos(wildcards):
     return [f"{item_dir(wildcards.item)}/photos/{frame}.png" for frame in FRAMES]
 
 
 def dataset_masks(wildcards):
     return [f"{item_dir(wildcards.item)}/masks/{frame}.png" for frame in FRAMES]
+
+
+def _gate_inputs(item):
+    """The files of one item that the item gate checks (plain values: a rule param)."""
+    folder = item_dir(item)
+    return {
+        "item_id": item,
+        "frame_ids": FRAMES,
+        "photos": [f"{folder}/photos/{frame}.png" for frame in FRAMES],
+        "masks": [f"{folder}/masks/{frame}.png" for frame in FRAMES],
+        "gt_mesh": None if DATASET_OF[item] in adapters.MESHLESS else f"{folder}/mesh.ply",
+    }
+
+
+ITEM_INPUTS = [_gate_inputs(item) for item in ITEMS.item_id]
+GATE_FILES = [
+    path
+    for row in ITEM_INPUTS
+    for path in (*row["photos"], *row["masks"], *([row["gt_mesh"]] if row["gt_mesh"] else []))
+]
 
 
 def embed_inputs(wildcards):

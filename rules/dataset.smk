@@ -35,37 +35,18 @@ rule synthfood_item:
         "../workflow_scripts/synthfood_item.py"
 
 
-rule check_item:
-    """Read one item's photos, given masks and ground-truth mesh; record (never raise) what is wrong.
-
-    It runs once per change of those files, whatever dataset.skip_invalid says.
-    """
-    input:
-        unpack(item_check_inputs),
-    output:
-        check="results/checks/{item}.json",
-    log:
-        "logs/check_item/{item}.log",
-    conda:
-        "../envs/realscale.yaml"
-    threads: 1
-    params:
-        code=code_version_of("../workflow_scripts/check_item.py"),
-        frames=FRAMES,
-    script:
-        "../workflow_scripts/check_item.py"
-
-
 checkpoint item_sheets:
     """results/items.csv and results/frames.csv, the contract every later stage reads.
 
-    A checkpoint: items whose check_item record lists problems are refused (naming each bad
-    file) or, with dataset.skip_invalid, left out; the aggregate stages read the sheet to
-    know which items to wait for.
+    It first checks every item's photos, given masks and ground-truth mesh (one process for
+    all items; results/checks/{item}.json records each, and a later run re-reads only the items
+    whose files changed). Items with problems are refused (naming each bad file) or, with
+    dataset.skip_invalid, left out; the aggregate stages read the sheet to know which items
+    to wait for.
     """
     input:
         metas=item_metas(),
-        checks=expand("results/checks/{item}.json", item=ITEMS.item_id),
+        checked=GATE_FILES,
         foods=DATASET["synthfood"]["foods_table"],
         references=DATASET["reference_objects"],
     output:
@@ -79,6 +60,8 @@ checkpoint item_sheets:
         "../envs/realscale.yaml"
     params:
         code=code_version_of("../workflow_scripts/item_sheets.py"),
+        item_inputs=ITEM_INPUTS,
+        check_dir="results/checks",
         source_items=list(SOURCE_ITEMS.values()),
         skipped=SKIPPED_AT_SCAN,
         notes=DATASET_NOTES,

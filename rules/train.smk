@@ -14,7 +14,10 @@ rule train:
         "benchmarks/out/train/{encoder}/{recon}/{method}.tsv"
     conda:
         "../envs/realscale.yaml"
-    threads: 2
+    # One torch thread: two trainings then run side by side on 2 cores (about 1.3x the throughput
+    # of one on two threads), and none spins against a concurrent job. Clusters set more
+    # (profiles/slurm set-threads).
+    threads: 1
     params:
         code=code_version_of("../workflow_scripts/train.py"),
         train=config["train"],

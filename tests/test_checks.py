@@ -98,3 +98,32 @@ def test_gate_excludes_and_lists_the_bad_item():
          "path": "data/a_1/photos/f00.png", "reason": "cannot decode image"}
     ]
     assert any("a_1" in line for line in lines)
+
+
+def test_checked_items_rereads_only_what_changed(good_item, tmp_path):
+    from realscale.checks import ItemInputs, checked_items
+
+    item = ItemInputs("apple_000", ["f00"], [str(good_item["photo"])], [str(good_item["mask"])], str(good_item["mesh"]))
+    records = tmp_path / "checks"
+    lines: list[str] = []
+    first = checked_items([item], records, "v1", log=lines.append)
+    assert first[0]["ok"] and lines[-1].startswith("input checks: 1 item(s) read, 0 unchanged")
+    # Unchanged files and version: the record is reused, not re-read.
+    assert checked_items([item], records, "v1", log=lines.append) == first
+    assert lines[-1].startswith("input checks: 0 item(s) read, 1 unchanged")
+    # A corrupted photo (new size and time) is read again and its problem recorded.
+    good_item["photo"].write_bytes(b"not a png")
+    again = checked_items([item], records, "v1", log=lines.append)
+    assert not again[0]["ok"] and again[0]["problems"][0]["path"] == str(good_item["photo"])
+    assert lines[-1].startswith("input checks: 1 item(s) read")
+    # New check code (another version) re-reads every item.
+    checked_items([item], records, "v2", log=lines.append)
+    assert lines[-1].startswith("input checks: 1 item(s) read")
+
+
+def test_checked_items_records_a_missing_file(good_item, tmp_path):
+    from realscale.checks import ItemInputs, checked_items
+
+    missing = str(tmp_path / "nowhere.png")
+    record = checked_items([ItemInputs("apple_000", ["f00"], [missing])], tmp_path / "checks", "v1", log=lambda _: None)[0]
+    assert not record["ok"] and record["problems"][0]["path"] == missing and record["files"] == {missing: None}

@@ -20,7 +20,7 @@ pytestmark = pytest.mark.slow
 # Downstream of the features: what any change to the model's inputs must redo (and no more).
 LEARNING = {"train": 9, "predict": 9, "predict_views": 2, "real_scale_meshes": 1, "evaluate": 1, "plots": 1}
 PER_ITEM_RULES = {
-    "synthfood_item", "check_item", "segment_item", "reconstruct", "render_views", "embed_item",
+    "synthfood_item", "segment_item", "reconstruct", "render_views", "embed_item",
 }
 
 
@@ -69,7 +69,7 @@ def test_adding_one_item_builds_only_its_chain_then_retrains(tiny_run, tmp_path)
     per_item = [(rule, wildcards["item"]) for rule, wildcards in jobs if rule in PER_ITEM_RULES]
     assert {item for _, item in per_item} == {"apple_002"}
     assert Counter(rule for rule, _ in per_item) == {
-        "synthfood_item": 1, "check_item": 1, "segment_item": 1, "embed_item": 1,
+        "synthfood_item": 1, "segment_item": 1, "embed_item": 1,
         "reconstruct": 2, "render_views": 2,  # silhouette and oracle
     }
     rules = Counter(rule for rule, _ in jobs)
@@ -78,6 +78,8 @@ def test_adding_one_item_builds_only_its_chain_then_retrains(tiny_run, tmp_path)
     }
     items = pd.read_csv(workdir / "results/items.csv")
     assert len(items) == 5 and "apple_002" in set(items.item_id)
+    # The gate read only the new item's files; the others' checks were current.
+    assert "input checks: 1 item(s) read, 4 unchanged" in (workdir / "logs/item_sheets.log").read_text()
     assert rules["real_scale_meshes"] == 1
     assert len(list((workdir / "results/real_scale/efficientnet-lite0/silhouette").glob("*.glb"))) == (items.split == "test").sum()
 

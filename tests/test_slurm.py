@@ -83,6 +83,7 @@ def slurm_workdir(root: Path) -> Path:
     profile = yaml.safe_load((REPO / "profiles/slurm/config.yaml").read_text())
     profile["default-resources"] = capped(profile["default-resources"])
     profile["set-resources"] = {rule: capped(res) for rule, res in profile["set-resources"].items()}
+    profile["set-threads"] = {rule: min(n, NODE_CAPS["cpus_per_task"]) for rule, n in profile["set-threads"].items()}
     # One item chain per SLURM job (so a cancel hits one item), all embeddings in one job.
     profile["group-components"] = {"items": 1, "embeddings": 8}
     profile["resources"] = {"mem_mb": 2 * NODE_CAPS["mem_mb"], "cpus_per_task": 2}

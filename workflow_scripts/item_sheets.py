@@ -1,16 +1,27 @@
-"""Checkpoint item_sheets: results/items.csv and results/frames.csv, less any item that failed its checks."""
+"""Checkpoint item_sheets: check every item's inputs, then write results/items.csv and results/frames.csv
+less any item that failed its checks."""
 
 from realscale import logs
 from realscale.adapters.stage import write_adapter_sheets
+from realscale.checks import ItemInputs, checked_items
 
 log = logs.configure(snakemake.log[0], "item_sheets")
 with logs.reported_errors(log):
     for note in snakemake.params.notes:
         log.info(note)
+    records = checked_items(
+        [ItemInputs.of(row) for row in snakemake.params.item_inputs],
+        record_dir=snakemake.params.check_dir,
+        version=snakemake.params.code,
+        log=log.info,
+    )
+    for record in records:
+        for problem in record["problems"]:
+            log.error("item %r frame %r: %s", record["item_id"], problem["frame_id"], problem["message"])
     write_adapter_sheets(
         source_items=list(snakemake.params.source_items),
         meta_paths=list(snakemake.input.metas),
-        check_paths=list(snakemake.input.checks),
+        check_records=records,
         skipped=list(snakemake.params.skipped),
         foods_table=snakemake.input.foods,
         outputs=dict(snakemake.output.items()),

@@ -14,14 +14,13 @@ printshellcmds: true
 show-failed-logs: true
 scheduler: greedy
 # The many small per-item jobs are bundled into few SLURM jobs: every item's chain
-# (photo, input check, mask, meshes, renders) is one component of group "items", and N components run
+# (photos, mask, meshes, renders) is one component of group "items", and N components run
 # as one SLURM job (group-components), so 300k renders are some 300k/N submissions.
 # Encoder jobs bundle likewise in group "embeddings" (the only per-item GPU jobs).
 # (Not --slurm-array-jobs: with plugin 2.6.0 every array task also waits for the first
 # task's outputs, so one lost task fails the whole array; see README.)
 groups:
   synthfood_item: items
-  check_item: items
   segment_item: items
   reconstruct: items
   render_views: items
@@ -51,6 +50,11 @@ default-resources:
   mem_mb: "2000*attempt"
   runtime: "30*attempt"
   cpus_per_task: 1
+# Threads of the jobs that get several cores (torch's intra-op threads; local runs use 1).
+set-threads:
+  embed_item: 4
+  estimate_embed: 4
+  train: 4
 set-resources:
   # Per-item runtimes are sums over the item's frames; a group job's time limit adds
   # them up layer by layer, so keep them close to what the jobs take.

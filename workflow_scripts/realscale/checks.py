@@ -4,16 +4,23 @@ Each item's photos, given masks and ground-truth mesh are read once, up front, a
 every problem is recorded (item, frame, file, message), never raised: the check of one
 item does not depend on any setting. The item sheets then refuse the dataset, naming
 every bad file, or with ``dataset.skip_invalid`` leave those items out and list them.
+
+The checks run inside the item-sheets job (one process, not one per item). Each item's
+record, ``results/checks/{item}.json``, keeps the size and modification time of every
+file it read, so a later run re-reads only the items whose files changed.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Callable, Iterable, Mapping, Sequence
 
 import pandas as pd
 
 from .errors import InputError
+from .io import read_json, write_json
 
 CHECK_VERSION = "1"
 EXCLUDED_COLUMNS = ["item_id", "category", "split", "frame_id", "path", "reason"]
@@ -90,6 +97,64 @@ def check_item(
         "problems": [asdict(p) for p in problems],
         "version": CHECK_VERSION,
     }
+
+
+@dataclass(frozen=True)
+class ItemInputs:
+    """The files of one item that the gate reads."""
+
+    item_id: str
+    frame_ids: Sequence[str]
+    photos: Sequence[str]
+    masks: Sequence[str] = ()
+    gt_mesh: str | None = None
+
+    @classmethod
+    def of(cls, row: Mapping) -> "ItemInputs":
+        return cls(row["item_id"], list(row["frame_ids"]), list(row["photos"]), list(row.get("masks") or ()),
+                   row.get("gt_mesh") or None)
+
+    def paths(self) -> list[str]:
+        return [*self.photos, *self.masks, *([self.gt_mesh] if self.gt_mesh else [])]
+
+
+def file_stamps(paths: Iterable[str]) -> dict[str, list[int] | None]:
+    """(size, mtime in ns) of each file, None where it is missing: what says a file changed."""
+    stamps: dict[str, list[int] | None] = {}
+    for path in paths:
+        try:
+            st = os.stat(path)
+        except OSError:
+            stamps[path] = None
+        else:
+            stamps[path] = [st.st_size, st.st_mtime_ns]
+    return stamps
+
+
+def checked_items(
+    items: Sequence[ItemInputs], record_dir: str | os.PathLike, version: str, log: Callable[[str], None] = print
+) -> list[dict]:
+    """Every item's check record, re-reading only the items whose files (or the checks' ``version``) changed.
+
+    A record is written to ``record_dir/{item}.json`` beside the stamps of the files it read.
+    """
+    records, fresh = [], 0
+    for item in items:
+        path = Path(record_dir) / f"{item.item_id}.json"
+        stamps = file_stamps(item.paths())
+        earlier = read_json(path) if path.is_file() else None
+        if earlier and earlier.get("version") == version and earlier.get("files") == stamps:
+            records.append(earlier)
+            continue
+        record = check_item(item.item_id, item.frame_ids, item.photos, item.masks, item.gt_mesh)
+        record.update(version=version, files=stamps)
+        write_json(path, record)
+        records.append(record)
+        fresh += 1
+        if fresh % 100 == 0:
+            log(f"checked {fresh} items so far")
+    log(f"input checks: {fresh} item(s) read, {len(items) - fresh} unchanged since their last check")
+    return records
 
 
 def problems_of(records: Iterable[Mapping]) -> list[Problem]:

@@ -330,7 +330,7 @@ def failed_items(items: pd.DataFrame, excluded: pd.DataFrame, predictions: pd.Da
     """One row per item missing from the metrics: excluded by its input checks, or test items with no prediction."""
     columns = ["item_id", "category", "split", "stage", "path", "reason"]
     rows = [
-        {"item_id": item, "category": group.category.iloc[0], "split": group.split.iloc[0], "stage": "check_item",
+        {"item_id": item, "category": group.category.iloc[0], "split": group.split.iloc[0], "stage": "input_check",
          "path": "; ".join(group.path), "reason": "; ".join(group.reason)}
         for item, group in excluded.groupby("item_id", sort=True)
     ]

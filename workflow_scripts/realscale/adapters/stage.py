@@ -278,7 +278,7 @@ def _reference_size(name, references: Mapping) -> float:
 def write_adapter_sheets(
     source_items: Sequence[Mapping],
     meta_paths: Sequence[str],
-    check_paths: Sequence[str],
+    check_records: Sequence[Mapping],
     skipped: Sequence[Mapping],
     foods_table: str,
     outputs: Mapping[str, str],
@@ -303,7 +303,7 @@ def write_adapter_sheets(
     wanted = {m["item_id"] for m in metas}
     references = load_references(references_table) if references_table else {}
     items, frames = build_adapter_sheets(source[source.item_id.isin(wanted)], metas, load_foods(foods_table), references)
-    items, frames, excluded = gate_items(items, frames, [read_json(p) for p in check_paths], skip_invalid, log=log)
+    items, frames, excluded = gate_items(items, frames, check_records, skip_invalid, log=log)
     at_scan = pd.DataFrame(
         [{"item_id": s["item_id"], "category": "", "split": "", "frame_id": "", "path": s["path"], "reason": s["reason"]} for s in skipped],
         columns=EXCLUDED_COLUMNS,
