@@ -15,7 +15,10 @@ from realscale.errors import ConfigError, InputError
 from realscale.io import load_image
 
 torch.set_num_threads(2)
-pytestmark = pytest.mark.filterwarnings("ignore:.*use_nodes.*:DeprecationWarning")
+pytestmark = [
+    pytest.mark.filterwarnings("ignore:.*use_nodes.*:DeprecationWarning"),
+    pytest.mark.xdist_group("encoders"),  # one worker builds the module's fixtures
+]
 
 # ImageNet-1k class ids.
 FOOD_CLASSES = {"orange": 950, "lemon": 951, "granny_smith": 948, "bagel": 931, "banana": 954}

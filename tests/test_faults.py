@@ -31,13 +31,15 @@ import yaml
 
 from workflow_utils import clone_workdir, dry_run_jobs, make_workdir, override, snakemake
 
-pytestmark = pytest.mark.slow
+# One xdist worker runs the whole module: its baseline run is built once.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("faults")]
 
 TARGET = "results/metrics.csv"
 FAULT_CONFIG = {
-    # 2 categories x 3 items x 1 frame; no oracle reconstructions, to keep the DAG small.
+    # 2 categories x 3 items x 1 frame; no oracle reconstructions and one learned method (the
+    # paper's), to keep the DAG small: every fault test reruns part of it.
     "dataset": {"synthfood": {"categories": ["apple", "cheese"], "items_per_category": 3}},
-    "evaluate": {"extra_recons": []},
+    "evaluate": {"extra_recons": [], "methods": ["dataset_mean", "category_mean", "pairwise"], "ablation_views": [3]},
 }
 ENCODER, RECON = "efficientnet-lite0", "silhouette"
 

@@ -19,6 +19,7 @@ def test_readme_quick_start_builds_the_default_target():
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("tiny")  # with the other users of the session's tiny run
 def test_quick_start_then_report(tiny_run):
     """``tiny_run`` is a fresh checkout on the tiny config after exactly the README's quick start."""
     _, report = readme_commands()

@@ -15,7 +15,8 @@ import pytest
 
 from workflow_utils import TARGETS, clone_workdir, dry_run_jobs, executed_jobs, override, snakemake
 
-pytestmark = pytest.mark.slow
+# The tiny-run tests share one xdist worker, so the session's tiny run is built once.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("tiny")]
 
 # Downstream of the features: what any change to the model's inputs must redo (and no more).
 LEARNING = {"train": 9, "predict": 9, "predict_views": 2, "real_scale_meshes": 1, "evaluate": 1, "plots": 1}

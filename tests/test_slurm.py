@@ -21,7 +21,7 @@ import yaml
 
 from workflow_utils import REPO, make_workdir, snakemake
 
-pytestmark = [pytest.mark.slow, pytest.mark.slurm]
+pytestmark = [pytest.mark.slow, pytest.mark.slurm, pytest.mark.xdist_group("slurm")]
 
 SLURM_ARGS = (
     "--profile", "profiles/slurm",
@@ -123,37 +123,6 @@ def per_item_files(workdir: Path, items: set[str]) -> dict[Path, int]:
     }
 
 
-def test_workflow_runs_through_sbatch(cluster, tmp_path):
-    workdir = slurm_workdir(tmp_path / "run")
-    result = snakemake(workdir, "results/metrics.csv", *SLURM_ARGS, timeout=1500)
-    log = result.stdout + result.stderr
-
-    metrics = pd.read_csv(workdir / "results/metrics.csv")
-    assert set(metrics.method) == {"dataset_mean", "pairwise"}
-
-    ids = submitted_ids(log)
-    # 8 item groups, 1 embeddings group, train, predict, predict_views, real-scale meshes...
-    assert len(ids) >= 8 and len(set(ids)) == len(ids), f"sbatch submissions: {ids}\n{log[-3000:]}"
-    # Each item is two grouped SLURM jobs: its photos and input check (before the item gate),
-    # then its mask -> mesh -> renders chain.
-    assert len(item_group_ids(log)) == 2 * 4, "each item's chain should be grouped into SLURM jobs"
-    run_id = re.search(r"SLURM run ID: (\S+)", log).group(1)
-
-    # Every job id has its SLURM log file, named by the id.
-    logs = {p.stem for p in (workdir / ".snakemake/slurm_logs").rglob("*.log")}
-    assert set(ids) <= logs, f"job ids without a SLURM log: {sorted(set(ids) - logs)}"
-
-    # SLURM itself knows the jobs: named by this run, run in this workdir, completed.
-    train_ids = re.findall(r"SLURM jobid (\d+) \(log: \S*/rule_train/", log)
-    assert train_ids, "train jobs should be submitted one by one"
-    job = scontrol_job(train_ids[-1])
-    assert job["JobName"] == run_id
-    assert Path(job["WorkDir"]).resolve() == workdir.resolve()
-    assert job["JobState"] == "COMPLETED"
-    # The profile's per-rule runtime for train (240 min on attempt 1) reached sbatch.
-    assert job["TimeLimit"] == "04:00:00"
-
-
 def running_job(workdir: Path, rule: str, deadline: float) -> str:
     """The SLURM id of a RUNNING job of ``rule`` (or group) started from ``workdir`` (waits for one)."""
     while time.monotonic() < deadline:
@@ -169,7 +138,9 @@ def running_job(workdir: Path, rule: str, deadline: float) -> str:
     raise AssertionError(f"no {rule} job ran before the deadline")
 
 
-def test_cancelled_job_resumes_without_redoing_finished_items(cluster, tmp_path):
+def test_workflow_runs_through_sbatch_and_resumes_after_a_cancel(cluster, tmp_path):
+    """One run through sbatch that loses an item's job to scancel (as to a lost node), then the
+    rerun that finishes it: what SLURM ran, and that nothing finished is redone."""
     workdir = slurm_workdir(tmp_path / "run")
     first_log = tmp_path / "first.log"
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0")
@@ -194,6 +165,9 @@ def test_cancelled_job_resumes_without_redoing_finished_items(cluster, tmp_path)
     assert first.returncode != 0, f"the cancelled run should fail:\n{log[-3000:]}"
     assert "CANCELLED" in log and victim in log, log[-3000:]
     assert not (workdir / "results/metrics.csv").exists()
+    # Each item's photos went out as one grouped SLURM job before the item gate, and the
+    # cancelled item's mask -> mesh -> renders chain as another after it.
+    assert len(item_group_ids(log)) >= 4 + 1, "each item's chain should be grouped into SLURM jobs"
 
     # Items whose chain finished (their renders exist); the cancelled one is not among them.
     rendered = {p.parts[-3] for p in (workdir / "results/renders/silhouette").glob("*/*/views.json")}
@@ -201,9 +175,28 @@ def test_cancelled_job_resumes_without_redoing_finished_items(cluster, tmp_path)
     before = per_item_files(workdir, rendered)
 
     rerun = snakemake(workdir, "results/metrics.csv", *SLURM_ARGS, timeout=1500)
-    assert (workdir / "results/metrics.csv").exists()
+    log = rerun.stdout + rerun.stderr
+    metrics = pd.read_csv(workdir / "results/metrics.csv")
+    assert set(metrics.method) == {"dataset_mean", "pairwise"}
     after = per_item_files(workdir, rendered)
     redone = sorted(str(p.relative_to(workdir)) for p, mtime in before.items() if after.get(p) != mtime)
     assert not redone, f"the rerun redid finished items: {redone}"
     # Only the items the cancel left unfinished go to SLURM again.
-    assert len(item_group_ids(rerun.stdout + rerun.stderr)) == 4 - len(rendered)
+    assert len(item_group_ids(log)) == 4 - len(rendered)
+
+    ids = submitted_ids(log)
+    # the unfinished item chains, the embeddings group, train, predict, predict_views, ...
+    assert len(ids) >= 4 and len(set(ids)) == len(ids), f"sbatch submissions: {ids}\n{log[-3000:]}"
+    run_id = re.search(r"SLURM run ID: (\S+)", log).group(1)
+    # Every job id has its SLURM log file, named by the id.
+    logs = {p.stem for p in (workdir / ".snakemake/slurm_logs").rglob("*.log")}
+    assert set(ids) <= logs, f"job ids without a SLURM log: {sorted(set(ids) - logs)}"
+    # SLURM itself knows the jobs: named by this run, run in this workdir, completed.
+    train_ids = re.findall(r"SLURM jobid (\d+) \(log: \S*/rule_train/", log)
+    assert train_ids, "train jobs should be submitted one by one"
+    job = scontrol_job(train_ids[-1])
+    assert job["JobName"] == run_id
+    assert Path(job["WorkDir"]).resolve() == workdir.resolve()
+    assert job["JobState"] == "COMPLETED"
+    # The profile's per-rule runtime for train (240 min on attempt 1) reached sbatch.
+    assert job["TimeLimit"] == "04:00:00"

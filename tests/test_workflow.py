@@ -15,7 +15,8 @@ import yaml
 
 from workflow_utils import TARGETS, dry_run_jobs, snakemake
 
-pytestmark = pytest.mark.slow
+# The tiny-run tests share one xdist worker, so the session's tiny run is built once.
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("tiny")]
 
 METHODS = {
     "dataset_mean", "category_mean", "image_direct", "image_only", "render_only",
