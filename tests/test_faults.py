@@ -192,11 +192,10 @@ def test_corrupt_feature_file_is_refused_by_its_reader(run_dir, baseline, kind, 
     text = output_text(result)
     assert message in text
     assert f"item {item!r}" in text and feature in text
-    # The failed training jobs left no model behind that a later run would take as done.
-    for method_dir in (run_dir / f"results/models/{ENCODER}/{RECON}").iterdir():
-        log = run_dir / f"logs/train/{ENCODER}/{RECON}/{method_dir.name}.log"
-        if message in log.read_text():
-            assert not (method_dir / "model.pt").exists()
+    # The failed training job (pairwise reads both feature files) left no model behind that a
+    # later run would take as done (Snakemake may also have removed its emptied folders).
+    assert message in (run_dir / f"logs/train/{ENCODER}/{RECON}/pairwise.log").read_text()
+    assert not (run_dir / f"results/models/{ENCODER}/{RECON}/pairwise/model.pt").exists()
     assert leftover_temps(run_dir) == []
     # Fixed by deleting the bad file: it is recomputed, and the metrics match.
     (run_dir / feature).unlink()
