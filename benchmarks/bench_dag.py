@@ -54,7 +54,7 @@ def snakemake(workdir: Path, *args: str) -> tuple[float, str]:
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     CPU_SECONDS["last"] = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     if result.returncode != 0:
-        raise RuntimeError(f"snakemake {' '.join(args)} failed in {workdir}:\n{result.stderr[-3000:]}")
+        raise RuntimeError(f"snakemake {' '.join(args)} failed in {workdir}:\n{(result.stdout + result.stderr)[-3000:]}")
     return seconds, result.stdout + result.stderr
 
 
@@ -76,7 +76,8 @@ def make_workdir(root: Path, item_frames: int, frames_per_item: int = 10) -> Pat
     per_category = max(2, round(item_frames / frames_per_item / len(foods)))
     config = deep_update(
         yaml.safe_load((REPO / "config/config.yaml").read_text()),
-        {"dataset": {"frames_per_item": frames_per_item, "synthfood": {"items_per_category": per_category}}},
+        {"dataset": {"frames_per_item": frames_per_item,
+                     "synthfood": {"categories": foods, "items_per_category": per_category}}},
     )
     (root / "config/config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     plan = ds.plan_synthfood(
@@ -93,6 +94,7 @@ def make_workdir(root: Path, item_frames: int, frames_per_item: int = 10) -> Pat
                 (base / sub / f"{frame}.png").touch()
         (base / "mesh.ply").touch()
         (base / "meta.json").touch()
+    (root / "results").mkdir(parents=True, exist_ok=True)
     items[ds.ITEM_COLUMNS].to_csv(root / "results/items.csv", index=False)
     frames = items[["item_id"]].merge(pd.DataFrame({"frame_id": plan.frames}), how="cross")
     frames.reindex(columns=ds.FRAME_COLUMNS).to_csv(root / "results/frames.csv", index=False)
