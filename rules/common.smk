@@ -11,6 +11,7 @@ sys.path.insert(0, str(Path(workflow.basedir) / "workflow_scripts"))
 from realscale import dataset as ds
 from realscale import versions
 from realscale import adapters
+from realscale.checks import gate_paths
 from realscale.code_digest import CodeGraph
 
 DATASET = config["dataset"]
@@ -196,11 +197,7 @@ def _gate_inputs(item):
 
 
 ITEM_INPUTS = [_gate_inputs(item) for item in ITEMS.item_id]
-GATE_FILES = [
-    path
-    for row in ITEM_INPUTS
-    for path in (*row["photos"], *row["masks"], *([row["gt_mesh"]] if row["gt_mesh"] else []))
-]
+GATE_FILES = [path for row in ITEM_INPUTS for path in gate_paths(row)]
 
 
 def embed_inputs(wildcards):

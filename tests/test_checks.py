@@ -101,9 +101,10 @@ def test_gate_excludes_and_lists_the_bad_item():
 
 
 def test_checked_items_rereads_only_what_changed(good_item, tmp_path):
-    from realscale.checks import ItemInputs, checked_items
+    from realscale.checks import checked_items
 
-    item = ItemInputs("apple_000", ["f00"], [str(good_item["photo"])], [str(good_item["mask"])], str(good_item["mesh"]))
+    item = {"item_id": "apple_000", "frame_ids": ["f00"], "photos": [str(good_item["photo"])],
+            "masks": [str(good_item["mask"])], "gt_mesh": str(good_item["mesh"])}
     records = tmp_path / "checks"
     lines: list[str] = []
     first = checked_items([item], records, "v1", log=lines.append)
@@ -122,8 +123,10 @@ def test_checked_items_rereads_only_what_changed(good_item, tmp_path):
 
 
 def test_checked_items_records_a_missing_file(good_item, tmp_path):
-    from realscale.checks import ItemInputs, checked_items
+    from realscale.checks import checked_items, gate_paths
 
     missing = str(tmp_path / "nowhere.png")
-    record = checked_items([ItemInputs("apple_000", ["f00"], [missing])], tmp_path / "checks", "v1", log=lambda _: None)[0]
+    item = {"item_id": "apple_000", "frame_ids": ["f00"], "photos": [missing]}
+    assert gate_paths(item) == [missing]
+    record = checked_items([item], tmp_path / "checks", "v1", log=lambda _: None)[0]
     assert not record["ok"] and record["problems"][0]["path"] == missing and record["files"] == {missing: None}

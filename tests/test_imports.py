@@ -59,7 +59,7 @@ def test_light_modules_import_no_heavy_package():
 def test_the_snakefile_parse_imports_no_mesh_or_model_package():
     """rules/common.smk imports these on every parse, dry runs included: trimesh alone is ~1.5 s."""
     parse_modules = ("realscale.dataset", "realscale.foods", "realscale.versions", "realscale.adapters",
-                     "realscale.code_digest", "realscale.estimate")
+                     "realscale.checks", "realscale.code_digest", "realscale.estimate")
     heavy = ("torch", "trimesh", "matplotlib", "cv2", "bpy")
     code = (
         f"import sys; import {', '.join(parse_modules)}; "

@@ -3,14 +3,14 @@ less any item that failed its checks."""
 
 from realscale import logs
 from realscale.adapters.stage import write_adapter_sheets
-from realscale.checks import ItemInputs, checked_items
+from realscale.checks import checked_items
 
 log = logs.configure(snakemake.log[0], "item_sheets")
 with logs.reported_errors(log):
     for note in snakemake.params.notes:
         log.info(note)
     records = checked_items(
-        [ItemInputs.of(row) for row in snakemake.params.item_inputs],
+        [dict(item) for item in snakemake.params.item_inputs],
         record_dir=snakemake.params.check_dir,
         version=snakemake.params.code,
         log=log.info,

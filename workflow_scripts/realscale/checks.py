@@ -99,23 +99,11 @@ def check_item(
     }
 
 
-@dataclass(frozen=True)
-class ItemInputs:
-    """The files of one item that the gate reads."""
-
-    item_id: str
-    frame_ids: Sequence[str]
-    photos: Sequence[str]
-    masks: Sequence[str] = ()
-    gt_mesh: str | None = None
-
-    @classmethod
-    def of(cls, row: Mapping) -> "ItemInputs":
-        return cls(row["item_id"], list(row["frame_ids"]), list(row["photos"]), list(row.get("masks") or ()),
-                   row.get("gt_mesh") or None)
-
-    def paths(self) -> list[str]:
-        return [*self.photos, *self.masks, *([self.gt_mesh] if self.gt_mesh else [])]
+def gate_paths(item: Mapping) -> list[str]:
+    """Every file of one item that the gate reads. ``item`` holds ``item_id``, ``frame_ids``,
+    ``photos`` (one per frame), optionally ``masks`` (one per frame) and ``gt_mesh``."""
+    gt_mesh = item.get("gt_mesh")
+    return [*item["photos"], *(item.get("masks") or ()), *([gt_mesh] if gt_mesh else [])]
 
 
 def file_stamps(paths: Iterable[str]) -> dict[str, list[int] | None]:
@@ -132,21 +120,23 @@ def file_stamps(paths: Iterable[str]) -> dict[str, list[int] | None]:
 
 
 def checked_items(
-    items: Sequence[ItemInputs], record_dir: str | os.PathLike, version: str, log: Callable[[str], None] = print
+    items: Sequence[Mapping], record_dir: str | os.PathLike, version: str, log: Callable[[str], None] = print
 ) -> list[dict]:
     """Every item's check record, re-reading only the items whose files (or the checks' ``version``) changed.
 
-    A record is written to ``record_dir/{item}.json`` beside the stamps of the files it read.
+    ``items`` are as :func:`gate_paths` takes them. A record is written to
+    ``record_dir/{item}.json`` beside the stamps of the files it read.
     """
     records, fresh = [], 0
     for item in items:
-        path = Path(record_dir) / f"{item.item_id}.json"
-        stamps = file_stamps(item.paths())
+        path = Path(record_dir) / f"{item['item_id']}.json"
+        stamps = file_stamps(gate_paths(item))
         earlier = read_json(path) if path.is_file() else None
         if earlier and earlier.get("version") == version and earlier.get("files") == stamps:
             records.append(earlier)
             continue
-        record = check_item(item.item_id, item.frame_ids, item.photos, item.masks, item.gt_mesh)
+        record = check_item(item["item_id"], item["frame_ids"], item["photos"], item.get("masks") or (),
+                            item.get("gt_mesh"))
         record.update(version=version, files=stamps)
         write_json(path, record)
         records.append(record)
