@@ -120,6 +120,10 @@ def test_checked_items_rereads_only_what_changed(good_item, tmp_path):
     # New check code (another version) re-reads every item.
     checked_items([item], records, "v2", log=lines.append)
     assert lines[-1].startswith("input checks: 1 item(s) read")
+    # A damaged record is not trusted: the item is read again and its record rewritten.
+    (records / "apple_000.json").write_text("{not json")
+    assert checked_items([item], records, "v2", log=lines.append)[0]["problems"]
+    assert lines[-1].startswith("input checks: 1 item(s) read")
 
 
 def test_checked_items_records_a_missing_file(good_item, tmp_path):

@@ -119,6 +119,15 @@ def file_stamps(paths: Iterable[str]) -> dict[str, list[int] | None]:
     return stamps
 
 
+def _earlier_record(path: Path) -> dict | None:
+    """The record an earlier run left, or None (none, or one that is not a JSON object: checked again)."""
+    try:
+        record = read_json(path)
+    except InputError:
+        return None
+    return record if isinstance(record, dict) else None
+
+
 def checked_items(
     items: Sequence[Mapping], record_dir: str | os.PathLike, version: str, log: Callable[[str], None] = print
 ) -> list[dict]:
@@ -131,7 +140,7 @@ def checked_items(
     for item in items:
         path = Path(record_dir) / f"{item['item_id']}.json"
         stamps = file_stamps(gate_paths(item))
-        earlier = read_json(path) if path.is_file() else None
+        earlier = _earlier_record(path)
         if earlier and earlier.get("version") == version and earlier.get("files") == stamps:
             records.append(earlier)
             continue
