@@ -176,23 +176,27 @@ def item_dir(item):
     return f"data/{DATASET_OF[item]}/{item}"
 
 
+def _frame_files(item, kind):
+    """One file per frame of an item in the layout: kind is photos or masks."""
+    return [f"{item_dir(item)}/{kind}/{frame}.png" for frame in FRAMES]
+
+
 def item_photos(wildcards):
-    return [f"{item_dir(wildcards.item)}/photos/{frame}.png" for frame in FRAMES]
+    return _frame_files(wildcards.item, "photos")
 
 
 def dataset_masks(wildcards):
-    return [f"{item_dir(wildcards.item)}/masks/{frame}.png" for frame in FRAMES]
+    return _frame_files(wildcards.item, "masks")
 
 
 def _gate_inputs(item):
     """The files of one item that the item gate checks (plain values: a rule param)."""
-    folder = item_dir(item)
     return {
         "item_id": item,
         "frame_ids": FRAMES,
-        "photos": [f"{folder}/photos/{frame}.png" for frame in FRAMES],
-        "masks": [f"{folder}/masks/{frame}.png" for frame in FRAMES],
-        "gt_mesh": None if DATASET_OF[item] in adapters.MESHLESS else f"{folder}/mesh.ply",
+        "photos": _frame_files(item, "photos"),
+        "masks": _frame_files(item, "masks"),
+        "gt_mesh": None if DATASET_OF[item] in adapters.MESHLESS else f"{item_dir(item)}/mesh.ply",
     }
 
 

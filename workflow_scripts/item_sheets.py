@@ -15,9 +15,6 @@ with logs.reported_errors(log):
         version=snakemake.params.code,
         log=log.info,
     )
-    for record in records:
-        for problem in record["problems"]:
-            log.error("item %r frame %r: %s", record["item_id"], problem["frame_id"], problem["message"])
     write_adapter_sheets(
         source_items=list(snakemake.params.source_items),
         meta_paths=list(snakemake.input.metas),

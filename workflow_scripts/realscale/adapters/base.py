@@ -179,9 +179,6 @@ def natural_key(text: str) -> list:
     return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", text)]
 
 
-
-
-
 def pick_evenly(paths: Sequence[Path], how_many: int, sort: bool = True) -> list[Path]:
     """``how_many`` of ``paths`` (natural order unless ``sort`` is False), evenly spaced and centred."""
     ordered = sorted(paths, key=lambda p: natural_key(p.name)) if sort else list(paths)
