@@ -105,6 +105,7 @@ train:
   patience: 0
   restore_best: true
   feature_noise: 0.0
+  cues: all  # or a list of realscale.references.GEOM_CUE_NAMES: the cues pairwise_geom sees
 
 predict:
   views: 12

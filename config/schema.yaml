@@ -541,6 +541,12 @@ properties:
         default: 0.0
         type: number
         minimum: 0
+      cues:
+        description: The geometric cues that pairwise_geom and pairwise_prior see - all, or a list of names from realscale.references.GEOM_CUE_NAMES; the others are switched off in the trained model.
+        default: all
+        oneOf:
+          - {type: string, enum: [all]}
+          - {type: array, items: {type: string}, minItems: 1}
 
   predict:
     description: Inference on test items.

@@ -5,7 +5,7 @@
 # side views, a coin of real size in most photos, a phone camera's exposure, white balance,
 # blur, noise and JPEG, and all 26 foods of config/foods.csv (the embedded default's 14 plus
 # 12 that ECUSTFD has), 5 items each. None of these settings was tuned on ECUSTFD.
-# Measured figures: docs/datasets.md, "Sim-to-real" (no learned method below the priors yet).
+# Measured figures: docs/datasets.md, "Sim-to-real".
 # ECUSTFD keeps config/ecustfd.yaml's 4 photos per item (2 top, 2 side), so this run shares
 # that run's staged photos, masks, renders and features; synthfood is then photographed 4
 # times per item too (the main job takes 3). ECUSTFD's masks are box-prompted GrabCut.
@@ -29,6 +29,16 @@ dataset:
 
 segment:
   method: provided
+
+# Chosen by the sim-to-real MAPE of pairwise_geom on ECUSTFD's trainval items (never its test
+# items), training on synthfood (docs/datasets.md, "Choosing the training"): without the plate
+# cues (synthfood's plates come in many sizes, ECUSTFD's plate masks are found on real tables)
+# and with strong feature noise, so that the model leans on the coin-scaled cues, which
+# transfer, more than on the ImageNet features, which do not. Applies to every learned method.
+train:
+  feature_noise: 2.0
+  cues: [food_area_frac, food_bbox_w_frac, food_bbox_h_frac, food_sqrt_area_frac, has_ref,
+         ref_major_frac, food_sqrt_area_m, food_bbox_m, log_food_area_m2]
 
 evaluate:
   methods:

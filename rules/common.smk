@@ -96,7 +96,9 @@ COIN_METHODS = ("coin_prior", "coin_ridge")
 # A dataset's own photos say so in their frames; synthfood and meshes_csv photos show a coin
 # only once rendered, when dataset.synthfood.photo.coins asks for one.
 _shows_reference = any(
-    (frame.get("ref_object") or "") for frames in SOURCE_FRAMES.values() for frame in frames
+    (frame.get("ref_object") or "")
+    for frames in SOURCE_FRAMES.values()
+    for frame in frames
 ) or (
     bool({"synthfood", "meshes_csv"} & set(DATASETS))
     and float(DATASET["synthfood"]["photo"]["coins"]["probability"]) > 0
@@ -196,7 +198,11 @@ def _gate_inputs(item):
         "frame_ids": FRAMES,
         "photos": _frame_files(item, "photos"),
         "masks": _frame_files(item, "masks"),
-        "gt_mesh": None if DATASET_OF[item] in adapters.MESHLESS else f"{item_dir(item)}/mesh.ply",
+        "gt_mesh": (
+            None
+            if DATASET_OF[item] in adapters.MESHLESS
+            else f"{item_dir(item)}/mesh.ply"
+        ),
     }
 
 
@@ -234,7 +240,11 @@ def source_item(wildcards):
     """The adapter's row for an item (source paths, units, the dataset's own measurements), less its
     split: the split decides training, not staging, so a new split (a cross-dataset run) never
     restages an item."""
-    return {key: value for key, value in SOURCE_ITEMS[wildcards.item].items() if key != "split"}
+    return {
+        key: value
+        for key, value in SOURCE_ITEMS[wildcards.item].items()
+        if key != "split"
+    }
 
 
 def source_frames(wildcards):

@@ -106,7 +106,9 @@ rule stage_photos:
         photos=expand("data/{{dataset}}/{{item}}/photos/{frame}.png", frame=FRAMES),
         masks=expand("data/{{dataset}}/{{item}}/masks/{frame}.png", frame=FRAMES),
         # the known plate's fitted ellipse where the dataset names its plates (ECUSTFD), else all black
-        plate_masks=expand("data/{{dataset}}/{{item}}/plate_masks/{frame}.png", frame=FRAMES),
+        plate_masks=expand(
+            "data/{{dataset}}/{{item}}/plate_masks/{frame}.png", frame=FRAMES
+        ),
         meta="data/{dataset}/{item}/meta.json",
     log:
         "logs/stage_photos/{dataset}/{item}.log",

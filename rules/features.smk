@@ -6,17 +6,19 @@ rule embed_item:
 
     photos/{item}.npy holds (frames, d) rows in frame order; renders/{recon}/{item}.npy holds
     (reconstructed frames, m, d) in frame order, for the main and every extra reconstructor.
+
     """
     input:
         unpack(embed_inputs),
     output:
-        photos=ensure("results/features/{encoder}/photos/{item}.npy", non_empty=True),
         **{
             f"renders_{recon}": ensure(
-                f"results/features/{{encoder}}/renders/{recon}/{{item}}.npy", non_empty=True
+                f"results/features/{{encoder}}/renders/{recon}/{{item}}.npy",
+                non_empty=True,
             )
             for recon in RECONS
         },
+        photos=ensure("results/features/{encoder}/photos/{item}.npy", non_empty=True),
     log:
         "logs/features/{encoder}/{item}.log",
     cache: True

@@ -4,6 +4,7 @@ and of the prior-relative method ``pairwise_prior``."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -22,6 +23,7 @@ from realscale.train import (
     train_scale_model,
     training_priors,
 )
+from realscale.references import GEOM_CUE_NAMES
 
 FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7, device="cpu")
 QUIET = lambda message: None  # noqa: E731
@@ -255,6 +257,37 @@ def test_pairwise_prior_learns_the_cue_factor_and_predicts_with_its_training_pri
     moved = predict_method(Study(photos, data), paths["model.pt"], views, str(tmp_path / "p2.csv"), log=QUIET)
     np.testing.assert_array_equal(moved.V_est_ml, predictions.V_est_ml)
     assert (moved.gt_volume_ml == 7.0).all()
+
+
+def test_train_cues_switch_off_the_cues_left_out_for_training_and_prediction(tmp_path):
+    # prior_study's volume follows its first cue; placed as log_food_area_m2 in a full cue table.
+    study = prior_study(n_items=34, photos_per_item=1)
+    informative = GEOM_CUE_NAMES.index("log_food_area_m2")
+    rng = np.random.default_rng(1)
+    geom = rng.uniform(size=(study.data.n_photos, len(GEOM_CUE_NAMES))).astype(np.float32)
+    geom[:, informative] = study.data.geom[:, 0]
+    study = Study(study.photos, replace(study.data, geom=geom), study.priors)
+    test = study.photos.split == "test"
+    views = np.arange(study.data.n_views)
+    ape = {}
+    for name, cues in (("with", ["log_food_area_m2", "has_ref"]), ("without", ["food_area_frac", "has_ref"])):
+        paths = {k: str(tmp_path / f"{name}_{k}") for k in ("model.pt", "card.json", "train.csv")}
+        train_method(study, "pairwise_prior", dict(FAST, epochs=40, cues=cues), 1, paths["model.pt"],
+                     paths["card.json"], paths["train.csv"], card_extra={}, log=QUIET)
+        pred = predict_method(study, paths["model.pt"], views, str(tmp_path / f"{name}.csv"), log=QUIET)
+        ape[name] = float((np.abs(pred.V_est_ml - pred.gt_volume_ml) / pred.gt_volume_ml).mean())
+        # A cue left out cannot move a prediction, whatever its value at prediction time.
+        moved = geom.copy()
+        moved[:, [i for i, cue in enumerate(GEOM_CUE_NAMES) if cue not in cues]] *= 50.0
+        again = predict_method(Study(study.photos, replace(study.data, geom=moved)), paths["model.pt"], views,
+                               str(tmp_path / f"{name}_moved.csv"), log=QUIET)
+        np.testing.assert_allclose(again.V_est_ml, pred.V_est_ml, rtol=1e-5)
+    assert ape["with"] < 0.5 * ape["without"]  # the informative cue was used only when kept
+    assert len(test[test]) == len(pred)
+
+    with pytest.raises(ConfigError, match="food_size_in_bananas"):
+        train_method(study, "pairwise_prior", dict(FAST, cues=["food_size_in_bananas"]), 1, *paths.values(),
+                     card_extra={}, log=QUIET)
 
 
 def test_pairwise_prior_needs_priors_and_geom_and_saves_them(tmp_path):

@@ -25,7 +25,7 @@ import torch
 from .dataset import item_frame_of, load_sheets, recon_frames
 from .errors import ConfigError, InputError
 from .io import atomic_path, cell_text, load_npy, read_json, write_csv, write_json
-from .references import geom_cues
+from .references import GEOM_CUE_NAMES, geom_cues
 from .scale_model import (
     CategoryPriors,
     FeatureTables,
@@ -67,6 +67,7 @@ class TrainConfig:
     patience: int = 0  # epochs without a val improvement before stopping; 0: never stop early
     restore_best: bool = True  # with validation photos, keep the weights of the best-val epoch
     feature_noise: float = 0.0  # std of Gaussian noise on the standardized features, training only
+    cues: tuple[str, ...] | None = None  # the geometric cues a GEOM_METHODS model sees; None: all
     seed: int = 0
     threads: int = 1  # torch CPU threads during training
     device: str = "auto"  # "auto": cuda if available, else cpu
@@ -105,6 +106,12 @@ class TrainConfig:
             raise ConfigError(f"restore_best: must be true or false, got {self.restore_best!r}")
         if not self.feature_noise >= 0:
             raise ConfigError(f"feature_noise: must be >= 0, got {self.feature_noise}")
+        unknown = sorted(set(self.cues or ()) - set(GEOM_CUE_NAMES))
+        if unknown or self.cues == ():
+            raise ConfigError(
+                f"cues: {unknown or 'an empty list'} is not a list of cue names; "
+                f"use 'all' or names from {', '.join(GEOM_CUE_NAMES)}"
+            )
         resolve_device(self.device)
 
 
@@ -605,6 +612,8 @@ def train_config(train_config: Mapping, threads: int):
     known = {f.name for f in fields(TrainConfig)}
     values = {k: v for k, v in train_config.items() if k in known}
     values["hidden"] = tuple(values.get("hidden", (512, 256)))
+    cues = values.get("cues", "all")
+    values["cues"] = None if cues in (None, "all") else tuple([cues] if isinstance(cues, str) else cues)
     return TrainConfig(**values, threads=threads)
 
 
@@ -643,7 +652,13 @@ def train_method(
         if study.priors is None:
             raise InputError(f"{method}: the study has no training items to take category priors from")
         priors = study.priors
-    data = with_prior_cue(study.data, study.photos.category, priors) if priors is not None else study.data
+    data = study.data
+    if cfg.cues is not None and uses_geom(method):
+        data = with_cues_only(data, cfg.cues)
+        off = [name for name in GEOM_CUE_NAMES if name not in cfg.cues]
+        log(f"{method}: {len(off)} cue(s) switched off by train.cues: {', '.join(off) or 'none'}")
+    if priors is not None:
+        data = with_prior_cue(data, study.photos.category, priors)
     model, history = train_scale_model(data, train_idx, method, cfg, log=log, val_idx=val_idx, priors=priors)
     if model.info["best_epoch"] is not None:
         log(
@@ -676,6 +691,20 @@ def training_summary(photos: pd.DataFrame) -> dict:
         "share_with_reference_object": round(float((refs != "").mean()), 4) if len(photos) else 0.0,
         "reference_objects": sorted(set(refs) - {""}),
     }
+
+
+def with_cues_only(data, keep: Sequence[str]):
+    """The study's pairs with every geometric cue outside ``keep`` set to 0 for training.
+
+    A cue constant over the training photos is switched off by the model's standardization
+    (``ScaleMLP.set_standardization``), so its value at prediction time can never matter: the
+    choice lives in the trained model, and prediction needs no setting of its own.
+    """
+    geom = np.array(data.geom, dtype=np.float32, copy=True)
+    if geom.ndim != 2 or geom.shape[1] != len(GEOM_CUE_NAMES):
+        raise InputError(f"train.cues: the cue table has shape {geom.shape}, not (photos, {len(GEOM_CUE_NAMES)})")
+    geom[:, [i for i, name in enumerate(GEOM_CUE_NAMES) if name not in set(keep)]] = 0.0
+    return replace(data, geom=geom)
 
 
 def with_prior_cue(data, categories, priors):

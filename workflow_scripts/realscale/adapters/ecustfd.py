@@ -28,19 +28,8 @@ from typing import Callable, Mapping
 
 from ..errors import ConfigError, InputError
 from ..segment import box_text
-from .base import (
-    VIEWS,
-    DatasetScan,
-    ScanSettings,
-    Skips,
-    checked_id,
-    finish_scan,
-    frame_rows,
-    item_row,
-    natural_key,
-    require_dir,
-    require_file,
-)
+from .base import VIEWS, DatasetScan, ScanSettings, Skips, checked_id, finish_scan
+from .base import frame_rows, item_row, natural_key, require_dir, require_file
 
 # The dataset's food spellings -> the category names of config/foods.csv.
 CATEGORY_NAMES = {"qiwi": "kiwi", "fired_dough_twist": "fried_dough_twist"}

@@ -15,20 +15,9 @@ import pandas as pd
 
 from ..errors import InputError
 from ..io import number_or_nan
-from .base import (
-    DatasetScan,
-    MeasuredMesh,
-    ScanSettings,
-    Skips,
-    checked_id,
-    closed_source_mesh,
-    finish_scan,
-    item_row,
-    metres_per_unit,
-    read_table,
-    resolve,
-    unphotographed_frame_rows,
-)
+from .base import DatasetScan, MeasuredMesh, ScanSettings, Skips, checked_id
+from .base import closed_source_mesh, finish_scan, item_row, metres_per_unit, read_table
+from .base import resolve, unphotographed_frame_rows
 
 REQUIRED = ["item_id", "category", "mesh_path"]
 

@@ -18,18 +18,8 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 from ..errors import InputError
-from .base import (
-    DatasetScan,
-    MeasuredMesh,
-    ScanSettings,
-    Skips,
-    checked_id,
-    closed_source_mesh,
-    finish_scan,
-    frame_rows,
-    item_row,
-    require_dir,
-)
+from .base import DatasetScan, MeasuredMesh, ScanSettings, Skips, checked_id
+from .base import closed_source_mesh, finish_scan, frame_rows, item_row, require_dir
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg"}
 FRAME_SOURCES = ("blender_renders", "videos")

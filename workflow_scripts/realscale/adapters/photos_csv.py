@@ -17,19 +17,8 @@ import pandas as pd
 
 from ..errors import InputError
 from ..segment import checked_box
-from .base import (
-    VIEWS,
-    DatasetScan,
-    ScanSettings,
-    Skips,
-    checked_id,
-    finish_scan,
-    frame_rows,
-    item_row,
-    natural_key,
-    read_table,
-    resolve,
-)
+from .base import VIEWS, DatasetScan, ScanSettings, Skips, checked_id, finish_scan
+from .base import frame_rows, item_row, natural_key, read_table, resolve
 
 REQUIRED = ["item_id", "category", "photo", "gt_volume_ml"]
 RECONSTRUCTORS = ("silhouette", "command", "external")
