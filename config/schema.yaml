@@ -546,7 +546,20 @@ properties:
         default: all
         oneOf:
           - {type: string, enum: [all]}
-          - {type: array, items: {type: string}, minItems: 1}
+          - type: array
+            minItems: 1
+            items:
+              enum: [food_area_frac, food_bbox_w_frac, food_bbox_h_frac, food_sqrt_area_frac, has_plate, plate_major_frac, plate_minor_to_major, food_to_plate_area, food_sqrt_area_to_plate_major, food_bbox_to_plate_major, has_ref, ref_major_frac, food_sqrt_area_m, food_bbox_m, log_food_area_m2, has_known_plate, food_sqrt_area_m_plate, log_food_area_m2_plate]
+      methods:
+        description: Settings of one learned method that differ from the shared ones above (method name -> settings); only that method retrains when they change.
+        default: {}
+        type: object
+        propertyNames:
+          enum: [image_only, render_only, pairwise, pairwise_geom, pairwise_prior, image_direct]
+        additionalProperties:
+          type: object
+          propertyNames:
+            enum: [epochs, batch_size, lr, step_size, gamma, hidden, dropout, margin, seed, weight_decay, val_fraction, patience, restore_best, feature_noise, cues]
 
   predict:
     description: Inference on test items.

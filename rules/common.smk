@@ -317,6 +317,13 @@ def training_inputs(wildcards):
     return study_inputs(wildcards, gated_items())
 
 
+def train_settings(wildcards):
+    """The train section for one method: the shared settings, then its own under ``methods``."""
+    shared = {k: v for k, v in config["train"].items() if k != "methods"}
+    own = (config["train"].get("methods") or {}).get(wildcards.method) or {}
+    return {**shared, **own}
+
+
 def prediction_inputs(wildcards):
     """Only the test items: the model carries its own train-set standardization."""
     return study_inputs(wildcards, gated_items("test"))

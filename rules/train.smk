@@ -20,7 +20,7 @@ rule train:
     threads: 1
     params:
         code=code_version_of("../workflow_scripts/train.py"),
-        train=config["train"],
+        train=train_settings,
         render=config["render"],
         seed=SEED,
         recon_frames=config["reconstruct"]["frames"],

@@ -8,6 +8,10 @@ import yaml
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
+from realscale.references import GEOM_CUE_NAMES
+from realscale.scale_model import METHODS
+from realscale.train import TrainConfig
+
 from workflow_utils import make_workdir, snakemake
 
 REPO = Path(__file__).resolve().parents[1]
@@ -36,6 +40,20 @@ def test_every_schema_key_has_description_and_default():
     walk(schema, "")
 
 
+def test_the_schema_names_every_learned_method_train_setting_and_cue():
+    train = yaml.safe_load(Path(SCHEMA).read_text())["properties"]["train"]["properties"]
+    per_method = train["methods"]
+    assert per_method["propertyNames"]["enum"] == list(METHODS)
+    settings = set(train) - {"methods"}
+    assert set(per_method["additionalProperties"]["propertyNames"]["enum"]) == settings
+    assert settings <= set(TrainConfig.__dataclass_fields__)
+    assert train["cues"]["oneOf"][1]["items"]["enum"] == list(GEOM_CUE_NAMES)
+    overlay = yaml.safe_load((REPO / "config" / "sim2real.yaml").read_text())["train"]
+    config = default_config()
+    config["train"].update(overlay)
+    validate(config, SCHEMA)
+
+
 def test_defaults_fill_a_partial_config():
     config = {"dataset": {"adapter": "synthfood"}}
     validate(config, SCHEMA)
@@ -55,6 +73,9 @@ BAD = [
     (("train", "lr"), -0.1, "lr"),
     (("predict", "views"), 0, "views"),
     (("evaluate", "methods"), ["magic"], "methods"),
+    (("train", "cues"), ["food_size_in_bananas"], "food_size_in_bananas"),
+    (("train", "methods"), {"pairwise_gem": {"lr": 0.1}}, "pairwise_gem"),
+    (("train", "methods"), {"pairwise_geom": {"learning_rate": 0.1}}, "learning_rate"),
     (("estimate", "segment"), "magic", "segment"),
 ]
 

@@ -30,6 +30,14 @@ def test_changing_lr_retrains_but_never_reembeds(tiny_run):
     assert jobs == LEARNING
 
 
+def test_a_setting_of_one_method_retrains_only_that_method(tiny_run):
+    change = {"train": {"methods": {"pairwise_geom": {"feature_noise": 2.0, "cues": ["has_ref", "log_food_area_m2"]}}}}
+    jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", override(tiny_run, "one_method", change))
+    # pairwise_geom's two models (the tiny config's two encoder x recon combos) of the 9, and
+    # nothing of the headline method's (pairwise) view ablation or real-scale meshes.
+    assert jobs == {"train": 2, "predict": 2, "evaluate": 1, "plots": 1}
+
+
 def test_changing_encoder_reembeds_but_never_rerenders(tiny_run):
     config = override(tiny_run, "enc", {"features": {"encoder": "clip-vit-b-32"}})
     jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", config)

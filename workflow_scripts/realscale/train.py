@@ -609,7 +609,10 @@ def _majority(values: list):
 
 
 def train_config(train_config: Mapping, threads: int):
-    known = {f.name for f in fields(TrainConfig)}
+    known = {f.name for f in fields(TrainConfig)} - {"threads"}
+    unknown = sorted(set(train_config) - known - {"methods"})
+    if unknown:
+        raise ConfigError(f"train: unknown setting(s) {unknown}; known: {', '.join(sorted(known))}")
     values = {k: v for k, v in train_config.items() if k in known}
     values["hidden"] = tuple(values.get("hidden", (512, 256)))
     cues = values.get("cues", "all")
