@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +23,7 @@ from realscale.synthfood.photo import (
     plate_mesh,
     render_item_photos,
     sample_frame_specs,
+    placed_coin,
     stand_coin,
 )
 from realscale.synthfood.sensor import SensorEffects, SensorRanges, apply_sensor, sample_sensor
@@ -166,6 +169,19 @@ def test_standing_coin_faces_the_camera_and_rests_on_its_edge():
     assert standing.extents[1] == pytest.approx(0.0019, rel=0.01)
     assert standing.extents[0] == pytest.approx(0.025, rel=0.01)
     assert standing.bounds[0, 2] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_a_standing_coin_beside_the_food_faces_the_camera_whatever_its_bearing():
+    base = sample_frame_specs(rng_for(0), ["f"], PhotoSettings())[0]
+    for bearing in (-90.0, 0.0, 80.0):
+        spec = FrameSpec(**{**base.__dict__, "coin": "c", "coin_diameter_m": 0.025, "coin_gap_m": 0.01,
+                            "coin_bearing_deg": bearing, "coin_standing": True, "azimuth_deg": 30.0})
+        vertices, _ = placed_coin(spec, food_width_m=0.06, plate_diameter_m=0.26)
+        toward = np.array([math.cos(math.radians(30.0)), math.sin(math.radians(30.0)), 0.0])
+        across = np.array([-toward[1], toward[0], 0.0])
+        # Seen from the camera: the full diameter across, only the thickness along the view.
+        assert np.ptp(vertices @ across) == pytest.approx(0.025, rel=0.01)
+        assert np.ptp(vertices @ toward) == pytest.approx(0.0019, rel=0.01)
 
 
 def test_coin_lies_on_the_plate_when_there_is_room_else_beyond_the_rim():

@@ -312,6 +312,18 @@ def coin_box(coin_mask: np.ndarray) -> str:
     return f"{x0},{y0},{x1},{y1}"
 
 
+def placed_coin(spec: FrameSpec, food_width_m: float, plate_diameter_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The frame's coin mesh (vertices, faces) where it lies, or stands, in the scene.
+
+    A standing coin turns its face to the camera's azimuth, not to its own bearing from the food:
+    turned to its bearing (up to 100 degrees off the camera), it was often seen edge-on.
+    """
+    vertices, faces = coin_mesh(spec.coin_diameter_m)
+    if spec.coin_standing:
+        vertices = stand_coin(vertices, spec.azimuth_deg, spec.coin_diameter_m)
+    return vertices + np.array(coin_position(spec, food_width_m, plate_diameter_m)), faces
+
+
 def _spherical(distance: float, elevation_deg: float, azimuth_deg: float) -> np.ndarray:
     el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
     return distance * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
@@ -363,10 +375,7 @@ class _MealScene:
         self._add_cutlery(spec, plate_diameter)
         self.coin = None
         if spec.coin:
-            vertices, faces = coin_mesh(spec.coin_diameter_m)
-            if spec.coin_standing:
-                vertices = stand_coin(vertices, spec.azimuth_deg + spec.coin_bearing_deg, spec.coin_diameter_m)
-            vertices = vertices + np.array(coin_position(spec, food_width_m, plate_diameter))
+            vertices, faces = placed_coin(spec, food_width_m, plate_diameter)
             self.coin = blender.add_trimesh(vertices, faces, "coin", smooth=False)
             blender.assign_material(self.coin, self.metal)
             self.frame_objects.append(self.coin)
