@@ -23,6 +23,7 @@ evaluate:
     - typical_portion
     - coin_prior
     - coin_ridge
+    - coin_two_view
     - plate_prior_nominal
     - plate_prior_true
     - image_direct

@@ -582,8 +582,10 @@ properties:
       methods:
         description: >
           Methods evaluated (learned and baseline). typical_portion is the middle of the
-          category's range in the foods table; coin_prior and coin_ridge need photos that show
-          a coin (a ref_object of kind coin) and are left out, with a note, where none does;
+          category's range in the foods table; coin_prior, coin_ridge and coin_two_view need photos
+          that show a coin (a ref_object of kind coin) and are left out, with a note, where none
+          does; coin_two_view reads each item's top and side photos together (not a single-photo
+          method);
           pairwise_prior is an extension (pairwise_geom's inputs, predicting relative to the
           category's training prior).
         default: [dataset_mean, category_mean, image_direct, image_only, render_only, pairwise, pairwise_geom, plate_prior_nominal, plate_prior_true]
@@ -591,7 +593,7 @@ properties:
         minItems: 1
         uniqueItems: true
         items:
-          enum: [dataset_mean, category_mean, typical_portion, image_direct, image_only, render_only, pairwise, pairwise_geom, pairwise_prior, plate_prior_nominal, plate_prior_true, coin_prior, coin_ridge]
+          enum: [dataset_mean, category_mean, typical_portion, image_direct, image_only, render_only, pairwise, pairwise_geom, pairwise_prior, plate_prior_nominal, plate_prior_true, coin_prior, coin_ridge, coin_two_view]
       ablation_views:
         description: Inference view counts m for the views ablation (each at most render.views).
         default: [3, 6, 12]

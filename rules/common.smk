@@ -92,7 +92,7 @@ LEARNED_METHODS = [
     "pairwise_prior",
 ]
 METHODS, _left_out = adapters.methods_for(DATASETS, config["evaluate"]["methods"])
-COIN_METHODS = ("coin_prior", "coin_ridge")
+COIN_METHODS = ("coin_prior", "coin_ridge", "coin_two_view")
 # A dataset's own photos say so in their frames; synthfood and meshes_csv photos show a coin
 # only once rendered, when dataset.synthfood.photo.coins asks for one.
 _shows_reference = any(

@@ -10,7 +10,7 @@ import pytest
 from PIL import Image
 
 from realscale import baselines, references
-from realscale.errors import ConfigError
+from realscale.errors import ConfigError, InputError
 from realscale.foods import load_foods
 from realscale.references import load_references, metres_per_pixel
 
@@ -113,6 +113,37 @@ def test_coin_ridge_recovers_a_power_law(tmp_path):
     out = baselines.coin_ridge(study, folds=4, log=lambda _: None)
     ape = np.abs(out.V_est_ml - out.gt_volume_ml) / out.gt_volume_ml
     assert len(out) == 4 and ape.max() < 0.1
+
+
+def test_coin_two_view_reads_the_area_from_above_and_the_height_from_the_side(tmp_path):
+    # V = top side^2 x side-view side (m^3): one view alone cannot tell it, both together can.
+    rng = np.random.default_rng(1)
+    rows = []
+    for i in range(28):
+        top, height = int(rng.integers(12, 40)), int(rng.integers(12, 40))
+        gt = (top * 0.0025) ** 2 * (height * 0.0025) * 1e6
+        split = "test" if i >= 22 else "train"
+        rows += [(f"x{i:02d}", split, "apple", "top", top, 10, gt), (f"x{i:02d}", split, "apple", "side", height, 10, gt)]
+    rows.append(("y00", "test", "apple", "top", 20, 10, 100.0))  # no side photo: skipped
+    items, frames, masks = _study(tmp_path, rows)
+    notes = []
+    study = baselines.reference_study(items, frames, masks, KINDS, what="coin_two_view", log=notes.append)
+    out = baselines.coin_two_view(study, folds=4, log=notes.append)
+    assert sorted(set(out.item_id)) == [f"x{i:02d}" for i in range(22, 28)] and len(out) == 12
+    ape = np.abs(out.V_est_ml - out.gt_volume_ml) / out.gt_volume_ml
+    assert ape.max() < 0.05
+    # Both photos of an item carry its one estimate.
+    assert (out.groupby("item_id").V_est_ml.nunique() == 1).all()
+    assert any("y00/f00" in n and "skipped" in n for n in notes)
+    one_view = baselines.coin_ridge(study, folds=4, log=lambda _: None)
+    one_ape = np.abs(one_view.V_est_ml - one_view.gt_volume_ml) / one_view.gt_volume_ml
+    assert one_ape.mean() > 3 * ape.mean()
+
+    train_only_top = [r for r in rows if not (r[1] == "train" and r[3] == "side")]
+    items, frames, masks = _study(tmp_path, train_only_top)
+    study = baselines.reference_study(items, frames, masks, KINDS, log=lambda _: None)
+    with pytest.raises(InputError, match="both a top and a side photo"):
+        baselines.coin_two_view(study, log=lambda _: None)
 
 
 def test_typical_portion_is_the_middle_of_the_foods_range(tmp_path):

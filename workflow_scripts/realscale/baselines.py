@@ -13,6 +13,8 @@
   per-category-and-view correction fitted on training photos.
 * ``coin_ridge``: a ridge regression of log V on the coin-scaled mask area and box sides per
   view, plus category and view, with the penalty chosen by item-wise cross-validation.
+* ``coin_two_view``: the same ridge, per item, on the coin-scaled extent of its top photo and
+  of its side photo together (area from above, height from the side); it needs both photos.
 Every function returns the predictions-CSV columns (``evaluate.PREDICTION_COLUMNS``);
 :func:`run_baseline` runs one by name, as the baseline job does.
 """
@@ -323,6 +325,27 @@ def _ridge_predict(fit, x: np.ndarray) -> np.ndarray:
 RIDGE_PENALTIES: tuple[float, ...] = (0.01, 0.1, 1.0, 3.0, 10.0, 30.0, 100.0)
 
 
+def _cv_penalty(x: np.ndarray, y: np.ndarray, groups: np.ndarray, seed: int, folds: int) -> tuple[float, float]:
+    """The RIDGE_PENALTIES entry with the lowest MAPE of exp(y) in ``folds``-fold CV that never
+    splits a group (an item), and that MAPE."""
+    names = np.asarray(sorted(set(groups)))
+    order = np.random.default_rng(seed).permutation(len(names))
+    fold_of = {name: int(i % folds) for i, name in zip(range(len(order)), names[order])}
+    fold = np.asarray([fold_of[g] for g in groups])
+    scores = {}
+    for penalty in RIDGE_PENALTIES:
+        errors = []
+        for k in range(min(folds, len(names))):
+            held = fold == k
+            if held.all() or not held.any():
+                continue
+            estimate = np.exp(_ridge_predict(_ridge_fit(x[~held], y[~held], penalty), x[held]))
+            errors.append(np.abs(estimate - np.exp(y[held])) / np.exp(y[held]))
+        scores[penalty] = float(np.mean(np.concatenate(errors))) if errors else float("nan")
+    best = min(RIDGE_PENALTIES, key=lambda p: (scores[p] if math.isfinite(scores[p]) else float("inf"), p))
+    return best, scores[best]
+
+
 def coin_ridge(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=print) -> pd.DataFrame:
     """A ridge regression of log V on the coin-scaled food extent (per view), category and view.
 
@@ -334,28 +357,63 @@ def coin_ridge(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=print) 
     views = sorted(set(train.view))
     x_train = _ridge_design(train, categories, views)
     y_train = np.log(items.loc[train.item_id, "gt_volume_ml"].to_numpy(dtype=float))
-    train_items = np.asarray(sorted(set(train.item_id)))
-    order = np.random.default_rng(seed).permutation(len(train_items))
-    fold_of = {item: int(i % folds) for i, item in zip(range(len(order)), train_items[order])}
-    fold = np.asarray([fold_of[i] for i in train.item_id])
-    scores = {}
-    for penalty in RIDGE_PENALTIES:
-        errors = []
-        for k in range(min(folds, len(train_items))):
-            held = fold == k
-            if held.all() or not held.any():
-                continue
-            fit = _ridge_fit(x_train[~held], y_train[~held], penalty)
-            estimate = np.exp(_ridge_predict(fit, x_train[held]))
-            errors.append(np.abs(estimate - np.exp(y_train[held])) / np.exp(y_train[held]))
-        scores[penalty] = float(np.mean(np.concatenate(errors))) if errors else float("nan")
-    best = min(RIDGE_PENALTIES, key=lambda p: (scores[p] if math.isfinite(scores[p]) else float("inf"), p))
-    log(f"coin_ridge: penalty {best:g} by {folds}-fold item-wise CV (MAPE {100 * scores[best]:.1f}% on held-out training photos)")
+    best, score = _cv_penalty(x_train, y_train, train.item_id.to_numpy(), seed, folds)
+    log(f"coin_ridge: penalty {best:g} by {folds}-fold item-wise CV (MAPE {100 * score:.1f}% on held-out training photos)")
     fit = _ridge_fit(x_train, y_train, best)
     v_est = np.exp(_ridge_predict(fit, _ridge_design(test, categories, views)))
     out = _prediction_frame(test, items, v_est, seed)
     out["m_per_px"] = test["m_per_px"].to_numpy()
     return out
+
+
+#: The two views that coin_two_view reads together: the top gives the food's area, the side its height.
+TWO_VIEWS: tuple[str, str] = ("top", "side")
+
+
+def _two_view_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per item, the mean REFERENCE_FEATURES of its top photos and of its side photos (items
+    lacking either view are left out), one column per (feature, view)."""
+    rows = rows[rows.view.isin(TWO_VIEWS)]
+    table = rows.groupby(["item_id", "view"])[list(REFERENCE_FEATURES)].mean().unstack("view")
+    table = table.reindex(columns=pd.MultiIndex.from_product([REFERENCE_FEATURES, TWO_VIEWS]))
+    return table.dropna()
+
+
+def coin_two_view(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=print) -> pd.DataFrame:
+    """One estimate per item from a top and a side photo, each scaled by its coin.
+
+    A ridge regression of log V on the coin-scaled extent (REFERENCE_FEATURES) of the item's top
+    photos and of its side photos (each the mean over that view's photos), plus the category; the
+    penalty is chosen as for coin_ridge, by item-wise CV on the training items. Every test photo
+    of an item gets the item's estimate; test items without a top and a side photo showing the
+    coin are skipped with a note. Not a single-photo method: it needs both photos of the food.
+    """
+    items, train, test = study.items, study.train, study.test
+    train_table, test_table = _two_view_table(train), _two_view_table(test)
+    if len(train_table) < 2:
+        raise InputError(
+            f"coin_two_view needs training items with both a top and a side photo that show a coin; "
+            f"{len(train_table)} found"
+        )
+    missing = test[~test.item_id.isin(test_table.index)]
+    _note_skipped(missing, "coin_two_view: {n} test photo(s) of items without both a top and a side photo with a coin are skipped", log)
+    categories = sorted(set(items.loc[train_table.index, "category"].astype(str)))
+
+    def design(table: pd.DataFrame) -> np.ndarray:
+        category = items.loc[table.index, "category"].astype(str).to_numpy()
+        one_hot = (category[:, None] == np.asarray(categories)[None, :]).astype(float)
+        return np.hstack([table.to_numpy(dtype=float), one_hot])
+
+    x_train = design(train_table)
+    y_train = np.log(items.loc[train_table.index, "gt_volume_ml"].to_numpy(dtype=float))
+    best, score = _cv_penalty(x_train, y_train, train_table.index.to_numpy(), seed, folds)
+    log(
+        f"coin_two_view: {len(train_table)} training items with both views; penalty {best:g} by "
+        f"{folds}-fold item-wise CV (MAPE {100 * score:.1f}% on held-out training items)"
+    )
+    per_item = pd.Series(np.exp(_ridge_predict(_ridge_fit(x_train, y_train, best), design(test_table))), index=test_table.index)
+    rows = test[test.item_id.isin(test_table.index)]
+    return _prediction_frame(rows, items, per_item.loc[rows.item_id].to_numpy(), seed)
 
 
 # --------------------------------------------------------------------------- plate prior
@@ -597,14 +655,16 @@ def run_baseline(
         predictions = category_mean(items, test, seed)
     elif method == "typical_portion":
         predictions = typical_portion(items, test, load_foods(foods_table), seed, log=log)
-    elif method in ("coin_prior", "coin_ridge"):
+    elif method in ("coin_prior", "coin_ridge", "coin_two_view"):
         kinds = {name: ref.kind for name, ref in load_references(references_table).items()}
         masks = {item_frame_of(p): p for p in mask_paths}
         study = reference_study(items, frames, masks, kinds, "coin", method, log=log)
         if method == "coin_prior":
             predictions = coin_prior(study, seed=seed)
-        else:
+        elif method == "coin_ridge":
             predictions = coin_ridge(study, seed=seed, log=log)
+        else:
+            predictions = coin_two_view(study, seed=seed, log=log)
     elif method.startswith("plate_prior_"):
         sidecars = {item_frame_of(p): read_json(p) for p in sidecar_paths}
         predictions = plate_prior_predictions(
