@@ -298,12 +298,17 @@ def coin_prior(study: ReferenceStudy, seed: int = 0) -> pd.DataFrame:
     return out
 
 
+def _one_hot(values, names: Sequence[str]) -> np.ndarray:
+    """(len(values), len(names)) indicator columns; a value outside ``names`` is all zeros."""
+    return (np.asarray(values)[:, None] == np.asarray(names)[None, :]).astype(float)
+
+
 def _ridge_design(rows: pd.DataFrame, categories: list[str], views: list[str]) -> np.ndarray:
     """[reference features per view | category one-hot | view one-hot] (no intercept column)."""
     feats = rows[list(REFERENCE_FEATURES)].to_numpy(dtype=float)
     blocks = [feats * (rows["view"].to_numpy() == v)[:, None] for v in views]
-    blocks.append((rows["category"].to_numpy()[:, None] == np.asarray(categories)[None, :]).astype(float))
-    blocks.append((rows["view"].to_numpy()[:, None] == np.asarray(views)[None, :]).astype(float))
+    blocks.append(_one_hot(rows["category"].to_numpy(), categories))
+    blocks.append(_one_hot(rows["view"].to_numpy(), views))
     return np.hstack(blocks)
 
 
@@ -395,14 +400,13 @@ def coin_two_view(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=prin
             f"coin_two_view needs training items with both a top and a side photo that show a coin; "
             f"{len(train_table)} found"
         )
-    missing = test[~test.item_id.isin(test_table.index)]
-    _note_skipped(missing, "coin_two_view: {n} test photo(s) of items without both a top and a side photo with a coin are skipped", log)
+    has_both = test.item_id.isin(test_table.index).to_numpy()
+    _note_skipped(test[~has_both], "coin_two_view: {n} test photo(s) of items without both a top and a side photo with a coin are skipped", log)
     categories = sorted(set(items.loc[train_table.index, "category"].astype(str)))
 
     def design(table: pd.DataFrame) -> np.ndarray:
         category = items.loc[table.index, "category"].astype(str).to_numpy()
-        one_hot = (category[:, None] == np.asarray(categories)[None, :]).astype(float)
-        return np.hstack([table.to_numpy(dtype=float), one_hot])
+        return np.hstack([table.to_numpy(dtype=float), _one_hot(category, categories)])
 
     x_train = design(train_table)
     y_train = np.log(items.loc[train_table.index, "gt_volume_ml"].to_numpy(dtype=float))
@@ -412,7 +416,7 @@ def coin_two_view(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=prin
         f"{folds}-fold item-wise CV (MAPE {100 * score:.1f}% on held-out training items)"
     )
     per_item = pd.Series(np.exp(_ridge_predict(_ridge_fit(x_train, y_train, best), design(test_table))), index=test_table.index)
-    rows = test[test.item_id.isin(test_table.index)]
+    rows = test[has_both]
     return _prediction_frame(rows, items, per_item.loc[rows.item_id].to_numpy(), seed)
 
 

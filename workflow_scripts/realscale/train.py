@@ -610,7 +610,7 @@ def _majority(values: list):
 
 def train_config(train_config: Mapping, threads: int):
     known = {f.name for f in fields(TrainConfig)} - {"threads"}
-    unknown = sorted(set(train_config) - known - {"methods"})
+    unknown = sorted(set(train_config) - known)
     if unknown:
         raise ConfigError(f"train: unknown setting(s) {unknown}; known: {', '.join(sorted(known))}")
     values = {k: v for k, v in train_config.items() if k in known}
@@ -658,7 +658,7 @@ def train_method(
     data = study.data
     if cfg.cues is not None and uses_geom(method):
         data = with_cues_only(data, cfg.cues)
-        off = [name for name in GEOM_CUE_NAMES if name not in cfg.cues]
+        off = cues_left_out(cfg.cues)
         log(f"{method}: {len(off)} cue(s) switched off by train.cues: {', '.join(off) or 'none'}")
     if priors is not None:
         data = with_prior_cue(data, study.photos.category, priors)
@@ -696,6 +696,12 @@ def training_summary(photos: pd.DataFrame) -> dict:
     }
 
 
+def cues_left_out(keep: Sequence[str]) -> list[str]:
+    """The names of GEOM_CUE_NAMES not in ``keep``, in cue order."""
+    kept = set(keep)
+    return [name for name in GEOM_CUE_NAMES if name not in kept]
+
+
 def with_cues_only(data, keep: Sequence[str]):
     """The study's pairs with every geometric cue outside ``keep`` set to 0 for training.
 
@@ -706,7 +712,7 @@ def with_cues_only(data, keep: Sequence[str]):
     geom = np.array(data.geom, dtype=np.float32, copy=True)
     if geom.ndim != 2 or geom.shape[1] != len(GEOM_CUE_NAMES):
         raise InputError(f"train.cues: the cue table has shape {geom.shape}, not (photos, {len(GEOM_CUE_NAMES)})")
-    geom[:, [i for i, name in enumerate(GEOM_CUE_NAMES) if name not in set(keep)]] = 0.0
+    geom[:, [GEOM_CUE_NAMES.index(name) for name in cues_left_out(keep)]] = 0.0
     return replace(data, geom=geom)
 
 
