@@ -14,6 +14,7 @@ from PIL import Image
 from realscale.seeding import rng_for
 from realscale.synthfood import materials
 from realscale.synthfood.photo import (
+    COIN_BEARING_RANGE_DEG,
     FrameSpec,
     PhotoSettings,
     camera_distance,
@@ -59,6 +60,26 @@ def test_camera_distance_follows_fill_fraction_and_clamps():
     assert camera_distance(wide, 0.1, settings) == pytest.approx(0.1 / (0.3 * 36 / 26))
     assert camera_distance(wide, 0.001, settings) == settings.distance_range_m[0]
     assert camera_distance(wide, 5.0, settings) == settings.distance_range_m[1]
+
+
+def test_a_coin_lies_beside_the_food_and_the_camera_steps_back_to_frame_it():
+    settings = PhotoSettings(coin_probability=1.0, coins=(("coin_cny_1yuan", 0.025),))
+    specs = sample_frame_specs(rng_for(3), [f"f{i}" for i in range(40)], settings)
+    bearings = np.array([spec.coin_bearing_deg for spec in specs])
+    low, high = COIN_BEARING_RANGE_DEG
+    # Left and right of the food, never in front of it: about as far from the camera as the food.
+    assert ((np.abs(bearings) >= low) & (np.abs(bearings) <= high)).all()
+    assert (bearings < 0).any() and (bearings > 0).any()
+    spec = FrameSpec(**{**specs[0].__dict__, "fill_fraction": 0.5, "coin_bearing_deg": 90.0, "coin_gap_m": 0.01,
+                        "coin_on_plate": False})
+    # 6 cm food at half the frame: 0.087 m, clamped to 0.20 m, which would cut the coin off.
+    assert camera_distance(spec, 0.06, settings) == settings.distance_range_m[0]
+    reach = 0.13 + 0.01 + 0.025  # plate radius, gap, coin diameter: the coin's far edge
+    distance = camera_distance(spec, 0.06, settings, plate_diameter_m=0.26)
+    half_frame = 0.5 * distance * 36 / 26
+    assert half_frame == pytest.approx(1.3 * reach)
+    no_coin = FrameSpec(**{**spec.__dict__, "coin": ""})
+    assert camera_distance(no_coin, 0.06, settings, plate_diameter_m=0.26) == settings.distance_range_m[0]
 
 
 def test_plate_mesh_has_the_requested_diameter_and_is_closed():

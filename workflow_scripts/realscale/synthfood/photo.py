@@ -33,6 +33,12 @@ CUTLERY_CHOICES = ("none", "fork", "knife", "both")
 VIEW_KINDS = ("top", "oblique", "side")  # overhead, today's three-quarter view, low side view
 COIN_THICKNESS_M = 0.0019  # ~1.85 mm (1 yuan), 1.75 mm (US quarter), 2.33 mm (1 euro)
 COIN_GAP_RANGE_M = (0.005, 0.03)  # from the food's (or the plate's) edge
+# The coin lies beside the food, left or right of it as seen from the camera (degrees from the
+# camera's azimuth), as in ECUSTFD's photos: about as far from the camera as the food, so its
+# scale holds at the food. In front of the food (the old ±100° spread, centred on the camera) it
+# was up to a third nearer, and the model learned a scale that real photos do not have.
+COIN_BEARING_RANGE_DEG = (60.0, 100.0)
+COIN_FRAME_MARGIN = 1.3  # the half frame at the food spans the coin's reach times this
 COIN_MIN_PX = 6  # a coin narrower than this in the photo gives no usable scale
 COIN_MIN_VISIBLE = 0.85  # visible pixels / the box's ellipse: below it the coin is partly hidden
 PLATE_WELL_THICKNESS_M = 0.006  # food rests on the plate's flat well at this height
@@ -100,7 +106,7 @@ class FrameSpec:
     view: str = "oblique"
     coin: str = ""  # reference-object name of the coin on the table, or "" for none
     coin_diameter_m: float = 0.0
-    coin_bearing_deg: float = 0.0  # from the camera's side of the food, so it is rarely hidden
+    coin_bearing_deg: float = 0.0  # from the camera's azimuth: ±COIN_BEARING_RANGE_DEG, beside the food
     coin_gap_m: float = 0.0
     coin_on_plate: bool = False  # on the plate's well where there is room, else on the table
     coin_standing: bool = False  # on its edge facing the camera, as ECUSTFD's side views show it
@@ -158,7 +164,7 @@ def _with_options(spec: FrameSpec, settings: PhotoSettings) -> FrameSpec:
         changes.update(
             coin=str(name),
             coin_diameter_m=float(diameter),
-            coin_bearing_deg=float(rng.uniform(-100.0, 100.0)),
+            coin_bearing_deg=float(rng.choice([-1.0, 1.0]) * rng.uniform(*COIN_BEARING_RANGE_DEG)),
             coin_gap_m=float(rng.uniform(*COIN_GAP_RANGE_M)),
             coin_on_plate=bool(rng.random() < 0.5),
             coin_standing=changes.get("view") == "side",
@@ -173,11 +179,21 @@ def frame_width_per_metre(settings: PhotoSettings) -> float:
     return settings.sensor_mm / settings.focal_mm
 
 
-def camera_distance(spec: FrameSpec, food_width_m: float, settings: PhotoSettings) -> float:
-    """Distance (metres) that makes the food fill ``spec.fill_fraction`` of the frame width, clamped."""
+def camera_distance(
+    spec: FrameSpec, food_width_m: float, settings: PhotoSettings, plate_diameter_m: float | None = None
+) -> float:
+    """Distance (metres) that makes the food fill ``spec.fill_fraction`` of the frame width, clamped.
+
+    With a coin (and ``plate_diameter_m``), the camera steps back, within the same clamp, until
+    the frame holds the coin too, as someone photographing a food with its reference would.
+    """
     if spec.fill_fraction is None:
         return spec.distance_m
     wanted = food_width_m / (spec.fill_fraction * frame_width_per_metre(settings))
+    if spec.coin and plate_diameter_m is not None:
+        x, y, _ = coin_position(spec, food_width_m, plate_diameter_m)
+        reach = math.hypot(x, y) + spec.coin_diameter_m / 2.0
+        wanted = max(wanted, 2.0 * COIN_FRAME_MARGIN * reach / frame_width_per_metre(settings))
     low, high = settings.distance_range_m
     return float(np.clip(wanted, low, high))
 
@@ -392,7 +408,7 @@ class _MealScene:
         blender.look_at(self.sun, _spherical(1.0, spec.sun_elevation_deg, spec.sun_azimuth_deg), (0, 0, 0))
         blender.set_world_color(WALL_COLOR, spec.ambient_strength)
 
-        distance = camera_distance(spec, food_width_m, settings)
+        distance = camera_distance(spec, food_width_m, settings, plate_diameter)
         half_frame = 0.5 * distance * frame_width_per_metre(settings)
         right = np.array(
             [-math.sin(math.radians(spec.azimuth_deg)), math.cos(math.radians(spec.azimuth_deg)), 0.0]
