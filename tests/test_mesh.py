@@ -8,6 +8,7 @@ import trimesh
 
 from realscale import mesh as meshlib
 from realscale.errors import InputError
+from realscale.io import read_triangle_ply
 
 
 def _holed_sphere(cap_height: float) -> tuple[trimesh.Trimesh, trimesh.Trimesh]:
@@ -109,3 +110,26 @@ def test_save_mesh_leaves_no_temp_files_on_failure(tmp_path):
     assert list(tmp_path.iterdir()) == []
     meshlib.save_mesh(trimesh.creation.box(), target)
     assert [p.name for p in tmp_path.iterdir()] == ["out.ply"]
+
+
+def test_the_fast_ply_reader_matches_trimesh_and_leaves_other_files_to_it(tmp_path):
+    sphere = trimesh.creation.icosphere(subdivisions=2)
+    path = tmp_path / "sphere.ply"
+    meshlib.save_mesh(sphere, path)  # the workflow's own layout: binary, triangles
+    vertices, faces = read_triangle_ply(path)
+    reference = meshlib.load_mesh(path)
+    assert np.array_equal(vertices, np.asarray(reference.vertices, dtype=np.float64))
+    assert np.array_equal(faces, np.asarray(reference.faces))
+    ascii_path = tmp_path / "ascii.ply"
+    ascii_path.write_bytes(trimesh.exchange.ply.export_ply(sphere, encoding="ascii"))
+    assert read_triangle_ply(ascii_path) is None
+    quads = tmp_path / "quads.ply"
+    header = "ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+    header += "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+    body = np.zeros((4, 3), "<f4").tobytes() + np.uint8(4).tobytes() + np.arange(4, dtype="<i4").tobytes()
+    quads.write_bytes(header.encode() + body)
+    assert read_triangle_ply(quads) is None
+    truncated = tmp_path / "truncated.ply"
+    truncated.write_bytes(path.read_bytes()[:-10])
+    with pytest.raises(InputError, match="truncated.ply.*truncated"):
+        read_triangle_ply(truncated)

@@ -18,6 +18,7 @@ from realscale.render import (
     View,
     camera_position,
     camera_rig,
+    render_mesh_views,
     render_views,
     subsample_views,
     views_per_elevation,
@@ -132,3 +133,17 @@ def test_empty_mesh_is_an_input_error(tmp_path):
     with pytest.raises(InputError, match="empty"):
         render_views(np.zeros((0, 3)), np.zeros((0, 3), dtype=int), tmp_path / "out", FAST, log=lambda _: None)
     assert not (tmp_path / "out").exists()
+
+
+def test_a_mesh_file_renders_alike_through_the_fast_ply_reader_and_through_trimesh(tmp_path):
+    sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.8)
+    sphere.export(tmp_path / "sphere.ply")  # read with numpy (realscale.io.read_triangle_ply)
+    sphere.export(tmp_path / "sphere.obj")  # not a PLY: read with trimesh
+    config = {"elevations_deg": [30.0], "views": 2, "resolution": 48, "samples": 2, "background": 0.5,
+              "contact_sheet": False}
+    for name in ("sphere.ply", "sphere.obj"):
+        render_mesh_views(str(tmp_path / name), str(tmp_path / f"views_{name}"), config, log=lambda _: None)
+    for view in sorted((tmp_path / "views_sphere.ply").glob("view_*.png")):
+        a = np.asarray(Image.open(view))
+        b = np.asarray(Image.open(tmp_path / "views_sphere.obj" / view.name))
+        assert np.array_equal(a, b), view.name

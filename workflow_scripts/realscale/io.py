@@ -173,3 +173,68 @@ def number_or_nan(value) -> float:
     if value is None or (isinstance(value, str) and not value.strip()):
         return float("nan")
     return float(value)
+
+
+#: PLY scalar types (both spellings) as numpy type codes.
+_PLY_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+    "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}
+_PLY_ORDER = {"binary_little_endian": "<", "binary_big_endian": ">"}
+
+
+def read_triangle_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray] | None:
+    """(vertices (V, 3) float64, faces (F, 3) int64) of a binary triangle PLY, read with numpy.
+
+    Reads the layout the workflow writes (a vertex element with x, y, z among scalar properties,
+    then a face element whose only property is a list of 3 indices). Returns None for any other
+    PLY (ascii, quads, more elements), which a full mesh library then reads: this one skips the
+    ~1.2 s import of one in the jobs that only render meshes. A truncated file is an InputError.
+    """
+    path = nonempty_file(path, "mesh file")
+    with open(path, "rb") as handle:
+        if handle.readline().strip() != b"ply":
+            return None
+        order, elements = None, []
+        while True:
+            line = handle.readline()
+            if not line:
+                raise InputError(f"mesh file {path} ends inside its PLY header", path=path)
+            words = line.decode("ascii", errors="replace").split()
+            if not words or words[0] in ("comment", "obj_info"):
+                continue
+            if words[0] == "end_header":
+                break
+            if words[0] == "format":
+                order = _PLY_ORDER.get(words[1]) if len(words) > 1 else None
+            elif words[0] == "element" and len(words) == 3:
+                elements.append((words[1], int(words[2]), []))
+            elif words[0] == "property" and elements:
+                elements[-1][2].append(words[1:])
+            else:
+                return None
+        body = handle.read()
+    if order is None or [name for name, _, _ in elements] != ["vertex", "face"]:
+        return None
+    (_, n_vertices, vertex_props), (_, n_faces, face_props) = elements
+    if any(len(p) != 2 or p[0] not in _PLY_TYPES for p in vertex_props):
+        return None
+    vertex_dtype = np.dtype([(name, order + _PLY_TYPES[kind]) for kind, name in vertex_props])
+    if not {"x", "y", "z"} <= set(vertex_dtype.names):
+        return None
+    if len(face_props) != 1 or len(face_props[0]) != 4 or face_props[0][0] != "list":
+        return None
+    count_kind, index_kind = face_props[0][1], face_props[0][2]
+    if count_kind not in _PLY_TYPES or index_kind not in _PLY_TYPES:
+        return None
+    face_dtype = np.dtype([("n", order + _PLY_TYPES[count_kind]), ("v", order + _PLY_TYPES[index_kind], (3,))])
+    need = n_vertices * vertex_dtype.itemsize + n_faces * face_dtype.itemsize
+    if len(body) < need:
+        raise InputError(f"mesh file {path} is truncated ({len(body)} of {need} bytes after its header)", path=path)
+    vertex_rows = np.frombuffer(body, vertex_dtype, count=n_vertices)
+    face_rows = np.frombuffer(body, face_dtype, count=n_faces, offset=n_vertices * vertex_dtype.itemsize)
+    if (face_rows["n"] != 3).any():
+        return None
+    vertices = np.column_stack([vertex_rows[axis] for axis in "xyz"]).astype(np.float64)
+    return vertices, face_rows["v"].astype(np.int64)

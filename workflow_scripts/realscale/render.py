@@ -25,7 +25,7 @@ import numpy as np
 
 from . import blender
 from .errors import ConfigError, InputError
-from .io import read_json, save_image, write_json
+from .io import read_json, read_triangle_ply, save_image, write_json
 
 Log = Callable[[str], None]
 
@@ -283,13 +283,13 @@ def render_settings(render_config: Mapping, threads: int = 1):
 
 def render_mesh_views(mesh_path: str, out_dir: str, render_config: Mapping, threads: int = 1, log: Log = print):
     """Render the rig views of one canonical mesh into ``out_dir``."""
-    from .mesh import load_mesh  # deferred: trimesh (~1.8 s), which only the render jobs need
+    arrays = read_triangle_ply(mesh_path)  # the workflow's own PLY, without trimesh's import
+    if arrays is None:
+        from .mesh import load_mesh  # deferred: trimesh (~1.2 s), for any other mesh file
 
-    mesh = load_mesh(mesh_path)
-    return render_views(
-        np.asarray(mesh.vertices), np.asarray(mesh.faces), out_dir, render_settings(render_config, threads), log=log,
-        mesh_name=str(mesh_path),
-    )
+        mesh = load_mesh(mesh_path)
+        arrays = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    return render_views(*arrays, out_dir, render_settings(render_config, threads), log=log, mesh_name=str(mesh_path))
 
 
 def inference_view_indices(render_config: Mapping, m: int) -> np.ndarray:
