@@ -11,6 +11,7 @@ sys.path.insert(0, str(Path(workflow.basedir) / "workflow_scripts"))
 from realscale import dataset as ds
 from realscale import versions
 from realscale import adapters
+from realscale.methods import BASELINE_METHODS, COIN_METHODS, LEARNED_METHODS
 from realscale.checks import gate_paths
 from realscale.code_digest import CodeGraph
 
@@ -83,16 +84,7 @@ RECON_BACKEND = {
 ENCODER = config["features"]["encoder"]
 # Every reconstructor whose renders are embedded: the main one, then the ablations'.
 RECONS = list(dict.fromkeys([RECON, *config["evaluate"]["extra_recons"]]))
-LEARNED_METHODS = [
-    "image_direct",
-    "image_only",
-    "render_only",
-    "pairwise",
-    "pairwise_geom",
-    "pairwise_prior",
-]
 METHODS, _left_out = adapters.methods_for(DATASETS, config["evaluate"]["methods"])
-COIN_METHODS = ("coin_prior", "coin_ridge", "coin_two_view")
 # A dataset's own photos say so in their frames; synthfood and meshes_csv photos show a coin
 # only once rendered, when dataset.synthfood.photo.coins asks for one.
 _shows_reference = any(

@@ -53,7 +53,7 @@ rule baseline:
     log:
         "logs/baseline/{method}.log",
     wildcard_constraints:
-        method=r"dataset_mean|category_mean|typical_portion|coin_prior|coin_ridge|coin_two_view|plate_prior_nominal|plate_prior_true",
+        method="|".join(BASELINE_METHODS),
     localrule: True
     conda:
         "../envs/realscale.yaml"

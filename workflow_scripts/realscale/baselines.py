@@ -33,6 +33,7 @@ from .errors import ConfigError, InputError
 from .evaluate import PREDICTION_COLUMNS, write_predictions
 from .foods import FoodSpec, load_foods
 from .io import cell_text, load_image, read_json
+from .methods import COIN_METHODS, PLATE_METHODS
 from .references import binary_mask, box_measure_px, fit_ellipse_major_axis_px, load_references
 from .segment import parse_box
 
@@ -659,7 +660,7 @@ def run_baseline(
         predictions = category_mean(items, test, seed)
     elif method == "typical_portion":
         predictions = typical_portion(items, test, load_foods(foods_table), seed, log=log)
-    elif method in ("coin_prior", "coin_ridge", "coin_two_view"):
+    elif method in COIN_METHODS:
         kinds = {name: ref.kind for name, ref in load_references(references_table).items()}
         masks = {item_frame_of(p): p for p in mask_paths}
         study = reference_study(items, frames, masks, kinds, "coin", method, log=log)
@@ -669,7 +670,7 @@ def run_baseline(
             predictions = coin_ridge(study, seed=seed, log=log)
         else:
             predictions = coin_two_view(study, seed=seed, log=log)
-    elif method.startswith("plate_prior_"):
+    elif method in PLATE_METHODS:
         sidecars = {item_frame_of(p): read_json(p) for p in sidecar_paths}
         predictions = plate_prior_predictions(
             items, frames, sidecars, method.removeprefix("plate_prior_"), seed=seed, log=log

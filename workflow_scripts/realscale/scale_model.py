@@ -29,11 +29,10 @@ from torch import nn
 
 from .errors import ConfigError, InputError
 from .io import atomic_path
+from .methods import LEARNED_METHODS
 
 #: Methods served by the model; each name selects the input blocks.
-METHODS: tuple[str, ...] = (
-    "image_only", "render_only", "pairwise", "pairwise_geom", "pairwise_prior", "image_direct"
-)
+METHODS: tuple[str, ...] = LEARNED_METHODS
 #: Methods whose input carries the explicit geometric cues ``geom``.
 GEOM_METHODS: frozenset[str] = frozenset({"pairwise_geom", "pairwise_prior"})
 #: Methods whose target is relative to the category prior: v = V_gt / V_prior.

@@ -13,6 +13,7 @@ from typing import Callable, Mapping
 import pandas as pd
 
 from ..errors import ConfigError, InputError
+from ..methods import PLATE_METHODS
 from . import ecustfd, meshes_csv, metafood3d, omniobject3d, photos_csv, synthfood
 from .base import SOURCE_FRAME_COLUMNS, SOURCE_ITEM_COLUMNS, DatasetScan, MeasuredMesh, ScanSettings, Skips
 
@@ -98,7 +99,6 @@ def measure_all(found: DatasetScan, cfg: Mapping, skip_invalid: bool = False, lo
 # Datasets whose photos show a plate of recorded size (the plate-prior methods need one).
 # Datasets whose photos have plate masks: rendered (synthfood, meshes_csv) or found at staging (ECUSTFD).
 WITH_PLATES = {"synthfood", "meshes_csv", "ecustfd"}
-PLATE_METHODS = ("plate_prior_nominal", "plate_prior_true")
 
 
 def combine_datasets(parts: Mapping[str, pd.DataFrame], train: str, test: str) -> pd.DataFrame:

@@ -1,0 +1,15 @@
+"""The evaluated methods by name, in one place: the rules, the model and the baselines read these.
+
+Kept free of imports: the Snakefile reads it while building the DAG.
+"""
+
+#: The Real-Scale Module's methods (``scale_model``); each name selects the model's input blocks.
+LEARNED_METHODS: tuple[str, ...] = (
+    "image_only", "render_only", "pairwise", "pairwise_geom", "pairwise_prior", "image_direct"
+)
+#: Baselines scaled by a coin (or another reference object of kind "coin") in the photo.
+COIN_METHODS: tuple[str, ...] = ("coin_prior", "coin_ridge", "coin_two_view")
+#: Baselines scaled by the plate: its nominal diameter, or (an upper bound) its true one.
+PLATE_METHODS: tuple[str, ...] = ("plate_prior_nominal", "plate_prior_true")
+#: Every non-learned method (``baselines.run_baseline``).
+BASELINE_METHODS: tuple[str, ...] = ("dataset_mean", "category_mean", "typical_portion", *COIN_METHODS, *PLATE_METHODS)
