@@ -20,8 +20,6 @@ rule synthfood_item:
         ),
     log:
         "logs/synthfood_item/{item}.log",
-    benchmark:
-        "benchmarks/out/synthfood_item/{item}.tsv"
     conda:
         "../envs/realscale.yaml"
     threads: 1
@@ -82,8 +80,6 @@ rule stage_mesh:
         sidecar="data/{dataset}/{item}/mesh.json",
     log:
         "logs/stage_mesh/{dataset}/{item}.log",
-    benchmark:
-        "benchmarks/out/stage_mesh/{dataset}/{item}.tsv"
     wildcard_constraints:
         dataset="metafood3d|omniobject3d|meshes_csv",
     conda:
@@ -140,8 +136,6 @@ rule photograph_mesh:
         meta="data/meshes_csv/{item}/meta.json",
     log:
         "logs/photograph_mesh/{item}.log",
-    benchmark:
-        "benchmarks/out/photograph_mesh/{item}.tsv"
     conda:
         "../envs/realscale.yaml"
     threads: 1

@@ -9,8 +9,6 @@ rule reconstruct:
         sidecar="results/meshes/{recon}/{item}/{frame}.json",
     log:
         "logs/reconstruct/{recon}/{item}/{frame}.log",
-    benchmark:
-        "benchmarks/out/reconstruct/{recon}/{item}/{frame}.tsv"
     conda:
         "../envs/realscale.yaml"
     threads: 1

@@ -8,8 +8,6 @@ rule render_views:
         views=directory("results/renders/{recon}/{item}/{frame}"),
     log:
         "logs/render/{recon}/{item}/{frame}.log",
-    benchmark:
-        "benchmarks/out/render/{recon}/{item}/{frame}.tsv"
     conda:
         "../envs/realscale.yaml"
     threads: 1
