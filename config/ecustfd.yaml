@@ -32,6 +32,7 @@ evaluate:
     - pairwise
     - pairwise_geom
     - pairwise_prior
+    - pairwise_ref
   ablation_views: [12]
 
 train:

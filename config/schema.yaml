@@ -542,7 +542,7 @@ properties:
         type: number
         minimum: 0
       cues:
-        description: The geometric cues that pairwise_geom and pairwise_prior see - all, or a list of names from realscale.references.GEOM_CUE_NAMES; the others are switched off in the trained model.
+        description: The geometric cues that pairwise_geom, pairwise_prior and pairwise_ref see - all, or a list of names from realscale.references.GEOM_CUE_NAMES; the others are switched off in the trained model.
         default: all
         oneOf:
           - {type: string, enum: [all]}
@@ -555,7 +555,7 @@ properties:
         default: {}
         type: object
         propertyNames:
-          enum: [image_only, render_only, pairwise, pairwise_geom, pairwise_prior, image_direct]
+          enum: [image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, image_direct]
         additionalProperties:
           type: object
           propertyNames:
@@ -587,13 +587,15 @@ properties:
           does; coin_two_view reads each item's top and side photos together (not a single-photo
           method);
           pairwise_prior is an extension (pairwise_geom's inputs, predicting relative to the
-          category's training prior).
+          category's training prior); pairwise_ref likewise relative to the photo's reference-object
+          prior (coin_prior's formula, fitted on the training photos; the category prior where the
+          photo shows no reference object).
         default: [dataset_mean, category_mean, image_direct, image_only, render_only, pairwise, pairwise_geom, plate_prior_nominal, plate_prior_true]
         type: array
         minItems: 1
         uniqueItems: true
         items:
-          enum: [dataset_mean, category_mean, typical_portion, image_direct, image_only, render_only, pairwise, pairwise_geom, pairwise_prior, plate_prior_nominal, plate_prior_true, coin_prior, coin_ridge, coin_two_view]
+          enum: [dataset_mean, category_mean, typical_portion, image_direct, image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, plate_prior_nominal, plate_prior_true, coin_prior, coin_ridge, coin_two_view]
       ablation_views:
         description: Inference view counts m for the views ablation (each at most render.views).
         default: [3, 6, 12]

@@ -39,6 +39,10 @@ train:
   feature_noise: 2.0
   cues: [food_area_frac, food_bbox_w_frac, food_bbox_h_frac, food_sqrt_area_frac, has_ref,
          ref_major_frac, food_sqrt_area_m, food_bbox_m, log_food_area_m2]
+  # pairwise_ref (relative to the coin prior): noise 5 scored 28.4% on ECUSTFD trainval, 2 scored
+  # 31.3% and 0 worse (docs/datasets.md, "Choosing the training").
+  methods:
+    pairwise_ref: {feature_noise: 5.0}
 
 evaluate:
   methods:
@@ -53,4 +57,5 @@ evaluate:
     - pairwise
     - pairwise_geom
     - pairwise_prior
+    - pairwise_ref
   ablation_views: [12]

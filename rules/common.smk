@@ -11,7 +11,7 @@ sys.path.insert(0, str(Path(workflow.basedir) / "workflow_scripts"))
 from realscale import dataset as ds
 from realscale import versions
 from realscale import adapters
-from realscale.methods import BASELINE_METHODS, COIN_METHODS, LEARNED_METHODS
+from realscale.methods import BASELINE_METHODS, COIN_METHODS, GEOM_METHODS, LEARNED_METHODS
 from realscale.checks import gate_paths
 from realscale.code_digest import CodeGraph
 
@@ -269,7 +269,7 @@ def staged_mesh(wildcards):
 
 
 def study_inputs(wildcards, items):
-    """What the Real-Scale Module reads for ``items``; masks only feed pairwise_geom's cues.
+    """What the Real-Scale Module reads for ``items``; masks only feed the GEOM_METHODS' cues.
 
     These lists are the largest in the DAG (every frame of every item, for each model), so
     they hold only what the job reads.
@@ -294,7 +294,7 @@ def study_inputs(wildcards, items):
             for item, frame in pairs
         ],
     }
-    if wildcards.method in ("pairwise_geom", "pairwise_prior"):
+    if wildcards.method in GEOM_METHODS:
         inputs["masks"] = expand(
             "results/masks/{segment}/{item}/{frame}.png",
             segment=SEGMENT,

@@ -13,11 +13,14 @@ import pytest
 
 from realscale.errors import ConfigError, InputError
 from realscale.predict import predict_method
-from realscale.scale_model import CategoryPriors, PairData, load_model, predict_scale, save_model
+from realscale.scale_model import CategoryPriors, PairData, ReferencePriors, load_model, predict_scale, priors_from_dict, save_model
 from realscale.train import (
+    PRIOR_FOLDS,
     EarlyStopping,
     Study,
     TrainConfig,
+    reference_metric_ml,
+    reference_priors,
     split_validation,
     train_method,
     train_scale_model,
@@ -381,3 +384,79 @@ def test_training_summary_says_what_the_photos_were():
         "share_with_reference_object": 0.5,
         "reference_objects": ["coin_cny_1yuan", "coin_eur_1"],
     }
+
+
+def test_reference_priors_correct_the_coin_scaled_area_per_category_and_view():
+    # apple top photos: V = 2 x area^1.5; side photos: V = 4 x; bread has top photos only.
+    priors = ReferencePriors.from_photos(
+        categories=["apple", "apple", "apple", "bread", "bread"],
+        views=["top", "top", "side", "top", "top"],
+        metric_ml=[100.0, 50.0, 100.0, 10.0, np.nan],
+        gt_ml=[200.0, 100.0, 400.0, 30.0, 45.0],
+        items=["a1", "a2", "a3", "b1", "b2"],
+    )
+    assert priors.by_category_view == pytest.approx({"apple|top": math.log(2.0), "apple|side": math.log(4.0),
+                                                     "bread|top": math.log(3.0)})
+    assert priors.by_category["apple"] == pytest.approx((2 * math.log(2.0) + math.log(4.0)) / 3)
+    v = priors.lookup(["apple", "bread", "bread", "kiwi"], ["side", "side", "top", "top"], [10.0, 20.0, np.nan, 5.0])
+    # apple side x4; bread has no side photo: its category's mean; no coin: the category prior;
+    # kiwi was never seen: the correction over all photos.
+    assert v[0] == pytest.approx(40.0)
+    assert v[1] == pytest.approx(20.0 * 3.0)
+    assert v[2] == pytest.approx(math.sqrt(30.0 * 45.0))
+    assert v[3] == pytest.approx(5.0 * math.exp(priors.overall))
+    assert priors_from_dict(priors.to_dict()) == priors
+    assert priors_from_dict(priors.categories.to_dict()) == priors.categories
+
+
+def ref_study(n_items: int = 40, seed: int = 0) -> Study:
+    """A coin-scaled area sets each volume (x a per-category factor), and a second cue the rest."""
+    rng = np.random.default_rng(seed)
+    rows, geom = [], []
+    for cat, factor in (("apple", 2.0), ("bread", 0.5)):
+        for i in range(n_items):
+            log_area = rng.uniform(-6.0, -5.0)  # 25 to 67 cm^2
+            extra = rng.uniform(-1.0, 1.0)
+            volume = factor * math.exp(1.5 * log_area) * 1e6 * math.exp(0.4 * extra)
+            cues = dict.fromkeys(GEOM_CUE_NAMES, 0.0)
+            cues.update(has_ref=1.0, log_food_area_m2=log_area, food_area_frac=extra)
+            rows.append({"item_id": f"{cat}_{i:02d}", "frame_id": "f00", "category": cat, "view": "top",
+                         "split": "test" if i >= 30 else "train", "headline": True, "pair_frame": "f00",
+                         "V_recon": 1.0, "gt_volume_ml": volume})
+            geom.append([cues[name] for name in GEOM_CUE_NAMES])
+    photos = pd.DataFrame(rows)
+    geom = np.array(geom, dtype=np.float32)
+    priors, prior_ml = reference_priors(photos, reference_metric_ml(geom), seed=0)
+    n = len(photos)
+    data = PairData(
+        photo_feats=rng.normal(size=(n, 8)).astype(np.float32),
+        render_feats=rng.normal(size=(n, 2, 8)).astype(np.float32),
+        photo_render=np.arange(n),
+        target=(photos.gt_volume_ml / prior_ml).to_numpy(dtype=np.float32),
+        geom=geom,
+    )
+    return Study(photos=photos, data=data, priors=priors, prior_ml=prior_ml)
+
+
+def test_pairwise_ref_trains_on_out_of_fold_priors_and_predicts_with_the_saved_fit(tmp_path):
+    study = ref_study()
+    photos, train = study.photos, (study.photos.split == "train").to_numpy()
+    full = study.priors.lookup(photos.category, photos.view, reference_metric_ml(study.data.geom))
+    # Test photos get the full fit; a training photo's prior comes from the other folds only.
+    np.testing.assert_allclose(study.prior_ml[~train], full[~train])
+    assert not np.allclose(study.prior_ml[train], full[train])
+    one_fold = photos.item_id.iloc[0]
+    held = (photos.item_id == one_fold).to_numpy()
+    assert PRIOR_FOLDS == 5 and np.isfinite(study.prior_ml).all()
+    assert study.prior_ml[held][0] != pytest.approx(full[held][0], rel=1e-9)
+
+    paths = {k: str(tmp_path / k) for k in ("model.pt", "card.json", "train.csv")}
+    train_method(study, "pairwise_ref", dict(FAST, epochs=60), 1, paths["model.pt"], paths["card.json"],
+                 paths["train.csv"], card_extra={}, log=QUIET)
+    assert load_model(paths["model.pt"]).priors == study.priors
+    predictions = predict_method(study, paths["model.pt"], np.arange(2), str(tmp_path / "pred.csv"), log=QUIET)
+    np.testing.assert_allclose(predictions.V_prior, full[~train])
+    np.testing.assert_allclose(predictions.V_est_ml, predictions.v_hat * predictions.V_prior)
+    ape = lambda estimate: np.mean(np.abs(estimate - predictions.gt_volume_ml) / predictions.gt_volume_ml)
+    # The prior alone is off by the second cue's factor (up to e^0.4); the model reads that cue.
+    assert ape(predictions.V_est_ml) < 0.6 * ape(predictions.V_prior)

@@ -13,15 +13,15 @@ import pandas as pd
 from .errors import InputError
 from .evaluate import write_predictions
 from .scale_model import load_model, predict_scale, uses_prior, write_real_scale_mesh
-from .train import Study, with_prior_cue
+from .train import Study, prior_volumes, with_prior_cue
 
 
 def predict_method(study: Study, model_path: str, view_idx: np.ndarray, out_csv: str, log: Callable[[str], None] = print) -> pd.DataFrame:
     """Predict every test photo (the headline frame is flagged) and write the predictions table.
 
     V_est_ml is v_hat x V_recon, v_hat itself for ``image_direct``, and v_hat x V_prior for
-    the prior-relative methods, whose table gains a ``V_prior`` column: the category prior
-    stored in the model at training (never the study's own volumes).
+    the prior-relative methods, whose table gains a ``V_prior`` column: from the priors stored
+    in the model at training (never the study's own volumes).
     """
     model = load_model(model_path)
     test_idx = study.index("test")
@@ -29,7 +29,8 @@ def predict_method(study: Study, model_path: str, view_idx: np.ndarray, out_csv:
         raise InputError("no test photos to predict")
     data = study.data
     if uses_prior(model.method):
-        data = with_prior_cue(data, study.photos.category, model.priors)
+        prior_ml = prior_volumes(model.priors, study.photos, study.data.geom)
+        data = with_prior_cue(data, prior_ml)
     v_hat, v_std = predict_scale(model, data, test_idx, view_idx)
     rows = study.photos.iloc[test_idx]
     direct = model.method == "image_direct"
@@ -37,7 +38,7 @@ def predict_method(study: Study, model_path: str, view_idx: np.ndarray, out_csv:
     if direct:
         v_est = v_hat
     elif uses_prior(model.method):
-        v_prior = model.priors.lookup(rows.category.astype(str))
+        v_prior = prior_ml[test_idx]
         v_est = v_hat * v_prior
     else:
         v_est = v_hat * v_recon

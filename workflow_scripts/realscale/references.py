@@ -8,7 +8,7 @@ object (an approximation elsewhere in the photo, which the per-category correcti
 A plate's apparent diameter is the major axis of an ellipse fitted to its mask
 (:func:`plate_ellipse_axes_px`), which food on the plate or a cropped rim does not shrink.
 :func:`geom_cues` turns a photo's masks and reference boxes into the scale cues that
-``pairwise_geom`` and ``pairwise_prior`` see.
+``pairwise_geom``, ``pairwise_prior`` and ``pairwise_ref`` see.
 """
 
 from __future__ import annotations

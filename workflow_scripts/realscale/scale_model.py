@@ -4,7 +4,9 @@ The network maps a photo feature f(x), a render feature f(r_i), or both, to the
 volume scale factor v = V_gt / V_recon (mL per canonical-unit^3); for the
 ``image_direct`` baseline it maps f(x) straight to V_gt in mL, and for the
 ``pairwise_prior`` extension to v = V_gt / V_prior, the volume relative to its
-category's training prior (:class:`CategoryPriors`, stored with the model). One model class
+category's training prior (:class:`CategoryPriors`, stored with the model), and for the
+``pairwise_ref`` extension relative to the photo's reference-object prior
+(:class:`ReferencePriors`: the coin-scaled food area, corrected per category and view). One model class
 and one training loop (``realscale.training``) serve every method; the method
 name only selects which feature blocks form the input.
 
@@ -24,19 +26,21 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import torch
 from torch import nn
 
 from .errors import ConfigError, InputError
 from .io import atomic_path
+from .methods import GEOM_METHODS as GEOM_METHOD_NAMES
 from .methods import LEARNED_METHODS
 
 #: Methods served by the model; each name selects the input blocks.
 METHODS: tuple[str, ...] = LEARNED_METHODS
 #: Methods whose input carries the explicit geometric cues ``geom``.
-GEOM_METHODS: frozenset[str] = frozenset({"pairwise_geom", "pairwise_prior"})
-#: Methods whose target is relative to the category prior: v = V_gt / V_prior.
-PRIOR_METHODS: frozenset[str] = frozenset({"pairwise_prior"})
+GEOM_METHODS: frozenset[str] = frozenset(GEOM_METHOD_NAMES)
+#: Methods whose target is relative to a prior volume: v = V_gt / V_prior.
+PRIOR_METHODS: frozenset[str] = frozenset({"pairwise_prior", "pairwise_ref"})
 #: Methods whose input has no render block: one prediction per photo.
 PHOTO_ONLY_METHODS: frozenset[str] = frozenset({"image_only", "image_direct"})
 #: Checkpoint layout version; bump when the saved dict changes.
@@ -292,6 +296,85 @@ class CategoryPriors:
 
 
 @dataclass
+class ReferencePriors:
+    """Prior volume per photo from its reference object: c(category, view) x (food area in m^2)^1.5.
+
+    The food area is the mask's area at the scale of the reference object the photo shows (a
+    coin; the ``log_food_area_m2`` cue). The log correction c is the mean of log(V_gt / area^1.5)
+    over the training photos of that category and view, else of that category, else of all (the
+    ``coin_prior`` peer's formula). A photo without a reference object gets its category's prior
+    (``categories``). Fitted on training photos only and saved with the model.
+    """
+
+    by_category_view: dict[str, float]  # "category|view" -> log correction
+    by_category: dict[str, float]
+    overall: float
+    categories: CategoryPriors
+
+    @classmethod
+    def from_photos(cls, categories, views, metric_ml, gt_ml, items) -> ReferencePriors:
+        """Fit on training photos: ``metric_ml`` is area^1.5 in mL (NaN without a reference)."""
+        frame = pd.DataFrame(
+            {
+                "category": np.asarray(categories).astype(str),
+                "view": np.asarray(views).astype(str),
+                "metric": np.asarray(metric_ml, dtype=float),
+                "gt": np.asarray(gt_ml, dtype=float),
+                "item": np.asarray(items).astype(str),
+            }
+        )
+        per_item = frame.drop_duplicates("item")
+        priors = CategoryPriors.from_items(per_item["category"], per_item["gt"])
+        seen = frame[np.isfinite(frame["metric"]) & (frame["metric"] > 0)]
+        if seen.empty:
+            return cls({}, {}, 0.0, priors)
+        log_ratio = np.log(seen["gt"] / seen["metric"])
+        both = log_ratio.groupby([seen["category"], seen["view"]]).mean()
+        return cls(
+            by_category_view={f"{c}|{v}": float(x) for (c, v), x in both.items()},
+            by_category={str(c): float(x) for c, x in log_ratio.groupby(seen["category"]).mean().items()},
+            overall=float(log_ratio.mean()),
+            categories=priors,
+        )
+
+    def lookup(self, categories, views, metric_ml) -> np.ndarray:
+        """V_prior (mL) per photo, float64."""
+        categories = np.asarray(categories).astype(str)
+        metric = np.asarray(metric_ml, dtype=float)
+        out = self.categories.lookup(categories)
+        seen = np.isfinite(metric) & (metric > 0)
+        if self.by_category_view or self.by_category:
+            for i in np.flatnonzero(seen):
+                cat, view = categories[i], str(np.asarray(views)[i])
+                log_c = self.by_category_view.get(f"{cat}|{view}", self.by_category.get(cat, self.overall))
+                out[i] = metric[i] * math.exp(log_c)
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": "reference",
+            "by_category_view": dict(self.by_category_view),
+            "by_category": dict(self.by_category),
+            "overall": float(self.overall),
+            "categories": self.categories.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> ReferencePriors:
+        return cls(
+            by_category_view={str(k): float(v) for k, v in values["by_category_view"].items()},
+            by_category={str(k): float(v) for k, v in values["by_category"].items()},
+            overall=float(values["overall"]),
+            categories=CategoryPriors.from_dict(values["categories"]),
+        )
+
+
+def priors_from_dict(values: dict[str, Any]) -> CategoryPriors | ReferencePriors:
+    """The saved priors of a checkpoint: reference priors where marked so, else category priors."""
+    return ReferencePriors.from_dict(values) if values.get("kind") == "reference" else CategoryPriors.from_dict(values)
+
+
+@dataclass
 class ScaleModel:
     """A trained Real-Scale Module: the network plus what is needed to use it."""
 
@@ -301,7 +384,7 @@ class ScaleModel:
     geom_dim: int
     config: dict[str, Any] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)  # training-set sizes, final loss ...
-    priors: CategoryPriors | None = None  # the training priors (PRIOR_METHODS only)
+    priors: CategoryPriors | ReferencePriors | None = None  # the training priors (PRIOR_METHODS only)
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -566,7 +649,7 @@ def load_model(path: str | os.PathLike, device: str = "cpu") -> ScaleModel:
         )
         net.load_state_dict(ckpt["state_dict"])
         priors = ckpt.get("priors")  # absent in checkpoints from before PRIOR_METHODS
-        priors = None if priors is None else CategoryPriors.from_dict(priors)
+        priors = None if priors is None else priors_from_dict(priors)
         if uses_prior(ckpt["method"]) and priors is None:
             raise ValueError(f"method {ckpt['method']!r} checkpoint holds no category priors")
     except InputError:

@@ -27,7 +27,9 @@ from .errors import ConfigError, InputError
 from .io import atomic_path, cell_text, load_npy, read_json, write_csv, write_json
 from .references import GEOM_CUE_NAMES, geom_cues
 from .scale_model import (
+    ML_PER_CUBIC_METRE,
     CategoryPriors,
+    ReferencePriors,
     FeatureTables,
     PairData,
     ScaleMLP,
@@ -188,7 +190,7 @@ def train_scale_model(
     check_targets(target[train_idx], train_idx)
     check_targets(target[val_idx], val_idx)
     if uses_prior(method) and priors is None:
-        raise InputError(f"method {method!r} predicts relative to category priors; pass the training priors")
+        raise InputError(f"method {method!r} predicts relative to prior volumes; pass the training priors")
 
     device = resolve_device(cfg.device)
     previous_threads = torch.get_num_threads()
@@ -232,7 +234,8 @@ def train_scale_model(
             "restored_best": bool(stopper.best_epoch and cfg.restore_best),
         }
         if model.priors is not None:
-            model.info["category_priors_ml"] = dict(model.priors.by_category)
+            categories = getattr(model.priors, "categories", model.priors)  # a ReferencePriors' fallback
+            model.info["category_priors_ml"] = dict(categories.by_category)
         net.eval()
         return model, history
     finally:
@@ -399,7 +402,8 @@ class Study:
 
     photos: pd.DataFrame  # one row per photo: item_id, frame_id, category, split, headline, pair_frame, V_recon, gt_volume_ml
     data: object  # scale_model.PairData
-    priors: object = None  # scale_model.CategoryPriors of the train rows (prior-relative methods only)
+    priors: object = None  # CategoryPriors or ReferencePriors of the train rows (prior-relative methods only)
+    prior_ml: np.ndarray | None = None  # V_prior per photo row for training (out of fold for pairwise_ref's train rows)
 
     def index(self, split: str, headline_only: bool = False) -> np.ndarray:
         rows = self.photos.split == split
@@ -488,17 +492,6 @@ def load_study(
         need(render_row, key, "render features")
     frames["V_recon"] = [v_recon[key] for key in pairs]
     frames["gt_volume_ml"] = items.loc[frames.item_id, "gt_volume_ml"].to_numpy(dtype=float)
-    priors = None
-    if method == "image_direct":
-        target = frames.gt_volume_ml
-    elif uses_prior(method):
-        # Relative to the train rows' category priors; NaN where there are none (a test-only study,
-        # whose predictions use the priors stored in the model).
-        priors = training_priors(frames)
-        prior_ml = priors.lookup(frames.category) if priors is not None else np.nan
-        target = frames.gt_volume_ml / prior_ml
-    else:
-        target = frames.gt_volume_ml / frames.V_recon
     geom = None
     if uses_geom(method):
         masks = {item_frame_of(p): p for p in mask_paths}
@@ -516,6 +509,20 @@ def load_study(
                 for i, f, pm, rb, rs, ps in zip(frames.item_id, frames.frame_id, plate, ref_box, ref_size, plate_size)
             ]
         )
+    priors, prior_ml = None, None
+    if method == "image_direct":
+        target = frames.gt_volume_ml
+    elif uses_prior(method):
+        # Relative to priors fitted on the train rows; NaN where there are none (a test-only study,
+        # whose predictions use the priors stored in the model).
+        if method == "pairwise_ref":
+            priors, prior_ml = reference_priors(frames, reference_metric_ml(geom), seed)
+        else:
+            priors = training_priors(frames)
+            prior_ml = priors.lookup(frames.category) if priors is not None else np.full(len(frames), np.nan)
+        target = frames.gt_volume_ml / prior_ml
+    else:
+        target = frames.gt_volume_ml / frames.V_recon
     data = PairData(
         photo_feats=np.stack(photo_feats).astype(np.float32),
         render_feats=np.stack(render_feats).astype(np.float32),
@@ -523,7 +530,7 @@ def load_study(
         target=target.to_numpy(dtype=np.float32),
         geom=None if geom is None else geom.astype(np.float32),
     )
-    return Study(photos=frames.reset_index(drop=True), data=data, priors=priors)
+    return Study(photos=frames.reset_index(drop=True), data=data, priors=priors, prior_ml=prior_ml)
 
 
 def study_of_job(inputs, params, method: str) -> Study:
@@ -554,6 +561,60 @@ def training_priors(photos: pd.DataFrame):
     if train.empty:
         return None
     return CategoryPriors.from_items(train.category.astype(str), train.gt_volume_ml.to_numpy(dtype=float))
+
+
+#: Folds of the training items for pairwise_ref's out-of-fold priors of the training photos.
+PRIOR_FOLDS = 5
+
+
+def reference_metric_ml(geom: np.ndarray) -> np.ndarray:
+    """(food area in m^2, at the reference object's scale)^1.5 in mL per photo, from its cues;
+    NaN where the photo shows no reference object."""
+    geom = np.asarray(geom, dtype=np.float64)
+    shows = geom[:, GEOM_CUE_NAMES.index("has_ref")] > 0.5
+    log_area = geom[:, GEOM_CUE_NAMES.index("log_food_area_m2")]
+    return np.where(shows, np.exp(1.5 * log_area) * ML_PER_CUBIC_METRE, np.nan)
+
+
+def _views(photos: pd.DataFrame) -> np.ndarray:
+    return photos.view.map(cell_text).to_numpy() if "view" in photos else np.full(len(photos), "")
+
+
+def reference_priors(photos: pd.DataFrame, metric_ml: np.ndarray, seed: int):
+    """pairwise_ref's priors fitted on the ``split == "train"`` rows, and V_prior per row.
+
+    A training photo's V_prior is out of fold (fitted without the items of its fold, as a test
+    photo's never sees its own volume): in-fold, the prior would already hold the answer and the
+    network would learn to trust it more than it deserves. Other rows get the full fit, which is
+    the one saved with the model. Returns (None, NaN) without training rows.
+    """
+    train = (photos.split == "train").to_numpy()
+    if not train.any():
+        return None, np.full(len(photos), np.nan)
+    views, metric = _views(photos), np.asarray(metric_ml, dtype=float)
+
+    def fit(rows: np.ndarray) -> ReferencePriors:
+        return ReferencePriors.from_photos(
+            photos.category[rows], views[rows], metric[rows], photos.gt_volume_ml[rows], photos.item_id[rows]
+        )
+
+    full = fit(train)
+    prior = full.lookup(photos.category, views, metric)
+    items = np.array(sorted(set(photos.item_id[train].astype(str))))
+    fold_of = dict(zip(items, rng_for(seed, "prior-folds").permutation(len(items)) % PRIOR_FOLDS))
+    fold = photos.item_id.astype(str).map(fold_of).to_numpy()
+    for k in range(PRIOR_FOLDS):
+        held = train & (fold == k)
+        if held.any() and (train & ~held).any():
+            prior[held] = fit(train & ~held).lookup(photos.category, views, metric)[held]
+    return full, prior
+
+
+def prior_volumes(priors, photos: pd.DataFrame, geom: np.ndarray | None) -> np.ndarray:
+    """V_prior (mL) of every row of ``photos`` from fitted priors (a model's, at prediction)."""
+    if isinstance(priors, ReferencePriors):
+        return priors.lookup(photos.category, _views(photos), reference_metric_ml(geom))
+    return priors.lookup(photos.category.astype(str))
 
 
 def split_validation(photos: pd.DataFrame, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -661,7 +722,8 @@ def train_method(
         off = cues_left_out(cfg.cues)
         log(f"{method}: {len(off)} cue(s) switched off by train.cues: {', '.join(off) or 'none'}")
     if priors is not None:
-        data = with_prior_cue(data, study.photos.category, priors)
+        prior_ml = study.prior_ml if study.prior_ml is not None else prior_volumes(priors, study.photos, study.data.geom)
+        data = with_prior_cue(data, prior_ml)
     model, history = train_scale_model(data, train_idx, method, cfg, log=log, val_idx=val_idx, priors=priors)
     if model.info["best_epoch"] is not None:
         log(
@@ -716,12 +778,12 @@ def with_cues_only(data, keep: Sequence[str]):
     return replace(data, geom=geom)
 
 
-def with_prior_cue(data, categories, priors):
-    """The study's pairs with log V_prior(category) appended to each photo's cues.
+def with_prior_cue(data, prior_ml):
+    """The study's pairs with log V_prior (one per photo row, mL) appended to each photo's cues.
 
     A prior-relative model predicts log(V / V_prior); with the prior itself as a cue, a food
     that is small for its category (a small coin-scaled area for a large prior) is a linear
     read-out rather than a category lookup the network must learn from 75 items.
     """
-    column = np.log(priors.lookup(np.asarray(categories).astype(str))).astype(np.float32)[:, None]
+    column = np.log(np.asarray(prior_ml, dtype=np.float64)).astype(np.float32)[:, None]
     return replace(data, geom=np.hstack([np.asarray(data.geom, np.float32), column]))
