@@ -39,10 +39,11 @@ train:
   feature_noise: 2.0
   cues: [food_area_frac, food_bbox_w_frac, food_bbox_h_frac, food_sqrt_area_frac, has_ref,
          ref_major_frac, food_sqrt_area_m, food_bbox_m, log_food_area_m2]
-  # pairwise_ref (relative to the coin prior): noise 5 scored 28.4% on ECUSTFD trainval, 2 scored
-  # 31.3% and 0 worse (docs/datasets.md, "Choosing the training").
+  # pairwise_ref (relative to the coin prior): chosen by a probe on ECUSTFD trainval (40 epochs,
+  # noise 5: 28.4%; noise 2: 31.3%; noise 0: 30.9%). The workflow's own run of this setting
+  # scores 44.5% on trainval, not 28.4%: the probe's figure did not reproduce (docs/datasets.md).
   methods:
-    pairwise_ref: {feature_noise: 5.0}
+    pairwise_ref: {feature_noise: 5.0, epochs: 40}
 
 evaluate:
   methods:
