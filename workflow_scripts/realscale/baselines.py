@@ -34,6 +34,7 @@ from .evaluate import PREDICTION_COLUMNS, write_predictions
 from .foods import FoodSpec, load_foods
 from .io import cell_text, load_image, read_json
 from .methods import COIN_METHODS, PLATE_METHODS
+from .priors import ReferencePriors
 from .references import binary_mask, box_measure_px, fit_ellipse_major_axis_px, load_references
 from .segment import parse_box
 
@@ -284,14 +285,10 @@ def coin_prior(study: ReferenceStudy, seed: int = 0) -> pd.DataFrame:
     def metric_ml(rows: pd.DataFrame) -> np.ndarray:
         return rows["area_m2"].to_numpy(dtype=float) ** 1.5 * ML_PER_CUBIC_METRE
 
-    log_ratio = np.log(items.loc[train.item_id, "gt_volume_ml"].to_numpy(dtype=float) / metric_ml(train))
-    train = train.assign(log_ratio=log_ratio)
-    by_both = train.groupby(["category", "view"]).log_ratio.mean().to_dict()
-    by_category = train.groupby("category").log_ratio.mean().to_dict()
-    overall = float(log_ratio.mean())
-    corrections = np.exp(
-        [by_both.get((c, v), by_category.get(c, overall)) for c, v in zip(test.category, test.view)]
+    fit = ReferencePriors.from_photos(
+        train.category, train.view, metric_ml(train), items.loc[train.item_id, "gt_volume_ml"], train.item_id
     )
+    corrections = np.exp(fit.log_corrections(test.category, test.view))
     v_est = metric_ml(test) * corrections
     out = _prediction_frame(test, items, v_est, seed)
     out["m_per_px"] = test["m_per_px"].to_numpy()

@@ -25,11 +25,10 @@ import torch
 from .dataset import item_frame_of, load_sheets, recon_frames
 from .errors import ConfigError, InputError
 from .io import atomic_path, cell_text, load_npy, read_json, write_csv, write_json
+from .priors import CategoryPriors, ReferencePriors
 from .references import GEOM_CUE_NAMES, geom_cues
 from .scale_model import (
     ML_PER_CUBIC_METRE,
-    CategoryPriors,
-    ReferencePriors,
     FeatureTables,
     PairData,
     ScaleMLP,

@@ -1,0 +1,149 @@
+"""Prior volumes that the prior-relative methods predict against, and the coin peer fits.
+
+:class:`CategoryPriors`: the geometric mean of the training items' volumes per category
+(``pairwise_prior``). :class:`ReferencePriors`: the coin-scaled food area to the power 1.5,
+corrected per category and view (``coin_prior``, and ``pairwise_ref``'s prior). Both are fitted
+on training data only and saved with a model; neither needs torch, so the baseline job reads
+them without it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class CategoryPriors:
+    """Prior volume per category, mL: the geometric mean of the training items' gt volumes.
+
+    ``fallback`` (the geometric mean over every training item) serves categories that
+    no training item has. Built from training items only, and saved with the model, so
+    a prediction never sees a test item's ground truth.
+    """
+
+    by_category: dict[str, float]
+    fallback: float
+
+    @classmethod
+    def from_items(cls, categories, volumes_ml) -> CategoryPriors:
+        """Priors from one (category, gt volume in mL) pair per training item."""
+        categories = np.array([str(cat) for cat in np.asarray(categories, dtype=object).reshape(-1)])
+        logs = np.log(np.asarray(volumes_ml, dtype=np.float64).reshape(-1))
+        if categories.size == 0 or categories.size != logs.size:
+            raise InputError(
+                f"category priors need one volume per training item, got {logs.size} volumes "
+                f"for {categories.size} items"
+            )
+        if not np.isfinite(logs).all():
+            raise InputError("category priors need finite gt volumes > 0 for every training item")
+        by_category = {
+            cat: float(np.exp(logs[categories == cat].mean())) for cat in sorted(set(categories.tolist()))
+        }
+        return cls(by_category=by_category, fallback=float(np.exp(logs.mean())))
+
+    def lookup(self, categories) -> np.ndarray:
+        """V_prior (mL) for each category (the fallback for unseen ones), float64."""
+        categories = np.asarray(categories, dtype=object).reshape(-1)
+        return np.array([self.by_category.get(str(cat), self.fallback) for cat in categories], dtype=np.float64)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"by_category": dict(self.by_category), "fallback": float(self.fallback)}
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> CategoryPriors:
+        return cls(
+            by_category={str(k): float(v) for k, v in values["by_category"].items()},
+            fallback=float(values["fallback"]),
+        )
+
+
+@dataclass
+class ReferencePriors:
+    """Prior volume per photo from its reference object: c(category, view) x (food area in m^2)^1.5.
+
+    The food area is the mask's area at the scale of the reference object the photo shows (a
+    coin; the ``log_food_area_m2`` cue). The log correction c is the mean of log(V_gt / area^1.5)
+    over the training photos of that category and view, else of that category, else of all (the
+    ``coin_prior`` peer's formula). A photo without a reference object gets its category's prior
+    (``categories``). Fitted on training photos only and saved with the model.
+    """
+
+    by_category_view: dict[str, float]  # "category|view" -> log correction
+    by_category: dict[str, float]
+    overall: float
+    categories: CategoryPriors
+
+    @classmethod
+    def from_photos(cls, categories, views, metric_ml, gt_ml, items) -> ReferencePriors:
+        """Fit on training photos: ``metric_ml`` is area^1.5 in mL (NaN without a reference)."""
+        frame = pd.DataFrame(
+            {
+                "category": np.asarray(categories).astype(str),
+                "view": np.asarray(views).astype(str),
+                "metric": np.asarray(metric_ml, dtype=float),
+                "gt": np.asarray(gt_ml, dtype=float),
+                "item": np.asarray(items).astype(str),
+            }
+        )
+        per_item = frame.drop_duplicates("item")
+        priors = CategoryPriors.from_items(per_item["category"], per_item["gt"])
+        seen = frame[np.isfinite(frame["metric"]) & (frame["metric"] > 0)]
+        if seen.empty:
+            return cls({}, {}, 0.0, priors)
+        log_ratio = np.log(seen["gt"] / seen["metric"])
+        both = log_ratio.groupby([seen["category"], seen["view"]]).mean()
+        return cls(
+            by_category_view={f"{c}|{v}": float(x) for (c, v), x in both.items()},
+            by_category={str(c): float(x) for c, x in log_ratio.groupby(seen["category"]).mean().items()},
+            overall=float(np.mean(log_ratio.to_numpy())),
+            categories=priors,
+        )
+
+    def log_corrections(self, categories, views) -> np.ndarray:
+        """log c per photo: of its category and view, else of its category, else of all photos."""
+        return np.array(
+            [
+                self.by_category_view.get(f"{cat}|{view}", self.by_category.get(cat, self.overall))
+                for cat, view in zip(np.asarray(categories).astype(str), np.asarray(views).astype(str))
+            ],
+            dtype=np.float64,
+        )
+
+    def lookup(self, categories, views, metric_ml) -> np.ndarray:
+        """V_prior (mL) per photo, float64."""
+        categories = np.asarray(categories).astype(str)
+        metric = np.asarray(metric_ml, dtype=float)
+        out = self.categories.lookup(categories)
+        seen = np.isfinite(metric) & (metric > 0)
+        if seen.any() and (self.by_category_view or self.by_category):
+            out[seen] = metric[seen] * np.exp(self.log_corrections(categories[seen], np.asarray(views)[seen]))
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": "reference",
+            "by_category_view": dict(self.by_category_view),
+            "by_category": dict(self.by_category),
+            "overall": float(self.overall),
+            "categories": self.categories.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> ReferencePriors:
+        return cls(
+            by_category_view={str(k): float(v) for k, v in values["by_category_view"].items()},
+            by_category={str(k): float(v) for k, v in values["by_category"].items()},
+            overall=float(values["overall"]),
+            categories=CategoryPriors.from_dict(values["categories"]),
+        )
+
+
+def priors_from_dict(values: dict[str, Any]) -> CategoryPriors | ReferencePriors:
+    """The saved priors of a checkpoint: reference priors where marked so, else category priors."""
+    return ReferencePriors.from_dict(values) if values.get("kind") == "reference" else CategoryPriors.from_dict(values)
