@@ -1,8 +1,12 @@
-"""Images/s of the feature step (embed_images on PNG files) against a bare torch loop.
+"""Images/s of the feature step (embed_images on PNG files) against a bare torch loop, and one
+embedding job's seconds with each runtime.
 
 The bare loop runs the same model and batch size over tensors that were decoded and
-preprocessed beforehand, so the ratio shows what decoding, batching and checks cost.
+preprocessed beforehand, so the ratio shows what decoding, batching and checks cost; the
+step runs once on the torch model and once on its ONNX export (features.runtime: onnx).
 CLIP ViT-L/14@336 runs with RANDOM weights (full-size architecture): timing only.
+The job table times a fresh process embedding one main-job item (3 photos of 224x168, 12
+renders of 128 px, one thread as in the workflow), start-up and model load included.
 
     python benchmarks/bench_features.py [--threads 2]
 """
@@ -10,6 +14,7 @@ CLIP ViT-L/14@336 runs with RANDOM weights (full-size architecture): timing only
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
 import tempfile
 import time
@@ -20,7 +25,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts"))
 
-from realscale import encoders, features  # noqa: E402
+from realscale import encoders, features, versions  # noqa: E402
 from realscale.io import load_image, save_image  # noqa: E402
 from realscale.seeding import rng_for  # noqa: E402
 
@@ -56,6 +61,39 @@ def _workflow(model, preprocess, paths, batch_size) -> float:
     return time.perf_counter() - start
 
 
+JOB_CODE = """
+import sys, glob
+from realscale.features import Encoding, embed_item
+folder = sys.argv[1]
+onnx = sys.argv[2] or None
+embed_item(sorted(glob.glob(folder + "/photo_*.png")), {"silhouette": [folder + "/renders"]}, folder + "/p.npy",
+           {"silhouette": folder + "/r.npy"}, Encoding("efficientnet-lite0", threads=1, onnx=onnx))
+"""
+
+
+def _item_folder(folder: Path) -> None:
+    import json
+
+    for index in range(3):
+        save_image(folder / f"photo_{index}.png", rng_for("bench_job", index).integers(0, 256, (168, 224, 3), dtype=np.uint8))
+    (folder / "renders").mkdir()
+    views = []
+    for index in range(12):
+        save_image(folder / "renders" / f"view_{index:02d}.png", rng_for("bench_view", index).integers(0, 256, (128, 128, 4), dtype=np.uint8))
+        views.append({"file": f"view_{index:02d}.png"})
+    (folder / "renders" / "views.json").write_text(json.dumps(views))
+
+
+def _job_seconds(folder: Path, onnx: str, rounds: int = 3) -> float:
+    scripts = Path(__file__).resolve().parents[1] / "workflow_scripts"
+    times = []
+    for _ in range(rounds):
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", JOB_CODE, str(folder), onnx], cwd=scripts, check=True)
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=2)
@@ -72,22 +110,35 @@ def main() -> None:
             tensors = [preprocess(load_image(p, mode="RGBA")) for p in paths]
             batches = [torch.stack(tensors[i : i + batch_size]) for i in range(0, count, batch_size)]
             model(batches[0])  # warm-up: allocator, oneDNN kernels
-            bare_times, flow_times = [], []
+            runtimes = {"torch": (model, preprocess)}
+            if not random_weights:  # ViT-L's export takes minutes; the runtime's gain is measured on lite0
+                onnx_path = Path(tmp) / f"{name}.onnx"
+                encoders.export_onnx(model, preprocess, onnx_path, versions.feature_version(name))
+                onnx = features.OnnxEncoder(onnx_path, threads=args.threads)
+                runtimes["onnx"] = (onnx, onnx.preprocess)
+            bare_times, flow_times = [], {runtime: [] for runtime in runtimes}
             for round_index in range(rounds):
                 # Alternate the order so drift on a shared CPU does not favour one side.
-                if round_index % 2 == 0:
-                    bare_times.append(_bare_loop(model, batches))
-                    flow_times.append(_workflow(model, preprocess, paths, batch_size))
-                else:
-                    flow_times.append(_workflow(model, preprocess, paths, batch_size))
-                    bare_times.append(_bare_loop(model, batches))
-            bare_s, flow_s = min(bare_times), min(flow_times)
-            rows.append((name + (" (RANDOM weights)" if random_weights else ""), count, batch_size,
-                         count / bare_s, count / flow_s, bare_s / flow_s))
+                order = list(runtimes) if round_index % 2 == 0 else list(runtimes)[::-1]
+                bare_times.append(_bare_loop(model, batches))
+                for runtime in order:
+                    flow_times[runtime].append(_workflow(*runtimes[runtime], paths, batch_size))
+            bare_s = min(bare_times)
+            for runtime, times in flow_times.items():
+                flow_s = min(times)
+                rows.append((name + (" (RANDOM weights)" if random_weights else ""), runtime, count, batch_size,
+                             count / bare_s, count / flow_s, bare_s / flow_s))
+        item = Path(tmp) / "item"
+        item.mkdir()
+        _item_folder(item)
+        exported = Path(tmp) / "efficientnet-lite0.onnx"
+        job_torch, job_onnx = _job_seconds(item, ""), _job_seconds(item, str(exported))
     print(f"threads={args.threads}, device=cpu, photos {PHOTO_SHAPE[1]}x{PHOTO_SHAPE[0]} PNG, best of rounds")
-    print(f"{'encoder':36s} {'images':>6s} {'batch':>5s} {'bare img/s':>10s} {'step img/s':>10s} {'ratio':>6s}")
-    for name, count, batch, bare, flow, ratio in rows:
-        print(f"{name:36s} {count:6d} {batch:5d} {bare:10.2f} {flow:10.2f} {ratio:6.2f}")
+    print(f"{'encoder':36s} {'step':>5s} {'images':>6s} {'batch':>5s} {'bare img/s':>10s} {'step img/s':>10s} {'ratio':>6s}")
+    for name, runtime, count, batch, bare, flow, ratio in rows:
+        print(f"{name:36s} {runtime:>5s} {count:6d} {batch:5d} {bare:10.2f} {flow:10.2f} {ratio:6.2f}")
+    print("\none embedding job (fresh process, 15 images, 1 thread), best of 3:")
+    print(f"  torch {job_torch:.2f} s, onnx {job_onnx:.2f} s: {job_torch / job_onnx:.2f}x faster")
 
 
 if __name__ == "__main__":

@@ -89,6 +89,7 @@ features:
   encoder: efficientnet-lite0
   weights: ""
   batch_size: 32
+  runtime: onnx  # export once, embed without torch; torch: load the model in every job (GPU)
 
 train:
   epochs: 100

@@ -31,6 +31,7 @@ render:
 features:
   encoder: clip-vit-l-14-336
   batch_size: 64
+  runtime: torch  # on a GPU the model itself is faster than onnxruntime on CPU
 
 train:
   # The paper trains for a fixed 300 epochs on every training item: no validation items, no

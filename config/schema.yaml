@@ -460,6 +460,14 @@ properties:
         default: 32
         type: integer
         minimum: 1
+      runtime:
+        description: >-
+          onnx exports the encoder once (results/encoders/<encoder>.onnx) and runs it with onnxruntime in
+          every embedding job, which then starts without torch; torch loads the model in each job (use it on a GPU).
+          The two agree to about 2e-5.
+        default: onnx
+        type: string
+        enum: [onnx, torch]
 
   train:
     description: Real-Scale Module training (paper - Adam lr 1e-4, batch 64, 300 epochs, StepLR 10 / 0.7).

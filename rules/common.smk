@@ -11,7 +11,12 @@ sys.path.insert(0, str(Path(workflow.basedir) / "workflow_scripts"))
 from realscale import dataset as ds
 from realscale import versions
 from realscale import adapters
-from realscale.methods import BASELINE_METHODS, COIN_METHODS, GEOM_METHODS, LEARNED_METHODS
+from realscale.methods import (
+    BASELINE_METHODS,
+    COIN_METHODS,
+    GEOM_METHODS,
+    LEARNED_METHODS,
+)
 from realscale.checks import gate_paths
 from realscale.code_digest import CodeGraph
 
@@ -82,6 +87,8 @@ RECON_BACKEND = {
     k: v for k, v in config["reconstruct"].items() if k not in ("method", "frames")
 }
 ENCODER = config["features"]["encoder"]
+# onnx: embedding jobs run results/encoders/{encoder}.onnx without torch (rule export_encoder).
+RUNTIME = config["features"]["runtime"]
 # Every reconstructor whose renders are embedded: the main one, then the ablations'.
 RECONS = list(dict.fromkeys([RECON, *config["evaluate"]["extra_recons"]]))
 METHODS, _left_out = adapters.methods_for(DATASETS, config["evaluate"]["methods"])
@@ -202,9 +209,18 @@ ITEM_INPUTS = [_gate_inputs(item) for item in ITEMS.item_id]
 GATE_FILES = [path for row in ITEM_INPUTS for path in gate_paths(row)]
 
 
+def exported_encoder(wildcards):
+    """The exported encoder an embedding job runs (features.runtime: onnx), else nothing."""
+    return (
+        {"onnx": f"results/encoders/{wildcards.encoder}.onnx"}
+        if RUNTIME == "onnx"
+        else {}
+    )
+
+
 def embed_inputs(wildcards):
     """An item's photos and, per reconstructor, the render folders of its reconstructed frames."""
-    inputs = {"photos": item_photos(wildcards)}
+    inputs = {"photos": item_photos(wildcards), **exported_encoder(wildcards)}
     for recon in RECONS:
         inputs[f"renders_{recon}"] = [
             f"results/renders/{recon}/{wildcards.item}/{frame}"

@@ -64,6 +64,7 @@ use rule render_views as estimate_render with:
 
 rule estimate_embed:
     input:
+        unpack(exported_encoder),
         photo="estimates/work/{name}/photo.png",
         views="estimates/work/{name}/{recon}/renders",
     output:
@@ -78,6 +79,7 @@ rule estimate_embed:
         weights=config["features"]["weights"],
         batch_size=config["features"]["batch_size"],
         version=encoder_version,
+        runtime=RUNTIME,
     script:
         "../workflow_scripts/estimate_embed.py"
 

@@ -1,6 +1,23 @@
 """Frozen-encoder features, cached per item; the encoder is in the path so switching never re-renders."""
 
 
+rule export_encoder:
+    """The frozen encoder as ONNX, once per run: the embedding jobs then start without torch."""
+    output:
+        "results/encoders/{encoder}.onnx",
+    log:
+        "logs/export_encoder/{encoder}.log",
+    localrule: True
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        code=code_version_of("../workflow_scripts/export_encoder.py"),
+        weights=config["features"]["weights"],
+        version=encoder_version,
+    script:
+        "../workflow_scripts/export_encoder.py"
+
+
 rule embed_item:
     """Embed one item's photos and the render sets of its reconstructions (one model load).
 
@@ -31,5 +48,6 @@ rule embed_item:
         batch_size=config["features"]["batch_size"],
         version=encoder_version,
         recons=RECONS,
+        runtime=RUNTIME,
     script:
         "../workflow_scripts/embed_item.py"

@@ -196,14 +196,16 @@ def test_check_features_refuses_wrong_shape_and_nan(tmp_path):
 
 def test_get_encoder_loads_each_model_once(monkeypatch):
     calls = []
-    real = features.encoders.load_encoder
+    from realscale import encoders
+
+    real = encoders.load_encoder
 
     def counting(*args, **kwargs):
         calls.append(args)
         return real(*args, **kwargs)
 
     monkeypatch.setattr(features, "_ENCODER_CACHE", {})
-    monkeypatch.setattr(features.encoders, "load_encoder", counting)
+    monkeypatch.setattr(encoders, "load_encoder", counting)
     first = features.get_encoder(ENCODER, device="cpu")
     second = features.get_encoder(ENCODER, device="auto" if not torch.cuda.is_available() else "cpu")
     assert first is second and len(calls) == 1

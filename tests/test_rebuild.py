@@ -41,7 +41,13 @@ def test_a_setting_of_one_method_retrains_only_that_method(tiny_run):
 def test_changing_encoder_reembeds_but_never_rerenders(tiny_run):
     config = override(tiny_run, "enc", {"features": {"encoder": "clip-vit-b-32"}})
     jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", config)
-    assert jobs == {"embed_item": 4, **LEARNING}
+    assert jobs == {"export_encoder": 1, "embed_item": 4, **LEARNING}
+
+
+def test_switching_the_runtime_reembeds_without_an_export(tiny_run):
+    """features.runtime: torch loads the model in each embedding job; the features differ by ~1e-5."""
+    config = override(tiny_run, "torch", {"features": {"runtime": "torch"}})
+    assert dry_run_jobs(tiny_run, *TARGETS, "--configfile", config) == {"embed_item": 4, **LEARNING}
 
 
 def test_changing_views_rerenders_but_never_reconstructs(tiny_run):
@@ -56,7 +62,7 @@ def test_editing_a_library_module_reruns_the_rules_that_import_it(tiny_run, tmp_
     assert dry_run_jobs(workdir, *TARGETS) == {}
     module = workdir / "workflow_scripts/realscale/encoders.py"
     module.write_text(module.read_text() + "\n# an edit that changes no behaviour\n")
-    assert dry_run_jobs(workdir, *TARGETS) == {"embed_item": 4, **LEARNING}
+    assert dry_run_jobs(workdir, *TARGETS) == {"export_encoder": 1, "embed_item": 4, **LEARNING}
 
 
 def test_editing_a_module_reached_only_indirectly_reruns_every_rule_that_reaches_it(tiny_run, tmp_path):
@@ -94,7 +100,8 @@ def test_adding_one_item_builds_only_its_chain_then_retrains(tiny_run, tmp_path)
 
 
 def test_second_checkout_reuses_cached_features(tiny_run, tmp_path):
-    """A fresh checkout of the same dataset, sharing SNAKEMAKE_OUTPUT_CACHE, runs no encoder job.
+    """A fresh checkout of the same dataset, sharing SNAKEMAKE_OUTPUT_CACHE, runs no embedding job
+    (only the encoder's one-off ONNX export, a few seconds).
 
     Both checkouts build only the feature files: what follows them is the same code on the
     same arrays, so identical arrays are the claim.
@@ -118,11 +125,12 @@ def test_second_checkout_reuses_cached_features(tiny_run, tmp_path):
     result = snakemake(second, "-j2", *targets, "--cache", env=env)
     output = result.stdout + result.stderr
     ran = Counter(rule for rule, _ in executed_jobs(output))
-    # Each feature file comes from the cache, and no encoder wrote a line to its log.
+    # Each feature file comes from the cache, and no embedding job wrote a line to its log.
     features = sorted((second / "results/features").rglob("*.npy"))
     assert len(features) == 12 and all(path.is_symlink() for path in features)
     assert output.count("from cache") == 12
     assert all(log.stat().st_size == 0 for log in (second / "logs/features").rglob("*.log")), "an encoder ran"
+    assert ran["export_encoder"] == 1
     assert ran["reconstruct"] == 8  # everything upstream of the features really ran
     for target in targets:
         assert np.array_equal(np.load(first / target), np.load(second / target)), target

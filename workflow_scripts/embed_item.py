@@ -16,6 +16,7 @@ with logs.reported_errors(log):
             weights=snakemake.params.weights or None,
             batch_size=snakemake.params.batch_size,
             threads=snakemake.threads,
+            onnx=snakemake.input.get("onnx"),
         ),
     )
     log.info(

@@ -10,6 +10,7 @@ with logs.reported_errors(log):
         weights=snakemake.params.weights or None,
         batch_size=snakemake.params.batch_size,
         threads=snakemake.threads,
+        onnx=snakemake.input.get("onnx"),
     )
     embed_photos([snakemake.input.photo], [snakemake.output.photo], encoding)
     embed_render_dir(snakemake.input.views, snakemake.output.renders, encoding)

@@ -27,14 +27,23 @@ import numpy as np
 import torch
 from torch import nn
 
-from .errors import ConfigError, InputError
 from . import versions
+from .encoder_runtime import (
+    DEFAULT_ENCODER,
+    METADATA_KEY,
+    PreprocessConfig,
+    centre_crop,
+    encoder_metadata,
+    short_side_size,
+    to_rgb_float,
+)
+from .errors import ConfigError, InputError
+from .io import atomic_path
 
 # Bump in versions.py when any preprocessing code changes features for every encoder.
 ENCODER_VERSION = versions.PREPROCESS
 WEIGHTS_DIR_ENV = "REALSCALE_WEIGHTS_DIR"
 WEIGHTS_CONFIG_KEY = "features.weights"
-DEFAULT_ENCODER = "efficientnet-lite0"
 
 CLIP_MEAN = (0.48145466, 0.4578275, 0.40821073)
 CLIP_STD = (0.26862954, 0.26130258, 0.27577711)
@@ -49,18 +58,6 @@ ImageLike = Union["PIL.Image.Image", np.ndarray]  # noqa: F821
 
 class MissingWeightsError(ConfigError):
     """Encoder weights are not available locally; the message says how to provide them."""
-
-
-@dataclass(frozen=True)
-class PreprocessConfig:
-    """Resize the short side to ``resize_px``, centre-crop ``crop_px``, normalize (0..1 pixels)."""
-
-    crop_px: int
-    resize_px: int
-    mean: tuple[float, float, float]
-    std: tuple[float, float, float]
-    interpolation: str = "bicubic"
-    background_rgb: tuple[int, int, int] = (255, 255, 255)  # for images with alpha
 
 
 @dataclass(frozen=True)
@@ -188,7 +185,7 @@ class Preprocess:
     def __call__(self, image: ImageLike) -> torch.Tensor:
         pixels = _to_rgb_float(image, self.config.background_rgb)  # [3,H,W], 0..1
         pixels = _resize_short_side(pixels, self.config.resize_px, self.config.interpolation)
-        pixels = _centre_crop(pixels, self.config.crop_px)
+        pixels = centre_crop(pixels, self.config.crop_px)
         return ((pixels - self._mean) / self._std).contiguous()
 
     def __repr__(self) -> str:
@@ -197,42 +194,18 @@ class Preprocess:
 
 def _to_rgb_float(image: ImageLike, background_rgb: tuple[int, int, int]) -> torch.Tensor:
     """PIL image or uint8 array -> [3,H,W] float32 in 0..1, alpha composited onto the background."""
-    if not isinstance(image, np.ndarray):
-        if image.mode not in ("RGB", "RGBA"):
-            image = image.convert("RGBA" if "A" in image.getbands() else "RGB")
-        image = np.asarray(image)
-    if image.dtype != np.uint8:
-        raise InputError(f"expected a uint8 image, got dtype {image.dtype}")
-    if image.ndim == 2:
-        image = np.repeat(image[:, :, None], 3, axis=2)
-    if image.ndim != 3 or image.shape[2] not in (3, 4) or min(image.shape[:2]) < 1:
-        raise InputError(f"expected an HxWx3 or HxWx4 image, got shape {image.shape}")
-    if not image.flags.writeable or not image.flags.c_contiguous:
-        image = np.array(image, order="C")  # torch refuses read-only buffers (PIL's arrays are)
-    pixels = torch.from_numpy(image).permute(2, 0, 1).float() / 255.0
-    if pixels.shape[0] == 4:
-        alpha = pixels[3:4]
-        background = torch.tensor(background_rgb, dtype=torch.float32).view(3, 1, 1) / 255.0
-        pixels = pixels[:3] * alpha + background * (1.0 - alpha)
-    return pixels
+    return torch.from_numpy(to_rgb_float(image, background_rgb))
 
 
 def _resize_short_side(pixels: torch.Tensor, short_px: int, interpolation: str) -> torch.Tensor:
     height, width = pixels.shape[1:]
-    scale = short_px / min(height, width)
-    size = (max(short_px, round(height * scale)), max(short_px, round(width * scale)))
+    size = short_side_size(height, width, short_px)
     if size == (height, width):
         return pixels
     resized = torch.nn.functional.interpolate(
         pixels[None], size=size, mode=interpolation, align_corners=False, antialias=True
     )[0]
     return resized.clamp_(0.0, 1.0)  # bicubic overshoots
-
-
-def _centre_crop(pixels: torch.Tensor, crop_px: int) -> torch.Tensor:
-    height, width = pixels.shape[1:]
-    top, left = (height - crop_px) // 2, (width - crop_px) // 2
-    return pixels[:, top : top + crop_px, left : left + crop_px]
 
 
 # --------------------------------------------------------------------------- models
@@ -461,3 +434,33 @@ def random_init_encoder(name: str, seed: int = 0, device: str = "cpu") -> tuple[
         net = model_cls(config_cls(**spec.architecture))
     model = _wrap(spec, net).to(resolve_device(device))
     return model, _preprocess_for(spec, net), model.dim
+
+
+def export_onnx(
+    model: FrozenEncoder, preprocess: Preprocess, path: str | os.PathLike, version: str, opset: int = 17
+) -> None:
+    """Write a frozen encoder as ONNX for ``encoder_runtime.OnnxEncoder``: any batch size, the crop's
+    size, and the encoder's name, feature ``version``, width and preprocessing as metadata."""
+    import warnings
+
+    import onnx  # only the export needs it
+
+    crop = preprocess.config.crop_px
+    example = torch.zeros(1, 3, crop, crop, device=next(model.parameters()).device)
+    with atomic_path(path) as tmp:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the TorchScript exporter announces its deprecation on every call
+            torch.onnx.export(
+                model,
+                (example,),
+                str(tmp),
+                dynamo=False,  # the TorchScript exporter needs no onnxscript and traces these models exactly
+                input_names=["pixels"],
+                output_names=["features"],
+                dynamic_axes={"pixels": {0: "batch"}, "features": {0: "batch"}},
+                opset_version=opset,
+            )
+        graph = onnx.load(str(tmp))
+        entry = graph.metadata_props.add()
+        entry.key, entry.value = METADATA_KEY, encoder_metadata(model.name, version, model.dim, preprocess.config)
+        onnx.save(graph, str(tmp))

@@ -3,6 +3,9 @@
 A photo gives a ``(dim,)`` file; a render directory gives ``(m, dim)`` rows in the order
 of its ``views.json``. Models are loaded once per process (:func:`get_encoder`), and the
 next batch is decoded in a background thread while the current one runs.
+
+Two runtimes (config key ``features.runtime``): an exported ONNX file run by onnxruntime
+(``Encoding.onnx``; the job never imports torch), or the torch model itself.
 """
 
 from __future__ import annotations
@@ -14,9 +17,9 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence, Union
 
 import numpy as np
-import torch
 
-from . import encoders
+from . import versions
+from .encoder_runtime import DEFAULT_ENCODER, OnnxEncoder
 from .errors import InputError
 from .io import load_image, load_npy, read_json, save_npy
 
@@ -28,7 +31,7 @@ VIEWS_FILE = "views.json"
 class FeatureConfig:
     """Defaults of the feature step."""
 
-    encoder: str = encoders.DEFAULT_ENCODER
+    encoder: str = DEFAULT_ENCODER
     batch_size: int = 32
     device: str = "auto"  # cuda when available, else cpu
     threads: int | None = None  # torch CPU threads; None leaves torch's default
@@ -37,10 +40,13 @@ class FeatureConfig:
 
 DEFAULTS = FeatureConfig()
 _ENCODER_CACHE: dict[tuple[str, str, str], tuple] = {}
+_ONNX_CACHE: dict[tuple[str, int | None], OnnxEncoder] = {}
 
 
 def get_encoder(name: str = DEFAULTS.encoder, device: str = DEFAULTS.device, weights=None):
     """``encoders.load_encoder`` cached per (name, device, weights), so a process loads each model once."""
+    from . import encoders  # torch: only the torch runtime needs it
+
     resolved = str(encoders.resolve_device(device))
     key = (name, resolved, "" if weights is None else str(Path(weights).expanduser().resolve()))
     if key not in _ENCODER_CACHE:
@@ -48,11 +54,28 @@ def get_encoder(name: str = DEFAULTS.encoder, device: str = DEFAULTS.device, wei
     return _ENCODER_CACHE[key]
 
 
+def get_onnx_encoder(path: str | os.PathLike, threads: int | None = None) -> OnnxEncoder:
+    """An exported encoder (``encoder_runtime.OnnxEncoder``), loaded once per process."""
+    key = (str(Path(path).resolve()), threads)
+    if key not in _ONNX_CACHE:
+        _ONNX_CACHE[key] = OnnxEncoder(path, threads=threads)
+    return _ONNX_CACHE[key]
+
+
+def _torch_runner(model, device: str) -> Callable[[np.ndarray], np.ndarray]:
+    import torch
+
+    from . import encoders
+
+    target = encoders.resolve_device(device)
+    return lambda batch: model(torch.from_numpy(batch).to(target)).detach().to("cpu", torch.float32).numpy()
+
+
 def _describe(image: ImageSource, index: int) -> str:
     return str(image) if not isinstance(image, np.ndarray) else f"array #{index}"
 
 
-def _prepare(image: ImageSource, index: int, preprocess: Callable) -> torch.Tensor:
+def _prepare(image: ImageSource, index: int, preprocess: Callable) -> np.ndarray:
     if isinstance(image, np.ndarray):
         try:
             return preprocess(image)
@@ -67,21 +90,24 @@ def _prepare(image: ImageSource, index: int, preprocess: Callable) -> torch.Tens
 
 def embed_images(
     images: Sequence[ImageSource],
-    model: torch.nn.Module,
+    model,
     preprocess: Callable,
     batch_size: int = DEFAULTS.batch_size,
     device: str = "cpu",
 ) -> np.ndarray:
-    """Embed image files or uint8 arrays in batches -> float32 ``(n, dim)``, rows in input order."""
+    """Embed image files or uint8 arrays in batches -> float32 ``(n, dim)``, rows in input order.
+
+    ``model`` is an :class:`OnnxEncoder` or a torch module (run on ``device``).
+    """
     if batch_size < 1:
         raise ValueError(f"batch_size must be >= 1, got {batch_size}")
     images = list(images)
-    target = encoders.resolve_device(device)
+    run = model if isinstance(model, OnnxEncoder) else _torch_runner(model, device)
     starts = range(0, len(images), batch_size)
 
-    def decode(start: int) -> torch.Tensor:
+    def decode(start: int) -> np.ndarray:
         chunk = images[start : start + batch_size]
-        return torch.stack([_prepare(image, start + i, preprocess) for i, image in enumerate(chunk)])
+        return np.stack([np.asarray(_prepare(image, start + i, preprocess)) for i, image in enumerate(chunk)])
 
     rows: list[np.ndarray] = []
     # One worker decodes batch k+1 while the model runs batch k.
@@ -91,7 +117,7 @@ def embed_images(
             batch = pending.result()
             if position + 1 < len(starts):
                 pending = pool.submit(decode, starts[position + 1])
-            out = model(batch.to(target)).detach().to("cpu", torch.float32).numpy()
+            out = run(batch)
             bad = np.flatnonzero(~np.isfinite(out).all(axis=1))
             if bad.size:
                 index = start + int(bad[0])
@@ -114,12 +140,19 @@ class Encoding:
     weights: str | os.PathLike | None = None  # local folder or checkpoint; None: $REALSCALE_WEIGHTS_DIR or the hub
     threads: int | None = DEFAULTS.threads
     batch_size: int = DEFAULTS.batch_size
+    onnx: str | os.PathLike | None = None  # the encoder exported by encoders.export_onnx; None: torch
 
     def embedder(self) -> Callable[[Sequence[ImageSource]], np.ndarray]:
         """A function from images to ``(n, dim)`` features; the model is loaded once, here."""
-        if self.threads is not None:
-            torch.set_num_threads(max(1, int(self.threads)))
-        model, preprocess, _ = get_encoder(self.encoder, device=self.device, weights=self.weights)
+        if self.onnx is not None:
+            model = get_onnx_encoder(self.onnx, self.threads).check(self.encoder, versions.feature_version(self.encoder))
+            preprocess = model.preprocess
+        else:
+            if self.threads is not None:
+                import torch
+
+                torch.set_num_threads(max(1, int(self.threads)))
+            model, preprocess, _ = get_encoder(self.encoder, device=self.device, weights=self.weights)
         return lambda images: embed_images(images, model, preprocess, batch_size=self.batch_size, device=self.device)
 
 
