@@ -110,6 +110,7 @@ train:
 
 predict:
   views: 12
+  feature_stats: train  # test: standardize the image features with the test photos' own statistics
 
 evaluate:
   methods:

@@ -580,6 +580,14 @@ properties:
         default: 12
         type: integer
         minimum: 1
+      feature_stats:
+        description: >-
+          train (the paper's) standardizes the frozen image features with the training photos' mean and std;
+          test uses the test photos' own (no labels), an unsupervised adaptation for a test set from another
+          domain (config/sim2real.yaml). The geometric cues always keep their training statistics.
+        default: train
+        type: string
+        enum: [train, test]
 
   evaluate:
     description: Methods, baselines and ablations in results/metrics.csv.

@@ -45,6 +45,13 @@ train:
   methods:
     pairwise_ref: {feature_noise: 5.0, epochs: 40}
 
+# The test photos' own feature statistics (predict.feature_stats: test), chosen on ECUSTFD trainval
+# with the models trained as below: headline MAPE of pairwise_geom 33.0% -> 30.0%, pairwise
+# 61.0 -> 52.1, pairwise_prior 43.7 -> 40.3; pairwise_ref 44.6 -> 52.5 and image_direct 55.3 -> 56.2
+# got worse (docs/datasets.md, "Choosing the training").
+predict:
+  feature_stats: test
+
 evaluate:
   methods:
     - dataset_mean

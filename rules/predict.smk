@@ -19,6 +19,7 @@ rule predict:
         render=config["render"],
         seed=SEED,
         recon_frames=config["reconstruct"]["frames"],
+        feature_stats=config["predict"]["feature_stats"],
     script:
         "../workflow_scripts/predict.py"
 
@@ -37,6 +38,7 @@ use rule predict as predict_views with:
         render=config["render"],
         seed=SEED,
         recon_frames=config["reconstruct"]["frames"],
+        feature_stats=config["predict"]["feature_stats"],
 
 
 rule baseline:

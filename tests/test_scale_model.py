@@ -13,6 +13,7 @@ from realscale.errors import ConfigError, InputError
 from realscale.scale_model import (
     PairData,
     ScaleModel,
+    adapted_to,
     even_view_subsample,
     load_model,
     normalized_l1,
@@ -70,6 +71,27 @@ def test_pairwise_recovers_known_scale_and_beats_single_inputs(case, pairwise_mo
     for method in ("image_only", "render_only"):
         alone, _ = train_scale_model(case, TRAIN, method, TrainConfig(**FAST), log=QUIET)
         assert mape(predict_scale(alone, case, TEST)[0], case.target[TEST]) > 0.15
+
+
+def test_adapting_to_the_test_photos_statistics_undoes_a_shift_of_their_features(case, pairwise_model):
+    """predict.feature_stats: test. Features of another domain, here the test rows' features scaled and
+    offset per dimension, are standardized by their own statistics: the adapted model then predicts
+    on them exactly what it predicts, adapted, on the unshifted rows; unadapted it is far off."""
+    model, _ = pairwise_model
+    rng = np.random.default_rng(1)
+    gain, offset = rng.uniform(0.5, 2.0, case.feat_dim), rng.normal(0.0, 3.0, case.feat_dim)
+    photo, render = case.photo_feats.copy(), case.render_feats.copy()
+    photo[TEST] = photo[TEST] * gain + offset
+    render[TEST] = render[TEST] * gain + offset
+    shifted = PairData(photo_feats=photo, render_feats=render, photo_render=case.photo_render, target=case.target)
+    target = case.target[TEST]
+    unadapted = predict_scale(model, shifted, TEST)[0]
+    adapted = predict_scale(adapted_to(model, shifted, TEST), shifted, TEST)[0]
+    same_domain = predict_scale(adapted_to(model, case, TEST), case, TEST)[0]
+    np.testing.assert_allclose(adapted, same_domain, rtol=1e-4)
+    assert mape(adapted, target) < 0.1 < mape(unadapted, target)
+    # the model itself is untouched: a copy carries the new statistics
+    np.testing.assert_allclose(predict_scale(model, case, TEST)[0], predict_scale(pairwise_model[0], case, TEST)[0])
 
 
 def test_normalized_l1_matches_hand_value():

@@ -9,4 +9,11 @@ log = logs.configure(snakemake.log[0], "predict")
 with logs.reported_errors(log):
     study = study_of_job(snakemake.input, snakemake.params, snakemake.wildcards.method)
     views = inference_view_indices(snakemake.params.render, snakemake.params.views)
-    predict_method(study, snakemake.input.model, views, snakemake.output.predictions, log=log.info)
+    predict_method(
+        study,
+        snakemake.input.model,
+        views,
+        snakemake.output.predictions,
+        log=log.info,
+        feature_stats=snakemake.params.feature_stats,
+    )

@@ -12,22 +12,38 @@ import pandas as pd
 
 from .errors import InputError
 from .evaluate import write_predictions
-from .scale_model import load_model, predict_scale, uses_prior, write_real_scale_mesh
+from .scale_model import adapted_to, load_model, predict_scale, uses_prior, write_real_scale_mesh
 from .train import Study, prior_volumes, with_prior_cue
 
 
-def predict_method(study: Study, model_path: str, view_idx: np.ndarray, out_csv: str, log: Callable[[str], None] = print) -> pd.DataFrame:
+FEATURE_STATS = ("train", "test")
+
+
+def predict_method(
+    study: Study,
+    model_path: str,
+    view_idx: np.ndarray,
+    out_csv: str,
+    log: Callable[[str], None] = print,
+    feature_stats: str = "train",
+) -> pd.DataFrame:
     """Predict every test photo (the headline frame is flagged) and write the predictions table.
 
     V_est_ml is v_hat x V_recon, v_hat itself for ``image_direct``, and v_hat x V_prior for
     the prior-relative methods, whose table gains a ``V_prior`` column: from the priors stored
-    in the model at training (never the study's own volumes).
+    in the model at training (never the study's own volumes). With ``feature_stats="test"`` the
+    image features are standardized with the test photos' own statistics (``adapted_to``).
     """
+    if feature_stats not in FEATURE_STATS:
+        raise InputError(f"predict.feature_stats must be one of {', '.join(FEATURE_STATS)}, got {feature_stats!r}")
     model = load_model(model_path)
     test_idx = study.index("test")
     if test_idx.size == 0:
         raise InputError("no test photos to predict")
     data = study.data
+    if feature_stats == "test":
+        model = adapted_to(model, data, test_idx)
+        log(f"{model.method}: image features standardized with the {len(test_idx)} test photos' own statistics")
     if uses_prior(model.method):
         prior_ml = prior_volumes(model.priors, study.photos, study.data.geom)
         data = with_prior_cue(data, prior_ml)

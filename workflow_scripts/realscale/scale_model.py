@@ -19,9 +19,10 @@ trial (205,757% MAPE).
 
 from __future__ import annotations
 
+import copy
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -161,6 +162,13 @@ def input_dim(method: str, feat_dim: int) -> int:
     return feat_dim * (int(uses_photo(method)) + int(uses_render(method)))
 
 
+def _put_standardization(mean_buf: torch.Tensor, scale_buf: torch.Tensor, mean, std, constant_scale: float) -> None:
+    std = np.asarray(std, dtype=np.float64)
+    scale = np.where(std > MIN_FEATURE_STD, 1.0 / np.maximum(std, MIN_FEATURE_STD), constant_scale)
+    mean_buf.copy_(torch.as_tensor(np.asarray(mean), dtype=torch.float32))
+    scale_buf.copy_(torch.as_tensor(scale, dtype=torch.float32))
+
+
 class ScaleMLP(nn.Module):
     """3-layer MLP: standardized features -> hidden1 -> hidden2 -> 1, bounded in log space.
 
@@ -215,15 +223,13 @@ class ScaleMLP(nn.Module):
         known plate that the training photos lacked) must not feed them.
         """
 
-        def put(mean_buf: torch.Tensor, scale_buf: torch.Tensor, mean, std, constant_scale: float) -> None:
-            std = np.asarray(std, dtype=np.float64)
-            scale = np.where(std > MIN_FEATURE_STD, 1.0 / np.maximum(std, MIN_FEATURE_STD), constant_scale)
-            mean_buf.copy_(torch.as_tensor(np.asarray(mean), dtype=torch.float32))
-            scale_buf.copy_(torch.as_tensor(scale, dtype=torch.float32))
-
-        put(self.feat_mean, self.feat_scale, feat_mean, feat_std, 1.0)
+        _put_standardization(self.feat_mean, self.feat_scale, feat_mean, feat_std, 1.0)
         if self.geom_dim:
-            put(self.geom_mean, self.geom_scale, geom_mean, geom_std, 0.0)
+            _put_standardization(self.geom_mean, self.geom_scale, geom_mean, geom_std, 0.0)
+
+    def adapt_features(self, feat_mean: np.ndarray, feat_std: np.ndarray) -> None:
+        """Standardize the image features with other statistics (the cues keep their training ones)."""
+        _put_standardization(self.feat_mean, self.feat_scale, feat_mean, feat_std, 1.0)
 
     def _refresh_bounds(self) -> None:
         # Python floats for the per-step arithmetic; the buffer stays the saved truth.
@@ -362,6 +368,21 @@ def feature_standardization(
         geom = np.asarray(data.geom)[photo_idx].astype(np.float64)
         geom_mean, geom_std = geom.mean(axis=0), geom.std(axis=0)
     return np.concatenate(means), np.concatenate(stds), geom_mean, geom_std
+
+
+def adapted_to(model: ScaleModel, data: PairData, photo_idx: np.ndarray) -> ScaleModel:
+    """``model`` with its image features standardized by the statistics of ``photo_idx``'s own pairs.
+
+    Unsupervised adaptation to a test set from another domain (``predict.feature_stats: test``),
+    in the spirit of AdaBN (Li et al. 2016, "Revisiting Batch Normalization For Practical Domain
+    Adaptation"): frozen ImageNet features of real photos sit away from those of the synthetic
+    training photos, and re-centring them moves the network's input back to where it learned.
+    Uses no labels; the geometric cues, which are physical sizes, keep their training statistics.
+    """
+    feat_mean, feat_std, _, _ = feature_standardization(data, model.method, photo_idx)
+    net = copy.deepcopy(model.net)
+    net.adapt_features(feat_mean, feat_std)
+    return replace(model, net=net, info={**model.info, "feature_stats": f"adapted to {len(photo_idx)} photos"})
 
 
 def even_view_subsample(n_views: int, n_pick: int) -> np.ndarray:
