@@ -131,21 +131,32 @@ def centre_crop(pixels: np.ndarray, crop_px: int) -> np.ndarray:
 
 
 class ArrayPreprocess:
-    """Image -> normalized float32 array [3, crop_px, crop_px]: ``encoders.Preprocess`` without torch."""
+    """Image -> normalized float32 array [3, crop_px, crop_px] (resize short side, centre crop).
+
+    ``encoders.Preprocess`` is the same steps with torch's resize, the reference this one matches.
+    """
 
     def __init__(self, config: PreprocessConfig):
         self.config = config
         self._mean = np.asarray(config.mean, dtype=np.float32).reshape(3, 1, 1)
         self._std = np.asarray(config.std, dtype=np.float32).reshape(3, 1, 1)
 
-    def __call__(self, image: ImageLike) -> np.ndarray:
-        pixels = to_rgb_float(image, self.config.background_rgb)
-        pixels = resize_short_side(pixels, self.config.resize_px, self.config.interpolation)
+    def _pixels(self, image: ImageLike):
+        return to_rgb_float(image, self.config.background_rgb)
+
+    def _resize(self, pixels):
+        return resize_short_side(pixels, self.config.resize_px, self.config.interpolation)
+
+    def _contiguous(self, pixels):
+        return np.ascontiguousarray(pixels)
+
+    def __call__(self, image: ImageLike):
+        pixels = self._resize(self._pixels(image))  # [3,H,W], 0..1
         pixels = centre_crop(pixels, self.config.crop_px)
-        return np.ascontiguousarray((pixels - self._mean) / self._std)
+        return self._contiguous((pixels - self._mean) / self._std)
 
     def __repr__(self) -> str:
-        return f"ArrayPreprocess({self.config})"
+        return f"{type(self).__name__}({self.config})"
 
 
 def encoder_metadata(name: str, version: str, dim: int, preprocess: PreprocessConfig) -> str:

@@ -30,9 +30,9 @@ from torch import nn
 from . import versions
 from .encoder_runtime import (
     DEFAULT_ENCODER,
+    ArrayPreprocess,
     METADATA_KEY,
     PreprocessConfig,
-    centre_crop,
     encoder_metadata,
     short_side_size,
     to_rgb_float,
@@ -174,22 +174,21 @@ def resolve_device(device: str) -> torch.device:
 # --------------------------------------------------------------------------- preprocessing
 
 
-class Preprocess:
+class Preprocess(ArrayPreprocess):
     """Image -> normalized float32 tensor [3, crop_px, crop_px] (resize short side, centre crop)."""
 
     def __init__(self, config: PreprocessConfig):
-        self.config = config
-        self._mean = torch.tensor(config.mean, dtype=torch.float32).view(3, 1, 1)
-        self._std = torch.tensor(config.std, dtype=torch.float32).view(3, 1, 1)
+        super().__init__(config)
+        self._mean, self._std = torch.from_numpy(self._mean), torch.from_numpy(self._std)
 
-    def __call__(self, image: ImageLike) -> torch.Tensor:
-        pixels = _to_rgb_float(image, self.config.background_rgb)  # [3,H,W], 0..1
-        pixels = _resize_short_side(pixels, self.config.resize_px, self.config.interpolation)
-        pixels = centre_crop(pixels, self.config.crop_px)
-        return ((pixels - self._mean) / self._std).contiguous()
+    def _pixels(self, image: ImageLike) -> torch.Tensor:
+        return _to_rgb_float(image, self.config.background_rgb)
 
-    def __repr__(self) -> str:
-        return f"Preprocess({self.config})"
+    def _resize(self, pixels: torch.Tensor) -> torch.Tensor:
+        return _resize_short_side(pixels, self.config.resize_px, self.config.interpolation)
+
+    def _contiguous(self, pixels: torch.Tensor) -> torch.Tensor:
+        return pixels.contiguous()
 
 
 def _to_rgb_float(image: ImageLike, background_rgb: tuple[int, int, int]) -> torch.Tensor:
