@@ -84,14 +84,17 @@ def _item_folder(folder: Path) -> None:
     (folder / "renders" / "views.json").write_text(json.dumps(views))
 
 
-def _job_seconds(folder: Path, onnx: str, rounds: int = 3) -> float:
+def _job_seconds(folder: Path, onnx: Path, rounds: int = 3) -> tuple[float, float]:
+    """Best-of-``rounds`` seconds of one embedding job with torch and with ``onnx``, interleaved."""
     scripts = Path(__file__).resolve().parents[1] / "workflow_scripts"
-    times = []
-    for _ in range(rounds):
-        start = time.perf_counter()
-        subprocess.run([sys.executable, "-c", JOB_CODE, str(folder), onnx], cwd=scripts, check=True)
-        times.append(time.perf_counter() - start)
-    return min(times)
+    times: dict[str, list[float]] = {"": [], str(onnx): []}
+    for round_index in range(rounds):
+        order = list(times) if round_index % 2 == 0 else list(times)[::-1]
+        for runtime in order:
+            start = time.perf_counter()
+            subprocess.run([sys.executable, "-c", JOB_CODE, str(folder), runtime], cwd=scripts, check=True)
+            times[runtime].append(time.perf_counter() - start)
+    return min(times[""]), min(times[str(onnx)])
 
 
 def main() -> None:
@@ -100,6 +103,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     rows = []
+    exported: dict[str, Path] = {}  # encoder -> its ONNX export
     with tempfile.TemporaryDirectory() as tmp:
         for name, count, batch_size, random_weights, rounds in CASES:
             paths = _write_photos(Path(tmp), count)
@@ -112,9 +116,9 @@ def main() -> None:
             model(batches[0])  # warm-up: allocator, oneDNN kernels
             runtimes = {"torch": (model, preprocess)}
             if not random_weights:  # ViT-L's export takes minutes; the runtime's gain is measured on lite0
-                onnx_path = Path(tmp) / f"{name}.onnx"
-                encoders.export_onnx(model, preprocess, onnx_path, versions.feature_version(name))
-                onnx = features.OnnxEncoder(onnx_path, threads=args.threads)
+                exported[name] = Path(tmp) / f"{name}.onnx"
+                encoders.export_onnx(model, preprocess, exported[name], versions.feature_version(name))
+                onnx = features.OnnxEncoder(exported[name], threads=args.threads)
                 runtimes["onnx"] = (onnx, onnx.preprocess)
             bare_times, flow_times = [], {runtime: [] for runtime in runtimes}
             for round_index in range(rounds):
@@ -131,8 +135,7 @@ def main() -> None:
         item = Path(tmp) / "item"
         item.mkdir()
         _item_folder(item)
-        exported = Path(tmp) / "efficientnet-lite0.onnx"
-        job_torch, job_onnx = _job_seconds(item, ""), _job_seconds(item, str(exported))
+        job_torch, job_onnx = _job_seconds(item, exported["efficientnet-lite0"])
     print(f"threads={args.threads}, device=cpu, photos {PHOTO_SHAPE[1]}x{PHOTO_SHAPE[0]} PNG, best of rounds")
     print(f"{'encoder':36s} {'step':>5s} {'images':>6s} {'batch':>5s} {'bare img/s':>10s} {'step img/s':>10s} {'ratio':>6s}")
     for name, runtime, count, batch, bare, flow, ratio in rows:

@@ -31,8 +31,6 @@ ImageLike = Union["PIL.Image.Image", np.ndarray]  # noqa: F821
 DEFAULT_ENCODER = "efficientnet-lite0"
 #: The ONNX metadata key holding the encoder's description (a JSON object).
 METADATA_KEY = "realscale_encoder"
-#: Runtimes of config key ``features.runtime``.
-RUNTIMES = ("onnx", "torch")
 
 
 @dataclass(frozen=True)

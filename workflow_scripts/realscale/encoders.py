@@ -35,7 +35,6 @@ from .encoder_runtime import (
     PreprocessConfig,
     encoder_metadata,
     short_side_size,
-    to_rgb_float,
 )
 from .errors import ConfigError, InputError
 from .io import atomic_path
@@ -182,18 +181,13 @@ class Preprocess(ArrayPreprocess):
         self._mean, self._std = torch.from_numpy(self._mean), torch.from_numpy(self._std)
 
     def _pixels(self, image: ImageLike) -> torch.Tensor:
-        return _to_rgb_float(image, self.config.background_rgb)
+        return torch.from_numpy(super()._pixels(image))
 
     def _resize(self, pixels: torch.Tensor) -> torch.Tensor:
         return _resize_short_side(pixels, self.config.resize_px, self.config.interpolation)
 
     def _contiguous(self, pixels: torch.Tensor) -> torch.Tensor:
         return pixels.contiguous()
-
-
-def _to_rgb_float(image: ImageLike, background_rgb: tuple[int, int, int]) -> torch.Tensor:
-    """PIL image or uint8 array -> [3,H,W] float32 in 0..1, alpha composited onto the background."""
-    return torch.from_numpy(to_rgb_float(image, background_rgb))
 
 
 def _resize_short_side(pixels: torch.Tensor, short_px: int, interpolation: str) -> torch.Tensor:

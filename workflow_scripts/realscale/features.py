@@ -34,7 +34,7 @@ class FeatureConfig:
     encoder: str = DEFAULT_ENCODER
     batch_size: int = 32
     device: str = "auto"  # cuda when available, else cpu
-    threads: int | None = None  # torch CPU threads; None leaves torch's default
+    threads: int | None = None  # CPU threads of torch or onnxruntime; None leaves the runtime's default
     max_side_px: int = 4096  # huge photos are downsized on decode to bound memory
 
 
