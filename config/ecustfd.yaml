@@ -33,6 +33,7 @@ evaluate:
     - pairwise_geom
     - pairwise_prior
     - pairwise_ref
+    - pairwise_geom_coin
   ablation_views: [12]
 
 train:

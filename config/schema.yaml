@@ -426,7 +426,7 @@ properties:
         maximum: 2048
       samples:
         description: Cycles samples per pixel for the grey views.
-        default: 8
+        default: 4
         type: integer
         minimum: 1
       background:
@@ -605,13 +605,14 @@ properties:
           pairwise_prior is an extension (pairwise_geom's inputs, predicting relative to the
           category's training prior); pairwise_ref likewise relative to the photo's reference-object
           prior (coin_prior's formula, fitted on the training photos; the category prior where the
-          photo shows no reference object).
+          photo shows no reference object). pairwise_geom_coin blends pairwise_geom with coin_prior
+          (their geometric mean per photo; pairwise_geom alone where the photo shows no coin).
         default: [dataset_mean, category_mean, image_direct, image_only, render_only, pairwise, pairwise_geom, plate_prior_nominal, plate_prior_true]
         type: array
         minItems: 1
         uniqueItems: true
         items:
-          enum: [dataset_mean, category_mean, typical_portion, image_direct, image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, plate_prior_nominal, plate_prior_true, coin_prior, coin_ridge, coin_two_view]
+          enum: [dataset_mean, category_mean, typical_portion, image_direct, image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, plate_prior_nominal, plate_prior_true, coin_prior, coin_ridge, coin_two_view, pairwise_geom_coin]
       ablation_views:
         description: Inference view counts m for the views ablation (each at most render.views).
         default: [3, 6, 12]

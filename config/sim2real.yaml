@@ -66,4 +66,5 @@ evaluate:
     - pairwise_geom
     - pairwise_prior
     - pairwise_ref
+    - pairwise_geom_coin
   ablation_views: [12]

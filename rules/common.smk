@@ -13,6 +13,7 @@ from realscale import versions
 from realscale import adapters
 from realscale.methods import (
     BASELINE_METHODS,
+    BLEND_METHODS,
     COIN_METHODS,
     GEOM_METHODS,
     LEARNED_METHODS,
@@ -109,6 +110,17 @@ if not _shows_reference:
         if m in COIN_METHODS
     ]
     METHODS = [m for m in METHODS if m not in COIN_METHODS]
+# A blend runs where its reference baseline can (its learned part runs on every dataset).
+_runnable = set(adapters.methods_for(DATASETS, list(BASELINE_METHODS))[0])
+if not _shows_reference:
+    _runnable -= set(COIN_METHODS)
+_blocked = [
+    m for m in METHODS if m in BLEND_METHODS and BLEND_METHODS[m][1] not in _runnable
+]
+_left_out += [
+    f"{m} left out: its part {BLEND_METHODS[m][1]} cannot run here" for m in _blocked
+]
+METHODS = [m for m in METHODS if m not in _blocked]
 for _line in _left_out:
     _note(_line)
 adapters.check_reconstructors(DATASETS, [RECON, *config["evaluate"]["extra_recons"]])
@@ -355,10 +367,15 @@ def method_combos():
 
 def prediction_files():
     learned = [f"results/predictions/{e}/{r}/{m}.csv" for e, r, m in method_combos()]
+    learned += [
+        f"results/predictions/{ENCODER}/{RECON}/{m}.csv"
+        for m in METHODS
+        if m in BLEND_METHODS
+    ]
     baselines = [
         f"results/predictions/baselines/{m}.csv"
         for m in METHODS
-        if m not in LEARNED_METHODS
+        if m in BASELINE_METHODS
     ]
     return baselines + learned
 

@@ -9,6 +9,8 @@ rule predict:
         predictions="results/predictions/{encoder}/{recon}/{method}.csv",
     log:
         "logs/predict/{encoder}/{recon}/{method}.log",
+    wildcard_constraints:
+        method="|".join(LEARNED_METHODS),
     conda:
         "../envs/realscale.yaml"
     threads: 1
@@ -65,6 +67,26 @@ rule baseline:
         recon_frames=config["reconstruct"]["frames"],
     script:
         "../workflow_scripts/baseline.py"
+
+
+rule blend:
+    """A learned method and a reference-object baseline, averaged in log space per photo."""
+    input:
+        learned=lambda wildcards: f"results/predictions/{wildcards.encoder}/{wildcards.recon}/{BLEND_METHODS[wildcards.method][0]}.csv",
+        reference=lambda wildcards: f"results/predictions/baselines/{BLEND_METHODS[wildcards.method][1]}.csv",
+    output:
+        predictions="results/predictions/{encoder}/{recon}/{method}.csv",
+    log:
+        "logs/blend/{encoder}/{recon}/{method}.log",
+    wildcard_constraints:
+        method="|".join(BLEND_METHODS),
+    localrule: True
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        code=code_version_of("../workflow_scripts/blend.py"),
+    script:
+        "../workflow_scripts/blend.py"
 
 
 rule real_scale_meshes:

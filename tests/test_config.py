@@ -9,7 +9,7 @@ from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
 from realscale.references import GEOM_CUE_NAMES
-from realscale.methods import BASELINE_METHODS, LEARNED_METHODS
+from realscale.methods import BASELINE_METHODS, BLEND_METHODS, LEARNED_METHODS
 from realscale.scale_model import METHODS
 from realscale.train import TrainConfig
 
@@ -57,7 +57,7 @@ def test_the_schema_names_every_learned_method_train_setting_and_cue():
 
 def test_the_schema_lists_exactly_the_methods_the_workflow_runs():
     evaluate = yaml.safe_load(Path(SCHEMA).read_text())["properties"]["evaluate"]["properties"]
-    assert set(evaluate["methods"]["items"]["enum"]) == set(LEARNED_METHODS) | set(BASELINE_METHODS)
+    assert set(evaluate["methods"]["items"]["enum"]) == set(LEARNED_METHODS) | set(BASELINE_METHODS) | set(BLEND_METHODS)
 
 
 def test_defaults_fill_a_partial_config():

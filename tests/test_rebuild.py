@@ -19,7 +19,7 @@ from workflow_utils import TARGETS, clone_workdir, dry_run_jobs, executed_jobs, 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("tiny")]
 
 # Downstream of the features: what any change to the model's inputs must redo (and no more).
-LEARNING = {"train": 9, "predict": 9, "predict_views": 2, "real_scale_meshes": 1, "evaluate": 1, "plots": 1}
+LEARNING = {"train": 9, "predict": 9, "predict_views": 2, "blend": 1, "real_scale_meshes": 1, "evaluate": 1, "plots": 1}
 PER_ITEM_RULES = {
     "synthfood_item", "segment_item", "reconstruct", "render_views", "embed_item",
 }
@@ -33,9 +33,9 @@ def test_changing_lr_retrains_but_never_reembeds(tiny_run):
 def test_a_setting_of_one_method_retrains_only_that_method(tiny_run):
     change = {"train": {"methods": {"pairwise_geom": {"feature_noise": 2.0, "cues": ["has_ref", "log_food_area_m2"]}}}}
     jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", override(tiny_run, "one_method", change))
-    # pairwise_geom's two models (the tiny config's two encoder x recon combos) of the 9, and
-    # nothing of the headline method's (pairwise) view ablation or real-scale meshes.
-    assert jobs == {"train": 2, "predict": 2, "evaluate": 1, "plots": 1}
+    # pairwise_geom's two models (the tiny config's two encoder x recon combos) of the 9, its blend
+    # with coin_prior, and nothing of the headline method's (pairwise) view ablation or real-scale meshes.
+    assert jobs == {"train": 2, "predict": 2, "blend": 1, "evaluate": 1, "plots": 1}
 
 
 def test_changing_encoder_reembeds_but_never_rerenders(tiny_run):
@@ -67,13 +67,13 @@ def test_editing_a_library_module_reruns_the_rules_that_import_it(tiny_run, tmp_
 
 def test_editing_a_module_reached_only_indirectly_reruns_every_rule_that_reaches_it(tiny_run, tmp_path):
     """evaluate.py (the predictions table's contract and the metrics) is imported directly only by
-    the evaluate script; the baseline, predict, real-scale-mesh and plots jobs reach it through
-    baselines.py, predict.py and plots.py. Each rule's code digest follows the imports
+    the evaluate script; the baseline, predict, blend, real-scale-mesh and plots jobs reach it
+    through baselines.py, predict.py, blend.py and plots.py. Each rule's code digest follows the imports
     transitively, and train, which never reaches it, is not rerun."""
     workdir = clone_workdir(tiny_run, tmp_path / "indirect", own_code=True)
     module = workdir / "workflow_scripts/realscale/evaluate.py"
     module.write_text(module.read_text() + "\n# an edit that changes no behaviour\n")
-    assert dry_run_jobs(workdir, *TARGETS) == {"baseline": 4, **{k: v for k, v in LEARNING.items() if k != "train"}}
+    assert dry_run_jobs(workdir, *TARGETS) == {"baseline": 5, **{k: v for k, v in LEARNING.items() if k != "train"}}
 
 
 def test_adding_one_item_builds_only_its_chain_then_retrains(tiny_run, tmp_path):

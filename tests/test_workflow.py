@@ -20,7 +20,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("tiny")]
 
 METHODS = {
     "dataset_mean", "category_mean", "image_direct", "image_only", "render_only",
-    "pairwise", "pairwise_geom", "plate_prior_nominal", "plate_prior_true",
+    "pairwise", "pairwise_geom", "plate_prior_nominal", "plate_prior_true", "pairwise_geom_coin",
 }
 
 
@@ -42,7 +42,8 @@ def test_item_sheets_follow_the_contract(tiny_run):
 
 def test_metrics_has_every_method_with_finite_values(tiny_run):
     metrics = pd.read_csv(tiny_run / "results/metrics.csv")
-    assert set(metrics.method) == METHODS
+    # coin_prior has a row only where a test photo shows a coin (none does in the tiny run)
+    assert set(metrics.method) - {"coin_prior"} == METHODS
     oracle = metrics[metrics.recon == "oracle"]
     assert set(oracle.method) == {"image_only", "render_only", "pairwise", "pairwise_geom"}
     assert oracle.upper_bound.all()

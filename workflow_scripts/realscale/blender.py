@@ -125,6 +125,7 @@ def configure_cycles(
     cycles.device = "CPU"
     cycles.samples = int(samples)
     cycles.use_adaptive_sampling = False  # fixed sample count: same work for every pixel
+    cycles.use_light_tree = False  # with a sun and a world light the tree only costs (~10% of a render)
     cycles.seed = int(seed) % (2**31)
     cycles.use_animated_seed = False
     cycles.use_denoising = bool(denoise)

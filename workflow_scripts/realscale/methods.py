@@ -15,3 +15,7 @@ COIN_METHODS: tuple[str, ...] = ("coin_prior", "coin_ridge", "coin_two_view")
 PLATE_METHODS: tuple[str, ...] = ("plate_prior_nominal", "plate_prior_true")
 #: Every non-learned method (``baselines.run_baseline``).
 BASELINE_METHODS: tuple[str, ...] = ("dataset_mean", "category_mean", "typical_portion", *COIN_METHODS, *PLATE_METHODS)
+#: Blends: a learned method and a reference-object baseline, averaged in log space per photo
+#: (``blend``). Their errors are nearly independent: one reads the image and its renders, the
+#: other the coin-scaled mask area. Equal weights, chosen on ECUSTFD trainval (docs/datasets.md).
+BLEND_METHODS: dict[str, tuple[str, str]] = {"pairwise_geom_coin": ("pairwise_geom", "coin_prior")}

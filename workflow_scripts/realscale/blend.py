@@ -1,0 +1,65 @@
+"""The blended methods (``methods.BLEND_METHODS``): a learned method's and a reference-object
+baseline's predictions, combined per photo as their geometric mean.
+
+A photo that the baseline cannot predict (it shows no coin) keeps the learned estimate, so a
+blend predicts every photo its learned part does. The table keeps both parts' volumes
+(``V_learned_ml``, ``V_reference_ml``) and says which photos were blended.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from .errors import InputError
+from .evaluate import load_predictions, write_predictions
+from .methods import BLEND_METHODS
+
+KEYS = ["item_id", "frame_id"]
+
+
+def blend_predictions(learned: pd.DataFrame, reference: pd.DataFrame, weight: float = 0.5) -> pd.DataFrame:
+    """Each learned row's V_est_ml, blended as exp(w ln V_learned + (1 - w) ln V_reference) where
+    the reference predicts the same photo (finite and > 0); v_hat follows as V_est_ml / V_recon."""
+    if not 0.0 <= weight <= 1.0:
+        raise InputError(f"blend weight must lie in [0, 1], got {weight}")
+    duplicated = reference.duplicated(KEYS)
+    if duplicated.any():
+        first = reference[duplicated].iloc[0]
+        raise InputError(f"reference predictions hold photo {first.item_id}/{first.frame_id} twice", item=first.item_id)
+    ref = reference.set_index(KEYS)["V_est_ml"].astype(float)
+    v_learned = learned["V_est_ml"].to_numpy(dtype=float)
+    v_reference = ref.reindex(pd.MultiIndex.from_frame(learned[KEYS])).to_numpy()
+    usable = np.isfinite(v_reference) & (v_reference > 0) & np.isfinite(v_learned) & (v_learned > 0)
+    out = learned.copy()
+    v_est = v_learned.copy()
+    v_est[usable] = np.exp(weight * np.log(v_learned[usable]) + (1.0 - weight) * np.log(v_reference[usable]))
+    out["V_est_ml"] = v_est
+    out["v_hat"] = v_est / out["V_recon"].to_numpy(dtype=float)
+    out["V_learned_ml"] = v_learned
+    out["V_reference_ml"] = v_reference
+    out["blended"] = usable
+    return out
+
+
+def blend_method(
+    method: str, learned_csv: str, reference_csv: str, out_csv: str, log: Callable[[str], None] = print
+) -> pd.DataFrame:
+    """Write blend ``method``'s predictions table from its two parts' tables."""
+    if method not in BLEND_METHODS:
+        raise InputError(f"unknown blend {method!r}; known: {sorted(BLEND_METHODS)}")
+    learned_name, reference_name = BLEND_METHODS[method]
+    learned = load_predictions(learned_csv, learned_name, "", "")
+    reference = load_predictions(reference_csv, reference_name, "", "")
+    out = blend_predictions(learned, reference).drop(columns=["method", "encoder", "recon"])
+    write_predictions(out_csv, out)
+    head = out[out.headline]
+    ape = np.abs(head.V_est_ml - head.gt_volume_ml) / head.gt_volume_ml
+    log(
+        f"{method}: {int(out.blended.sum())} of {len(out)} test photos blended with {reference_name} "
+        f"(the others show no reference and keep {learned_name}); headline MAPE {100 * ape.mean():.1f}% "
+        f"over {len(head)} items"
+    )
+    return out
