@@ -81,7 +81,7 @@ render:
   elevations_deg: [-45, 0, 45]
   views: 12
   resolution: 128
-  samples: 4  # 8 halves the noise (RMSE 1.4 against 2.1 grey levels of 255) at twice the cost
+  samples: 8  # 4 renders in half the time but costs render_only 11 points of MAPE (63.5 against 52.2%)
   background: 0.5
   contact_sheet: true
 
@@ -132,5 +132,7 @@ evaluate:
 estimate:
   segment: grabcut
   category: ""
-  method: pairwise
+  # pairwise_geom blended with coin_prior where <name>.ref.txt gives a coin (chosen on ECUSTFD
+  # trainval photos: 25.7% against pairwise_geom's 33.0% and pairwise's 52.2%); pairwise: the paper's
+  method: pairwise_geom_coin
   model_dir: ""

@@ -426,7 +426,7 @@ properties:
         maximum: 2048
       samples:
         description: Cycles samples per pixel for the grey views.
-        default: 4
+        default: 8
         type: integer
         minimum: 1
       background:
@@ -644,9 +644,13 @@ properties:
         default: ""
         type: string
       method:
-        description: The model an estimate uses; pairwise_geom also reads the plate found in the photo and a reference object given in <name>.ref.txt.
-        default: pairwise
-        enum: [pairwise, pairwise_geom]
+        description: >
+          The method an estimate uses. pairwise is the paper's model; pairwise_geom also reads the
+          plate found in the photo and a reference object given in <name>.ref.txt;
+          pairwise_geom_coin is pairwise_geom blended with coin_prior (fitted on this workflow's
+          training photos) where <name>.ref.txt gives a coin, pairwise_geom alone otherwise.
+        default: pairwise_geom_coin
+        enum: [pairwise, pairwise_geom, pairwise_geom_coin]
       model_dir:
         description: Folder holding a trained model.pt and model.json of estimate.method (e.g. copied from another machine); empty trains one here.
         default: ""

@@ -390,18 +390,21 @@ def view_ablation_files():
     ]
 
 
+def every_mask():
+    """The food mask of every frame of every usable item."""
+    return expand(
+        "results/masks/{segment}/{item}/{frame}.png",
+        segment=SEGMENT,
+        item=gated_items(),
+        frame=FRAMES,
+    )
+
+
 def baseline_masks(wildcards):
     """The food masks the coin methods measure (every frame: the training frames fit them)."""
     if wildcards.method not in COIN_METHODS:
         return {}
-    return {
-        "masks": expand(
-            "results/masks/{segment}/{item}/{frame}.png",
-            segment=SEGMENT,
-            item=gated_items(),
-            frame=FRAMES,
-        )
-    }
+    return {"masks": every_mask()}
 
 
 def baseline_sidecars(wildcards):
@@ -478,11 +481,17 @@ def estimate_segmenter(wildcards):
     return "provided" if _given_mask(wildcards.name) else config["estimate"]["segment"]
 
 
+ESTIMATE_METHOD = config["estimate"]["method"]
+# A blend estimates with its learned part's model, and its reference part's fit on this workflow's
+# training photos.
+ESTIMATE_MODEL = BLEND_METHODS.get(ESTIMATE_METHOD, (ESTIMATE_METHOD,))[0]
+
+
 def estimate_model_files():
     """The model used for estimates (estimate.method): estimate.model_dir, or the one this workflow trains."""
     folder = (
         config["estimate"]["model_dir"]
-        or f"results/models/{ENCODER}/{RECON}/{config['estimate']['method']}"
+        or f"results/models/{ENCODER}/{RECON}/{ESTIMATE_MODEL}"
     )
     return {"model": f"{folder}/model.pt", "card": f"{folder}/model.json"}
 
@@ -509,4 +518,8 @@ def estimate_inputs(wildcards):
     ref_file = Path("inputs") / f"{wildcards.name}.ref.txt"
     if ref_file.is_file():
         inputs["ref_file"] = str(ref_file)
+        if ESTIMATE_METHOD in BLEND_METHODS:  # only a photo with a reference object is blended
+            inputs["reference_fit"] = (
+                f"results/models/reference/{BLEND_METHODS[ESTIMATE_METHOD][1]}.json"
+            )
     return inputs

@@ -104,7 +104,8 @@ rule estimate:
         recon=RECON,
         feature_version=versions.feature_version(ENCODER),
         default_category=config["estimate"]["category"],
-        method=config["estimate"]["method"],
+        method=ESTIMATE_METHOD,
+        model_method=ESTIMATE_MODEL,
     script:
         "../workflow_scripts/estimate.py"
 

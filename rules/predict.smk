@@ -89,6 +89,28 @@ rule blend:
         "../workflow_scripts/blend.py"
 
 
+rule coin_prior_fit:
+    """coin_prior's corrections fitted on the training photos: an estimate's blend reads them."""
+    input:
+        item_sheet="results/items.csv",
+        frame_sheet="results/frames.csv",
+        masks=lambda wildcards: every_mask(),
+        references=DATASET["reference_objects"],
+    output:
+        fit="results/models/reference/coin_prior.json",
+    log:
+        "logs/baseline/coin_prior_fit.log",
+    localrule: True
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        code=code_version_of("../workflow_scripts/coin_prior_fit.py"),
+        seed=SEED,
+        recon_frames=config["reconstruct"]["frames"],
+    script:
+        "../workflow_scripts/coin_prior_fit.py"
+
+
 rule real_scale_meshes:
     """Every test item's headline reconstruction scaled by cbrt(v_hat) into metres (pairwise model),
     {item}.glb each, in one job: the work per mesh is far below a process start-up."""

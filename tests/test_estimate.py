@@ -30,7 +30,7 @@ from realscale.estimate import (
     trained_on,
 )
 from realscale.foods import load_foods
-from realscale.references import load_references
+from realscale.references import GEOM_CUE_NAMES, load_references
 from workflow_utils import REPO, make_workdir, snakemake
 
 FOODS = load_foods(REPO / "config" / "foods.csv")
@@ -85,7 +85,7 @@ def test_mismatched_model_is_refused(tmp_path):
         check_model_card(str(card), {**ok, "encoder": "clip-vit-l-14-336"}, render)
     with pytest.raises(ConfigError, match="render.views"):
         check_model_card(str(card), ok, {**render, "views": 75})
-    with pytest.raises(ConfigError, match="estimate.method = 'pairwise_geom'"):
+    with pytest.raises(ConfigError, match="needs a 'pairwise_geom' one"):
         check_model_card(str(card), ok, render, "pairwise_geom")
 
 
@@ -197,6 +197,7 @@ def test_estimates_of_fresh_photos(tmp_path):
     # The cheese comes with its mask and no category (kcal left empty); the apple is segmented by GrabCut.
     shutil.copy(tmp_path / "snack_cheese.mask.png", inputs / "snack_cheese.mask.png")
     (inputs / "lunch_apple.txt").write_text("apple\n")
+    (inputs / "lunch_apple.ref.txt").write_text("coin_cny_1yuan 10,10,30,30\n")  # blended with coin_prior
 
     snakemake(workdir, "-j2", "estimates/all.csv")
     table = pd.read_csv(workdir / "estimates/all.csv")
@@ -214,6 +215,11 @@ def test_estimates_of_fresh_photos(tmp_path):
     assert apple["model"]["training_data"]["categories"] == ["apple", "cheese"]
     assert apple["confident"] == (not apple["warnings"])
     cheese = json.loads((workdir / "estimates/snack_cheese.json").read_text())
+    # the default method blends where a coin is given, from coin_prior fitted on the training photos
+    assert apple["method"] == cheese["method"] == "pairwise_geom_coin"
+    assert apple["volume_ml"] == pytest.approx(math.sqrt(apple["parts"]["pairwise_geom"] * apple["parts"]["coin_prior"]))
+    assert cheese["parts"]["coin_prior"] is None and cheese["volume_ml"] == pytest.approx(cheese["parts"]["pairwise_geom"])
+    assert json.loads((workdir / "results/models/reference/coin_prior.json").read_text())["training_photos"] >= 1
     assert apple["kcal"] > 0 and apple["food"]["category"] == "apple"
     assert cheese["kcal"] is None and cheese["kcal_reason"]
     # photos already estimated are not redone
@@ -221,17 +227,20 @@ def test_estimates_of_fresh_photos(tmp_path):
     assert "Nothing to be done" in rerun.stdout + rerun.stderr
 
 
-def test_a_geometric_model_reads_the_coin_and_the_plate_of_the_photo(tmp_path):
-    from realscale.references import GEOM_CUE_NAMES, geom_cues
+GEOM_VIEWS = 4
+
+
+def _geometric_model_inputs(tmp_path, seed: int = 0, reference_fit: str = "") -> EstimateInputs:
+    """A small random pairwise_geom model and one photo's files: a 40 x 50 px food mask, no plate."""
     from realscale.scale_model import ScaleMLP, ScaleModel, input_dim, save_model
 
-    dim, views, n_cues = 8, 4, len(GEOM_CUE_NAMES)
-    torch.manual_seed(0)
+    dim, n_cues = 8, len(GEOM_CUE_NAMES)
+    torch.manual_seed(seed)
     net = ScaleMLP(input_dim("pairwise_geom", dim), (16, 8), 0.0, 10.0, geom_dim=n_cues)
     save_model(ScaleModel(net=net, method="pairwise_geom", feat_dim=dim, geom_dim=n_cues), tmp_path / "model.pt")
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(seed)
     np.save(tmp_path / "photo.npy", rng.normal(size=dim).astype(np.float32))
-    np.save(tmp_path / "renders.npy", rng.normal(size=(views, dim)).astype(np.float32))
+    np.save(tmp_path / "renders.npy", rng.normal(size=(GEOM_VIEWS, dim)).astype(np.float32))
     trimesh.creation.icosphere(subdivisions=2).export(tmp_path / "canonical.ply")
     (tmp_path / "recon.json").write_text(json.dumps({"V_recon": 4.0, "backend": "silhouette"}))
     (tmp_path / "meta.json").write_text(json.dumps({"source": "lunch.jpg", "note": ""}))
@@ -239,12 +248,19 @@ def test_a_geometric_model_reads_the_coin_and_the_plate_of_the_photo(tmp_path):
     mask[40:80, 60:110] = 255
     Image.fromarray(mask).save(tmp_path / "mask.png")
     Image.fromarray(np.zeros_like(mask)).save(tmp_path / "no_plate.png")
-    inputs = EstimateInputs(
+    return EstimateInputs(
         model=str(tmp_path / "model.pt"), photo_feature=str(tmp_path / "photo.npy"),
         render_feature=str(tmp_path / "renders.npy"), mesh=str(tmp_path / "canonical.ply"),
         sidecar=str(tmp_path / "recon.json"), meta=str(tmp_path / "meta.json"),
-        mask=str(tmp_path / "mask.png"), plate_mask=str(tmp_path / "no_plate.png"),
+        mask=str(tmp_path / "mask.png"), plate_mask=str(tmp_path / "no_plate.png"), reference_fit=reference_fit,
     )
+
+
+def test_a_geometric_model_reads_the_coin_and_the_plate_of_the_photo(tmp_path):
+    from realscale.references import geom_cues
+
+    views = GEOM_VIEWS
+    inputs = _geometric_model_inputs(tmp_path)
     card = {"method": "pairwise_geom", "encoder": "efficientnet-lite0"}
     coin = Reference(name="coin_cny_1yuan", box="10,10,30,30", size_m=0.025)
 
@@ -266,3 +282,34 @@ def test_a_geometric_model_reads_the_coin_and_the_plate_of_the_photo(tmp_path):
     data = PairData(np.load(inputs.photo_feature)[None], np.load(inputs.render_feature)[None], np.zeros(1, np.int64),
                     np.full(1, np.nan, np.float32), geom=cues[None])
     assert with_coin["v_hat"] == pytest.approx(float(predict_scale(model, data, [0], np.arange(views))[0][0]))
+
+
+def test_a_blend_averages_the_model_with_the_coin_prior_where_the_photo_shows_a_coin(tmp_path):
+    from realscale.priors import CategoryPriors, ReferencePriors
+
+    # apple photos needed twice their coin-scaled area^1.5 (log 2); the view is unknown for a user's photo
+    fit = ReferencePriors({"apple|top": 5.0}, {"apple": math.log(2.0)}, 0.0, CategoryPriors({"apple": 150.0}, 150.0))
+    (tmp_path / "coin_prior.json").write_text(json.dumps({"method": "coin_prior", "priors": fit.to_dict()}))
+    inputs = _geometric_model_inputs(tmp_path, seed=1, reference_fit=str(tmp_path / "coin_prior.json"))
+    views = GEOM_VIEWS
+    card = {"method": "pairwise_geom", "encoder": "efficientnet-lite0"}
+    coin = Reference(name="coin_cny_1yuan", box="10,10,30,30", size_m=0.025)  # 20 px across: 1.25 mm/px
+
+    def answer(reference, blend):
+        return estimate_photo("lunch", inputs, card, "apple", FOODS, np.arange(views), str(tmp_path / "lunch.json"),
+                              str(tmp_path / "lunch.glb"), log=lambda *_: None, reference=reference, blend=blend)
+
+    learned = answer(coin, None)
+    blended = answer(coin, "pairwise_geom_coin")
+    area_m2 = 2000 * 0.00125**2
+    v_coin = 2.0 * area_m2**1.5 * 1e6
+    assert blended["parts"]["pairwise_geom"] == pytest.approx(learned["volume_ml"])
+    assert blended["parts"]["coin_prior"] == pytest.approx(v_coin, rel=1e-5)
+    assert blended["volume_ml"] == pytest.approx(math.sqrt(learned["volume_ml"] * v_coin), rel=1e-5)
+    assert blended["method"] == "pairwise_geom_coin" and learned["method"] == "pairwise_geom"
+    # the real-scale mesh is scaled to the blended volume
+    assert blended["mesh_volume_ml"] / learned["mesh_volume_ml"] == pytest.approx(v_coin**0.5 / learned["volume_ml"] ** 0.5, rel=1e-4)
+    # Without a coin there is nothing to blend with: the model's volume alone.
+    alone = answer(None, "pairwise_geom_coin")
+    assert alone["parts"]["coin_prior"] is None
+    assert alone["volume_ml"] == pytest.approx(answer(None, None)["volume_ml"])

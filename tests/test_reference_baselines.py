@@ -170,3 +170,24 @@ def test_geom_cues_carry_the_reference_scale(tmp_path):
     assert plain[names.index("has_ref")] == 0 and cued[names.index("has_ref")] == 1
     assert cued[names.index("food_sqrt_area_m")] == pytest.approx(20 * 0.0025)
     assert cued[names.index("log_food_area_m2")] == pytest.approx(math.log(400 * 0.0025**2), rel=1e-5)
+
+
+def test_the_saved_coin_prior_fit_predicts_what_coin_prior_predicts(tmp_path):
+    """An estimate blends with the fit read back from JSON: it must give coin_prior's own volumes."""
+    from realscale.priors import ReferencePriors
+
+    items, frames, masks = _study(
+        tmp_path,
+        [
+            ("a1", "train", "apple", "top", 20, 10, 250.0),
+            ("a2", "train", "apple", "side", 30, 10, 500.0),
+            ("b1", "train", "bread", "top", 25, 10, 120.0),
+            ("a3", "test", "apple", "side", 24, 10, 300.0),
+            ("b2", "test", "bread", "side", 18, 10, 100.0),  # no bread side view in training
+        ],
+    )
+    study = baselines.reference_study(items, frames, masks, KINDS, log=lambda _: None)
+    predicted = baselines.coin_prior(study)
+    fit = ReferencePriors.from_dict(baselines.fit_coin_prior(study).to_dict())
+    metric = study.test["area_m2"].to_numpy() ** 1.5 * 1e6
+    assert fit.lookup(study.test.category, study.test.view, metric) == pytest.approx(predicted.V_est_ml.to_numpy())

@@ -18,7 +18,7 @@ log = logs.configure(snakemake.log[0], "estimate")
 with logs.reported_errors(log):
     inputs, params = snakemake.input, snakemake.params
     expected = {"encoder": params.encoder, "recon": params.recon, "feature_version": params.feature_version}
-    card = check_model_card(inputs.card, expected, params.render, params.method)
+    card = check_model_card(inputs.card, expected, params.render, params.model_method)
     category = read_category(inputs.get("category_file"), params.default_category)
     files = EstimateInputs(
         model=inputs.model,
@@ -29,6 +29,7 @@ with logs.reported_errors(log):
         meta=inputs.meta,
         mask=inputs.mask,
         plate_mask=inputs.plate_mask,
+        reference_fit=inputs.get("reference_fit", ""),
     )
     reference = read_reference(
         inputs.get("ref_file"),
@@ -47,6 +48,7 @@ with logs.reported_errors(log):
         snakemake.output.mesh,
         log=log.info,
         reference=reference,
+        blend=params.method if params.method != params.model_method else None,
     )
     estimate_figure(
         snakemake.output.answer, inputs.photo, inputs.mask, inputs.renders, render_settings(params.render),

@@ -32,7 +32,7 @@ from .dataset import frame_order, item_frame_of, load_sheets
 from .errors import ConfigError, InputError
 from .evaluate import PREDICTION_COLUMNS, write_predictions
 from .foods import FoodSpec, load_foods
-from .io import cell_text, load_image, read_json
+from .io import cell_text, load_image, read_json, write_json
 from .methods import COIN_METHODS, PLATE_METHODS
 from .priors import ReferencePriors
 from .references import binary_mask, box_measure_px, fit_ellipse_major_axis_px, load_references
@@ -273,6 +273,19 @@ def reference_study(
     return ReferenceStudy(items=items, train=train, test=test)
 
 
+def _metric_ml(rows: pd.DataFrame) -> np.ndarray:
+    """(food area in m²)^1.5 in mL per photo."""
+    return rows["area_m2"].to_numpy(dtype=float) ** 1.5 * ML_PER_CUBIC_METRE
+
+
+def fit_coin_prior(study: ReferenceStudy) -> ReferencePriors:
+    """coin_prior's corrections, fitted on the study's training photos."""
+    train = study.train
+    return ReferencePriors.from_photos(
+        train.category, train.view, _metric_ml(train), study.items.loc[train.item_id, "gt_volume_ml"], train.item_id
+    )
+
+
 def coin_prior(study: ReferenceStudy, seed: int = 0) -> pd.DataFrame:
     """Reference-object scaling: V = c(category, view) · (food area in m²)^1.5 · 10^6 mL.
 
@@ -280,16 +293,10 @@ def coin_prior(study: ReferenceStudy, seed: int = 0) -> pd.DataFrame:
     category and view, else of that category, else of all. Photos without the reference are
     skipped with a note (they get no prediction).
     """
-    items, train, test = study.items, study.train, study.test
-
-    def metric_ml(rows: pd.DataFrame) -> np.ndarray:
-        return rows["area_m2"].to_numpy(dtype=float) ** 1.5 * ML_PER_CUBIC_METRE
-
-    fit = ReferencePriors.from_photos(
-        train.category, train.view, metric_ml(train), items.loc[train.item_id, "gt_volume_ml"], train.item_id
-    )
+    items, test = study.items, study.test
+    fit = fit_coin_prior(study)
     corrections = np.exp(fit.log_corrections(test.category, test.view))
-    v_est = metric_ml(test) * corrections
+    v_est = _metric_ml(test) * corrections
     out = _prediction_frame(test, items, v_est, seed)
     out["m_per_px"] = test["m_per_px"].to_numpy()
     out["correction"] = corrections
@@ -658,9 +665,7 @@ def run_baseline(
     elif method == "typical_portion":
         predictions = typical_portion(items, test, load_foods(foods_table), seed, log=log)
     elif method in COIN_METHODS:
-        kinds = {name: ref.kind for name, ref in load_references(references_table).items()}
-        masks = {item_frame_of(p): p for p in mask_paths}
-        study = reference_study(items, frames, masks, kinds, "coin", method, log=log)
+        study = _coin_study(items, frames, mask_paths, references_table, method, log)
         if method == "coin_prior":
             predictions = coin_prior(study, seed=seed)
         elif method == "coin_ridge":
@@ -677,3 +682,28 @@ def run_baseline(
     write_predictions(out_csv, predictions)
     log(f"{method}: {len(predictions)} test photos")
     return predictions
+
+
+def _coin_study(items, frames, mask_paths: Sequence[str], references_table: str, what: str, log) -> ReferenceStudy:
+    kinds = {name: ref.kind for name, ref in load_references(references_table).items()}
+    masks = {item_frame_of(p): p for p in mask_paths}
+    return reference_study(items, frames, masks, kinds, "coin", what, log=log)
+
+
+def write_coin_prior_fit(
+    items_csv: str, frames_csv: str, mask_paths: Sequence[str], references_table: str, recon_frames_setting, seed: int,
+    out_json: str, log: Callable[[str], None] = print,
+) -> ReferencePriors:
+    """coin_prior's fit on the training photos as JSON: what an estimate of a user's photo with a
+    coin blends with (``blend``)."""
+    items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
+    study = _coin_study(items, frames, mask_paths, references_table, "coin_prior", log)
+    fit = fit_coin_prior(study)
+    write_json(out_json, {
+        "method": "coin_prior",
+        "priors": fit.to_dict(),
+        "training_photos": int(len(study.train)),
+        "categories": sorted(fit.by_category),
+    })
+    log(f"coin_prior: fitted on {len(study.train)} training photos that show a coin, {len(fit.by_category)} categories")
+    return fit

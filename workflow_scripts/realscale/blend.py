@@ -18,9 +18,16 @@ from .evaluate import load_predictions, write_predictions
 from .methods import BLEND_METHODS
 
 KEYS = ["item_id", "frame_id"]
+#: The learned part's weight: equal, chosen on ECUSTFD trainval (docs/datasets.md).
+WEIGHT = 0.5
 
 
-def blend_predictions(learned: pd.DataFrame, reference: pd.DataFrame, weight: float = 0.5) -> pd.DataFrame:
+def geometric_blend(v_learned, v_reference, weight: float = WEIGHT):
+    """exp(w ln V_learned + (1 - w) ln V_reference): elementwise, for volumes > 0."""
+    return np.exp(weight * np.log(v_learned) + (1.0 - weight) * np.log(v_reference))
+
+
+def blend_predictions(learned: pd.DataFrame, reference: pd.DataFrame, weight: float = WEIGHT) -> pd.DataFrame:
     """Each learned row's V_est_ml, blended as exp(w ln V_learned + (1 - w) ln V_reference) where
     the reference predicts the same photo (finite and > 0); v_hat follows as V_est_ml / V_recon."""
     if not 0.0 <= weight <= 1.0:
@@ -35,7 +42,7 @@ def blend_predictions(learned: pd.DataFrame, reference: pd.DataFrame, weight: fl
     usable = np.isfinite(v_reference) & (v_reference > 0) & np.isfinite(v_learned) & (v_learned > 0)
     out = learned.copy()
     v_est = v_learned.copy()
-    v_est[usable] = np.exp(weight * np.log(v_learned[usable]) + (1.0 - weight) * np.log(v_reference[usable]))
+    v_est[usable] = geometric_blend(v_learned[usable], v_reference[usable], weight)
     out["V_est_ml"] = v_est
     out["v_hat"] = v_est / out["V_recon"].to_numpy(dtype=float)
     out["V_learned_ml"] = v_learned

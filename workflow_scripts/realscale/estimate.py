@@ -64,7 +64,7 @@ def check_model_card(card_path: str, expected: Mapping, render_config: Mapping, 
             )
     if card.get("method") != method:
         raise ConfigError(
-            f"model {card_path} is a {card.get('method')!r} model but estimate.method = {method!r}; "
+            f"model {card_path} is a {card.get('method')!r} model but the estimate needs a {method!r} one (estimate.method); "
             f"point estimate.model_dir at a {method} model"
         )
     return card
@@ -154,6 +154,7 @@ class EstimateInputs:
     meta: str  # what preparing the photo did (:func:`prepare_photo`'s JSON)
     mask: str = ""  # the food mask (the geometric cues of pairwise_geom)
     plate_mask: str = ""  # the plate found in the photo (all black: none); "" when not searched
+    reference_fit: str = ""  # a blend's reference part, fitted on the training photos (coin_prior's JSON)
 
 
 def estimate_photo(
@@ -167,16 +168,25 @@ def estimate_photo(
     out_glb: str,
     log: Log = print,
     reference: Reference | None = None,
+    blend: str | None = None,
 ) -> dict:
     """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
 
     ``card`` is the model's ``model.json``, as returned by :func:`check_model_card`. A model
     with geometric cues (pairwise_geom) reads them from the food mask, the plate mask and the
-    ``reference`` object, as its training photos' cues were read.
+    ``reference`` object, as its training photos' cues were read. A ``blend``
+    (``methods.BLEND_METHODS``) then averages the model's volume in log space with its reference
+    part's (``inputs.reference_fit``) where the photo shows a reference object; the answer's
+    ``parts`` holds both.
     """
-    # Deferred: the scale model brings torch (~3.5 s), which the other estimate jobs never need.
+    # Deferred: the scale model brings torch (~3.5 s) and the blend pandas, which the other
+    # estimate jobs never need.
+    from .blend import WEIGHT, geometric_blend
+    from .methods import BLEND_METHODS
+    from .priors import ReferencePriors
     from .references import geom_cues
     from .scale_model import PairData, load_model, predict_scale, write_real_scale_mesh
+    from .train import reference_metric_ml
 
     photo_meta = read_json(inputs.meta)
     model = load_model(inputs.model)
@@ -203,18 +213,39 @@ def estimate_photo(
     )
     v_hat, v_std = predict_scale(model, data, [0], view_idx)
     volume_ml = float(v_hat[0] * v_recon)
+    std_ml = float(v_std[0] * v_recon)
+    parts = None
+    if blend:
+        learned_name, reference_name = BLEND_METHODS[blend]
+        v_reference = None
+        if reference is not None:
+            if geom is None:
+                geom = geom_cues(inputs.mask, None, reference.box, reference.size_m)[None, :]
+            fit = ReferencePriors.from_dict(read_json(inputs.reference_fit)["priors"])
+            # the view of a user's photo is unknown: the category's correction over all views
+            v_reference = float(fit.lookup([category], [""], reference_metric_ml(geom))[0])
+        parts = {learned_name: volume_ml, reference_name: v_reference}
+        if v_reference is not None and math.isfinite(v_reference) and v_reference > 0:
+            blended = float(geometric_blend(volume_ml, v_reference))
+            std_ml *= WEIGHT * blended / volume_ml  # first order: dV/dV_learned of the blend
+            volume_ml = blended
+        log(f"{name}: {blend} = {learned_name} {parts[learned_name]:.1f} mL with {reference_name} "
+            + ("(no reference object in the photo: not blended)" if v_reference is None else f"{v_reference:.1f} mL"))
+    v_used = volume_ml / v_recon
     warnings = photo_warnings(card.get("training_data"), category, plate_found, has_reference=reference is not None)
-    mesh_ml = write_real_scale_mesh(inputs.mesh, float(v_hat[0]), out_glb)
+    mesh_ml = write_real_scale_mesh(inputs.mesh, v_used, out_glb)
     answer = {
         "name": name,
         "volume_ml": volume_ml,
-        "volume_ml_std_over_views": float(v_std[0] * v_recon),
+        "volume_ml_std_over_views": std_ml,
         "views": int(len(view_idx)),
         **energy(volume_ml, category, foods),
         "category": category,
+        "method": blend or card.get("method"),
+        "parts": parts,
         "mesh": str(out_glb),
         "mesh_volume_ml": mesh_ml,
-        "v_hat": float(v_hat[0]),
+        "v_hat": v_used,
         "V_recon": v_recon,
         "trained_on": trained_on(card.get("training_data")),
         "plate_found": plate_found,
@@ -274,6 +305,7 @@ def collect_estimates(json_paths: Sequence[str], out_csv: str) -> None:
             {
                 "name": answer["name"],
                 "category": answer["category"],
+                "method": answer.get("method", ""),
                 "volume_ml": answer["volume_ml"],
                 "volume_ml_std": answer["volume_ml_std_over_views"],
                 "kcal": answer["kcal"],
