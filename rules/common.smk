@@ -263,7 +263,7 @@ def source_item(wildcards):
     return {
         key: value
         for key, value in SOURCE_ITEMS[wildcards.item].items()
-        if key != "split"
+        if key not in ("split", "dataset_split")
     }
 
 

@@ -33,6 +33,11 @@ rule evaluate:
             caption="../report/by_category.rst",
             category="Breakdowns",
         ),
+        by_dataset_split=report(
+            "results/metrics_by_dataset_split.csv",
+            caption="../report/by_dataset_split.rst",
+            category="Breakdowns",
+        ),
         ablation_views=report(
             "results/ablation_views.csv",
             caption="../report/ablation.rst",

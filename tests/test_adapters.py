@@ -343,8 +343,10 @@ def test_cross_dataset_combination_splits_and_refuses_clashes():
     both = adapters.combine_datasets({"omniobject3d": omni, "metafood3d": meta}, "omniobject3d", "metafood3d")
     assert dict(zip(both.item_id, both.split)) == {"a_1": "train", "a_2": "train", "b_1": "test", "b_2": "test"}
     assert dict(zip(both.item_id, both.dataset)) == {"a_1": "omniobject3d", "a_2": "omniobject3d", "b_1": "metafood3d", "b_2": "metafood3d"}
+    # each dataset's own split is kept beside, so the test dataset can be scored on its own test items
+    assert dict(zip(both.item_id, both.dataset_split)) == {"a_1": "train", "a_2": "test", "b_1": "test", "b_2": "train"}
     alone = adapters.combine_datasets({"metafood3d": meta}, "metafood3d", "metafood3d")
-    assert list(alone.split) == ["test", "train"]  # its own split stands
+    assert list(alone.split) == ["test", "train"] == list(alone.dataset_split)  # its own split stands
     with pytest.raises(ConfigError, match=r"item ids \['a_1', 'a_2'\] occur in both"):
         adapters.combine_datasets({"omniobject3d": omni, "metafood3d": omni}, "omniobject3d", "metafood3d")
 

@@ -64,7 +64,8 @@ def test_metrics_are_computed_from_the_predictions(tiny_run):
 
 
 def test_breakdowns_and_ablations_exist(tiny_run):
-    for name in ("metrics_all_frames", "metrics_by_size", "metrics_by_category", "ablation_views", "ablation_inputs"):
+    for name in ("metrics_all_frames", "metrics_by_size", "metrics_by_category", "metrics_by_dataset_split",
+                 "ablation_views", "ablation_inputs"):
         table = pd.read_csv(tiny_run / f"results/{name}.csv")
         assert len(table), name
     views = pd.read_csv(tiny_run / "results/ablation_views.csv")

@@ -32,6 +32,7 @@ ITEM_COLUMNS = [
     "kcal_per_g",
     "gt_kcal",
     "flag",  # a dataset's own doubt about the item (e.g. an implausible density), kept, not dropped
+    "dataset_split",  # the dataset's own split; ``split`` differs in a cross-dataset run
 ]
 FRAME_COLUMNS = [
     "item_id",

@@ -368,6 +368,9 @@ def evaluate_all(
     write_csv(outputs["per_photo"], metrics_table(predictions, items, per_photo=True))
     write_csv(outputs["by_size"], metrics_table(predictions, items, group_cols=("size_bucket",)))
     write_csv(outputs["by_category"], metrics_table(predictions, items, group_cols=("category",)))
+    if "dataset_split" not in items:  # an item sheet from before the column
+        items["dataset_split"] = items["split"]
+    write_csv(outputs["by_dataset_split"], metrics_table(predictions, items, group_cols=("dataset_split",)))
 
     views = {}
     for path in view_ablation_paths:

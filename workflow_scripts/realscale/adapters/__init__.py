@@ -105,12 +105,15 @@ def combine_datasets(parts: Mapping[str, pd.DataFrame], train: str, test: str) -
     """One item table (``item_id``, ``category``, ``split``, ``dataset``) from each dataset's items.
 
     With one dataset its own split stands; with two, every item of ``train`` trains and every
-    item of ``test`` is tested. An item id in both datasets is refused (ids are paths).
+    item of ``test`` is tested. ``dataset_split`` keeps each dataset's own split either way, so a
+    cross-dataset run can still be scored on, say, ECUSTFD's own test items. An item id in both
+    datasets is refused (ids are paths).
     """
     tables = []
     for name in dict.fromkeys([train, test]):
         table = parts[name].copy()
         table["dataset"] = name
+        table["dataset_split"] = table["split"]
         if train != test:
             table["split"] = "train" if name == train else "test"
         tables.append(table.reset_index(drop=True))

@@ -253,6 +253,7 @@ def build_adapter_sheets(
                 "kcal_per_g": kcal_per_g,
                 "gt_kcal": volume * float(density) * float(kcal_per_g),
                 "flag": cell_text(item.get("flag")),
+                "dataset_split": cell_text(item.get("dataset_split")) or item["split"],
             }
         )
     items = pd.DataFrame(rows, columns=ITEM_COLUMNS)
