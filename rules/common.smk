@@ -103,6 +103,9 @@ _shows_reference = any(
     bool({"synthfood", "meshes_csv"} & set(DATASETS))
     and float(DATASET["synthfood"]["photo"]["coins"]["probability"]) > 0
 )
+# The baselines that can run here; a blend runs where its reference baseline can (its learned
+# part runs on every dataset).
+_runnable = set(adapters.methods_for(DATASETS, list(BASELINE_METHODS))[0])
 if not _shows_reference:
     _left_out += [
         f"{m} left out: no photo of dataset {', '.join(DATASETS)} shows a reference object"
@@ -110,9 +113,6 @@ if not _shows_reference:
         if m in COIN_METHODS
     ]
     METHODS = [m for m in METHODS if m not in COIN_METHODS]
-# A blend runs where its reference baseline can (its learned part runs on every dataset).
-_runnable = set(adapters.methods_for(DATASETS, list(BASELINE_METHODS))[0])
-if not _shows_reference:
     _runnable -= set(COIN_METHODS)
 _blocked = [
     m for m in METHODS if m in BLEND_METHODS and BLEND_METHODS[m][1] not in _runnable
