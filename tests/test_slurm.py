@@ -36,6 +36,8 @@ SLURM_TINY = {"evaluate": {"extra_recons": [], "methods": ["dataset_mean", "pair
 # This cluster is one small node without GPUs: requests are capped to fit it.
 NODE_CAPS = {"mem_mb": 3000, "cpus_per_task": 1}
 PER_ITEM_ROOTS = ("data/synthfood", "results/masks", "results/meshes", "results/renders", "results/features")
+# snakemake with the plugin's pauses cut to fit this private node (see that file).
+PACED = Path(__file__).with_name("slurm_paced.py")
 SUBMITTED_RE = re.compile(r"SLURM job ?id (\d+)|SLURM job ID (\d+)", re.IGNORECASE)
 
 
@@ -145,7 +147,7 @@ def test_workflow_runs_through_sbatch_and_resumes_after_a_cancel(cluster, tmp_pa
     first_log = tmp_path / "first.log"
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0")
     # No retries in the first run, so the cancel stops it the way a lost node would.
-    cmd = [sys.executable, "-m", "snakemake", "results/metrics.csv", *SLURM_ARGS, "--retries", "0"]
+    cmd = [sys.executable, str(PACED), "results/metrics.csv", *SLURM_ARGS, "--retries", "0"]
     with first_log.open("w") as out:
         first = subprocess.Popen(cmd, cwd=workdir, env=env, stdout=out, stderr=subprocess.STDOUT)
         try:
@@ -174,7 +176,7 @@ def test_workflow_runs_through_sbatch_and_resumes_after_a_cancel(cluster, tmp_pa
     assert 0 < len(rendered) < 4, f"the cancel should leave some items done and some not: {rendered}"
     before = per_item_files(workdir, rendered)
 
-    rerun = snakemake(workdir, "results/metrics.csv", *SLURM_ARGS, timeout=1500)
+    rerun = snakemake(workdir, "results/metrics.csv", *SLURM_ARGS, timeout=1500, launcher=PACED)
     log = rerun.stdout + rerun.stderr
     metrics = pd.read_csv(workdir / "results/metrics.csv")
     assert set(metrics.method) == {"dataset_mean", "pairwise"}

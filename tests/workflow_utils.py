@@ -80,15 +80,18 @@ def snakemake(
     timeout: float = 900,
     env: dict | None = None,
     exact: bool = False,
+    launcher: Path | None = None,
 ) -> subprocess.CompletedProcess:
     """Run ``snakemake`` in ``workdir`` with the venv's interpreter; output is captured.
 
     Unless ``exact``, training jobs get one thread: on the tiny config two of them then run
-    side by side (threads are no rerun trigger, so nothing else changes).
+    side by side (threads are no rerun trigger, so nothing else changes). ``launcher``: a
+    script that runs snakemake in place of ``-m snakemake`` (tests/slurm_paced.py).
     """
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONHASHSEED="0", **(env or {}))
     extra = [] if exact or "-n" in args or "--unlock" in args else ["--set-threads", "train=1"]
-    cmd = [sys.executable, "-m", "snakemake", *args, *extra]
+    program = ["-m", "snakemake"] if launcher is None else [str(launcher)]
+    cmd = [sys.executable, *program, *args, *extra]
     result = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True, timeout=timeout)
     if check and result.returncode != 0:
         raise AssertionError(f"snakemake {' '.join(args)} failed ({result.returncode}):\n{result.stdout[-4000:]}\n{result.stderr[-6000:]}")
