@@ -18,7 +18,7 @@ from realscale.methods import (
     GEOM_METHODS,
     LEARNED_METHODS,
 )
-from realscale.checks import gate_paths
+from realscale.checks import gate_paths, write_usable_items
 from realscale.code_digest import CodeGraph
 
 DATASET = config["dataset"]
@@ -149,18 +149,23 @@ def code_version_of(script):
 
 
 _GATED_SHEET = {}
+# Without dataset.skip_invalid every item passes its checks or the run stops at item_sheets.
+PLANNED_SHEET = ITEMS.reset_index(drop=True)[["item_id", "split"]]
 
 
 def gated_sheet():
-    """Items that passed their input checks: the item_sheets checkpoint's sheet (read once per change).
+    """Items that pass their input checks (id, split).
 
-    While the checkpoint is still to run, Snakemake defers the jobs that ask, and builds
-    them once it has run.
+    Without dataset.skip_invalid, the plan's items: the DAG is known at parse time. With it,
+    the usable_items checkpoint's table (read once per change): while it is still to run,
+    Snakemake defers the jobs that ask, and builds them once it has run.
     """
-    path = checkpoints.item_sheets.get().output.item_sheet
+    if not DATASET["skip_invalid"]:
+        return PLANNED_SHEET
+    path = checkpoints.usable_items.get().output[0]
     stamp = os.stat(path).st_mtime_ns
     if _GATED_SHEET.get("stamp") != (path, stamp):
-        sheet = pd.read_csv(path, usecols=["item_id", "split"], dtype=str)
+        sheet = pd.read_csv(path, dtype=str)
         _GATED_SHEET.update(stamp=(path, stamp), sheet=sheet)
     return _GATED_SHEET["sheet"]
 
@@ -518,7 +523,8 @@ def estimate_inputs(wildcards):
     ref_file = Path("inputs") / f"{wildcards.name}.ref.txt"
     if ref_file.is_file():
         inputs["ref_file"] = str(ref_file)
-        if ESTIMATE_METHOD in BLEND_METHODS:  # only a photo with a reference object is blended
+        # only a photo with a reference object is blended
+        if ESTIMATE_METHOD in BLEND_METHODS:
             inputs["reference_fit"] = (
                 f"results/models/reference/{BLEND_METHODS[ESTIMATE_METHOD][1]}.json"
             )

@@ -33,15 +33,14 @@ rule synthfood_item:
         "../workflow_scripts/synthfood_item.py"
 
 
-checkpoint item_sheets:
-    """results/items.csv and results/frames.csv, the contract every later stage reads.
-
-    It first checks every item's photos, given masks and ground-truth mesh (one process for
-    all items; results/checks/{item}.json records each, and a later run re-reads only the items
-    whose files changed). Items with problems are refused (naming each bad file) or, with
-    dataset.skip_invalid, left out; the aggregate stages read the sheet to know which items
-    to wait for.
-    """
+rule item_sheets:
+    """results/items.csv and results/frames.csv, the contract every later stage reads, after
+    checking every item's photos, given masks and ground-truth mesh (one process for all items;
+    results/checks/{item}.json records each, and a later run re-reads only the items whose files
+    changed). Items with problems are refused (naming each bad file) or, with
+    dataset.skip_invalid, left out. Item chains do not wait for it: a bad file also fails its
+    own chain. It runs first wherever it is ready, so its message lists
+    every bad file."""
     input:
         metas=item_metas(),
         checked=GATE_FILES,
@@ -53,6 +52,7 @@ checkpoint item_sheets:
         excluded="results/excluded_items.csv",
     log:
         "logs/item_sheets.log",
+    priority: 100
     localrule: True
     conda:
         "../envs/realscale.yaml"
@@ -66,6 +66,22 @@ checkpoint item_sheets:
         skip_invalid=DATASET["skip_invalid"],
     script:
         "../workflow_scripts/item_sheets.py"
+
+
+checkpoint usable_items:
+    """With dataset.skip_invalid only: the items that passed their checks (id, split), which the
+    aggregate stages read to know which items to wait for. Without it every item passes or the run
+    stops, so the plan's items are the sheet's and no checkpoint is needed."""
+    input:
+        "results/items.csv",
+    output:
+        "results/usable_items.csv",
+    log:
+        "logs/usable_items.log",
+    localrule: True
+    run:
+        count = write_usable_items(input[0], output[0])
+        Path(log[0]).write_text(f"{count} items passed their checks\n")
 
 
 # --------------------------------------------------------------------------- other datasets (README "Datasets")

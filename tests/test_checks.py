@@ -8,7 +8,7 @@ import pytest
 import trimesh
 from PIL import Image
 
-from realscale.checks import check_item, gate_items, problems_of, refuse
+from realscale.checks import check_item, gate_items, problems_of, refuse, write_usable_items
 from realscale.errors import InputError
 
 
@@ -134,3 +134,15 @@ def test_checked_items_records_a_missing_file(good_item, tmp_path):
     assert gate_paths(item) == [missing]
     record = checked_items([item], tmp_path / "checks", "v1", log=lambda _: None)[0]
     assert not record["ok"] and record["problems"][0]["path"] == missing and record["files"] == {missing: None}
+
+
+def test_usable_items_keep_each_gated_item_with_its_split(tmp_path):
+    sheet = tmp_path / "items.csv"
+    pd.DataFrame(
+        {"item_id": ["a_1", "007", "b_2"], "split": ["train", "test", "test"], "category": ["a", "a", "b"]}
+    ).to_csv(sheet, index=False)
+    out = tmp_path / "usable.csv"
+    assert write_usable_items(sheet, out) == 3
+    usable = pd.read_csv(out, dtype=str)
+    assert list(usable.columns) == ["item_id", "split"]
+    assert usable.values.tolist() == [["a_1", "train"], ["007", "test"], ["b_2", "test"]]  # "007" stays text

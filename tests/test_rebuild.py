@@ -13,7 +13,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workflow_utils import TARGETS, clone_workdir, dry_run_jobs, executed_jobs, override, snakemake
+from workflow_utils import (
+    TARGETS,
+    clone_workdir,
+    dry_run_jobs,
+    executed_jobs,
+    make_workdir,
+    override,
+    snakemake,
+)
 
 # The tiny-run tests share one xdist worker, so the session's tiny run is built once.
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("tiny")]
@@ -97,6 +105,25 @@ def test_adding_one_item_builds_only_its_chain_then_retrains(tiny_run, tmp_path)
     assert "input checks: 1 item(s) read, 4 unchanged" in (workdir / "logs/item_sheets.log").read_text()
     assert rules["real_scale_meshes"] == 1
     assert len(list((workdir / "results/real_scale/efficientnet-lite0/silhouette").glob("*.glb"))) == (items.split == "test").sum()
+
+
+def test_a_fresh_checkout_plans_every_job_before_any_has_run(tmp_path):
+    """Without dataset.skip_invalid the item list is the plan's, so no checkpoint defers the
+    training and evaluation: the first dry run counts every job of the tiny run."""
+    jobs = dry_run_jobs(make_workdir(tmp_path / "fresh"), *TARGETS)
+    assert jobs == {
+        "synthfood_item": 4, "item_sheets": 1, "segment_item": 4, "reconstruct": 8, "render_views": 8,
+        "export_encoder": 1, "embed_item": 4, "baseline": 5, **LEARNING,
+    }
+
+
+def test_skip_invalid_defers_the_aggregates_to_the_usable_items_checkpoint(tiny_run):
+    """With it the checks decide which items train, so the stages that read the items wait
+    for the checkpoint; switching it never reruns a check or a per-item job."""
+    config = override(tiny_run, "skip", {"dataset": {"skip_invalid": True}})
+    jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", config)
+    assert jobs["item_sheets"] == jobs["usable_items"] == 1
+    assert not PER_ITEM_RULES & set(jobs)
 
 
 def test_second_checkout_reuses_cached_features(tiny_run, tmp_path):

@@ -151,10 +151,10 @@ def test_workflow_runs_through_sbatch_and_resumes_after_a_cancel(cluster, tmp_pa
     with first_log.open("w") as out:
         first = subprocess.Popen(cmd, cwd=workdir, env=env, stdout=out, stderr=subprocess.STDOUT)
         try:
-            # Past the item gate, the running "items" jobs are item chains that render.
+            # Once one item's chain has rendered, the running "items" jobs are other items' chains.
             deadline = time.monotonic() + 900
-            while not (workdir / "results/items.csv").exists():
-                assert first.poll() is None and time.monotonic() < deadline, "the item gate never passed"
+            while not any((workdir / "results/renders/silhouette").glob("*/*/views.json")):
+                assert first.poll() is None and time.monotonic() < deadline, "no item chain finished"
                 time.sleep(1)
             victim = running_job(workdir, "items", deadline)
             subprocess.run(["scancel", victim], check=True)
@@ -167,9 +167,9 @@ def test_workflow_runs_through_sbatch_and_resumes_after_a_cancel(cluster, tmp_pa
     assert first.returncode != 0, f"the cancelled run should fail:\n{log[-3000:]}"
     assert "CANCELLED" in log and victim in log, log[-3000:]
     assert not (workdir / "results/metrics.csv").exists()
-    # Each item's photos went out as one grouped SLURM job before the item gate, and the
-    # cancelled item's mask -> mesh -> renders chain as another after it.
-    assert len(item_group_ids(log)) >= 4 + 1, "each item's chain should be grouped into SLURM jobs"
+    # Each item's whole chain (photos, mask, meshes, renders) went out as one grouped SLURM job:
+    # it waits for no other item.
+    assert len(item_group_ids(log)) == 4, "each item's chain should be one grouped SLURM job"
 
     # Items whose chain finished (their renders exist); the cancelled one is not among them.
     rendered = {p.parts[-3] for p in (workdir / "results/renders/silhouette").glob("*/*/views.json")}

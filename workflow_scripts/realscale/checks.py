@@ -20,7 +20,7 @@ from typing import Callable, Iterable, Mapping, Sequence
 import pandas as pd
 
 from .errors import InputError
-from .io import read_json, write_json
+from .io import read_json, write_csv, write_json
 
 CHECK_VERSION = "1"
 EXCLUDED_COLUMNS = ["item_id", "category", "split", "frame_id", "path", "reason"]
@@ -205,3 +205,11 @@ def gate_items(
     if bad:
         log(f"{len(bad)} of {len(items)} items excluded for bad input: {', '.join(bad)}")
     return items[~items.item_id.isin(bad)], frames[~frames.item_id.isin(bad)], excluded
+
+
+def write_usable_items(item_sheet: str | os.PathLike, out_path: str | os.PathLike) -> int:
+    """The id and split of every item of ``item_sheet`` (the gated results/items.csv), written
+    atomically to ``out_path``: the usable_items checkpoint's table. Returns their count."""
+    usable = pd.read_csv(item_sheet, usecols=["item_id", "split"], dtype=str)
+    write_csv(out_path, usable)
+    return len(usable)
