@@ -412,18 +412,20 @@ def _holes(path: Path) -> None:
     mesh.export(path)
 
 
+# The last field: whether the test then fixes the file and reruns to the clean metrics (once per
+# kind of file: the rerun does not depend on how the file was broken, and each costs a retraining).
 GATE_FAULTS = [
-    ("truncated_photo", "photos/f00.png", _truncated, "cannot decode image"),
-    ("garbage_photo", "photos/f00.png", _garbage, "cannot decode image"),
-    ("zero_byte_mask", "masks/f00.png", _zero_bytes, "empty (0 bytes)"),
-    ("all_white_mask", "masks/f00.png", _all_white, "covers the whole image"),
-    ("garbage_gt_mesh", "mesh.ply", _garbage, "cannot read mesh"),
-    ("gt_mesh_with_holes", "mesh.ply", _holes, "not watertight"),
+    ("truncated_photo", "photos/f00.png", _truncated, "cannot decode image", True),
+    ("garbage_photo", "photos/f00.png", _garbage, "cannot decode image", False),
+    ("zero_byte_mask", "masks/f00.png", _zero_bytes, "empty (0 bytes)", True),
+    ("all_white_mask", "masks/f00.png", _all_white, "covers the whole image", False),
+    ("garbage_gt_mesh", "mesh.ply", _garbage, "cannot read mesh", False),
+    ("gt_mesh_with_holes", "mesh.ply", _holes, "not watertight", True),
 ]
 
 
-@pytest.mark.parametrize("name,file,corrupt,message", GATE_FAULTS, ids=[f[0] for f in GATE_FAULTS])
-def test_bad_dataset_file_stops_the_run_naming_item_and_file(run_dir, baseline, name, file, corrupt, message):
+@pytest.mark.parametrize("name,file,corrupt,message,fix", GATE_FAULTS, ids=[f[0] for f in GATE_FAULTS])
+def test_bad_dataset_file_stops_the_run_naming_item_and_file(run_dir, baseline, name, file, corrupt, message, fix):
     item = first_item(baseline, "test")
     bad = f"data/synthfood/{item}/{file}"
     corrupt(run_dir / bad)
@@ -437,9 +439,9 @@ def test_bad_dataset_file_stops_the_run_naming_item_and_file(run_dir, baseline, 
     assert not record["ok"] and record["problems"][0]["path"] == bad
     assert not (run_dir / "results/items.csv").exists()
     assert leftover_temps(run_dir) == []
-    # Fixed (the original file put back, as a user would): the metrics match the clean run's.
-    shutil.copyfile(baseline.pristine / bad, run_dir / bad)
-    rerun_matches_baseline(run_dir, baseline)
+    if fix:  # the original file put back, as a user would: the metrics match the clean run's
+        shutil.copyfile(baseline.pristine / bad, run_dir / bad)
+        rerun_matches_baseline(run_dir, baseline)
 
 
 def test_skip_invalid_leaves_out_one_bad_item_and_says_so(run_dir, baseline):
