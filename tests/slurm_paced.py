@@ -19,8 +19,8 @@ import types
 import snakemake_executor_plugin_slurm as plugin
 from snakemake.cli import main
 
-SUBMIT_PAUSE_S = 0.5
-STATUS_INTERVAL_S = 3.0
+SUBMIT_PAUSE_S = 0.1
+STATUS_INTERVAL_S = 1.0
 
 
 def _short_sleep(seconds: float) -> None:
