@@ -18,6 +18,7 @@ report: "report/workflow.rst"
 
 
 include: "rules/common.smk"
+include: "rules/scheduling.smk"
 include: "rules/dataset.smk"
 include: "rules/segment.smk"
 include: "rules/reconstruct.smk"
