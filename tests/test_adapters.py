@@ -13,7 +13,7 @@ import adapter_layouts as layouts
 from realscale import adapters
 from realscale.adapters import ScanSettings
 from realscale.adapters.base import pick_evenly, stratified_split_count
-from realscale.dataset import ItemFiles
+from realscale.layout import ItemFiles
 from realscale.errors import ConfigError, InputError
 
 SETTINGS = ScanSettings(frames_per_item=2, seed=0, test_fraction=0.5)

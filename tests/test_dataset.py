@@ -4,6 +4,7 @@ import pandas as pd
 import pytest
 
 from realscale import dataset as ds
+from realscale import layout
 from realscale.errors import ConfigError
 
 
@@ -74,9 +75,9 @@ def test_recon_frames_and_pairing():
 @pytest.mark.parametrize("bad", ["has space", "a/b", "ünïcode", "", "-lead"])
 def test_bad_item_ids_are_refused_with_the_id(bad):
     with pytest.raises(ConfigError, match="not supported"):
-        ds.check_item_id(bad)
+        layout.check_item_id(bad)
 
 
 def test_good_item_ids_pass():
-    assert ds.check_item_id("apple_000") == "apple_000"
-    assert ds.check_item_id("carrot-8.v2") == "carrot-8.v2"
+    assert layout.check_item_id("apple_000") == "apple_000"
+    assert layout.check_item_id("carrot-8.v2") == "carrot-8.v2"

@@ -178,7 +178,7 @@ def test_warnings_say_when_a_photo_is_outside_the_training_data():
 
 @pytest.mark.slow
 def test_estimates_of_fresh_photos(tmp_path):
-    from realscale.dataset import ItemFiles
+    from realscale.layout import ItemFiles
     from realscale.synthfood.generate import PhotoShoot, generate_item
 
     workdir = make_workdir(tmp_path / "wf", {"evaluate": {"extra_recons": []}})

@@ -225,7 +225,7 @@ def test_plate_in_photo_gives_the_full_size_ellipse_and_its_colour(tmp_path, pla
 
 def test_staging_names_the_known_plate_by_its_colour_and_writes_black_without_one(tmp_path):
     from realscale.adapters import stage
-    from realscale.dataset import ItemFiles
+    from realscale.layout import ItemFiles
     from realscale.references import load_references
 
     frames, truths = [], []

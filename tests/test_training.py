@@ -343,7 +343,7 @@ def test_own_adam_and_step_schedule_match_torch_optim_bit_for_bit(weight_decay):
         return step, opt.end_epoch, lambda: opt.lr
 
     def theirs(net):
-        opt = torch.optim.Adam(net.parameters(), lr=1e-2, weight_decay=weight_decay)
+        opt = torch.optim.Adam(net.parameters(), lr=1e-2, weight_decay=weight_decay, fused=True)
         sched = torch.optim.lr_scheduler.StepLR(opt, step_size=3, gamma=0.7)
 
         def step():

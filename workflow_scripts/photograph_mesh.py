@@ -1,7 +1,7 @@
 """Rule photograph_mesh: photograph one staged meshes_csv mesh on the synthfood table scene."""
 
 from realscale import logs
-from realscale.dataset import ItemFiles
+from realscale.layout import ItemFiles
 from realscale.synthfood.generate import PhotoShoot, photograph_mesh_item
 
 log = logs.configure(snakemake.log[0], "photograph_mesh")

@@ -2,7 +2,7 @@
 
 from realscale import logs
 from realscale.adapters.stage import stage_photo_item
-from realscale.dataset import ItemFiles
+from realscale.layout import ItemFiles
 
 log = logs.configure(snakemake.log[0], "stage_photos")
 with logs.reported_errors(log):

@@ -1,7 +1,7 @@
 """Rule synthfood_item: generate one procedural food and photograph its frames."""
 
 from realscale import logs
-from realscale.dataset import ItemFiles
+from realscale.layout import ItemFiles
 from realscale.synthfood.generate import PhotoShoot, generate_item
 
 log = logs.configure(snakemake.log[0], "synthfood_item")

@@ -9,8 +9,6 @@ camera intrinsics.
 
 from __future__ import annotations
 
-import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -18,7 +16,7 @@ from typing import Iterable, Sequence
 import pandas as pd
 
 from .errors import ConfigError, InputError
-from .io import number_or_nan
+from .layout import check_item_id
 from .seeding import stable_seed
 
 ITEM_COLUMNS = [
@@ -57,33 +55,7 @@ FRAME_COLUMNS = [
     "ref_size_m",  # the reference object's known size (its table measure)
     "plate_object",  # the plate's name in config/reference_objects.csv where it is a known one, else empty
 ]
-ID_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 FRAME_PREFIX = "f"
-
-
-@dataclass(frozen=True)
-class ItemFiles:
-    """One item's files in the canonical layout ``data/{dataset}/{item}/`` that a staging job writes.
-
-    ``photos``, ``masks`` and ``plate_masks`` have one path per frame, in frame order
-    (``plate_masks`` is empty for datasets that bring their own photos); ``mesh`` is the
-    item's ground-truth mesh in the layout, where it has one.
-    """
-
-    meta: str
-    photos: Sequence[str]
-    masks: Sequence[str]
-    plate_masks: Sequence[str] = ()
-    mesh: str | None = None
-
-    @classmethod
-    def of(cls, named, mesh: str | None = None) -> ItemFiles:
-        """From a job's named outputs (``meta``, ``photos``, ``masks``, optionally ``plate_masks``)."""
-        plates = getattr(named, "plate_masks", ())
-        return cls(
-            str(named.meta), [str(p) for p in named.photos], [str(p) for p in named.masks], [str(p) for p in plates],
-            None if mesh is None else str(mesh),
-        )
 
 
 def frame_ids(frames_per_item: int) -> list[str]:
@@ -91,16 +63,6 @@ def frame_ids(frames_per_item: int) -> list[str]:
     if frames_per_item < 1:
         raise ConfigError(f"dataset.frames_per_item must be >= 1, got {frames_per_item}")
     return [f"{FRAME_PREFIX}{i:02d}" for i in range(frames_per_item)]
-
-
-def check_item_id(item_id: str, source: str = "the item sheet") -> str:
-    """Refuse ids that cannot be a path component or a Snakemake wildcard value."""
-    if not ID_PATTERN.match(item_id):
-        raise ConfigError(
-            f"item id {item_id!r} in {source} is not supported: use letters, digits, '_', '-' or '.' "
-            "(no spaces, slashes or other characters), starting with a letter or digit"
-        )
-    return item_id
 
 
 def stratified_split(
@@ -203,19 +165,6 @@ def build_frame_sheet(item_meta: dict[str, dict]) -> pd.DataFrame:
         for frame in meta["frames"]:
             rows.append({"item_id": item_id, **{k: frame.get(k) for k in FRAME_COLUMNS if k != "item_id"}})
     return pd.DataFrame(rows, columns=FRAME_COLUMNS)
-
-
-def base_meta(dataset: str, item: dict) -> dict:
-    """The fields of a staged item's meta.json that come from its scan row (volume None when unknown)."""
-    volume = number_or_nan(item["gt_volume_ml"])
-    return {
-        "item_id": item["item_id"],
-        "category": item["category"],
-        "dataset": dataset,
-        "mesh": "",
-        "volume_ml": volume if math.isfinite(volume) else None,
-        "source_mesh": item.get("source_mesh", ""),
-    }
 
 
 # --------------------------------------------------------------------------- reading the sheets back

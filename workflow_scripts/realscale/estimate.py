@@ -18,6 +18,7 @@ from PIL import Image
 
 from .errors import ConfigError, InputError
 from .io import atomic_path, load_image, load_npy, read_json, save_image, write_csv, write_json
+from .layout import check_item_id
 from .render import read_views
 from .segment import box_text, checked_box, parse_box, plate_in_photo, scaled_box
 
@@ -378,8 +379,6 @@ PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".bmp")
 
 def discover_photos(folder: str) -> dict[str, str]:
     """``{name: path}`` of the photos in ``folder`` (``<name>.mask.png`` masks are not photos)."""
-    from .dataset import check_item_id  # deferred: .dataset imports pandas (~1.2 s)
-
     root = Path(folder)
     if not root.is_dir():
         return {}

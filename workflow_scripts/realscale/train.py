@@ -242,11 +242,13 @@ def train_scale_model(
 
 
 class Adam:
-    """Adam with L2 weight decay and a StepLR schedule: torch.optim.Adam's single-tensor update
-    (the one it takes on the CPU) and StepLR's decay, step for step.
+    """Adam with L2 weight decay and a StepLR schedule: ``torch.optim.Adam(fused=True)``'s update
+    and StepLR's decay, step for step.
 
     Written out because every torch.optim optimizer imports torch's compiler when it is
     built, some 3 s per training process, more than the whole fit takes on a small dataset.
+    The fused kernel updates each parameter in one pass; the single-tensor update makes seven
+    over 1.4 M weights and took some 30% of a fit on the CPU.
     """
 
     def __init__(self, params, lr: float, weight_decay: float = 0.0, betas=(0.9, 0.999), eps: float = 1e-8,
@@ -254,10 +256,11 @@ class Adam:
         self.params = [p for p in params if p.requires_grad]
         self.lr, self.weight_decay, self.betas, self.eps = lr, weight_decay, betas, eps
         self.step_size, self.gamma = step_size, gamma
-        self.steps = 0
         self.epochs = 0
         self.exp_avg = [torch.zeros_like(p) for p in self.params]
         self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
+        # One step count per parameter, as a float tensor on its device: what the kernel reads.
+        self.state_steps = [torch.zeros((), dtype=torch.float32, device=p.device) for p in self.params]
 
     def zero_grad(self) -> None:
         for param in self.params:
@@ -265,21 +268,26 @@ class Adam:
 
     @torch.no_grad()
     def step(self) -> None:
+        live = [k for k, param in enumerate(self.params) if param.grad is not None]
+        steps = [self.state_steps[k] for k in live]
+        for step in steps:
+            step.add_(1)
         beta1, beta2 = self.betas
-        self.steps += 1
-        bias_correction1 = 1 - beta1**self.steps
-        bias_correction2_sqrt = (1 - beta2**self.steps) ** 0.5
-        step_size = self.lr / bias_correction1
-        for param, exp_avg, exp_avg_sq in zip(self.params, self.exp_avg, self.exp_avg_sq):
-            grad = param.grad
-            if grad is None:
-                continue
-            if self.weight_decay:
-                grad = grad.add(param, alpha=self.weight_decay)
-            exp_avg.lerp_(grad, 1 - beta1)
-            exp_avg_sq.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
-            denom = (exp_avg_sq.sqrt() / bias_correction2_sqrt).add_(self.eps)
-            param.addcdiv_(exp_avg, denom, value=-step_size)
+        torch._fused_adam_(
+            [self.params[k] for k in live],
+            [self.params[k].grad for k in live],
+            [self.exp_avg[k] for k in live],
+            [self.exp_avg_sq[k] for k in live],
+            [],
+            steps,
+            lr=self.lr,
+            beta1=beta1,
+            beta2=beta2,
+            weight_decay=self.weight_decay,
+            eps=self.eps,
+            amsgrad=False,
+            maximize=False,
+        )
 
     def end_epoch(self) -> None:
         """StepLR: the learning rate times gamma every ``step_size`` epochs (multiplied, as StepLR does)."""

@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from ..dataset import check_item_id, frame_ids, stratified_split
+from ..dataset import frame_ids, stratified_split
+from ..layout import check_item_id
 from ..errors import ConfigError, InputError
 from ..seeding import stable_seed
 

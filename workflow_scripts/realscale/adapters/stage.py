@@ -19,7 +19,8 @@ import numpy as np
 import pandas as pd
 
 from ..checks import EXCLUDED_COLUMNS, gate_items
-from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, ItemFiles, base_meta, build_frame_sheet
+from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, build_frame_sheet
+from ..layout import ItemFiles, base_meta
 from ..errors import ConfigError, InputError
 from ..foods import load_foods
 from ..io import cell_text, image_size, load_image, number_or_nan, read_json, save_image, write_csv, write_json

@@ -12,7 +12,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..dataset import ItemFiles, base_meta
+from ..layout import ItemFiles, base_meta
 from ..foods import load_foods
 from ..io import read_json, write_json
 from ..errors import ConfigError
