@@ -7,9 +7,9 @@ Cases (pairwise method, batch size 64, hidden (512, 256), Adam):
                     d = 128: the pair tables have the full size, the per-step work is 10x smaller,
                     which makes the loop's own overhead (gather, shuffle, logging) count *more*
                     in the ratio. ``--full`` runs d = 1280 (meant for a GPU).
-The bare loop trains the same layers with torch.optim.Adam's default CPU update (single-tensor) 
-(Linear-ReLU-Linear-ReLU-Linear, same bounded output and normalized L1 loss) on a pre-built, pre-standardized (pairs, 2d) tensor sliced by a
-random permutation. Ratio = bare seconds per epoch / train_scale_model seconds per epoch
+The bare loop trains the same layers (Linear-ReLU-Linear-ReLU-Linear, same bounded output
+and normalized L1 loss) with torch.optim.Adam's default CPU update (single-tensor), on a
+pre-built, pre-standardized (pairs, 2d) tensor sliced by a random permutation. Ratio = bare seconds per epoch / train_scale_model seconds per epoch
 (1.0: no overhead; target >= 0.9).
 
 Run: python benchmarks/bench_train.py [--threads N] [--epochs E] [--full]

@@ -20,6 +20,7 @@ from realscale.methods import (
 )
 from realscale.checks import gate_paths, write_usable_items
 from realscale.code_digest import CodeGraph
+from realscale.layout import ID_REGEX
 
 DATASET = config["dataset"]
 SEED = DATASET["seed"]
@@ -127,14 +128,14 @@ adapters.check_reconstructors(DATASETS, [RECON, *config["evaluate"]["extra_recon
 
 
 wildcard_constraints:
-    item=r"[A-Za-z0-9][A-Za-z0-9_.\-]*",
+    item=ID_REGEX,
     frame=r"f\d\d",
     segment=r"provided|grabcut|sam",
     recon=r"silhouette|command|external|oracle",
     encoder=r"[a-z0-9\-]+",
     method=r"[a-z_]+",
     views=r"\d+",
-    name=r"[A-Za-z0-9][A-Za-z0-9_.\-]*",
+    name=ID_REGEX,
 
 
 CODE_GRAPH = CodeGraph(Path(workflow.basedir) / "workflow_scripts")

@@ -15,7 +15,9 @@ from typing import Sequence
 from .errors import ConfigError
 from .io import number_or_nan
 
-ID_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+#: An item id (or an estimate's photo name): a path component and a Snakemake wildcard value.
+ID_REGEX = r"[A-Za-z0-9][A-Za-z0-9_.-]*"
+ID_PATTERN = re.compile(f"^{ID_REGEX}$")
 
 
 @dataclass(frozen=True)

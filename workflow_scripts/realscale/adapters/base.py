@@ -18,8 +18,8 @@ import numpy as np
 import pandas as pd
 
 from ..dataset import frame_ids, stratified_split
-from ..layout import check_item_id
 from ..errors import ConfigError, InputError
+from ..layout import check_item_id
 from ..seeding import stable_seed
 
 if TYPE_CHECKING:

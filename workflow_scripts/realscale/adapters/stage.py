@@ -20,10 +20,10 @@ import pandas as pd
 
 from ..checks import EXCLUDED_COLUMNS, gate_items
 from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, build_frame_sheet
-from ..layout import ItemFiles, base_meta
 from ..errors import ConfigError, InputError
 from ..foods import load_foods
 from ..io import cell_text, image_size, load_image, number_or_nan, read_json, save_image, write_csv, write_json
+from ..layout import ItemFiles, base_meta
 from ..mesh import load_mesh, save_mesh
 from ..references import load_references
 from ..segment import box_text, parse_box, plate_in_photo, segment
