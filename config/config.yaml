@@ -136,3 +136,11 @@ estimate:
   # trainval photos: 25.7% against pairwise_geom's 33.0% and pairwise's 52.2%); pairwise: the paper's
   method: pairwise_geom_coin
   model_dir: ""
+  # The estimates' own pairwise_geom: feature noise and no plate cues, as config/sim2real.yaml.
+  # On ECUSTFD's trainval photos, trained on this synthfood: 42.8% against 48.8% with train's
+  # settings (docs/estimate.md); the main job's metrics keep train's. false: the main job's model.
+  own_model: true
+  train:
+    feature_noise: 2.0
+    cues: [food_area_frac, food_bbox_w_frac, food_bbox_h_frac, food_sqrt_area_frac, has_ref, ref_major_frac,
+           food_sqrt_area_m, food_bbox_m, log_food_area_m2]

@@ -655,3 +655,19 @@ properties:
         description: Folder holding a trained model.pt and model.json of estimate.method (e.g. copied from another machine); empty trains one here.
         default: ""
         type: string
+      own_model:
+        description: >
+          true: estimates use a model of their own, trained with estimate.train's settings over
+          train's (rule train_for_estimates, into results/models/{encoder}/{recon}/for_estimates/);
+          false: the main job's model.
+        default: true
+        type: boolean
+      train:
+        description: >
+          Settings of the estimates' own model that differ from train's (and train.methods'). The
+          default was chosen for real photos: ECUSTFD's trainval items, with models trained on the
+          embedded synthfood (docs/estimate.md).
+        default: {}
+        type: object
+        propertyNames:
+          enum: [epochs, batch_size, lr, step_size, gamma, hidden, dropout, margin, seed, weight_decay, val_fraction, patience, restore_best, feature_noise, cues]

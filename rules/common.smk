@@ -350,6 +350,11 @@ def train_settings(wildcards):
     return {**shared, **own}
 
 
+def estimate_train_settings(wildcards):
+    """The settings of the model estimates use: :func:`train_settings`, then ``estimate.train``."""
+    return {**train_settings(wildcards), **config["estimate"]["train"]}
+
+
 def prediction_inputs(wildcards):
     """Only the test items: the model carries its own train-set standardization."""
     return study_inputs(wildcards, gated_items("test"))
@@ -494,10 +499,13 @@ ESTIMATE_MODEL = BLEND_METHODS.get(ESTIMATE_METHOD, (ESTIMATE_METHOD,))[0]
 
 
 def estimate_model_files():
-    """The model used for estimates (estimate.method): estimate.model_dir, or the one this workflow trains."""
+    """The model used for estimates (estimate.method): estimate.model_dir, else the one this workflow
+    trains for them (estimate.own_model, with estimate.train's settings), else the main job's.
+    """
+    own = "for_estimates/" if config["estimate"]["own_model"] else ""
     folder = (
         config["estimate"]["model_dir"]
-        or f"results/models/{ENCODER}/{RECON}/{ESTIMATE_MODEL}"
+        or f"results/models/{ENCODER}/{RECON}/{own}{ESTIMATE_MODEL}"
     )
     return {"model": f"{folder}/model.pt", "card": f"{folder}/model.json"}
 

@@ -96,6 +96,7 @@ rule coin_prior_fit:
         frame_sheet="results/frames.csv",
         masks=lambda wildcards: every_mask(),
         references=DATASET["reference_objects"],
+        foods=DATASET["synthfood"]["foods_table"],
     output:
         fit="results/models/reference/coin_prior.json",
     log:

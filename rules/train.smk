@@ -28,3 +28,20 @@ rule train:
         feature_version=encoder_version,
     script:
         "../workflow_scripts/train.py"
+
+
+# The model that estimates of user photos use: trained like ``train``, with ``estimate.train``'s
+# settings on top (chosen for real photos, where the main job's are chosen for its test split).
+use rule train as train_for_estimates with:
+    output:
+        model=protected(
+            "results/models/{encoder}/{recon}/for_estimates/{method}/model.pt"
+        ),
+        card="results/models/{encoder}/{recon}/for_estimates/{method}/model.json",
+        train_log="results/models/{encoder}/{recon}/for_estimates/{method}/train_log.csv",
+    log:
+        "logs/train/{encoder}/{recon}/for_estimates/{method}.log",
+    benchmark:
+        "benchmarks/out/train/{encoder}/{recon}/for_estimates/{method}.tsv"
+    params:
+        train=estimate_train_settings,

@@ -31,7 +31,7 @@ from realscale.estimate import (
 )
 from realscale.foods import load_foods
 from realscale.references import GEOM_CUE_NAMES, load_references
-from workflow_utils import REPO, make_workdir, snakemake
+from workflow_utils import REPO, dry_run_jobs, make_workdir, snakemake
 
 FOODS = load_foods(REPO / "config" / "foods.csv")
 
@@ -211,6 +211,14 @@ def test_estimates_of_fresh_photos(tmp_path):
         with Image.open(workdir / f"estimates/{name}.png") as figure:
             figure.verify()
     apple = json.loads((workdir / "estimates/lunch_apple.json").read_text())
+    # The estimates' own model: trained with estimate.train's settings over train's.
+    own = "results/models/efficientnet-lite0/silhouette/for_estimates/pairwise_geom"
+    assert apple["model"]["path"] == f"{own}/model.pt"
+    card = json.loads((workdir / own / "model.json").read_text())
+    assert card["train"]["feature_noise"] == 2.0 and "plate_major_frac" not in card["train"]["cues"]
+    assert card["train"]["epochs"] == 3  # the rest from train (the tiny config's)
+    assert not (workdir / "results/models/efficientnet-lite0/silhouette/pairwise_geom").exists()
+    assert apple["reference_correction"] == "category"
     assert apple["trained_on"].startswith("synthfood (procedural foods photographed by Blender)")
     assert apple["model"]["training_data"]["categories"] == ["apple", "cheese"]
     assert apple["confident"] == (not apple["warnings"])
@@ -225,6 +233,19 @@ def test_estimates_of_fresh_photos(tmp_path):
     # photos already estimated are not redone
     rerun = snakemake(workdir, "-n", "estimates/all.csv")
     assert "Nothing to be done" in rerun.stdout + rerun.stderr
+
+
+def test_estimates_use_the_main_jobs_model_when_asked(tmp_path):
+    def planned(name: str, estimate: dict) -> dict[str, int]:
+        workdir = make_workdir(tmp_path / name, {"evaluate": {"extra_recons": []}, "estimate": estimate})
+        (workdir / "inputs").mkdir(exist_ok=True)
+        Image.fromarray(np.full((64, 64, 3), 128, np.uint8)).save(workdir / "inputs/lunch.png")
+        return dry_run_jobs(workdir, "estimates/lunch.json")
+
+    main = planned("main", {"own_model": False})
+    assert "train_for_estimates" not in main and main["train"] == 1
+    own = planned("own", {})
+    assert own["train_for_estimates"] == 1 and "train" not in own
 
 
 GEOM_VIEWS = 4

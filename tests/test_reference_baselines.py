@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -191,3 +192,33 @@ def test_the_saved_coin_prior_fit_predicts_what_coin_prior_predicts(tmp_path):
     fit = ReferencePriors.from_dict(baselines.fit_coin_prior(study).to_dict())
     metric = study.test["area_m2"].to_numpy() ** 1.5 * 1e6
     assert fit.lookup(study.test.category, study.test.view, metric) == pytest.approx(predicted.V_est_ml.to_numpy())
+
+
+def test_an_unseen_category_takes_the_correction_of_its_shape_family(tmp_path):
+    """ECUSTFD's bread is made by synthfood's bread_slice generator: a model that saw bread slices
+    corrects a bread photo as a slice; grape has no generator and takes the mean over all photos."""
+    from realscale.foods import shape_families
+
+    families = shape_families(load_foods(FOODS))
+    assert families["bread"] == "bread_slice" and "grape" not in families
+    # correction 0.5 for bread_slice (gt 62.5 mL on 125 mL), 2 for apple (250 mL)
+    train = [("s1", "train", "bread_slice", "top", 20, 10, 62.5), ("a1", "train", "apple", "top", 20, 10, 250.0)]
+    test = [("b1", "test", "bread", "top", 20, 10, 60.0), ("g1", "test", "grape", "top", 20, 10, 100.0)]
+    items, frames, masks = _study(tmp_path, train + test)
+    items.to_csv(tmp_path / "items.csv", index=False)
+    frames.to_csv(tmp_path / "frames.csv", index=False)
+    mask_paths = []  # laid out as the workflow's: masks/{item}/{frame}.png
+    for (item, frame), path in masks.items():
+        (tmp_path / "masks" / item).mkdir(parents=True)
+        mask_paths.append(str(Path(path).rename(tmp_path / "masks" / item / f"{frame}.png")))
+    out = baselines.run_baseline(
+        "coin_prior", str(tmp_path / "items.csv"), str(tmp_path / "frames.csv"), [], 1, 0, str(tmp_path / "out.csv"),
+        log=lambda _: None, mask_paths=mask_paths, foods_table=FOODS, references_table=REPO_TABLE,
+    ).set_index("item_id")
+    assert out.correction["b1"] == pytest.approx(0.5)
+    assert out.correction["g1"] == pytest.approx(1.0)  # exp(mean(log 0.5, log 2))
+    fit = baselines.write_coin_prior_fit(
+        str(tmp_path / "items.csv"), str(tmp_path / "frames.csv"), mask_paths, REPO_TABLE, 1, 0,
+        str(tmp_path / "fit.json"), log=lambda _: None, foods_table=FOODS,
+    )
+    assert fit.correction_source("bread") == "family bread_slice"

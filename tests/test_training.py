@@ -409,6 +409,33 @@ def test_reference_priors_correct_the_coin_scaled_area_per_category_and_view():
     assert priors_from_dict(priors.categories.to_dict()) == priors.categories
 
 
+
+def test_an_unseen_category_takes_its_shape_family_correction():
+    # bread_slice top photos: V = 0.25 x area^1.5, side photos 2 x; apple 2 x on every view.
+    # "bread" (made by the bread_slice generator) and "grape" (no generator) were never seen.
+    family_of = {"apple": "apple", "bread_slice": "bread_slice", "bread": "bread_slice", "peach": "apple"}
+    priors = ReferencePriors.from_photos(
+        categories=["bread_slice", "bread_slice", "apple", "apple"],
+        views=["top", "side", "top", "side"],
+        metric_ml=[100.0, 100.0, 100.0, 100.0],
+        gt_ml=[25.0, 200.0, 200.0, 200.0],
+        items=["s1", "s2", "a1", "a2"],
+        family_of=family_of,
+    )
+    v = priors.lookup(["bread", "bread", "bread", "grape", "bread_slice"], ["top", "side", "", "top", "top"],
+                      [10.0] * 5)
+    assert v[0] == pytest.approx(2.5)  # the family's top-view correction
+    assert v[1] == pytest.approx(20.0)
+    assert v[2] == pytest.approx(10.0 * math.sqrt(0.25 * 2.0))  # an unknown view: the family's mean
+    assert v[3] == pytest.approx(10.0 * math.exp(priors.overall))  # no family: all photos
+    assert v[4] == pytest.approx(2.5)  # a seen category keeps its own
+    assert [priors.correction_source(c) for c in ("bread_slice", "bread", "grape")] == [
+        "category", "family bread_slice", "overall"]
+    assert priors_from_dict(priors.to_dict()) == priors
+    # A fit saved before shape families loads, and its unseen categories take the overall correction.
+    old = {k: v for k, v in priors.to_dict().items() if k not in ("by_family_view", "by_family", "family_of")}
+    assert priors_from_dict(old).lookup(["bread"], ["top"], [10.0])[0] == pytest.approx(10.0 * math.exp(priors.overall))
+
 def ref_study(n_items: int = 40, seed: int = 0) -> Study:
     """A coin-scaled area sets each volume (x a per-category factor), and a second cue the rest."""
     rng = np.random.default_rng(seed)

@@ -14,4 +14,5 @@ with logs.reported_errors(log):
         snakemake.params.seed,
         snakemake.output.fit,
         log=log.info,
+        foods_table=snakemake.input.foods,
     )

@@ -13,7 +13,8 @@ default-resources:
   # job, thousands per training job at dataset scale.
   disk_mb: 1000
 set-resources:
-  train:
+  train: &train
     mem_mb: 4000
+  train_for_estimates: *train
   embed_item:
     mem_mb: 3000

@@ -55,6 +55,7 @@ set-threads:
   embed_item: 4
   estimate_embed: 4
   train: 4
+  train_for_estimates: 4
 set-resources:
   # Per-item runtimes are sums over the item's frames; a group job's time limit adds
   # them up layer by layer, so keep them close to what the jobs take.
@@ -83,12 +84,13 @@ set-resources:
     cpus_per_task: 4
     gpu: 1
     # slurm_partition: "gpu"
-  train:
+  train: &train
     mem_mb: "16000*attempt"
     runtime: "240*attempt"
     cpus_per_task: 4
     gpu: 1
     # slurm_partition: "gpu"
+  train_for_estimates: *train
   predict:
     mem_mb: "4000*attempt"
     runtime: "30*attempt"

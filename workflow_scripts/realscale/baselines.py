@@ -31,7 +31,7 @@ import pandas as pd
 from .dataset import frame_order, item_frame_of, load_sheets
 from .errors import ConfigError, InputError
 from .evaluate import PREDICTION_COLUMNS, write_predictions
-from .foods import FoodSpec, load_foods
+from .foods import FoodSpec, load_foods, shape_families
 from .io import cell_text, load_image, read_json, write_json
 from .methods import COIN_METHODS, PLATE_METHODS
 from .priors import ReferencePriors
@@ -278,23 +278,30 @@ def _metric_ml(rows: pd.DataFrame) -> np.ndarray:
     return rows["area_m2"].to_numpy(dtype=float) ** 1.5 * ML_PER_CUBIC_METRE
 
 
-def fit_coin_prior(study: ReferenceStudy) -> ReferencePriors:
-    """coin_prior's corrections, fitted on the study's training photos."""
+def fit_coin_prior(study: ReferenceStudy, family_of: Mapping[str, str] | None = None) -> ReferencePriors:
+    """coin_prior's corrections, fitted on the study's training photos; ``family_of`` gives the
+    shape family of every category the foods table knows (:func:`foods.shape_families`)."""
     train = study.train
     return ReferencePriors.from_photos(
-        train.category, train.view, _metric_ml(train), study.items.loc[train.item_id, "gt_volume_ml"], train.item_id
+        train.category,
+        train.view,
+        _metric_ml(train),
+        study.items.loc[train.item_id, "gt_volume_ml"],
+        train.item_id,
+        family_of=family_of,
     )
 
 
-def coin_prior(study: ReferenceStudy, seed: int = 0) -> pd.DataFrame:
+def coin_prior(study: ReferenceStudy, seed: int = 0, family_of: Mapping[str, str] | None = None) -> pd.DataFrame:
     """Reference-object scaling: V = c(category, view) · (food area in m²)^1.5 · 10^6 mL.
 
     The correction c is the geometric mean of V_gt / V_metric over the training photos of that
-    category and view, else of that category, else of all. Photos without the reference are
-    skipped with a note (they get no prediction).
+    category and view, else of that category; for a category no training photo shows, of its
+    shape family (``family_of``) and view, else of that family; else of all. Photos without the
+    reference are skipped with a note (they get no prediction).
     """
     items, test = study.items, study.test
-    fit = fit_coin_prior(study)
+    fit = fit_coin_prior(study, family_of)
     corrections = np.exp(fit.log_corrections(test.category, test.view))
     v_est = _metric_ml(test) * corrections
     out = _prediction_frame(test, items, v_est, seed)
@@ -667,7 +674,7 @@ def run_baseline(
     elif method in COIN_METHODS:
         study = _coin_study(items, frames, mask_paths, references_table, method, log)
         if method == "coin_prior":
-            predictions = coin_prior(study, seed=seed)
+            predictions = coin_prior(study, seed=seed, family_of=_families(foods_table))
         elif method == "coin_ridge":
             predictions = coin_ridge(study, seed=seed, log=log)
         else:
@@ -690,15 +697,19 @@ def _coin_study(items, frames, mask_paths: Sequence[str], references_table: str,
     return reference_study(items, frames, masks, kinds, "coin", what, log=log)
 
 
+def _families(foods_table: str) -> dict[str, str]:
+    return shape_families(load_foods(foods_table)) if foods_table else {}
+
+
 def write_coin_prior_fit(
     items_csv: str, frames_csv: str, mask_paths: Sequence[str], references_table: str, recon_frames_setting, seed: int,
-    out_json: str, log: Callable[[str], None] = print,
+    out_json: str, log: Callable[[str], None] = print, foods_table: str = "",
 ) -> ReferencePriors:
     """coin_prior's fit on the training photos as JSON: what an estimate of a user's photo with a
-    coin blends with (``blend``)."""
+    coin blends with (``blend``); ``foods_table`` gives the shape families of unseen categories."""
     items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
     study = _coin_study(items, frames, mask_paths, references_table, "coin_prior", log)
-    fit = fit_coin_prior(study)
+    fit = fit_coin_prior(study, _families(foods_table))
     write_json(out_json, {
         "method": "coin_prior",
         "priors": fit.to_dict(),

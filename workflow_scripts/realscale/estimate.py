@@ -215,7 +215,7 @@ def estimate_photo(
     v_hat, v_std = predict_scale(model, data, [0], view_idx)
     volume_ml = float(v_hat[0] * v_recon)
     std_ml = float(v_std[0] * v_recon)
-    parts = None
+    parts, reference_correction = None, None
     if blend:
         learned_name, reference_name = BLEND_METHODS[blend]
         v_reference = None
@@ -225,6 +225,10 @@ def estimate_photo(
             fit = ReferencePriors.from_dict(read_json(inputs.reference_fit)["priors"])
             # the view of a user's photo is unknown: the category's correction over all views
             v_reference = float(fit.lookup([category], [""], reference_metric_ml(geom))[0])
+            reference_correction = fit.correction_source(category)
+            if reference_correction != "category":
+                log(f"{name}: no training photo shows a {category!r}; {reference_name} takes the correction of "
+                    f"{reference_correction} (of all training photos where 'overall')")
         parts = {learned_name: volume_ml, reference_name: v_reference}
         if v_reference is not None and math.isfinite(v_reference) and v_reference > 0:
             blended = float(geometric_blend(volume_ml, v_reference))
@@ -244,6 +248,8 @@ def estimate_photo(
         "category": category,
         "method": blend or card.get("method"),
         "parts": parts,
+        # whose correction the reference part took: "category", "family <shape>" or "overall"
+        "reference_correction": reference_correction,
         "mesh": str(out_glb),
         "mesh_volume_ml": mesh_ml,
         "v_hat": v_used,

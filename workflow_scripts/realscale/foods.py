@@ -101,6 +101,11 @@ def generated_categories(foods: dict[str, FoodSpec]) -> list[str]:
     return [name for name, spec in foods.items() if spec.generator]
 
 
+def shape_families(foods: dict[str, FoodSpec]) -> dict[str, str]:
+    """Category -> shape family: the generator synthfood makes it with (rows with one)."""
+    return {name: spec.generator for name, spec in foods.items() if spec.generator}
+
+
 def sample_size(spec: FoodSpec, rng: np.random.Generator) -> float:
     """Draw a size log-uniformly in [size_min, size_max] (metres, or mL for volume)."""
     if spec.size_min == spec.size_max:

@@ -9,8 +9,8 @@ them without it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Mapping
 
 import numpy as np
 import pandas as pd
@@ -70,18 +70,28 @@ class ReferencePriors:
     The food area is the mask's area at the scale of the reference object the photo shows (a
     coin; the ``log_food_area_m2`` cue). The log correction c is the mean of log(V_gt / area^1.5)
     over the training photos of that category and view, else of that category, else of all (the
-    ``coin_prior`` peer's formula). A photo without a reference object gets its category's prior
-    (``categories``). Fitted on training photos only and saved with the model.
+    ``coin_prior`` peer's formula). A category no training photo shows takes, before that last
+    resort, the correction of its shape family (``family_of``: the synthfood generator that
+    ``config/foods.csv`` names for it; a bread loaf is a bread slice's shape): c is a shape factor,
+    so a food of the same shape needs the same one. A photo without a reference object gets its
+    category's prior (``categories``). Fitted on training photos only and saved with the model.
     """
 
     by_category_view: dict[str, float]  # "category|view" -> log correction
     by_category: dict[str, float]
     overall: float
     categories: CategoryPriors
+    by_family_view: dict[str, float] = field(default_factory=dict)  # "family|view" -> log correction
+    by_family: dict[str, float] = field(default_factory=dict)
+    family_of: dict[str, str] = field(default_factory=dict)  # category -> shape family
 
     @classmethod
-    def from_photos(cls, categories, views, metric_ml, gt_ml, items) -> ReferencePriors:
-        """Fit on training photos: ``metric_ml`` is area^1.5 in mL (NaN without a reference)."""
+    def from_photos(
+        cls, categories, views, metric_ml, gt_ml, items, family_of: Mapping[str, str] | None = None
+    ) -> ReferencePriors:
+        """Fit on training photos: ``metric_ml`` is area^1.5 in mL (NaN without a reference);
+        ``family_of`` maps categories to shape families (:func:`realscale.foods.shape_families`)."""
+        family_of = {str(k): str(v) for k, v in (family_of or {}).items()}
         frame = pd.DataFrame(
             {
                 "category": np.asarray(categories).astype(str),
@@ -95,25 +105,43 @@ class ReferencePriors:
         priors = CategoryPriors.from_items(per_item["category"], per_item["gt"])
         seen = frame[np.isfinite(frame["metric"]) & (frame["metric"] > 0)]
         if seen.empty:
-            return cls({}, {}, 0.0, priors)
+            return cls({}, {}, 0.0, priors, family_of=family_of)
         log_ratio = np.log(seen["gt"] / seen["metric"])
-        both = log_ratio.groupby([seen["category"], seen["view"]]).mean()
+        family = seen["category"].map(family_of)
         return cls(
-            by_category_view={f"{c}|{v}": float(x) for (c, v), x in both.items()},
-            by_category={str(c): float(x) for c, x in log_ratio.groupby(seen["category"]).mean().items()},
+            by_category_view=_mean_by(log_ratio, seen["category"], seen["view"]),
+            by_category=_mean_by(log_ratio, seen["category"]),
             overall=float(np.mean(log_ratio.to_numpy())),
             categories=priors,
+            by_family_view=_mean_by(log_ratio, family, seen["view"]),
+            by_family=_mean_by(log_ratio, family),
+            family_of=family_of,
         )
 
     def log_corrections(self, categories, views) -> np.ndarray:
-        """log c per photo: of its category and view, else of its category, else of all photos."""
+        """log c per photo: of its category and view, else of its category; for a category no
+        training photo shows, of its family and view, else of its family; else of all photos."""
         return np.array(
-            [
-                self.by_category_view.get(f"{cat}|{view}", self.by_category.get(cat, self.overall))
-                for cat, view in zip(np.asarray(categories).astype(str), np.asarray(views).astype(str))
-            ],
+            [self._log_correction(cat, view) for cat, view in zip(np.asarray(categories).astype(str), np.asarray(views).astype(str))],
             dtype=np.float64,
         )
+
+    def _log_correction(self, category: str, view: str) -> float:
+        if f"{category}|{view}" in self.by_category_view:
+            return self.by_category_view[f"{category}|{view}"]
+        if category in self.by_category:
+            return self.by_category[category]
+        family = self.family_of.get(category)
+        if family is not None and f"{family}|{view}" in self.by_family_view:
+            return self.by_family_view[f"{family}|{view}"]
+        return self.by_family.get(family, self.overall) if family is not None else self.overall
+
+    def correction_source(self, category: str) -> str:
+        """Whose correction a photo of ``category`` gets: "category", "family <name>" or "overall"."""
+        if category in self.by_category:
+            return "category"
+        family = self.family_of.get(category)
+        return f"family {family}" if family in self.by_family else "overall"
 
     def lookup(self, categories, views, metric_ml) -> np.ndarray:
         """V_prior (mL) per photo, float64."""
@@ -132,6 +160,9 @@ class ReferencePriors:
             "by_category": dict(self.by_category),
             "overall": float(self.overall),
             "categories": self.categories.to_dict(),
+            "by_family_view": dict(self.by_family_view),
+            "by_family": dict(self.by_family),
+            "family_of": dict(self.family_of),
         }
 
     @classmethod
@@ -141,7 +172,18 @@ class ReferencePriors:
             by_category={str(k): float(v) for k, v in values["by_category"].items()},
             overall=float(values["overall"]),
             categories=CategoryPriors.from_dict(values["categories"]),
+            # Fits saved before shape families have none: their unseen categories take the overall.
+            by_family_view={str(k): float(v) for k, v in values.get("by_family_view", {}).items()},
+            by_family={str(k): float(v) for k, v in values.get("by_family", {}).items()},
+            family_of={str(k): str(v) for k, v in values.get("family_of", {}).items()},
         )
+
+
+def _mean_by(values: pd.Series, *keys: pd.Series) -> dict[str, float]:
+    """Mean of ``values`` per key (the keys' values joined by "|"); rows missing a key are left out."""
+    known = np.logical_and.reduce([key.notna().to_numpy() for key in keys])
+    joined = ["|".join(map(str, parts)) for parts in zip(*(key[known] for key in keys))]
+    return {str(k): float(x) for k, x in values[known].groupby(joined).mean().items()}
 
 
 def priors_from_dict(values: dict[str, Any]) -> CategoryPriors | ReferencePriors:
