@@ -63,11 +63,13 @@ DATASET_OF = dict(zip(ITEMS.item_id, ITEMS.dataset))
 SOURCE_ITEMS = {
     row["item_id"]: adapters.params_safe(row) for row in ITEMS.to_dict("records")
 }
-SOURCE_FRAMES = {
-    item: [adapters.params_safe(f) for f in frames.to_dict("records")]
-    for scan in SCANS.values()
-    for item, frames in scan.frames.groupby("item_id")
-}
+# One pass over the rows, in their order: a groupby per item costs ~2 ms an item at parse time.
+SOURCE_FRAMES = {}
+for _scan in SCANS.values():
+    for _frame in _scan.frames.to_dict("records"):
+        SOURCE_FRAMES.setdefault(_frame["item_id"], []).append(
+            adapters.params_safe(_frame)
+        )
 SKIPPED_AT_SCAN = [
     adapters.params_safe(row)
     for scan in SCANS.values()
