@@ -53,6 +53,15 @@ def test_the_schema_names_every_learned_method_train_setting_and_cue():
     config = default_config()
     config["train"].update(overlay)
     validate(config, SCHEMA)
+    # The estimates' own settings are train settings too; the embedded-on-ECUSTFD run scores
+    # pairwise_geom with exactly them.
+    estimate = yaml.safe_load(Path(SCHEMA).read_text())["properties"]["estimate"]["properties"]["train"]
+    assert set(estimate["propertyNames"]["enum"]) == settings
+    config = default_config()
+    config["train"].update(config["estimate"]["train"])
+    validate(config, SCHEMA)
+    embedded_on_ecustfd = yaml.safe_load((REPO / "config" / "embedded_on_ecustfd.yaml").read_text())
+    assert embedded_on_ecustfd["train"]["methods"]["pairwise_geom"] == default_config()["estimate"]["train"]
 
 
 def test_the_schema_lists_exactly_the_methods_the_workflow_runs():
