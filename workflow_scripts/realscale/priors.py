@@ -121,10 +121,8 @@ class ReferencePriors:
     def log_corrections(self, categories, views) -> np.ndarray:
         """log c per photo: of its category and view, else of its category; for a category no
         training photo shows, of its family and view, else of its family; else of all photos."""
-        return np.array(
-            [self._log_correction(cat, view) for cat, view in zip(np.asarray(categories).astype(str), np.asarray(views).astype(str))],
-            dtype=np.float64,
-        )
+        pairs = zip(np.asarray(categories).astype(str), np.asarray(views).astype(str))
+        return np.array([self._log_correction(cat, view) for cat, view in pairs], dtype=np.float64)
 
     def _log_correction(self, category: str, view: str) -> float:
         if f"{category}|{view}" in self.by_category_view:
