@@ -227,8 +227,8 @@ def estimate_photo(
             v_reference = float(fit.lookup([category], [""], reference_metric_ml(geom))[0])
             reference_correction = fit.correction_source(category)
             if reference_correction != "category":
-                log(f"{name}: no training photo shows a {category!r}; {reference_name} takes the correction of "
-                    f"{reference_correction} (of all training photos where 'overall')")
+                whose = "all training photos" if reference_correction == "overall" else f"its {reference_correction}"
+                log(f"{name}: no training photo shows a {category!r}; {reference_name} takes the correction of {whose}")
         parts = {learned_name: volume_ml, reference_name: v_reference}
         if v_reference is not None and math.isfinite(v_reference) and v_reference > 0:
             blended = float(geometric_blend(volume_ml, v_reference))

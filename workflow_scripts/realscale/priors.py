@@ -122,24 +122,24 @@ class ReferencePriors:
         """log c per photo: of its category and view, else of its category; for a category no
         training photo shows, of its family and view, else of its family; else of all photos."""
         pairs = zip(np.asarray(categories).astype(str), np.asarray(views).astype(str))
-        return np.array([self._log_correction(cat, view) for cat, view in pairs], dtype=np.float64)
-
-    def _log_correction(self, category: str, view: str) -> float:
-        if f"{category}|{view}" in self.by_category_view:
-            return self.by_category_view[f"{category}|{view}"]
-        if category in self.by_category:
-            return self.by_category[category]
-        family = self.family_of.get(category)
-        if family is not None and f"{family}|{view}" in self.by_family_view:
-            return self.by_family_view[f"{family}|{view}"]
-        return self.by_family.get(family, self.overall) if family is not None else self.overall
+        return np.array([self._correction(cat, view)[0] for cat, view in pairs], dtype=np.float64)
 
     def correction_source(self, category: str) -> str:
         """Whose correction a photo of ``category`` gets: "category", "family <name>" or "overall"."""
-        if category in self.by_category:
-            return "category"
+        return self._correction(category, "")[1]
+
+    def _correction(self, category: str, view: str) -> tuple[float, str]:
+        """(log c, its source): the category's, else (unseen) its family's, each by view first."""
         family = self.family_of.get(category)
-        return f"family {family}" if family in self.by_family else "overall"
+        levels = [(category, self.by_category_view, self.by_category, "category")]
+        if family is not None:
+            levels.append((family, self.by_family_view, self.by_family, f"family {family}"))
+        for key, by_view, by_key, source in levels:
+            if f"{key}|{view}" in by_view:
+                return by_view[f"{key}|{view}"], source
+            if key in by_key:
+                return by_key[key], source
+        return self.overall, "overall"
 
     def lookup(self, categories, views, metric_ml) -> np.ndarray:
         """V_prior (mL) per photo, float64."""
