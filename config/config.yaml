@@ -108,6 +108,9 @@ train:
   feature_noise: 0.0
   cues: all  # or a list of realscale.references.GEOM_CUE_NAMES: the cues pairwise_geom sees
 
+cross_validate:
+  folds: 5  # results/cv/{encoder}/{recon}/{method}.json: the training items' CV figure of a method
+
 predict:
   views: 12
   feature_stats: train  # test: standardize the image features with the test photos' own statistics

@@ -33,6 +33,7 @@ evaluate:
     - pairwise_geom
     - pairwise_prior
     - pairwise_ref
+    - pairwise_two_view
     - pairwise_geom_coin
   ablation_views: [12]
 
@@ -42,3 +43,11 @@ train:
   weight_decay: 1.0e-4
   dropout: 0.3
   feature_noise: 0.1
+  # The category-prior methods, chosen by 5-fold item-wise CV on the 75 trainval items (per-photo
+  # MAPE; benchmarks/cv_train.py): no validation hold-out, 60 epochs at lr 1e-3, strong feature
+  # noise and weight decay, so that the model leans on the coin-scaled cues. pairwise_prior
+  # 18.2% -> 16.2%, pairwise_two_view 18.4% -> 15.0% (seed 1: 15.3%); coin_two_view's ridge
+  # scores 15.3% in the same kind of CV (docs/datasets.md, "ECUSTFD").
+  methods:
+    pairwise_prior: &prior_relative {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3}
+    pairwise_two_view: *prior_relative

@@ -550,7 +550,7 @@ properties:
         type: number
         minimum: 0
       cues:
-        description: The geometric cues that pairwise_geom, pairwise_prior and pairwise_ref see - all, or a list of names from realscale.references.GEOM_CUE_NAMES; the others are switched off in the trained model.
+        description: The geometric cues of a photo that pairwise_geom, pairwise_prior, pairwise_ref and pairwise_two_view see - all, or a list of names from realscale.references.GEOM_CUE_NAMES; the others are switched off in the trained model.
         default: all
         oneOf:
           - {type: string, enum: [all]}
@@ -563,11 +563,26 @@ properties:
         default: {}
         type: object
         propertyNames:
-          enum: [image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, image_direct]
+          enum: [image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, pairwise_two_view, image_direct]
         additionalProperties:
           type: object
           propertyNames:
             enum: [epochs, batch_size, lr, step_size, gamma, hidden, dropout, margin, seed, weight_decay, val_fraction, patience, restore_best, feature_noise, cues]
+
+  cross_validate:
+    description: >-
+      results/cv/{encoder}/{recon}/{method}.json - item-wise k-fold cross-validation of a learned
+      method with its train settings on the training items only (the test split is never read), the
+      figure to choose settings by.
+    default: {}
+    type: object
+    additionalProperties: false
+    properties:
+      folds:
+        description: Folds of the training items; each fold's items are held out of priors, validation and fit.
+        default: 5
+        type: integer
+        minimum: 2
 
   predict:
     description: Inference on test items.
@@ -605,14 +620,16 @@ properties:
           pairwise_prior is an extension (pairwise_geom's inputs, predicting relative to the
           category's training prior); pairwise_ref likewise relative to the photo's reference-object
           prior (coin_prior's formula, fitted on the training photos; the category prior where the
-          photo shows no reference object). pairwise_geom_coin blends pairwise_geom with coin_prior
+          photo shows no reference object). pairwise_two_view is pairwise_prior with, beside each
+          photo's own cues, its item's coin-scaled extent from the top and from the side (like
+          coin_two_view, not a single-photo method). pairwise_geom_coin blends pairwise_geom with coin_prior
           (their geometric mean per photo; pairwise_geom alone where the photo shows no coin).
         default: [dataset_mean, category_mean, image_direct, image_only, render_only, pairwise, pairwise_geom, plate_prior_nominal, plate_prior_true]
         type: array
         minItems: 1
         uniqueItems: true
         items:
-          enum: [dataset_mean, category_mean, typical_portion, image_direct, image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, plate_prior_nominal, plate_prior_true, coin_prior, coin_ridge, coin_two_view, pairwise_geom_coin]
+          enum: [dataset_mean, category_mean, typical_portion, image_direct, image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, pairwise_two_view, plate_prior_nominal, plate_prior_true, coin_prior, coin_ridge, coin_two_view, pairwise_geom_coin]
       ablation_views:
         description: Inference view counts m for the views ablation (each at most render.views).
         default: [3, 6, 12]

@@ -45,3 +45,32 @@ use rule train as train_for_estimates with:
         "benchmarks/out/train/{encoder}/{recon}/for_estimates/{method}.tsv"
     params:
         train=estimate_train_settings,
+
+
+# Choosing settings without the test split: k-fold CV over the training items, e.g.
+#   snakemake -j2 results/cv/efficientnet-lite0/silhouette/pairwise_two_view.json --config ...
+rule cross_validate:
+    input:
+        unpack(training_inputs),
+    output:
+        predictions="results/cv/{encoder}/{recon}/{method}.csv",
+        summary="results/cv/{encoder}/{recon}/{method}.json",
+    log:
+        "logs/cv/{encoder}/{recon}/{method}.log",
+    wildcard_constraints:
+        method="|".join(LEARNED_METHODS),
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
+    params:
+        code=code_version_of("../workflow_scripts/cross_validate.py"),
+        train=train_settings,
+        folds=config["cross_validate"]["folds"],
+        views=config["predict"]["views"],
+        feature_stats=config["predict"]["feature_stats"],
+        render=config["render"],
+        seed=SEED,
+        recon_frames=config["reconstruct"]["frames"],
+        version=versions.MODEL,
+    script:
+        "../workflow_scripts/cross_validate.py"

@@ -11,6 +11,9 @@ import trimesh
 import yaml
 
 import adapter_layouts as layouts
+from realscale.baselines import TWO_VIEW_CUE_NAMES
+from realscale.references import GEOM_CUE_NAMES
+from realscale.scale_model import load_model
 from workflow_utils import dry_run_jobs, make_workdir, snakemake
 
 pytestmark = pytest.mark.slow
@@ -126,7 +129,8 @@ def test_ecustfd_real_photo_layout_runs_through_to_metrics(tmp_path):
     """ECUSTFD's layout end to end: box-prompted masks at staging, coin and typical-portion peers,
     the prior-relative extension, and the flagged density kept."""
     root = layouts.make_ecustfd(tmp_path / "ecustfd")
-    methods = ["dataset_mean", "category_mean", "typical_portion", "coin_prior", "coin_ridge", "coin_two_view", "pairwise", "pairwise_prior"]
+    methods = ["dataset_mean", "category_mean", "typical_portion", "coin_prior", "coin_ridge", "coin_two_view", "pairwise",
+               "pairwise_prior", "pairwise_two_view"]
     workdir = make_workdir(
         tmp_path / "run",
         {
@@ -134,9 +138,11 @@ def test_ecustfd_real_photo_layout_runs_through_to_metrics(tmp_path):
             "segment": {"method": "provided"},
             "evaluate": {"methods": methods, "extra_recons": [], "ablation_views": [3]},
             "train": {"val_fraction": 0.34, "patience": 3},
+            "cross_validate": {"folds": 2},
         },
     )
-    snakemake(workdir, "-j2", "results/metrics.csv")
+    cv = "results/cv/efficientnet-lite0/silhouette/pairwise_two_view"
+    snakemake(workdir, "-j2", "results/metrics.csv", f"{cv}.json")
 
     items = pd.read_csv(workdir / "results/items.csv", keep_default_na=False).set_index("item_id")
     assert sorted(items.index) == sorted(layouts.ECUSTFD_ITEMS)
@@ -162,6 +168,14 @@ def test_ecustfd_real_photo_layout_runs_through_to_metrics(tmp_path):
     # Three training items in three categories: each category keeps its one item, so none is held out.
     assert card["info"]["n_val_photos"] == 0 and card["info"]["best_epoch"] is None
     assert "category_priors_ml" in card["info"] and card["info"]["stopped_epoch"] >= 1
+    # pairwise_two_view reads its item's top and side extent beside the photo's own cues (and the prior).
+    two_view = load_model(workdir / "results/models/efficientnet-lite0/silhouette/pairwise_two_view/model.pt")
+    assert two_view.geom_dim == len(GEOM_CUE_NAMES) + len(TWO_VIEW_CUE_NAMES) + 1
+    # Its cross-validation predicts each training photo once, and no test photo.
+    held_out = pd.read_csv(workdir / f"{cv}.csv")
+    train_frames = frames.merge(items[items.split == "train"], left_on="item_id", right_index=True)
+    assert sorted(zip(held_out.item_id, held_out.frame_id)) == sorted(zip(train_frames.item_id, train_frames.frame_id))
+    assert pd.read_json(workdir / f"{cv}.json", typ="series")["folds"] == 2
     # A cross-dataset run tests every item (a new split): it stages synthfood, and restages nothing.
     cross = workdir / "cross.yaml"
     cross.write_text(yaml.safe_dump({"dataset": {"train_dataset": "synthfood", "test_dataset": "ecustfd"}}))

@@ -116,6 +116,27 @@ def test_coin_ridge_recovers_a_power_law(tmp_path):
     assert len(out) == 4 and ape.max() < 0.1
 
 
+def test_two_view_cues_give_every_photo_its_items_top_and_side_extent(tmp_path):
+    # x0: two top photos (food 20 and 30 px square) and a side photo (16 px), a 10 px coin of
+    # 25 mm in each; y0: a top photo only; z0: a side photo whose coin is missing.
+    rows = [("x0", "train", "apple", "top", 20, 10, 1.0), ("x0", "train", "apple", "side", 16, 10, 1.0),
+            ("x0", "train", "apple", "top", 30, 10, 1.0), ("y0", "train", "apple", "top", 12, 10, 1.0),
+            ("z0", "test", "apple", "side", 12, 0, 1.0)]
+    _, frames, masks = _study(tmp_path, rows)
+    cues = pd.DataFrame(baselines.two_view_cues(frames, masks), columns=baselines.TWO_VIEW_CUE_NAMES)
+    m = 0.025 / 10  # metres per pixel
+    top_x0 = np.mean([math.log(20 * m), math.log(30 * m)])  # the mean over the top photos, in logs
+    for row in range(3):  # every photo of x0 carries the item's row, whichever view it is
+        assert cues.top_shown[row] == 1 and cues.side_shown[row] == 1
+        for name in ("top_log_sqrt_area_m", "top_log_box_w_m", "top_log_box_h_m"):
+            assert cues[name][row] == pytest.approx(top_x0, rel=1e-5)
+        assert cues.side_log_box_h_m[row] == pytest.approx(math.log(16 * m), rel=1e-5)
+    assert cues.top_shown[3] == 1 and cues.side_shown[3] == 0
+    assert cues.top_log_box_w_m[3] == pytest.approx(math.log(12 * m), rel=1e-5)
+    assert (cues.iloc[3][[c for c in cues if c.startswith("side_")]] == 0).all()
+    assert (cues.iloc[4] == 0).all()  # no coin: no scale, in either view
+
+
 def test_coin_two_view_reads_the_area_from_above_and_the_height_from_the_side(tmp_path):
     # V = top side^2 x side-view side (m^3): one view alone cannot tell it, both together can.
     rng = np.random.default_rng(1)

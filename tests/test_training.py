@@ -19,6 +19,8 @@ from realscale.train import (
     EarlyStopping,
     Study,
     TrainConfig,
+    cross_validate,
+    cv_summary,
     reference_metric_ml,
     reference_priors,
     split_validation,
@@ -260,6 +262,38 @@ def test_pairwise_prior_learns_the_cue_factor_and_predicts_with_its_training_pri
     moved = predict_method(Study(photos, data), paths["model.pt"], views, str(tmp_path / "p2.csv"), log=QUIET)
     np.testing.assert_array_equal(moved.V_est_ml, predictions.V_est_ml)
     assert (moved.gt_volume_ml == 7.0).all()
+
+
+def test_cross_validation_holds_out_whole_training_items_and_never_reads_the_test_split():
+    study = prior_study(n_items=34)  # items 0-29 of each category train, 30-33 test
+    settings = dict(FAST, epochs=40)
+    views = np.arange(study.data.n_views)
+    out = cross_validate(study, "pairwise_prior", settings, 1, 4, views, log=QUIET)
+    train = study.photos[study.photos.split == "train"]
+    # Every training photo is predicted once, from the fold that held its item out; no test photo.
+    assert sorted(zip(out.item_id, out.frame_id)) == sorted(zip(train.item_id, train.frame_id))
+    assert (out.groupby("item_id").fold.nunique() == 1).all()
+    assert sorted(out.groupby("fold").item_id.nunique()) == [30, 30, 30, 30]
+    ape = np.abs(out.V_est_ml - out.gt_volume_ml) / out.gt_volume_ml
+    assert ape.mean() < 0.1  # the cue factor is learned without the held-out items
+
+    # The test split's volumes and features are never read: scrambling them changes nothing.
+    is_test = (study.photos.split == "test").to_numpy()
+    rng = np.random.default_rng(5)
+    photos = study.photos.assign(gt_volume_ml=np.where(is_test, 1e4, study.photos.gt_volume_ml))
+    feats = study.data.photo_feats.copy()
+    feats[is_test] = rng.normal(size=feats[is_test].shape) * 100
+    target = np.where(is_test, np.nan, study.data.target).astype(np.float32)
+    scrambled = Study(photos, replace(study.data, photo_feats=feats, target=target), study.priors)
+    again = cross_validate(scrambled, "pairwise_prior", settings, 1, 4, views, log=QUIET)
+    np.testing.assert_allclose(again.V_est_ml, out.V_est_ml, rtol=1e-5)
+
+    summary = cv_summary(out, "pairwise_prior", settings, 4)
+    assert summary["per_photo"]["n"] == len(train) and summary["per_item"]["n"] == train.item_id.nunique()
+    assert summary["per_photo"]["MAPE_pct"] == pytest.approx(100 * ape.mean())
+    assert len(summary["per_fold_MAPE_pct"]) == 4
+    with pytest.raises(ConfigError, match="folds"):
+        cross_validate(study, "pairwise_prior", settings, 1, 1, views, log=QUIET)
 
 
 def test_train_cues_switch_off_the_cues_left_out_for_training_and_prediction(tmp_path):

@@ -385,15 +385,40 @@ def coin_ridge(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=print) 
 
 #: The two views that coin_two_view reads together: the top gives the food's area, the side its height.
 TWO_VIEWS: tuple[str, str] = ("top", "side")
+#: pairwise_two_view's cues beside a photo's own: its item's coin-scaled food extent from the top
+#: and from the side (per view, 1 when some photo in it shows the reference, then REFERENCE_FEATURES).
+TWO_VIEW_CUE_NAMES: tuple[str, ...] = tuple(f"{view}_{name}" for view in TWO_VIEWS for name in ("shown", *REFERENCE_FEATURES))
+
+
+def _view_means(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per item, the mean REFERENCE_FEATURES of its top photos and of its side photos that show
+    the reference (NaN for a view without one), one column per (feature, view)."""
+    rows = rows[rows.view.isin(TWO_VIEWS) & rows[REFERENCE_FEATURES[0]].notna()]
+    table = rows.groupby(["item_id", "view"])[list(REFERENCE_FEATURES)].mean().unstack("view")
+    return table.reindex(columns=pd.MultiIndex.from_product([REFERENCE_FEATURES, TWO_VIEWS]))
 
 
 def _two_view_table(rows: pd.DataFrame) -> pd.DataFrame:
-    """Per item, the mean REFERENCE_FEATURES of its top photos and of its side photos (items
-    lacking either view are left out), one column per (feature, view)."""
-    rows = rows[rows.view.isin(TWO_VIEWS)]
-    table = rows.groupby(["item_id", "view"])[list(REFERENCE_FEATURES)].mean().unstack("view")
-    table = table.reindex(columns=pd.MultiIndex.from_product([REFERENCE_FEATURES, TWO_VIEWS]))
-    return table.dropna()
+    """:func:`_view_means` of the items that have both views."""
+    return _view_means(rows).dropna()
+
+
+def two_view_cues(frames: pd.DataFrame, mask_paths: Mapping[tuple[str, str], str]) -> np.ndarray:
+    """float32 (len(frames), len(TWO_VIEW_CUE_NAMES)): each frame's item seen from the top and
+    from the side, scaled by any reference object of known size (0 for a view the item lacks).
+
+    Every photo of an item gets the same row: the item's other photos are inputs, as in
+    coin_two_view, so the method reading these is not a single-photo method.
+    """
+    extents = reference_scaled_extents(frames, mask_paths)
+    rows = pd.concat([frames.item_id.astype(str), _view_of(frames).rename("view"), extents], axis=1)
+    table = _view_means(rows).reindex(frames.item_id.astype(str))
+    blocks = []
+    for view in TWO_VIEWS:
+        values = table.xs(view, axis=1, level=1)[list(REFERENCE_FEATURES)].to_numpy(dtype=float)
+        shown = np.isfinite(values).all(axis=1)[:, None]
+        blocks += [shown.astype(float), np.where(shown, values, 0.0)]
+    return np.hstack(blocks).astype(np.float32)
 
 
 def coin_two_view(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=print) -> pd.DataFrame:

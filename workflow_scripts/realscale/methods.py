@@ -5,10 +5,14 @@ Kept free of imports: the Snakefile reads it while building the DAG.
 
 #: The Real-Scale Module's methods (``scale_model``); each name selects the model's input blocks.
 LEARNED_METHODS: tuple[str, ...] = (
-    "image_only", "render_only", "pairwise", "pairwise_geom", "pairwise_prior", "pairwise_ref", "image_direct"
+    "image_only", "render_only", "pairwise", "pairwise_geom", "pairwise_prior", "pairwise_ref", "pairwise_two_view",
+    "image_direct",
 )
 #: Learned methods whose input carries the explicit geometric cues (read from the food masks).
-GEOM_METHODS: tuple[str, ...] = ("pairwise_geom", "pairwise_prior", "pairwise_ref")
+GEOM_METHODS: tuple[str, ...] = ("pairwise_geom", "pairwise_prior", "pairwise_ref", "pairwise_two_view")
+#: Learned methods that also read the coin-scaled food extent of the item's top and side photos
+#: (its other photos): not single-photo methods, like the coin_two_view baseline.
+TWO_VIEW_METHODS: tuple[str, ...] = ("pairwise_two_view",)
 #: Baselines scaled by a coin (or another reference object of kind "coin") in the photo.
 COIN_METHODS: tuple[str, ...] = ("coin_prior", "coin_ridge", "coin_two_view")
 #: Baselines scaled by the plate: its nominal diameter, or (an upper bound) its true one.

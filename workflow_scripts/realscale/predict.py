@@ -12,11 +12,16 @@ import pandas as pd
 
 from .errors import InputError
 from .evaluate import write_predictions
-from .scale_model import adapted_to, load_model, predict_scale, uses_prior, write_real_scale_mesh
+from .scale_model import (
+    adapted_to,
+    check_feature_stats,
+    load_model,
+    predict_scale,
+    scaled_volumes,
+    uses_prior,
+    write_real_scale_mesh,
+)
 from .train import Study, prior_volumes, with_prior_cue
-
-
-FEATURE_STATS = ("train", "test")
 
 
 def predict_method(
@@ -34,8 +39,7 @@ def predict_method(
     in the model at training (never the study's own volumes). With ``feature_stats="test"`` the
     image features are standardized with the test photos' own statistics (``adapted_to``).
     """
-    if feature_stats not in FEATURE_STATS:
-        raise InputError(f"predict.feature_stats must be one of {', '.join(FEATURE_STATS)}, got {feature_stats!r}")
+    check_feature_stats(feature_stats)
     model = load_model(model_path)
     test_idx = study.index("test")
     if test_idx.size == 0:
@@ -51,13 +55,8 @@ def predict_method(
     rows = study.photos.iloc[test_idx]
     direct = model.method == "image_direct"
     v_recon = np.full(len(rows), np.nan) if direct else rows.V_recon.to_numpy(dtype=float)
-    if direct:
-        v_est = v_hat
-    elif uses_prior(model.method):
-        v_prior = prior_ml[test_idx]
-        v_est = v_hat * v_prior
-    else:
-        v_est = v_hat * v_recon
+    v_prior = prior_ml[test_idx] if uses_prior(model.method) else None
+    v_est = scaled_volumes(model.method, v_hat, v_recon, v_prior)
     predictions = pd.DataFrame(
         {
             "item_id": rows.item_id.to_numpy(),

@@ -41,7 +41,7 @@ METHODS: tuple[str, ...] = LEARNED_METHODS
 #: Methods whose input carries the explicit geometric cues ``geom``.
 GEOM_METHODS: frozenset[str] = frozenset(GEOM_METHOD_NAMES)
 #: Methods whose target is relative to a prior volume: v = V_gt / V_prior.
-PRIOR_METHODS: frozenset[str] = frozenset({"pairwise_prior", "pairwise_ref"})
+PRIOR_METHODS: frozenset[str] = frozenset({"pairwise_prior", "pairwise_ref", "pairwise_two_view"})
 #: Methods whose input has no render block: one prediction per photo.
 PHOTO_ONLY_METHODS: frozenset[str] = frozenset({"image_only", "image_direct"})
 #: Checkpoint layout version; bump when the saved dict changes.
@@ -155,6 +155,24 @@ def uses_geom(method: str) -> bool:
 
 def uses_prior(method: str) -> bool:
     return method in PRIOR_METHODS
+
+
+def scaled_volumes(method: str, v_hat: np.ndarray, v_recon: np.ndarray, v_prior: np.ndarray | None) -> np.ndarray:
+    """V_est in mL from the model's scale: v_hat itself for image_direct, v_hat x V_prior for the
+    prior-relative methods, v_hat x V_recon (the photo's reconstruction) otherwise."""
+    v_hat = np.asarray(v_hat, dtype=float)
+    if method == "image_direct":
+        return v_hat
+    return v_hat * np.asarray(v_prior if uses_prior(method) else v_recon, dtype=float)
+
+
+#: How prediction standardizes the image features: the training photos' statistics, or the test photos' own.
+FEATURE_STATS: tuple[str, ...] = ("train", "test")
+
+
+def check_feature_stats(value: str) -> None:
+    if value not in FEATURE_STATS:
+        raise InputError(f"predict.feature_stats must be one of {', '.join(FEATURE_STATS)}, got {value!r}")
 
 
 def input_dim(method: str, feat_dim: int) -> int:

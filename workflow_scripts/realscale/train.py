@@ -22,9 +22,12 @@ import numpy as np
 import pandas as pd
 import torch
 
+from .baselines import two_view_cues
 from .dataset import item_frame_of, load_sheets, recon_frames
 from .errors import ConfigError, InputError
+from .evaluate import volume_metrics
 from .io import atomic_path, cell_text, load_npy, read_json, write_csv, write_json
+from .methods import TWO_VIEW_METHODS
 from .priors import CategoryPriors, ReferencePriors
 from .references import GEOM_CUE_NAMES, geom_cues
 from .scale_model import (
@@ -33,14 +36,18 @@ from .scale_model import (
     PairData,
     ScaleMLP,
     ScaleModel,
+    adapted_to,
+    check_feature_stats,
     check_method,
     check_targets,
     feature_standardization,
     input_dim,
     log_bounds_from_targets,
     normalized_l1,
+    predict_scale,
     predict_with_tables,
     save_model,
+    scaled_volumes,
     uses_geom,
     uses_prior,
 )
@@ -516,28 +523,42 @@ def load_study(
                 for i, f, pm, rb, rs, ps in zip(frames.item_id, frames.frame_id, plate, ref_box, ref_size, plate_size)
             ]
         )
-    priors, prior_ml = None, None
-    if method == "image_direct":
-        target = frames.gt_volume_ml
-    elif uses_prior(method):
-        # Relative to priors fitted on the train rows; NaN where there are none (a test-only study,
-        # whose predictions use the priors stored in the model).
-        if method == "pairwise_ref":
-            priors, prior_ml = reference_priors(frames, reference_metric_ml(geom), seed)
-        else:
-            priors = training_priors(frames)
-            prior_ml = priors.lookup(frames.category) if priors is not None else np.full(len(frames), np.nan)
-        target = frames.gt_volume_ml / prior_ml
-    else:
-        target = frames.gt_volume_ml / frames.V_recon
+        if method in TWO_VIEW_METHODS:
+            geom = np.hstack([geom, two_view_cues(frames, masks)])
+    # Relative to priors fitted on the train rows; NaN where there are none (a test-only study,
+    # whose predictions use the priors stored in the model).
+    priors, prior_ml = fitted_priors(frames, method, geom, seed)
     data = PairData(
         photo_feats=np.stack(photo_feats).astype(np.float32),
         render_feats=np.stack(render_feats).astype(np.float32),
         photo_render=np.array([render_row[key] for key in pairs], dtype=np.int64),
-        target=target.to_numpy(dtype=np.float32),
+        target=scale_target(method, frames, prior_ml),
         geom=None if geom is None else geom.astype(np.float32),
     )
     return Study(photos=frames.reset_index(drop=True), data=data, priors=priors, prior_ml=prior_ml)
+
+
+def scale_target(method: str, photos: pd.DataFrame, prior_ml: np.ndarray | None) -> np.ndarray:
+    """What the model learns per photo: V_gt in mL (image_direct), V_gt / V_prior (the
+    prior-relative methods) or V_gt / V_recon."""
+    if method == "image_direct":
+        target = photos.gt_volume_ml.to_numpy(dtype=float)
+    elif uses_prior(method):
+        target = photos.gt_volume_ml.to_numpy(dtype=float) / prior_ml
+    else:
+        target = photos.gt_volume_ml.to_numpy(dtype=float) / photos.V_recon.to_numpy(dtype=float)
+    return target.astype(np.float32)
+
+
+def fitted_priors(photos: pd.DataFrame, method: str, geom: np.ndarray | None, seed: int):
+    """A prior-relative method's priors fitted on the ``split == "train"`` rows and V_prior per
+    row (NaN without training rows); (None, None) for the other methods."""
+    if not uses_prior(method):
+        return None, None
+    if method == "pairwise_ref":
+        return reference_priors(photos, reference_metric_ml(geom), seed)
+    priors = training_priors(photos)
+    return priors, priors.lookup(photos.category) if priors is not None else np.full(len(photos), np.nan)
 
 
 def study_of_job(inputs, params, method: str) -> Study:
@@ -718,20 +739,16 @@ def train_method(
         if not len(val_idx):
             log(f"{method}: val_fraction {cfg.val_fraction} holds out no item; training without validation")
     log(f"{method}: {len(train_idx)} training photos x {study.data.n_views} views, d = {study.data.feat_dim}")
-    priors = None
-    if uses_prior(method):
-        if study.priors is None:
-            raise InputError(f"{method}: the study has no training items to take category priors from")
-        priors = study.priors
-    data = study.data
+    if uses_prior(method) and study.priors is None:
+        raise InputError(f"{method}: the study has no training items to take category priors from")
     if cfg.cues is not None and uses_geom(method):
-        data = with_cues_only(data, cfg.cues)
         off = cues_left_out(cfg.cues)
         log(f"{method}: {len(off)} cue(s) switched off by train.cues: {', '.join(off) or 'none'}")
-    if priors is not None:
-        prior_ml = study.prior_ml if study.prior_ml is not None else prior_volumes(priors, study.photos, study.data.geom)
-        data = with_prior_cue(data, prior_ml)
-    model, history = train_scale_model(data, train_idx, method, cfg, log=log, val_idx=val_idx, priors=priors)
+    prior_ml = study.prior_ml
+    if uses_prior(method) and prior_ml is None:
+        prior_ml = prior_volumes(study.priors, study.photos, study.data.geom)
+    data = training_data(study.data, method, cfg, prior_ml)
+    model, history = train_scale_model(data, train_idx, method, cfg, log=log, val_idx=val_idx, priors=study.priors)
     if model.info["best_epoch"] is not None:
         log(
             f"{method}: best val_loss {model.info['best_val_loss']:.4f} at epoch {model.info['best_epoch']}, "
@@ -741,6 +758,96 @@ def train_method(
     write_train_log(history, train_log_csv)
     card = {"method": method, **dict(card_extra), "training_data": training_summary(study.photos.iloc[train_idx])}
     write_json(card_path, {**card, "info": model.info})
+
+
+def training_data(data, method: str, cfg: TrainConfig, prior_ml: np.ndarray | None):
+    """A study's pairs as ``method`` trains on them: cues outside ``cfg.cues`` switched off, and
+    log V_prior appended to the cues of the prior-relative methods."""
+    if cfg.cues is not None and uses_geom(method):
+        data = with_cues_only(data, cfg.cues)
+    if uses_prior(method):
+        data = with_prior_cue(data, prior_ml)
+    return data
+
+
+def _validation_split(photos: pd.DataFrame, rows: np.ndarray, cfg: TrainConfig) -> tuple[np.ndarray, np.ndarray]:
+    """``rows`` split into (fit, validation) by ``cfg.val_fraction`` (no validation when 0)."""
+    if cfg.val_fraction <= 0:
+        return rows, np.zeros(0, dtype=np.int64)
+    fit_rows, val_rows = split_validation(photos.iloc[rows], cfg.val_fraction, cfg.seed)
+    return rows[fit_rows], rows[val_rows]
+
+
+def cross_validate(
+    study: Study,
+    method: str,
+    train_cfg: Mapping,
+    threads: int,
+    folds: int,
+    view_idx: np.ndarray,
+    feature_stats: str = "train",
+    log: Callable[[str], None] = print,
+) -> pd.DataFrame:
+    """Item-wise ``folds``-fold cross-validation of ``method`` and its settings on the training items.
+
+    Each fold's items are held out: the priors, the validation hold-out and the fit see only
+    the other folds, as a test item is never seen by train. The test split is never read,
+    so settings can be chosen by this figure. Returns the held-out photos' predictions
+    (``fold``, ``V_est_ml``, ``gt_volume_ml``, ...), one row per photo.
+    """
+    check_feature_stats(feature_stats)
+    cfg = train_config(train_cfg, threads)
+    cfg.validate()
+    photos = study.photos
+    is_train = (photos.split == "train").to_numpy()
+    items = np.array(sorted(set(photos.item_id[is_train].astype(str))))
+    if int(folds) != folds or not 2 <= folds <= len(items):
+        raise ConfigError(f"cross_validate.folds: must be an integer from 2 to the {len(items)} training items, got {folds!r}")
+    fold_of = dict(zip(items, rng_for(cfg.seed, "cv-folds").permutation(len(items)) % folds))
+    fold = photos.item_id.astype(str).map(fold_of).where(is_train).to_numpy(dtype=float)
+    parts = []
+    for k in range(folds):
+        held = fold == k
+        fitted = photos.assign(split=np.where(is_train & ~held, "train", "held_out"))
+        priors, prior_ml = fitted_priors(fitted, method, study.data.geom, cfg.seed)
+        data = replace(study.data, target=scale_target(method, fitted, prior_ml))
+        data = training_data(data, method, cfg, prior_ml)
+        fit_idx, val_idx = _validation_split(fitted, np.flatnonzero(is_train & ~held), cfg)
+        started = time.perf_counter()
+        model, _ = train_scale_model(data, fit_idx, method, cfg, log=lambda _: None, val_idx=val_idx, priors=priors)
+        idx = np.flatnonzero(held)
+        if feature_stats == "test":
+            model = adapted_to(model, data, idx)
+        v_hat, _ = predict_scale(model, data, idx, view_idx)
+        rows = photos.iloc[idx]
+        v_est = scaled_volumes(method, v_hat, rows.V_recon, None if prior_ml is None else prior_ml[idx])
+        part = rows[["item_id", "frame_id", "category"]].assign(fold=k, V_est_ml=v_est, gt_volume_ml=rows.gt_volume_ml)
+        ape = np.abs(part.V_est_ml - part.gt_volume_ml) / part.gt_volume_ml
+        log(
+            f"{method}: fold {k + 1}/{folds}, {rows.item_id.nunique()} held-out items: MAPE {100 * ape.mean():.1f}% "
+            f"per photo ({time.perf_counter() - started:.0f} s)"
+        )
+        parts.append(part)
+    return pd.concat(parts).reset_index(drop=True)
+
+
+def cv_summary(predictions: pd.DataFrame, method: str, settings: Mapping, folds: int) -> dict:
+    """The cross-validation figures: MAPE and MAE per photo, per item (the mean estimate of its
+    photos) and per fold, with the settings they belong to."""
+    per_item = predictions.groupby("item_id").agg(V_est_ml=("V_est_ml", "mean"), gt_volume_ml=("gt_volume_ml", "first"))
+
+    def figures(table: pd.DataFrame) -> dict:
+        metrics = volume_metrics(table.V_est_ml, table.gt_volume_ml)
+        return {"MAPE_pct": metrics["MAPE_pct"], "MAE_ml": metrics["MAE_ml"], "n": metrics["n_items"]}
+
+    return {
+        "method": method,
+        "folds": int(folds),
+        "settings": dict(settings),
+        "per_photo": figures(predictions),
+        "per_item": figures(per_item),
+        "per_fold_MAPE_pct": [figures(part)["MAPE_pct"] for _, part in predictions.groupby("fold", sort=True)],
+    }
 
 
 def training_summary(photos: pd.DataFrame) -> dict:
@@ -774,13 +881,15 @@ def cues_left_out(keep: Sequence[str]) -> list[str]:
 def with_cues_only(data, keep: Sequence[str]):
     """The study's pairs with every geometric cue outside ``keep`` set to 0 for training.
 
-    A cue constant over the training photos is switched off by the model's standardization
+    Cues after the first len(GEOM_CUE_NAMES) columns (pairwise_two_view's) are kept. A cue
+    constant over the training photos is switched off by the model's standardization
     (``ScaleMLP.set_standardization``), so its value at prediction time can never matter: the
     choice lives in the trained model, and prediction needs no setting of its own.
     """
     geom = np.array(data.geom, dtype=np.float32, copy=True)
-    if geom.ndim != 2 or geom.shape[1] != len(GEOM_CUE_NAMES):
-        raise InputError(f"train.cues: the cue table has shape {geom.shape}, not (photos, {len(GEOM_CUE_NAMES)})")
+    # pairwise_two_view's item cues follow the photo's own; train.cues names only the latter.
+    if geom.ndim != 2 or geom.shape[1] < len(GEOM_CUE_NAMES):
+        raise InputError(f"train.cues: the cue table has shape {geom.shape}, not (photos, >= {len(GEOM_CUE_NAMES)})")
     geom[:, [GEOM_CUE_NAMES.index(name) for name in cues_left_out(keep)]] = 0.0
     return replace(data, geom=geom)
 

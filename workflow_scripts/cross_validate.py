@@ -1,0 +1,29 @@
+"""Rule cross_validate: k-fold CV of one learned method's train settings on the training items."""
+
+from realscale import logs
+from realscale.io import write_csv, write_json
+from realscale.render import inference_view_indices
+from realscale.train import cross_validate, cv_summary, study_of_job
+
+log = logs.configure(snakemake.log[0], "cross_validate")
+with logs.reported_errors(log):
+    method = snakemake.wildcards.method
+    settings = dict(snakemake.params.train)
+    study = study_of_job(snakemake.input, snakemake.params, method)
+    predictions = cross_validate(
+        study,
+        method,
+        settings,
+        snakemake.threads,
+        snakemake.params.folds,
+        inference_view_indices(snakemake.params.render, snakemake.params.views),
+        feature_stats=snakemake.params.feature_stats,
+        log=log.info,
+    )
+    summary = cv_summary(predictions, method, settings, snakemake.params.folds)
+    log.info(
+        f"{method}: {summary['folds']}-fold CV on {summary['per_item']['n']} training items: MAPE "
+        f"{summary['per_photo']['MAPE_pct']:.1f}% per photo, {summary['per_item']['MAPE_pct']:.1f}% per item"
+    )
+    write_csv(snakemake.output.predictions, predictions)
+    write_json(snakemake.output.summary, summary)
