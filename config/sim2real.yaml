@@ -44,6 +44,10 @@ train:
   # scores 44.5% on trainval, not 28.4%: the probe's figure did not reproduce (docs/datasets.md).
   methods:
     pairwise_ref: {feature_noise: 5.0, epochs: 40}
+    # The item's top and side extent beside the photo's cues: config/ecustfd.yaml's settings for it
+    # (chosen there by CV on ECUSTFD trainval), against the shared ones above, chosen on ECUSTFD
+    # trainval here (headline MAPE 29.8% against 39.3%; docs/datasets.md, "Sim-to-real").
+    pairwise_two_view: {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3}
 
 # The test photos' own feature statistics (predict.feature_stats: test), chosen on ECUSTFD trainval
 # with the models trained as below: headline MAPE of pairwise_geom 33.0% -> 30.0%, pairwise
@@ -59,6 +63,7 @@ evaluate:
     - typical_portion
     - coin_prior
     - coin_ridge
+    - coin_two_view
     - image_direct
     - image_only
     - render_only
@@ -66,5 +71,6 @@ evaluate:
     - pairwise_geom
     - pairwise_prior
     - pairwise_ref
+    - pairwise_two_view
     - pairwise_geom_coin
   ablation_views: [12]

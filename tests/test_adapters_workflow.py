@@ -11,7 +11,7 @@ import trimesh
 import yaml
 
 import adapter_layouts as layouts
-from realscale.baselines import TWO_VIEW_CUE_NAMES
+from realscale.extents import TWO_VIEW_CUE_NAMES
 from realscale.references import GEOM_CUE_NAMES
 from realscale.scale_model import load_model
 from workflow_utils import dry_run_jobs, make_workdir, snakemake

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-from realscale import baselines, references
+from realscale import baselines, extents, references
 from realscale.errors import ConfigError, InputError
 from realscale.foods import load_foods
 from realscale.references import load_references, metres_per_pixel
@@ -123,7 +123,7 @@ def test_two_view_cues_give_every_photo_its_items_top_and_side_extent(tmp_path):
             ("x0", "train", "apple", "top", 30, 10, 1.0), ("y0", "train", "apple", "top", 12, 10, 1.0),
             ("z0", "test", "apple", "side", 12, 0, 1.0)]
     _, frames, masks = _study(tmp_path, rows)
-    cues = pd.DataFrame(baselines.two_view_cues(frames, masks), columns=baselines.TWO_VIEW_CUE_NAMES)
+    cues = pd.DataFrame(extents.two_view_cues(frames, masks), columns=extents.TWO_VIEW_CUE_NAMES)
     m = 0.025 / 10  # metres per pixel
     top_x0 = np.mean([math.log(20 * m), math.log(30 * m)])  # the mean over the top photos, in logs
     for row in range(3):  # every photo of x0 carries the item's row, whichever view it is

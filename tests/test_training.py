@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 from realscale.errors import ConfigError, InputError
+from realscale.evaluate import cv_summary
 from realscale.predict import predict_method
 from realscale.scale_model import CategoryPriors, PairData, ReferencePriors, load_model, predict_scale, priors_from_dict, save_model
 from realscale.train import (
@@ -20,7 +21,6 @@ from realscale.train import (
     Study,
     TrainConfig,
     cross_validate,
-    cv_summary,
     reference_metric_ml,
     reference_priors,
     split_validation,

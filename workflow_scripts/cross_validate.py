@@ -1,9 +1,10 @@
 """Rule cross_validate: k-fold CV of one learned method's train settings on the training items."""
 
 from realscale import logs
+from realscale.evaluate import cv_summary
 from realscale.io import write_csv, write_json
 from realscale.render import inference_view_indices
-from realscale.train import cross_validate, cv_summary, study_of_job
+from realscale.train import cross_validate, study_of_job
 
 log = logs.configure(snakemake.log[0], "cross_validate")
 with logs.reported_errors(log):

@@ -395,3 +395,22 @@ def evaluate_all(
         log(f"{len(failed)} item(s) left out of the metrics (see {outputs['failed']}): {', '.join(failed.item_id)}")
     log(headline[["method", "encoder", "recon", "n_items", "MAE_ml", "MAPE_pct", "R2"]].to_string(index=False))
     return headline
+
+
+def cv_summary(predictions: pd.DataFrame, method: str, settings: Mapping, folds: int) -> dict:
+    """The cross-validation figures: MAPE and MAE per photo, per item (the mean estimate of its
+    photos) and per fold, with the settings they belong to."""
+    per_item = predictions.groupby("item_id").agg(V_est_ml=("V_est_ml", "mean"), gt_volume_ml=("gt_volume_ml", "first"))
+
+    def figures(table: pd.DataFrame) -> dict:
+        metrics = volume_metrics(table.V_est_ml, table.gt_volume_ml)
+        return {"MAPE_pct": metrics["MAPE_pct"], "MAE_ml": metrics["MAE_ml"], "n": metrics["n_items"]}
+
+    return {
+        "method": method,
+        "folds": int(folds),
+        "settings": dict(settings),
+        "per_photo": figures(predictions),
+        "per_item": figures(per_item),
+        "per_fold_MAPE_pct": [figures(part)["MAPE_pct"] for _, part in predictions.groupby("fold", sort=True)],
+    }

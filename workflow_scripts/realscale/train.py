@@ -22,11 +22,10 @@ import numpy as np
 import pandas as pd
 import torch
 
-from .baselines import two_view_cues
 from .dataset import item_frame_of, load_sheets, recon_frames
 from .errors import ConfigError, InputError
-from .evaluate import volume_metrics
-from .io import atomic_path, cell_text, load_npy, read_json, write_csv, write_json
+from .extents import two_view_cues
+from .io import cell_text, load_npy, read_json, write_csv, write_json
 from .methods import TWO_VIEW_METHODS
 from .priors import CategoryPriors, ReferencePriors
 from .references import GEOM_CUE_NAMES, geom_cues
@@ -829,25 +828,6 @@ def cross_validate(
         )
         parts.append(part)
     return pd.concat(parts).reset_index(drop=True)
-
-
-def cv_summary(predictions: pd.DataFrame, method: str, settings: Mapping, folds: int) -> dict:
-    """The cross-validation figures: MAPE and MAE per photo, per item (the mean estimate of its
-    photos) and per fold, with the settings they belong to."""
-    per_item = predictions.groupby("item_id").agg(V_est_ml=("V_est_ml", "mean"), gt_volume_ml=("gt_volume_ml", "first"))
-
-    def figures(table: pd.DataFrame) -> dict:
-        metrics = volume_metrics(table.V_est_ml, table.gt_volume_ml)
-        return {"MAPE_pct": metrics["MAPE_pct"], "MAE_ml": metrics["MAE_ml"], "n": metrics["n_items"]}
-
-    return {
-        "method": method,
-        "folds": int(folds),
-        "settings": dict(settings),
-        "per_photo": figures(predictions),
-        "per_item": figures(per_item),
-        "per_fold_MAPE_pct": [figures(part)["MAPE_pct"] for _, part in predictions.groupby("fold", sort=True)],
-    }
 
 
 def training_summary(photos: pd.DataFrame) -> dict:
