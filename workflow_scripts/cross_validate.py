@@ -19,6 +19,7 @@ with logs.reported_errors(log):
         snakemake.params.folds,
         inference_view_indices(snakemake.params.render, snakemake.params.views),
         feature_stats=snakemake.params.feature_stats,
+        seed=snakemake.params.seed,
         log=log.info,
     )
     summary = cv_summary(predictions, method, settings, snakemake.params.folds)

@@ -728,11 +728,8 @@ def train_method(
 
     cfg = train_config(train_cfg, threads)
     cfg.validate()
-    train_idx = study.index("train")
-    val_idx = np.zeros(0, dtype=np.int64)
+    train_idx, val_idx = _validation_split(study.photos, study.index("train"), cfg)
     if cfg.val_fraction > 0:
-        fit_rows, val_rows = split_validation(study.photos.iloc[train_idx], cfg.val_fraction, cfg.seed)
-        train_idx, val_idx = train_idx[fit_rows], train_idx[val_rows]
         n_items = study.photos.item_id.iloc[val_idx].nunique()
         log(f"{method}: {n_items} training items ({len(val_idx)} photos) held out for validation")
         if not len(val_idx):
@@ -785,14 +782,17 @@ def cross_validate(
     folds: int,
     view_idx: np.ndarray,
     feature_stats: str = "train",
+    seed: int = 0,
     log: Callable[[str], None] = print,
 ) -> pd.DataFrame:
     """Item-wise ``folds``-fold cross-validation of ``method`` and its settings on the training items.
 
     Each fold's items are held out: the priors, the validation hold-out and the fit see only
     the other folds, as a test item is never seen by train. The test split is never read,
-    so settings can be chosen by this figure. Returns the held-out photos' predictions
-    (``fold``, ``V_est_ml``, ``gt_volume_ml``, ...), one row per photo.
+    so settings can be chosen by this figure. ``seed`` is the workflow's (the study's), which
+    draws pairwise_ref's prior folds as :func:`load_study` does; the train seed draws the CV
+    folds. Returns the held-out photos' predictions (``fold``, ``V_est_ml``,
+    ``gt_volume_ml``, ...), one row per photo.
     """
     check_feature_stats(feature_stats)
     cfg = train_config(train_cfg, threads)
@@ -808,7 +808,7 @@ def cross_validate(
     for k in range(folds):
         held = fold == k
         fitted = photos.assign(split=np.where(is_train & ~held, "train", "held_out"))
-        priors, prior_ml = fitted_priors(fitted, method, study.data.geom, cfg.seed)
+        priors, prior_ml = fitted_priors(fitted, method, study.data.geom, seed)
         data = replace(study.data, target=scale_target(method, fitted, prior_ml))
         data = training_data(data, method, cfg, prior_ml)
         fit_idx, val_idx = _validation_split(fitted, np.flatnonzero(is_train & ~held), cfg)
