@@ -1,5 +1,9 @@
 """Rule baseline: a non-learned method's predictions (dataset/category mean, typical portion, coin, plate prior)."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.baselines import run_baseline
 

@@ -1,5 +1,9 @@
 """Rule blend: a blended method's predictions from its learned and its reference-object part."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.blend import blend_method
 

@@ -1,5 +1,9 @@
 """Rule coin_prior_fit: coin_prior's corrections fitted on the training photos, as JSON."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.baselines import write_coin_prior_fit
 

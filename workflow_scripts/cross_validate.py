@@ -1,5 +1,9 @@
 """Rule cross_validate: k-fold CV of one learned method's train settings on the training items."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.evaluate import cv_summary
 from realscale.io import write_csv, write_json

@@ -1,5 +1,9 @@
 """Rule embed_item: f(x) of one item's photos and f(r_i) of its render sets, with one model load."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.features import Encoding, embed_item
 

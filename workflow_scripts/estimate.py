@@ -1,5 +1,9 @@
 """Rule estimate: volume (mL), kcal and the real-scale mesh of one user photo, plus its picture."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.estimate import (
     EstimateInputs,

@@ -1,5 +1,9 @@
 """Rule estimate_all: estimates/all.csv, one row per photo in inputs/."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.estimate import collect_estimates
 

@@ -1,5 +1,9 @@
 """Rule estimate_embed: f(x) of a user's photo and f(r_i) of its renders, with one model load."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.features import Encoding, embed_photos, embed_render_dir
 

@@ -1,5 +1,9 @@
 """Rule estimate_prepare: decode (and if huge, downscale) a user's photo."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.estimate import prepare_photo
 from realscale.io import write_json

@@ -1,5 +1,9 @@
 """Rule estimate_segment: the food mask of a user's photo."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.estimate import find_plate_mask
 from realscale.io import image_size, read_json

@@ -1,5 +1,9 @@
 """Rule evaluate: results/metrics.csv and its breakdowns and ablation tables."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.evaluate import evaluate_all
 

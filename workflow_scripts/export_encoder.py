@@ -1,5 +1,9 @@
 """Rule export_encoder: the frozen encoder as ONNX, for embedding jobs that run without torch."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.encoders import export_onnx, load_encoder
 

@@ -1,6 +1,10 @@
 """Checkpoint item_sheets: check every item's inputs, then write results/items.csv and results/frames.csv
 less any item that failed its checks."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.adapters.stage import write_adapter_sheets
 from realscale.checks import checked_items

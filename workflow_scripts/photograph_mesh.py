@@ -1,5 +1,9 @@
 """Rule photograph_mesh: photograph one staged meshes_csv mesh on the synthfood table scene."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.layout import ItemFiles
 from realscale.synthfood.generate import PhotoShoot, photograph_mesh_item

@@ -1,5 +1,9 @@
 """Rule plots: the report's figures."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from pathlib import Path
 
 from realscale import logs

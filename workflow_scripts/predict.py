@@ -1,5 +1,9 @@
 """Rule predict: v_hat (mean over m views), V_est_ml = v_hat * V_recon for every test photo."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.predict import predict_method
 from realscale.render import inference_view_indices

@@ -1,5 +1,9 @@
 """Rule real_scale_meshes: each test item's reconstruction scaled to metres by cbrt(v_hat)."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from pathlib import Path
 
 from realscale import logs

@@ -1,5 +1,9 @@
 """Rule reconstruct: one photo + mask -> canonical mesh (.ply) and its V_recon sidecar (.json)."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.reconstruct import reconstruct_params, reconstruct_to_files
 

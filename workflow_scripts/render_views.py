@@ -1,5 +1,9 @@
 """Rule render_views: render every view of one canonical mesh in a single Blender session."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.render import render_mesh_views
 

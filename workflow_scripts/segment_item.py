@@ -1,5 +1,9 @@
 """Rule segment_item: a food mask for every frame of one item."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.segment import frame_boxes, segment_frames
 

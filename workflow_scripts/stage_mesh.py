@@ -1,5 +1,9 @@
 """Rule stage_mesh: one adapter item's ground-truth mesh in metres, closed, and its volume."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.adapters.stage import stage_mesh_files
 

@@ -1,5 +1,9 @@
 """Rule stage_photos: one adapter item's frames as PNG photos and masks, and its meta.json."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.adapters.stage import stage_photo_item
 from realscale.layout import ItemFiles

@@ -1,5 +1,9 @@
 """Rule synthfood_item: generate one procedural food and photograph its frames."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.layout import ItemFiles
 from realscale.synthfood.generate import PhotoShoot, generate_item

@@ -1,5 +1,9 @@
 """Rule train: fit one method of the Real-Scale Module on every training photo x view pair."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.train import study_of_job, train_method
 

@@ -20,6 +20,9 @@ from pathlib import Path
 DIGEST_CHARS = 16
 
 
+#: Files that decide where a job runs, never what it computes: editing them reruns nothing.
+NOT_DIGESTED = ("realscale/worker.py",)
+
 #: Where an import statement may start: a line whose first word is ``import`` or ``from``.
 _STATEMENT_START = re.compile(r"^[ \t]*(?:import|from)[ \t(\\]", re.M)
 
@@ -149,6 +152,7 @@ class CodeGraph:
                         break
                     found.add(module)
             found.discard(path)
+            found = {module for module in found if self._name(module) not in NOT_DIGESTED}
             self._edges[path] = tuple(sorted(found))
         return self._edges[path]
 
