@@ -555,8 +555,12 @@ def test_second_snakemake_on_the_same_directory_is_locked_out(run_dir, baseline)
 WRITER_METHODS = {"save", "savefig", "export", "to_csv", "to_json", "to_parquet", "write_text", "write_bytes", "tofile"}
 SHUTIL_WRITERS = {"copy", "copy2", "copyfile", "copytree", "move"}
 # Writers that are not outputs: an in-memory buffer, a reconstructor's captured stdout/stderr in
-# its own temp directory.
-NOT_OUTPUTS = {("io.py", "save_npy", "save"), ("reconstruct.py", "_reconstruct_command", "open")}
+# its own temp directory, the warm worker's own log (a stream, like Snakemake's).
+NOT_OUTPUTS = {
+    ("io.py", "save_npy", "save"),
+    ("reconstruct.py", "_reconstruct_command", "open"),
+    ("worker.py", "start", "open"),
+}
 
 
 def _unguarded_writes(path: Path) -> list[str]:
