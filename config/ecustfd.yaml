@@ -35,6 +35,7 @@ evaluate:
     - pairwise_ref
     - pairwise_two_view
     - pairwise_geom_coin
+    - pairwise_two_view_coin
   ablation_views: [12]
 
 train:

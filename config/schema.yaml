@@ -623,13 +623,14 @@ properties:
           photo shows no reference object). pairwise_two_view is pairwise_prior with, beside each
           photo's own cues, its item's coin-scaled extent from the top and from the side (like
           coin_two_view, not a single-photo method). pairwise_geom_coin blends pairwise_geom with coin_prior
-          (their geometric mean per photo; pairwise_geom alone where the photo shows no coin).
+          (their geometric mean per photo; pairwise_geom alone where the photo shows no coin);
+          pairwise_two_view_coin likewise blends pairwise_two_view with coin_two_view (two photos).
         default: [dataset_mean, category_mean, image_direct, image_only, render_only, pairwise, pairwise_geom, plate_prior_nominal, plate_prior_true]
         type: array
         minItems: 1
         uniqueItems: true
         items:
-          enum: [dataset_mean, category_mean, typical_portion, image_direct, image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, pairwise_two_view, plate_prior_nominal, plate_prior_true, coin_prior, coin_ridge, coin_two_view, pairwise_geom_coin]
+          enum: [dataset_mean, category_mean, typical_portion, image_direct, image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, pairwise_two_view, plate_prior_nominal, plate_prior_true, coin_prior, coin_ridge, coin_two_view, pairwise_geom_coin, pairwise_two_view_coin]
       ablation_views:
         description: Inference view counts m for the views ablation (each at most render.views).
         default: [3, 6, 12]

@@ -73,4 +73,5 @@ evaluate:
     - pairwise_ref
     - pairwise_two_view
     - pairwise_geom_coin
+    - pairwise_two_view_coin
   ablation_views: [12]

@@ -130,7 +130,7 @@ def test_ecustfd_real_photo_layout_runs_through_to_metrics(tmp_path):
     the prior-relative extension, and the flagged density kept."""
     root = layouts.make_ecustfd(tmp_path / "ecustfd")
     methods = ["dataset_mean", "category_mean", "typical_portion", "coin_prior", "coin_ridge", "coin_two_view", "pairwise",
-               "pairwise_prior", "pairwise_two_view"]
+               "pairwise_prior", "pairwise_two_view", "pairwise_two_view_coin"]
     workdir = make_workdir(
         tmp_path / "run",
         {

@@ -71,3 +71,19 @@ def test_blend_method_writes_a_predictions_table_from_its_parts_files(tmp_path):
     assert "1 of 2 test photos blended with coin_prior" in lines[0]
     with pytest.raises(InputError, match="unknown blend"):
         blend_method("pairwise_coin", str(learned), str(reference), str(tmp_path / "x.csv"))
+
+
+def test_every_blend_joins_a_learned_method_and_a_baseline_that_the_config_offers():
+    """A blend whose part is misspelt, or that the schema does not accept, could never run."""
+    from pathlib import Path
+
+    import yaml
+
+    from realscale.methods import BASELINE_METHODS, BLEND_METHODS, LEARNED_METHODS
+
+    schema = yaml.safe_load((Path(__file__).resolve().parents[1] / "config/schema.yaml").read_text())
+    offered = set(schema["properties"]["evaluate"]["properties"]["methods"]["items"]["enum"])
+    assert "pairwise_two_view_coin" in BLEND_METHODS
+    for name, (learned, reference) in BLEND_METHODS.items():
+        assert learned in LEARNED_METHODS and reference in BASELINE_METHODS, name
+        assert {name, learned, reference} <= offered, name

@@ -22,4 +22,8 @@ BASELINE_METHODS: tuple[str, ...] = ("dataset_mean", "category_mean", "typical_p
 #: Blends: a learned method and a reference-object baseline, averaged in log space per photo
 #: (``blend``). Their errors are nearly independent: one reads the image and its renders, the
 #: other the coin-scaled mask area. Equal weights, chosen on ECUSTFD trainval (docs/datasets.md).
-BLEND_METHODS: dict[str, tuple[str, str]] = {"pairwise_geom_coin": ("pairwise_geom", "coin_prior")}
+#: pairwise_two_view_coin blends the two two-view methods (both read an item's top and side photos).
+BLEND_METHODS: dict[str, tuple[str, str]] = {
+    "pairwise_geom_coin": ("pairwise_geom", "coin_prior"),
+    "pairwise_two_view_coin": ("pairwise_two_view", "coin_two_view"),
+}

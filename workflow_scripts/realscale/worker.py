@@ -255,8 +255,10 @@ def serve(path: str, parent_pid: int, preload=PRELOAD, idle_exit_s: float = IDLE
 
 def _start_job(connection, selector, listener, running) -> int | None:
     """Fork a child for the job on ``connection``; None when the job is refused or malformed."""
+    connection.settimeout(10.0)  # a client sends its job at once; never hang the worker on one
     try:
         job, fds = _receive_job(connection)
+        connection.settimeout(None)
     except (OSError, ConnectionError, pickle.UnpicklingError, EOFError) as exc:
         print(f"worker: dropped a malformed job ({exc})", file=sys.stderr)
         connection.close()
