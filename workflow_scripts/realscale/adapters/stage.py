@@ -22,9 +22,9 @@ from ..checks import EXCLUDED_COLUMNS, gate_items
 from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, build_frame_sheet
 from ..errors import ConfigError, InputError
 from ..foods import load_foods
-from ..io import cell_text, image_size, load_image, number_or_nan, read_json, save_image, write_csv, write_json
+from ..io import cell_text, image_size, load_image, read_json, save_image, write_csv, write_json
 from ..layout import ItemFiles, base_meta
-from ..mesh import load_mesh, save_mesh
+from ..mesh import save_mesh
 from ..references import load_references
 from ..segment import box_text, parse_box, plate_in_photo, segment
 from . import measure
