@@ -65,6 +65,7 @@ def reference_scaled_extents(
 
 
 def view_of(frames: pd.DataFrame) -> pd.Series:
+    """Each frame's view (top, side, oblique; "" where the sheet names none)."""
     if "view" not in frames:
         return pd.Series("", index=frames.index)
     return frames["view"].map(cell_text)
@@ -86,7 +87,7 @@ def view_means(rows: pd.DataFrame) -> pd.DataFrame:
 
 
 def two_view_table(rows: pd.DataFrame) -> pd.DataFrame:
-    """:func:`_view_means` of the items that have both views."""
+    """:func:`view_means` of the items that have both views."""
     return view_means(rows).dropna()
 
 

@@ -115,31 +115,40 @@ def hand_over(snakemake) -> None:
     raise SystemExit(status)
 
 
-def _receive_status(connection: socket.socket) -> int | None:
-    data = b""
-    while len(data) < _STATUS.size:
-        chunk = connection.recv(_STATUS.size - len(data))
+def _receive_exactly(connection: socket.socket, size: int) -> bytes | None:
+    """``size`` bytes from ``connection``; None if it closes first."""
+    data = bytearray()
+    while len(data) < size:
+        chunk = connection.recv(min(1 << 20, size - len(data)))
         if not chunk:
             return None
         data += chunk
-    return _STATUS.unpack(data)[0]
+    return bytes(data)
+
+
+def _receive_status(connection: socket.socket) -> int | None:
+    data = _receive_exactly(connection, _STATUS.size)
+    return None if data is None else _STATUS.unpack(data)[0]
+
+
+def _close_all(fds) -> None:
+    for fd in fds:
+        os.close(fd)
+
+
+def _terminate(pid: int) -> None:
+    try:
+        os.kill(pid, signal.SIGTERM)
+    except ProcessLookupError:
+        pass
 
 
 def _receive_job(connection: socket.socket) -> tuple[dict, list[int]]:
     message, fds, _, _ = socket.recv_fds(connection, _HEADER.size, 3)
-    if len(message) < _HEADER.size:
-        for fd in fds:
-            os.close(fd)
-        raise ConnectionError("short job header")
-    (size,) = _HEADER.unpack(message)
-    payload = bytearray()
-    while len(payload) < size:
-        chunk = connection.recv(min(1 << 20, size - len(payload)))
-        if not chunk:
-            for fd in fds:
-                os.close(fd)
-            raise ConnectionError("job message cut short")
-        payload += chunk
+    payload = _receive_exactly(connection, _HEADER.unpack(message)[0]) if len(message) == _HEADER.size else None
+    if payload is None:
+        _close_all(fds)
+        raise ConnectionError("job message cut short")
     return pickle.loads(payload), fds
 
 
@@ -184,13 +193,6 @@ def _run_child(job: dict, fds: list[int]) -> None:
         os._exit(code)
 
 
-def _exit_status(wait_status: int) -> int:
-    """A child's exit code, or minus the signal that killed it."""
-    if os.WIFSIGNALED(wait_status):
-        return -os.WTERMSIG(wait_status)
-    return os.waitstatus_to_exitcode(wait_status)
-
-
 def serve(path: str, parent_pid: int, preload=PRELOAD, idle_exit_s: float = IDLE_EXIT_S) -> None:
     """Import ``preload``, then fork one child per job arriving on the Unix socket ``path``.
 
@@ -208,8 +210,8 @@ def serve(path: str, parent_pid: int, preload=PRELOAD, idle_exit_s: float = IDLE
     signal.signal(signal.SIGTERM, lambda *_: stopping.append(True))
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     listener.bind(path + ".new")
-    os.replace(path + ".new", path)  # clients see the socket only once it accepts
     listener.listen(64)
+    os.replace(path + ".new", path)  # clients see the socket only once it accepts
     selector = selectors.DefaultSelector()
     selector.register(listener, selectors.EVENT_READ, ("accept", None))
     running: dict[int, tuple[socket.socket, int]] = {}  # pid -> (connection, pidfd)
@@ -222,7 +224,7 @@ def serve(path: str, parent_pid: int, preload=PRELOAD, idle_exit_s: float = IDLE
                 kind, pid = key.data
                 if kind == "accept":
                     connection, _ = listener.accept()
-                    pid = _start_job(connection, selector, listener, running)
+                    _start_job(connection, selector, listener, running)
                     last_job = time.monotonic()
                 elif kind == "exited":
                     connection, pidfd = running.pop(pid)
@@ -232,29 +234,24 @@ def serve(path: str, parent_pid: int, preload=PRELOAD, idle_exit_s: float = IDLE
                     if connection.fileno() in selector.get_map():
                         selector.unregister(connection)
                     try:
-                        connection.sendall(_STATUS.pack(_exit_status(wait_status)))
+                        # minus the signal for a child killed by one
+                        connection.sendall(_STATUS.pack(os.waitstatus_to_exitcode(wait_status)))
                     except OSError:
                         pass  # the job's process is gone already
                     connection.close()
                     last_job = time.monotonic()
                 elif kind == "client":  # the job's process went away: stop its child
                     selector.unregister(key.fileobj)
-                    try:
-                        os.kill(pid, signal.SIGTERM)
-                    except ProcessLookupError:
-                        pass
+                    _terminate(pid)
     finally:
         for pid in running:
-            try:
-                os.kill(pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
+            _terminate(pid)
         listener.close()
         Path(path).unlink(missing_ok=True)
 
 
-def _start_job(connection, selector, listener, running) -> int | None:
-    """Fork a child for the job on ``connection``; None when the job is refused or malformed."""
+def _start_job(connection, selector, listener, running) -> None:
+    """Fork a child for the job on ``connection``, or refuse it (or drop it when malformed)."""
     connection.settimeout(10.0)  # a client sends its job at once; never hang the worker on one
     try:
         job, fds = _receive_job(connection)
@@ -262,17 +259,16 @@ def _start_job(connection, selector, listener, running) -> int | None:
     except (OSError, ConnectionError, pickle.UnpicklingError, EOFError) as exc:
         print(f"worker: dropped a malformed job ({exc})", file=sys.stderr)
         connection.close()
-        return None
+        return
     env = job.get("env", {})
     runnable = job.get("executable") == sys.executable and all(
         env.get(name) == os.environ.get(name) for name in THREAD_VARIABLES
     )
     if not runnable or len(fds) != 3:
-        for fd in fds:
-            os.close(fd)
+        _close_all(fds)
         connection.sendall(_STATUS.pack(REFUSED))
         connection.close()
-        return None
+        return
     for stream in (sys.stdout, sys.stderr):
         stream.flush()
     pid = os.fork()
@@ -284,13 +280,11 @@ def _start_job(connection, selector, listener, running) -> int | None:
             os.close(pidfd)
         connection.close()
         _run_child(job, fds)
-    for fd in fds:
-        os.close(fd)
+    _close_all(fds)
     pidfd = os.pidfd_open(pid)
     running[pid] = (connection, pidfd)
     selector.register(pidfd, selectors.EVENT_READ, ("exited", pid))
     selector.register(connection, selectors.EVENT_READ, ("client", pid))
-    return pid
 
 
 def wanted(job_count: int, local: bool) -> bool:
