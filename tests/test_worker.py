@@ -47,13 +47,10 @@ print("to stderr", file=sys.stderr)
 def running_worker(tmp_path):
     """A worker serving on a socket in tmp_path, preloading only json (fast)."""
     path = str(tmp_path / "socket")
-    env = {
-        **os.environ,
-        **{name: worker.WORKER_THREADS for name in worker.THREAD_VARIABLES},
-        "PYTHONPATH": str(SCRIPTS),
-    }
     code = f"from realscale import worker; worker.serve({path!r}, {os.getpid()}, preload=('json',))"
-    process = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [sys.executable, "-c", code], env=worker.worker_environment(SCRIPTS), stderr=subprocess.PIPE, text=True
+    )
     for _ in range(200):
         if os.path.exists(path):
             break

@@ -296,6 +296,17 @@ def wanted(job_count: int, local: bool) -> bool:
     return local and switch != "off" and (switch == "on" or job_count >= MIN_JOBS)
 
 
+def worker_environment(scripts_dir: str | os.PathLike) -> dict[str, str]:
+    """This process's environment for a worker: 1-thread settings, ``scripts_dir`` importable."""
+    env = {
+        **os.environ,
+        **{name: WORKER_THREADS for name in THREAD_VARIABLES},
+        "PYTHONPATH": os.pathsep.join([str(scripts_dir), os.environ.get("PYTHONPATH", "")]),
+    }
+    env.pop(SOCKET_ENV, None)
+    return env
+
+
 def start(scripts_dir: str | os.PathLike, log_path: str | os.PathLike) -> tuple[subprocess.Popen, str]:
     """Start a worker for this process's run; returns it and its socket path (set as ``SOCKET_ENV``).
 
@@ -305,19 +316,13 @@ def start(scripts_dir: str | os.PathLike, log_path: str | os.PathLike) -> tuple[
     folder = tempfile.mkdtemp(prefix="realscale-worker-")
     path = os.path.join(folder, "socket")
     Path(log_path).parent.mkdir(parents=True, exist_ok=True)
-    env = {
-        **os.environ,
-        **{name: WORKER_THREADS for name in THREAD_VARIABLES},
-        "PYTHONPATH": os.pathsep.join([str(scripts_dir), os.environ.get("PYTHONPATH", "")]),
-    }
-    env.pop(SOCKET_ENV, None)
     with open(log_path, "w") as log:
         process = subprocess.Popen(
             [sys.executable, "-m", "realscale.worker", path, str(os.getpid())],
             stdin=subprocess.DEVNULL,
             stdout=log,
             stderr=log,
-            env=env,
+            env=worker_environment(scripts_dir),
             start_new_session=True,  # a Ctrl-C reaches the jobs' processes, which stop their children
         )
     os.environ[SOCKET_ENV] = path
