@@ -3,6 +3,8 @@
 Main job: snakemake -j2   (rule all: metrics and plots; see README.md)
 """
 
+import gc
+
 from snakemake.utils import min_version, validate
 
 min_version("9.0")
@@ -35,3 +37,9 @@ rule all:
     input:
         "results/metrics.csv",
         "results/plots/est_vs_gt.png",
+
+
+# What the parse built (modules, rules, config) lives as long as the run, so the garbage
+# collector need not scan it again while the DAG is built and at exit: about 0.5 s of a no-op
+# (benchmarks/bench_noop.py).
+gc.freeze()
