@@ -5,7 +5,6 @@ Run: python benchmarks/bench_render.py   (about a minute on 2 CPU cores)
 
 from __future__ import annotations
 
-import math
 import statistics
 import sys
 import tempfile
@@ -13,7 +12,6 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 import trimesh
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts"))
@@ -111,7 +109,7 @@ def main() -> None:
         total = time.perf_counter() - started
         per_frame = statistics.median(r["seconds"] for r in records)
         rows.append((f"scene photo s/photo @{photo_settings.resolution} (median of {PHOTO_FRAMES})", f"{per_frame:.2f}"))
-        rows.append((f"scene photo s/photo incl. scene set-up", f"{total / PHOTO_FRAMES:.2f}"))
+        rows.append(("scene photo s/photo incl. scene set-up", f"{total / PHOTO_FRAMES:.2f}"))
 
     width = max(len(label) for label, _ in rows)
     print(f"{'figure':<{width}}  value")

@@ -15,7 +15,6 @@ from realscale.methods import (
     BASELINE_METHODS,
     BLEND_METHODS,
     COIN_METHODS,
-    GEOM_METHODS,
     LEARNED_METHODS,
 )
 from realscale.checks import gate_paths, write_usable_items
@@ -304,14 +303,12 @@ def staged_mesh(wildcards):
     return {"mesh": f"{folder}/mesh.ply", "sidecar": f"{folder}/mesh.json"}
 
 
-def study_inputs(wildcards, items):
-    """What the Real-Scale Module reads for ``items``; masks only feed the GEOM_METHODS' cues.
-
-    These lists are the largest in the DAG (every frame of every item, for each model), so
-    they hold only what the job reads.
+def study_table_inputs(wildcards):
+    """What the study table gathers for every usable item: the largest input list in the DAG
+    (every frame of every item), read once per (encoder, recon) instead of once a model.
     """
-    pairs = recon_frame_pairs(items)
-    inputs = {
+    items = gated_items()
+    return {
         "item_sheet": "results/items.csv",
         "frame_sheet": "results/frames.csv",
         "photo_features": expand(
@@ -327,22 +324,19 @@ def study_inputs(wildcards, items):
         ),
         "sidecars": [
             f"results/meshes/{wildcards.recon}/{item}/{frame}.json"
-            for item, frame in pairs
+            for item, frame in recon_frame_pairs(items)
         ],
+        "masks": every_mask(),
     }
-    if wildcards.method in GEOM_METHODS:
-        inputs["masks"] = expand(
-            "results/masks/{segment}/{item}/{frame}.png",
-            segment=SEGMENT,
-            item=items,
-            frame=FRAMES,
-        )
-    return inputs
 
 
-def training_inputs(wildcards):
-    """Every usable item: the train rows fit the model, the test rows are logged for reference."""
-    return study_inputs(wildcards, gated_items())
+def study_inputs(wildcards):
+    """What the Real-Scale Module's train, predict and CV jobs read: the sheets and the study table."""
+    return {
+        "item_sheet": "results/items.csv",
+        "frame_sheet": "results/frames.csv",
+        "study": f"results/studies/{wildcards.encoder}/{wildcards.recon}.npz",
+    }
 
 
 def train_settings(wildcards):
@@ -355,11 +349,6 @@ def train_settings(wildcards):
 def estimate_train_settings(wildcards):
     """The settings of the model estimates use: :func:`train_settings`, then ``estimate.train``."""
     return {**train_settings(wildcards), **config["estimate"]["train"]}
-
-
-def prediction_inputs(wildcards):
-    """Only the test items: the model carries its own train-set standardization."""
-    return study_inputs(wildcards, gated_items("test"))
 
 
 def method_combos():

@@ -3,7 +3,7 @@
 
 rule predict:
     input:
-        unpack(prediction_inputs),
+        unpack(study_inputs),
         model="results/models/{encoder}/{recon}/{method}/model.pt",
     output:
         predictions="results/predictions/{encoder}/{recon}/{method}.csv",

@@ -1,9 +1,29 @@
 """The Real-Scale Module: an MLP over [f(x), f(r_i)] -> volume scale factor v = V_gt / V_recon."""
 
 
+rule study_table:
+    """Every usable item's photo and render features, V_recon and mask cues in one file, which
+    the train, predict and CV jobs read (one input each instead of a few per item)."""
+    input:
+        unpack(study_table_inputs),
+    output:
+        table="results/studies/{encoder}/{recon}.npz",
+    log:
+        "logs/study_table/{encoder}/{recon}.log",
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
+    params:
+        code=code_version_of("../workflow_scripts/study_table.py"),
+        seed=SEED,
+        recon_frames=config["reconstruct"]["frames"],
+    script:
+        "../workflow_scripts/study_table.py"
+
+
 rule train:
     input:
-        unpack(training_inputs),
+        unpack(study_inputs),
     output:
         model=protected("results/models/{encoder}/{recon}/{method}/model.pt"),
         card="results/models/{encoder}/{recon}/{method}/model.json",
@@ -51,7 +71,7 @@ use rule train as train_for_estimates with:
 #   snakemake -j2 results/cv/efficientnet-lite0/silhouette/pairwise_two_view.json --config ...
 rule cross_validate:
     input:
-        unpack(training_inputs),
+        unpack(study_inputs),
     output:
         predictions="results/cv/{encoder}/{recon}/{method}.csv",
         summary="results/cv/{encoder}/{recon}/{method}.json",

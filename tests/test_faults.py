@@ -186,16 +186,18 @@ def _nan_render_feature(path: Path) -> None:
 def test_corrupt_feature_file_is_refused_by_its_reader(run_dir, baseline, kind, corrupt, message):
     item = first_item(baseline, "train")
     feature = f"results/features/{ENCODER}/" + kind.format(item=item)
-    corrupt(run_dir / feature)  # newer than the models: train reruns and must refuse it
+    table = run_dir / f"results/studies/{ENCODER}/{RECON}.npz"
+    corrupt(run_dir / feature)  # newer than the study table: it is gathered again and must refuse it
     result = snakemake(run_dir, "-j2", TARGET, check=False)
     assert result.returncode != 0
     text = output_text(result)
     assert message in text
     assert f"item {item!r}" in text and feature in text
-    # The failed training job (pairwise reads both feature files) left no model behind that a
-    # later run would take as done (Snakemake may also have removed its emptied folders).
-    assert message in (run_dir / f"logs/train/{ENCODER}/{RECON}/pairwise.log").read_text()
-    assert not (run_dir / f"results/models/{ENCODER}/{RECON}/pairwise/model.pt").exists()
+    # The failed gathering left no table behind that a later run would take as done, and no
+    # model was trained on it.
+    assert message in (run_dir / f"logs/study_table/{ENCODER}/{RECON}.log").read_text()
+    assert not table.exists()
+    assert "rule train:" not in text
     assert leftover_temps(run_dir) == []
     # Fixed by deleting the bad file: it is recomputed, and the metrics match.
     (run_dir / feature).unlink()

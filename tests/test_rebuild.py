@@ -26,8 +26,10 @@ from workflow_utils import (
 # The tiny-run tests share one xdist worker, so the session's tiny run is built once.
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("tiny")]
 
-# Downstream of the features: what any change to the model's inputs must redo (and no more).
+# Downstream of the study tables: what any change to the model or its inputs must redo (and no more).
 LEARNING = {"train": 9, "predict": 9, "predict_views": 2, "blend": 1, "real_scale_meshes": 1, "evaluate": 1, "plots": 1}
+# Downstream of the features: the study tables (one per encoder x recon: silhouette, oracle), then LEARNING.
+RESTUDY = {"study_table": 2, **LEARNING}
 PER_ITEM_RULES = {
     "synthfood_item", "segment_item", "reconstruct", "render_views", "embed_item",
 }
@@ -49,20 +51,20 @@ def test_a_setting_of_one_method_retrains_only_that_method(tiny_run):
 def test_changing_encoder_reembeds_but_never_rerenders(tiny_run):
     config = override(tiny_run, "enc", {"features": {"encoder": "clip-vit-b-32"}})
     jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", config)
-    assert jobs == {"export_encoder": 1, "embed_item": 4, **LEARNING}
+    assert jobs == {"export_encoder": 1, "embed_item": 4, **RESTUDY}
 
 
 def test_switching_the_runtime_reembeds_without_an_export(tiny_run):
     """features.runtime: torch loads the model in each embedding job; the features differ by ~1e-5."""
     config = override(tiny_run, "torch", {"features": {"runtime": "torch"}})
-    assert dry_run_jobs(tiny_run, *TARGETS, "--configfile", config) == {"embed_item": 4, **LEARNING}
+    assert dry_run_jobs(tiny_run, *TARGETS, "--configfile", config) == {"embed_item": 4, **RESTUDY}
 
 
 def test_changing_views_rerenders_but_never_reconstructs(tiny_run):
     """The item's one embedding job also re-embeds its photos (a few images, far below the
     cost of a second process start-up per item)."""
     jobs = dry_run_jobs(tiny_run, *TARGETS, "--configfile", override(tiny_run, "views", {"render": {"views": 6}}))
-    assert jobs == {"render_views": 8, "embed_item": 4, **LEARNING}
+    assert jobs == {"render_views": 8, "embed_item": 4, **RESTUDY}
 
 
 def test_editing_a_library_module_reruns_the_rules_that_import_it(tiny_run, tmp_path):
@@ -70,7 +72,7 @@ def test_editing_a_library_module_reruns_the_rules_that_import_it(tiny_run, tmp_
     assert dry_run_jobs(workdir, *TARGETS) == {}
     module = workdir / "workflow_scripts/realscale/encoders.py"
     module.write_text(module.read_text() + "\n# an edit that changes no behaviour\n")
-    assert dry_run_jobs(workdir, *TARGETS) == {"export_encoder": 1, "embed_item": 4, **LEARNING}
+    assert dry_run_jobs(workdir, *TARGETS) == {"export_encoder": 1, "embed_item": 4, **RESTUDY}
 
 
 def test_editing_a_module_reached_only_indirectly_reruns_every_rule_that_reaches_it(tiny_run, tmp_path):
@@ -97,7 +99,7 @@ def test_adding_one_item_builds_only_its_chain_then_retrains(tiny_run, tmp_path)
     }
     rules = Counter(rule for rule, _ in jobs)
     assert {rule for rule in rules if rule not in PER_ITEM_RULES} == {
-        "item_sheets", "baseline", *LEARNING,
+        "item_sheets", "baseline", *RESTUDY,
     }
     items = pd.read_csv(workdir / "results/items.csv")
     assert len(items) == 5 and "apple_002" in set(items.item_id)
@@ -113,7 +115,7 @@ def test_a_fresh_checkout_plans_every_job_before_any_has_run(tmp_path):
     jobs = dry_run_jobs(make_workdir(tmp_path / "fresh"), *TARGETS)
     assert jobs == {
         "synthfood_item": 4, "item_sheets": 1, "segment_item": 4, "reconstruct": 8, "render_views": 8,
-        "export_encoder": 1, "embed_item": 4, "baseline": 5, **LEARNING,
+        "export_encoder": 1, "embed_item": 4, "baseline": 5, **RESTUDY,
     }
 
 

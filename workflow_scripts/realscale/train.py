@@ -22,13 +22,12 @@ import numpy as np
 import pandas as pd
 import torch
 
-from .dataset import item_frame_of, load_sheets, recon_frames
+from .dataset import load_sheets, recon_frames
 from .errors import ConfigError, InputError
-from .extents import two_view_cues
-from .io import cell_text, load_npy, read_json, write_csv, write_json
+from .io import cell_text, write_csv, write_json
 from .methods import TWO_VIEW_METHODS
 from .priors import CategoryPriors, ReferencePriors
-from .references import GEOM_CUE_NAMES, geom_cues
+from .references import GEOM_CUE_NAMES
 from .scale_model import (
     ML_PER_CUBIC_METRE,
     FeatureTables,
@@ -51,6 +50,7 @@ from .scale_model import (
     uses_prior,
 )
 from .seeding import rng_for, set_seed, stable_seed
+from .study import CUE_NAMES, read_study_table
 
 #: Aim for about this many log lines when ``log_every`` is 0 (auto).
 AUTO_LOG_LINES = 50
@@ -425,111 +425,50 @@ class Study:
         return np.flatnonzero(rows.to_numpy())
 
 
-def _item_photo_features(
-    frames: pd.DataFrame, paths: Mapping[str, str], item_frames: Mapping[str, list[str]]
-) -> tuple[list[np.ndarray], int]:
-    """f(x) of every frame row, from each item's ``(frames, d)`` file (rows in frame-id order), and d."""
-    loaded: dict[str, np.ndarray] = {}
-    for item in dict.fromkeys(frames.item_id):
-        if item not in paths:
-            raise InputError("no photo features for this item (is it in the workflow's inputs?)", item=item)
-        loaded[item] = _load_features(paths[item], (len(item_frames[item]), None), (item, None))
-    # The width most files agree on is the right one: one bad file must be the one named.
-    dim = _majority([array.shape[1] for array in loaded.values()])
-    for item, array in loaded.items():
-        if array.shape[1] != dim:
-            raise InputError(
-                f"photo features in {paths[item]} are {array.shape}, expected "
-                f"({len(item_frames[item])}, {dim}) like the other items",
-                path=paths[item], item=item,
-            )
-    return [loaded[i][item_frames[i].index(f)] for i, f in zip(frames.item_id, frames.frame_id)], dim
-
-
 def load_study(
+    table_path: str,
     items_csv: str,
     frames_csv: str,
-    photo_feature_paths: Sequence[str],
-    render_feature_paths: Sequence[str],
-    sidecar_paths: Sequence[str],
-    mask_paths: Sequence[str],
     recon_frames_setting,
     seed: int,
     method: str,
     split: str | None = None,
 ) -> Study:
-    """Load features once into memory and pair each photo with its item's reconstructed frame.
+    """The study table's rows for the sheets' photos, each paired with its item's reconstructed frame.
 
     ``split`` keeps only that split's photos (prediction needs no training rows).
     """
-
     items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
-    # Every frame of an item, in the order of the rows of its photo feature file.
-    item_frames = {item: sorted(group.frame_id) for item, group in frames.groupby("item_id")}
     if split is not None:
         frames = frames[frames.split == split].reset_index(drop=True)
-    photo_path = {Path(p).stem: p for p in photo_feature_paths}
-    render_path = {Path(p).stem: p for p in render_feature_paths}
-    sidecar = {item_frame_of(p): p for p in sidecar_paths}
-    # An item's render file holds one (m, d) set per reconstructed frame, in frame order.
-    recon = {
-        item: recon_frames(item, item_frames[item], recon_frames_setting, seed)
-        for item in dict.fromkeys(frames.item_id)
-    }
-    render_keys = [(item, frame) for item in sorted(recon) for frame in recon[item]]
+    table = read_study_table(table_path)
+    photo_rows = table.photo_rows(list(zip(frames.item_id, frames.frame_id)), table_path)
+    # Every reconstructed frame of the photos' items, item by item, as the table stores them.
+    item_frames = {item: sorted(group.frame_id) for item, group in frames.groupby("item_id")}
+    render_keys = [
+        (item, frame)
+        for item in sorted(item_frames)
+        for frame in recon_frames(item, item_frames[item], recon_frames_setting, seed)
+    ]
+    render_rows = table.render_rows(render_keys, table_path)
     render_row = {key: row for row, key in enumerate(render_keys)}
-
-    def need(table: dict, key: tuple[str, str], what: str) -> str:
-        if key not in table:
-            raise InputError(f"no {what} for this frame (is it in the workflow's inputs?)", item=key[0], frame=key[1])
-        return table[key]
-
-    photo_feats, dim = _item_photo_features(frames, photo_path, item_frames)
-    item_renders = {}
-    for item in sorted(recon):
-        if item not in render_path:
-            raise InputError("no render features for this item (is it in the workflow's inputs?)", item=item)
-        item_renders[item] = _load_features(render_path[item], (len(recon[item]), None, None), (item, None))
-    n_views = _majority([array.shape[1] for array in item_renders.values()])
-    for item, array in item_renders.items():
-        if array.shape[1:] != (n_views, dim):
-            raise InputError(
-                f"render features in {render_path[item]} are {array.shape}, expected "
-                f"({len(recon[item])}, {n_views}, {dim}) like the other items",
-                path=render_path[item], item=item,
-            )
-    render_feats = [item_renders[item][recon[item].index(frame)] for item, frame in render_keys]
-    v_recon = {key: float(read_json(need(sidecar, key, "reconstruction sidecar"))["V_recon"]) for key in render_keys}
     pairs = list(zip(frames.item_id, frames.pair_frame))
-    for key in pairs:
-        need(render_row, key, "render features")
-    frames["V_recon"] = [v_recon[key] for key in pairs]
+    for item, frame in pairs:
+        if (item, frame) not in render_row:
+            raise InputError("no render features for this frame's pair (is it in the workflow's inputs?)", item=item, frame=frame)
+    v_recon = dict(zip(render_keys, table.v_recon[render_rows]))
+    frames["V_recon"] = [float(v_recon[key]) for key in pairs]
     frames["gt_volume_ml"] = items.loc[frames.item_id, "gt_volume_ml"].to_numpy(dtype=float)
     geom = None
     if uses_geom(method):
-        masks = {item_frame_of(p): p for p in mask_paths}
-        plate = frames.plate_mask.where(frames.plate_mask.notna(), None) if "plate_mask" in frames else [None] * len(frames)
-        ref_box = frames.ref_box if "ref_box" in frames else [None] * len(frames)
-        ref_size = frames.ref_size_m if "ref_size_m" in frames else [None] * len(frames)
-        # Only a known plate's size is a cue: a rendered plate's true size is hidden from the model.
-        known_plate = frames.plate_object.fillna("").astype(str).str.strip() != "" if "plate_object" in frames else None
-        plate_size = (
-            frames.plate_diameter_m.where(known_plate, None) if known_plate is not None else [None] * len(frames)
-        )
-        geom = np.stack(
-            [
-                geom_cues(need(masks, (i, f), "mask"), pm, rb, rs, ps)
-                for i, f, pm, rb, rs, ps in zip(frames.item_id, frames.frame_id, plate, ref_box, ref_size, plate_size)
-            ]
-        )
-        if method in TWO_VIEW_METHODS:
-            geom = np.hstack([geom, two_view_cues(frames, masks)])
+        width = len(CUE_NAMES) if method in TWO_VIEW_METHODS else len(GEOM_CUE_NAMES)
+        geom = table.cues[photo_rows, :width]
     # Relative to priors fitted on the train rows; NaN where there are none (a test-only study,
     # whose predictions use the priors stored in the model).
     priors, prior_ml = fitted_priors(frames, method, geom, seed)
     data = PairData(
-        photo_feats=np.stack(photo_feats).astype(np.float32),
-        render_feats=np.stack(render_feats).astype(np.float32),
+        photo_feats=table.photo_feats[photo_rows].astype(np.float32),
+        render_feats=table.render_feats[render_rows].astype(np.float32),
         photo_render=np.array([render_row[key] for key in pairs], dtype=np.int64),
         target=scale_target(method, frames, prior_ml),
         geom=None if geom is None else geom.astype(np.float32),
@@ -561,16 +500,12 @@ def fitted_priors(photos: pd.DataFrame, method: str, geom: np.ndarray | None, se
 
 
 def study_of_job(inputs, params, method: str) -> Study:
-    """:func:`load_study` on a train or predict job's named inputs and params (``item_sheet``,
-    ``frame_sheet``, ``photo_features``, ``render_features``, ``sidecars``, optional ``masks``;
-    ``recon_frames``, ``seed``, optional ``split``)."""
+    """:func:`load_study` on a train, predict or CV job's named inputs (``study``,
+    ``item_sheet``, ``frame_sheet``) and params (``recon_frames``, ``seed``, optional ``split``)."""
     return load_study(
+        inputs.study,
         inputs.item_sheet,
         inputs.frame_sheet,
-        list(inputs.photo_features),
-        list(inputs.render_features),
-        list(inputs.sidecars),
-        list(inputs.get("masks", [])),
         params.recon_frames,
         params.seed,
         method,
@@ -679,21 +614,6 @@ def split_validation(photos: pd.DataFrame, fraction: float, seed: int) -> tuple[
         val_items.update(ids[i] for i in pick)
     is_val = photos.item_id.astype(str).isin(val_items).to_numpy()
     return np.flatnonzero(~is_val), np.flatnonzero(is_val)
-
-
-def _load_features(path: str, shape: tuple[int | None, ...], key: tuple[str, str]) -> np.ndarray:
-    try:
-        return load_npy(path, shape)
-    except InputError as exc:
-        raise exc.for_item(*key) from None
-
-
-def _majority(values: list):
-    """The most common value (the first seen on a tie)."""
-    counts: dict = {}
-    for value in values:
-        counts[value] = counts.get(value, 0) + 1
-    return max(counts, key=counts.get)
 
 
 def train_config(train_config: Mapping, threads: int):
