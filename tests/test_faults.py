@@ -109,7 +109,7 @@ def rerun_matches_baseline(workdir: Path, baseline: Baseline) -> None:
     assert_baseline_metrics(workdir, baseline)
 
 
-DOWNSTREAM_OF_FEATURES = (f"results/models/{ENCODER}", f"results/predictions/{ENCODER}", TARGET)
+DOWNSTREAM_OF_FEATURES = (f"results/studies/{ENCODER}", f"results/models/{ENCODER}", f"results/predictions/{ENCODER}", TARGET)
 # One model and its predictions: a missing intermediate is rebuilt only when a later file needs it.
 PAIRWISE_CHAIN = (
     f"results/models/{ENCODER}/{RECON}/pairwise",
