@@ -16,5 +16,6 @@ set-resources:
   train: &train
     mem_mb: 4000
   train_for_estimates: *train
+  study_table: *train
   embed_item:
     mem_mb: 3000

@@ -84,6 +84,10 @@ set-resources:
     cpus_per_task: 4
     gpu: 1
     # slurm_partition: "gpu"
+  # Reads every item's features into memory, as a train job does.
+  study_table:
+    mem_mb: "8000*attempt"
+    runtime: "30*attempt"
   train: &train
     mem_mb: "16000*attempt"
     runtime: "240*attempt"
