@@ -85,9 +85,14 @@ def save_npy(path: str | os.PathLike, array: np.ndarray) -> None:
     # full disk would not be recognised as one.
     buffer = BytesIO()
     np.save(buffer, array)
+    write_bytes(path, buffer.getbuffer())
+
+
+def write_bytes(path: str | os.PathLike, data) -> None:
+    """Write ``data`` (bytes or a buffer) atomically, on disk before the rename."""
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as handle:
-            handle.write(buffer.getbuffer())
+            handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
 

@@ -20,7 +20,7 @@ import pandas as pd
 from .dataset import item_frame_of, load_sheets, recon_frames
 from .errors import InputError
 from .extents import TWO_VIEW_CUE_NAMES, two_view_cues
-from .io import atomic_path, load_npy, read_json
+from .io import load_npy, read_json, write_bytes
 from .references import GEOM_CUE_NAMES, geom_cues
 
 #: Columns of StudyTable.cues: a photo's own cues, then its item's two views.
@@ -64,11 +64,7 @@ def write_study_table(path: str | os.PathLike, table: StudyTable) -> None:
     """Save ``table`` as an uncompressed .npz, atomically."""
     buffer = BytesIO()
     np.savez(buffer, **{f.name: getattr(table, f.name) for f in fields(StudyTable)})
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as handle:
-            handle.write(buffer.getbuffer())
-            handle.flush()
-            os.fsync(handle.fileno())
+    write_bytes(path, buffer.getbuffer())
 
 
 def read_study_table(path: str | os.PathLike) -> StudyTable:
@@ -100,9 +96,8 @@ def gather_study(
     _, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
     # Every frame of an item, in the order of the rows of its photo feature file.
     item_frames = {item: sorted(group.frame_id) for item, group in frames.groupby("item_id")}
-    items = list(dict.fromkeys(frames.item_id))
     photo_feats = _photo_features(frames, {Path(p).stem: p for p in photo_feature_paths}, item_frames)
-    recon = {item: recon_frames(item, item_frames[item], recon_frames_setting, seed) for item in sorted(items)}
+    recon = {item: recon_frames(item, item_frames[item], recon_frames_setting, seed) for item in sorted(item_frames)}
     render_keys = [(item, frame) for item in recon for frame in recon[item]]
     render_feats = _render_features(recon, {Path(p).stem: p for p in render_feature_paths}, photo_feats.shape[1])
     sidecar = {item_frame_of(p): p for p in sidecar_paths}
