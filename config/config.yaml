@@ -101,6 +101,7 @@ train:
   dropout: 0.1
   margin: 0.693
   seed: 0
+  ensemble: 1  # networks per model (seeds seed, seed + 1, ...), averaged in log space
   weight_decay: 0.0
   val_fraction: 0.0
   patience: 0

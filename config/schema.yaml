@@ -524,6 +524,11 @@ properties:
         default: 0
         type: integer
         minimum: 0
+      ensemble:
+        description: Networks trained per model, with seeds seed, seed + 1, ...; a prediction is the mean of their log v (1 - one network, as in the paper).
+        default: 1
+        type: integer
+        minimum: 1
       weight_decay:
         description: Adam L2 weight decay (paper 0).
         default: 0.0
@@ -567,7 +572,7 @@ properties:
         additionalProperties:
           type: object
           propertyNames:
-            enum: [epochs, batch_size, lr, step_size, gamma, hidden, dropout, margin, seed, weight_decay, val_fraction, patience, restore_best, feature_noise, cues]
+            enum: [epochs, batch_size, lr, step_size, gamma, hidden, dropout, margin, seed, ensemble, weight_decay, val_fraction, patience, restore_best, feature_noise, cues]
 
   cross_validate:
     description: >-
@@ -688,4 +693,4 @@ properties:
         default: {}
         type: object
         propertyNames:
-          enum: [epochs, batch_size, lr, step_size, gamma, hidden, dropout, margin, seed, weight_decay, val_fraction, patience, restore_best, feature_noise, cues]
+          enum: [epochs, batch_size, lr, step_size, gamma, hidden, dropout, margin, seed, ensemble, weight_decay, val_fraction, patience, restore_best, feature_noise, cues]

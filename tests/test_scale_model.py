@@ -314,3 +314,31 @@ def test_even_view_subsample():
     assert len(even_view_subsample(75, 7)) == 7
     with pytest.raises(ConfigError):
         even_view_subsample(5, 6)
+
+
+def test_an_ensemble_is_its_seeds_members_averaged_in_log_space_and_round_trips(tmp_path, case):
+    import pandas as pd
+
+    small, cfg = np.arange(200), {**FAST, "epochs": 3, "dropout": 0.1}
+    singles = [train_scale_model(case, small, "pairwise", TrainConfig(**cfg, seed=s), log=QUIET)[0] for s in (4, 5, 6)]
+    ensemble, history = train_scale_model(case, small, "pairwise", TrainConfig(**cfg, seed=4, ensemble=3), log=QUIET)
+    # Member k is the single model of seed 4 + k; the ensemble's v is their geometric mean per pair.
+    logs = np.log([predict_scale(m, case, TEST, view_idx=[0])[0] for m in singles])
+    got = predict_scale(ensemble, case, TEST, view_idx=[0])[0]
+    np.testing.assert_allclose(np.log(got), logs.mean(axis=0), rtol=0, atol=1e-5)
+    assert not np.allclose(logs[0], logs[1])  # the members differ, so the mean is not one of them
+    assert [m["seed"] for m in ensemble.info["members"]] == [4, 5, 6] and ensemble.info["best_epoch"] is None
+    save_model(ensemble, tmp_path / "model.pt")
+    loaded = load_model(tmp_path / "model.pt")
+    np.testing.assert_array_equal(predict_scale(loaded, case, TEST)[0], predict_scale(ensemble, case, TEST)[0])
+    # Adapting to the test photos' statistics moves every member.
+    shifted = PairData(case.photo_feats + 3.0, case.render_feats, case.photo_render, case.target)
+    adapted = adapted_to(loaded, shifted, TEST)
+    assert all(torch.equal(m.feat_mean, adapted.net.members[0].feat_mean) for m in adapted.net.members)
+    assert not torch.equal(adapted.net.members[2].feat_mean, loaded.net.members[2].feat_mean)
+    write_train_log(history, tmp_path / "train.csv")
+    table = pd.read_csv(tmp_path / "train.csv")
+    assert list(table.columns) == ["member", "epoch", "train_loss", "val_loss", "lr", "seconds"]
+    assert table.member.tolist() == [0] * 3 + [1] * 3 + [2] * 3
+    with pytest.raises(ConfigError, match="ensemble"):
+        TrainConfig(ensemble=0).validate()

@@ -274,11 +274,47 @@ class ScaleMLP(nn.Module):
         return torch.sigmoid(z).mul(self._log_span).add(self._log_lo)
 
 
+class ScaleEnsemble(nn.Module):
+    """Members trained alike from different seeds; ``forward`` is the mean of their log v_hat.
+
+    The mean in log space is the geometric mean of the members' scales. It averages out what a
+    single model's seed decides (its initialisation, batch order and feature noise), which
+    across datasets moves a method's MAPE by several points (docs/datasets.md, "Sim-to-real").
+    Every member shares the training set, its standardization and its log bounds.
+    """
+
+    def __init__(self, members: list[ScaleMLP]):
+        super().__init__()
+        if len(members) < 2:
+            raise ConfigError(f"an ensemble needs at least 2 members, got {len(members)}")
+        self.members = nn.ModuleList(members)
+
+    @property
+    def first(self) -> ScaleMLP:
+        return self.members[0]
+
+    @property
+    def log_bounds(self) -> torch.Tensor:
+        return self.first.log_bounds
+
+    def adapt_features(self, feat_mean: np.ndarray, feat_std: np.ndarray) -> None:
+        for member in self.members:
+            member.adapt_features(feat_mean, feat_std)
+
+    def forward(self, feats: torch.Tensor, geom: torch.Tensor | None = None) -> torch.Tensor:
+        return torch.stack([member(feats, geom) for member in self.members]).mean(dim=0)
+
+
+def members_of(net: ScaleMLP | ScaleEnsemble) -> list[ScaleMLP]:
+    """The networks a model averages: its ensemble's members, or the one network."""
+    return list(net.members) if isinstance(net, ScaleEnsemble) else [net]
+
+
 @dataclass
 class ScaleModel:
-    """A trained Real-Scale Module: the network plus what is needed to use it."""
+    """A trained Real-Scale Module: the network (or an ensemble of them) plus what is needed to use it."""
 
-    net: ScaleMLP
+    net: ScaleMLP | ScaleEnsemble
     method: str
     feat_dim: int
     geom_dim: int
@@ -524,21 +560,24 @@ def write_real_scale_mesh(
 def save_model(model: ScaleModel, path: str | os.PathLike) -> None:
     """Write the state dict and metadata (method, dims, bounds, standardization, config, priors) atomically."""
     net = model.net
+    first = members_of(net)[0]
     checkpoint = {
         "format": CHECKPOINT_FORMAT,
         "method": model.method,
         "feat_dim": model.feat_dim,
         "geom_dim": model.geom_dim,
-        "in_dim": net.in_dim,
-        "hidden": [net.feat_in.out_features, net.hidden.out_features],
-        "dropout": net.dropout,
-        "geom_width": net.geom_in.in_features if net.geom_dim else 0,
-        "log_bounds": [float(b) for b in net.log_bounds],
+        "in_dim": first.in_dim,
+        "hidden": [first.feat_in.out_features, first.hidden.out_features],
+        "dropout": first.dropout,
+        "geom_width": first.geom_in.in_features if first.geom_dim else 0,
+        "log_bounds": [float(b) for b in first.log_bounds],
         "config": dict(model.config),
         "info": dict(model.info),
         "priors": None if model.priors is None else model.priors.to_dict(),
         "state_dict": {k: v.detach().cpu() for k, v in net.state_dict().items()},
     }
+    if isinstance(net, ScaleEnsemble):  # absent for one network, so its checkpoint is as before
+        checkpoint["members"] = len(net.members)
     with atomic_path(path) as tmp:
         torch.save(checkpoint, tmp)
 
@@ -553,15 +592,19 @@ def load_model(path: str | os.PathLike, device: str = "cpu") -> ScaleModel:
         if ckpt.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"checkpoint format {ckpt.get('format')!r}, expected {CHECKPOINT_FORMAT}")
         lo, hi = ckpt["log_bounds"]
-        net = ScaleMLP(
-            ckpt["in_dim"],
-            tuple(ckpt["hidden"]),
-            lo,
-            hi,
-            dropout=ckpt["dropout"],
-            geom_dim=ckpt["geom_dim"] if uses_geom(ckpt["method"]) else 0,
-            geom_width=ckpt["geom_width"] or 1,
-        )
+        members = [
+            ScaleMLP(
+                ckpt["in_dim"],
+                tuple(ckpt["hidden"]),
+                lo,
+                hi,
+                dropout=ckpt["dropout"],
+                geom_dim=ckpt["geom_dim"] if uses_geom(ckpt["method"]) else 0,
+                geom_width=ckpt["geom_width"] or 1,
+            )
+            for _ in range(int(ckpt.get("members", 1)))
+        ]
+        net = ScaleEnsemble(members) if len(members) > 1 else members[0]
         net.load_state_dict(ckpt["state_dict"])
         priors = ckpt.get("priors")  # absent in checkpoints from before PRIOR_METHODS
         priors = None if priors is None else priors_from_dict(priors)

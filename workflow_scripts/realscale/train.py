@@ -32,6 +32,7 @@ from .scale_model import (
     ML_PER_CUBIC_METRE,
     FeatureTables,
     PairData,
+    ScaleEnsemble,
     ScaleMLP,
     ScaleModel,
     adapted_to,
@@ -76,6 +77,7 @@ class TrainConfig:
     feature_noise: float = 0.0  # std of Gaussian noise on the standardized features, training only
     cues: tuple[str, ...] | None = None  # the geometric cues a GEOM_METHODS model sees; None: all
     seed: int = 0
+    ensemble: int = 1  # networks trained with seeds seed, seed + 1, ...; predictions average their log v
     threads: int = 1  # torch CPU threads during training
     device: str = "auto"  # "auto": cuda if available, else cpu
     log_every: int = 0  # epochs between log lines; 0: about AUTO_LOG_LINES lines in all
@@ -87,6 +89,7 @@ class TrainConfig:
             "step_size": self.step_size,
             "threads": self.threads,
             "geom_width": self.geom_width,
+            "ensemble": self.ensemble,
         }
         for key, value in positive_ints.items():
             if int(value) != value or value < 1:
@@ -181,7 +184,9 @@ def train_scale_model(
     prior-relative methods, whose targets are V_gt / V_prior) are stored in the model.
     Returns (model, history); history rows hold epoch, train_loss, val_loss
     (normalized L1 of the view-averaged v_hat per validation photo; NaN without
-    ``val_idx``), lr and seconds, one row per epoch trained.
+    ``val_idx``), lr and seconds, one row per epoch trained. With ``cfg.ensemble`` K > 1 the
+    model is a :class:`ScaleEnsemble` of K networks fitted in turn with seeds ``cfg.seed`` + 0 ..
+    K - 1 (member 0 is the single model of ``cfg.seed``), and history rows carry their ``member``.
     """
     cfg = cfg or TrainConfig()
     cfg.validate()
@@ -201,30 +206,38 @@ def train_scale_model(
     previous_threads = torch.get_num_threads()
     torch.set_num_threads(cfg.threads)
     try:
-        set_seed(cfg.seed)  # also turns on torch deterministic algorithms
         log_lo, log_hi = log_bounds_from_targets(target[train_idx], cfg.margin)
         geom_dim = data.geom_dim if uses_geom(method) else 0
-        net = ScaleMLP(
-            input_dim(method, data.feat_dim),
-            tuple(cfg.hidden),
-            log_lo,
-            log_hi,
-            dropout=cfg.dropout,
-            geom_dim=geom_dim,
-            geom_width=cfg.geom_width,
-        )
-        net.set_standardization(*feature_standardization(data, method, train_idx))
-        net.to(device)
-        model = ScaleModel(
-            net=net,
-            method=method,
-            feat_dim=data.feat_dim,
-            geom_dim=geom_dim,
-            config={**asdict(cfg), "hidden": list(cfg.hidden)},
-            priors=priors if uses_prior(method) else None,
-        )
+        standardization = feature_standardization(data, method, train_idx)
         tables = FeatureTables(data, method, device)
-        history, stopper = _fit(model, tables, target, train_idx, val_idx, cfg, device, log)
+        fits = []
+        for member in range(cfg.ensemble):
+            member_cfg = replace(cfg, seed=cfg.seed + member)
+            set_seed(member_cfg.seed)  # also turns on torch deterministic algorithms
+            net = ScaleMLP(
+                input_dim(method, data.feat_dim),
+                tuple(cfg.hidden),
+                log_lo,
+                log_hi,
+                dropout=cfg.dropout,
+                geom_dim=geom_dim,
+                geom_width=cfg.geom_width,
+            )
+            net.set_standardization(*standardization)
+            net.to(device)
+            model = ScaleModel(
+                net=net,
+                method=method,
+                feat_dim=data.feat_dim,
+                geom_dim=geom_dim,
+                config={**asdict(cfg), "hidden": list(cfg.hidden)},
+                priors=priors if uses_prior(method) else None,
+            )
+            if cfg.ensemble > 1:
+                log(f"ensemble member {member + 1}/{cfg.ensemble} (seed {member_cfg.seed})")
+            history, stopper = _fit(model, tables, target, train_idx, val_idx, member_cfg, device, log)
+            fits.append((model, history, stopper))
+        model, history, stopper = fits[0]
         model.info = {
             "n_train_photos": int(train_idx.size),
             "n_train_pairs": int(train_idx.size * data.n_views),
@@ -232,19 +245,37 @@ def train_scale_model(
             "n_views": data.n_views,
             "final_train_loss": history[-1]["train_loss"],
             "log_bounds": [log_lo, log_hi],
-            # null without validation photos; stopped_epoch is the last epoch trained.
-            "best_epoch": stopper.best_epoch or None,
-            "best_val_loss": stopper.best_loss if stopper.best_epoch else None,
-            "stopped_epoch": len(history),
-            "restored_best": bool(stopper.best_epoch and cfg.restore_best),
+            **_stop_info(stopper, history, cfg),
         }
+        if cfg.ensemble > 1:
+            # Each member's own fit; the ensemble has no single loss curve or best epoch.
+            members = [
+                {"seed": cfg.seed + k, "final_train_loss": h[-1]["train_loss"], **_stop_info(st, h, cfg)}
+                for k, (_, h, st) in enumerate(fits)
+            ]
+            model = replace(model, net=ScaleEnsemble([fit[0].net for fit in fits]))
+            model.info.update(
+                final_train_loss=float(np.mean([m["final_train_loss"] for m in members])),
+                best_epoch=None, best_val_loss=None, stopped_epoch=None, restored_best=False, members=members,
+            )
+            history = [{**row, "member": k} for k, fit in enumerate(fits) for row in fit[1]]
         if model.priors is not None:
             categories = getattr(model.priors, "categories", model.priors)  # a ReferencePriors' fallback
             model.info["category_priors_ml"] = dict(categories.by_category)
-        net.eval()
+        model.net.eval()
         return model, history
     finally:
         torch.set_num_threads(previous_threads)
+
+
+def _stop_info(stopper: EarlyStopping, history: list[dict], cfg: TrainConfig) -> dict:
+    # null without validation photos; stopped_epoch is the last epoch trained.
+    return {
+        "best_epoch": stopper.best_epoch or None,
+        "best_val_loss": stopper.best_loss if stopper.best_epoch else None,
+        "stopped_epoch": len(history),
+        "restored_best": bool(stopper.best_epoch and cfg.restore_best),
+    }
 
 
 class Adam:
@@ -399,10 +430,11 @@ def _fit(
 
 
 def write_train_log(history: list[dict], csv_path: str | os.PathLike) -> None:
-    """Write the per-epoch history (epoch, train_loss, val_loss, lr, seconds) as CSV, atomically."""
-    import pandas as pd
-
+    """Write the per-epoch history (epoch, train_loss, val_loss, lr, seconds, and an ensemble's
+    member) as CSV, atomically."""
     columns = ["epoch", "train_loss", "val_loss", "lr", "seconds"]
+    if history and "member" in history[0]:
+        columns = ["member", *columns]
     write_csv(csv_path, pd.DataFrame(history, columns=columns))
 
 
