@@ -47,7 +47,10 @@ train:
     # The item's top and side extent beside the photo's cues: config/ecustfd.yaml's settings for it
     # (chosen there by CV on ECUSTFD trainval), against the shared ones above, chosen on ECUSTFD
     # trainval here (headline MAPE 29.8% against 39.3%; docs/datasets.md, "Sim-to-real").
-    pairwise_two_view: {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3}
+    # An ensemble of 5 seeds: one seed's figure ranged over 26.7-36.5% on ECUSTFD trainval (seeds
+    # 0-4) and the ensemble sits near their mean, without the draw (docs/datasets.md).
+    pairwise_two_view: {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3,
+                        ensemble: 5}
 
 # The test photos' own feature statistics (predict.feature_stats: test), chosen on ECUSTFD trainval
 # with the models trained as below: headline MAPE of pairwise_geom 33.0% -> 30.0%, pairwise
