@@ -290,12 +290,8 @@ class ScaleEnsemble(nn.Module):
         self.members = nn.ModuleList(members)
 
     @property
-    def first(self) -> ScaleMLP:
-        return self.members[0]
-
-    @property
     def log_bounds(self) -> torch.Tensor:
-        return self.first.log_bounds
+        return self.members[0].log_bounds
 
     def adapt_features(self, feat_mean: np.ndarray, feat_std: np.ndarray) -> None:
         for member in self.members:
