@@ -4,7 +4,9 @@
 # synthfood is photographed as people photograph food (issue 16): overhead, oblique and low
 # side views, a coin of real size in most photos, a phone camera's exposure, white balance,
 # blur, noise and JPEG, and all 26 foods of config/foods.csv (the embedded default's 14 plus
-# 12 that ECUSTFD has), 5 items each. None of these settings was tuned on ECUSTFD.
+# 12 that ECUSTFD has), 10 items each. The only setting chosen on ECUSTFD (its trainval items,
+# never its test items) is that count: 10 items a food against 5 took pairwise_two_view from
+# 32.4% to 24.1% on trainval.
 # Measured figures: docs/datasets.md, "Sim-to-real".
 # ECUSTFD keeps config/ecustfd.yaml's 4 photos per item (2 top, 2 side), so this run shares
 # that run's staged photos, masks, renders and features; synthfood is then photographed 4
@@ -18,7 +20,7 @@ dataset:
   test_dataset: ecustfd
   synthfood:
     categories: all
-    items_per_category: 5
+    items_per_category: 10  # 5: about half the run time, and pairwise_two_view 8 points worse
     photo:
       views: {oblique: 0.3, top: 0.4, side: 0.3}
       side_elevation_deg: [5, 20]  # as measured; the default is [10, 25]
