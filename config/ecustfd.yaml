@@ -49,6 +49,10 @@ train:
   # noise and weight decay, so that the model leans on the coin-scaled cues. pairwise_prior
   # 18.2% -> 16.2%, pairwise_two_view 18.4% -> 15.0% (seed 1: 15.3%); coin_two_view's ridge
   # scores 15.3% in the same kind of CV (docs/datasets.md, "ECUSTFD").
+  # pairwise_two_view, by the same CV with folds stratified by category (two draws, two seeds
+  # each): hidden layers of 64 and 32, not 512 and 256, 14.2% -> 13.4%; an ensemble of 5 of
+  # those 13.3%.
   methods:
-    pairwise_prior: &prior_relative {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3}
-    pairwise_two_view: *prior_relative
+    pairwise_prior: {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3}
+    pairwise_two_view: {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3,
+                        hidden: [64, 32], ensemble: 5}

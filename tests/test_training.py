@@ -24,6 +24,7 @@ from realscale.train import (
     reference_metric_ml,
     reference_priors,
     split_validation,
+    stratified_folds,
     train_method,
     train_scale_model,
     training_priors,
@@ -264,6 +265,21 @@ def test_pairwise_prior_learns_the_cue_factor_and_predicts_with_its_training_pri
     assert (moved.gt_volume_ml == 7.0).all()
 
 
+def test_cv_folds_spread_each_category_and_balance_the_fold_sizes():
+    sizes = {"apple": 14, "banana": 10, "kiwi": 5, "bun": 3, "pear": 2, "lemon": 1, "grape": 1}
+    items = [f"{cat}{i:03d}" for cat, n in sizes.items() for i in range(n)]
+    categories = [item[:-3] for item in items]
+    folds = stratified_folds(items, categories, 5, seed=0)
+    assert sorted(folds) == sorted(items) and set(folds.values()) == set(range(5))
+    counts = pd.Series(folds).value_counts()
+    assert counts.max() - counts.min() <= 1
+    spread = pd.Series(folds).groupby(pd.Series(categories, index=items)).nunique()
+    assert spread.to_dict() == {cat: min(n, 5) for cat, n in sizes.items()}
+    # Seeded and independent of the sheet's order; another seed deals the items otherwise.
+    assert stratified_folds(items[::-1], categories[::-1], 5, seed=0) == folds
+    assert stratified_folds(items, categories, 5, seed=1) != folds
+
+
 def test_cross_validation_holds_out_whole_training_items_and_never_reads_the_test_split():
     study = prior_study(n_items=34)  # items 0-29 of each category train, 30-33 test
     settings = dict(FAST, epochs=40)
@@ -274,6 +290,7 @@ def test_cross_validation_holds_out_whole_training_items_and_never_reads_the_tes
     assert sorted(zip(out.item_id, out.frame_id)) == sorted(zip(train.item_id, train.frame_id))
     assert (out.groupby("item_id").fold.nunique() == 1).all()
     assert sorted(out.groupby("fold").item_id.nunique()) == [30, 30, 30, 30]
+    assert (out.groupby("category").fold.nunique() == 4).all()  # no fold holds out a whole category
     ape = np.abs(out.V_est_ml - out.gt_volume_ml) / out.gt_volume_ml
     assert ape.mean() < 0.1  # the cue factor is learned without the held-out items
 
