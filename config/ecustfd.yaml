@@ -53,6 +53,5 @@ train:
   # each): hidden layers of 64 and 32, not 512 and 256, 14.2% -> 13.4%; an ensemble of 5 of
   # those 13.3%.
   methods:
-    pairwise_prior: {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3}
-    pairwise_two_view: {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3,
-                        hidden: [64, 32], ensemble: 5}
+    pairwise_prior: &prior_relative {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3}
+    pairwise_two_view: {<<: *prior_relative, hidden: [64, 32], ensemble: 5}
