@@ -382,6 +382,18 @@ def prediction_files():
     return baselines + learned
 
 
+def cv_summary_files():
+    """The CV summary of every method of metrics.csv's main rows (the main encoder and recon)."""
+    return [
+        (
+            f"results/cv/baselines/{m}.json"
+            if m in BASELINE_METHODS
+            else f"results/cv/{ENCODER}/{RECON}/{m}.json"
+        )
+        for m in METHODS
+    ]
+
+
 def view_ablation_files():
     views = sorted(
         set(config["evaluate"]["ablation_views"]) | {config["predict"]["views"]}

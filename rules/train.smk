@@ -94,3 +94,71 @@ rule cross_validate:
         version=versions.MODEL,
     script:
         "../workflow_scripts/cross_validate.py"
+
+
+# The baselines' CV in the same folds (a method's train.seed deals them, the shared one here).
+rule cross_validate_baseline:
+    input:
+        unpack(baseline_masks),
+        item_sheet="results/items.csv",
+        frame_sheet="results/frames.csv",
+        sidecars=baseline_sidecars,
+        foods=DATASET["synthfood"]["foods_table"],
+        references=DATASET["reference_objects"],
+    output:
+        predictions="results/cv/baselines/{method}.csv",
+        summary="results/cv/baselines/{method}.json",
+    log:
+        "logs/cv/baselines/{method}.log",
+    wildcard_constraints:
+        method="|".join(BASELINE_METHODS),
+    localrule: True
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        code=code_version_of("../workflow_scripts/cross_validate_baseline.py"),
+        seed=SEED,
+        folds=config["cross_validate"]["folds"],
+        fold_seed=config["train"]["seed"],
+        recon_frames=config["reconstruct"]["frames"],
+    script:
+        "../workflow_scripts/cross_validate_baseline.py"
+
+
+rule cross_validate_blend:
+    input:
+        learned=lambda wildcards: f"results/cv/{wildcards.encoder}/{wildcards.recon}/{BLEND_METHODS[wildcards.method][0]}.csv",
+        reference=lambda wildcards: f"results/cv/baselines/{BLEND_METHODS[wildcards.method][1]}.csv",
+    output:
+        predictions="results/cv/{encoder}/{recon}/{method}.csv",
+        summary="results/cv/{encoder}/{recon}/{method}.json",
+    log:
+        "logs/cv/{encoder}/{recon}/{method}.log",
+    wildcard_constraints:
+        method="|".join(BLEND_METHODS),
+    localrule: True
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        code=code_version_of("../workflow_scripts/cross_validate_blend.py"),
+        folds=config["cross_validate"]["folds"],
+    script:
+        "../workflow_scripts/cross_validate_blend.py"
+
+
+# Every evaluated method's CV figure on the training items, best first: choose a method (and
+# its settings) here, then score the test split once with results/metrics.csv.
+rule cv_table:
+    input:
+        summaries=lambda wildcards: cv_summary_files(),
+    output:
+        table="results/cv_summary.csv",
+    log:
+        "logs/cv_table.log",
+    localrule: True
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        code=code_version_of("../workflow_scripts/cv_table.py"),
+    script:
+        "../workflow_scripts/cv_table.py"

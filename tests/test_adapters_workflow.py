@@ -142,7 +142,7 @@ def test_ecustfd_real_photo_layout_runs_through_to_metrics(tmp_path):
         },
     )
     cv = "results/cv/efficientnet-lite0/silhouette/pairwise_two_view"
-    snakemake(workdir, "-j2", "results/metrics.csv", f"{cv}.json")
+    snakemake(workdir, "-j2", "results/metrics.csv", f"{cv}.json", "results/cv/baselines/coin_prior.json")
 
     items = pd.read_csv(workdir / "results/items.csv", keep_default_na=False).set_index("item_id")
     assert sorted(items.index) == sorted(layouts.ECUSTFD_ITEMS)
@@ -176,6 +176,15 @@ def test_ecustfd_real_photo_layout_runs_through_to_metrics(tmp_path):
     train_frames = frames.merge(items[items.split == "train"], left_on="item_id", right_index=True)
     assert sorted(zip(held_out.item_id, held_out.frame_id)) == sorted(zip(train_frames.item_id, train_frames.frame_id))
     assert pd.read_json(workdir / f"{cv}.json", typ="series")["folds"] == 2
+    # A baseline's CV holds the same items out in the same folds (the train seed deals both).
+    coin_cv = pd.read_csv(workdir / "results/cv/baselines/coin_prior.csv", dtype={"item_id": str})
+    learned_folds = held_out.groupby("item_id").fold.first()
+    assert set(coin_cv.item_id) <= set(learned_folds.index)
+    assert (coin_cv.groupby("item_id").fold.first() == learned_folds.loc[sorted(set(coin_cv.item_id))]).all()
+    # The CV table asks for every evaluated method's CV: the learned ones, the baselines', the blend's.
+    jobs = dry_run_jobs(workdir, "results/cv_summary.csv")
+    assert jobs.get("cross_validate") == 2 and jobs.get("cross_validate_baseline") == 5, jobs  # two of them are built
+    assert jobs.get("cross_validate_blend") == 1 and jobs.get("cv_table") == 1, jobs
     # A cross-dataset run tests every item (a new split): it stages synthfood, and restages nothing.
     cross = workdir / "cross.yaml"
     cross.write_text(yaml.safe_dump({"dataset": {"train_dataset": "synthfood", "test_dataset": "ecustfd"}}))

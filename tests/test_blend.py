@@ -6,9 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from realscale.blend import blend_method, blend_predictions
+from realscale.blend import blend_cv, blend_method, blend_predictions
 from realscale.errors import InputError
-from realscale.evaluate import PREDICTION_COLUMNS, write_predictions
+from realscale.evaluate import PREDICTION_COLUMNS, cv_summary, cv_table, write_predictions
 
 
 def _table(rows, v_est, v_recon=2.0):
@@ -87,3 +87,23 @@ def test_every_blend_joins_a_learned_method_and_a_baseline_that_the_config_offer
     for name, (learned, reference) in BLEND_METHODS.items():
         assert learned in LEARNED_METHODS and reference in BASELINE_METHODS, name
         assert {name, learned, reference} <= offered, name
+
+
+def test_a_blends_cv_needs_its_parts_held_out_in_the_same_folds():
+    learned = _table([("a", "f00"), ("a", "f01"), ("b", "f00")], [50.0, 80.0, 120.0]).assign(fold=[0, 0, 1])
+    reference = _table([("b", "f00"), ("a", "f00")], [30.0, 200.0]).assign(fold=[1, 0])
+    out = blend_cv("pairwise_two_view_coin", learned, reference)
+    assert out.V_est_ml.tolist() == pytest.approx([100.0, 80.0, 60.0])  # as the blend itself: a/f01 has no coin
+    assert out.fold.tolist() == [0, 0, 1] and out.blended.tolist() == [True, False, True]
+    with pytest.raises(InputError, match="different folds.*train.seed"):
+        blend_cv("pairwise_two_view_coin", learned, reference.assign(fold=[0, 1]))
+
+
+def test_the_cv_table_puts_every_methods_cv_figures_side_by_side_best_first():
+    good = _table([("a", "f00"), ("b", "f00")], [100.0, 90.0]).assign(fold=[0, 1])  # 0 and 10% off
+    poor = _table([("a", "f00"), ("b", "f00")], [150.0, 100.0]).assign(fold=[0, 1])  # 50 and 0% off
+    table = cv_table([cv_summary(poor, "coin_ridge", {}, 2), cv_summary(good, "pairwise_two_view", {}, 2)])
+    assert table.method.tolist() == ["pairwise_two_view", "coin_ridge"]
+    assert table.MAPE_pct_per_photo.tolist() == pytest.approx([5.0, 25.0])
+    assert table.loc[1, ["fold_MAPE_pct_min", "fold_MAPE_pct_max"]].tolist() == pytest.approx([0.0, 50.0])
+    assert table.loc[0, ["folds", "photos", "items"]].tolist() == [2, 2, 2]

@@ -48,6 +48,18 @@ def _study(tmp_path, rows):
     return pd.DataFrame(items), pd.DataFrame(frames), masks
 
 
+def _sheets_on_disk(tmp_path, items, frames, masks) -> list[str]:
+    """items.csv and frames.csv in ``tmp_path``, the masks laid out as the workflow's
+    (masks/{item}/{frame}.png); returns the mask paths."""
+    items.to_csv(tmp_path / "items.csv", index=False)
+    frames.to_csv(tmp_path / "frames.csv", index=False)
+    mask_paths = []
+    for (item, frame), path in masks.items():
+        (tmp_path / "masks" / item).mkdir(parents=True, exist_ok=True)
+        mask_paths.append(str(Path(path).rename(tmp_path / "masks" / item / f"{frame}.png")))
+    return mask_paths
+
+
 KINDS = {"coin_cny_1yuan": "coin"}
 
 
@@ -225,13 +237,7 @@ def test_an_unseen_category_takes_the_correction_of_its_shape_family(tmp_path):
     # correction 0.5 for bread_slice (gt 62.5 mL on 125 mL), 2 for apple (250 mL)
     train = [("s1", "train", "bread_slice", "top", 20, 10, 62.5), ("a1", "train", "apple", "top", 20, 10, 250.0)]
     test = [("b1", "test", "bread", "top", 20, 10, 60.0), ("g1", "test", "grape", "top", 20, 10, 100.0)]
-    items, frames, masks = _study(tmp_path, train + test)
-    items.to_csv(tmp_path / "items.csv", index=False)
-    frames.to_csv(tmp_path / "frames.csv", index=False)
-    mask_paths = []  # laid out as the workflow's: masks/{item}/{frame}.png
-    for (item, frame), path in masks.items():
-        (tmp_path / "masks" / item).mkdir(parents=True)
-        mask_paths.append(str(Path(path).rename(tmp_path / "masks" / item / f"{frame}.png")))
+    mask_paths = _sheets_on_disk(tmp_path, *_study(tmp_path, train + test))
     out = baselines.run_baseline(
         "coin_prior", str(tmp_path / "items.csv"), str(tmp_path / "frames.csv"), [], 1, 0, str(tmp_path / "out.csv"),
         log=lambda _: None, mask_paths=mask_paths, foods_table=FOODS, references_table=REPO_TABLE,
@@ -243,3 +249,46 @@ def test_an_unseen_category_takes_the_correction_of_its_shape_family(tmp_path):
         str(tmp_path / "fit.json"), log=lambda _: None, foods_table=FOODS,
     )
     assert fit.correction_source("bread") == "family bread_slice"
+
+
+def test_baseline_cv_holds_out_whole_items_in_the_learned_methods_folds(tmp_path, monkeypatch):
+    from realscale.folds import stratified_folds
+
+    rng = np.random.default_rng(3)
+    rows = []
+    for category, n, factor in (("apple", 6, 1.0), ("pear", 5, 1.5)):
+        for i in range(n + 2):  # the last two of each category are test items
+            side = int(rng.integers(12, 40))
+            gt = (side * 0.0025) ** 3 * 1e6 * factor
+            rows.append((f"{category}{i}", "test" if i >= n else "train", category, "top", side, 10, gt))
+    items, frames, masks = _study(tmp_path, rows)
+    mask_paths = _sheets_on_disk(tmp_path, items, frames, masks)
+    measured = []
+    real_extents = baselines.reference_scaled_extents
+    monkeypatch.setattr(baselines, "reference_scaled_extents", lambda frames, *a: measured.append(len(frames)) or real_extents(frames, *a))
+
+    def cv(method, items_csv="items.csv"):
+        return baselines.cross_validate_baseline(
+            method, str(tmp_path / items_csv), str(tmp_path / "frames.csv"), [], 1, 0, 3, 7, log=lambda _: None,
+            mask_paths=mask_paths, foods_table=FOODS, references_table=REPO_TABLE,
+        )
+
+    out = cv("category_mean")
+    train = items[items.split == "train"]
+    assert sorted(out.item_id) == sorted(train.item_id)  # every training photo once, no test photo
+    folds = stratified_folds(train.item_id, train.category, 3, seed=7)
+    assert out.set_index("item_id").fold.to_dict() == folds
+    for row in out.itertuples():  # the mean of the other folds' items of its category
+        others = train[(train.category == row.category) & (train.item_id.map(folds) != row.fold)]
+        assert row.V_est_ml == pytest.approx(others.gt_volume_ml.mean())
+
+    ridge = cv("coin_ridge")
+    ape = np.abs(ridge.V_est_ml - ridge.gt_volume_ml) / ridge.gt_volume_ml
+    assert ape.max() < 0.1  # the power law is fitted without the held-out items
+    assert measured == [len(train)]  # the extents are measured once, not once a fold, and never of a test photo
+
+    # The test split is never read: its volumes scrambled, every held-out estimate stays.
+    items.assign(gt_volume_ml=np.where(items.split == "test", 1e6, items.gt_volume_ml)).to_csv(tmp_path / "scrambled.csv", index=False)
+    pd.testing.assert_frame_equal(cv("coin_ridge", "scrambled.csv"), ridge)
+    with pytest.raises(InputError, match="unknown baseline"):
+        cv("pairwise")

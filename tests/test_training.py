@@ -24,11 +24,11 @@ from realscale.train import (
     reference_metric_ml,
     reference_priors,
     split_validation,
-    stratified_folds,
     train_method,
     train_scale_model,
     training_priors,
 )
+from realscale.folds import stratified_folds
 from realscale.references import GEOM_CUE_NAMES
 
 FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7, device="cpu")

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -34,7 +34,8 @@ from .evaluate import PREDICTION_COLUMNS, write_predictions
 from .extents import REFERENCE_FEATURES, reference_scaled_extents, two_view_table, view_of
 from .foods import FoodSpec, load_foods, shape_families
 from .io import cell_text, load_image, read_json, write_json
-from .methods import COIN_METHODS, PLATE_METHODS
+from .folds import training_item_folds
+from .methods import BASELINE_METHODS, COIN_METHODS, PLATE_METHODS
 from .priors import ReferencePriors
 from .references import fit_ellipse_major_axis_px, load_references
 
@@ -200,16 +201,18 @@ def reference_study(
     kind: str = "coin",
     what: str = "coin_prior",
     log=print,
+    extents: pd.DataFrame | None = None,
 ) -> ReferenceStudy:
     """Measure every photo's food extent at its reference's scale; say which test photos lack one.
 
     ``kinds`` maps reference names to their kind; only references of ``kind`` count (None: any).
+    ``extents``: :func:`reference_scaled_extents` of ``frames``, where already measured.
     """
     items = _items_by_id(items)
     frames = frames.copy()
     frames["item_id"] = frames["item_id"].astype(str)
     frames["frame_id"] = frames["frame_id"].astype(str)
-    frames = frames.join(reference_scaled_extents(frames, mask_paths, kinds, kind))
+    frames = frames.join(reference_scaled_extents(frames, mask_paths, kinds, kind) if extents is None else extents)
     frames["view"] = view_of(frames)
     frames["category"] = items.loc[frames["item_id"], "category"].astype(str).to_numpy()
     split = items.loc[frames["item_id"], "split"].astype(str).to_numpy()
@@ -589,6 +592,62 @@ def plate_prior_predictions(
 # --------------------------------------------------------------------------- one baseline by name
 
 
+@dataclass
+class BaselineInputs:
+    """What the baselines read beside the sheets: the plate prior's reconstructions, the coin
+    methods' food masks, the foods table and the reference objects. The coin-scaled extent of
+    each frame is measured once and kept, so cross-validation's folds do not measure it again."""
+
+    sidecars: dict = field(default_factory=dict)
+    masks: dict = field(default_factory=dict)
+    foods_table: str = ""
+    references_table: str = ""
+    _extents: pd.DataFrame | None = None
+
+    @classmethod
+    def from_paths(
+        cls, sidecar_paths: Sequence[str] = (), mask_paths: Sequence[str] = (), foods_table: str = "", references_table: str = ""
+    ) -> BaselineInputs:
+        return cls(
+            sidecars={item_frame_of(p): read_json(p) for p in sidecar_paths},
+            masks={item_frame_of(p): p for p in mask_paths},
+            foods_table=foods_table,
+            references_table=references_table,
+        )
+
+    def coin_study(self, items: pd.DataFrame, frames: pd.DataFrame, what: str, log) -> ReferenceStudy:
+        """:func:`reference_study` of ``frames`` with the coins of the references table."""
+        kinds = {name: ref.kind for name, ref in load_references(self.references_table).items()}
+        if self._extents is None or not frames.index.isin(self._extents.index).all():
+            self._extents = reference_scaled_extents(frames, self.masks, kinds, "coin")
+        extents = self._extents.loc[frames.index]
+        return reference_study(items, frames, self.masks, kinds, "coin", what, log=log, extents=extents)
+
+
+def baseline_predictions(
+    method: str, items: pd.DataFrame, frames: pd.DataFrame, inputs: BaselineInputs, seed: int, log: Callable[[str], None] = print
+) -> pd.DataFrame:
+    """A non-learned baseline's predictions for every ``split == "test"`` frame, fitted on the
+    ``split == "train"`` ones (the sheets as :func:`dataset.load_sheets` reads them)."""
+    test = frames[frames.split == "test"]
+    if method == "dataset_mean":
+        return dataset_mean(items, test, seed)
+    if method == "category_mean":
+        return category_mean(items, test, seed)
+    if method == "typical_portion":
+        return typical_portion(items, test, load_foods(inputs.foods_table), seed, log=log)
+    if method in COIN_METHODS:
+        study = inputs.coin_study(items, frames, method, log)
+        if method == "coin_prior":
+            return coin_prior(study, seed=seed, family_of=_families(inputs.foods_table))
+        if method == "coin_ridge":
+            return coin_ridge(study, seed=seed, log=log)
+        return coin_two_view(study, seed=seed, log=log)
+    if method in PLATE_METHODS:
+        return plate_prior_predictions(items, frames, inputs.sidecars, method.removeprefix("plate_prior_"), seed=seed, log=log)
+    raise InputError(f"unknown baseline {method!r}; known: {', '.join(BASELINE_METHODS)}")
+
+
 def run_baseline(
     method: str, items_csv: str, frames_csv: str, sidecar_paths: Sequence[str], recon_frames_setting, seed: int,
     out_csv: str, log: Callable[[str], None] = print, *, mask_paths: Sequence[str] = (), foods_table: str = "", references_table: str = "",
@@ -599,37 +658,40 @@ def run_baseline(
     ``references_table`` says which reference objects are coins.
     """
     items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
-    test = frames[frames.split == "test"]
-    if method == "dataset_mean":
-        predictions = dataset_mean(items, test, seed)
-    elif method == "category_mean":
-        predictions = category_mean(items, test, seed)
-    elif method == "typical_portion":
-        predictions = typical_portion(items, test, load_foods(foods_table), seed, log=log)
-    elif method in COIN_METHODS:
-        study = _coin_study(items, frames, mask_paths, references_table, method, log)
-        if method == "coin_prior":
-            predictions = coin_prior(study, seed=seed, family_of=_families(foods_table))
-        elif method == "coin_ridge":
-            predictions = coin_ridge(study, seed=seed, log=log)
-        else:
-            predictions = coin_two_view(study, seed=seed, log=log)
-    elif method in PLATE_METHODS:
-        sidecars = {item_frame_of(p): read_json(p) for p in sidecar_paths}
-        predictions = plate_prior_predictions(
-            items, frames, sidecars, method.removeprefix("plate_prior_"), seed=seed, log=log
-        )
-    else:
-        raise InputError(f"unknown baseline {method!r}")
+    inputs = BaselineInputs.from_paths(sidecar_paths, mask_paths, foods_table, references_table)
+    predictions = baseline_predictions(method, items, frames, inputs, seed, log)
     write_predictions(out_csv, predictions)
     log(f"{method}: {len(predictions)} test photos")
     return predictions
 
 
-def _coin_study(items, frames, mask_paths: Sequence[str], references_table: str, what: str, log) -> ReferenceStudy:
-    kinds = {name: ref.kind for name, ref in load_references(references_table).items()}
-    masks = {item_frame_of(p): p for p in mask_paths}
-    return reference_study(items, frames, masks, kinds, "coin", what, log=log)
+def cross_validate_baseline(
+    method: str, items_csv: str, frames_csv: str, sidecar_paths: Sequence[str], recon_frames_setting, seed: int,
+    folds: int, fold_seed: int, log: Callable[[str], None] = print, *, mask_paths: Sequence[str] = (),
+    foods_table: str = "", references_table: str = "",
+) -> pd.DataFrame:
+    """Item-wise ``folds``-fold cross-validation of a baseline on the training items, in the folds
+    that the learned methods' CV deals with the same seed (:func:`folds.training_item_folds`), so
+    every method's CV figure is comparable. Each fold's items are held out of the fit in turn
+    and predicted; the test split is never read. Returns the held-out photos' predictions with
+    their ``fold``, one row per photo the baseline predicts.
+    """
+    if method not in BASELINE_METHODS:
+        raise InputError(f"unknown baseline {method!r}; known: {', '.join(BASELINE_METHODS)}")
+    items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
+    items, frames = items[items.split.astype(str) == "train"], frames[frames.split.astype(str) == "train"]
+    fold = training_item_folds(frames, folds, fold_seed)
+    item_fold = pd.Series(fold, index=frames.item_id.astype(str).to_numpy()).groupby(level=0).first()
+    inputs = BaselineInputs.from_paths(sidecar_paths, mask_paths, foods_table, references_table)
+    parts = []
+    for k in range(int(folds)):
+        held_items = item_fold.index[item_fold == k]
+        fitted_items = items.assign(split=np.where(items.item_id.astype(str).isin(held_items), "test", "train"))
+        fitted_frames = frames.assign(split=np.where(fold == k, "test", "train"))
+        part = baseline_predictions(method, fitted_items, fitted_frames, inputs, seed, log=log)
+        log(f"{method}: fold {k + 1}/{folds}: {len(held_items)} items held out, {len(part)} photos predicted")
+        parts.append(part.assign(fold=k))
+    return pd.concat(parts, ignore_index=True)
 
 
 def _families(foods_table: str) -> dict[str, str]:
@@ -643,7 +705,7 @@ def write_coin_prior_fit(
     """coin_prior's fit on the training photos as JSON: what an estimate of a user's photo with a
     coin blends with (``blend``); ``foods_table`` gives the shape families of unseen categories."""
     items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
-    study = _coin_study(items, frames, mask_paths, references_table, "coin_prior", log)
+    study = BaselineInputs.from_paths(mask_paths=mask_paths, references_table=references_table).coin_study(items, frames, "coin_prior", log)
     fit = fit_coin_prior(study, _families(foods_table))
     write_json(out_json, {
         "method": "coin_prior",

@@ -70,3 +70,30 @@ def blend_method(
         f"over {len(head)} items"
     )
     return out
+
+
+def blend_cv(method: str, learned: pd.DataFrame, reference: pd.DataFrame) -> pd.DataFrame:
+    """Blend ``method``'s cross-validation predictions from its parts' (each with a ``fold``).
+
+    Both parts must have held each item out in the same fold, so that every blended estimate is
+    of an item that neither part was fitted on; folds dealt with different seeds are an error.
+    A photo the reference does not predict keeps the learned estimate, as in the blend itself.
+    """
+    learned_name, reference_name = BLEND_METHODS[method]
+    learned_fold = learned.groupby(learned.item_id.astype(str)).fold.first()
+    reference_fold = reference.groupby(reference.item_id.astype(str)).fold.first()
+    shared = learned_fold.index.intersection(reference_fold.index)
+    differ = shared[learned_fold.loc[shared].to_numpy() != reference_fold.loc[shared].to_numpy()]
+    if len(differ):
+        raise InputError(
+            f"{method}: {learned_name} and {reference_name} were cross-validated in different folds "
+            f"({len(differ)} items differ, e.g. {differ[0]}); give both the same train.seed",
+            item=str(differ[0]),
+        )
+    ref = reference.set_index(KEYS)["V_est_ml"].astype(float)
+    v_learned = learned["V_est_ml"].to_numpy(dtype=float)
+    v_reference = ref.reindex(pd.MultiIndex.from_frame(learned[KEYS].astype(str))).to_numpy()
+    usable = np.isfinite(v_reference) & (v_reference > 0) & (v_learned > 0)
+    v_est = v_learned.copy()
+    v_est[usable] = geometric_blend(v_learned[usable], v_reference[usable])
+    return learned.assign(V_est_ml=v_est, V_learned_ml=v_learned, V_reference_ml=v_reference, blended=usable)

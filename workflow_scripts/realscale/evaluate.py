@@ -414,3 +414,31 @@ def cv_summary(predictions: pd.DataFrame, method: str, settings: Mapping, folds:
         "per_item": figures(per_item),
         "per_fold_MAPE_pct": [figures(part)["MAPE_pct"] for _, part in predictions.groupby("fold", sort=True)],
     }
+
+
+#: Columns of results/cv_summary.csv, one row per method.
+CV_TABLE_COLUMNS: tuple[str, ...] = (
+    "method", "folds", "photos", "items", "MAPE_pct_per_photo", "MAPE_pct_per_item", "MAE_ml_per_photo",
+    "MAE_ml_per_item", "fold_MAPE_pct_min", "fold_MAPE_pct_max",
+)
+
+
+def cv_table(summaries: Sequence[Mapping]) -> pd.DataFrame:
+    """The :func:`cv_summary` figures of several methods side by side, best per-photo MAPE first."""
+    rows = [
+        {
+            "method": s["method"],
+            "folds": s["folds"],
+            "photos": s["per_photo"]["n"],
+            "items": s["per_item"]["n"],
+            "MAPE_pct_per_photo": s["per_photo"]["MAPE_pct"],
+            "MAPE_pct_per_item": s["per_item"]["MAPE_pct"],
+            "MAE_ml_per_photo": s["per_photo"]["MAE_ml"],
+            "MAE_ml_per_item": s["per_item"]["MAE_ml"],
+            "fold_MAPE_pct_min": min(s["per_fold_MAPE_pct"]),
+            "fold_MAPE_pct_max": max(s["per_fold_MAPE_pct"]),
+        }
+        for s in summaries
+    ]
+    table = pd.DataFrame(rows, columns=list(CV_TABLE_COLUMNS))
+    return table.sort_values(["MAPE_pct_per_photo", "method"], kind="stable").reset_index(drop=True)

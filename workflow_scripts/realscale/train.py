@@ -24,6 +24,7 @@ import torch
 
 from .dataset import load_sheets, recon_frames
 from .errors import ConfigError, InputError
+from .folds import training_item_folds
 from .io import cell_text, write_csv, write_json
 from .methods import TWO_VIEW_METHODS
 from .priors import CategoryPriors, ReferencePriors
@@ -726,29 +727,6 @@ def _validation_split(photos: pd.DataFrame, rows: np.ndarray, cfg: TrainConfig) 
     return rows[fit_rows], rows[val_rows]
 
 
-def stratified_folds(item_ids: Sequence[str], categories: Sequence[str], folds: int, seed: int) -> dict[str, int]:
-    """Item -> fold in [0, folds), stratified by category: a category's items are dealt to
-    consecutive folds, so one with n items lies in min(n, folds) folds and is never wholly held
-    out unless it has a single item. The deal runs on across categories, so fold sizes differ
-    by at most one. A plain permutation of 75 ECUSTFD items held out 2-5 whole categories a draw,
-    whose category prior then fell back to the global mean, and moved the CV figure by 4 points
-    between draws (docs/datasets.md, "ECUSTFD").
-    """
-    if len(item_ids) != len(categories):
-        raise ValueError("item_ids and categories differ in length")
-    by_category: dict[str, list[str]] = {}
-    for item, category in zip(item_ids, categories):
-        by_category.setdefault(str(category), []).append(str(item))
-    order = sorted(by_category, key=lambda category: (stable_seed(seed, "cv-category", category), category))
-    fold_of, dealt = {}, 0
-    for category in order:
-        members = sorted(set(by_category[category]), key=lambda item: (stable_seed(seed, "cv-fold", item), item))
-        for item in members:
-            fold_of[item] = dealt % folds
-            dealt += 1
-    return fold_of
-
-
 def cross_validate(
     study: Study,
     method: str,
@@ -766,7 +744,7 @@ def cross_validate(
     the other folds, as a test item is never seen by train. The test split is never read,
     so settings can be chosen by this figure. ``seed`` is the workflow's (the study's), which
     draws pairwise_ref's prior folds as :func:`load_study` does; the train seed draws the CV
-    folds, stratified by category (:func:`stratified_folds`). Returns the
+    folds, stratified by category (:func:`realscale.folds.stratified_folds`). Returns the
     held-out photos' predictions (``fold``, ``V_est_ml``, ``gt_volume_ml``, ...), one row per photo.
     """
     check_feature_stats(feature_stats)
@@ -774,13 +752,7 @@ def cross_validate(
     cfg.validate()
     photos = study.photos
     is_train = (photos.split == "train").to_numpy()
-    item_category = photos[is_train].groupby(photos.item_id[is_train].astype(str)).category.first().astype(str)
-    if int(folds) != folds or not 2 <= folds <= len(item_category):
-        raise ConfigError(
-            f"cross_validate.folds: must be an integer from 2 to the {len(item_category)} training items, got {folds!r}"
-        )
-    fold_of = stratified_folds(item_category.index, item_category.to_numpy(), int(folds), cfg.seed)
-    fold = photos.item_id.astype(str).map(fold_of).where(is_train).to_numpy(dtype=float)
+    fold = training_item_folds(photos, folds, cfg.seed)
     parts = []
     for k in range(folds):
         held = fold == k

@@ -1,0 +1,35 @@
+"""Rule cross_validate_baseline: k-fold CV of one baseline on the training items, in the learned methods' folds."""
+
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
+from realscale import logs
+from realscale.baselines import cross_validate_baseline
+from realscale.evaluate import cv_summary
+from realscale.io import write_csv, write_json
+
+log = logs.configure(snakemake.log[0], "cross_validate_baseline")
+with logs.reported_errors(log):
+    method = snakemake.wildcards.method
+    predictions = cross_validate_baseline(
+        method,
+        snakemake.input.item_sheet,
+        snakemake.input.frame_sheet,
+        list(snakemake.input.sidecars),
+        snakemake.params.recon_frames,
+        snakemake.params.seed,
+        snakemake.params.folds,
+        snakemake.params.fold_seed,
+        log=log.info,
+        mask_paths=list(snakemake.input.get("masks", [])),
+        foods_table=snakemake.input.foods,
+        references_table=snakemake.input.references,
+    )
+    summary = cv_summary(predictions, method, {"fold_seed": snakemake.params.fold_seed}, snakemake.params.folds)
+    log.info(
+        f"{method}: {summary['folds']}-fold CV on {summary['per_item']['n']} training items: MAPE "
+        f"{summary['per_photo']['MAPE_pct']:.1f}% per photo, {summary['per_item']['MAPE_pct']:.1f}% per item"
+    )
+    write_csv(snakemake.output.predictions, predictions)
+    write_json(snakemake.output.summary, summary)
