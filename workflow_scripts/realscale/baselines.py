@@ -34,7 +34,7 @@ from .evaluate import PREDICTION_COLUMNS, write_predictions
 from .extents import REFERENCE_FEATURES, reference_scaled_extents, two_view_table, view_of
 from .foods import FoodSpec, load_foods, shape_families
 from .io import cell_text, load_image, read_json, write_json
-from .folds import training_item_folds
+from .folds import stratified_folds, training_item_folds
 from .methods import BASELINE_METHODS, COIN_METHODS, PLATE_METHODS
 from .priors import ReferencePriors
 from .references import fit_ellipse_major_axis_px, load_references
@@ -293,17 +293,19 @@ def _ridge_predict(fit, x: np.ndarray) -> np.ndarray:
 RIDGE_PENALTIES: tuple[float, ...] = (0.01, 0.1, 1.0, 3.0, 10.0, 30.0, 100.0)
 
 
-def _cv_penalty(x: np.ndarray, y: np.ndarray, groups: np.ndarray, seed: int, folds: int) -> tuple[float, float]:
+def _cv_penalty(
+    x: np.ndarray, y: np.ndarray, groups: np.ndarray, categories: np.ndarray, seed: int, folds: int
+) -> tuple[float, float]:
     """The RIDGE_PENALTIES entry with the lowest MAPE of exp(y) in ``folds``-fold CV that never
-    splits a group (an item), and that MAPE."""
-    names = np.asarray(sorted(set(groups)))
-    order = np.random.default_rng(seed).permutation(len(names))
-    fold_of = {name: int(i % folds) for i, name in zip(range(len(order)), names[order])}
-    fold = np.asarray([fold_of[g] for g in groups])
+    splits a group (an item), and that MAPE. The folds are stratified by the groups' categories
+    (:func:`folds.stratified_folds`), as the cross_validate rules' are."""
+    group_category = pd.Series(np.asarray(categories, dtype=str), index=np.asarray(groups, dtype=str)).groupby(level=0).first()
+    fold_of = stratified_folds(group_category.index, group_category.to_numpy(), folds, seed)
+    fold = np.asarray([fold_of[str(g)] for g in groups])
     scores = {}
     for penalty in RIDGE_PENALTIES:
         errors = []
-        for k in range(min(folds, len(names))):
+        for k in range(folds):
             held = fold == k
             if held.all() or not held.any():
                 continue
@@ -325,7 +327,7 @@ def coin_ridge(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=print) 
     views = sorted(set(train.view))
     x_train = _ridge_design(train, categories, views)
     y_train = np.log(items.loc[train.item_id, "gt_volume_ml"].to_numpy(dtype=float))
-    best, score = _cv_penalty(x_train, y_train, train.item_id.to_numpy(), seed, folds)
+    best, score = _cv_penalty(x_train, y_train, train.item_id.to_numpy(), train.category.to_numpy(), seed, folds)
     log(f"coin_ridge: penalty {best:g} by {folds}-fold item-wise CV (MAPE {100 * score:.1f}% on held-out training photos)")
     fit = _ridge_fit(x_train, y_train, best)
     v_est = np.exp(_ridge_predict(fit, _ridge_design(test, categories, views)))
@@ -360,7 +362,9 @@ def coin_two_view(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=prin
 
     x_train = design(train_table)
     y_train = np.log(items.loc[train_table.index, "gt_volume_ml"].to_numpy(dtype=float))
-    best, score = _cv_penalty(x_train, y_train, train_table.index.to_numpy(), seed, folds)
+    best, score = _cv_penalty(
+        x_train, y_train, train_table.index.to_numpy(), items.loc[train_table.index, "category"].to_numpy(), seed, folds
+    )
     log(
         f"coin_two_view: {len(train_table)} training items with both views; penalty {best:g} by "
         f"{folds}-fold item-wise CV (MAPE {100 * score:.1f}% on held-out training items)"
