@@ -18,8 +18,7 @@ train:
   methods:
     pairwise_geom:
       feature_noise: 2.0
-      cues: [food_area_frac, food_bbox_w_frac, food_bbox_h_frac, food_sqrt_area_frac, has_ref, ref_major_frac,
-             food_sqrt_area_m, food_bbox_m, log_food_area_m2]
+      cues: no_plate
 
 predict:
   feature_stats: train  # as an estimate of one photo, which has no test-set statistics

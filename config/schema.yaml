@@ -555,10 +555,10 @@ properties:
         type: number
         minimum: 0
       cues:
-        description: The geometric cues of a photo that pairwise_geom, pairwise_prior, pairwise_ref and pairwise_two_view see - all, or a list of names from realscale.references.GEOM_CUE_NAMES; the others are switched off in the trained model.
+        description: The geometric cues of a photo that pairwise_geom, pairwise_prior, pairwise_ref and pairwise_two_view see - all, no_plate (all but the plate cues), or a list of names from realscale.references.GEOM_CUE_NAMES; the others are switched off in the trained model.
         default: all
         oneOf:
-          - {type: string, enum: [all]}
+          - {type: string, enum: [all, no_plate]}
           - type: array
             minItems: 1
             items:

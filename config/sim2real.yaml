@@ -39,8 +39,7 @@ segment:
 # transfer, more than on the ImageNet features, which do not. Applies to every learned method.
 train:
   feature_noise: 2.0
-  cues: [food_area_frac, food_bbox_w_frac, food_bbox_h_frac, food_sqrt_area_frac, has_ref,
-         ref_major_frac, food_sqrt_area_m, food_bbox_m, log_food_area_m2]
+  cues: no_plate
   # pairwise_ref (relative to the coin prior): chosen by a probe on ECUSTFD trainval (40 epochs,
   # noise 5: 28.4%; noise 2: 31.3%; noise 0: 30.9%). The workflow's own run of this setting
   # scores 44.5% on trainval, not 28.4%: the probe's figure did not reproduce (docs/datasets.md).

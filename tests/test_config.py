@@ -1,6 +1,5 @@
 """The config schema: the defaults validate, bad values fail naming the key, before any job runs."""
 
-import copy
 from pathlib import Path
 
 import pytest
@@ -11,7 +10,7 @@ from snakemake.utils import validate
 from realscale.references import GEOM_CUE_NAMES
 from realscale.methods import BASELINE_METHODS, BLEND_METHODS, LEARNED_METHODS
 from realscale.scale_model import METHODS
-from realscale.train import TrainConfig
+from realscale.train import CUE_SETS, TrainConfig, train_config
 
 from workflow_utils import make_workdir, snakemake
 
@@ -49,6 +48,10 @@ def test_the_schema_names_every_learned_method_train_setting_and_cue():
     assert set(per_method["additionalProperties"]["propertyNames"]["enum"]) == settings
     assert settings <= set(TrainConfig.__dataclass_fields__)
     assert train["cues"]["oneOf"][1]["items"]["enum"] == list(GEOM_CUE_NAMES)
+    assert train["cues"]["oneOf"][0]["enum"] == ["all", *CUE_SETS]
+    no_plate = ("food_area_frac", "food_bbox_w_frac", "food_bbox_h_frac", "food_sqrt_area_frac", "has_ref",
+                "ref_major_frac", "food_sqrt_area_m", "food_bbox_m", "log_food_area_m2")
+    assert train_config({"cues": "no_plate"}, 1).cues == no_plate and train_config({"cues": "all"}, 1).cues is None
     overlay = yaml.safe_load((REPO / "config" / "sim2real.yaml").read_text())["train"]
     config = default_config()
     config["train"].update(overlay)

@@ -268,9 +268,9 @@ def test_baseline_cv_holds_out_whole_items_in_the_learned_methods_folds(tmp_path
     monkeypatch.setattr(baselines, "reference_scaled_extents", lambda frames, *a: measured.append(len(frames)) or real_extents(frames, *a))
 
     def cv(method, items_csv="items.csv"):
+        inputs = baselines.BaselineInputs.from_paths(mask_paths=mask_paths, foods_table=FOODS, references_table=REPO_TABLE)
         return baselines.cross_validate_baseline(
-            method, str(tmp_path / items_csv), str(tmp_path / "frames.csv"), [], 1, 0, 3, 7, log=lambda _: None,
-            mask_paths=mask_paths, foods_table=FOODS, references_table=REPO_TABLE,
+            method, str(tmp_path / items_csv), str(tmp_path / "frames.csv"), inputs, 1, 0, 3, 7, log=lambda _: None
         )
 
     out = cv("category_mean")

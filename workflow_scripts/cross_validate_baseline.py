@@ -5,7 +5,7 @@ from realscale.worker import hand_over
 hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
 
 from realscale import logs
-from realscale.baselines import cross_validate_baseline
+from realscale.baselines import BaselineInputs, cross_validate_baseline
 from realscale.evaluate import cv_summary
 from realscale.io import write_csv, write_json
 
@@ -16,15 +16,12 @@ with logs.reported_errors(log):
         method,
         snakemake.input.item_sheet,
         snakemake.input.frame_sheet,
-        list(snakemake.input.sidecars),
+        BaselineInputs.of_job(snakemake.input),
         snakemake.params.recon_frames,
         snakemake.params.seed,
         snakemake.params.folds,
         snakemake.params.fold_seed,
         log=log.info,
-        mask_paths=list(snakemake.input.get("masks", [])),
-        foods_table=snakemake.input.foods,
-        references_table=snakemake.input.references,
     )
     summary = cv_summary(predictions, method, {"fold_seed": snakemake.params.fold_seed}, snakemake.params.folds)
     log.info(

@@ -619,6 +619,11 @@ class BaselineInputs:
             references_table=references_table,
         )
 
+    @classmethod
+    def of_job(cls, inputs) -> BaselineInputs:
+        """From a job's named inputs: ``sidecars``, ``masks`` (coin methods only), ``foods``, ``references``."""
+        return cls.from_paths(list(inputs.sidecars), list(inputs.get("masks", [])), inputs.foods, inputs.references)
+
     def coin_study(self, items: pd.DataFrame, frames: pd.DataFrame, what: str, log) -> ReferenceStudy:
         """:func:`reference_study` of ``frames`` with the coins of the references table."""
         kinds = {name: ref.kind for name, ref in load_references(self.references_table).items()}
@@ -670,9 +675,8 @@ def run_baseline(
 
 
 def cross_validate_baseline(
-    method: str, items_csv: str, frames_csv: str, sidecar_paths: Sequence[str], recon_frames_setting, seed: int,
-    folds: int, fold_seed: int, log: Callable[[str], None] = print, *, mask_paths: Sequence[str] = (),
-    foods_table: str = "", references_table: str = "",
+    method: str, items_csv: str, frames_csv: str, inputs: BaselineInputs, recon_frames_setting, seed: int,
+    folds: int, fold_seed: int, log: Callable[[str], None] = print,
 ) -> pd.DataFrame:
     """Item-wise ``folds``-fold cross-validation of a baseline on the training items, in the folds
     that the learned methods' CV deals with the same seed (:func:`folds.training_item_folds`), so
@@ -686,7 +690,6 @@ def cross_validate_baseline(
     items, frames = items[items.split.astype(str) == "train"], frames[frames.split.astype(str) == "train"]
     fold = training_item_folds(frames, folds, fold_seed)
     item_fold = pd.Series(fold, index=frames.item_id.astype(str).to_numpy()).groupby(level=0).first()
-    inputs = BaselineInputs.from_paths(sidecar_paths, mask_paths, foods_table, references_table)
     parts = []
     for k in range(int(folds)):
         held_items = item_fold.index[item_fold == k]

@@ -54,6 +54,10 @@ from .scale_model import (
 from .seeding import rng_for, set_seed, stable_seed
 from .study import CUE_NAMES, read_study_table
 
+#: Named sets of cues for ``train.cues`` besides "all": ``no_plate`` leaves out every plate cue
+#: (synthfood's plates come in many sizes, so a model meant for real tables does without them).
+CUE_SETS: dict[str, tuple[str, ...]] = {"no_plate": tuple(name for name in GEOM_CUE_NAMES if "plate" not in name)}
+
 #: Aim for about this many log lines when ``log_every`` is 0 (auto).
 AUTO_LOG_LINES = 50
 
@@ -76,7 +80,7 @@ class TrainConfig:
     patience: int = 0  # epochs without a val improvement before stopping; 0: never stop early
     restore_best: bool = True  # with validation photos, keep the weights of the best-val epoch
     feature_noise: float = 0.0  # std of Gaussian noise on the standardized features, training only
-    cues: tuple[str, ...] | None = None  # the geometric cues a GEOM_METHODS model sees; None: all
+    cues: tuple[str, ...] | None = None  # the geometric cues a GEOM_METHODS model sees; None: all (CUE_SETS: named ones)
     seed: int = 0
     ensemble: int = 1  # networks trained with seeds seed, seed + 1, ...; predictions average their log v
     threads: int = 1  # torch CPU threads during training
@@ -657,7 +661,10 @@ def train_config(train_config: Mapping, threads: int):
     values = {k: v for k, v in train_config.items() if k in known}
     values["hidden"] = tuple(values.get("hidden", (512, 256)))
     cues = values.get("cues", "all")
-    values["cues"] = None if cues in (None, "all") else tuple([cues] if isinstance(cues, str) else cues)
+    if cues in (None, "all"):
+        values["cues"] = None
+    else:
+        values["cues"] = CUE_SETS.get(cues, (cues,)) if isinstance(cues, str) else tuple(cues)
     return TrainConfig(**values, threads=threads)
 
 
