@@ -1,5 +1,9 @@
 """Rule cv_table: every evaluated method's CV figures on the training items, side by side."""
 
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
 from realscale import logs
 from realscale.evaluate import cv_table
 from realscale.io import read_json, write_csv
