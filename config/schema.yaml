@@ -572,7 +572,7 @@ properties:
         additionalProperties:
           type: object
           propertyNames:
-            enum: [epochs, batch_size, lr, step_size, gamma, hidden, dropout, margin, seed, ensemble, weight_decay, val_fraction, patience, restore_best, feature_noise, cues]
+            enum: &train_setting_names [epochs, batch_size, lr, step_size, gamma, hidden, dropout, margin, seed, ensemble, weight_decay, val_fraction, patience, restore_best, feature_noise, cues]
 
   cross_validate:
     description: >-
@@ -693,4 +693,4 @@ properties:
         default: {}
         type: object
         propertyNames:
-          enum: [epochs, batch_size, lr, step_size, gamma, hidden, dropout, margin, seed, ensemble, weight_decay, val_fraction, patience, restore_best, feature_noise, cues]
+          enum: *train_setting_names  # the train settings, as train.methods' above
