@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import math
 import shutil
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
