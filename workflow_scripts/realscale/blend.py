@@ -30,6 +30,13 @@ def geometric_blend(v_learned, v_reference, weight: float = WEIGHT):
 def blend_predictions(learned: pd.DataFrame, reference: pd.DataFrame, weight: float = WEIGHT) -> pd.DataFrame:
     """Each learned row's V_est_ml, blended as exp(w ln V_learned + (1 - w) ln V_reference) where
     the reference predicts the same photo (finite and > 0); v_hat follows as V_est_ml / V_recon."""
+    out = _blended(learned, reference, weight)
+    out["v_hat"] = out["V_est_ml"].to_numpy() / out["V_recon"].to_numpy(dtype=float)
+    return out
+
+
+def _blended(learned: pd.DataFrame, reference: pd.DataFrame, weight: float) -> pd.DataFrame:
+    """``learned`` with V_est_ml blended per photo, both parts' volumes and a ``blended`` flag."""
     if not 0.0 <= weight <= 1.0:
         raise InputError(f"blend weight must lie in [0, 1], got {weight}")
     duplicated = reference.duplicated(KEYS)
@@ -44,7 +51,6 @@ def blend_predictions(learned: pd.DataFrame, reference: pd.DataFrame, weight: fl
     v_est = v_learned.copy()
     v_est[usable] = geometric_blend(v_learned[usable], v_reference[usable], weight)
     out["V_est_ml"] = v_est
-    out["v_hat"] = v_est / out["V_recon"].to_numpy(dtype=float)
     out["V_learned_ml"] = v_learned
     out["V_reference_ml"] = v_reference
     out["blended"] = usable
@@ -77,7 +83,8 @@ def blend_cv(method: str, learned: pd.DataFrame, reference: pd.DataFrame) -> pd.
 
     Both parts must have held each item out in the same fold, so that every blended estimate is
     of an item that neither part was fitted on; folds dealt with different seeds are an error.
-    A photo the reference does not predict keeps the learned estimate, as in the blend itself.
+    A photo the reference does not predict keeps the learned estimate, as in the blend itself
+    (the parts' tables read with string ``item_id`` and ``frame_id``).
     """
     learned_name, reference_name = BLEND_METHODS[method]
     learned_fold = learned.groupby(learned.item_id.astype(str)).fold.first()
@@ -90,10 +97,4 @@ def blend_cv(method: str, learned: pd.DataFrame, reference: pd.DataFrame) -> pd.
             f"({len(differ)} items differ, e.g. {differ[0]}); give both the same train.seed",
             item=str(differ[0]),
         )
-    ref = reference.set_index(KEYS)["V_est_ml"].astype(float)
-    v_learned = learned["V_est_ml"].to_numpy(dtype=float)
-    v_reference = ref.reindex(pd.MultiIndex.from_frame(learned[KEYS].astype(str))).to_numpy()
-    usable = np.isfinite(v_reference) & (v_reference > 0) & (v_learned > 0)
-    v_est = v_learned.copy()
-    v_est[usable] = geometric_blend(v_learned[usable], v_reference[usable])
-    return learned.assign(V_est_ml=v_est, V_learned_ml=v_learned, V_reference_ml=v_reference, blended=usable)
+    return _blended(learned, reference, WEIGHT)
