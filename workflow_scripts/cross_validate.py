@@ -5,7 +5,7 @@ from realscale.worker import hand_over
 hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
 
 from realscale import logs
-from realscale.evaluate import cv_summary
+from realscale.evaluate import cv_summary, cv_summary_line
 from realscale.io import write_csv, write_json
 from realscale.render import inference_view_indices
 from realscale.train import cross_validate, study_of_job
@@ -27,9 +27,6 @@ with logs.reported_errors(log):
         log=log.info,
     )
     summary = cv_summary(predictions, method, settings, snakemake.params.folds)
-    log.info(
-        f"{method}: {summary['folds']}-fold CV on {summary['per_item']['n']} training items: MAPE "
-        f"{summary['per_photo']['MAPE_pct']:.1f}% per photo, {summary['per_item']['MAPE_pct']:.1f}% per item"
-    )
+    log.info(cv_summary_line(summary))
     write_csv(snakemake.output.predictions, predictions)
     write_json(snakemake.output.summary, summary)

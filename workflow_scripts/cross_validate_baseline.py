@@ -6,7 +6,7 @@ hand_over(snakemake)  # into the run's warm worker, if it has one, before the he
 
 from realscale import logs
 from realscale.baselines import BaselineInputs, cross_validate_baseline
-from realscale.evaluate import cv_summary
+from realscale.evaluate import cv_summary, cv_summary_line
 from realscale.io import write_csv, write_json
 
 log = logs.configure(snakemake.log[0], "cross_validate_baseline")
@@ -24,9 +24,6 @@ with logs.reported_errors(log):
         log=log.info,
     )
     summary = cv_summary(predictions, method, {"fold_seed": snakemake.params.fold_seed}, snakemake.params.folds)
-    log.info(
-        f"{method}: {summary['folds']}-fold CV on {summary['per_item']['n']} training items: MAPE "
-        f"{summary['per_photo']['MAPE_pct']:.1f}% per photo, {summary['per_item']['MAPE_pct']:.1f}% per item"
-    )
+    log.info(cv_summary_line(summary))
     write_csv(snakemake.output.predictions, predictions)
     write_json(snakemake.output.summary, summary)
