@@ -266,6 +266,9 @@ def test_baseline_cv_holds_out_whole_items_in_the_learned_methods_folds(tmp_path
     measured = []
     real_extents = baselines.reference_scaled_extents
     monkeypatch.setattr(baselines, "reference_scaled_extents", lambda frames, *a: measured.append(len(frames)) or real_extents(frames, *a))
+    tables_read = []
+    real_load = baselines.load_references
+    monkeypatch.setattr(baselines, "load_references", lambda path: tables_read.append(path) or real_load(path))
 
     def cv(method, items_csv="items.csv"):
         inputs = baselines.BaselineInputs.from_paths(mask_paths=mask_paths, foods_table=FOODS, references_table=REPO_TABLE)
@@ -286,6 +289,7 @@ def test_baseline_cv_holds_out_whole_items_in_the_learned_methods_folds(tmp_path
     ape = np.abs(ridge.V_est_ml - ridge.gt_volume_ml) / ridge.gt_volume_ml
     assert ape.max() < 0.1  # the power law is fitted without the held-out items
     assert measured == [len(train)]  # the extents are measured once, not once a fold, and never of a test photo
+    assert tables_read == [REPO_TABLE]  # so is the references table
 
     # The test split is never read: its volumes scrambled, every held-out estimate stays.
     items.assign(gt_volume_ml=np.where(items.split == "test", 1e6, items.gt_volume_ml)).to_csv(tmp_path / "scrambled.csv", index=False)

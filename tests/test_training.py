@@ -23,12 +23,11 @@ from realscale.train import (
     cross_validate,
     reference_metric_ml,
     reference_priors,
-    split_validation,
     train_method,
     train_scale_model,
     training_priors,
 )
-from realscale.folds import stratified_folds
+from realscale.folds import split_validation, stratified_folds
 from realscale.references import GEOM_CUE_NAMES
 
 FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7, device="cpu")
@@ -278,6 +277,10 @@ def test_cv_folds_spread_each_category_and_balance_the_fold_sizes():
     # Seeded and independent of the sheet's order; another seed deals the items otherwise.
     assert stratified_folds(items[::-1], categories[::-1], 5, seed=0) == folds
     assert stratified_folds(items, categories, 5, seed=1) != folds
+    # One row per photo deals the same folds; an item under two categories is refused.
+    assert stratified_folds(items + items[:7], categories + categories[:7], 5, seed=0) == folds
+    with pytest.raises(InputError, match="'apple000' has photos in more than one category"):
+        stratified_folds(items + ["apple000"], categories + ["pear"], 5, seed=0)
 
 
 def test_cross_validation_holds_out_whole_training_items_and_never_reads_the_test_split():

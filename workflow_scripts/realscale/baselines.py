@@ -299,8 +299,7 @@ def _cv_penalty(
     """The RIDGE_PENALTIES entry with the lowest MAPE of exp(y) in ``folds``-fold CV that never
     splits a group (an item), and that MAPE. The folds are stratified by the groups' categories
     (:func:`folds.stratified_folds`), as the cross_validate rules' are."""
-    group_category = pd.Series(np.asarray(categories, dtype=str), index=np.asarray(groups, dtype=str)).groupby(level=0).first()
-    fold_of = stratified_folds(group_category.index, group_category.to_numpy(), folds, seed)
+    fold_of = stratified_folds(np.asarray(groups, dtype=str), np.asarray(categories, dtype=str), folds, seed)
     fold = np.asarray([fold_of[str(g)] for g in groups])
     scores = {}
     for penalty in RIDGE_PENALTIES:
@@ -600,13 +599,15 @@ def plate_prior_predictions(
 class BaselineInputs:
     """What the baselines read beside the sheets: the plate prior's reconstructions, the coin
     methods' food masks, the foods table and the reference objects. The coin-scaled extent of
-    each frame is measured once and kept, so cross-validation's folds do not measure it again."""
+    each frame and the reference objects' kinds are read once and kept, so cross-validation's
+    folds do not read them again."""
 
     sidecars: dict = field(default_factory=dict)
     masks: dict = field(default_factory=dict)
     foods_table: str = ""
     references_table: str = ""
     _extents: pd.DataFrame | None = None
+    _kinds: dict[str, str] | None = None
 
     @classmethod
     def from_paths(
@@ -626,11 +627,12 @@ class BaselineInputs:
 
     def coin_study(self, items: pd.DataFrame, frames: pd.DataFrame, what: str, log) -> ReferenceStudy:
         """:func:`reference_study` of ``frames`` with the coins of the references table."""
-        kinds = {name: ref.kind for name, ref in load_references(self.references_table).items()}
+        if self._kinds is None:
+            self._kinds = {name: ref.kind for name, ref in load_references(self.references_table).items()}
         if self._extents is None or not frames.index.isin(self._extents.index).all():
-            self._extents = reference_scaled_extents(frames, self.masks, kinds, "coin")
+            self._extents = reference_scaled_extents(frames, self.masks, self._kinds, "coin")
         extents = self._extents.loc[frames.index]
-        return reference_study(items, frames, self.masks, kinds, "coin", what, log=log, extents=extents)
+        return reference_study(items, frames, self.masks, self._kinds, "coin", what, log=log, extents=extents)
 
 
 def baseline_predictions(

@@ -1,4 +1,5 @@
-"""Cross-validation folds of the training items, shared by every method's CV (learned or not).
+"""Cross-validation folds of the training items, shared by every method's CV (learned or not),
+and the validation hold-out that early stopping watches.
 
 Kept free of torch: the baseline CV job reads it without loading the Real-Scale Module.
 """
@@ -10,23 +11,36 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from .errors import ConfigError
-from .seeding import stable_seed
+from .errors import ConfigError, InputError
+from .seeding import rng_for, stable_seed
+
+
+def items_by_category(item_ids: Sequence[str], categories: Sequence[str]) -> dict[str, list[str]]:
+    """Category -> its distinct items, in the order first seen (one entry per photo row is fine).
+    An item under two categories is refused: stratifying would deal it twice."""
+    if len(item_ids) != len(categories):
+        raise ValueError("item_ids and categories differ in length")
+    category_of: dict[str, str] = {}
+    by_category: dict[str, list[str]] = {}
+    for item, category in zip(map(str, item_ids), map(str, categories)):
+        seen = category_of.get(item)
+        if seen is None:
+            category_of[item] = category
+            by_category.setdefault(category, []).append(item)
+        elif seen != category:
+            raise InputError(f"item {item!r} has photos in more than one category", item=item)
+    return by_category
 
 
 def stratified_folds(item_ids: Sequence[str], categories: Sequence[str], folds: int, seed: int) -> dict[str, int]:
-    """Item -> fold in [0, folds), stratified by category: a category's items are dealt to
+    """Item -> fold in [0, folds) (one entry per item or per photo), stratified by category: a category's items are dealt to
     consecutive folds, so one with n items lies in min(n, folds) folds and is never wholly held
     out unless it has a single item. The deal runs on across categories, so fold sizes differ
     by at most one. A plain permutation of 75 ECUSTFD items held out 2-5 whole categories a draw,
     whose category prior then fell back to the global mean, and moved the CV figure by 5.5 points
     between draws (docs/datasets.md, "ECUSTFD").
     """
-    if len(item_ids) != len(categories):
-        raise ValueError("item_ids and categories differ in length")
-    by_category: dict[str, list[str]] = {}
-    for item, category in zip(item_ids, categories):
-        by_category.setdefault(str(category), []).append(str(item))
+    by_category = items_by_category(item_ids, categories)
     order = sorted(by_category, key=lambda category: (stable_seed(seed, "cv-category", category), category))
     fold_of, dealt = {}, 0
     for category in order:
@@ -42,10 +56,43 @@ def training_item_folds(photos: pd.DataFrame, folds: int, seed: int) -> np.ndarr
     dealt by :func:`stratified_folds`, each item's photos in its fold."""
     is_train = (photos.split.astype(str) == "train").to_numpy()
     item_ids = photos.item_id.astype(str)
-    item_category = photos[is_train].groupby(item_ids[is_train]).category.first().astype(str)
-    if int(folds) != folds or not 2 <= folds <= len(item_category):
-        raise ConfigError(
-            f"cross_validate.folds: must be an integer from 2 to the {len(item_category)} training items, got {folds!r}"
-        )
-    fold_of = stratified_folds(item_category.index, item_category.to_numpy(), int(folds), seed)
+    n_items = item_ids[is_train].nunique()
+    if int(folds) != folds or not 2 <= folds <= n_items:
+        raise ConfigError(f"cross_validate.folds: must be an integer from 2 to the {n_items} training items, got {folds!r}")
+    fold_of = stratified_folds(item_ids[is_train], photos.category[is_train], int(folds), seed)
     return item_ids.map(fold_of).where(is_train).to_numpy(dtype=float)
+
+
+def split_validation(photos: pd.DataFrame, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Hold out about ``fraction`` of the items of ``photos``, stratified by category.
+
+    Every photo of an item goes to the same side. round(fraction x items) items are held
+    out in all, shared among the categories by largest remainder of fraction x their
+    item count, and every category keeps at least one training item. Which items go is
+    drawn per category from ``seed``, independent of row order. Returns (train, val)
+    positional row indices into ``photos``, each ascending.
+    """
+    if not 0 <= fraction < 1:
+        raise ConfigError(f"val_fraction: must be in [0, 1), got {fraction}")
+    grouped = items_by_category(photos.item_id, photos.category)
+    by_category = {cat: sorted(grouped[cat]) for cat in sorted(grouped)}
+    n_items = sum(len(ids) for ids in by_category.values())
+    quota = {cat: fraction * len(ids) for cat, ids in by_category.items()}
+    n_val = {cat: min(int(np.floor(quota[cat])), len(ids) - 1) for cat, ids in by_category.items()}
+    left = int(np.floor(fraction * n_items + 0.5)) - sum(n_val.values())
+    # Largest remainders first; seeded ties, so no category is favoured by its name.
+    def remainder_first(cat: str) -> tuple[float, int]:
+        return -(quota[cat] - np.floor(quota[cat])), stable_seed(seed, "val-tie", cat)
+
+    for cat in sorted(by_category, key=remainder_first):
+        if left <= 0:
+            break
+        if n_val[cat] < len(by_category[cat]) - 1:
+            n_val[cat] += 1
+            left -= 1
+    val_items = set()
+    for cat, ids in by_category.items():
+        pick = rng_for(seed, "validation", cat).permutation(len(ids))[: n_val[cat]]
+        val_items.update(ids[i] for i in pick)
+    is_val = photos.item_id.astype(str).isin(val_items).to_numpy()
+    return np.flatnonzero(~is_val), np.flatnonzero(is_val)

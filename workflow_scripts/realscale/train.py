@@ -24,7 +24,7 @@ import torch
 
 from .dataset import load_sheets, recon_frames
 from .errors import ConfigError, InputError
-from .folds import training_item_folds
+from .folds import split_validation, training_item_folds
 from .io import cell_text, write_csv, write_json
 from .methods import TWO_VIEW_METHODS
 from .priors import CategoryPriors, ReferencePriors
@@ -241,29 +241,30 @@ def train_scale_model(
             if cfg.ensemble > 1:
                 log(f"ensemble member {member + 1}/{cfg.ensemble} (seed {member_cfg.seed})")
             history, stopper = _fit(model, tables, target, train_idx, val_idx, member_cfg, device, log)
-            fits.append((model, history, stopper))
-        model, history, stopper = fits[0]
+            fit = {"seed": member_cfg.seed, "final_train_loss": history[-1]["train_loss"], **_stop_info(stopper, history, cfg)}
+            fits.append((model, history, fit))
+        model, history, fit = fits[0]
+        summary = {key: value for key, value in fit.items() if key != "seed"}
+        if cfg.ensemble > 1:
+            # Each member's own fit; the ensemble has no single loss curve or best epoch.
+            members = [member_fit for _, _, member_fit in fits]
+            model = replace(model, net=ScaleEnsemble([member.net for member, _, _ in fits]))
+            history = [{**row, "member": k} for k, (_, rows, _) in enumerate(fits) for row in rows]
+            summary = {
+                "final_train_loss": float(np.mean([m["final_train_loss"] for m in members])),
+                "best_epoch": None, "best_val_loss": None, "stopped_epoch": None, "restored_best": False,
+                "members": members,
+            }
+        final_train_loss = summary.pop("final_train_loss")
         model.info = {
             "n_train_photos": int(train_idx.size),
             "n_train_pairs": int(train_idx.size * data.n_views),
             "n_val_photos": int(val_idx.size),
             "n_views": data.n_views,
-            "final_train_loss": history[-1]["train_loss"],
+            "final_train_loss": final_train_loss,
             "log_bounds": [log_lo, log_hi],
-            **_stop_info(stopper, history, cfg),
+            **summary,
         }
-        if cfg.ensemble > 1:
-            # Each member's own fit; the ensemble has no single loss curve or best epoch.
-            members = [
-                {"seed": cfg.seed + k, "final_train_loss": h[-1]["train_loss"], **_stop_info(st, h, cfg)}
-                for k, (_, h, st) in enumerate(fits)
-            ]
-            model = replace(model, net=ScaleEnsemble([fit[0].net for fit in fits]))
-            model.info.update(
-                final_train_loss=float(np.mean([m["final_train_loss"] for m in members])),
-                best_epoch=None, best_val_loss=None, stopped_epoch=None, restored_best=False, members=members,
-            )
-            history = [{**row, "member": k} for k, fit in enumerate(fits) for row in fit[1]]
         if model.priors is not None:
             categories = getattr(model.priors, "categories", model.priors)  # a ReferencePriors' fallback
             model.info["category_priors_ml"] = dict(categories.by_category)
@@ -614,43 +615,6 @@ def prior_volumes(priors, photos: pd.DataFrame, geom: np.ndarray | None) -> np.n
     if isinstance(priors, ReferencePriors):
         return priors.lookup(photos.category, _views(photos), reference_metric_ml(geom))
     return priors.lookup(photos.category.astype(str))
-
-
-def split_validation(photos: pd.DataFrame, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Hold out about ``fraction`` of the items of ``photos``, stratified by category.
-
-    Every photo of an item goes to the same side. round(fraction x items) items are held
-    out in all, shared among the categories by largest remainder of fraction x their
-    item count, and every category keeps at least one training item. Which items go is
-    drawn per category from ``seed``, independent of row order. Returns (train, val)
-    positional row indices into ``photos``, each ascending.
-    """
-    if not 0 <= fraction < 1:
-        raise ConfigError(f"val_fraction: must be in [0, 1), got {fraction}")
-    items = photos[["item_id", "category"]].astype(str).drop_duplicates()
-    mixed = items.item_id[items.item_id.duplicated()]
-    if len(mixed):
-        raise InputError(f"item {mixed.iloc[0]!r} has photos in more than one category", item=mixed.iloc[0])
-    by_category = {cat: sorted(group.item_id) for cat, group in items.groupby("category", sort=True)}
-    quota = {cat: fraction * len(ids) for cat, ids in by_category.items()}
-    n_val = {cat: min(int(np.floor(quota[cat])), len(ids) - 1) for cat, ids in by_category.items()}
-    left = int(np.floor(fraction * len(items) + 0.5)) - sum(n_val.values())
-    # Largest remainders first; seeded ties, so no category is favoured by its name.
-    def remainder_first(cat: str) -> tuple[float, int]:
-        return -(quota[cat] - np.floor(quota[cat])), stable_seed(seed, "val-tie", cat)
-
-    for cat in sorted(by_category, key=remainder_first):
-        if left <= 0:
-            break
-        if n_val[cat] < len(by_category[cat]) - 1:
-            n_val[cat] += 1
-            left -= 1
-    val_items = set()
-    for cat, ids in by_category.items():
-        pick = rng_for(seed, "validation", cat).permutation(len(ids))[: n_val[cat]]
-        val_items.update(ids[i] for i in pick)
-    is_val = photos.item_id.astype(str).isin(val_items).to_numpy()
-    return np.flatnonzero(~is_val), np.flatnonzero(is_val)
 
 
 def train_config(train_config: Mapping, threads: int):
