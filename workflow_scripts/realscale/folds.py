@@ -33,10 +33,10 @@ def items_by_category(item_ids: Sequence[str], categories: Sequence[str]) -> dic
 
 
 def stratified_folds(item_ids: Sequence[str], categories: Sequence[str], folds: int, seed: int) -> dict[str, int]:
-    """Item -> fold in [0, folds) (one entry per item or per photo), stratified by category: a category's items are dealt to
-    consecutive folds, so one with n items lies in min(n, folds) folds and is never wholly held
-    out unless it has a single item. The deal runs on across categories, so fold sizes differ
-    by at most one. A plain permutation of 75 ECUSTFD items held out 2-5 whole categories a draw,
+    """Item -> fold in [0, folds) (one entry per item or per photo), stratified by category: a
+    category's items are dealt to consecutive folds, so one with n items lies in min(n, folds)
+    folds and is never wholly held out unless it has a single item. The deal runs on across
+    categories, so fold sizes differ by at most one. A plain permutation of 75 ECUSTFD items held out 2-5 whole categories a draw,
     whose category prior then fell back to the global mean, and moved the CV figure by 5.5 points
     between draws (docs/datasets.md, "ECUSTFD").
     """
