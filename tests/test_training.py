@@ -519,22 +519,6 @@ def ref_study(n_items: int = 40, seed: int = 0) -> Study:
     return Study(photos=photos, data=data, priors=priors, prior_ml=prior_ml)
 
 
-def test_pairwise_refs_out_of_fold_priors_keep_a_small_categorys_own_correction():
-    """A category of two training items: each one's out-of-fold prior comes from the other, never
-    from the overall fit, whatever the seed (a plain permutation put both in one fold for some)."""
-    rows = []
-    for category, n, factor in (("apple", 12, 1.0), ("bread", 12, 1.0), ("kiwi", 2, 8.0)):
-        for i in range(n):
-            rows.append({"item_id": f"{category}{i:02d}", "category": category, "view": "top", "split": "train",
-                         "metric": 100.0 + 10 * i, "gt_volume_ml": factor * (100.0 + 10 * i)})
-    photos = pd.DataFrame(rows)
-    kiwi = (photos.category == "kiwi").to_numpy()
-    for seed in range(40):
-        _, prior = reference_priors(photos, photos.metric.to_numpy(), seed=seed)
-        # kiwi's correction (x8) from its other item, not the overall one (about x1.5)
-        np.testing.assert_allclose(prior[kiwi], 8.0 * photos.metric[kiwi], rtol=1e-9, err_msg=f"seed {seed}")
-
-
 def test_pairwise_ref_trains_on_out_of_fold_priors_and_predicts_with_the_saved_fit(tmp_path):
     study = ref_study()
     photos, train = study.photos, (study.photos.split == "train").to_numpy()

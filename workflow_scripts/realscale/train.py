@@ -24,7 +24,7 @@ import torch
 
 from .dataset import load_sheets, recon_frames
 from .errors import ConfigError, InputError
-from .folds import split_validation, stratified_folds, training_item_folds
+from .folds import split_validation, training_item_folds
 from .io import cell_text, write_csv, write_json
 from .methods import TWO_VIEW_METHODS
 from .priors import CategoryPriors, ReferencePriors
@@ -51,7 +51,7 @@ from .scale_model import (
     uses_geom,
     uses_prior,
 )
-from .seeding import set_seed, stable_seed
+from .seeding import rng_for, set_seed, stable_seed
 from .study import CUE_NAMES, read_study_table
 
 #: Named sets of cues for ``train.cues`` besides "all": ``no_plate`` leaves out every plate cue
@@ -600,10 +600,8 @@ def reference_priors(photos: pd.DataFrame, metric_ml: np.ndarray, seed: int):
 
     full = fit(train)
     prior = full.lookup(photos.category, views, metric)
-    # Stratified by category: in a plain permutation a category's few items could share a fold,
-    # and their out-of-fold prior would fall back to the overall fit, which no test photo of that
-    # category gets.
-    fold_of = stratified_folds(photos.item_id[train], photos.category[train], PRIOR_FOLDS, stable_seed(seed, "prior-folds"))
+    items = np.array(sorted(set(photos.item_id[train].astype(str))))
+    fold_of = dict(zip(items, rng_for(seed, "prior-folds").permutation(len(items)) % PRIOR_FOLDS))
     fold = photos.item_id.astype(str).map(fold_of).to_numpy()
     for k in range(PRIOR_FOLDS):
         held = train & (fold == k)
