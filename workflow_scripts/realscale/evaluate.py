@@ -416,13 +416,13 @@ def cv_summary(predictions: pd.DataFrame, method: str, settings: Mapping, folds:
     }
 
 
-
 def cv_summary_line(summary: Mapping) -> str:
     """A :func:`cv_summary` in one log line."""
     return (
         f"{summary['method']}: {summary['folds']}-fold CV on {summary['per_item']['n']} training items: MAPE "
         f"{summary['per_photo']['MAPE_pct']:.1f}% per photo, {summary['per_item']['MAPE_pct']:.1f}% per item"
     )
+
 
 #: Columns of results/cv_summary.csv, one row per method.
 CV_TABLE_COLUMNS: tuple[str, ...] = (

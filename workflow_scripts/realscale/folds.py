@@ -36,9 +36,9 @@ def stratified_folds(item_ids: Sequence[str], categories: Sequence[str], folds: 
     """Item -> fold in [0, folds) (one entry per item or per photo), stratified by category: a
     category's items are dealt to consecutive folds, so one with n items lies in min(n, folds)
     folds and is never wholly held out unless it has a single item. The deal runs on across
-    categories, so fold sizes differ by at most one. A plain permutation of 75 ECUSTFD items held out 2-5 whole categories a draw,
-    whose category prior then fell back to the global mean, and moved the CV figure by 5.5 points
-    between draws (docs/datasets.md, "ECUSTFD").
+    categories, so fold sizes differ by at most one. A plain permutation of 75 ECUSTFD items
+    held out 2-5 whole categories a draw, whose category prior then fell back to the global
+    mean, and moved the CV figure by 5.5 points between draws (docs/datasets.md, "ECUSTFD").
     """
     by_category = items_by_category(item_ids, categories)
     order = sorted(by_category, key=lambda category: (stable_seed(seed, "cv-category", category), category))
