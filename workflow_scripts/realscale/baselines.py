@@ -691,10 +691,9 @@ def cross_validate_baseline(
     items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
     items, frames = items[items.split.astype(str) == "train"], frames[frames.split.astype(str) == "train"]
     fold = training_item_folds(frames, folds, fold_seed)
-    item_fold = pd.Series(fold, index=frames.item_id.astype(str).to_numpy()).groupby(level=0).first()
     parts = []
     for k in range(int(folds)):
-        held_items = item_fold.index[item_fold == k]
+        held_items = frames.item_id.astype(str)[fold == k].unique()
         fitted_items = items.assign(split=np.where(items.item_id.astype(str).isin(held_items), "test", "train"))
         fitted_frames = frames.assign(split=np.where(fold == k, "test", "train"))
         part = baseline_predictions(method, fitted_items, fitted_frames, inputs, seed, log=log)
