@@ -14,10 +14,9 @@ from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
-from PIL import Image
 
 from .errors import ConfigError, InputError
-from .io import atomic_path, load_image, load_npy, read_json, save_image, write_csv, write_json
+from .io import atomic_path, image_size, load_image, load_npy, read_json, save_image, write_csv, write_json
 from .layout import check_item_id
 from .render import read_views
 from .segment import box_text, checked_box, parse_box, plate_in_photo, scaled_box
@@ -37,8 +36,7 @@ RENDER_KEYS = ("elevations_deg", "views", "resolution", "samples", "background")
 def prepare_photo(source: str, out_png: str, max_side: int = MAX_PHOTO_SIDE, log: Log = print) -> dict:
     """Decode any image, downscale huge ones, and save an RGB PNG; returns what was done."""
     pixels = load_image(source, mode="RGB", max_side=max_side)  # names the file if it is not an image
-    with Image.open(source) as probe:
-        original = probe.size
+    original = image_size(source)  # as displayed: boxes beside the photo are drawn in this frame
     note = ""
     if max(original) > max_side:
         note = f"downscaled from {original[0]}x{original[1]} to {pixels.shape[1]}x{pixels.shape[0]} px"
@@ -380,7 +378,7 @@ def _nice_ruler(length_cm: float) -> float:
     return 10**exponent
 
 
-PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".bmp")
+PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".heic", ".heif", ".tif", ".tiff", ".webp", ".bmp")
 
 
 def discover_photos(folder: str) -> dict[str, str]:

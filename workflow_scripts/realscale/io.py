@@ -16,9 +16,22 @@ from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
-from PIL import Image, UnidentifiedImageError
+from PIL import Image, ImageOps, UnidentifiedImageError
 
 from .errors import DiskFullError, InputError, is_disk_full
+
+try:  # HEIC/HEIF, the iPhone's default format
+    from pillow_heif import register_heif_opener
+except ImportError:  # pragma: no cover - environment.txt installs it
+    register_heif_opener = None
+else:
+    register_heif_opener()
+
+#: EXIF orientations whose stored pixels are a quarter turn off the displayed frame.
+QUARTER_TURNS = {5, 6, 7, 8}
+EXIF_ORIENTATION = 0x0112
+#: What decoding can raise for a file that is not a readable image.
+DECODE_ERRORS = (UnidentifiedImageError, OSError, SyntaxError, ValueError, Image.DecompressionBombError)
 
 
 @contextlib.contextmanager
@@ -131,28 +144,46 @@ def nonempty_file(path: str | os.PathLike, what: str) -> Path:
 
 
 def load_image(path: str | os.PathLike, mode: str = "RGB", max_side: int | None = None) -> np.ndarray:
-    """Decode an image to a uint8 array, with an error naming the file if it is not one.
+    """Decode an image to a uint8 array as a viewer shows it, with an error naming the file.
 
-    ``max_side`` downsizes huge photos on load so they cannot exhaust memory.
+    The pixels are turned by the file's EXIF orientation, so photos, boxes and masks all live in
+    the displayed frame. 16-bit grey is scaled to 8 bits (16-bit colour, CMYK and greyscale
+    decode through Pillow's own conversions). ``max_side`` downsizes huge
+    photos on load so they cannot exhaust memory.
     """
     path = nonempty_file(path, "image")
     try:
         with Image.open(path) as image:
             if max_side is not None and max(image.size) > max_side:
                 image.draft(mode, (max_side, max_side))
-                image.thumbnail((max_side, max_side))
             image.load()
-            return np.asarray(image.convert(mode))
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
+            upright = ImageOps.exif_transpose(image)
+            if max_side is not None and max(upright.size) > max_side:
+                upright.thumbnail((max_side, max_side))
+            return np.asarray(_eight_bit(upright).convert(mode))
+    except DECODE_ERRORS as exc:
         raise InputError(f"cannot decode image {path}: {exc}", path=path) from exc
 
 
+def _eight_bit(image: Image.Image) -> Image.Image:
+    """A 16-bit, 32-bit or float grey ``image`` as 8-bit grey (``convert`` would clip it at 255)."""
+    if not (image.mode.startswith("I") or image.mode == "F"):
+        return image
+    values = np.nan_to_num(np.asarray(image, dtype=np.float64))
+    top = values.max(initial=0.0)
+    full_scale = 1.0 if image.mode == "F" and top <= 1.0 else (255.0 if top <= 255.0 else 65535.0)
+    return Image.fromarray(np.clip(values / full_scale * 255.0 + 0.5, 0, 255).astype(np.uint8), mode="L")
+
+
 def image_size(path: str | os.PathLike) -> tuple[int, int]:
-    """(width, height) of an image from its header, with an error naming the file."""
+    """(width, height) of an image as a viewer shows it (EXIF orientation), from its header."""
     try:
         with Image.open(path) as image:
-            return image.size
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
+            width, height = image.size
+            if image.getexif().get(EXIF_ORIENTATION) in QUARTER_TURNS:
+                return height, width
+            return width, height
+    except DECODE_ERRORS as exc:
         raise InputError(f"cannot decode image {path}: {exc}", path=path) from exc
 
 
