@@ -29,6 +29,7 @@ include: "rules/features.smk"
 include: "rules/train.smk"
 include: "rules/predict.smk"
 include: "rules/evaluate.smk"
+include: "rules/find.smk"
 include: "rules/estimate.smk"
 
 

@@ -133,6 +133,13 @@ evaluate:
   extra_encoders: []
   extra_recons: []
 
+find:
+  # What a bare photo's estimate finds for itself (rules/find.smk); a file beside the photo overrides each.
+  encoder: efficientnet-lite0  # embeds the coin proposals' crops (a convolutional encoder)
+  coin_object: coin_cny_1yuan  # what a found coin is taken to be (config/reference_objects.csv)
+  coin_l2: 0.01
+  category_l2: 0.01
+
 estimate:
   segment: grabcut
   category: ""

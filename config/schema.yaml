@@ -652,6 +652,33 @@ properties:
         type: array
         items: {type: string, enum: [silhouette, command, external, oracle]}
 
+  find:
+    description: >
+      What an estimate finds in a bare photo: a coin (rule train_coin_finder) and the food's
+      category (rule train_category_probe), each fitted on the run's training photos.
+      <name>.ref.txt and <name>.txt beside the photo override them.
+    default: {}
+    type: object
+    additionalProperties: false
+    properties:
+      encoder:
+        description: Encoder of the coin proposals' crops; convolutional, as crops are small.
+        default: efficientnet-lite0
+        enum: [efficientnet-lite0, efficientnet-lite1, efficientnet-lite2]
+      coin_object:
+        description: The object of config/reference_objects.csv that a found coin is taken to be.
+        default: coin_cny_1yuan
+        type: string
+      coin_l2:
+        description: L2 penalty of the coin detector's logistic fit (per unit of sample weight).
+        default: 0.01
+        type: number
+        exclusiveMinimum: 0
+      category_l2:
+        description: L2 penalty of the category probe's logistic fit.
+        default: 0.01
+        type: number
+        exclusiveMinimum: 0
   estimate:
     description: Estimating your own photos placed in inputs/ (snakemake estimates/<name>.json or estimates/all.csv).
     default: {}

@@ -532,12 +532,15 @@ def estimate_inputs(wildcards):
     category_file = Path("inputs") / f"{wildcards.name}.txt"
     if category_file.is_file():
         inputs["category_file"] = str(category_file)
+    else:  # the category probe guesses it
+        inputs["category_probe"] = f"results/models/find/{ENCODER}/{RECON}/category.json"
     ref_file = Path("inputs") / f"{wildcards.name}.ref.txt"
     if ref_file.is_file():
         inputs["ref_file"] = str(ref_file)
-        # only a photo with a reference object is blended
-        if ESTIMATE_METHOD in BLEND_METHODS:
-            inputs["reference_fit"] = (
-                f"results/models/reference/{BLEND_METHODS[ESTIMATE_METHOD][1]}.json"
-            )
+    else:  # the coin detector looks for a coin
+        inputs["coins"] = f"estimates/work/{wildcards.name}/coins.json"
+    if ESTIMATE_METHOD in BLEND_METHODS:  # used where the photo shows a reference object
+        inputs["reference_fit"] = (
+            f"results/models/reference/{BLEND_METHODS[ESTIMATE_METHOD][1]}.json"
+        )
     return inputs

@@ -38,6 +38,23 @@ rule estimate_segment:
         "../workflow_scripts/estimate_segment.py"
 
 
+rule estimate_find:
+    """The coins in the photo (rule train_coin_finder's detector), each with its score."""
+    input:
+        photo="estimates/work/{name}/photo.png",
+        coin_model="results/models/find/coins.json",
+    output:
+        coins="estimates/work/{name}/coins.json",
+    log:
+        "logs/estimate/{name}/find.log",
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        code=code_version_of("../workflow_scripts/estimate_find.py"),
+    script:
+        "../workflow_scripts/estimate_find.py"
+
+
 use rule reconstruct as estimate_reconstruct with:
     input:
         photo="estimates/work/{name}/photo.png",
@@ -106,6 +123,7 @@ rule estimate:
         default_category=config["estimate"]["category"],
         method=ESTIMATE_METHOD,
         model_method=ESTIMATE_MODEL,
+        coin_object=config["find"]["coin_object"],
     script:
         "../workflow_scripts/estimate.py"
 

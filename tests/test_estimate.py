@@ -225,10 +225,20 @@ def test_estimates_of_fresh_photos(tmp_path):
     # the default method blends where a coin is given, from coin_prior fitted on the training photos
     assert apple["method"] == cheese["method"] == "pairwise_geom_coin"
     assert apple["volume_ml"] == pytest.approx(math.sqrt(apple["parts"]["pairwise_geom"] * apple["parts"]["coin_prior"]))
-    assert cheese["parts"]["coin_prior"] is None and cheese["volume_ml"] == pytest.approx(cheese["parts"]["pairwise_geom"])
+    # the apple's side files are used as given; the cheese's coin and category are sought
+    assert apple["reference_object"]["source"] == "given" and apple["category_found"]["source"] == "given"
+    assert cheese["category_found"]["source"] in ("found", "unknown")
+    assert sorted(g["category"] for g in cheese["category_found"]["top"]) == ["apple", "cheese"]
+    coin_finder = json.loads((workdir / "results/models/find/coins.json").read_text())
+    if coin_finder["model"] is None:  # 96 px training photos: their coins are too small to propose
+        assert "training photos" in coin_finder["reason"] and cheese["reference_object"] is None
+    if cheese["reference_object"] is None:  # the generated photo shows no coin
+        assert cheese["parts"]["coin_prior"] is None and cheese["volume_ml"] == pytest.approx(cheese["parts"]["pairwise_geom"])
+    else:
+        assert cheese["reference_object"]["source"] == "found"
     assert json.loads((workdir / "results/models/reference/coin_prior.json").read_text())["training_photos"] >= 1
     assert apple["kcal"] > 0 and apple["food"]["category"] == "apple"
-    assert cheese["kcal"] is None and cheese["kcal_reason"]
+    assert (cheese["kcal"] is None) == (cheese["category"] == "") and (cheese["kcal"] is not None or cheese["kcal_reason"])
     # photos already estimated are not redone
     rerun = snakemake(workdir, "-n", "estimates/all.csv")
     assert "Nothing to be done" in rerun.stdout + rerun.stderr

@@ -5,14 +5,8 @@ from realscale.worker import hand_over
 hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
 
 from realscale import logs
-from realscale.estimate import (
-    EstimateInputs,
-    check_model_card,
-    estimate_figure,
-    estimate_photo,
-    read_category,
-    read_reference,
-)
+from realscale.estimate import EstimateInputs, check_model_card, estimate_figure, estimate_photo
+from realscale.find.given_or_found import food_category, scale_object
 from realscale.foods import load_foods
 from realscale.io import image_size, read_json
 from realscale.references import load_references
@@ -23,7 +17,9 @@ with logs.reported_errors(log):
     inputs, params = snakemake.input, snakemake.params
     expected = {"encoder": params.encoder, "recon": params.recon, "feature_version": params.feature_version}
     card = check_model_card(inputs.card, expected, params.render, params.model_method)
-    category = read_category(inputs.get("category_file"), params.default_category)
+    category = food_category(
+        inputs.get("category_file"), inputs.get("category_probe"), inputs.photo_feature, params.default_category
+    )
     files = EstimateInputs(
         model=inputs.model,
         photo_feature=inputs.photo_feature,
@@ -35,9 +31,11 @@ with logs.reported_errors(log):
         plate_mask=inputs.plate_mask,
         reference_fit=inputs.get("reference_fit", ""),
     )
-    reference = read_reference(
+    scale = scale_object(
         inputs.get("ref_file"),
+        inputs.get("coins"),
         load_references(inputs.references),
+        params.coin_object,
         read_json(inputs.meta)["original_size"],
         image_size(inputs.photo),
     )
@@ -45,14 +43,15 @@ with logs.reported_errors(log):
         snakemake.wildcards.name,
         files,
         card,
-        category,
+        category.name,
         load_foods(inputs.foods),
         inference_view_indices(params.render, params.views),
         snakemake.output.answer,
         snakemake.output.mesh,
         log=log.info,
-        reference=reference,
+        reference=scale.reference,
         blend=params.method if params.method != params.model_method else None,
+        extra={"reference_object": scale.to_dict(), "category_found": category.to_dict()},
     )
     estimate_figure(
         snakemake.output.answer, inputs.photo, inputs.mask, inputs.renders, render_settings(params.render),

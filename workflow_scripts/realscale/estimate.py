@@ -168,6 +168,7 @@ def estimate_photo(
     log: Log = print,
     reference: Reference | None = None,
     blend: str | None = None,
+    extra: Mapping | None = None,
 ) -> dict:
     """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
 
@@ -176,7 +177,7 @@ def estimate_photo(
     ``reference`` object, as its training photos' cues were read. A ``blend``
     (``methods.BLEND_METHODS``) then averages the model's volume in log space with its reference
     part's (``inputs.reference_fit``) where the photo shows a reference object; the answer's
-    ``parts`` holds both.
+    ``parts`` holds both. ``extra`` keys (what was given or found) are added to the answer.
     """
     # Deferred: the scale model brings torch (~3.5 s) and the blend pandas, which the other
     # estimate jobs never need.
@@ -260,6 +261,7 @@ def estimate_photo(
         "model": {"path": str(inputs.model), **{k: v for k, v in card.items() if k != "info"}},
         "reconstruction": reconstruction.get("backend"),
         "photo": dict(photo_meta),
+        **(extra or {}),
     }
     write_json(out_json, answer)
     kcal = "n/a" if answer["kcal"] is None else f"{answer['kcal']:.0f} kcal"
@@ -290,6 +292,11 @@ def photo_warnings(summary: Mapping | None, category: str, plate_found: bool, ha
         warnings.append(
             f"the model never saw a {category!r} in training (it saw {', '.join(categories)}); its size "
             "is guessed from other foods"
+        )
+    if not category:
+        warnings.append(
+            "the food's category is unknown (no <name>.txt, and the category probe was unsure): the "
+            "size takes no category's correction, and kcal cannot be computed"
         )
     if not plate_found and not has_reference:
         warnings.append(
@@ -344,6 +351,12 @@ def estimate_figure(
     fig, axes = plt.subplots(1, n_views + 1, figsize=(3.2 * (n_views + 1), 4.2))
     axes[0].imshow(photo)
     axes[0].contour(mask, levels=[0.5], colors="lime", linewidths=1.5)
+    scale_object = answer.get("reference_object")
+    if scale_object:  # what set the scale, and whether it was given or found
+        x0, y0, x1, y1 = parse_box(scale_object["box"])
+        axes[0].add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="yellow", linewidth=1.5))
+        score = f" {scale_object['score']:.2f}" if scale_object.get("score") is not None else ""
+        axes[0].text(x0, y0 - 4, f"{scale_object['name']} ({scale_object.get('source', 'given')}{score})", color="yellow", fontsize=7)
     axes[0].set_title("photo and mask")
     for axis, view in zip(axes[1:], picks):
         image = load_image(Path(render_dir) / view["file"])
@@ -360,7 +373,8 @@ def estimate_figure(
     kcal = "kcal: n/a (" + answer["kcal_reason"] + ")" if answer["kcal"] is None else f"{answer['kcal']:.0f} kcal"
     fig.suptitle(
         f"{answer['name']}: {answer['volume_ml']:.0f} mL ± {answer['volume_ml_std_over_views']:.0f} (spread over "
-        f"{answer['views']} views) · {kcal} · category {answer['category'] or 'unknown'}",
+        f"{answer['views']} views) · {kcal} · category {answer['category'] or 'unknown'}"
+        + (f" ({answer['category_found']['source']})" if answer.get("category_found") else ""),
         fontsize=11,
     )
     fig.tight_layout()

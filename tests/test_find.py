@@ -1,0 +1,146 @@
+"""The finders of a bare photo: the logistic fit, the coin detector, the category probe, and
+which of given and found an estimate takes."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from realscale.find.category import CategoryProbe, fit_category_probe
+from realscale.find.coins import CoinDetector, box_iou, crops, find_coins, fit_detector, photo_proposals
+from realscale.find.given_or_found import food_category, scale_object
+from realscale.find.logistic import Logistic, fit_logistic
+from realscale.references import load_references
+from workflow_utils import REPO
+
+REFERENCES = load_references(REPO / "config" / "reference_objects.csv")
+
+
+def test_logistic_fit_separates_classes_and_survives_json():
+    rng = np.random.default_rng(0)
+    centres = np.array([[0, 0, 0], [3, 0, 0], [0, 3, 1]], dtype=float)
+    labels = np.repeat(np.arange(3), 60)
+    x = centres[labels] + rng.normal(0, 0.6, (180, 3))
+    model = fit_logistic(x, labels, ("a", "b", "c"), l2=0.01)
+    p = model.probabilities(x)
+    assert (p.argmax(axis=1) == labels).mean() > 0.95
+    np.testing.assert_allclose(p.sum(axis=1), 1.0)
+    again = Logistic.from_dict(json.loads(json.dumps(model.to_dict())))
+    np.testing.assert_allclose(again.probabilities(x), p)
+    # a stronger penalty pulls the probabilities toward uniform
+    flat = fit_logistic(x, labels, ("a", "b", "c"), l2=10.0).probabilities(x)
+    assert flat.max(axis=1).mean() < p.max(axis=1).mean()
+
+
+def scene(rng, coin=True, size=(320, 240)):
+    """A table with grain, a coloured food blob and, optionally, a coin: a grey disc with a dark rim."""
+    width, height = size
+    table = np.empty((height, width, 3), np.float32)
+    table[:] = rng.uniform(90, 160, 3)
+    table += rng.normal(0, 6, (height, width, 1))
+    table += np.linspace(-15, 15, width)[None, :, None]
+    photo = np.clip(table, 0, 255).astype(np.uint8)
+    food_colour = tuple(int(v) for v in rng.uniform([150, 40, 20], [230, 140, 90]))
+    cv2.ellipse(photo, (width // 2, height // 2), (60, 45), float(rng.uniform(0, 180)), 0, 360, food_colour, -1)
+    if not coin:
+        return photo, None
+    r = int(rng.integers(9, 16))
+    cx = int(rng.choice([rng.integers(r + 4, 70), rng.integers(width - 70, width - r - 4)]))
+    cy = int(rng.integers(r + 4, height - r - 4))
+    cv2.circle(photo, (cx, cy), r, (70, 70, 70), -1, lineType=cv2.LINE_AA)
+    cv2.circle(photo, (cx, cy), r - 2, (200, 200, 195), -1, lineType=cv2.LINE_AA)
+    cv2.circle(photo, (cx, cy), max(2, r // 3), (170, 170, 165), 1, lineType=cv2.LINE_AA)
+    return photo, (cx - r, cy - r, cx + r, cy + r)
+
+
+def pixel_embed(batch):
+    """A fixed, weightless stand-in for the frozen encoder: each crop at 8x8, grey and saturation."""
+    small = np.stack([cv2.resize(c, (8, 8), interpolation=cv2.INTER_AREA) for c in batch]).astype(np.float64)
+    grey = small.mean(axis=3).reshape(len(batch), -1) / 255.0
+    saturation = (small.max(axis=3) - small.min(axis=3)).reshape(len(batch), -1) / 255.0
+    return np.hstack([grey, saturation])
+
+
+def test_crops_centre_each_proposal_at_the_crop_size():
+    photo = np.zeros((100, 100, 3), np.uint8)
+    cv2.circle(photo, (30, 60), 10, (255, 255, 255), -1)
+    out = crops(photo, np.array([[30.0, 60.0, 10.0]]))
+    assert out.shape == (1, 64, 64, 3)
+    assert out[0, 32, 32].min() == 255 and out[0, 2, 2].max() == 0
+
+
+def test_coin_detector_finds_coins_and_stays_quiet_without_one():
+    rng = np.random.default_rng(1)
+    train = [photo_proposals(*(lambda p, b: (p, pixel_embed, b))(*scene(rng, coin=i % 4 != 0))) for i in range(40)]
+    assert sum(p.matches.any() for p in train) >= 25  # the proposals reach the coins
+    detector = fit_detector(train, l2=0.01)
+    assert 0.5 <= detector.threshold < 1.0
+    again = CoinDetector.from_dict(json.loads(json.dumps(detector.to_dict())))
+    found, false = [], []
+    for _ in range(12):
+        photo, box = scene(rng)
+        coins = find_coins(photo, again, pixel_embed)
+        found.append(bool(coins) and box_iou(box, np.array([coins[0].box]))[0] >= 0.5)
+        false.append(bool(find_coins(scene(rng, coin=False)[0], again, pixel_embed)))
+    assert sum(found) >= 10, found
+    assert sum(false) <= 1, false
+
+
+def test_coin_detector_needs_a_coin_to_learn_from():
+    rng = np.random.default_rng(2)
+    with pytest.raises(ValueError, match="no training photo"):
+        fit_detector([photo_proposals(scene(rng, coin=False)[0], pixel_embed) for _ in range(3)])
+
+
+def clusters(rng, n=30):
+    centres = {"apple": [2, 0, 0, 0], "banana": [0, 2, 0, 0], "bread": [0, 0, 2, 0], "egg": [0, 0, 0, 2]}
+    feats, cats, items = [], [], []
+    for c, centre in centres.items():
+        feats.append(np.array(centre) + rng.normal(0, 0.35, (n, 4)))
+        cats += [c] * n
+        items += [f"{c}{i // 2:03d}" for i in range(n)]  # two photos an item
+    return np.concatenate(feats), cats, items
+
+
+def test_category_probe_guesses_known_foods_and_admits_an_unknown_one():
+    rng = np.random.default_rng(3)
+    x, cats, items = clusters(rng)
+    probe = CategoryProbe.from_dict(json.loads(json.dumps(fit_category_probe(x, cats, items).to_dict())))
+    assert probe.info["heldout_top1"] > 0.95
+    guess = probe.guess(np.array([0.1, 2.1, 0.0, -0.1]))
+    assert guess["category"] == "banana" and guess["top"][0]["category"] == "banana"
+    assert len(guess["top"]) == 3 and guess["top"][0]["probability"] >= guess["top"][1]["probability"]
+    # a food halfway between all four is none of them
+    assert probe.guess(np.array([0.5, 0.5, 0.5, 0.5]))["category"] == ""
+
+
+def test_given_files_override_what_was_found(tmp_path):
+    coins = tmp_path / "coins.json"
+    coins.write_text(json.dumps({"coins": [{"box": [10, 20, 40, 50], "score": 0.9}], "threshold": 0.6}))
+    found = scale_object(None, str(coins), REFERENCES, "coin_cny_1yuan", [100, 100], [100, 100])
+    assert found.source == "found" and found.reference.name == "coin_cny_1yuan" and found.score == 0.9
+    assert found.reference.box == "10.0,20.0,40.0,50.0"
+    ref = tmp_path / "lunch.ref.txt"
+    ref.write_text("coin_eur_1 200,200,260,260")
+    given = scale_object(str(ref), str(coins), REFERENCES, "coin_cny_1yuan", [400, 400], [200, 200])
+    assert given.source == "given" and given.reference.name == "coin_eur_1"
+    assert given.reference.box == "100,100,130,130"  # in the prepared (halved) photo's pixels
+    coins.write_text(json.dumps({"coins": [], "threshold": 0.6}))
+    assert scale_object(None, str(coins), REFERENCES, "coin_cny_1yuan", [1, 1], [1, 1]).reference is None
+
+    rng = np.random.default_rng(4)
+    x, cats, items = clusters(rng)
+    probe = tmp_path / "category.json"
+    probe.write_text(json.dumps(fit_category_probe(x, cats, items).to_dict()))
+    feature = tmp_path / "photo.npy"
+    np.save(feature, np.array([2.0, 0.0, 0.1, 0.0], dtype=np.float32))
+    assert food_category(None, str(probe), str(feature), "").name == "apple"
+    assert food_category(None, str(probe), str(feature), "").source == "found"
+    typed = tmp_path / "lunch.txt"
+    typed.write_text("Egg\n")
+    chosen = food_category(str(typed), str(probe), str(feature), "")
+    assert (chosen.name, chosen.source, chosen.top[0]["category"]) == ("egg", "given", "apple")
+    np.save(feature, np.array([0.5, 0.5, 0.5, 0.5], dtype=np.float32))
+    assert food_category(None, str(probe), str(feature), "").source == "unknown"
+    assert food_category(None, str(probe), str(feature), "apple").source == "default"

@@ -1,0 +1,100 @@
+"""Recognising the food: a linear probe on the frozen encoder's embedding of the photo.
+
+The probe is a multinomial logistic model over the training photos' categories. It answers
+top-k categories with probabilities, and "unknown" when even the best is too unlikely. The
+threshold keeps ``KEEP_KNOWN`` of the right held-out guesses of known foods; how many photos
+of a food the probe never saw (each category held out in turn) it then catches is recorded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from .logistic import Logistic, fit_logistic
+
+#: Folds of the items for the held-out probabilities that set the threshold.
+FOLDS = 5
+TOP_K = 3
+#: Share of the right held-out guesses that the "unknown" threshold keeps.
+KEEP_KNOWN = 0.95
+
+
+@dataclass(frozen=True)
+class CategoryProbe:
+    model: Logistic
+    min_probability: float  # below it, the answer is "unknown"
+    info: dict
+
+    def to_dict(self) -> dict:
+        return {"model": self.model.to_dict(), "min_probability": self.min_probability, **self.info}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "CategoryProbe":
+        info = {k: v for k, v in data.items() if k not in ("model", "min_probability")}
+        return cls(Logistic.from_dict(data["model"]), float(data["min_probability"]), info)
+
+    def guess(self, feature: np.ndarray, k: int = TOP_K) -> dict:
+        """``{"category": best or "", "probability": p, "top": [{category, probability}...]}``."""
+        probabilities = self.model.probabilities(np.asarray(feature, dtype=np.float64).reshape(1, -1))[0]
+        order = np.argsort(-probabilities, kind="stable")[:k]
+        top = [{"category": self.model.classes[i], "probability": round(float(probabilities[i]), 4)} for i in order]
+        best = top[0]
+        known = best["probability"] >= self.min_probability
+        return {"category": best["category"] if known else "", "probability": best["probability"], "top": top}
+
+
+def _fold_of(items: np.ndarray) -> np.ndarray:
+    """Each photo's fold, by its item (all photos of an item in one fold), items in sorted order."""
+    unique = np.unique(items)
+    fold = {item: i % FOLDS for i, item in enumerate(unique)}
+    return np.array([fold[item] for item in items])
+
+
+def _fit(features: np.ndarray, categories: np.ndarray, l2: float) -> Logistic:
+    classes = tuple(sorted(set(categories)))
+    index = {c: i for i, c in enumerate(classes)}
+    labels = np.array([index[c] for c in categories])
+    # every category weighs the same, however many photos it has
+    counts = np.bincount(labels, minlength=len(classes))
+    return fit_logistic(features, labels, classes, l2=l2, sample_weight=1.0 / counts[labels])
+
+
+def fit_category_probe(
+    features: np.ndarray, categories: Sequence[str], items: Sequence[str], l2: float = 0.01
+) -> CategoryProbe:
+    """Fit the probe on (n, d) photo ``features`` and set its "unknown" threshold.
+
+    Held-out probabilities come from folds of the items (known foods) and from refits with one
+    category left out (unknown foods, for the record of how many the threshold catches).
+    """
+    x = np.asarray(features, dtype=np.float64)
+    cats = np.asarray(categories, dtype=object)
+    folds = _fold_of(np.asarray(items, dtype=object))
+    known_best, known_right = np.zeros(len(x)), np.zeros(len(x), dtype=bool)
+    for k in range(FOLDS):
+        held = folds == k
+        if not held.any() or len(set(cats[~held])) < 2:
+            continue
+        model = _fit(x[~held], cats[~held], l2)
+        p = model.probabilities(x[held])
+        known_best[held] = p.max(axis=1)
+        known_right[held] = np.array(model.classes)[p.argmax(axis=1)] == cats[held]
+    unknown_best = []
+    if len(set(cats)) > 2:
+        for category in sorted(set(cats)):
+            out = cats == category
+            unknown_best.append(_fit(x[~out], cats[~out], l2).probabilities(x[out]).max(axis=1))
+    unknown = np.concatenate(unknown_best) if unknown_best else np.zeros(0)
+    kept = known_best[known_right]
+    threshold = float(np.quantile(kept, 1.0 - KEEP_KNOWN)) if len(kept) else 0.0
+    info = {
+        "photos": int(len(x)),
+        "categories": sorted(set(cats)),
+        "heldout_top1": float(known_right.mean()),
+        "heldout_known_kept": float(np.mean(known_best[known_right] >= threshold)) if known_right.any() else None,
+        "heldout_unknown_caught": float(np.mean(unknown < threshold)) if len(unknown) else None,
+    }
+    return CategoryProbe(_fit(x, cats, l2), threshold, info)

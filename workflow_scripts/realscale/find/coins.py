@@ -1,0 +1,253 @@
+"""Finding the coin in a photo: circle proposals, scored on what a frozen encoder sees in them.
+
+A coin is a small disc with a sharp, closed rim. Hough circles propose the discs of a photo at
+the sizes a coin takes there, and each proposal's rim is refined to the ellipse that fits it
+best (a coin seen at a slant). A crop around each proposal is embedded by a frozen ImageNet
+encoder (``embed``, any function of (n, CROP_PX, CROP_PX, 3) uint8 crops), and a logistic model
+fitted on the run's training photos, where the coin's box is known exactly (synthfood) or
+annotated (ECUSTFD), scores them. The best proposal is the coin when its score clears the
+threshold chosen on the same photos, so that photos without a coin rarely report one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import cv2
+import numpy as np
+from scipy.ndimage import map_coordinates
+
+from .logistic import Logistic, fit_logistic
+
+#: The detector works on the photo resized to at most this long side (pixels).
+WORK_SIDE_PX = 640
+#: A coin's radius as a share of the photo's long side: the range proposals are sought in.
+RADIUS_SHARE = (0.008, 0.07)
+MIN_RADIUS_PX = 3
+#: Proposals kept per radius band (three bands, geometric), strongest Hough votes first.
+PER_BAND = 24
+#: The rim is searched at these multiples of the proposal's radius (tolerates ellipses, errors).
+RIM_STEPS = np.linspace(0.7, 1.2, 6)
+RIM_ANGLES = 48
+#: A proposal matches the true coin when their boxes overlap by this IoU (training labels).
+MATCH_IOU = 0.5
+#: Share of the coinless training photos that may report a coin at the chosen threshold.
+MAX_FALSE_SHARE = 0.01
+#: Proposals are cropped this wide (pixels), with this margin around the disc (x its radius).
+CROP_PX = 64
+CROP_MARGIN = 1.5
+
+Embed = Callable[[np.ndarray], np.ndarray]  # (n, CROP_PX, CROP_PX, 3) uint8 -> (n, d) features
+
+
+@dataclass(frozen=True)
+class Coin:
+    """A found coin: its box in the photo's pixels and the detector's score (0..1)."""
+
+    box: tuple[float, float, float, float]
+    score: float
+
+    def to_dict(self) -> dict:
+        return {"box": [round(v, 1) for v in self.box], "score": round(self.score, 4)}
+
+
+@dataclass(frozen=True)
+class CoinDetector:
+    """The fitted scorer of proposals and the score a coin must reach to be reported."""
+
+    model: Logistic
+    threshold: float
+    info: dict
+
+    def to_dict(self) -> dict:
+        return {"model": self.model.to_dict(), "threshold": self.threshold, **self.info}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "CoinDetector":
+        if data.get("model") is None:
+            raise ValueError(f"the coin detector was not fitted: {data.get('reason', 'no reason recorded')}")
+        info = {k: v for k, v in data.items() if k not in ("model", "threshold")}
+        return cls(Logistic.from_dict(data["model"]), float(data["threshold"]), info)
+
+    def scores(self, features: np.ndarray) -> np.ndarray:
+        return self.model.probabilities(features)[:, 1]
+
+
+def working_image(photo: np.ndarray) -> tuple[np.ndarray, float]:
+    """The photo at the detector's working size, and the factor (working px per photo px)."""
+    height, width = photo.shape[:2]
+    factor = min(1.0, WORK_SIDE_PX / max(height, width))
+    if factor < 1.0:
+        photo = cv2.resize(photo, (round(width * factor), round(height * factor)), interpolation=cv2.INTER_AREA)
+    return photo, factor
+
+
+def propose(rgb: np.ndarray) -> np.ndarray:
+    """(n, 4) proposals ``cx, cy, r, vote_rank`` (working pixels; rank 0..1, 0 the strongest)."""
+    grey = cv2.GaussianBlur(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), (0, 0), 1.0)
+    long_side = max(grey.shape)
+    r_min = max(MIN_RADIUS_PX, round(RADIUS_SHARE[0] * long_side))
+    r_max = max(r_min + 3, round(RADIUS_SHARE[1] * long_side))
+    edges = np.geomspace(r_min, r_max, 4).round().astype(int)
+    found = []
+    for low, high in zip(edges[:-1], edges[1:]):
+        circles = cv2.HoughCircles(
+            grey, cv2.HOUGH_GRADIENT, dp=1, minDist=max(2, int(low)), param1=100, param2=8,
+            minRadius=int(low), maxRadius=int(high),
+        )
+        if circles is None:
+            continue
+        band = circles[0, :PER_BAND]
+        rank = np.arange(len(band)) / PER_BAND
+        found.append(np.column_stack([band, rank]))
+    return np.concatenate(found) if found else np.zeros((0, 4))
+
+
+def _samples(image: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    return map_coordinates(image, [ys.ravel(), xs.ravel()], order=1, mode="nearest").reshape(xs.shape)
+
+
+def rim_boxes(rgb: np.ndarray, proposals: np.ndarray) -> np.ndarray:
+    """(n, 4) boxes ``x0,y0,x1,y1`` (working px): each proposal's rim, refined to a fitted ellipse.
+
+    At each of ``RIM_ANGLES`` angles the rim is where the radial brightness gradient is
+    strongest within ``RIM_STEPS`` of the proposed radius, on the side (darker or brighter
+    inside) that most of the rim takes.
+    """
+    l_chan = cv2.GaussianBlur(cv2.cvtColor(rgb.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab)[..., 0], (0, 0), 1.0)
+    gx, gy = cv2.Sobel(l_chan, cv2.CV_32F, 1, 0) / 8.0, cv2.Sobel(l_chan, cv2.CV_32F, 0, 1) / 8.0
+    typical = float(np.hypot(gx, gy).mean()) + 0.5
+    theta = np.linspace(0, 2 * math.pi, RIM_ANGLES, endpoint=False)
+    cos, sin = np.cos(theta), np.sin(theta)
+    boxes = []
+    for cx, cy, r in proposals[:, :3]:
+        rx, ry = cx + np.outer(RIM_STEPS * r, cos), cy + np.outer(RIM_STEPS * r, sin)
+        radial = _samples(gx, rx, ry) * cos + _samples(gy, rx, ry) * sin
+        sign = 1.0 if np.median(radial) >= 0 else -1.0
+        at = (np.argmax(sign * radial, axis=0), np.arange(RIM_ANGLES))
+        points = np.column_stack([rx[at], ry[at]]).astype(np.float32)
+        boxes.append(_rim_box(points, sign * radial[at] > 2.0 * typical, cx, cy, r))
+    return np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+
+
+def _rim_box(points: np.ndarray, strong: np.ndarray, cx: float, cy: float, r: float) -> list[float]:
+    """The box of the ellipse fitted to the strong rim points, or the circle's where that fails."""
+    circle = [cx - r, cy - r, cx + r, cy + r]
+    if strong.sum() < 12:
+        return circle
+    (ex, ey), (d1, d2), angle = cv2.fitEllipse(points[strong])
+    if not (0.5 * r < min(d1, d2) / 2 and max(d1, d2) / 2 < 1.4 * r and math.hypot(ex - cx, ey - cy) < 0.4 * r):
+        return circle
+    a, b, phi = d1 / 2, d2 / 2, math.radians(angle)
+    half_w = math.sqrt((a * math.cos(phi)) ** 2 + (b * math.sin(phi)) ** 2)
+    half_h = math.sqrt((a * math.sin(phi)) ** 2 + (b * math.cos(phi)) ** 2)
+    return [ex - half_w, ey - half_h, ex + half_w, ey + half_h]
+
+
+def crops(rgb: np.ndarray, proposals: np.ndarray) -> np.ndarray:
+    """(n, CROP_PX, CROP_PX, 3) uint8: each proposal's disc with ``CROP_MARGIN`` around it."""
+    out = np.zeros((len(proposals), CROP_PX, CROP_PX, 3), dtype=np.uint8)
+    for i, (cx, cy, r) in enumerate(proposals[:, :3]):
+        half = r * CROP_MARGIN
+        zoom = CROP_PX / (2.0 * half)
+        warp = np.float32([[zoom, 0, -(cx - half) * zoom], [0, zoom, -(cy - half) * zoom]])
+        out[i] = cv2.warpAffine(rgb, warp, (CROP_PX, CROP_PX), flags=cv2.INTER_AREA, borderMode=cv2.BORDER_REFLECT)
+    return out
+
+
+def box_iou(box: Sequence[float], others: np.ndarray) -> np.ndarray:
+    """IoU of one box ``x0,y0,x1,y1`` with each row of ``others`` (n, 4)."""
+    others = np.asarray(others, dtype=np.float64).reshape(-1, 4)
+    ix = np.clip(np.minimum(box[2], others[:, 2]) - np.maximum(box[0], others[:, 0]), 0, None)
+    iy = np.clip(np.minimum(box[3], others[:, 3]) - np.maximum(box[1], others[:, 1]), 0, None)
+    inter = ix * iy
+    area = (box[2] - box[0]) * (box[3] - box[1])
+    areas = (others[:, 2] - others[:, 0]) * (others[:, 3] - others[:, 1])
+    return inter / np.maximum(area + areas - inter, 1e-9)
+
+
+@dataclass(frozen=True)
+class PhotoProposals:
+    """One photo's proposals: their features, boxes (photo px), and how they lie to the true coin."""
+
+    features: np.ndarray  # (n, d) embeddings of the crops
+    boxes: np.ndarray  # (n, 4)
+    matches: np.ndarray  # bool (n,): IoU >= MATCH_IOU with the coin (all False without one)
+    apart: np.ndarray  # bool (n,): does not touch the coin (all True without one)
+    has_coin: bool
+
+
+def photo_proposals(photo: np.ndarray, embed: Embed, coin_box: Sequence[float] | None = None) -> PhotoProposals:
+    """Propose discs in ``photo`` (RGB uint8), embed them, and label them against ``coin_box``."""
+    rgb, factor = working_image(photo[..., :3])
+    proposals = propose(rgb)
+    boxes = rim_boxes(rgb, proposals) / factor
+    features = np.asarray(embed(crops(rgb, proposals)), dtype=np.float64) if len(proposals) else np.zeros((0, 0))
+    overlap = np.zeros(len(boxes)) if coin_box is None or not len(boxes) else box_iou(coin_box, boxes)
+    return PhotoProposals(features, boxes, overlap >= MATCH_IOU, overlap == 0, coin_box is not None)
+
+
+def fit_detector(photos: Sequence[PhotoProposals], l2: float = 0.01) -> CoinDetector:
+    """Fit the proposal scorer on training photos and choose the reporting threshold.
+
+    Positives are the proposals that match a photo's coin; each photo's proposals weigh as
+    much in total as another's, and the positives as much as the rest. The threshold is the
+    lowest score (at least 0.5) that at most ``MAX_FALSE_SHARE`` of the photos reach with their
+    best proposal apart from the coin: each photo less its coin stands for a coinless photo of
+    the same camera and table, so that a dataset whose every photo shows a coin sets it too.
+    """
+    usable = [p for p in photos if len(p.features)]
+    if not any(p.matches.any() for p in usable):
+        raise ValueError("no training photo has a proposal on its coin: cannot fit a coin detector")
+    features = np.concatenate([p.features for p in usable])
+    labels = np.concatenate([p.matches.astype(np.int64) for p in usable])
+    weights = np.concatenate([np.full(len(p.features), 1.0 / len(p.features)) for p in usable])
+    positive = labels == 1
+    weights[positive] *= weights[~positive].sum() / weights[positive].sum()
+    detector = CoinDetector(fit_logistic(features, labels, ("other", "coin"), l2=l2, sample_weight=weights), 0.5, {})
+    apart = np.array([_top(detector, p, p.apart)[0] for p in photos])
+    threshold = float(max(0.5, np.quantile(apart, 1.0 - MAX_FALSE_SHARE, method="higher") + 1e-6))
+    best = [_top(detector, p) for p in photos if p.has_coin]
+    coinless = [_top(detector, p)[0] for p in photos if not p.has_coin]
+    info = {
+        "photos": len(photos),
+        "photos_with_coin": len(best),
+        "proposed_on_coin": int(sum(p.matches.any() for p in photos)),
+        "train_found_share": float(np.mean([s >= threshold and on for s, on in best])) if best else None,
+        "train_false_share": float(np.mean(np.array(coinless) >= threshold)) if coinless else None,
+        "train_false_share_apart_from_coin": float(np.mean(apart >= threshold)),
+    }
+    return CoinDetector(detector.model, threshold, info)
+
+
+def _top(detector: CoinDetector, photo: PhotoProposals, among: np.ndarray | None = None) -> tuple[float, bool]:
+    """(top score, whether that proposal is on the coin) among ``among`` (all proposals by default)."""
+    keep = np.ones(len(photo.features), dtype=bool) if among is None else among
+    if not keep.any():
+        return 0.0, False
+    scores = detector.scores(photo.features[keep])
+    top = int(np.argmax(scores))
+    return float(scores[top]), bool(photo.matches[keep][top])
+
+
+def find_coins(photo: np.ndarray, detector: CoinDetector, embed: Embed, keep: int = 3) -> list[Coin]:
+    """The discs in ``photo`` scored as coins, best first, boxes in the photo's pixels.
+
+    Only proposals at or above the detector's threshold are returned; a proposal overlapping a
+    better one is dropped.
+    """
+    found = photo_proposals(photo, embed)
+    if not len(found.features):
+        return []
+    scores = detector.scores(found.features)
+    coins: list[Coin] = []
+    for i in np.argsort(-scores, kind="stable"):
+        if scores[i] < detector.threshold or len(coins) == keep:
+            break
+        box = tuple(float(v) for v in found.boxes[i])
+        if coins and box_iou(box, np.array([c.box for c in coins])).max() > 0.3:
+            continue
+        coins.append(Coin(box=box, score=float(scores[i])))
+    return coins

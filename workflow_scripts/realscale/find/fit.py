@@ -1,0 +1,67 @@
+"""Fitting the finders on a run's training photos, from its item and frame sheets."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from ..io import cell_text, load_image
+from ..segment import parse_box
+from ..study import read_study_table
+from .category import fit_category_probe
+from .coins import Embed, fit_detector, photo_proposals
+
+Log = Callable[[str], None]
+
+
+def training_frames(items_csv: str, frames_csv: str, split: str = "train") -> pd.DataFrame:
+    """The frame sheet's rows of ``split`` items, with each item's category."""
+    items = pd.read_csv(items_csv, dtype={"item_id": str, "split": str, "category": str})
+    frames = pd.read_csv(frames_csv, dtype={"item_id": str, "frame_id": str, "ref_box": str, "ref_object": str})
+    keep = items[items.split == split][["item_id", "category"]]
+    return frames.merge(keep, on="item_id", how="inner")
+
+
+#: What a finder's file holds when it could not be fitted: ``{"model": None, "reason": ...}``.
+NOT_FITTED = "model"
+
+
+def fit_coins_on_frames(frames: pd.DataFrame, embed: Embed, l2: float, log: Log = print) -> dict:
+    """The coin detector fitted on ``frames``' photos, as its JSON; a frame's coin is its
+    ``ref_box`` where its ``ref_object`` is a coin (cards and plates are not discs to find here).
+
+    Training photos without a coin on which a proposal lands leave nothing to learn from: the
+    file then says why, and estimates find no coin."""
+    photos = []
+    for n, row in enumerate(frames.itertuples(index=False), start=1):
+        name = cell_text(getattr(row, "ref_object", ""))
+        box = parse_box(cell_text(getattr(row, "ref_box", ""))) if name.startswith("coin") else None
+        photos.append(photo_proposals(load_image(row.photo), embed, box))
+        if n % 50 == 0 or n == len(frames):
+            log(f"proposals of {n}/{len(frames)} training photos")
+    if not any(p.matches.any() for p in photos):
+        reason = f"none of the {len(photos)} training photos has a coin that the proposals reach"
+        log(f"coin detector not fitted: {reason}; estimates will find no coin")
+        return {NOT_FITTED: None, "reason": reason}
+    detector = fit_detector(photos, l2=l2)
+    log(f"coin detector: threshold {detector.threshold:.3f}; on its training photos {detector.info}")
+    return detector.to_dict()
+
+
+def fit_category_on_study(study_npz: str, items_csv: str, l2: float, log: Log = print) -> dict:
+    """The category probe fitted on the study table's photo features of the training items, as
+    its JSON (saying why not, where the training items show fewer than two categories)."""
+    table = read_study_table(study_npz)
+    items = pd.read_csv(items_csv, dtype={"item_id": str, "split": str, "category": str}).set_index("item_id")
+    photo_items = table.photo_item.astype(str)
+    train = np.array([items.split.get(item) == "train" for item in photo_items])
+    categories = items.category.reindex(photo_items[train]).to_numpy()
+    if len(set(categories)) < 2:
+        reason = f"the training items show {len(set(categories))} category: nothing to tell apart"
+        log(f"category probe not fitted: {reason}")
+        return {NOT_FITTED: None, "reason": reason}
+    probe = fit_category_probe(table.photo_feats[train], categories, photo_items[train], l2=l2)
+    log(f"category probe: {len(probe.model.classes)} categories, 'unknown' below p = {probe.min_probability:.3f}; {probe.info}")
+    return probe.to_dict()

@@ -1,0 +1,83 @@
+"""Each part of a bare photo's estimate: what the user put beside the photo, else what was found.
+
+The answer records which it was (``source``: ``given``, ``found``, or why neither), so that a
+user sees why the number is what it is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..estimate import Reference, read_category, read_reference
+from ..io import load_npy, read_json
+from .category import CategoryProbe
+
+
+@dataclass(frozen=True)
+class ScaleObject:
+    """The object of known size that sets the scale, if any, and where it came from."""
+
+    reference: Reference | None
+    source: str  # "given" (<name>.ref.txt), "found" (the coin detector) or "none"
+    score: float | None = None
+
+    def to_dict(self) -> dict | None:
+        if self.reference is None:
+            return None
+        ref = self.reference
+        return {"name": ref.name, "box": ref.box, "size_m": ref.size_m, "source": self.source, "score": self.score}
+
+
+def scale_object(
+    ref_file: str | None,
+    coins_json: str | None,
+    references: Mapping,
+    coin_object: str,
+    original_size: Sequence[int],
+    photo_size: Sequence[int],
+) -> ScaleObject:
+    """``<name>.ref.txt`` where given; else the best coin found (taken to be ``coin_object``)."""
+    given = read_reference(ref_file, references, original_size, photo_size)
+    if given is not None:
+        return ScaleObject(given, "given")
+    coins = read_json(coins_json, "found coins")["coins"] if coins_json else []
+    if not coins:
+        return ScaleObject(None, "none")
+    if coin_object not in references:
+        raise ConfigError(f"find.coin_object {coin_object!r} is not in the reference-object table ({', '.join(sorted(references))})")
+    best = coins[0]
+    box = ",".join(f"{v:.1f}" for v in best["box"])
+    return ScaleObject(Reference(coin_object, box, float(references[coin_object].size_m)), "found", float(best["score"]))
+
+
+@dataclass(frozen=True)
+class Category:
+    name: str  # "" when unknown
+    source: str  # "given" (<name>.txt), "found" (the probe), "unknown" (the probe was unsure) or "default"
+    top: tuple = ()  # the probe's top-k guesses, {"category", "probability"} each
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "source": self.source, "top": list(self.top)}
+
+
+def food_category(category_file: str | None, probe_json: str | None, photo_feature: str | None, default: str) -> Category:
+    """``<name>.txt`` where given; else the probe's best guess when it is sure enough; else
+    ``default`` (estimate.category), recorded as such; the probe's guesses are kept either way."""
+    top: tuple = ()
+    guess = None
+    fitted = read_json(probe_json, "category probe") if probe_json else None
+    if fitted and fitted["model"] is not None and photo_feature:
+        probe = CategoryProbe.from_dict(fitted)
+        feature = load_npy(photo_feature)
+        guess = probe.guess(np.asarray(feature, dtype=np.float64).reshape(-1))
+        top = tuple(guess["top"])
+    given = read_category(category_file, "")
+    if given:
+        return Category(given, "given", top)
+    if guess is not None and guess["category"]:
+        return Category(guess["category"], "found", top)
+    return Category(default, "default" if default else "unknown", top)

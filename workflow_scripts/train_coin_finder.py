@@ -1,0 +1,17 @@
+"""Rule train_coin_finder: the coin detector, fitted on the training items' photos."""
+
+from realscale.worker import hand_over
+
+hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
+
+from realscale import logs
+from realscale.find.embed import crop_embedder
+from realscale.find.fit import fit_coins_on_frames, training_frames
+from realscale.io import write_json
+
+log = logs.configure(snakemake.log[0], "train_coin_finder")
+with logs.reported_errors(log):
+    settings = snakemake.params.find
+    frames = training_frames(snakemake.input.item_sheet, snakemake.input.frame_sheet)
+    fitted = fit_coins_on_frames(frames, crop_embedder(settings["encoder"]), settings["coin_l2"], log=log.info)
+    write_json(snakemake.output.model, {**fitted, "encoder": settings["encoder"]})
