@@ -138,6 +138,7 @@ find:
   encoder: efficientnet-lite0  # embeds the coin proposals' crops (a convolutional encoder)
   coin_object: coin_cny_1yuan  # what a found coin is taken to be (config/reference_objects.csv)
   coin_l2: 0.01
+  coin_min_found_share: 0.8  # a detector that misses more of its own training coins is not used
   category_l2: 0.01
 
 estimate:

@@ -674,6 +674,14 @@ properties:
         default: 0.01
         type: number
         exclusiveMinimum: 0
+      coin_min_found_share:
+        description: >
+          The share of its own training photos in which the coin detector must find the coin to be
+          used; below it estimates find no coin (synthfood's 224-pixel photos show coins too small).
+        default: 0.8
+        type: number
+        minimum: 0
+        maximum: 1
       category_l2:
         description: L2 penalty of the category probe's logistic fit.
         default: 0.01

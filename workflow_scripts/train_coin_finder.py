@@ -13,5 +13,7 @@ log = logs.configure(snakemake.log[0], "train_coin_finder")
 with logs.reported_errors(log):
     settings = snakemake.params.find
     frames = training_frames(snakemake.input.item_sheet, snakemake.input.frame_sheet)
-    fitted = fit_coins_on_frames(frames, crop_embedder(settings["encoder"]), settings["coin_l2"], log=log.info)
+    fitted = fit_coins_on_frames(
+        frames, crop_embedder(settings["encoder"]), settings["coin_l2"], settings["coin_min_found_share"], log=log.info
+    )
     write_json(snakemake.output.model, {**fitted, "encoder": settings["encoder"]})

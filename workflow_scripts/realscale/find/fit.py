@@ -28,12 +28,15 @@ def training_frames(items_csv: str, frames_csv: str, split: str = "train") -> pd
 NOT_FITTED = "model"
 
 
-def fit_coins_on_frames(frames: pd.DataFrame, embed: Embed, l2: float, log: Log = print) -> dict:
+def fit_coins_on_frames(
+    frames: pd.DataFrame, embed: Embed, l2: float, min_found_share: float = 0.0, log: Log = print
+) -> dict:
     """The coin detector fitted on ``frames``' photos, as its JSON; a frame's coin is its
     ``ref_box`` where its ``ref_object`` is a coin (cards and plates are not discs to find here).
 
-    Training photos without a coin on which a proposal lands leave nothing to learn from: the
-    file then says why, and estimates find no coin."""
+    Training photos without a coin on which a proposal lands leave nothing to learn from, and a
+    detector that finds the coin in fewer than ``min_found_share`` of its own training photos is
+    not to be trusted with a scale: the file then says why, and estimates find no coin."""
     photos = []
     for n, row in enumerate(frames.itertuples(index=False), start=1):
         name = cell_text(getattr(row, "ref_object", ""))
@@ -47,6 +50,15 @@ def fit_coins_on_frames(frames: pd.DataFrame, embed: Embed, l2: float, log: Log 
         return {NOT_FITTED: None, "reason": reason}
     detector = fit_detector(photos, l2=l2)
     log(f"coin detector: threshold {detector.threshold:.3f}; on its training photos {detector.info}")
+    found = detector.info["train_found_share"]
+    if found < min_found_share:
+        reason = (
+            f"the detector finds the coin in {found:.0%} of its own training photos (find.coin_min_found_share "
+            f"{min_found_share:.0%}): too unreliable to set a scale; train it where the coins are larger in the "
+            "photos (a real dataset such as ECUSTFD)"
+        )
+        log(f"coin detector not used: {reason}")
+        return {NOT_FITTED: None, "reason": reason, "fitted": detector.to_dict()}
     return detector.to_dict()
 
 

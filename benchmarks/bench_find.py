@@ -1,0 +1,154 @@
+"""What a bare photo's finders get right on ECUSTFD's test photos, and what they cost.
+
+    python benchmarks/bench_find.py --run RUN --ecustfd ROOT [--synthfood MAIN_RUN] [--photos 300]
+
+RUN is a workflow folder whose finders were trained (``snakemake -j2
+results/models/find/coins.json results/models/find/efficientnet-lite0/silhouette/category.json``,
+with ``--configfile config/ecustfd.yaml`` for ECUSTFD-trained ones). ROOT is ECUSTFD's folder.
+MAIN_RUN, a finished main job's folder, lends its synthfood photos without a coin, on which
+false coins are counted. Measured on a seeded sample of the test photos (``mix`` photos left
+out):
+
+- coin found: the best coin reported has IoU >= 0.5 with the annotated coin;
+- coin false reports: a coin reported on a synthfood photo without one, and on each test photo
+  apart from its coin (no reported box touches the annotated coin);
+- food found: the box of the prompt-free GrabCut mask (``segment`` grabcut, no box) has
+  IoU >= 0.7 with the annotated food box;
+- category: the probe's top-1 and top-3 against the item's food, over the test photos whose
+  features the run's study table holds;
+- seconds per photo for the coin finder and for the prompt-free GrabCut, measured side by side.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts"))
+
+from realscale.find.category import CategoryProbe  # noqa: E402
+from realscale.find.coins import CoinDetector, box_iou, find_coins  # noqa: E402
+from realscale.find.embed import crop_embedder  # noqa: E402
+from realscale.io import load_image  # noqa: E402
+from realscale.segment import segment  # noqa: E402
+from realscale.study import read_study_table  # noqa: E402
+
+
+def annotated_boxes(xml: Path) -> dict[str, list[list[float]]]:
+    boxes: dict[str, list[list[float]]] = {}
+    for obj in ET.parse(xml).getroot().iter("object"):
+        box = obj.find("bndbox")
+        boxes.setdefault(obj.findtext("name").strip(), []).append(
+            [float(box.findtext(k)) for k in ("xmin", "ymin", "xmax", "ymax")]
+        )
+    return boxes
+
+
+def test_stems(root: Path) -> list[str]:
+    lines = (root / "ImageSets" / "Main" / "test.txt").read_text().split()
+    return [s for s in lines if not s.startswith("mix") and (root / "Annotations" / f"{s}.xml").is_file()]
+
+
+def mask_box(mask: np.ndarray) -> list[float]:
+    ys, xs = np.nonzero(mask)
+    return [float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1)]
+
+
+def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed) -> dict:
+    found, apart, food, coin_s, grabcut_s = [], [], [], [], []
+    for n, stem in enumerate(stems, start=1):
+        boxes = annotated_boxes(root / "Annotations" / f"{stem}.xml")
+        path = root / "JPEGImages" / f"{stem}.JPG"
+        photo = load_image(path)
+        start = time.perf_counter()
+        coins = find_coins(photo, detector, embed)
+        coin_s.append(time.perf_counter() - start)
+        coin = boxes.get("coin", [None])[0]
+        if coin is not None:
+            ious = box_iou(coin, np.array([c.box for c in coins])) if coins else np.zeros(0)
+            found.append(bool(len(ious)) and ious[0] >= 0.5)
+            apart.append(bool((ious == 0).any()) if len(ious) else False)
+        foods = [b for name, bs in boxes.items() if name != "coin" for b in bs]
+        start = time.perf_counter()
+        mask = segment("grabcut", path)
+        grabcut_s.append(time.perf_counter() - start)
+        if foods:
+            food.append(box_iou(mask_box(mask), np.array(foods[:1]))[0] >= 0.7)
+        if n % 50 == 0:
+            print(f"  {n}/{len(stems)} photos", file=sys.stderr)
+    return {
+        "test photos": len(stems),
+        "coin found (IoU >= 0.5)": float(np.mean(found)),
+        "coin reported apart from the coin": float(np.mean(apart)),
+        "food found (GrabCut, no box; IoU >= 0.7)": float(np.mean(food)),
+        "s per photo, coin finder": float(np.mean(coin_s)),
+        "s per photo, prompt-free GrabCut (baseline)": float(np.mean(grabcut_s)),
+    }
+
+
+def synthfood_false_coins(main_run: Path, detector: CoinDetector, embed) -> dict:
+    frames = pd.read_csv(main_run / "results" / "frames.csv", dtype=str).fillna("")
+    coinless = frames[frames.ref_object == ""]
+    reported = [bool(find_coins(load_image(main_run / p), detector, embed)) for p in coinless.photo]
+    return {"synthfood photos without a coin": len(reported), "coin reported on them": float(np.mean(reported))}
+
+
+def categories(run: Path) -> dict:
+    probe_path = next((run / "results" / "models" / "find").glob("*/*/category.json"))
+    fitted = json.loads(probe_path.read_text())
+    if fitted["model"] is None:
+        return {"category probe": f"not fitted: {fitted['reason']}"}
+    probe = CategoryProbe.from_dict(fitted)
+    study = next((run / "results" / "studies").glob("*/*.npz"))
+    table = read_study_table(study)
+    items = pd.read_csv(run / "results" / "items.csv", dtype=str).set_index("item_id")
+    test = np.array([items.split.get(i) == "test" for i in table.photo_item.astype(str)])
+    truth = items.category.reindex(table.photo_item.astype(str)[test]).to_numpy()
+    guesses = [probe.guess(f) for f in table.photo_feats[test]]
+    top1 = [g["top"][0]["category"] == t for g, t in zip(guesses, truth)]
+    top3 = [t in [x["category"] for x in g["top"]] for g, t in zip(guesses, truth)]
+    return {
+        "category test photos": int(test.sum()),
+        "category top-1": float(np.mean(top1)),
+        "category top-3": float(np.mean(top3)),
+        "category answered unknown": float(np.mean([g["category"] == "" for g in guesses])),
+        "category right when answered": float(np.mean([g["category"] == t for g, t in zip(guesses, truth) if g["category"]])),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--run", type=Path, required=True)
+    parser.add_argument("--ecustfd", type=Path, required=True)
+    parser.add_argument("--synthfood", type=Path, default=None)
+    parser.add_argument("--photos", type=int, default=300)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=None, help="CSV of the figures")
+    args = parser.parse_args()
+    fitted = json.loads((args.run / "results" / "models" / "find" / "coins.json").read_text())
+    detector = CoinDetector.from_dict(fitted)
+    embed = crop_embedder(fitted["encoder"])
+    stems = test_stems(args.ecustfd)
+    rng = np.random.default_rng(args.seed)
+    sample = sorted(rng.choice(stems, size=min(args.photos, len(stems)), replace=False))
+    figures = {"coin detector trained on": f"{fitted['photos']} photos ({fitted['photos_with_coin']} with a coin)"}
+    figures.update(coins_and_food(args.ecustfd, list(sample), detector, embed))
+    if args.synthfood:
+        figures.update(synthfood_false_coins(args.synthfood, detector, embed))
+    figures.update(categories(args.run))
+    print("| figure | value |\n| --- | ---: |")
+    for key, value in figures.items():
+        print(f"| {key} | {value:.3f} |" if isinstance(value, float) else f"| {key} | {value} |")
+    if args.out:
+        pd.DataFrame({"figure": list(figures), "value": list(figures.values())}).to_csv(args.out, index=False)
+
+
+if __name__ == "__main__":
+    main()
