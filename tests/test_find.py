@@ -144,3 +144,24 @@ def test_given_files_override_what_was_found(tmp_path):
     np.save(feature, np.array([0.5, 0.5, 0.5, 0.5], dtype=np.float32))
     assert food_category(None, str(probe), str(feature), "").source == "unknown"
     assert food_category(None, str(probe), str(feature), "apple").source == "default"
+
+
+def test_mask_quality_passes_a_food_and_flags_slivers_rags_and_cut_offs():
+    from realscale.find.food import mask_quality
+
+    mask = np.zeros((200, 300), np.uint8)
+    cv2.ellipse(mask, (150, 100), (50, 35), 20, 0, 360, 1, -1)
+    good = mask_quality(mask > 0)
+    assert good.problems == () and good.score > 0.5 and good.solidity > 0.95
+    sliver = np.zeros((200, 300), bool)
+    sliver[100:104, 140:150] = True  # a gap between two fingers
+    assert any("too little" in p for p in mask_quality(sliver).problems) and mask_quality(sliver).score == 0.0
+    comb = np.zeros((200, 300), bool)
+    for x in range(100, 200, 20):
+        comb[50:150, x : x + 6] = True  # split into fingers
+    comb[145:150, 100:206] = True
+    assert any("ragged" in p for p in mask_quality(comb).problems)
+    cut = np.zeros((200, 300), bool)
+    cut[:, :120] = True
+    assert any("edge" in p for p in mask_quality(cut).problems)
+    assert mask_quality(np.zeros((10, 10), bool)).problems[0].startswith("no food")

@@ -6,9 +6,10 @@ hand_over(snakemake)  # into the run's warm worker, if it has one, before the he
 
 from realscale import logs
 from realscale.estimate import EstimateInputs, check_model_card, estimate_figure, estimate_photo
+from realscale.find.food import mask_quality
 from realscale.find.given_or_found import food_category, scale_object
 from realscale.foods import load_foods
-from realscale.io import image_size, read_json
+from realscale.io import image_size, load_image, read_json
 from realscale.references import load_references
 from realscale.render import inference_view_indices, render_settings
 
@@ -39,6 +40,9 @@ with logs.reported_errors(log):
         read_json(inputs.meta)["original_size"],
         image_size(inputs.photo),
     )
+    quality = mask_quality(load_image(inputs.mask, mode="L") > 127)
+    for problem in quality.problems:
+        log.info("%s: mask check: %s", snakemake.wildcards.name, problem)
     estimate_photo(
         snakemake.wildcards.name,
         files,
@@ -51,7 +55,8 @@ with logs.reported_errors(log):
         log=log.info,
         reference=scale.reference,
         blend=params.method if params.method != params.model_method else None,
-        extra={"reference_object": scale.to_dict(), "category_found": category.to_dict()},
+        extra={"reference_object": scale.to_dict(), "category_found": category.to_dict(), "mask_quality": quality.to_dict()},
+        extra_warnings=quality.problems,
     )
     estimate_figure(
         snakemake.output.answer, inputs.photo, inputs.mask, inputs.renders, render_settings(params.render),

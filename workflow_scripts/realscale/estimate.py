@@ -169,6 +169,7 @@ def estimate_photo(
     reference: Reference | None = None,
     blend: str | None = None,
     extra: Mapping | None = None,
+    extra_warnings: Sequence[str] = (),
 ) -> dict:
     """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
 
@@ -177,7 +178,8 @@ def estimate_photo(
     ``reference`` object, as its training photos' cues were read. A ``blend``
     (``methods.BLEND_METHODS``) then averages the model's volume in log space with its reference
     part's (``inputs.reference_fit``) where the photo shows a reference object; the answer's
-    ``parts`` holds both. ``extra`` keys (what was given or found) are added to the answer.
+    ``parts`` holds both. ``extra`` keys (what was given or found) are added to the answer, and
+    ``extra_warnings`` (a failed mask check) to its warnings.
     """
     # Deferred: the scale model brings torch (~3.5 s) and the blend pandas, which the other
     # estimate jobs never need.
@@ -236,7 +238,7 @@ def estimate_photo(
         log(f"{name}: {blend} = {learned_name} {parts[learned_name]:.1f} mL with {reference_name} "
             + ("(no reference object in the photo: not blended)" if v_reference is None else f"{v_reference:.1f} mL"))
     v_used = volume_ml / v_recon
-    warnings = photo_warnings(card.get("training_data"), category, plate_found, has_reference=reference is not None)
+    warnings = [*extra_warnings, *photo_warnings(card.get("training_data"), category, plate_found, has_reference=reference is not None)]
     mesh_ml = write_real_scale_mesh(inputs.mesh, v_used, out_glb)
     answer = {
         "name": name,
@@ -323,6 +325,10 @@ def collect_estimates(json_paths: Sequence[str], out_csv: str) -> None:
                 "kcal": answer["kcal"],
                 "kcal_reason": answer["kcal_reason"],
                 "mesh": answer["mesh"],
+                "confident": answer["confident"],
+                "category_source": (answer.get("category_found") or {}).get("source", ""),
+                "scale_object": (answer.get("reference_object") or {}).get("name", ""),
+                "scale_source": (answer.get("reference_object") or {}).get("source", ""),
                 "note": answer["photo"].get("note", ""),
             }
         )
