@@ -165,3 +165,21 @@ def test_mask_quality_passes_a_food_and_flags_slivers_rags_and_cut_offs():
     cut[:, :120] = True
     assert any("edge" in p for p in mask_quality(cut).problems)
     assert mask_quality(np.zeros((10, 10), bool)).problems[0].startswith("no food")
+
+
+def test_found_boxes_follow_the_training_boxes_convention():
+    """Training boxes 25% wider than the proposals on their coins make found boxes grow by 25%."""
+    from realscale.find.coins import PhotoProposals
+
+    rng = np.random.default_rng(5)
+    photos = []
+    for i in range(20):
+        cx, cy, r = rng.uniform(50, 150), rng.uniform(50, 150), rng.uniform(8, 20)
+        found = [cx - r, cy - r, cx + r, cy + r]
+        coin = (cx - 1.25 * r, cy - 1.25 * r, cx + 1.25 * r, cy + 1.25 * r)
+        other = [cx + 60, cy, cx + 60 + 2 * r, cy + 2 * r]
+        features = np.array([[1.0, rng.normal()], [0.0, rng.normal()]])
+        photos.append(PhotoProposals(features, np.array([found, other]), np.array([True, False]), np.array([False, True]), coin))
+    detector = fit_detector(photos)
+    assert detector.box_scale == pytest.approx(1.25)
+    assert CoinDetector.from_dict(json.loads(json.dumps(detector.to_dict()))).box_scale == detector.box_scale

@@ -60,16 +60,19 @@ class CoinDetector:
     model: Logistic
     threshold: float
     info: dict
+    #: Found boxes are grown by this about their centre: the training boxes' median size over the
+    #: found ones, so that found coins follow the convention the coin-scaled fits were made with.
+    box_scale: float = 1.0
 
     def to_dict(self) -> dict:
-        return {"model": self.model.to_dict(), "threshold": self.threshold, **self.info}
+        return {"model": self.model.to_dict(), "threshold": self.threshold, "box_scale": self.box_scale, **self.info}
 
     @classmethod
     def from_dict(cls, data: dict) -> "CoinDetector":
         if data.get("model") is None:
             raise ValueError(f"the coin detector was not fitted: {data.get('reason', 'no reason recorded')}")
-        info = {k: v for k, v in data.items() if k not in ("model", "threshold")}
-        return cls(Logistic.from_dict(data["model"]), float(data["threshold"]), info)
+        info = {k: v for k, v in data.items() if k not in ("model", "threshold", "box_scale")}
+        return cls(Logistic.from_dict(data["model"]), float(data["threshold"]), info, float(data.get("box_scale", 1.0)))
 
     def scores(self, features: np.ndarray) -> np.ndarray:
         return self.model.probabilities(features)[:, 1]
@@ -176,7 +179,7 @@ class PhotoProposals:
     boxes: np.ndarray  # (n, 4)
     matches: np.ndarray  # bool (n,): IoU >= MATCH_IOU with the coin (all False without one)
     apart: np.ndarray  # bool (n,): does not touch the coin (all True without one)
-    has_coin: bool
+    coin: tuple[float, float, float, float] | None  # the true coin's box
 
 
 def photo_proposals(photo: np.ndarray, embed: Embed, coin_box: Sequence[float] | None = None) -> PhotoProposals:
@@ -186,7 +189,8 @@ def photo_proposals(photo: np.ndarray, embed: Embed, coin_box: Sequence[float] |
     boxes = rim_boxes(rgb, proposals) / factor
     features = np.asarray(embed(crops(rgb, proposals)), dtype=np.float64) if len(proposals) else np.zeros((0, 0))
     overlap = np.zeros(len(boxes)) if coin_box is None or not len(boxes) else box_iou(coin_box, boxes)
-    return PhotoProposals(features, boxes, overlap >= MATCH_IOU, overlap == 0, coin_box is not None)
+    coin = None if coin_box is None else tuple(float(v) for v in coin_box)
+    return PhotoProposals(features, boxes, overlap >= MATCH_IOU, overlap == 0, coin)
 
 
 def fit_detector(photos: Sequence[PhotoProposals], l2: float = 0.01) -> CoinDetector:
@@ -209,8 +213,9 @@ def fit_detector(photos: Sequence[PhotoProposals], l2: float = 0.01) -> CoinDete
     detector = CoinDetector(fit_logistic(features, labels, ("other", "coin"), l2=l2, sample_weight=weights), 0.5, {})
     apart = np.array([_top(detector, p, p.apart)[0] for p in photos])
     threshold = float(max(0.5, np.quantile(apart, 1.0 - MAX_FALSE_SHARE, method="higher") + 1e-6))
-    best = [_top(detector, p) for p in photos if p.has_coin]
-    coinless = [_top(detector, p)[0] for p in photos if not p.has_coin]
+    best = [_top(detector, p) for p in photos if p.coin is not None]
+    box_scale = _box_scale(detector, [p for p in photos if p.coin is not None])
+    coinless = [_top(detector, p)[0] for p in photos if p.coin is None]
     info = {
         "photos": len(photos),
         "photos_with_coin": len(best),
@@ -219,7 +224,28 @@ def fit_detector(photos: Sequence[PhotoProposals], l2: float = 0.01) -> CoinDete
         "train_false_share": float(np.mean(np.array(coinless) >= threshold)) if coinless else None,
         "train_false_share_apart_from_coin": float(np.mean(apart >= threshold)),
     }
-    return CoinDetector(detector.model, threshold, info)
+    return CoinDetector(detector.model, threshold, info, box_scale)
+
+
+def _size(box: Sequence[float]) -> float:
+    return math.sqrt(max(box[2] - box[0], 1e-9) * max(box[3] - box[1], 1e-9))
+
+
+def _box_scale(detector: CoinDetector, photos: Sequence[PhotoProposals]) -> float:
+    """Median of the true box's size over the found one's, where the best proposal is on the coin."""
+    ratios = []
+    for photo in photos:
+        if len(photo.features):
+            top = int(np.argmax(detector.scores(photo.features)))
+            if photo.matches[top]:
+                ratios.append(_size(photo.coin) / _size(photo.boxes[top]))
+    return float(np.median(ratios)) if ratios else 1.0
+
+
+def _grown(box: Sequence[float], factor: float) -> tuple[float, float, float, float]:
+    cx, cy = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
+    half_w, half_h = (box[2] - box[0]) / 2 * factor, (box[3] - box[1]) / 2 * factor
+    return (cx - half_w, cy - half_h, cx + half_w, cy + half_h)
 
 
 def _top(detector: CoinDetector, photo: PhotoProposals, among: np.ndarray | None = None) -> tuple[float, bool]:
@@ -246,7 +272,7 @@ def find_coins(photo: np.ndarray, detector: CoinDetector, embed: Embed, keep: in
     for i in np.argsort(-scores, kind="stable"):
         if scores[i] < detector.threshold or len(coins) == keep:
             break
-        box = tuple(float(v) for v in found.boxes[i])
+        box = _grown(found.boxes[i], detector.box_scale)
         if coins and box_iou(box, np.array([c.box for c in coins])).max() > 0.3:
             continue
         coins.append(Coin(box=box, score=float(scores[i])))
