@@ -139,6 +139,7 @@ find:
   coin_object: coin_cny_1yuan  # what a found coin is taken to be (config/reference_objects.csv)
   coin_l2: 0.01
   coin_min_found_share: 0.8  # a detector that misses more of its own training coins is not used
+  food_l2: 0.01
   category_l2: 0.01
 
 estimate:

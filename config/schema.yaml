@@ -682,6 +682,11 @@ properties:
         type: number
         minimum: 0
         maximum: 1
+      food_l2:
+        description: L2 penalty of the food segmenter's logistic fit over feature-map cells.
+        default: 0.01
+        type: number
+        exclusiveMinimum: 0
       category_l2:
         description: L2 penalty of the category probe's logistic fit.
         default: 0.01
@@ -694,9 +699,11 @@ properties:
     additionalProperties: false
     properties:
       segment:
-        description: Segmenter for photos without a <name>.mask.png beside them.
+        description: >
+          Segmenter for photos without a <name>.mask.png beside them. learned is the prompt-free
+          food segmenter of rule train_food_segmenter (a given <name>.box.txt then prompts GrabCut).
         default: grabcut
-        enum: [grabcut, sam]
+        enum: [grabcut, sam, learned]
       category:
         description: Food category used when a photo has no <name>.txt; empty leaves kcal blank with a reason.
         default: ""

@@ -488,11 +488,19 @@ def estimate_mask_inputs(wildcards):
     box = Path("inputs") / f"{wildcards.name}.box.txt"
     if box.is_file():
         inputs["box"] = str(box)
+    elif not given and config["estimate"]["segment"] == "learned":
+        inputs["food_model"] = "results/models/find/food.json"
     return inputs
 
 
 def estimate_segmenter(wildcards):
-    return "provided" if _given_mask(wildcards.name) else config["estimate"]["segment"]
+    """The given mask; else a given box prompts GrabCut; else estimate.segment."""
+    if _given_mask(wildcards.name):
+        return "provided"
+    method = config["estimate"]["segment"]
+    if method == "learned" and (Path("inputs") / f"{wildcards.name}.box.txt").is_file():
+        return "grabcut"
+    return method
 
 
 ESTIMATE_METHOD = config["estimate"]["method"]

@@ -51,3 +51,35 @@ rule train_category_probe:
         find=config["find"],
     script:
         "../workflow_scripts/train_category_probe.py"
+
+
+def food_segmenter_inputs(wildcards):
+    """The sheets, and every photo of the training items with its dataset mask."""
+    items = gated_items("train")
+    return {
+        "item_sheet": "results/items.csv",
+        "frame_sheet": "results/frames.csv",
+        "photos": [f"{item_dir(i)}/photos/{f}.png" for i in items for f in FRAMES],
+        "masks": [f"{item_dir(i)}/masks/{f}.png" for i in items for f in FRAMES],
+    }
+
+
+rule train_food_segmenter:
+    """Prompt-free food masks: a logistic decoder on the encoder's feature maps (estimate.segment: learned)."""
+    input:
+        unpack(food_segmenter_inputs),
+    output:
+        model="results/models/find/food.json",
+    log:
+        "logs/find/train_food_segmenter.log",
+    benchmark:
+        "benchmarks/out/find/train_food_segmenter.tsv"
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
+    params:
+        code=code_version_of("../workflow_scripts/train_food_segmenter.py"),
+        find=config["find"],
+        seed=SEED,
+    script:
+        "../workflow_scripts/train_food_segmenter.py"

@@ -183,3 +183,33 @@ def test_found_boxes_follow_the_training_boxes_convention():
     detector = fit_detector(photos)
     assert detector.box_scale == pytest.approx(1.25)
     assert CoinDetector.from_dict(json.loads(json.dumps(detector.to_dict()))).box_scale == detector.box_scale
+
+
+def cell_colours(photo):
+    """A weightless stand-in for the encoder's feature maps: each 8-pixel cell's mean colour."""
+    h, w = photo.shape[0] // 8, photo.shape[1] // 8
+    return cv2.resize(photo, (w, h), interpolation=cv2.INTER_AREA).astype(np.float64) / 255.0
+
+
+def food_scene(rng):
+    photo, _ = scene(rng, coin=False)
+    mask = np.zeros(photo.shape[:2], np.uint8)
+    # the scene's food is the ellipse at the centre; recolour it so that it is the only warm blob
+    cv2.ellipse(mask, (160, 120), (60, 45), 0, 0, 360, 1, -1)
+    photo[mask > 0] = np.clip(photo[mask > 0].astype(int) * 0 + rng.integers([180, 60, 20], [240, 120, 60]), 0, 255)
+    return photo, mask > 0
+
+
+def test_learned_food_segmenter_finds_the_food_without_a_prompt():
+    from realscale.find.segmenter import FoodSegmenter, fit_food_segmenter, segment_food
+
+    rng = np.random.default_rng(6)
+    train = [food_scene(rng) for _ in range(8)]
+    segmenter = fit_food_segmenter([p for p, _ in train], [m for _, m in train], cell_colours)
+    segmenter = FoodSegmenter.from_dict(json.loads(json.dumps(segmenter.to_dict())))
+    photo, truth = food_scene(rng)
+    mask, score = segment_food(photo, segmenter, cell_colours)
+    iou = (mask & truth).sum() / (mask | truth).sum()
+    assert iou > 0.75 and score > 0.5
+    with pytest.raises(ValueError, match="one kind"):
+        fit_food_segmenter([photo], [np.zeros_like(truth)], cell_colours)

@@ -31,3 +31,44 @@ def crop_embedder(encoder: str = "efficientnet-lite0", weights: str | None = Non
         return np.concatenate(out) if out else np.zeros((0, model.dim), dtype=np.float32)
 
     return embed
+
+
+class FeatureMaps:
+    """Dense features of a photo: an EfficientNet-Lite's last stride-16 block beside its head
+    (stride 32, upsampled), one row per stride-16 cell, for the food segmenter."""
+
+    #: The photo's long side as the encoder sees it (pixels; both sides rounded to 32).
+    LONG_SIDE_PX = 448
+
+    def __init__(self, encoder: str = "efficientnet-lite0", weights: str | None = None):
+        if encoder_spec(encoder).family != "efficientnet":
+            raise ConfigError(f"find.encoder {encoder!r} is not convolutional: the food segmenter needs feature maps")
+        model, preprocess, _ = load_encoder(encoder, weights=weights)
+        self._net = model.backbone
+        self._mean = np.asarray(preprocess.config.mean, dtype=np.float32)
+        self._std = np.asarray(preprocess.config.std, dtype=np.float32)
+        self._outputs: dict[int, torch.Tensor] = {}
+        for index, block in enumerate(self._net._blocks):
+            block.register_forward_hook(self._keep(index))
+
+    def _keep(self, index: int):
+        def hook(_module, _inputs, output):
+            self._outputs[index] = output
+
+        return hook
+
+    def __call__(self, photo: np.ndarray) -> np.ndarray:
+        """(rows, cols, channels) float32 features of an RGB uint8 photo."""
+        import cv2
+
+        height, width = photo.shape[:2]
+        scale = self.LONG_SIDE_PX / max(height, width)
+        size = (max(32, round(width * scale / 32) * 32), max(32, round(height * scale / 32) * 32))
+        pixels = cv2.resize(photo[..., :3], size, interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
+        batch = torch.from_numpy(np.ascontiguousarray(((pixels - self._mean) / self._std).transpose(2, 0, 1)[None]))
+        self._outputs.clear()
+        with torch.inference_mode():
+            head = self._net.extract_features(batch)
+        fine = [out for _, out in sorted(self._outputs.items()) if out.shape[-1] == head.shape[-1] * 2][-1]
+        coarse = torch.nn.functional.interpolate(head, size=fine.shape[-2:], mode="bilinear", align_corners=False)
+        return torch.cat([fine, coarse], dim=1)[0].permute(1, 2, 0).numpy()

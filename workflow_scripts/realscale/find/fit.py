@@ -12,6 +12,7 @@ from ..segment import parse_box
 from ..study import read_study_table
 from .category import fit_category_probe
 from .coins import Embed, fit_detector, photo_proposals
+from .segmenter import fit_food_segmenter
 
 Log = Callable[[str], None]
 
@@ -77,3 +78,14 @@ def fit_category_on_study(study_npz: str, items_csv: str, l2: float, log: Log = 
     probe = fit_category_probe(table.photo_feats[train], categories, photo_items[train], l2=l2)
     log(f"category probe: {len(probe.model.classes)} categories, 'unknown' below p = {probe.min_probability:.3f}; {probe.info}")
     return probe.to_dict()
+
+
+def fit_food_on_frames(frames: pd.DataFrame, maps, l2: float, seed: int, log: Log = print) -> dict:
+    """The prompt-free food segmenter fitted on ``frames``' photos and their dataset masks."""
+    photos, masks = [], []
+    for row in frames.itertuples(index=False):
+        photos.append(load_image(row.photo))
+        masks.append(load_image(row.mask, mode="L") > 127)
+    segmenter = fit_food_segmenter(photos, masks, maps, l2=l2, seed=seed)
+    log(f"food segmenter: fitted on {segmenter.info}")
+    return segmenter.to_dict()
