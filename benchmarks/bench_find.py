@@ -12,8 +12,9 @@ out):
 - coin found: the best coin reported has IoU >= 0.5 with the annotated coin;
 - coin false reports: a coin reported on a synthfood photo without one, and on each test photo
   apart from its coin (no reported box touches the annotated coin);
-- food found: the box of the prompt-free GrabCut mask (``segment`` grabcut, no box) has
-  IoU >= 0.7 with the annotated food box;
+- food found: the box of the prompt-free mask has IoU >= 0.7 with the annotated food box, for
+  GrabCut without a box and, where RUN has one, the learned segmenter (``estimate.segment:
+  learned``);
 - category: the probe's top-1 and top-3 against the item's food, over the test photos whose
   features the run's study table holds;
 - seconds per photo for the coin finder and for the prompt-free GrabCut, measured side by side.
@@ -35,7 +36,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts")
 
 from realscale.find.category import CategoryProbe  # noqa: E402
 from realscale.find.coins import CoinDetector, box_iou, find_coins  # noqa: E402
-from realscale.find.embed import crop_embedder  # noqa: E402
+from realscale.find.embed import FeatureMaps, crop_embedder  # noqa: E402
+from realscale.find.segmenter import FoodSegmenter, segment_food  # noqa: E402
 from realscale.io import load_image  # noqa: E402
 from realscale.segment import segment  # noqa: E402
 from realscale.study import read_study_table  # noqa: E402
@@ -61,8 +63,8 @@ def mask_box(mask: np.ndarray) -> list[float]:
     return [float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1)]
 
 
-def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed) -> dict:
-    found, apart, food, coin_s, grabcut_s = [], [], [], [], []
+def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, learned=None) -> dict:
+    found, apart, food, learned_food, coin_s, grabcut_s = [], [], [], [], [], []
     for n, stem in enumerate(stems, start=1):
         boxes = annotated_boxes(root / "Annotations" / f"{stem}.xml")
         path = root / "JPEGImages" / f"{stem}.JPG"
@@ -81,6 +83,9 @@ def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed) 
         grabcut_s.append(time.perf_counter() - start)
         if foods:
             food.append(box_iou(mask_box(mask), np.array(foods[:1]))[0] >= 0.7)
+            if learned is not None:
+                own = segment_food(photo, *learned)[0]
+                learned_food.append(bool(own.any()) and box_iou(mask_box(own), np.array(foods[:1]))[0] >= 0.7)
         if n % 50 == 0:
             print(f"  {n}/{len(stems)} photos", file=sys.stderr)
     return {
@@ -88,6 +93,7 @@ def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed) 
         "coin found (IoU >= 0.5)": float(np.mean(found)),
         "coin reported apart from the coin": float(np.mean(apart)),
         "food found (GrabCut, no box; IoU >= 0.7)": float(np.mean(food)),
+        **({"food found (learned segmenter; IoU >= 0.7)": float(np.mean(learned_food))} if learned_food else {}),
         "s per photo, coin finder": float(np.mean(coin_s)),
         "s per photo, prompt-free GrabCut (baseline)": float(np.mean(grabcut_s)),
     }
@@ -139,7 +145,12 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     sample = sorted(rng.choice(stems, size=min(args.photos, len(stems)), replace=False))
     figures = {"coin detector trained on": f"{fitted['photos']} photos ({fitted['photos_with_coin']} with a coin)"}
-    figures.update(coins_and_food(args.ecustfd, list(sample), detector, embed))
+    food_model = args.run / "results" / "models" / "find" / "food.json"
+    learned = None
+    if food_model.is_file():
+        fitted_food = json.loads(food_model.read_text())
+        learned = (FoodSegmenter.from_dict(fitted_food), FeatureMaps(fitted_food["encoder"]))
+    figures.update(coins_and_food(args.ecustfd, list(sample), detector, embed, learned))
     if args.synthfood:
         figures.update(synthfood_false_coins(args.synthfood, detector, embed))
     figures.update(categories(args.run))

@@ -541,13 +541,17 @@ def estimate_inputs(wildcards):
     if category_file.is_file():
         inputs["category_file"] = str(category_file)
     else:  # the category probe guesses it
-        inputs["category_probe"] = f"results/models/find/{ENCODER}/{RECON}/category.json"
+        inputs["category_probe"] = (
+            f"results/models/find/{ENCODER}/{RECON}/category.json"
+        )
     ref_file = Path("inputs") / f"{wildcards.name}.ref.txt"
     if ref_file.is_file():
         inputs["ref_file"] = str(ref_file)
     else:  # the coin detector looks for a coin
         inputs["coins"] = f"estimates/work/{wildcards.name}/coins.json"
-    if ESTIMATE_METHOD in BLEND_METHODS:  # used where the photo shows a reference object
+    if (
+        ESTIMATE_METHOD in BLEND_METHODS
+    ):  # used where the photo shows a reference object
         inputs["reference_fit"] = (
             f"results/models/reference/{BLEND_METHODS[ESTIMATE_METHOD][1]}.json"
         )
