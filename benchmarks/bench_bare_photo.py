@@ -28,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts")
 from bench_find import annotated_boxes  # noqa: E402
 from realscale.adapters.ecustfd import CATEGORY_NAMES, STEM, read_workbook  # noqa: E402
 from realscale.find.coins import box_iou  # noqa: E402
+from realscale.segment import box_text  # noqa: E402
 
 
 def unseen_top_photos(root: Path, min_shot: int) -> dict[str, str]:
@@ -41,10 +42,6 @@ def unseen_top_photos(root: Path, min_shot: int) -> dict[str, str]:
         if int(match["shot"]) >= min_shot and item not in picked and (root / "Annotations" / f"{stem}.xml").is_file():
             picked[item] = stem
     return picked
-
-
-def box_text(box) -> str:
-    return ",".join(str(int(round(v))) for v in box)
 
 
 def stage(run: Path, root: Path, item: str, stem: str) -> tuple[str, str]:

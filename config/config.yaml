@@ -135,7 +135,7 @@ evaluate:
 
 find:
   # What a bare photo's estimate finds for itself (rules/find.smk); a file beside the photo overrides each.
-  encoder: efficientnet-lite0  # embeds the coin proposals' crops (a convolutional encoder)
+  encoder: efficientnet-lite0  # coin crops and food feature maps (a convolutional encoder)
   coin_object: coin_cny_1yuan  # what a found coin is taken to be (config/reference_objects.csv)
   coin_l2: 0.01
   coin_min_found_share: 0.8  # a detector that misses more of its own training coins is not used

@@ -654,15 +654,16 @@ properties:
 
   find:
     description: >
-      What an estimate finds in a bare photo: a coin (rule train_coin_finder) and the food's
-      category (rule train_category_probe), each fitted on the run's training photos.
-      <name>.ref.txt and <name>.txt beside the photo override them.
+      What an estimate finds in a bare photo: a coin (rule train_coin_finder), the food's
+      category (rule train_category_probe) and, with estimate.segment: learned, the food
+      (rule train_food_segmenter), each fitted on the run's training photos.
+      <name>.ref.txt, <name>.txt and <name>.box.txt beside the photo override them.
     default: {}
     type: object
     additionalProperties: false
     properties:
       encoder:
-        description: Encoder of the coin proposals' crops; convolutional, as crops are small.
+        description: Encoder of the coin proposals' crops and of the food segmenter's feature maps; convolutional.
         default: efficientnet-lite0
         enum: [efficientnet-lite0, efficientnet-lite1, efficientnet-lite2]
       coin_object:

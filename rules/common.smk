@@ -549,9 +549,8 @@ def estimate_inputs(wildcards):
         inputs["ref_file"] = str(ref_file)
     else:  # the coin detector looks for a coin
         inputs["coins"] = f"estimates/work/{wildcards.name}/coins.json"
-    if (
-        ESTIMATE_METHOD in BLEND_METHODS
-    ):  # used where the photo shows a reference object
+    # a blend's reference part, used where a coin is given or found
+    if ESTIMATE_METHOD in BLEND_METHODS:
         inputs["reference_fit"] = (
             f"results/models/reference/{BLEND_METHODS[ESTIMATE_METHOD][1]}.json"
         )

@@ -1,23 +1,27 @@
-"""The finders of a bare photo (coins, the food's category), fitted on the run's training photos."""
+"""The finders of a bare photo (the food, coins, the food's category), fitted on the run's training photos."""
 
 
-def coin_finder_inputs(wildcards):
-    """The sheets and every photo of the training items (their coins' boxes are in the frame sheet)."""
+def training_photos(wildcards, kinds=("photos",)):
+    """The sheets, and each training item's frame files of ``kinds`` (photos, masks)."""
+    items = gated_items("train")
+    files = {
+        kind: [f for item in items for f in _frame_files(item, kind)] for kind in kinds
+    }
     return {
         "item_sheet": "results/items.csv",
         "frame_sheet": "results/frames.csv",
-        "photos": [
-            f"{item_dir(item)}/photos/{frame}.png"
-            for item in gated_items("train")
-            for frame in FRAMES
-        ],
+        **files,
     }
+
+
+def training_photos_and_masks(wildcards):
+    return training_photos(wildcards, ("photos", "masks"))
 
 
 rule train_coin_finder:
     """Coin detector: Hough-circle proposals scored by a logistic fit on crop embeddings."""
     input:
-        unpack(coin_finder_inputs),
+        unpack(training_photos),
     output:
         model="results/models/find/coins.json",
     log:
@@ -53,21 +57,10 @@ rule train_category_probe:
         "../workflow_scripts/train_category_probe.py"
 
 
-def food_segmenter_inputs(wildcards):
-    """The sheets, and every photo of the training items with its dataset mask."""
-    items = gated_items("train")
-    return {
-        "item_sheet": "results/items.csv",
-        "frame_sheet": "results/frames.csv",
-        "photos": [f"{item_dir(i)}/photos/{f}.png" for i in items for f in FRAMES],
-        "masks": [f"{item_dir(i)}/masks/{f}.png" for i in items for f in FRAMES],
-    }
-
-
 rule train_food_segmenter:
     """Prompt-free food masks: a logistic decoder on the encoder's feature maps (estimate.segment: learned)."""
     input:
-        unpack(food_segmenter_inputs),
+        unpack(training_photos_and_masks),
     output:
         model="results/models/find/food.json",
     log:

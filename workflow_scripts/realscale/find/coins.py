@@ -88,7 +88,7 @@ def working_image(photo: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def propose(rgb: np.ndarray) -> np.ndarray:
-    """(n, 4) proposals ``cx, cy, r, vote_rank`` (working pixels; rank 0..1, 0 the strongest)."""
+    """(n, 3) proposals ``cx, cy, r`` (working pixels), each band's strongest Hough votes first."""
     grey = cv2.GaussianBlur(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), (0, 0), 1.0)
     long_side = max(grey.shape)
     r_min = max(MIN_RADIUS_PX, round(RADIUS_SHARE[0] * long_side))
@@ -102,10 +102,8 @@ def propose(rgb: np.ndarray) -> np.ndarray:
         )
         if circles is None:
             continue
-        band = circles[0, :PER_BAND]
-        rank = np.arange(len(band)) / PER_BAND
-        found.append(np.column_stack([band, rank]))
-    return np.concatenate(found) if found else np.zeros((0, 4))
+        found.append(circles[0, :PER_BAND, :3])
+    return np.concatenate(found) if found else np.zeros((0, 3))
 
 
 def _samples(image: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
@@ -125,7 +123,7 @@ def rim_boxes(rgb: np.ndarray, proposals: np.ndarray) -> np.ndarray:
     theta = np.linspace(0, 2 * math.pi, RIM_ANGLES, endpoint=False)
     cos, sin = np.cos(theta), np.sin(theta)
     boxes = []
-    for cx, cy, r in proposals[:, :3]:
+    for cx, cy, r in proposals:
         rx, ry = cx + np.outer(RIM_STEPS * r, cos), cy + np.outer(RIM_STEPS * r, sin)
         radial = _samples(gx, rx, ry) * cos + _samples(gy, rx, ry) * sin
         sign = 1.0 if np.median(radial) >= 0 else -1.0
@@ -152,7 +150,7 @@ def _rim_box(points: np.ndarray, strong: np.ndarray, cx: float, cy: float, r: fl
 def crops(rgb: np.ndarray, proposals: np.ndarray) -> np.ndarray:
     """(n, CROP_PX, CROP_PX, 3) uint8: each proposal's disc with ``CROP_MARGIN`` around it."""
     out = np.zeros((len(proposals), CROP_PX, CROP_PX, 3), dtype=np.uint8)
-    for i, (cx, cy, r) in enumerate(proposals[:, :3]):
+    for i, (cx, cy, r) in enumerate(proposals):
         half = r * CROP_MARGIN
         zoom = CROP_PX / (2.0 * half)
         warp = np.float32([[zoom, 0, -(cx - half) * zoom], [0, zoom, -(cy - half) * zoom]])

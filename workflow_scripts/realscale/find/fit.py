@@ -17,16 +17,15 @@ from .segmenter import fit_food_segmenter
 Log = Callable[[str], None]
 
 
+# A finder that cannot be fitted writes ``{"model": None, "reason": ...}``, which estimates read as "none".
+
+
 def training_frames(items_csv: str, frames_csv: str, split: str = "train") -> pd.DataFrame:
     """The frame sheet's rows of ``split`` items, with each item's category."""
     items = pd.read_csv(items_csv, dtype={"item_id": str, "split": str, "category": str})
     frames = pd.read_csv(frames_csv, dtype={"item_id": str, "frame_id": str, "ref_box": str, "ref_object": str})
     keep = items[items.split == split][["item_id", "category"]]
     return frames.merge(keep, on="item_id", how="inner")
-
-
-#: What a finder's file holds when it could not be fitted: ``{"model": None, "reason": ...}``.
-NOT_FITTED = "model"
 
 
 def fit_coins_on_frames(
@@ -48,7 +47,7 @@ def fit_coins_on_frames(
     if not any(p.matches.any() for p in photos):
         reason = f"none of the {len(photos)} training photos has a coin that the proposals reach"
         log(f"coin detector not fitted: {reason}; estimates will find no coin")
-        return {NOT_FITTED: None, "reason": reason}
+        return {"model": None, "reason": reason}
     detector = fit_detector(photos, l2=l2)
     log(f"coin detector: threshold {detector.threshold:.3f}; on its training photos {detector.info}")
     found = detector.info["train_found_share"]
@@ -59,7 +58,7 @@ def fit_coins_on_frames(
             "photos (a real dataset such as ECUSTFD)"
         )
         log(f"coin detector not used: {reason}")
-        return {NOT_FITTED: None, "reason": reason, "fitted": detector.to_dict()}
+        return {"model": None, "reason": reason, "fitted": detector.to_dict()}
     return detector.to_dict()
 
 
@@ -74,7 +73,7 @@ def fit_category_on_study(study_npz: str, items_csv: str, l2: float, log: Log = 
     if len(set(categories)) < 2:
         reason = f"the training items show {len(set(categories))} category: nothing to tell apart"
         log(f"category probe not fitted: {reason}")
-        return {NOT_FITTED: None, "reason": reason}
+        return {"model": None, "reason": reason}
     probe = fit_category_probe(table.photo_feats[train], categories, photo_items[train], l2=l2)
     log(f"category probe: {len(probe.model.classes)} categories, 'unknown' below p = {probe.min_probability:.3f}; {probe.info}")
     return probe.to_dict()

@@ -88,8 +88,8 @@ def segment_food(photo: np.ndarray, segmenter: FoodSegmenter, maps: Maps) -> tup
     seeds[scores > SURE_FOOD] = cv2.GC_FGD
     seeds[scores < SURE_BACKGROUND] = cv2.GC_BGD
     mask = scores > 0.5
-    has_both = (seeds == cv2.GC_FGD).any() | (seeds == cv2.GC_PR_FGD).any()
-    if has_both and ((seeds == cv2.GC_BGD) | (seeds == cv2.GC_PR_BGD)).any():
+    some_food = ((seeds == cv2.GC_FGD) | (seeds == cv2.GC_PR_FGD)).any()
+    if some_food and ((seeds == cv2.GC_BGD) | (seeds == cv2.GC_PR_BGD)).any():  # GrabCut needs both
         background, foreground = np.zeros((1, 65)), np.zeros((1, 65))
         cv2.grabCut(np.ascontiguousarray(photo[..., :3]), seeds, None, background, foreground, GRABCUT_ITERATIONS, cv2.GC_INIT_WITH_MASK)
         mask = (seeds == cv2.GC_FGD) | (seeds == cv2.GC_PR_FGD)
