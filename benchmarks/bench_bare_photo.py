@@ -67,6 +67,9 @@ def main() -> None:
     parser.add_argument("--min-shot", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--configfile", default=None)
+    parser.add_argument(
+        "--snakemake-args", default="", help="more arguments for snakemake, e.g. '--rerun-triggers mtime' in a run folder whose code was updated"
+    )
     args = parser.parse_args()
     workbook, _ = read_workbook(args.ecustfd / "density.xls")
     unseen = unseen_top_photos(args.ecustfd, args.min_shot)
@@ -74,6 +77,7 @@ def main() -> None:
     items = sorted(rng.choice(sorted(unseen), size=min(args.photos, len(unseen)), replace=False))
     names = {item: stage(args.run, args.ecustfd, item, unseen[item]) for item in items}
     command = ["snakemake", "-j2", "estimates/all.csv"] + (["--configfile", args.configfile] if args.configfile else [])
+    command += args.snakemake_args.split()
     subprocess.run(command, cwd=args.run, check=True)
     rows = {"bare": [], "given": []}
     for item, (bare, given) in names.items():

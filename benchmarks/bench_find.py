@@ -13,8 +13,8 @@ out):
 - coin false reports: a coin reported on a synthfood photo without one, and on each test photo
   apart from its coin (no reported box touches the annotated coin);
 - food found: the box of the prompt-free mask has IoU >= 0.7 with the annotated food box, for
-  GrabCut without a box and, where RUN has one, the learned segmenter (``estimate.segment:
-  learned``);
+  GrabCut without a box and, where RUN has one, the food finder (``estimate.segment:
+  learned``): its found box, and the box of the GrabCut mask that it prompts;
 - category: the probe's top-1 and top-3 against the item's food, over the test photos whose
   features the run's study table holds;
 - seconds per photo for the coin finder and for the prompt-free GrabCut, measured side by side.
@@ -37,7 +37,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts")
 from realscale.find.category import CategoryProbe  # noqa: E402
 from realscale.find.coins import CoinDetector, box_iou, find_coins  # noqa: E402
 from realscale.find.embed import FeatureMaps, crop_embedder  # noqa: E402
-from realscale.find.segmenter import FoodSegmenter, segment_food  # noqa: E402
+from realscale.find.food_box import FoodBoxFinder, find_food_box  # noqa: E402
+from realscale.errors import InputError  # noqa: E402
 from realscale.io import load_image  # noqa: E402
 from realscale.segment import segment  # noqa: E402
 from realscale.study import read_study_table  # noqa: E402
@@ -64,7 +65,7 @@ def mask_box(mask: np.ndarray) -> list[float]:
 
 
 def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, learned=None) -> dict:
-    found, apart, food, learned_food, coin_s, grabcut_s = [], [], [], [], [], []
+    found, apart, food, found_box, learned_food, coin_s, grabcut_s, finder_s = [], [], [], [], [], [], [], []
     for n, stem in enumerate(stems, start=1):
         boxes = annotated_boxes(root / "Annotations" / f"{stem}.xml")
         path = root / "JPEGImages" / f"{stem}.JPG"
@@ -84,7 +85,15 @@ def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, 
         if foods:
             food.append(box_iou(mask_box(mask), np.array(foods[:1]))[0] >= 0.7)
             if learned is not None:
-                own = segment_food(photo, *learned)[0]
+                finder, maps = learned
+                start = time.perf_counter()
+                box = find_food_box(maps(photo), finder, photo.shape[:2])
+                finder_s.append(time.perf_counter() - start)
+                found_box.append(box is not None and box_iou(box.box, np.array(foods[:1]))[0] >= 0.7)
+                try:
+                    own = segment("grabcut", path, box=tuple(round(v) for v in box.box)) if box else np.zeros(1, bool)
+                except InputError:  # GrabCut found nothing in the box
+                    own = np.zeros(1, bool)
                 learned_food.append(bool(own.any()) and box_iou(mask_box(own), np.array(foods[:1]))[0] >= 0.7)
         if n % 50 == 0:
             print(f"  {n}/{len(stems)} photos", file=sys.stderr)
@@ -93,7 +102,15 @@ def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, 
         "coin found (IoU >= 0.5)": float(np.mean(found)),
         "coin reported apart from the coin": float(np.mean(apart)),
         "food found (GrabCut, no box; IoU >= 0.7)": float(np.mean(food)),
-        **({"food found (learned segmenter; IoU >= 0.7)": float(np.mean(learned_food))} if learned_food else {}),
+        **(
+            {
+                "food found (food finder's box; IoU >= 0.7)": float(np.mean(found_box)),
+                "food found (food finder's box, then GrabCut; IoU >= 0.7)": float(np.mean(learned_food)),
+                "s per photo, food finder's box": float(np.mean(finder_s)),
+            }
+            if learned_food
+            else {}
+        ),
         "s per photo, coin finder": float(np.mean(coin_s)),
         "s per photo, prompt-free GrabCut (baseline)": float(np.mean(grabcut_s)),
     }
@@ -149,7 +166,7 @@ def main() -> None:
     learned = None
     if food_model.is_file():
         fitted_food = json.loads(food_model.read_text())
-        learned = (FoodSegmenter.from_dict(fitted_food), FeatureMaps(fitted_food["encoder"]))
+        learned = (FoodBoxFinder.from_dict(fitted_food), FeatureMaps(fitted_food["encoder"]))
     figures.update(coins_and_food(args.ecustfd, list(sample), detector, embed, learned))
     if args.synthfood:
         figures.update(synthfood_false_coins(args.synthfood, detector, embed))

@@ -144,6 +144,7 @@ find:
 
 estimate:
   segment: grabcut
+  plausibility: true  # no scale cue: the category's typical portion; implausible: the range's end
   category: ""
   # pairwise_geom blended with coin_prior where <name>.ref.txt gives a coin (chosen on ECUSTFD
   # trainval photos: 25.7% against pairwise_geom's 33.0% and pairwise's 52.2%); pairwise: the paper's

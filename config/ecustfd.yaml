@@ -55,3 +55,8 @@ train:
   methods:
     pairwise_prior: &prior_relative {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3}
     pairwise_two_view: {<<: *prior_relative, hidden: [64, 32], ensemble: 5}
+
+# A bare photo's food: the found box prompts GrabCut. Chosen on the later shots of trainval items
+# (IoU >= 0.7 with the annotated box in 97% of them, against 73% for GrabCut without a box).
+estimate:
+  segment: learned

@@ -656,14 +656,14 @@ properties:
     description: >
       What an estimate finds in a bare photo: a coin (rule train_coin_finder), the food's
       category (rule train_category_probe) and, with estimate.segment: learned, the food
-      (rule train_food_segmenter), each fitted on the run's training photos.
+      (rule train_food_finder), each fitted on the run's training photos.
       <name>.ref.txt, <name>.txt and <name>.box.txt beside the photo override them.
     default: {}
     type: object
     additionalProperties: false
     properties:
       encoder:
-        description: Encoder of the coin proposals' crops and of the food segmenter's feature maps; convolutional.
+        description: Encoder of the coin proposals' crops and of the food finder's feature maps; convolutional.
         default: efficientnet-lite0
         enum: [efficientnet-lite0, efficientnet-lite1, efficientnet-lite2]
       coin_object:
@@ -684,7 +684,7 @@ properties:
         minimum: 0
         maximum: 1
       food_l2:
-        description: L2 penalty of the food segmenter's logistic fit over feature-map cells.
+        description: L2 penalty of the food finder's logistic fit over feature-map cells.
         default: 0.01
         type: number
         exclusiveMinimum: 0
@@ -701,10 +701,18 @@ properties:
     properties:
       segment:
         description: >
-          Segmenter for photos without a <name>.mask.png beside them. learned is the prompt-free
-          food segmenter of rule train_food_segmenter (a given <name>.box.txt then prompts GrabCut).
+          Segmenter for photos without a <name>.mask.png beside them. learned finds the food's box
+          (rule train_food_finder) and prompts GrabCut with it, as a given <name>.box.txt does.
         default: grabcut
         enum: [grabcut, sam, learned]
+      plausibility:
+        description: >
+          A photo with nothing of known size (no plate, no reference object) gets its category's
+          typical portion, and a volume outside the category's plausible range (config/foods.csv
+          sizes, widened 2 times) its nearest end; the answer keeps the model's number as
+          model_volume_ml and says why in its warnings. false answers the model's number alone.
+        default: true
+        type: boolean
       category:
         description: Food category used when a photo has no <name>.txt; empty leaves kcal blank with a reason.
         default: ""

@@ -528,6 +528,7 @@ def estimate_inputs(wildcards):
         "meta": f"estimates/work/{wildcards.name}/photo.json",
         "mask": f"estimates/work/{wildcards.name}/mask.png",
         "plate_mask": f"estimates/work/{wildcards.name}/plate_mask.png",
+        "food": f"estimates/work/{wildcards.name}/food.json",
         "references": DATASET["reference_objects"],
         "mesh": f"{work}/mesh.ply",
         "sidecar": f"{work}/mesh.json",

@@ -19,13 +19,18 @@ rule estimate_prepare:
 
 
 rule estimate_segment:
-    """The mask given beside the photo (<name>.mask.png), or config estimate.segment; and the plate."""
+    """The mask given beside the photo (<name>.mask.png), or config estimate.segment; and the plate.
+
+    With estimate.segment: learned and no mask or box given, the food's box is found (rule
+    train_food_finder's finder) and prompts GrabCut."""
     input:
         unpack(estimate_mask_inputs),
     output:
         mask="estimates/work/{name}/mask.png",
         # the plate's fitted ellipse (all black where none is found): a scale cue, and the warning's test
         plate_mask="estimates/work/{name}/plate_mask.png",
+        # how the food was found, or that it was given
+        food="estimates/work/{name}/food.json",
     log:
         "logs/estimate/{name}/segment.log",
     conda:
@@ -124,6 +129,7 @@ rule estimate:
         method=ESTIMATE_METHOD,
         model_method=ESTIMATE_MODEL,
         coin_object=config["find"]["coin_object"],
+        plausibility=config["estimate"]["plausibility"],
     script:
         "../workflow_scripts/estimate.py"
 

@@ -57,22 +57,22 @@ rule train_category_probe:
         "../workflow_scripts/train_category_probe.py"
 
 
-rule train_food_segmenter:
-    """Prompt-free food masks: a logistic decoder on the encoder's feature maps (estimate.segment: learned)."""
+rule train_food_finder:
+    """The food's box in a bare photo: a cell scorer on the encoder's feature maps and a box regression (estimate.segment: learned)."""
     input:
         unpack(training_photos_and_masks),
     output:
         model="results/models/find/food.json",
     log:
-        "logs/find/train_food_segmenter.log",
+        "logs/find/train_food_finder.log",
     benchmark:
-        "benchmarks/out/find/train_food_segmenter.tsv"
+        "benchmarks/out/find/train_food_finder.tsv"
     conda:
         "../envs/realscale.yaml"
     threads: 1
     params:
-        code=code_version_of("../workflow_scripts/train_food_segmenter.py"),
+        code=code_version_of("../workflow_scripts/train_food_finder.py"),
         find=config["find"],
         seed=SEED,
     script:
-        "../workflow_scripts/train_food_segmenter.py"
+        "../workflow_scripts/train_food_finder.py"

@@ -146,9 +146,10 @@ def test_estimate_photo_scales_the_reconstruction_and_answers(tmp_path):
     card = {"method": "pairwise", "encoder": "efficientnet-lite0", "info": {"epochs": 1}}
     answer = estimate_photo(
         "lunch", inputs, card, "apple", FOODS, np.arange(views), str(tmp_path / "lunch.json"),
-        str(tmp_path / "lunch.glb"), log=lambda *_: None,
+        str(tmp_path / "lunch.glb"), log=lambda *_: None, plausibility=False,
     )
     assert answer == json.loads((tmp_path / "lunch.json").read_text())
+    assert answer["volume_source"] == "model" and answer["model_volume_ml"] == answer["volume_ml"]
     assert answer["v_hat"] == pytest.approx(50.0, rel=1e-5)
     assert answer["volume_ml"] == pytest.approx(50.0 * sphere.volume, rel=1e-5)
     assert answer["mesh_volume_ml"] == pytest.approx(answer["volume_ml"], rel=1e-4)
@@ -159,6 +160,49 @@ def test_estimate_photo_scales_the_reconstruction_and_answers(tmp_path):
     assert answer["plate_found"] is False and answer["confident"] is False
     assert len(answer["warnings"]) == 1 and "no plate or reference object" in answer["warnings"][0]
     assert answer["trained_on"].startswith("unknown")
+
+
+def test_a_photo_with_nothing_of_known_size_gets_its_category_typical_portion(tmp_path):
+    from realscale.plausible import volume_range_ml
+    from realscale.scale_model import ScaleMLP, ScaleModel, input_dim, save_model
+
+    dim, views = 8, 4
+    net = ScaleMLP(input_dim("pairwise", dim), (16, 8), math.log(50.0), math.log(50.0) + 1e-6)  # v_hat = 50
+    save_model(ScaleModel(net=net, method="pairwise", feat_dim=dim, geom_dim=0), tmp_path / "model.pt")
+    np.save(tmp_path / "photo.npy", np.zeros(dim, np.float32))
+    np.save(tmp_path / "renders.npy", np.zeros((views, dim), np.float32))
+    sphere = trimesh.creation.icosphere(subdivisions=3)
+    sphere.export(tmp_path / "canonical.ply")
+    (tmp_path / "recon.json").write_text(json.dumps({"V_recon": float(sphere.volume), "backend": "silhouette"}))
+    (tmp_path / "meta.json").write_text(json.dumps({"source": "snack.jpg", "note": ""}))
+    inputs = EstimateInputs(
+        model=str(tmp_path / "model.pt"), photo_feature=str(tmp_path / "photo.npy"),
+        render_feature=str(tmp_path / "renders.npy"), mesh=str(tmp_path / "canonical.ply"),
+        sidecar=str(tmp_path / "recon.json"), meta=str(tmp_path / "meta.json"),
+    )
+    card = {"method": "pairwise", "encoder": "efficientnet-lite0"}
+
+    def answer(category, reference=None):
+        return estimate_photo("snack", inputs, card, category, FOODS, np.arange(views), str(tmp_path / "snack.json"),
+                              str(tmp_path / "snack.glb"), log=lambda *_: None, reference=reference)
+
+    low, typical, high = volume_range_ml(FOODS["apple"])
+    assert low < typical < high
+    bare = answer("apple")  # no plate, no reference object
+    assert bare["volume_ml"] == pytest.approx(typical) and bare["volume_source"] == "typical portion"
+    assert bare["model_volume_ml"] == pytest.approx(50.0 * sphere.volume, rel=1e-5) and not bare["confident"]
+    assert bare["mesh_volume_ml"] == pytest.approx(typical, rel=1e-3)  # the mesh follows the answer
+    assert bare["kcal"] == pytest.approx(energy(typical, "apple", FOODS)["kcal"])
+    assert any("typical apple" in w for w in bare["warnings"])
+    # With a coin the model's number stands, unless it is outside the category's plausible range.
+    coin = Reference(name="coin_cny_1yuan", box="10,10,30,30", size_m=0.025)
+    model_ml = 50.0 * sphere.volume
+    spec = FOODS["litchi"] if model_ml > volume_range_ml(FOODS["litchi"])[2] else FOODS["apple"]
+    clipped = answer(spec.category, coin)
+    assert clipped["volume_source"] == "plausible range" and not clipped["confident"]
+    assert clipped["volume_ml"] == pytest.approx(volume_range_ml(spec)[2])
+    unknown = answer("", coin)  # no category: nothing to check against
+    assert unknown["volume_source"] == "model" and unknown["volume_ml"] == pytest.approx(model_ml, rel=1e-5)
 
 
 SUMMARY = {"datasets": ["synthfood"], "items": 84, "photos": 252, "categories": ["apple", "cheese"],
@@ -224,7 +268,9 @@ def test_estimates_of_fresh_photos(tmp_path):
     cheese = json.loads((workdir / "estimates/snack_cheese.json").read_text())
     # the default method blends where a coin is given, from coin_prior fitted on the training photos
     assert apple["method"] == cheese["method"] == "pairwise_geom_coin"
-    assert apple["volume_ml"] == pytest.approx(math.sqrt(apple["parts"]["pairwise_geom"] * apple["parts"]["coin_prior"]))
+    assert apple["model_volume_ml"] == pytest.approx(math.sqrt(apple["parts"]["pairwise_geom"] * apple["parts"]["coin_prior"]))
+    # the answer is the model's, or the plausible range's end (this tiny model is barely trained)
+    assert apple["volume_ml"] == pytest.approx(apple["model_volume_ml"]) or apple["volume_source"] == "plausible range"
     # the apple's side files are used as given; the cheese's coin and category are sought
     assert apple["reference_object"]["source"] == "given" and apple["category_found"]["source"] == "given"
     assert cheese["category_found"]["source"] in ("found", "unknown")
@@ -233,7 +279,7 @@ def test_estimates_of_fresh_photos(tmp_path):
     if coin_finder["model"] is None:  # 96 px training photos: their coins are too small to propose
         assert "training photos" in coin_finder["reason"] and cheese["reference_object"] is None
     if cheese["reference_object"] is None:  # the generated photo shows no coin
-        assert cheese["parts"]["coin_prior"] is None and cheese["volume_ml"] == pytest.approx(cheese["parts"]["pairwise_geom"])
+        assert cheese["parts"]["coin_prior"] is None and cheese["model_volume_ml"] == pytest.approx(cheese["parts"]["pairwise_geom"])
     else:
         assert cheese["reference_object"]["source"] == "found"
     assert json.loads((workdir / "results/models/reference/coin_prior.json").read_text())["training_photos"] >= 1

@@ -191,25 +191,57 @@ def cell_colours(photo):
     return cv2.resize(photo, (w, h), interpolation=cv2.INTER_AREA).astype(np.float64) / 255.0
 
 
-def food_scene(rng):
-    photo, _ = scene(rng, coin=False)
-    mask = np.zeros(photo.shape[:2], np.uint8)
-    # the scene's food is the ellipse at the centre; recolour it so that it is the only warm blob
-    cv2.ellipse(mask, (160, 120), (60, 45), 0, 0, 360, 1, -1)
-    photo[mask > 0] = np.clip(photo[mask > 0].astype(int) * 0 + rng.integers([180, 60, 20], [240, 120, 60]), 0, 255)
+def food_scene(rng, size=(320, 240)):
+    """A table with grain and one warm food ellipse somewhere on it: the photo and its mask."""
+    width, height = size
+    photo = np.clip(rng.uniform(90, 160, 3) + rng.normal(0, 6, (height, width, 1)), 0, 255).astype(np.uint8)
+    mask = np.zeros((height, width), np.uint8)
+    axes = (int(rng.integers(25, 70)), int(rng.integers(20, 50)))
+    centre = (int(rng.integers(axes[0] + 5, width - axes[0] - 5)), int(rng.integers(axes[1] + 5, height - axes[1] - 5)))
+    cv2.ellipse(mask, centre, axes, 0, 0, 360, 1, -1)
+    photo[mask > 0] = rng.integers([180, 60, 20], [240, 120, 60])
     return photo, mask > 0
 
 
-def test_learned_food_segmenter_finds_the_food_without_a_prompt():
-    from realscale.find.segmenter import FoodSegmenter, fit_food_segmenter, segment_food
+def mask_box(mask):
+    ys, xs = np.nonzero(mask)
+    return (float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1))
+
+
+def test_max_sum_box_holds_the_positive_block_and_nothing_else():
+    from realscale.find.food_box import max_sum_box
+
+    values = np.full((12, 15), -1.0)
+    values[3:7, 5:11] = 2.0
+    values[0, 0] = 3.0  # a lone cell worth less than the block
+    assert max_sum_box(values) == (5, 3, 11, 7)
+    assert max_sum_box(np.full((4, 4), -0.1)) is None
+
+
+def test_food_box_finder_finds_the_food_and_its_refinement_tightens_the_proposal():
+    from realscale.find.food_box import THRESHOLD, FoodBoxFinder, find_food_box, fit_food_box_finder, max_sum_box
+    from realscale.find.segmenter import fit_food_segmenter
 
     rng = np.random.default_rng(6)
-    train = [food_scene(rng) for _ in range(8)]
-    segmenter = fit_food_segmenter([p for p, _ in train], [m for _, m in train], cell_colours)
-    segmenter = FoodSegmenter.from_dict(json.loads(json.dumps(segmenter.to_dict())))
-    photo, truth = food_scene(rng)
-    mask, score = segment_food(photo, segmenter, cell_colours)
-    iou = (mask & truth).sum() / (mask | truth).sum()
-    assert iou > 0.75 and score > 0.5
+    size = (160, 120)
+    train = [food_scene(rng, size) for _ in range(24)]
+    maps = [cell_colours(p) for p, _ in train]
+    segmenter = fit_food_segmenter(maps, [m for _, m in train])
+    finder = fit_food_box_finder(maps, [mask_box(m) for _, m in train], [p.shape[:2] for p, _ in train], segmenter)
+    finder = FoodBoxFinder.from_dict(json.loads(json.dumps(finder.to_dict())))
+    found_iou, proposal_iou = [], []
+    for _ in range(12):
+        photo, truth = food_scene(rng, size)
+        found = find_food_box(cell_colours(photo), finder, photo.shape[:2])
+        assert found.score > 0.5
+        found_iou.append(box_iou(found.box, np.array([mask_box(truth)]))[0])
+        scores, _ = finder.grid(cell_colours(photo))
+        x0, y0, x1, y1 = max_sum_box(scores - THRESHOLD)
+        sx, sy = size[0] / scores.shape[1], size[1] / scores.shape[0]
+        proposal_iou.append(box_iou((x0 * sx, y0 * sy, x1 * sx, y1 * sy), np.array([mask_box(truth)]))[0])
+    assert np.mean(np.array(found_iou) >= 0.7) >= 0.9 and np.median(found_iou) > 0.85, found_iou
+    assert np.mean(found_iou) > np.mean(proposal_iou) + 0.03, (found_iou, proposal_iou)
+    table = np.full((120, 160, 3), 120, np.uint8)  # no food: no cell scores as food
+    assert find_food_box(cell_colours(table), finder, table.shape[:2]) is None
     with pytest.raises(ValueError, match="one kind"):
-        fit_food_segmenter([photo], [np.zeros_like(truth)], cell_colours)
+        fit_food_segmenter(maps[:1], [np.zeros_like(train[0][1])])

@@ -55,8 +55,14 @@ with logs.reported_errors(log):
         log=log.info,
         reference=scale.reference,
         blend=params.method if params.method != params.model_method else None,
-        extra={"reference_object": scale.to_dict(), "category_found": category.to_dict(), "mask_quality": quality.to_dict()},
+        extra={
+            "food_found": read_json(inputs.food, "food finding"),
+            "reference_object": scale.to_dict(),
+            "category_found": category.to_dict(),
+            "mask_quality": quality.to_dict(),
+        },
         extra_warnings=quality.problems,
+        plausibility=params.plausibility,
     )
     estimate_figure(
         snakemake.output.answer, inputs.photo, inputs.mask, inputs.renders, render_settings(params.render),

@@ -6,36 +6,55 @@ hand_over(snakemake)  # into the run's warm worker, if it has one, before the he
 
 from realscale import logs
 from realscale.estimate import find_plate_mask
+from realscale.errors import InputError
 from realscale.find.embed import FeatureMaps
-from realscale.find.segmenter import FoodSegmenter, segment_food
-from realscale.io import image_size, load_image, read_json
-from realscale.segment import box_from_file, save_mask, segment_frames, validate_mask
+from realscale.find.food_box import FoodBoxFinder, find_food_box
+from realscale.io import image_size, load_image, read_json, write_json
+from realscale.segment import box_from_file, save_mask, segment, segment_frames
 
 log = logs.configure(snakemake.log[0], "estimate_segment")
 with logs.reported_errors(log):
     name = snakemake.wildcards.name
-    if snakemake.params.method == "learned":  # no mask and no box beside the photo
-        fitted = read_json(snakemake.input.food_model, "food segmenter")
-        mask, score = segment_food(load_image(snakemake.input.photo), FoodSegmenter.from_dict(fitted), FeatureMaps(fitted["encoder"]))
-        save_mask(validate_mask(mask, snakemake.input.photo), snakemake.output.mask)
-        log.info("%s: learned food mask, %.1f%% of the photo, score %.2f", name, 100 * mask.mean(), score)
+    inputs, method = snakemake.input, snakemake.params.method
+    if method == "learned":  # no mask and no box beside the photo: find the food's box
+        fitted = read_json(inputs.food_model, "food finder")
+        photo = load_image(inputs.photo)
+        found = find_food_box(FeatureMaps(fitted["encoder"])(photo), FoodBoxFinder.from_dict(fitted), photo.shape[:2])
+        if found is None:
+            raise InputError(
+                f"no food was found in the photo of {name!r}: put the food's box ({name}.box.txt) or mask "
+                f"({name}.mask.png) beside it in inputs/",
+                path=inputs.photo,
+            )
+        box = tuple(round(v) for v in found.box)
+        food = {"source": "found", "box": list(box), "score": round(found.score, 3)}
+        try:
+            mask = segment("grabcut", inputs.photo, box=box)
+            log.info("%s: food found in box %s (score %.2f), masked by GrabCut", name, box, found.score)
+        except InputError as exc:  # GrabCut took nothing in the found box: search the photo without it
+            mask = segment("grabcut", inputs.photo)
+            food.update(segmenter="grabcut", note=f"the found box gave no mask ({exc.message}): GrabCut without a box")
+            log.info("%s: %s", name, food["note"])
+        save_mask(mask, snakemake.output.mask)
     else:
+        box = box_from_file(inputs.get("box"), read_json(inputs.meta)["original_size"], image_size(inputs.photo))
         segment_frames(
-            method=snakemake.params.method,
+            method=method,
             item_id=name,
             frame_ids=["photo"],
-            photo_paths=[snakemake.input.photo],
-            provided_mask_paths=[snakemake.input.get("given")],
+            photo_paths=[inputs.photo],
+            provided_mask_paths=[inputs.get("given")],
             out_paths=[snakemake.output.mask],
             params={"sam_checkpoint": snakemake.params.sam_checkpoint},
             log=log.info,
-            boxes=[
-                box_from_file(
-                    snakemake.input.get("box"),
-                    read_json(snakemake.input.meta)["original_size"],
-                    image_size(snakemake.input.photo),
-                )
-            ],
+            boxes=[box],
         )
-    found = find_plate_mask(snakemake.input.photo, snakemake.output.plate_mask)
-    log.info("%s: %s", name, "plate found" if found else "no plate found")
+        if method == "provided":
+            food = {"source": "given", "given": "mask"}
+        elif box is not None:
+            food = {"source": "given", "given": "box", "box": list(box)}
+        else:
+            food = {"source": "found", "segmenter": method}
+    write_json(snakemake.output.food, food)
+    plate = find_plate_mask(inputs.photo, snakemake.output.plate_mask)
+    log.info("%s: %s", name, "plate found" if plate else "no plate found")

@@ -170,6 +170,7 @@ def estimate_photo(
     blend: str | None = None,
     extra: Mapping | None = None,
     extra_warnings: Sequence[str] = (),
+    plausibility: bool = True,
 ) -> dict:
     """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
 
@@ -179,12 +180,16 @@ def estimate_photo(
     (``methods.BLEND_METHODS``) then averages the model's volume in log space with its reference
     part's (``inputs.reference_fit``) where the photo shows a reference object; the answer's
     ``parts`` holds both. ``extra`` keys (what was given or found) are added to the answer, and
-    ``extra_warnings`` (a failed mask check) to its warnings.
+    ``extra_warnings`` (a failed mask check) to its warnings. With ``plausibility``, a photo with
+    nothing of known size gets its category's typical portion, and a volume outside the
+    category's plausible range its nearest end (:mod:`.plausible`); ``model_volume_ml`` keeps
+    the model's own number.
     """
     # Deferred: the scale model brings torch (~3.5 s) and the blend pandas, which the other
     # estimate jobs never need.
     from .blend import WEIGHT, geometric_blend
     from .methods import BLEND_METHODS
+    from .plausible import plausible_volume
     from .priors import ReferencePriors
     from .references import geom_cues
     from .scale_model import PairData, load_model, predict_scale, write_real_scale_mesh
@@ -237,13 +242,21 @@ def estimate_photo(
             volume_ml = blended
         log(f"{name}: {blend} = {learned_name} {parts[learned_name]:.1f} mL with {reference_name} "
             + ("(no reference object in the photo: not blended)" if v_reference is None else f"{v_reference:.1f} mL"))
-    v_used = volume_ml / v_recon
     warnings = [*extra_warnings, *photo_warnings(card.get("training_data"), category, plate_found, has_reference=reference is not None)]
+    model_ml = volume_ml
+    checked = plausible_volume(volume_ml, foods.get(category), plate_found or reference is not None) if plausibility else None
+    if checked is not None and checked.warning:
+        std_ml *= checked.volume_ml / volume_ml
+        volume_ml = checked.volume_ml
+        warnings.append(checked.warning)
+    v_used = volume_ml / v_recon
     mesh_ml = write_real_scale_mesh(inputs.mesh, v_used, out_glb)
     answer = {
         "name": name,
         "volume_ml": volume_ml,
         "volume_ml_std_over_views": std_ml,
+        "model_volume_ml": model_ml,
+        **(checked.to_dict() if checked else {"volume_source": "model", "plausible_range_ml": None}),
         "views": int(len(view_idx)),
         **energy(volume_ml, category, foods),
         "category": category,
@@ -322,10 +335,13 @@ def collect_estimates(json_paths: Sequence[str], out_csv: str) -> None:
                 "method": answer.get("method", ""),
                 "volume_ml": answer["volume_ml"],
                 "volume_ml_std": answer["volume_ml_std_over_views"],
+                "volume_source": answer.get("volume_source", "model"),
+                "model_volume_ml": answer.get("model_volume_ml", answer["volume_ml"]),
                 "kcal": answer["kcal"],
                 "kcal_reason": answer["kcal_reason"],
                 "mesh": answer["mesh"],
                 "confident": answer["confident"],
+                "food_source": (answer.get("food_found") or {}).get("source", ""),
                 "category_source": (answer.get("category_found") or {}).get("source", ""),
                 "scale_object": (answer.get("reference_object") or {}).get("name", ""),
                 "scale_source": (answer.get("reference_object") or {}).get("source", ""),
@@ -363,6 +379,12 @@ def estimate_figure(
         axes[0].add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="yellow", linewidth=1.5))
         score = f" {scale_object['score']:.2f}" if scale_object.get("score") is not None else ""
         axes[0].text(x0, y0 - 4, f"{scale_object['name']} ({scale_object.get('source', 'given')}{score})", color="yellow", fontsize=7)
+    food = answer.get("food_found") or {}
+    if food.get("box"):  # the food's box: found (with its score) or given
+        x0, y0, x1, y1 = food["box"]
+        axes[0].add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="lime", linewidth=1, linestyle="--"))
+        score = f" {food['score']:.2f}" if food.get("score") is not None else ""
+        axes[0].text(x0, y1 + 12, f"{answer['category'] or 'food'} ({food['source']}{score})", color="lime", fontsize=7)
     axes[0].set_title("photo and mask")
     for axis, view in zip(axes[1:], picks):
         image = load_image(Path(render_dir) / view["file"])
@@ -377,9 +399,11 @@ def estimate_figure(
     for axis in axes:
         axis.axis("off")
     kcal = "kcal: n/a (" + answer["kcal_reason"] + ")" if answer["kcal"] is None else f"{answer['kcal']:.0f} kcal"
+    source = answer.get("volume_source", "model")
     fig.suptitle(
-        f"{answer['name']}: {answer['volume_ml']:.0f} mL ± {answer['volume_ml_std_over_views']:.0f} (spread over "
-        f"{answer['views']} views) · {kcal} · category {answer['category'] or 'unknown'}"
+        f"{answer['name']}: {answer['volume_ml']:.0f} mL"
+        + (f" ({source})" if source != "model" else f" ± {answer['volume_ml_std_over_views']:.0f} (spread over {answer['views']} views)")
+        + f" · {kcal} · category {answer['category'] or 'unknown'}"
         + (f" ({answer['category_found']['source']})" if answer.get("category_found") else ""),
         fontsize=11,
     )

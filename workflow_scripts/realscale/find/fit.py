@@ -12,6 +12,7 @@ from ..segment import parse_box
 from ..study import read_study_table
 from .category import fit_category_probe
 from .coins import Embed, fit_detector, photo_proposals
+from .food_box import fit_food_box_finder
 from .segmenter import fit_food_segmenter
 
 Log = Callable[[str], None]
@@ -79,12 +80,41 @@ def fit_category_on_study(study_npz: str, items_csv: str, l2: float, log: Log = 
     return probe.to_dict()
 
 
+#: The food finder's training photos at most (a seeded sample): their feature maps are held in
+#: memory, about 3.4 MB each.
+FOOD_MAX_PHOTOS = 600
+
+
+def _food_box(row, mask: np.ndarray):
+    """The frame's food box (its ``food_box``, else its mask's box); None for an empty mask."""
+    box = parse_box(cell_text(getattr(row, "food_box", "")))
+    if box is not None:
+        return box
+    if not mask.any():
+        return None
+    ys, xs = np.nonzero(mask)
+    return (float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1))
+
+
 def fit_food_on_frames(frames: pd.DataFrame, maps, l2: float, seed: int, log: Log = print) -> dict:
-    """The prompt-free food segmenter fitted on ``frames``' photos and their dataset masks."""
-    photos, masks = [], []
-    for row in frames.itertuples(index=False):
-        photos.append(load_image(row.photo))
+    """The food finder (segmenter and box) fitted on ``frames``' photos, their dataset masks and
+    food boxes."""
+    if len(frames) > FOOD_MAX_PHOTOS:
+        frames = frames.sample(n=FOOD_MAX_PHOTOS, random_state=seed)
+    features, masks, boxes, shapes = [], [], [], []
+    for n, row in enumerate(frames.itertuples(index=False), start=1):
+        photo = load_image(row.photo)
+        features.append(maps(photo))
         masks.append(load_image(row.mask, mode="L") > 127)
-    segmenter = fit_food_segmenter(photos, masks, maps, l2=l2, seed=seed)
+        boxes.append(_food_box(row, masks[-1]))
+        shapes.append(photo.shape[:2])
+        if n % 50 == 0 or n == len(frames):
+            log(f"feature maps of {n}/{len(frames)} training photos")
+    segmenter = fit_food_segmenter(features, masks, l2=l2, seed=seed)
     log(f"food segmenter: fitted on {segmenter.info}")
-    return segmenter.to_dict()
+    with_box = [i for i, box in enumerate(boxes) if box is not None]
+    finder = fit_food_box_finder(
+        [features[i] for i in with_box], [boxes[i] for i in with_box], [shapes[i] for i in with_box], segmenter, seed=seed
+    )
+    log(f"food box finder: fitted on {finder.info}")
+    return finder.to_dict()

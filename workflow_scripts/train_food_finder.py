@@ -1,4 +1,4 @@
-"""Rule train_food_segmenter: the prompt-free food segmenter, fitted on the training items' masks."""
+"""Rule train_food_finder: the food finder of a bare photo (cell scorer and box regression), fitted on the training items."""
 
 from realscale.worker import hand_over
 
@@ -9,7 +9,7 @@ from realscale.find.embed import FeatureMaps
 from realscale.find.fit import fit_food_on_frames, training_frames
 from realscale.io import write_json
 
-log = logs.configure(snakemake.log[0], "train_food_segmenter")
+log = logs.configure(snakemake.log[0], "train_food_finder")
 with logs.reported_errors(log):
     settings = snakemake.params.find
     frames = training_frames(snakemake.input.item_sheet, snakemake.input.frame_sheet)
