@@ -7,8 +7,10 @@ One top-view photo per test item, from shots that no workflow run reads (``--min
 default), is copied into RUN/inputs/ twice: ``bare_<stem>.jpg`` alone, and ``given_<stem>.jpg``
 with ``.box.txt``, ``.ref.txt`` and ``.txt`` from the dataset's annotation. Then ``snakemake -j2
 estimates/all.csv`` runs in RUN (with ``--configfile`` where given), and the APE of each answer
-against the workbook's volume is tabulated, with how often the coin and the category were found
-and right. Photos already estimated are not redone.
+against the workbook's volume is tabulated, with the mass's against the workbook's weighing (an
+estimate's mass uses its category's density from ``config/foods.csv``), how often the coin and
+the category were found and right, and how often the food was found (the box of the food
+finder, ``estimate.segment: learned``, with IoU >= 0.7 against the annotated one). Photos already estimated are not redone.
 """
 
 from __future__ import annotations
@@ -81,8 +83,10 @@ def main() -> None:
     subprocess.run(command, cwd=args.run, check=True)
     rows = {"bare": [], "given": []}
     for item, (bare, given) in names.items():
-        truth = workbook[item].volume_ml
-        coin = annotated_boxes(args.ecustfd / "Annotations" / f"{unseen[item]}.xml").get("coin", [None])[0]
+        truth, mass = workbook[item].volume_ml, workbook[item].mass_g
+        boxes = annotated_boxes(args.ecustfd / "Annotations" / f"{unseen[item]}.xml")
+        food_box = next(b[0] for n, b in boxes.items() if n != "coin")
+        coin = boxes.get("coin", [None])[0]
         for kind, name in (("bare", bare), ("given", given)):
             answer = json.loads((args.run / "estimates" / f"{name}.json").read_text())
             ref = answer.get("reference_object")
@@ -91,17 +95,21 @@ def main() -> None:
             rows[kind].append({
                 "item": item,
                 "ape": abs(answer["volume_ml"] - truth) / truth * 100,
+                "mass_ape": abs(answer["mass_g"] - mass) / mass * 100 if answer.get("mass_g") else float("nan"),
+                "food_right": bool((answer.get("food_found") or {}).get("box"))
+                and box_iou(food_box, np.array([answer["food_found"]["box"]]))[0] >= 0.7,
                 "coin": bool(ref),
                 "coin_right": coin_right,
                 "category_right": answer["category"] == CATEGORY_NAMES.get(item.rstrip("0123456789"), item.rstrip("0123456789")),
                 "confident": answer["confident"],
             })
-    print("| what the user gives | photos | MAPE (%) | coin used | coin right | category right | confident |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print("| what the user gives | photos | MAPE (%) | mass MAPE (%) | food box right | coin used | coin right | category right | confident |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for kind, label in (("given", "food box, coin box and category typed in"), ("bare", "the photo alone")):
         r = rows[kind]
         print(
-            f"| {label} | {len(r)} | {np.mean([x['ape'] for x in r]):.1f} | {np.mean([x['coin'] for x in r]):.0%} | "
+            f"| {label} | {len(r)} | {np.mean([x['ape'] for x in r]):.1f} | {np.nanmean([x['mass_ape'] for x in r]):.1f} | "
+            f"{np.mean([x['food_right'] for x in r]):.0%} | {np.mean([x['coin'] for x in r]):.0%} | "
             f"{np.mean([x['coin_right'] for x in r]):.0%} | {np.mean([x['category_right'] for x in r]):.0%} | "
             f"{np.mean([x['confident'] for x in r]):.0%} |"
         )

@@ -84,7 +84,7 @@ def make_workdir(root: Path, item_frames: int, frames_per_item: int = 10) -> Pat
         foods, per_category, frames_per_item, config["dataset"]["seed"], config["dataset"]["test_fraction"]
     )
     items = plan.items.assign(
-        gt_volume_ml=100.0, gt_mesh="", food_code="", density_g_per_ml=1.0, kcal_per_g=1.0, gt_kcal=100.0, flag=""
+        gt_volume_ml=100.0, gt_mesh="", food_code="", density_g_per_ml=1.0, kcal_per_g=1.0, gt_mass_g=100.0, gt_kcal=100.0, flag=""
     )
     items["dataset_split"] = items.split
     for item in items.item_id:

@@ -6,6 +6,7 @@ import shutil
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -260,6 +261,18 @@ def test_photos_csv_disagreeing_rows_and_bad_volume(tmp_path):
         adapters.scan("photos_csv", {"csv": str(csv)}, ScanSettings(frames_per_item=1))
 
 
+def test_photos_csv_optional_mass(tmp_path):
+    csv = tmp_path / "p.csv"
+    layouts.write_png(tmp_path / "a.png")
+    csv.write_text("item_id,category,photo,gt_volume_ml,mass_g\nx_1,tofu,a.png,10,12.5\nx_1,tofu,a.png,10,12.5\ny_1,bun,a.png,20,\n")
+    found = adapters.scan("photos_csv", {"csv": str(csv)}, ScanSettings(frames_per_item=1))
+    masses = found.items.set_index("item_id").mass_g
+    assert masses["x_1"] == 12.5 and np.isnan(masses["y_1"])
+    csv.write_text("item_id,category,photo,gt_volume_ml,mass_g\nx_1,tofu,a.png,10,12\nx_1,tofu,a.png,10,13\n")
+    with pytest.raises(InputError, match=r"item 'x_1': mass_g in .* must be one number > 0 per item"):
+        adapters.scan("photos_csv", {"csv": str(csv)}, ScanSettings(frames_per_item=1))
+
+
 # --------------------------------------------------------------------------- shared pieces
 
 
@@ -313,6 +326,10 @@ def test_stage_photo_item_writes_canonical_layout_and_sheets(tmp_path):
     assert list(items.columns)[:4] == ["item_id", "category", "split", "gt_volume_ml"]
     assert items.set_index("item_id").loc["carrot_8", "gt_kcal"] == pytest.approx(layouts.volume_ml("carrot_8") * 0.8 * 1.5, rel=1e-3)
     assert len(frames) == 12 and frames.plate_mask.eq("").all()
+    # an estimate's density is the category's; the truth is the weighed mass and its own kcal/g
+    carrot = items.set_index("item_id").loc["carrot_8"]
+    assert carrot["gt_mass_g"] == pytest.approx(found.items.set_index("item_id").loc["carrot_8", "mass_g"])
+    assert carrot["density_g_per_ml"] == pytest.approx(0.8, rel=1e-3)  # no carrot in the foods table: the training median
 
 
 def test_stage_photos_mask_from_alpha_or_grabcut(tmp_path):

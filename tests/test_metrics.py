@@ -86,6 +86,26 @@ def test_kcal_conversion_and_energy_metrics():
     assert e["kcal_MAE"] == pytest.approx(10.0) and e["kcal_MAPE_pct"] == pytest.approx(10.0)
 
 
+def test_mass_and_kcal_of_an_estimate_use_the_category_density_not_the_items_own():
+    # The item weighed 120 g for its 100 mL (density 1.2); the category's density is 1.0. A
+    # perfect volume then misses the mass by the density's error, as a user's estimate would.
+    items = pd.DataFrame(
+        {
+            "item_id": ["A", "B"], "category": ["rice", "rice"], "split": ["test", "test"],
+            "gt_volume_ml": [100.0, 50.0], "density_g_per_ml": [1.0, 1.0], "kcal_per_g": [2.0, 2.0],
+            "gt_mass_g": [120.0, np.nan], "gt_kcal": [240.0, np.nan],
+        }
+    )
+    pred = pd.DataFrame({"item_id": ["A", "B"], "frame_id": ["f0", "f0"], "V_est_ml": [100.0, 55.0], "headline": [True, True]})
+    pred["method"], pred["encoder"], pred["recon"] = "pairwise", "enc", "silhouette"
+    row = metrics_table(pred, items).iloc[0]
+    assert row["MAPE_pct"] == pytest.approx((0 + 10) / 2)
+    # A: 100 g against 120 g weighed; B (not weighed): 55 g against 50 mL x 1.0
+    assert row["mass_MAPE_pct"] == pytest.approx(100 * (20 / 120 + 5 / 50) / 2)
+    assert row["mass_MAE_g"] == pytest.approx((20 + 5) / 2)
+    assert row["kcal_MAPE_pct"] == pytest.approx(100 * (40 / 240 + 10 / 100) / 2)
+
+
 def _items():
     return pd.DataFrame(
         {

@@ -26,9 +26,10 @@ ITEM_COLUMNS = [
     "gt_volume_ml",
     "gt_mesh",
     "food_code",
-    "density_g_per_ml",
-    "kcal_per_g",
-    "gt_kcal",
+    "density_g_per_ml",  # the category's (config/foods.csv): what an estimate's mass uses
+    "kcal_per_g",  # likewise the category's
+    "gt_mass_g",  # the item's own: weighed where the dataset weighed it, else volume x density
+    "gt_kcal",  # the item's own: gt_mass_g x its own kcal/g where the dataset gives one
     "flag",  # a dataset's own doubt about the item (e.g. an implausible density), kept, not dropped
     "dataset_split",  # the dataset's own split; ``split`` differs in a cross-dataset run
 ]

@@ -35,7 +35,8 @@ SIZE_BUCKETS: tuple[tuple[str, float, float, bool, bool], ...] = (
 SIZE_BUCKET_ORDER: tuple[str, ...] = tuple(bucket[0] for bucket in SIZE_BUCKETS)
 
 VOLUME_METRICS: tuple[str, ...] = ("MAE_ml", "MAPE_pct", "pearson_r", "R2", "cos_sim")
-ENERGY_METRICS: tuple[str, ...] = ("kcal_MAE", "kcal_MAPE_pct")
+# Mass and kcal of an estimate use the category's density and energy, never the item's own.
+ENERGY_METRICS: tuple[str, ...] = ("mass_MAE_g", "mass_MAPE_pct", "kcal_MAE", "kcal_MAPE_pct")
 TABLE_METRICS: tuple[str, ...] = ("n_items",) + VOLUME_METRICS + ENERGY_METRICS
 METHOD_KEYS: tuple[str, ...] = ("method", "encoder", "recon")
 
@@ -128,20 +129,23 @@ def kcal_from_volume(volume_ml, density_g_per_ml, kcal_per_g):
     return float(result) if result.ndim == 0 else result
 
 
-def energy_metrics(est_kcal, gt_kcal) -> dict[str, float]:
-    """kcal_MAE and kcal_MAPE_pct over items whose energies are both finite (MAPE over gt > 0)."""
-    est = _as_float_array(est_kcal)
-    gt = _as_float_array(gt_kcal)
+def _mae_and_mape(est, gt) -> tuple[float, float]:
+    """(MAE, MAPE %) over the pairs that are both finite (MAPE over gt > 0); NaN where none."""
+    est, gt = _as_float_array(est), _as_float_array(gt)
     keep = np.isfinite(est) & np.isfinite(gt)
     est, gt = est[keep], gt[keep]
-    out = {"kcal_MAE": float("nan"), "kcal_MAPE_pct": float("nan")}
-    if est.size:
-        out["kcal_MAE"] = float(np.abs(est - gt).mean())
+    mae = float(np.abs(est - gt).mean()) if est.size else float("nan")
     positive = gt > 0
-    if positive.any():
-        out["kcal_MAPE_pct"] = float(
-            100.0 * (np.abs(est[positive] - gt[positive]) / gt[positive]).mean()
-        )
+    mape = float(100.0 * (np.abs(est[positive] - gt[positive]) / gt[positive]).mean()) if positive.any() else float("nan")
+    return mae, mape
+
+
+def energy_metrics(est_kcal, gt_kcal, est_mass=None, gt_mass=None) -> dict[str, float]:
+    """kcal_MAE and kcal_MAPE_pct (and mass_MAE_g and mass_MAPE_pct where masses are given) over
+    items whose values are both finite (MAPE over gt > 0)."""
+    out = dict(zip(("kcal_MAE", "kcal_MAPE_pct"), _mae_and_mape(est_kcal, gt_kcal)))
+    if est_mass is not None:
+        out.update(zip(("mass_MAE_g", "mass_MAPE_pct"), _mae_and_mape(est_mass, gt_mass)))
     return out
 
 
@@ -224,12 +228,16 @@ def _item_level(
         merged = merged[merged["split"].astype(str) == config.split]
     merged = merged.copy()
     merged["size_bucket"] = [size_bucket(v) for v in merged["gt_volume_ml"]]
-    density = merged.get("density_g_per_ml", pd.Series(np.nan, index=merged.index))
-    kcal_per_g = merged.get("kcal_per_g", pd.Series(np.nan, index=merged.index))
+    # The items sheet's density and kcal/g are the category's (what an estimate knows); its
+    # gt_mass_g and gt_kcal are the item's own, where the dataset weighed it.
+    density = merged.get("density_g_per_ml", pd.Series(np.nan, index=merged.index)).astype(float)
+    kcal_per_g = merged.get("kcal_per_g", pd.Series(np.nan, index=merged.index)).astype(float)
+    merged["mass_est"] = merged["V_est_ml"].astype(float) * density
     merged["kcal_est"] = kcal_from_volume(merged["V_est_ml"], density, kcal_per_g)
-    gt_from_volume = kcal_from_volume(merged["gt_volume_ml"], density, kcal_per_g)
+    gt_mass = merged.get("gt_mass_g", pd.Series(np.nan, index=merged.index)).astype(float)
+    merged["mass_gt"] = np.where(np.isfinite(gt_mass), gt_mass, merged["gt_volume_ml"].astype(float) * density)
     gt_kcal = merged.get("gt_kcal", pd.Series(np.nan, index=merged.index)).astype(float)
-    merged["kcal_gt"] = np.where(np.isfinite(gt_kcal), gt_kcal, gt_from_volume)
+    merged["kcal_gt"] = np.where(np.isfinite(gt_kcal), gt_kcal, merged["mass_gt"] * kcal_per_g)
     return merged
 
 
@@ -244,7 +252,8 @@ def metrics_table(
     """One row per method/encoder/recon (and per group, e.g. ``("size_bucket",)`` or ``("category",)``).
 
     Columns: method, encoder, recon, *group_cols, protocol, upper_bound, n_items, MAE_ml (mL),
-    MAPE_pct (%), pearson_r, R2, cos_sim, kcal_MAE (kcal), kcal_MAPE_pct (%). Ground truth comes
+    MAPE_pct (%), pearson_r, R2, cos_sim, mass_MAE_g (g), mass_MAPE_pct (%), kcal_MAE (kcal),
+    kcal_MAPE_pct (%). Ground truth comes
     from ``items_df``; ``all_frames`` first averages each item's V_est over all its frames, and
     ``per_photo`` counts every photo (frame) as its own sample.
     """
@@ -261,7 +270,7 @@ def metrics_table(
         row["protocol"] = "per_photo" if per_photo else ("all_frames" if all_frames else "headline")
         row["upper_bound"] = is_upper_bound(row["method"], row["recon"])
         row.update(volume_metrics(group["V_est_ml"], group["gt_volume_ml"]))
-        row.update(energy_metrics(group["kcal_est"], group["kcal_gt"]))
+        row.update(energy_metrics(group["kcal_est"], group["kcal_gt"], group["mass_est"], group["mass_gt"]))
         rows.append(row)
     columns = keys + ["protocol", "upper_bound"] + list(TABLE_METRICS)
     table = pd.DataFrame(rows, columns=columns)

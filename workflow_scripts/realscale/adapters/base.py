@@ -42,8 +42,9 @@ SOURCE_ITEM_COLUMNS = [
     "mesh_units",  # m, cm, mm or in
     "texture",
     "food_code",
-    "density_g_per_ml",
+    "density_g_per_ml",  # the dataset's own measure of the item (its mass / volume), where it has one
     "kcal_per_g",
+    "mass_g",  # the dataset's weighing of the item; NaN where it has none
     "has_plate",  # the photos show a plate of recorded size (plate-prior methods need one)
     "flag",  # the adapter's doubt about the source's numbers (e.g. an implausible density); kept, not dropped
 ]
@@ -61,6 +62,7 @@ def item_row(item_id: str, category: str, **known) -> dict:
         "food_code": "",
         "density_g_per_ml": float("nan"),
         "kcal_per_g": float("nan"),
+        "mass_g": float("nan"),
         "has_plate": False,
         "flag": "",
     }
@@ -68,6 +70,18 @@ def item_row(item_id: str, category: str, **known) -> dict:
     if unknown:
         raise TypeError(f"not source-item columns: {sorted(unknown)}")
     return {**row, **known}
+
+
+def optional_mass(values, path, item_id: str) -> float:
+    """The item's ``mass_g`` from a CSV's optional column (its cells for the item's rows): NaN
+    where empty; an error where the rows disagree or it is not a number > 0."""
+    cells = sorted({str(v).strip() for v in values if not pd.isna(v) and str(v).strip()})
+    if not cells:
+        return float("nan")
+    masses = sorted({float(v) for v in pd.to_numeric(pd.Series(cells), errors="coerce")})
+    if len(masses) != 1 or not masses[0] > 0:
+        raise InputError(f"mass_g in {path} must be one number > 0 per item, got {cells}", path=path, item=item_id)
+    return masses[0]
 
 
 # One row per item/frame: canonical frame slot and the source files behind it, then what the

@@ -349,6 +349,7 @@ def _item(item_id: str, row: WorkbookRow, max_density: float, workbook: Path) ->
         CATEGORY_NAMES.get(food, food),
         gt_volume_ml=row.volume_ml,
         density_g_per_ml=density,
+        mass_g=row.mass_g,
         flag=flag,
     )
 

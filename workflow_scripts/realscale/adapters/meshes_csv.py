@@ -1,7 +1,7 @@
 """A CSV of real-scale meshes (scans, CAD) that the workflow photographs itself.
 
-Columns: ``item_id, category, mesh_path`` and optionally ``texture``, ``volume_ml`` and
-``units`` (m, cm, mm or in; default ``dataset.meshes_csv.units``). Paths are relative to
+Columns: ``item_id, category, mesh_path`` and optionally ``texture``, ``volume_ml``, ``mass_g``
+(the item weighed) and ``units`` (m, cm, mm or in; default ``dataset.meshes_csv.units``). Paths are relative to
 the CSV's folder. Without ``volume_ml`` the volume is the closed mesh's.
 """
 
@@ -16,7 +16,7 @@ import pandas as pd
 from ..errors import InputError
 from ..io import number_or_nan
 from .base import DatasetScan, MeasuredMesh, ScanSettings, Skips, checked_id
-from .base import closed_source_mesh, finish_scan, item_row, metres_per_unit, read_table
+from .base import closed_source_mesh, finish_scan, item_row, metres_per_unit, optional_mass, read_table
 from .base import resolve, unphotographed_frame_rows
 
 REQUIRED = ["item_id", "category", "mesh_path"]
@@ -52,6 +52,7 @@ def scan(cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = prin
                     mesh_units=units,
                     texture=str(resolve(texture, path.parent)) if texture else "",
                     has_plate=True,
+                    mass_g=optional_mass([row.get("mass_g", "")], path, item_id),
                 )
             )
             frames += unphotographed_frame_rows(item_id, settings)

@@ -189,6 +189,7 @@ def _item_row(object_id: str, category: str, folder: Path, by_folder: dict, rows
         "food_code": "" if pd.isna(row["food_code"]) else str(row["food_code"]).removesuffix(".0"),
         "density_g_per_ml": weight / volume,
         "kcal_per_g": energy / weight,
+        "mass_g": weight,
         "has_plate": False,
     }
 

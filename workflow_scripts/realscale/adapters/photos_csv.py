@@ -2,7 +2,8 @@
 
 Columns: ``item_id, category, photo, gt_volume_ml`` and optionally ``mask``, ``frame_id``,
 ``box`` (the food's ``x0,y0,x1,y1`` in photo pixels, GrabCut's prompt), ``view`` (top or side),
-``ref_object`` (a name in config/reference_objects.csv) and ``ref_box`` (its box); one row per
+``ref_object`` (a name in config/reference_objects.csv) and ``ref_box`` (its box), and
+``mass_g`` (the item weighed: mass metrics, and its true kcal); one row per
 photo (several rows per item for several frames). Paths are relative to the CSV's folder.
 With no mesh, only the silhouette, command and external reconstructors
 apply; the oracle is refused.
@@ -18,7 +19,7 @@ import pandas as pd
 from ..errors import InputError
 from ..segment import checked_box
 from .base import VIEWS, DatasetScan, ScanSettings, Skips, checked_id, finish_scan
-from .base import frame_rows, item_row, natural_key, read_table, resolve
+from .base import frame_rows, item_row, natural_key, optional_mass, read_table, resolve
 
 REQUIRED = ["item_id", "category", "photo", "gt_volume_ml"]
 RECONSTRUCTORS = ("silhouette", "command", "external")
@@ -59,7 +60,9 @@ def scan(cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = prin
                 record["source_frame"] = labels[Path(record["source_photo"])]
             frames += picked
             items.append(
-                item_row(item_id, categories[0], gt_volume_ml=float(volumes[0]))
+                item_row(
+                    item_id, categories[0], gt_volume_ml=float(volumes[0]), mass_g=optional_mass(rows.get("mass_g", []), path, item_id)
+                )
             )
         except InputError as exc:
             skips.add(exc)

@@ -219,29 +219,53 @@ def _mesh_meta(measured: MeasuredMesh, mesh_path: str) -> dict:
 # --------------------------------------------------------------------------- the item sheets
 
 
+def _finite(value) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return math.nan
+    return number if math.isfinite(number) else math.nan
+
+
+def _training_medians(source_items: pd.DataFrame) -> dict[str, tuple[float, float]]:
+    """``{category: (density, kcal/g)}``: medians over the training items the dataset measured."""
+    train = source_items[source_items["split"].astype(str) == "train"]
+    medians = {}
+    for category, group in train.groupby(train["category"].astype(str)):
+        density = pd.to_numeric(group.get("density_g_per_ml"), errors="coerce").dropna()
+        kcal = pd.to_numeric(group.get("kcal_per_g"), errors="coerce").dropna()
+        medians[category] = (float(density.median()) if len(density) else math.nan, float(kcal.median()) if len(kcal) else math.nan)
+    return medians
+
+
 def build_adapter_sheets(
     source_items: pd.DataFrame, metas: Sequence[dict], foods: Mapping, references: Mapping | None = None
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """``results/items.csv`` and ``results/frames.csv`` from the scan and each staged item's meta.json.
 
-    Energy: the dataset's own density and kcal/g (MetaFood3D's workbook), else the foods
-    table's entry for the category, else empty (no kcal for that item). A frame's reference
-    object gets its known size from ``references`` (name -> ReferenceObject); a name the
-    table lacks is an error naming it.
+    Mass and energy: an estimate's use the category's density and kcal/g (the foods table's
+    entry, else the median over the category's training items where the dataset measured them,
+    else empty: no kcal), never the item's own, which would leak its truth. The truth is the
+    item's own: its weighed mass (else its volume times its own density, else the category's)
+    times its own kcal/g (else the category's). A frame's reference object gets its known size
+    from ``references`` (name -> ReferenceObject); a name the table lacks is an error naming it.
     """
     by_id = {m["item_id"]: m for m in metas}
+    measured = _training_medians(source_items)
     rows = []
     for item in source_items.to_dict("records"):
         meta = by_id[item["item_id"]]
-        density, kcal_per_g, code = item["density_g_per_ml"], item["kcal_per_g"], item["food_code"]
+        own_density, own_kcal = _finite(item.get("density_g_per_ml")), _finite(item.get("kcal_per_g"))
         spec = foods.get(item["category"])
-        known_density = isinstance(density, float) and math.isfinite(density)
-        if spec is not None and not known_density:
-            density, kcal_per_g, code = spec.density_g_per_ml, spec.kcal_per_g, code or spec.fndds_code
-        elif spec is not None and not (isinstance(kcal_per_g, float) and math.isfinite(kcal_per_g)):
-            # The dataset weighed the item (its own density) but gives no energy density.
-            kcal_per_g, code = spec.kcal_per_g, code or spec.fndds_code
+        if spec is not None:
+            density, kcal_per_g, code = spec.density_g_per_ml, spec.kcal_per_g, item["food_code"] or spec.fndds_code
+        else:
+            density, kcal_per_g = measured.get(item["category"], (math.nan, math.nan))
+            code = item["food_code"]
         volume = float(meta["volume_ml"])
+        mass = _finite(item.get("mass_g"))
+        if not math.isfinite(mass):
+            mass = volume * (own_density if math.isfinite(own_density) else density)
         rows.append(
             {
                 "item_id": item["item_id"],
@@ -252,7 +276,8 @@ def build_adapter_sheets(
                 "food_code": code,
                 "density_g_per_ml": density,
                 "kcal_per_g": kcal_per_g,
-                "gt_kcal": volume * float(density) * float(kcal_per_g),
+                "gt_mass_g": mass,
+                "gt_kcal": mass * (own_kcal if math.isfinite(own_kcal) else kcal_per_g),
                 "flag": cell_text(item.get("flag")),
                 "dataset_split": cell_text(item.get("dataset_split")) or item["split"],
             }
