@@ -14,7 +14,9 @@ out):
   apart from its coin (no reported box touches the annotated coin);
 - food found: the box of the prompt-free mask has IoU >= 0.7 with the annotated food box, for
   GrabCut without a box and, where RUN has one, the food finder (``estimate.segment:
-  learned``): its found box, and the box of the GrabCut mask that it prompts;
+  learned``): its found box, and the box of the GrabCut mask that it prompts; and how often it
+  reports a second food on a single-food photo;
+- two foods: on the test split's two-food (``mix``) photos, both foods found by the food finder;
 - category: the probe's top-1 and top-3 against the item's food, over the test photos whose
   features the run's study table holds;
 - seconds per photo for the coin finder and for the prompt-free GrabCut, measured side by side.
@@ -37,7 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts")
 from realscale.find.category import CategoryProbe  # noqa: E402
 from realscale.find.coins import CoinDetector, box_iou, find_coins  # noqa: E402
 from realscale.find.embed import FeatureMaps, crop_embedder  # noqa: E402
-from realscale.find.food_box import FoodBoxFinder, find_food_box  # noqa: E402
+from realscale.find.food_box import FoodBoxFinder, find_food_boxes  # noqa: E402
 from realscale.errors import InputError  # noqa: E402
 from realscale.io import load_image  # noqa: E402
 from realscale.segment import segment  # noqa: E402
@@ -65,7 +67,7 @@ def mask_box(mask: np.ndarray) -> list[float]:
 
 
 def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, learned=None) -> dict:
-    found, apart, food, found_box, learned_food, coin_s, grabcut_s, finder_s = [], [], [], [], [], [], [], []
+    found, apart, food, found_box, learned_food, coin_s, grabcut_s, finder_s, second = [], [], [], [], [], [], [], [], []
     for n, stem in enumerate(stems, start=1):
         boxes = annotated_boxes(root / "Annotations" / f"{stem}.xml")
         path = root / "JPEGImages" / f"{stem}.JPG"
@@ -87,8 +89,10 @@ def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, 
             if learned is not None:
                 finder, maps = learned
                 start = time.perf_counter()
-                box = find_food_box(maps(photo), finder, photo.shape[:2])
+                boxes = find_food_boxes(maps(photo), finder, photo.shape[:2])
                 finder_s.append(time.perf_counter() - start)
+                box = boxes[0] if boxes else None
+                second.append(len(boxes) > 1)
                 found_box.append(box is not None and box_iou(box.box, np.array(foods[:1]))[0] >= 0.7)
                 try:
                     own = segment("grabcut", path, box=tuple(round(v) for v in box.box)) if box else np.zeros(1, bool)
@@ -106,6 +110,7 @@ def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, 
             {
                 "food found (food finder's box; IoU >= 0.7)": float(np.mean(found_box)),
                 "food found (food finder's box, then GrabCut; IoU >= 0.7)": float(np.mean(learned_food)),
+                "single-food photos with a second food reported": float(np.mean(second)),
                 "s per photo, food finder's box": float(np.mean(finder_s)),
             }
             if learned_food
@@ -114,6 +119,23 @@ def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, 
         "s per photo, coin finder": float(np.mean(coin_s)),
         "s per photo, prompt-free GrabCut (baseline)": float(np.mean(grabcut_s)),
     }
+
+
+def two_foods(root: Path, learned) -> dict:
+    """On the test split's two-food (``mix``) photos: both annotated foods found by the first two
+    boxes (IoU >= 0.7 with one each)."""
+    finder, maps = learned
+    stems = [s for s in (root / "ImageSets" / "Main" / "test.txt").read_text().split() if s.startswith("mix")]
+    both, two = [], []
+    for stem in stems:
+        if not (root / "Annotations" / f"{stem}.xml").is_file():
+            continue
+        foods = [b for name, bs in annotated_boxes(root / "Annotations" / f"{stem}.xml").items() if name != "coin" for b in bs]
+        photo = load_image(root / "JPEGImages" / f"{stem}.JPG")
+        boxes = [b.box for b in find_food_boxes(maps(photo), finder, photo.shape[:2])[:2]]
+        two.append(len(boxes) == 2)
+        both.append(len(boxes) == 2 and all(box_iou(f, np.array(boxes)).max() >= 0.7 for f in foods))
+    return {"two-food photos": len(both), "two foods reported": float(np.mean(two)), "both foods found (IoU >= 0.7)": float(np.mean(both))}
 
 
 def synthfood_false_coins(main_run: Path, detector: CoinDetector, embed) -> dict:
@@ -168,6 +190,8 @@ def main() -> None:
         fitted_food = json.loads(food_model.read_text())
         learned = (FoodBoxFinder.from_dict(fitted_food), FeatureMaps(fitted_food["encoder"]))
     figures.update(coins_and_food(args.ecustfd, list(sample), detector, embed, learned))
+    if learned is not None:
+        figures.update(two_foods(args.ecustfd, learned))
     if args.synthfood:
         figures.update(synthfood_false_coins(args.synthfood, detector, embed))
     figures.update(categories(args.run))

@@ -245,3 +245,32 @@ def test_food_box_finder_finds_the_food_and_its_refinement_tightens_the_proposal
     assert find_food_box(cell_colours(table), finder, table.shape[:2]) is None
     with pytest.raises(ValueError, match="one kind"):
         fit_food_segmenter(maps[:1], [np.zeros_like(train[0][1])])
+
+
+def test_two_foods_apart_get_a_box_each_and_the_answer_warns():
+    from realscale.find.food import several_foods_warning
+    from realscale.find.food_box import find_food_boxes, fit_food_box_finder
+    from realscale.find.segmenter import fit_food_segmenter
+
+    rng = np.random.default_rng(8)
+    size = (160, 120)
+    train = [food_scene(rng, size) for _ in range(24)]
+    maps = [cell_colours(p) for p, _ in train]
+    finder = fit_food_box_finder(maps, [mask_box(m) for _, m in train], [p.shape[:2] for p, _ in train], fit_food_segmenter(maps, [m for _, m in train]))
+    photo, _ = food_scene(rng, size)
+    photo[:] = photo[0, 0]  # an empty table, then two foods far apart, the left one larger
+    truths = []
+    for centre, axes in (((40, 60), (28, 22)), ((122, 60), (20, 16))):
+        mask = np.zeros(photo.shape[:2], np.uint8)
+        cv2.ellipse(mask, centre, axes, 0, 0, 360, 1, -1)
+        photo[mask > 0] = (210, 90, 40)
+        truths.append(mask_box(mask > 0))
+    found = find_food_boxes(cell_colours(photo), finder, photo.shape[:2])
+    assert len(found) == 2
+    for box, truth in zip(found, truths):  # the largest first
+        assert box_iou(box.box, np.array([truth]))[0] > 0.6, (box, truth)
+    single, _ = food_scene(rng, size)
+    assert len(find_food_boxes(cell_colours(single), finder, single.shape[:2])) == 1
+    warning = several_foods_warning({"box": [1, 2, 3, 4], "others": [{"box": [10, 20, 30, 40], "score": 0.8}]}, 2.0)
+    assert len(warning) == 1 and "2 foods" in warning[0] and "20,40,60,80" in warning[0]
+    assert several_foods_warning({"box": [1, 2, 3, 4]}) == []

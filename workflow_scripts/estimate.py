@@ -6,7 +6,7 @@ hand_over(snakemake)  # into the run's warm worker, if it has one, before the he
 
 from realscale import logs
 from realscale.estimate import EstimateInputs, check_model_card, estimate_figure, estimate_photo
-from realscale.find.food import mask_quality
+from realscale.find.food import mask_quality, several_foods_warning
 from realscale.find.given_or_found import food_category, scale_object
 from realscale.foods import load_foods
 from realscale.io import image_size, load_image, read_json
@@ -32,17 +32,19 @@ with logs.reported_errors(log):
         plate_mask=inputs.plate_mask,
         reference_fit=inputs.get("reference_fit", ""),
     )
+    original_size, photo_size = read_json(inputs.meta)["original_size"], image_size(inputs.photo)
     scale = scale_object(
         inputs.get("ref_file"),
         inputs.get("coins"),
         load_references(inputs.references),
         params.coin_object,
-        read_json(inputs.meta)["original_size"],
-        image_size(inputs.photo),
+        original_size,
+        photo_size,
     )
     quality = mask_quality(load_image(inputs.mask, mode="L") > 127)
     for problem in quality.problems:
         log.info("%s: mask check: %s", snakemake.wildcards.name, problem)
+    food = read_json(inputs.food, "food finding")
     estimate_photo(
         snakemake.wildcards.name,
         files,
@@ -56,12 +58,12 @@ with logs.reported_errors(log):
         reference=scale.reference,
         blend=params.method if params.method != params.model_method else None,
         extra={
-            "food_found": read_json(inputs.food, "food finding"),
+            "food_found": food,
             "reference_object": scale.to_dict(),
             "category_found": category.to_dict(),
             "mask_quality": quality.to_dict(),
         },
-        extra_warnings=quality.problems,
+        extra_warnings=[*quality.problems, *several_foods_warning(food, original_size[0] / photo_size[0])],
         plausibility=params.plausibility,
     )
     estimate_figure(

@@ -8,7 +8,7 @@ from realscale import logs
 from realscale.estimate import find_plate_mask
 from realscale.errors import InputError
 from realscale.find.embed import FeatureMaps
-from realscale.find.food_box import FoodBoxFinder, find_food_box
+from realscale.find.food_box import FoodBoxFinder, find_food_boxes
 from realscale.io import image_size, load_image, read_json, write_json
 from realscale.segment import box_from_file, save_mask, segment, segment_frames
 
@@ -19,15 +19,19 @@ with logs.reported_errors(log):
     if method == "learned":  # no mask and no box beside the photo: find the food's box
         fitted = read_json(inputs.food_model, "food finder")
         photo = load_image(inputs.photo)
-        found = find_food_box(FeatureMaps(fitted["encoder"])(photo), FoodBoxFinder.from_dict(fitted), photo.shape[:2])
-        if found is None:
+        foods = find_food_boxes(FeatureMaps(fitted["encoder"])(photo), FoodBoxFinder.from_dict(fitted), photo.shape[:2])
+        if not foods:
             raise InputError(
                 f"no food was found in the photo of {name!r}: put the food's box ({name}.box.txt) or mask "
                 f"({name}.mask.png) beside it in inputs/",
                 path=inputs.photo,
             )
+        found, others = foods[0], foods[1:]
         box = tuple(round(v) for v in found.box)
         food = {"source": "found", "box": list(box), "score": round(found.score, 3)}
+        if others:  # estimated one at a time: the others are listed, and the answer warns
+            food["others"] = [{"box": [round(v) for v in f.box], "score": round(f.score, 3)} for f in others]
+            log.info("%s: %d more foods found, not estimated: %s", name, len(others), [f["box"] for f in food["others"]])
         try:
             mask = segment("grabcut", inputs.photo, box=box)
             log.info("%s: food found in box %s (score %.2f), masked by GrabCut", name, box, found.score)

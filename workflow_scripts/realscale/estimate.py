@@ -385,6 +385,10 @@ def estimate_figure(
         axes[0].add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="lime", linewidth=1, linestyle="--"))
         score = f" {food['score']:.2f}" if food.get("score") is not None else ""
         axes[0].text(x0, y1 + 12, f"{answer['category'] or 'food'} ({food['source']}{score})", color="lime", fontsize=7)
+    for other in food.get("others") or []:  # found, not estimated
+        x0, y0, x1, y1 = other["box"]
+        axes[0].add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="orange", linewidth=1, linestyle="--"))
+        axes[0].text(x0, y1 + 12, f"another food ({other['score']:.2f}), not estimated", color="orange", fontsize=7)
     axes[0].set_title("photo and mask")
     for axis, view in zip(axes[1:], picks):
         image = load_image(Path(render_dir) / view["file"])

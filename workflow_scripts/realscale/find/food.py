@@ -69,3 +69,16 @@ def mask_quality(mask: np.ndarray) -> MaskQuality:
     ]
     score = float(np.clip(min(margins), 0.0, 1.0))
     return MaskQuality(score, area_share, solidity, edge_share, tuple(problems))
+
+
+def several_foods_warning(food_found: dict, to_original: float = 1.0) -> list[str]:
+    """The warning of a photo in which the food finder found more foods than the one estimated;
+    ``to_original`` turns the prepared photo's pixels into the original photo's."""
+    others = food_found.get("others") or []
+    if not others:
+        return []
+    boxes = "; ".join(",".join(str(round(v * to_original)) for v in other["box"]) for other in others)
+    return [
+        f"the photo shows {len(others) + 1} foods: this estimate is of the largest only. To estimate another, copy "
+        f"the photo under a new name with that food's box beside it as <new name>.box.txt ({boxes})"
+    ]
