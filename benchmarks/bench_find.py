@@ -39,6 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts")
 from realscale.find.category import CategoryProbe  # noqa: E402
 from realscale.find.coins import CoinDetector, box_iou, find_coins  # noqa: E402
 from realscale.find.embed import FeatureMaps, crop_embedder  # noqa: E402
+from realscale.find.food import mask_box  # noqa: E402
 from realscale.find.food_box import FoodBoxFinder, find_food_boxes  # noqa: E402
 from realscale.errors import InputError  # noqa: E402
 from realscale.io import load_image  # noqa: E402
@@ -59,11 +60,6 @@ def annotated_boxes(xml: Path) -> dict[str, list[list[float]]]:
 def test_stems(root: Path) -> list[str]:
     lines = (root / "ImageSets" / "Main" / "test.txt").read_text().split()
     return [s for s in lines if not s.startswith("mix") and (root / "Annotations" / f"{s}.xml").is_file()]
-
-
-def mask_box(mask: np.ndarray) -> list[float]:
-    ys, xs = np.nonzero(mask)
-    return [float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1)]
 
 
 def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, learned=None) -> dict:

@@ -9,6 +9,7 @@ import pytest
 
 from realscale.find.category import CategoryProbe, fit_category_probe
 from realscale.find.coins import CoinDetector, box_iou, crops, find_coins, fit_detector, photo_proposals
+from realscale.find.food import mask_box
 from realscale.find.given_or_found import food_category, scale_object
 from realscale.find.logistic import Logistic, fit_logistic
 from realscale.references import load_references
@@ -201,11 +202,6 @@ def food_scene(rng, size=(320, 240)):
     cv2.ellipse(mask, centre, axes, 0, 0, 360, 1, -1)
     photo[mask > 0] = rng.integers([180, 60, 20], [240, 120, 60])
     return photo, mask > 0
-
-
-def mask_box(mask):
-    ys, xs = np.nonzero(mask)
-    return (float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1))
 
 
 def test_max_sum_box_holds_the_positive_block_and_nothing_else():

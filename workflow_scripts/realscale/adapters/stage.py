@@ -22,7 +22,7 @@ from ..checks import EXCLUDED_COLUMNS, gate_items
 from ..dataset import FRAME_COLUMNS, ITEM_COLUMNS, build_frame_sheet
 from ..errors import ConfigError, InputError
 from ..foods import load_foods
-from ..io import cell_text, image_size, load_image, read_json, save_image, write_csv, write_json
+from ..io import cell_text, image_size, load_image, number_or_nan, read_json, save_image, write_csv, write_json
 from ..layout import ItemFiles, base_meta
 from ..mesh import save_mesh
 from ..references import load_references
@@ -219,14 +219,6 @@ def _mesh_meta(measured: MeasuredMesh, mesh_path: str) -> dict:
 # --------------------------------------------------------------------------- the item sheets
 
 
-def _finite(value) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        return math.nan
-    return number if math.isfinite(number) else math.nan
-
-
 def _training_medians(source_items: pd.DataFrame) -> dict[str, tuple[float, float]]:
     """``{category: (density, kcal/g)}``: medians over the training items the dataset measured."""
     train = source_items[source_items["split"].astype(str) == "train"]
@@ -255,7 +247,7 @@ def build_adapter_sheets(
     rows = []
     for item in source_items.to_dict("records"):
         meta = by_id[item["item_id"]]
-        own_density, own_kcal = _finite(item.get("density_g_per_ml")), _finite(item.get("kcal_per_g"))
+        own_density, own_kcal = number_or_nan(item.get("density_g_per_ml")), number_or_nan(item.get("kcal_per_g"))
         spec = foods.get(item["category"])
         if spec is not None:
             density, kcal_per_g, code = spec.density_g_per_ml, spec.kcal_per_g, item["food_code"] or spec.fndds_code
@@ -263,7 +255,7 @@ def build_adapter_sheets(
             density, kcal_per_g = measured.get(item["category"], (math.nan, math.nan))
             code = item["food_code"]
         volume = float(meta["volume_ml"])
-        mass = _finite(item.get("mass_g"))
+        mass = number_or_nan(item.get("mass_g"))
         if not math.isfinite(mass):
             mass = volume * (own_density if math.isfinite(own_density) else density)
         rows.append(

@@ -1,6 +1,7 @@
 """The front end of a bare photo: what is in it, found rather than typed in.
 
-- :mod:`.segmenter`: the food's mask without a prompt; :mod:`.food`: checks of any food mask;
+- :mod:`.segmenter`: the food score of each feature-map cell; :mod:`.food_box`: each food's box
+  on it (the prompt of GrabCut); :mod:`.food`: checks of any food mask;
 - :mod:`.coins`: coins (reference objects of known size), each with a score;
 - :mod:`.category`: the food's category, top-k with probabilities, or unknown;
 - :mod:`.logistic`: the (multinomial) logistic regression all three are fitted with;

@@ -12,6 +12,7 @@ from ..segment import parse_box
 from ..study import read_study_table
 from .category import fit_category_probe
 from .coins import Embed, fit_detector, photo_proposals
+from .food import mask_box
 from .food_box import fit_food_box_finder
 from .segmenter import fit_food_segmenter
 
@@ -88,12 +89,7 @@ FOOD_MAX_PHOTOS = 600
 def _food_box(row, mask: np.ndarray):
     """The frame's food box (its ``food_box``, else its mask's box); None for an empty mask."""
     box = parse_box(cell_text(getattr(row, "food_box", "")))
-    if box is not None:
-        return box
-    if not mask.any():
-        return None
-    ys, xs = np.nonzero(mask)
-    return (float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1))
+    return box if box is not None else mask_box(mask)
 
 
 def fit_food_on_frames(frames: pd.DataFrame, maps, l2: float, seed: int, log: Log = print) -> dict:

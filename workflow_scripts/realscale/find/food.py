@@ -38,6 +38,14 @@ class MaskQuality:
         }
 
 
+def mask_box(mask: np.ndarray) -> tuple[float, float, float, float] | None:
+    """(x0, y0, x1, y1), end-exclusive pixels, around a bool mask's food; None where it is empty."""
+    ys, xs = np.nonzero(mask)
+    if not len(xs):
+        return None
+    return (float(xs.min()), float(ys.min()), float(xs.max() + 1), float(ys.max() + 1))
+
+
 def mask_quality(mask: np.ndarray) -> MaskQuality:
     """Check a bool food mask (H, W): its size, its solidity and how much the frame cuts it."""
     mask = np.asarray(mask, dtype=bool)

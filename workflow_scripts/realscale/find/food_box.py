@@ -115,6 +115,16 @@ class _Pooled:
         return np.concatenate(parts + [geometry])
 
 
+def _grid(features: np.ndarray, segmenter: FoodSegmenter, centre: np.ndarray, axes: np.ndarray) -> tuple[np.ndarray, _Pooled]:
+    features = np.asarray(features, dtype=np.float32)
+    rows, cols, depth = features.shape
+    scores = segmenter.score_map(features)
+    flat = (features.reshape(-1, depth) - centre) @ axes
+    grid = np.concatenate([flat, scores.reshape(-1, 1)], axis=1).reshape(rows, cols, -1).astype(np.float32)
+    grid = cv2.resize(grid, (cols * UPSAMPLE, rows * UPSAMPLE), interpolation=cv2.INTER_LINEAR)
+    return grid[..., -1], _Pooled(grid)
+
+
 def _shifts(box: np.ndarray, truth: np.ndarray) -> np.ndarray:
     w, h = box[2] - box[0], box[3] - box[1]
     return (truth - box) / np.array([w, h, w, h])
@@ -138,13 +148,7 @@ class FoodBoxFinder:
 
     def grid(self, features: np.ndarray) -> tuple[np.ndarray, _Pooled]:
         """The upsampled score map, and the pooled grid of projected features beside it."""
-        features = np.asarray(features, dtype=np.float32)
-        rows, cols, depth = features.shape
-        scores = self.segmenter.score_map(features)
-        flat = (features.reshape(-1, depth) - self.centre) @ self.axes
-        grid = np.concatenate([flat, scores.reshape(-1, 1)], axis=1).reshape(rows, cols, -1).astype(np.float32)
-        grid = cv2.resize(grid, (cols * UPSAMPLE, rows * UPSAMPLE), interpolation=cv2.INTER_LINEAR)
-        return grid[..., -1], _Pooled(grid)
+        return _grid(features, self.segmenter, self.centre, self.axes)
 
     def refine(self, pooled: _Pooled, box: np.ndarray) -> np.ndarray:
         for _ in range(STEPS):
@@ -196,10 +200,9 @@ def fit_food_box_finder(
     _, singular, basis = np.linalg.svd(cells - centre, full_matrices=False)
     dims = min(PROJECTION_DIMS, len(singular))
     axes = basis[:dims].T / np.maximum(singular[:dims], 1e-9) * np.sqrt(len(cells))
-    unfitted = FoodBoxFinder(segmenter, centre, axes, np.zeros(1), np.ones(1), np.zeros((1, 4)), np.zeros(4), {})
     rows_x, rows_y = [], []
     for feature, box, shape in zip(features, boxes, photo_shapes):
-        scores, pooled = unfitted.grid(feature)
+        scores, pooled = _grid(feature, segmenter, centre, axes)
         truth = _grid_box(box, shape, scores.shape)
         w, h = truth[2] - truth[0], truth[3] - truth[1]
         starts = [truth + rng.normal(0.0, JITTER_SD, 4) * np.array([w, h, w, h]) for _ in range(JITTERS)]
