@@ -1,5 +1,6 @@
 """All workflow Python: the item plan, wildcard constraints and input functions."""
 
+import json
 import os
 import sys
 from pathlib import Path
@@ -19,7 +20,7 @@ from realscale.methods import (
 )
 from realscale.checks import gate_paths, write_usable_items
 from realscale.code_digest import CodeGraph
-from realscale.layout import ID_REGEX
+from realscale.layout import ID_REGEX, UNIT_REGEX, food_unit, unit_parts
 
 DATASET = config["dataset"]
 SEED = DATASET["seed"]
@@ -136,7 +137,7 @@ wildcard_constraints:
     encoder=r"[a-z0-9\-]+",
     method=r"[a-z_]+",
     views=r"\d+",
-    name=ID_REGEX,
+    name=UNIT_REGEX,  # a photo in inputs/, or one of its foods: <photo>~<k>
 
 
 CODE_GRAPH = CodeGraph(Path(workflow.basedir) / "workflow_scripts")
@@ -465,42 +466,71 @@ ESTIMATE_PHOTOS = discover_photos("inputs")
 
 
 def estimate_photo(wildcards):
-    if wildcards.name not in ESTIMATE_PHOTOS:
+    """The photo in inputs/ of an estimate unit (a photo, or its k-th food: <photo>~<k>)."""
+    photo, _ = unit_parts(wildcards.name)
+    if photo not in ESTIMATE_PHOTOS:
         raise ValueError(
-            f"no photo named {wildcards.name!r} in inputs/ (found: {sorted(ESTIMATE_PHOTOS)})"
+            f"no photo named {photo!r} in inputs/ (found: {sorted(ESTIMATE_PHOTOS)})"
         )
-    return ESTIMATE_PHOTOS[wildcards.name]
+    return ESTIMATE_PHOTOS[photo]
 
 
-def _given_mask(name):
-    path = Path("inputs") / f"{name}.mask.png"
+def _given_mask(photo):
+    path = Path("inputs") / f"{photo}.mask.png"
     return str(path) if path.is_file() else None
 
 
-def estimate_mask_inputs(wildcards):
+def estimate_food_inputs(wildcards):
+    """The checkpoint estimate_foods's inputs: the prepared photo, a box beside it, the food finder."""
+    photo = wildcards.name
     inputs = {
-        "photo": f"estimates/work/{wildcards.name}/photo.png",
-        "meta": f"estimates/work/{wildcards.name}/photo.json",
+        "photo": f"estimates/work/{photo}/photo.png",
+        "meta": f"estimates/work/{photo}/photo.json",
     }
-    given = _given_mask(wildcards.name)
-    if given:
-        inputs["given"] = given
-    box = Path("inputs") / f"{wildcards.name}.box.txt"
+    box = Path("inputs") / f"{photo}.box.txt"
     if box.is_file():
         inputs["box"] = str(box)
-    elif not given and config["estimate"]["segment"] == "learned":
+    if not _given_mask(photo) and config["estimate"]["segment"] == "learned":
         inputs["food_model"] = "results/models/find/food.json"
+    return inputs
+
+
+def estimate_mask_inputs(wildcards):
+    photo, _ = unit_parts(wildcards.name)
+    inputs = {
+        "photo": f"estimates/work/{wildcards.name}/photo.png",
+        "foods": f"estimates/work/{photo}/foods.json",
+    }
+    given = _given_mask(photo)
+    if given:
+        inputs["given"] = given
     return inputs
 
 
 def estimate_segmenter(wildcards):
     """The given mask; else a given box prompts GrabCut; else estimate.segment."""
-    if _given_mask(wildcards.name):
+    photo, _ = unit_parts(wildcards.name)
+    if _given_mask(photo):
         return "provided"
     method = config["estimate"]["segment"]
-    if method == "learned" and (Path("inputs") / f"{wildcards.name}.box.txt").is_file():
+    if method == "learned" and (Path("inputs") / f"{photo}.box.txt").is_file():
         return "grabcut"
     return method
+
+
+def photo_food_count(photo):
+    """How many foods ``photo`` shows: one per line of a given box file, one for a given mask or a
+    segmenter; else as many as the food finder finds (the checkpoint estimate_foods runs first)."""
+    box = Path("inputs") / f"{photo}.box.txt"
+    if _given_mask(photo):
+        return 1
+    if box.is_file():
+        return max(1, sum(1 for line in box.read_text().splitlines() if line.strip()))
+    if config["estimate"]["segment"] != "learned":
+        return 1
+    foods = checkpoints.estimate_foods.get(name=photo).output.foods
+    with open(foods) as handle:
+        return len(json.load(handle)["foods"])
 
 
 ESTIMATE_METHOD = config["estimate"]["method"]
@@ -522,6 +552,7 @@ def estimate_model_files():
 
 
 def estimate_inputs(wildcards):
+    photo, index = unit_parts(wildcards.name)
     work = f"estimates/work/{wildcards.name}/{RECON}"
     inputs = {
         "photo": f"estimates/work/{wildcards.name}/photo.png",
@@ -538,18 +569,26 @@ def estimate_inputs(wildcards):
         "foods": DATASET["synthfood"]["foods_table"],
         **estimate_model_files(),
     }
-    category_file = Path("inputs") / f"{wildcards.name}.txt"
+    # <photo>.txt names its foods, one line each; a food without a line is guessed by the probe
+    category_file = Path("inputs") / f"{photo}.txt"
+    named = 0
     if category_file.is_file():
         inputs["category_file"] = str(category_file)
-    else:  # the category probe guesses it
+        named = sum(1 for line in category_file.read_text().splitlines() if line.strip())
+    if named < index:  # the category probe guesses it
         inputs["category_probe"] = (
             f"results/models/find/{ENCODER}/{RECON}/category.json"
         )
-    ref_file = Path("inputs") / f"{wildcards.name}.ref.txt"
+    ref_file = Path("inputs") / f"{photo}.ref.txt"
     if ref_file.is_file():
         inputs["ref_file"] = str(ref_file)
-    else:  # the coin detector looks for a coin
-        inputs["coins"] = f"estimates/work/{wildcards.name}/coins.json"
+    else:  # the coin detector looks for a coin, once per photo
+        inputs["coins"] = f"estimates/work/{photo}/coins.json"
+    if index == 1:  # the first food's answer lists the photo's other foods
+        inputs["others"] = [
+            f"estimates/{food_unit(photo, k)}.json"
+            for k in range(2, photo_food_count(photo) + 1)
+        ]
     # a blend's reference part, used where a coin is given or found
     if ESTIMATE_METHOD in BLEND_METHODS:
         inputs["reference_fit"] = (

@@ -18,18 +18,38 @@ rule estimate_prepare:
         "../workflow_scripts/estimate_prepare.py"
 
 
-rule estimate_segment:
-    """The mask given beside the photo (<name>.mask.png), or config estimate.segment; and the plate.
+checkpoint estimate_foods:
+    """The foods of the photo, largest first: the one given beside it (<name>.mask.png or
+    <name>.box.txt), else those that the food finder finds (estimate.segment: learned; rule
+    train_food_finder), each with its box's category guess, else the one that estimate.segment
+    finds. The k-th food (k >= 2) is estimated as estimates/<name>~<k>.json."""
+    input:
+        unpack(estimate_food_inputs),
+    output:
+        foods="estimates/work/{name}/foods.json",
+    wildcard_constraints:
+        name=ID_REGEX,  # a photo, not one of its foods
+    log:
+        "logs/estimate/{name}/foods.log",
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        code=code_version_of("../workflow_scripts/estimate_foods.py"),
+        method=estimate_segmenter,
+    script:
+        "../workflow_scripts/estimate_foods.py"
 
-    With estimate.segment: learned and no mask or box given, the food's box is found (rule
-    train_food_finder's finder) and prompts GrabCut."""
+
+rule estimate_segment:
+    """One food's mask (the given mask, or GrabCut in its given or found box, or
+    estimate.segment's), and the photo's plate."""
     input:
         unpack(estimate_mask_inputs),
     output:
         mask="estimates/work/{name}/mask.png",
         # the plate's fitted ellipse (all black where none is found): a scale cue, and the warning's test
         plate_mask="estimates/work/{name}/plate_mask.png",
-        # how the food was found, or that it was given
+        # the food's entry in the photo's foods.json: how it was found, or that it was given
         food="estimates/work/{name}/food.json",
     log:
         "logs/estimate/{name}/segment.log",
@@ -45,6 +65,8 @@ rule estimate_segment:
 
 rule estimate_find:
     """The coins in the photo (rule train_coin_finder's detector), each with its score."""
+    wildcard_constraints:
+        name=ID_REGEX,  # once per photo, for all its foods
     input:
         photo="estimates/work/{name}/photo.png",
         coin_model="results/models/find/coins.json",
@@ -107,7 +129,8 @@ rule estimate_embed:
 
 
 rule estimate:
-    """estimates/<name>.json, .glb (metres) and .png (the one-page picture)."""
+    """estimates/<name>.json, .glb (metres) and .png (the one-page picture) of a photo's first
+    food, which lists the photo's foods; estimates/<name>~<k>.* of its k-th."""
     input:
         unpack(estimate_inputs),
     output:
@@ -135,7 +158,7 @@ rule estimate:
 
 
 rule estimate_all:
-    """One row per photo in inputs/; photos already estimated are not redone."""
+    """One row per food of each photo in inputs/; photos already estimated are not redone."""
     input:
         answers=expand("estimates/{name}.json", name=ESTIMATE_PHOTOS),
     output:

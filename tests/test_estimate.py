@@ -28,6 +28,7 @@ from realscale.estimate import (
     read_reference,
     trained_on,
 )
+from realscale.find.food import mask_box
 from realscale.foods import load_foods
 from realscale.references import GEOM_CUE_NAMES, load_references
 from workflow_utils import REPO, dry_run_jobs, make_workdir, snakemake
@@ -237,14 +238,24 @@ def test_estimates_of_fresh_photos(tmp_path):
             log=lambda *_: None,
         )
         truth[name] = meta["volume_ml"]
-    # The cheese comes with its mask and no category (kcal left empty); the apple is segmented by GrabCut.
+    # The cheese comes with its mask and no category (kcal left empty). The lunch shows the apple
+    # beside a copy of the cheese: two foods, whose boxes and categories are given one per line,
+    # each segmented by GrabCut in its box and estimated on its own.
     shutil.copy(tmp_path / "snack_cheese.mask.png", inputs / "snack_cheese.mask.png")
-    (inputs / "lunch_apple.txt").write_text("apple\n")
+    apple, cheese = (np.asarray(Image.open(inputs / f"{n}.png").convert("RGB")) for n in ("lunch_apple", "snack_cheese"))
+    Image.fromarray(np.concatenate([apple, cheese], axis=1)).save(inputs / "lunch_apple.png")
+    boxes = [mask_box(np.asarray(Image.open(tmp_path / f"{n}.mask.png")) > 127) for n in ("lunch_apple", "snack_cheese")]
+    boxes[1] = (boxes[1][0] + apple.shape[1], boxes[1][1], boxes[1][2] + apple.shape[1], boxes[1][3])
+    (inputs / "lunch_apple.box.txt").write_text("".join(",".join(str(round(v)) for v in box) + "\n" for box in boxes))
+    (inputs / "lunch_apple.txt").write_text("apple\ncheese\n")
     (inputs / "lunch_apple.ref.txt").write_text("coin_cny_1yuan 10,10,30,30\n")  # blended with coin_prior
+    truth["lunch_apple~2"] = truth["snack_cheese"]
 
     snakemake(workdir, "-j2", "estimates/all.csv")
     table = pd.read_csv(workdir / "estimates/all.csv")
-    assert sorted(table.name) == sorted(truth)
+    assert sorted(table.name) == sorted(truth)  # one row per food
+    assert table.set_index("name").loc[["lunch_apple", "lunch_apple~2"], "photo"].tolist() == ["lunch_apple"] * 2
+    assert table.set_index("name").food.to_dict() == {"lunch_apple": 1, "lunch_apple~2": 2, "snack_cheese": 1}
     for name in truth:
         answer = json.loads((workdir / f"estimates/{name}.json").read_text())
         assert answer["volume_ml"] > 0 and answer["volume_ml_std_over_views"] >= 0
@@ -284,6 +295,14 @@ def test_estimates_of_fresh_photos(tmp_path):
         assert cheese["reference_object"]["source"] == "found"
     assert json.loads((workdir / "results/models/reference/coin_prior.json").read_text())["training_photos"] >= 1
     assert apple["kcal"] > 0 and apple["food"]["category"] == "apple"
+    # the lunch's first food lists both, and the second is the cheese in the second box
+    second = json.loads((workdir / "estimates/lunch_apple~2.json").read_text())
+    assert second["category"] == "cheese" and second["category_found"]["source"] == "given"
+    assert second["food_found"]["box"] == list(boxes[1]) and second["food_found"]["index"] == 2
+    assert [f["name"] for f in apple["foods"]] == ["lunch_apple", "lunch_apple~2"]
+    assert apple["foods"][1]["volume_ml"] == second["volume_ml"]
+    assert apple["total"]["volume_ml"] == pytest.approx(apple["volume_ml"] + second["volume_ml"], abs=0.2)
+    assert "foods" not in second and "foods" not in cheese
     assert (cheese["kcal"] is None) == (cheese["category"] == "") and (cheese["kcal"] is not None or cheese["kcal_reason"])
     # photos already estimated are not redone
     rerun = snakemake(workdir, "-n", "estimates/all.csv")

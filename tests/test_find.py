@@ -2,6 +2,7 @@
 which of given and found an estimate takes."""
 
 import json
+import re
 
 import cv2
 import numpy as np
@@ -243,9 +244,23 @@ def test_food_box_finder_finds_the_food_and_its_refinement_tightens_the_proposal
         fit_food_segmenter(maps[:1], [np.zeros_like(train[0][1])])
 
 
-def test_two_foods_apart_get_a_box_each_and_the_answer_warns():
-    from realscale.find.food import several_foods_warning
-    from realscale.find.food_box import find_food_boxes, fit_food_box_finder
+def _two_food_photo(rng, size, colours=((210, 90, 40), (210, 90, 40))):
+    """An empty table with two foods far apart, the left one larger; the photo and their boxes."""
+    photo, _ = food_scene(rng, size)
+    photo[:] = photo[0, 0]
+    truths = []
+    for (centre, axes), colour in zip((((40, 60), (28, 22)), ((122, 60), (20, 16))), colours):
+        mask = np.zeros(photo.shape[:2], np.uint8)
+        cv2.ellipse(mask, centre, axes, 0, 0, 360, 1, -1)
+        photo[mask > 0] = colour
+        truths.append(mask_box(mask > 0))
+    return photo, truths
+
+
+def test_two_foods_apart_get_a_box_and_a_category_each():
+    from realscale.find.category import fit_category_probe
+    from realscale.find.food import found_foods
+    from realscale.find.food_box import box_feature, find_food_boxes, fit_food_box_finder
     from realscale.find.segmenter import fit_food_segmenter
 
     rng = np.random.default_rng(8)
@@ -253,20 +268,51 @@ def test_two_foods_apart_get_a_box_each_and_the_answer_warns():
     train = [food_scene(rng, size) for _ in range(24)]
     maps = [cell_colours(p) for p, _ in train]
     finder = fit_food_box_finder(maps, [mask_box(m) for _, m in train], [p.shape[:2] for p, _ in train], fit_food_segmenter(maps, [m for _, m in train]))
-    photo, _ = food_scene(rng, size)
-    photo[:] = photo[0, 0]  # an empty table, then two foods far apart, the left one larger
-    truths = []
-    for centre, axes in (((40, 60), (28, 22)), ((122, 60), (20, 16))):
-        mask = np.zeros(photo.shape[:2], np.uint8)
-        cv2.ellipse(mask, centre, axes, 0, 0, 360, 1, -1)
-        photo[mask > 0] = (210, 90, 40)
-        truths.append(mask_box(mask > 0))
+    photo, truths = _two_food_photo(rng, size)
     found = find_food_boxes(cell_colours(photo), finder, photo.shape[:2])
     assert len(found) == 2
     for box, truth in zip(found, truths):  # the largest first
         assert box_iou(box.box, np.array([truth]))[0] > 0.6, (box, truth)
     single, _ = food_scene(rng, size)
     assert len(find_food_boxes(cell_colours(single), finder, single.shape[:2])) == 1
-    warning = several_foods_warning({"box": [1, 2, 3, 4], "others": [{"box": [10, 20, 30, 40], "score": 0.8}]}, 2.0)
-    assert len(warning) == 1 and "2 foods" in warning[0] and "20,40,60,80" in warning[0]
-    assert several_foods_warning({"box": [1, 2, 3, 4]}) == []
+    # A box's own features tell its food apart from the other food of the photo: a probe fitted
+    # on the boxes of red and yellow foods names each of a red and a yellow food in one photo.
+    features, categories = [], []
+    for k in range(30):
+        colour, category = ((200, 40, 40), "tomato") if k % 2 else ((220, 200, 40), "banana")
+        scene, mask = food_scene(rng, size)
+        scene[mask] = colour
+        features.append(box_feature(cell_colours(scene), mask_box(mask), scene.shape[:2]))
+        categories.append(category)
+    probe = fit_category_probe(np.stack(features), categories, [f"item{k}" for k in range(30)], l2=0.01)
+    photo, _ = _two_food_photo(rng, size, colours=((220, 200, 40), (200, 40, 40)))
+    maps_of_photo = cell_colours(photo)
+    foods = found_foods(find_food_boxes(maps_of_photo, finder, photo.shape[:2]), probe, maps_of_photo, photo.shape[:2])
+    assert [f["category_guess"]["top"][0]["category"] for f in foods] == ["banana", "tomato"]
+    assert all(f["source"] == "found" and len(f["box"]) == 4 for f in foods)
+
+
+def test_a_photos_foods_are_units_of_their_own_and_the_first_lists_them():
+    from realscale.errors import InputError
+    from realscale.find.food import food_entry, photo_foods
+    from realscale.layout import ID_PATTERN, UNIT_REGEX, food_unit, unit_parts
+
+    assert food_unit("lunch", 1) == "lunch" and food_unit("lunch", 3) == "lunch~3"
+    assert unit_parts("lunch~3") == ("lunch", 3) and unit_parts("lunch") == ("lunch", 1)
+    assert unit_parts(food_unit("a.b-c", 12)) == ("a.b-c", 12)
+    with pytest.raises(ValueError, match="2 or more"):
+        unit_parts("lunch~1")
+    assert not ID_PATTERN.match("lunch~2")  # a photo's name never looks like one of its foods
+    assert re.fullmatch(UNIT_REGEX, "lunch~2") and not re.fullmatch(UNIT_REGEX, "lunch~")
+    foods = {"foods": [{"source": "found", "box": [1, 2, 3, 4]}, {"source": "found", "box": [5, 6, 7, 8]}]}
+    assert food_entry(foods, "lunch~2") == {"source": "found", "box": [5, 6, 7, 8], "index": 2, "of": 2}
+    with pytest.raises(InputError, match="2 food"):
+        food_entry(foods, "lunch~3")
+
+    def answer(name, volume, kcal, box):
+        return {"name": name, "category": "apple", "volume_ml": volume, "mass_g": volume * 0.8, "kcal": kcal,
+                "confident": True, "food_found": {"box": box, "score": 0.9}}
+
+    listed = photo_foods(answer("lunch", 100.0, 52.0, [1, 2, 3, 4]), [answer("lunch~2", 50.0, None, [5, 6, 7, 8])])
+    assert [f["name"] for f in listed["foods"]] == ["lunch", "lunch~2"] and listed["foods"][1]["box"] == [5, 6, 7, 8]
+    assert listed["total"] == {"volume_ml": 150.0, "mass_g": 120.0, "kcal": None}  # one food's kcal is unknown

@@ -6,10 +6,10 @@ hand_over(snakemake)  # into the run's warm worker, if it has one, before the he
 
 from realscale import logs
 from realscale.estimate import EstimateInputs, check_model_card, estimate_figure, estimate_photo
-from realscale.find.food import mask_quality, several_foods_warning
+from realscale.find.food import mask_quality, photo_foods
 from realscale.find.given_or_found import food_category, scale_object
 from realscale.foods import load_foods
-from realscale.io import image_size, load_image, read_json
+from realscale.io import image_size, load_image, read_json, write_json
 from realscale.references import load_references
 from realscale.render import inference_view_indices, render_settings
 
@@ -18,8 +18,14 @@ with logs.reported_errors(log):
     inputs, params = snakemake.input, snakemake.params
     expected = {"encoder": params.encoder, "recon": params.recon, "feature_version": params.feature_version}
     card = check_model_card(inputs.card, expected, params.render, params.model_method)
+    food = read_json(inputs.food, "food finding")
     category = food_category(
-        inputs.get("category_file"), inputs.get("category_probe"), inputs.photo_feature, params.default_category
+        inputs.get("category_file"),
+        inputs.get("category_probe"),
+        inputs.photo_feature,
+        params.default_category,
+        box_guess=food.get("category_guess"),
+        food=food.get("index", 1),
     )
     files = EstimateInputs(
         model=inputs.model,
@@ -44,7 +50,6 @@ with logs.reported_errors(log):
     quality = mask_quality(load_image(inputs.mask, mode="L") > 127)
     for problem in quality.problems:
         log.info("%s: mask check: %s", snakemake.wildcards.name, problem)
-    food = read_json(inputs.food, "food finding")
     estimate_photo(
         snakemake.wildcards.name,
         files,
@@ -63,9 +68,14 @@ with logs.reported_errors(log):
             "category_found": category.to_dict(),
             "mask_quality": quality.to_dict(),
         },
-        extra_warnings=[*quality.problems, *several_foods_warning(food, original_size[0] / photo_size[0])],
+        extra_warnings=list(quality.problems),
         plausibility=params.plausibility,
     )
+    others = [read_json(path, "another food's estimate") for path in inputs.get("others", [])]
+    if others:  # the first food's answer lists every food of the photo
+        answer = read_json(snakemake.output.answer)
+        write_json(snakemake.output.answer, {**answer, **photo_foods(answer, others)})
+        log.info("%s: %d foods, %s", snakemake.wildcards.name, len(others) + 1, [f["category"] for f in [answer, *others]])
     estimate_figure(
         snakemake.output.answer, inputs.photo, inputs.mask, inputs.renders, render_settings(params.render),
         snakemake.output.figure,

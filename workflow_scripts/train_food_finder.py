@@ -13,5 +13,7 @@ log = logs.configure(snakemake.log[0], "train_food_finder")
 with logs.reported_errors(log):
     settings = snakemake.params.find
     frames = training_frames(snakemake.input.item_sheet, snakemake.input.frame_sheet)
-    fitted = fit_food_on_frames(frames, FeatureMaps(settings["encoder"]), settings["food_l2"], snakemake.params.seed, log=log.info)
+    fitted = fit_food_on_frames(
+        frames, FeatureMaps(settings["encoder"]), settings["food_l2"], snakemake.params.seed, settings["category_l2"], log=log.info
+    )
     write_json(snakemake.output.model, {**fitted, "encoder": settings["encoder"]})

@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import ConfigError, InputError
 from .io import atomic_path, image_size, load_image, load_npy, read_json, save_image, write_csv, write_json
-from .layout import check_item_id
+from .layout import check_item_id, unit_parts
 from .render import read_views
 from .segment import box_text, checked_box, parse_box, plate_in_photo, scaled_box
 
@@ -111,12 +111,13 @@ def find_plate_mask(photo_png: str, out_png: str) -> bool:
     return True
 
 
-def read_category(category_file: str | None, default: str) -> str:
-    """The food category from ``<name>.txt`` (first word), else the configured default."""
+def read_category(category_file: str | None, default: str, food: int = 1) -> str:
+    """The category of the photo's ``food``-th food from ``<name>.txt`` (the first word of its
+    ``food``-th non-empty line: one line per food, in the order of the boxes), else ``default``."""
     if category_file and Path(category_file).is_file():
-        words = Path(category_file).read_text().split()
-        if words:
-            return words[0].strip().lower()
+        lines = [line.split() for line in Path(category_file).read_text().splitlines() if line.strip()]
+        if len(lines) >= food:
+            return lines[food - 1][0].strip().lower()
     return default
 
 
@@ -321,16 +322,25 @@ def photo_warnings(summary: Mapping | None, category: str, plate_found: bool, ha
     return warnings
 
 
+def _photo_answers(first_json: str) -> list[tuple[str, dict]]:
+    """The answers of a photo's foods, from its first food's: ``[(unit, answer), ...]``."""
+    first = read_json(first_json)
+    units = [food["name"] for food in first.get("foods", [])[1:]]
+    return [(first["name"], first)] + [(unit, read_json(Path(first_json).with_name(f"{unit}.json"))) for unit in units]
+
+
 def collect_estimates(json_paths: Sequence[str], out_csv: str) -> None:
-    """One row per estimated photo."""
+    """One row per food of each photo, from the photos' (first foods') answers."""
     import pandas as pd  # deferred (~1.2 s): the other estimate jobs write no table
 
     rows = []
-    for path in json_paths:
-        answer = read_json(path)
+    for unit, answer in (pair for path in json_paths for pair in _photo_answers(path)):
+        photo, index = unit_parts(unit)
         rows.append(
             {
                 "name": answer["name"],
+                "photo": photo,
+                "food": index,
                 "category": answer["category"],
                 "method": answer.get("method", ""),
                 "volume_ml": answer["volume_ml"],
@@ -385,10 +395,13 @@ def estimate_figure(
         axes[0].add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="lime", linewidth=1, linestyle="--"))
         score = f" {food['score']:.2f}" if food.get("score") is not None else ""
         axes[0].text(x0, y1 + 12, f"{answer['category'] or 'food'} ({food['source']}{score})", color="lime", fontsize=7)
-    for other in food.get("others") or []:  # found, not estimated
+    for other in answer.get("foods", [])[1:]:  # the photo's other foods, each estimated on its own
+        if not other.get("box"):
+            continue
         x0, y0, x1, y1 = other["box"]
         axes[0].add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="orange", linewidth=1, linestyle="--"))
-        axes[0].text(x0, y1 + 12, f"another food ({other['score']:.2f}), not estimated", color="orange", fontsize=7)
+        label = f"{other['category'] or 'food'} {other['volume_ml']:.0f} mL ({other['name']})"
+        axes[0].text(x0, y1 + 12, label, color="orange", fontsize=7)
     axes[0].set_title("photo and mask")
     for axis, view in zip(axes[1:], picks):
         image = load_image(Path(render_dir) / view["file"])
@@ -408,13 +421,23 @@ def estimate_figure(
         f"{answer['name']}: {answer['volume_ml']:.0f} mL"
         + (f" ({source})" if source != "model" else f" ± {answer['volume_ml_std_over_views']:.0f} (spread over {answer['views']} views)")
         + f" · {kcal} · category {answer['category'] or 'unknown'}"
-        + (f" ({answer['category_found']['source']})" if answer.get("category_found") else ""),
+        + (f" ({answer['category_found']['source']})" if answer.get("category_found") else "")
+        + _total_line(answer),
         fontsize=11,
     )
     fig.tight_layout()
     with atomic_path(out_png) as tmp:
         fig.savefig(tmp, format="png", dpi=100)
     plt.close(fig)
+
+
+def _total_line(answer: Mapping) -> str:
+    """The figure's line on all the foods of the photo, where it shows several."""
+    if "total" not in answer:
+        return ""
+    total = answer["total"]
+    kcal = "" if total["kcal"] is None else f", {total['kcal']:.0f} kcal"
+    return f"\nall {len(answer['foods'])} foods of the photo: {total['volume_ml']:.0f} mL{kcal}"
 
 
 def _nice_ruler(length_cm: float) -> float:

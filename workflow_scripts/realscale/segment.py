@@ -789,15 +789,25 @@ def frame_boxes(meta_path: str | None, frame_ids: Sequence[str]) -> list[tuple[i
     return [parse_box(str(by_frame.get(frame, {}).get("food_box") or "")) for frame in frame_ids]
 
 
-def box_from_file(box_path: str | None, original_size: Sequence[int], photo_size: Sequence[int]):
-    """A user's food box ``<name>.box.txt`` ("x0,y0,x1,y1" in the original photo's pixels),
-    in the prepared photo's pixels (which may be downscaled); None without a file."""
+def boxes_from_file(box_path: str | None, original_size: Sequence[int], photo_size: Sequence[int]) -> list:
+    """A user's food boxes ``<name>.box.txt``, one food per line ("x0,y0,x1,y1" in the original
+    photo's pixels), in the prepared photo's pixels (which may be downscaled); [] without a file."""
     if not box_path:
-        return None
-    try:
-        box = parse_box(Path(box_path).read_text().strip())
-    except (InputError, ValueError) as exc:
-        raise InputError(f"box file {box_path}: {exc}", path=box_path) from None
-    if box is None:
-        raise InputError(f"box file {box_path} is empty; write x0,y0,x1,y1 in pixels of the photo", path=box_path)
-    return scaled_box(box, original_size, photo_size)
+        return []
+    boxes = []
+    for number, line in enumerate(Path(box_path).read_text().splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            boxes.append(scaled_box(parse_box(line.strip()), original_size, photo_size))
+        except (InputError, ValueError) as exc:
+            raise InputError(f"box file {box_path}, line {number}: {exc}", path=box_path) from None
+    if not boxes:
+        raise InputError(f"box file {box_path} is empty; write x0,y0,x1,y1 in pixels of the photo, one food per line", path=box_path)
+    return boxes
+
+
+def box_from_file(box_path: str | None, original_size: Sequence[int], photo_size: Sequence[int]):
+    """The first of :func:`boxes_from_file`, None without a file."""
+    boxes = boxes_from_file(box_path, original_size, photo_size)
+    return boxes[0] if boxes else None

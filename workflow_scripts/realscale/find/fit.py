@@ -13,7 +13,7 @@ from ..study import read_study_table
 from .category import fit_category_probe
 from .coins import Embed, fit_detector, photo_proposals
 from .food import mask_box
-from .food_box import fit_food_box_finder
+from .food_box import box_feature, fit_food_box_finder
 from .segmenter import fit_food_segmenter
 
 Log = Callable[[str], None]
@@ -92,9 +92,11 @@ def _food_box(row, mask: np.ndarray):
     return box if box is not None else mask_box(mask)
 
 
-def fit_food_on_frames(frames: pd.DataFrame, maps, l2: float, seed: int, log: Log = print) -> dict:
-    """The food finder (segmenter and box) fitted on ``frames``' photos, their dataset masks and
-    food boxes."""
+def fit_food_on_frames(
+    frames: pd.DataFrame, maps, l2: float, seed: int, category_l2: float = 0.01, log: Log = print
+) -> dict:
+    """The food finder (segmenter, box and the category of a box) fitted on ``frames``' photos,
+    their dataset masks, food boxes and items' categories."""
     if len(frames) > FOOD_MAX_PHOTOS:
         frames = frames.sample(n=FOOD_MAX_PHOTOS, random_state=seed)
     features, masks, boxes, shapes = [], [], [], []
@@ -113,4 +115,18 @@ def fit_food_on_frames(frames: pd.DataFrame, maps, l2: float, seed: int, log: Lo
         [features[i] for i in with_box], [boxes[i] for i in with_box], [shapes[i] for i in with_box], segmenter, seed=seed
     )
     log(f"food box finder: fitted on {finder.info}")
-    return finder.to_dict()
+    return {**finder.to_dict(), "category": _fit_box_category(frames, features, boxes, shapes, with_box, category_l2, log)}
+
+
+def _fit_box_category(frames, features, boxes, shapes, with_box, l2: float, log: Log) -> dict:
+    """The category probe on the features of each training photo's food box, as its JSON (saying
+    why not, where the photos show fewer than two categories)."""
+    categories = frames.category.astype(str).to_numpy()[with_box]
+    if len(set(categories)) < 2:
+        reason = f"the training photos show {len(set(categories))} category: nothing to tell apart"
+        log(f"box category probe not fitted: {reason}")
+        return {"model": None, "reason": reason}
+    x = np.stack([box_feature(features[i], boxes[i], shapes[i]) for i in with_box])
+    probe = fit_category_probe(x, categories, frames.item_id.astype(str).to_numpy()[with_box], l2=l2)
+    log(f"box category probe: {len(probe.model.classes)} categories, 'unknown' below p = {probe.min_probability:.3f}; {probe.info}")
+    return probe.to_dict()

@@ -1,5 +1,5 @@
-"""Is the food mask plausibly one food? Checks and a score, so that a bad mask never gives a
-confident number.
+"""The foods of a photo: each one's estimate unit and entry, and is its mask plausibly one food?
+Checks and a score, so that a bad mask never gives a confident number.
 
 The bounds were read off the box-prompted GrabCut masks of ECUSTFD's staged photos (solidity:
 1st percentile 0.75, median 0.99; area: 1.2–33% of the photo) and are set wide of them.
@@ -8,9 +8,15 @@ The bounds were read off the box-prompted GrabCut masks of ECUSTFD's staged phot
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Mapping, Sequence
 
 import cv2
 import numpy as np
+
+from ..errors import InputError
+from ..layout import unit_parts
+from .category import CategoryProbe
+from .food_box import FoundBox, box_feature
 
 #: The food's share of the photo's pixels must lie in this range.
 AREA_SHARE = (0.004, 0.6)
@@ -79,14 +85,57 @@ def mask_quality(mask: np.ndarray) -> MaskQuality:
     return MaskQuality(score, area_share, solidity, edge_share, tuple(problems))
 
 
-def several_foods_warning(food_found: dict, to_original: float = 1.0) -> list[str]:
-    """The warning of a photo in which the food finder found more foods than the one estimated;
-    ``to_original`` turns the prepared photo's pixels into the original photo's."""
-    others = food_found.get("others") or []
-    if not others:
-        return []
-    boxes = "; ".join(",".join(str(round(v * to_original)) for v in other["box"]) for other in others)
-    return [
-        f"the photo shows {len(others) + 1} foods: this estimate is of the largest only. To estimate another, copy "
-        f"the photo under a new name with that food's box beside it as <new name>.box.txt ({boxes})"
-    ]
+def box_category_guess(probe: CategoryProbe | None, features: np.ndarray, box, photo_shape) -> dict | None:
+    """The box category probe's guess for the food in ``box`` (None without a probe)."""
+    if probe is None:
+        return None
+    return probe.guess(box_feature(features, box, photo_shape))
+
+
+def found_foods(boxes: Sequence[FoundBox], probe: CategoryProbe | None, features: np.ndarray, photo_shape) -> list[dict]:
+    """The foods.json entries of the food finder's boxes, largest first, each with its category guess."""
+    foods = []
+    for found in boxes:
+        entry = {"source": "found", "box": [round(v) for v in found.box], "score": round(found.score, 3)}
+        guess = box_category_guess(probe, features, found.box, photo_shape)
+        if guess is not None:
+            entry["category_guess"] = guess
+        foods.append(entry)
+    return foods
+
+
+def food_entry(foods_json: Mapping, unit: str, path: str = "") -> dict:
+    """The unit's food in its photo's foods.json, with its number and the photo's count of foods."""
+    foods = foods_json["foods"]
+    _, index = unit_parts(unit)
+    if index > len(foods):
+        raise InputError(f"estimate {unit!r}: its photo shows {len(foods)} food(s)", path=path)
+    return {**foods[index - 1], "index": index, "of": len(foods)}
+
+
+def photo_foods(first: Mapping, others: Sequence[Mapping]) -> dict:
+    """What the first food's answer says of its photo's foods: one entry per food (its answer's
+    name, category, volume, mass and kcal, and its box) and their total."""
+    foods = []
+    for answer in (first, *others):
+        found = answer.get("food_found") or {}
+        foods.append(
+            {
+                "name": answer["name"],
+                "category": answer["category"],
+                "volume_ml": answer["volume_ml"],
+                "mass_g": answer.get("mass_g"),
+                "kcal": answer["kcal"],
+                "confident": answer["confident"],
+                "box": found.get("box"),
+                "score": found.get("score"),
+            }
+        )
+    kcal = [f["kcal"] for f in foods]
+    mass = [f["mass_g"] for f in foods]
+    total = {
+        "volume_ml": round(sum(f["volume_ml"] for f in foods), 1),
+        "mass_g": None if None in mass else round(sum(mass), 1),
+        "kcal": None if None in kcal else round(sum(kcal), 1),
+    }
+    return {"foods": foods, "total": total}

@@ -15,6 +15,11 @@ refined by a box regression on pooled feature maps.
    within the blob's box grown by ``BLOB_GROWTH``, other blobs left out) is refined the same
    way, largest blob first. Two foods side by side otherwise share one box.
 
+4. **Category.** The feature maps' mean over each found box feeds a category probe
+   (:mod:`.category`) fitted on the training photos' food boxes, so that each food of a photo
+   gets its own category. In item-wise cross-validation on 400 photos of ECUSTFD's trainval
+   items it was right in 92.7%, against 90.2% for the same probe on the whole photo's mean.
+
 The food's mask is then GrabCut prompted by the found box: what a box typed in by hand gets.
 The settings were chosen on ECUSTFD's trainval photos (the later shots of each item, which no
 workflow run reads); there the found box has IoU >= 0.7 with the annotated one in 97% of
@@ -181,6 +186,16 @@ class FoodBoxFinder:
 def _grid_box(box: Box, photo_shape: tuple[int, int], grid_shape: tuple[int, int]) -> np.ndarray:
     (height, width), (rows, cols) = photo_shape, grid_shape
     return np.array([box[0] * cols / width, box[1] * rows / height, box[2] * cols / width, box[3] * rows / height])
+
+
+def box_feature(features: np.ndarray, box: Box, photo_shape: tuple[int, int]) -> np.ndarray:
+    """The feature maps' mean over the cells that ``box`` (pixels of the photo of ``photo_shape``)
+    covers: the food's own features, for its category."""
+    rows, cols = features.shape[:2]
+    x0, y0, x1, y1 = _grid_box(box, photo_shape, (rows, cols))
+    c0, r0 = min(int(np.floor(x0)), cols - 1), min(int(np.floor(y0)), rows - 1)
+    c1, r1 = max(int(np.ceil(x1)), c0 + 1), max(int(np.ceil(y1)), r0 + 1)
+    return features[max(r0, 0) : r1, max(c0, 0) : c1].astype(np.float64).mean(axis=(0, 1))
 
 
 def fit_food_box_finder(

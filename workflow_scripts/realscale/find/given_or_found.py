@@ -64,18 +64,28 @@ class Category:
         return {"name": self.name, "source": self.source, "top": list(self.top)}
 
 
-def food_category(category_file: str | None, probe_json: str | None, photo_feature: str | None, default: str) -> Category:
-    """``<name>.txt`` where given; else the probe's best guess when it is sure enough; else
-    ``default`` (estimate.category), recorded as such; the probe's guesses are kept either way."""
-    top: tuple = ()
-    guess = None
-    fitted = read_json(probe_json, "category probe") if probe_json else None
+def food_category(
+    category_file: str | None,
+    probe_json: str | None,
+    photo_feature: str | None,
+    default: str,
+    box_guess: dict | None = None,
+    food: int = 1,
+) -> Category:
+    """The ``food``-th line of ``<name>.txt`` where given; else the probe's best guess when it is sure enough; else
+    ``default`` (estimate.category), recorded as such; the probe's guesses are kept either way.
+
+    ``box_guess``, the box category probe's guess for this food (:mod:`.food`), takes the place
+    of the whole photo's probe: it tells apart the foods of one photo, and it was the better of
+    the two in cross-validation on ECUSTFD's trainval photos."""
+    guess = box_guess
+    fitted = read_json(probe_json, "category probe") if probe_json and guess is None else None
     if fitted and fitted["model"] is not None and photo_feature:
         probe = CategoryProbe.from_dict(fitted)
         feature = load_npy(photo_feature)
         guess = probe.guess(np.asarray(feature, dtype=np.float64).reshape(-1))
-        top = tuple(guess["top"])
-    given = read_category(category_file, "")
+    top = tuple(guess["top"]) if guess is not None else ()
+    given = read_category(category_file, "", food)
     if given:
         return Category(given, "given", top)
     if guess is not None and guess["category"]:
