@@ -61,6 +61,59 @@ def stage(run: Path, root: Path, item: str, stem: str) -> tuple[str, str]:
     return f"bare_{name}", f"given_{name}"
 
 
+def mix_top_photos(root: Path, count: int, seed: int) -> dict[str, str]:
+    """``{mix item: stem}``: the first top view of ``count`` seeded test mix items."""
+    picked: dict[str, str] = {}
+    for stem in sorted((root / "ImageSets" / "Main" / "test.txt").read_text().split()):
+        match = STEM.match(stem)
+        if match and match["food"].startswith("mix") and match["view"].lower() == "t":
+            item = f"{match['food']}{match['number']}"
+            if item not in picked and (root / "Annotations" / f"{stem}.xml").is_file():
+                picked[item] = stem
+    rng = np.random.default_rng(seed)
+    return {item: picked[item] for item in sorted(rng.choice(sorted(picked), size=min(count, len(picked)), replace=False))}
+
+
+def stage_mix(run: Path, root: Path, stem: str) -> tuple[str, str, dict]:
+    """The bare and typed-in copies of a mix photo, and its annotated food boxes ``{food: box}``."""
+    inputs = run / "inputs"
+    inputs.mkdir(exist_ok=True)
+    name = re.sub(r"[^A-Za-z0-9]", "", stem)
+    boxes = {n: b[0] for n, b in annotated_boxes(root / "Annotations" / f"{stem}.xml").items() if n != "coin"}
+    for kind in ("mix", "mixgiven"):
+        shutil.copy(root / "JPEGImages" / f"{stem}.JPG", inputs / f"{kind}_{name}.jpg")
+    (inputs / f"mixgiven_{name}.box.txt").write_text("".join(box_text(b) + "\n" for b in boxes.values()))
+    (inputs / f"mixgiven_{name}.txt").write_text("".join(CATEGORY_NAMES.get(n, n) + "\n" for n in boxes))
+    return f"mix_{name}", f"mixgiven_{name}", boxes
+
+
+def photo_answers(run: Path, name: str) -> list[dict]:
+    """The answers of each food of a photo, its first food's first."""
+    first = json.loads((run / "estimates" / f"{name}.json").read_text())
+    return [first] + [json.loads((run / "estimates" / f"{f['name']}.json").read_text()) for f in first.get("foods", [])[1:]]
+
+
+def mix_food_rows(answers: list[dict], boxes: dict, truths: dict) -> list[dict]:
+    """Per annotated food: the APE of the estimated food that overlaps its box most (None: missed)."""
+    rows = []
+    for food, box in boxes.items():
+        truth = truths.get(food)
+        if truth is None:
+            continue
+        overlaps = [box_iou(box, np.array([a["food_found"]["box"]]))[0] if (a.get("food_found") or {}).get("box") else 0.0 for a in answers]
+        best = int(np.argmax(overlaps))
+        found = overlaps[best] >= 0.5
+        answer = answers[best]
+        rows.append({
+            "food": food,
+            "found": found,
+            "ape": abs(answer["volume_ml"] - truth.volume_ml) / truth.volume_ml * 100 if found else float("nan"),
+            "mass_ape": abs(answer["mass_g"] - truth.mass_g) / truth.mass_g * 100 if found and answer.get("mass_g") else float("nan"),
+            "category_right": found and answer["category"] == CATEGORY_NAMES.get(food, food),
+        })
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--run", type=Path, required=True)
@@ -68,16 +121,18 @@ def main() -> None:
     parser.add_argument("--photos", type=int, default=24)
     parser.add_argument("--min-shot", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--mix", type=int, default=0, help="two-food (mix) test photos to estimate too")
     parser.add_argument("--configfile", default=None)
     parser.add_argument(
         "--snakemake-args", default="", help="more arguments for snakemake, e.g. '--rerun-triggers mtime' in a run folder whose code was updated"
     )
     args = parser.parse_args()
-    workbook, _ = read_workbook(args.ecustfd / "density.xls")
+    workbook, mixed = read_workbook(args.ecustfd / "density.xls")
     unseen = unseen_top_photos(args.ecustfd, args.min_shot)
     rng = np.random.default_rng(args.seed)
     items = sorted(rng.choice(sorted(unseen), size=min(args.photos, len(unseen)), replace=False))
     names = {item: stage(args.run, args.ecustfd, item, unseen[item]) for item in items}
+    mixes = {item: stage_mix(args.run, args.ecustfd, stem) for item, stem in mix_top_photos(args.ecustfd, args.mix, args.seed).items()}
     command = ["snakemake", "-j2", "estimates/all.csv"] + (["--configfile", args.configfile] if args.configfile else [])
     command += args.snakemake_args.split()
     subprocess.run(command, cwd=args.run, check=True)
@@ -103,6 +158,24 @@ def main() -> None:
                 "category_right": answer["category"] == CATEGORY_NAMES.get(item.rstrip("0123456789"), item.rstrip("0123456789")),
                 "confident": answer["confident"],
             })
+    if mixes:
+        truths = {(row.item_id, row.food): row for row in mixed}
+        mix_rows = {"bare": [], "given": []}
+        for item, (bare, given, boxes) in mixes.items():
+            foods = {food: truths.get((item, food)) for food in boxes}
+            for kind, name in (("bare", bare), ("given", given)):
+                mix_rows[kind] += mix_food_rows(photo_answers(args.run, name), boxes, foods)
+        print(f"\n**Two foods in one photo**: {len(mixes)} mix test photos, {len(mix_rows['bare'])} foods\n")
+        print("| what the user gives | foods | found | per-food MAPE (%) | mass MAPE (%) | category right |")
+        print("| --- | ---: | ---: | ---: | ---: | ---: |")
+        for kind, label in (("given", "both boxes and categories typed in"), ("bare", "the photo alone")):
+            r = mix_rows[kind]
+            print(
+                f"| {label} | {len(r)} | {np.mean([x['found'] for x in r]):.0%} | {np.nanmean([x['ape'] for x in r]):.1f} | "
+                f"{np.nanmean([x['mass_ape'] for x in r]):.1f} | {np.mean([x['category_right'] for x in r]):.0%} |"
+            )
+        print()
+    print("**One food per photo**\n")
     print("| what the user gives | photos | MAPE (%) | mass MAPE (%) | food box right | coin used | coin right | category right | confident |")
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for kind, label in (("given", "food box, coin box and category typed in"), ("bare", "the photo alone")):

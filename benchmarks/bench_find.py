@@ -36,10 +36,11 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts"))
 
+from realscale.adapters.ecustfd import CATEGORY_NAMES  # noqa: E402
 from realscale.find.category import CategoryProbe  # noqa: E402
 from realscale.find.coins import CoinDetector, box_iou, find_coins  # noqa: E402
 from realscale.find.embed import FeatureMaps, crop_embedder  # noqa: E402
-from realscale.find.food import mask_box  # noqa: E402
+from realscale.find.food import box_category_guess, mask_box  # noqa: E402
 from realscale.find.food_box import FoodBoxFinder, find_food_boxes  # noqa: E402
 from realscale.errors import InputError  # noqa: E402
 from realscale.io import load_image  # noqa: E402
@@ -64,6 +65,7 @@ def test_stems(root: Path) -> list[str]:
 
 def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, learned=None) -> dict:
     found, apart, food, found_box, learned_food, coin_s, grabcut_s, finder_s, second = [], [], [], [], [], [], [], [], []
+    box_top1, box_top3 = [], []
     for n, stem in enumerate(stems, start=1):
         boxes = annotated_boxes(root / "Annotations" / f"{stem}.xml")
         path = root / "JPEGImages" / f"{stem}.JPG"
@@ -77,17 +79,23 @@ def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, 
             found.append(bool(len(ious)) and ious[0] >= 0.5)
             apart.append(bool((ious == 0).any()) if len(ious) else False)
         foods = [b for name, bs in boxes.items() if name != "coin" for b in bs]
+        food_name = next((CATEGORY_NAMES.get(name, name) for name in boxes if name != "coin"), "")
         start = time.perf_counter()
         mask = segment("grabcut", path)
         grabcut_s.append(time.perf_counter() - start)
         if foods:
             food.append(box_iou(mask_box(mask), np.array(foods[:1]))[0] >= 0.7)
             if learned is not None:
-                finder, maps = learned
+                finder, maps, probe = learned
                 start = time.perf_counter()
-                boxes = find_food_boxes(maps(photo), finder, photo.shape[:2])
+                features = maps(photo)
+                boxes = find_food_boxes(features, finder, photo.shape[:2])
                 finder_s.append(time.perf_counter() - start)
                 box = boxes[0] if boxes else None
+                if probe is not None and box is not None:  # the category of the found box
+                    top = [g["category"] for g in box_category_guess(probe, features, box.box, photo.shape[:2])["top"]]
+                    box_top1.append(top[0] == food_name)
+                    box_top3.append(food_name in top)
                 second.append(len(boxes) > 1)
                 found_box.append(box is not None and box_iou(box.box, np.array(foods[:1]))[0] >= 0.7)
                 try:
@@ -108,6 +116,11 @@ def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, 
                 "food found (food finder's box, then GrabCut; IoU >= 0.7)": float(np.mean(learned_food)),
                 "single-food photos with a second food reported": float(np.mean(second)),
                 "s per photo, food finder's box": float(np.mean(finder_s)),
+                **(
+                    {"category top-1, the found box's probe": float(np.mean(box_top1)), "category top-3, the found box's probe": float(np.mean(box_top3))}
+                    if box_top1
+                    else {}
+                ),
             }
             if learned_food
             else {}
@@ -120,7 +133,7 @@ def coins_and_food(root: Path, stems: list[str], detector: CoinDetector, embed, 
 def two_foods(root: Path, learned) -> dict:
     """On the test split's two-food (``mix``) photos: both annotated foods found by the first two
     boxes (IoU >= 0.7 with one each)."""
-    finder, maps = learned
+    finder, maps, _ = learned
     stems = [s for s in (root / "ImageSets" / "Main" / "test.txt").read_text().split() if s.startswith("mix")]
     both, two = [], []
     for stem in stems:
@@ -184,7 +197,9 @@ def main() -> None:
     learned = None
     if food_model.is_file():
         fitted_food = json.loads(food_model.read_text())
-        learned = (FoodBoxFinder.from_dict(fitted_food), FeatureMaps(fitted_food["encoder"]))
+        category = fitted_food.get("category") or {}
+        probe = CategoryProbe.from_dict(category) if category.get("model") else None
+        learned = (FoodBoxFinder.from_dict(fitted_food), FeatureMaps(fitted_food["encoder"]), probe)
     figures.update(coins_and_food(args.ecustfd, list(sample), detector, embed, learned))
     if learned is not None:
         figures.update(two_foods(args.ecustfd, learned))

@@ -20,7 +20,8 @@ from realscale.methods import (
 )
 from realscale.checks import gate_paths, write_usable_items
 from realscale.code_digest import CodeGraph
-from realscale.layout import ID_REGEX, UNIT_REGEX, food_unit, unit_parts
+from realscale.layout import ID_REGEX
+from realscale.estimate import UNIT_REGEX, food_unit, unit_parts
 
 DATASET = config["dataset"]
 SEED = DATASET["seed"]
@@ -551,6 +552,16 @@ def estimate_model_files():
     return {"model": f"{folder}/model.pt", "card": f"{folder}/model.json"}
 
 
+def estimate_interval_file():
+    """The interval's calibration of the estimates' model (rule calibrate_interval); for a model
+    of estimate.model_dir, its folder's interval.json where it has one."""
+    if config["estimate"]["model_dir"]:
+        path = Path(config["estimate"]["model_dir"]) / "interval.json"
+        return {"interval": str(path)} if path.is_file() else {}
+    scope = "for_estimates" if config["estimate"]["own_model"] else "main"
+    return {"interval": f"results/intervals/{ENCODER}/{RECON}/{scope}/{ESTIMATE_METHOD}.json"}
+
+
 def estimate_inputs(wildcards):
     photo, index = unit_parts(wildcards.name)
     work = f"estimates/work/{wildcards.name}/{RECON}"
@@ -568,6 +579,7 @@ def estimate_inputs(wildcards):
         "render_feature": f"{work}/{ENCODER}/renders.npy",
         "foods": DATASET["synthfood"]["foods_table"],
         **estimate_model_files(),
+        **estimate_interval_file(),
     }
     # <photo>.txt names its foods, one line each; a food without a line is guessed by the probe
     category_file = Path("inputs") / f"{photo}.txt"

@@ -231,7 +231,7 @@ def test_only_the_picked_photos_annotations_are_read(root):
 
 def test_the_workbook_reader(root):
     rows, mixed = ecustfd.read_workbook(root / "density.xls")
-    assert mixed == 2
+    assert len(mixed) == 2 and all(row.item_id.startswith("mix") and row.volume_ml > 0 for row in mixed)
     assert rows["apple001"].volume_ml == 310.0 and rows["apple001"].mass_g == 244.5 and rows["apple001"].food == "apple"
     assert rows["qiwi001"].food == "qiwi" and "lemon009" in rows and "mix001" not in rows
     (root / "density.xls").write_bytes(b"not a workbook")

@@ -295,7 +295,8 @@ def test_two_foods_apart_get_a_box_and_a_category_each():
 def test_a_photos_foods_are_units_of_their_own_and_the_first_lists_them():
     from realscale.errors import InputError
     from realscale.find.food import food_entry, photo_foods
-    from realscale.layout import ID_PATTERN, UNIT_REGEX, food_unit, unit_parts
+    from realscale.estimate import UNIT_REGEX, food_unit, unit_parts
+    from realscale.layout import ID_PATTERN
 
     assert food_unit("lunch", 1) == "lunch" and food_unit("lunch", 3) == "lunch~3"
     assert unit_parts("lunch~3") == ("lunch", 3) and unit_parts("lunch") == ("lunch", 1)
@@ -315,4 +316,5 @@ def test_a_photos_foods_are_units_of_their_own_and_the_first_lists_them():
 
     listed = photo_foods(answer("lunch", 100.0, 52.0, [1, 2, 3, 4]), [answer("lunch~2", 50.0, None, [5, 6, 7, 8])])
     assert [f["name"] for f in listed["foods"]] == ["lunch", "lunch~2"] and listed["foods"][1]["box"] == [5, 6, 7, 8]
+    assert listed["foods"][0]["interval_ml"] is None  # none in these answers
     assert listed["total"] == {"volume_ml": 150.0, "mass_g": 120.0, "kcal": None}  # one food's kcal is unknown

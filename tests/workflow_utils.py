@@ -33,6 +33,7 @@ TINY = {
     "train": {"epochs": 3, "hidden": [32, 16]},
     "predict": {"views": 3},
     "evaluate": {"ablation_views": [1, 3], "extra_recons": ["oracle"]},
+    "cross_validate": {"folds": 2},  # two training items: the estimates' interval cross-validates them
 }
 
 

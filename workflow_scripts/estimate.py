@@ -9,6 +9,7 @@ from realscale.estimate import EstimateInputs, check_model_card, estimate_figure
 from realscale.find.food import mask_quality, photo_foods
 from realscale.find.given_or_found import food_category, scale_object
 from realscale.foods import load_foods
+from realscale.interval import with_interval
 from realscale.io import image_size, load_image, read_json, write_json
 from realscale.references import load_references
 from realscale.render import inference_view_indices, render_settings
@@ -71,11 +72,14 @@ with logs.reported_errors(log):
         extra_warnings=list(quality.problems),
         plausibility=params.plausibility,
     )
+    calibration = read_json(inputs.interval, "interval calibration") if "interval" in inputs.keys() else None
+    answer = with_interval(read_json(snakemake.output.answer), calibration)
+    log.info("%s: %s interval %s mL (%s)", snakemake.wildcards.name, f"{answer['interval_level']:.0%}", answer["interval_ml"], answer["interval_basis"])
     others = [read_json(path, "another food's estimate") for path in inputs.get("others", [])]
     if others:  # the first food's answer lists every food of the photo
-        answer = read_json(snakemake.output.answer)
-        write_json(snakemake.output.answer, {**answer, **photo_foods(answer, others)})
+        answer = {**answer, **photo_foods(answer, others)}
         log.info("%s: %d foods, %s", snakemake.wildcards.name, len(others) + 1, [f["category"] for f in [answer, *others]])
+    write_json(snakemake.output.answer, answer)
     estimate_figure(
         snakemake.output.answer, inputs.photo, inputs.mask, inputs.renders, render_settings(params.render),
         snakemake.output.figure,

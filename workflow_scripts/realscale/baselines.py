@@ -43,6 +43,10 @@ ML_PER_CUBIC_METRE = 1e6
 PLATE_PRIOR_VARIANTS: tuple[str, ...] = ("nominal", "true")
 
 
+class NothingToFit(InputError):
+    """A reference baseline's training photos show none of its reference objects."""
+
+
 @dataclass(frozen=True)
 class PlatePriorConfig:
     """Settings of the reference-object (plate) baseline."""
@@ -219,7 +223,7 @@ def reference_study(
     seen = np.isfinite(frames["m_per_px"].to_numpy(dtype=float))
     train, test = frames[(split == "train") & seen], frames[(split == "test") & seen]
     if train.empty:
-        raise InputError(f"{what} needs training photos that show a {kind} to fit its correction")
+        raise NothingToFit(f"{what} needs training photos that show a {kind} to fit its correction")
     _note_skipped(frames[(split == "test") & ~seen], f"{what}: {{n}} test photo(s) show no {kind} and are skipped", log)
     return ReferenceStudy(items=items, train=train, test=test)
 
@@ -504,7 +508,7 @@ def plate_prior_predictions(
     _note_skipped(frames[(split == "test") & ~has_plate], message, log)
     train, test = frames[(split == "train") & has_plate], frames[(split == "test") & has_plate]
     if train.empty:
-        raise InputError("plate_prior needs training frames with a plate mask to fit its correction")
+        raise NothingToFit("plate_prior needs training frames with a plate mask to fit its correction")
 
     nominal_m = config.nominal_diameter_m
     if variant == "nominal" and nominal_m is None:
@@ -696,9 +700,15 @@ def cross_validate_baseline(
         held_items = frames.item_id.astype(str)[fold == k].unique()
         fitted_items = items.assign(split=np.where(items.item_id.astype(str).isin(held_items), "test", "train"))
         fitted_frames = frames.assign(split=np.where(fold == k, "test", "train"))
-        part = baseline_predictions(method, fitted_items, fitted_frames, inputs, seed, log=log)
+        try:
+            part = baseline_predictions(method, fitted_items, fitted_frames, inputs, seed, log=log)
+        except NothingToFit as exc:  # a small dataset's fold: its held-out photos get no estimate
+            log(f"{method}: fold {k + 1}/{folds}: nothing to fit ({exc.message}); its {len(held_items)} held-out items are not predicted")
+            continue
         log(f"{method}: fold {k + 1}/{folds}: {len(held_items)} items held out, {len(part)} photos predicted")
         parts.append(part.assign(fold=k))
+    if not parts:
+        raise NothingToFit(f"{method}: no fold of the training items has anything to fit")
     return pd.concat(parts, ignore_index=True)
 
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import ConfigError, InputError
 from .io import atomic_path, image_size, load_image, load_npy, read_json, save_image, write_csv, write_json
-from .layout import check_item_id, unit_parts
+from .layout import ID_REGEX, check_item_id
 from .render import read_views
 from .segment import box_text, checked_box, parse_box, plate_in_photo, scaled_box
 
@@ -25,6 +25,27 @@ from .segment import box_text, checked_box, parse_box, plate_in_photo, scaled_bo
 # and scale_model (torch) are imported inside the functions that need them.
 
 Log = Callable[[str], None]
+
+#: A photo's k-th food (k >= 2, largest first) is estimated as the unit ``<photo>~<k>``; its
+#: first is the unit ``<photo>``. Photo names never hold the mark (:func:`check_item_id`).
+UNIT_MARK = "~"
+UNIT_REGEX = rf"{ID_REGEX}(?:{UNIT_MARK}[0-9]+)?"
+
+
+def food_unit(photo: str, index: int) -> str:
+    """The estimate unit of ``photo``'s ``index``-th food (1-based)."""
+    return photo if index == 1 else f"{photo}{UNIT_MARK}{index}"
+
+
+def unit_parts(unit: str) -> tuple[str, int]:
+    """``(photo, index)`` of an estimate unit: ``"lunch~2"`` -> ``("lunch", 2)``, ``"lunch"`` -> ``("lunch", 1)``."""
+    photo, mark, index = unit.partition(UNIT_MARK)
+    if not mark:
+        return unit, 1
+    if not index.isdigit() or int(index) < 2:
+        raise ValueError(f"estimate {unit!r}: after {UNIT_MARK!r} comes the food's number, 2 or more")
+    return photo, int(index)
+
 
 #: Photos are worked on at most this large (pixels, longest side); larger ones are downscaled with a note.
 MAX_PHOTO_SIDE = 1024
@@ -345,6 +366,8 @@ def collect_estimates(json_paths: Sequence[str], out_csv: str) -> None:
                 "method": answer.get("method", ""),
                 "volume_ml": answer["volume_ml"],
                 "volume_ml_std": answer["volume_ml_std_over_views"],
+                "interval_lo_ml": (answer.get("interval_ml") or [None, None])[0],
+                "interval_hi_ml": (answer.get("interval_ml") or [None, None])[1],
                 "volume_source": answer.get("volume_source", "model"),
                 "model_volume_ml": answer.get("model_volume_ml", answer["volume_ml"]),
                 "kcal": answer["kcal"],
@@ -417,9 +440,11 @@ def estimate_figure(
         axis.axis("off")
     kcal = "kcal: n/a (" + answer["kcal_reason"] + ")" if answer["kcal"] is None else f"{answer['kcal']:.0f} kcal"
     source = answer.get("volume_source", "model")
+    interval = answer.get("interval_ml")
     fig.suptitle(
         f"{answer['name']}: {answer['volume_ml']:.0f} mL"
-        + (f" ({source})" if source != "model" else f" ± {answer['volume_ml_std_over_views']:.0f} (spread over {answer['views']} views)")
+        + (f" ({source})" if source != "model" else "")
+        + (f" ({answer['interval_level']:.0%}: {interval[0]:.0f}-{interval[1]:.0f} mL)" if interval else " (no interval)")
         + f" · {kcal} · category {answer['category'] or 'unknown'}"
         + (f" ({answer['category_found']['source']})" if answer.get("category_found") else "")
         + _total_line(answer),

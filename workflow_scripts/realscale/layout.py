@@ -20,27 +20,6 @@ ID_REGEX = r"[A-Za-z0-9][A-Za-z0-9_.-]*"
 ID_PATTERN = re.compile(f"^{ID_REGEX}$")
 
 
-#: A photo's k-th food (k >= 2, largest first) is estimated as the unit ``<photo>~<k>``; its
-#: first is the unit ``<photo>``. Photo names never hold the mark (:func:`check_item_id`).
-UNIT_MARK = "~"
-UNIT_REGEX = rf"{ID_REGEX}(?:{UNIT_MARK}[0-9]+)?"
-
-
-def food_unit(photo: str, index: int) -> str:
-    """The estimate unit of ``photo``'s ``index``-th food (1-based)."""
-    return photo if index == 1 else f"{photo}{UNIT_MARK}{index}"
-
-
-def unit_parts(unit: str) -> tuple[str, int]:
-    """``(photo, index)`` of an estimate unit: ``"lunch~2"`` -> ``("lunch", 2)``, ``"lunch"`` -> ``("lunch", 1)``."""
-    photo, mark, index = unit.partition(UNIT_MARK)
-    if not mark:
-        return unit, 1
-    if not index.isdigit() or int(index) < 2:
-        raise ValueError(f"estimate {unit!r}: after {UNIT_MARK!r} comes the food's number, 2 or more")
-    return photo, int(index)
-
-
 @dataclass(frozen=True)
 class ItemFiles:
     """One item's files in the canonical layout ``data/{dataset}/{item}/`` that a staging job writes.

@@ -144,7 +144,7 @@ def scan(cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = prin
     tally.in_both = [i for i in tally.in_both if i in kept]
     tally.in_neither = [i for i in tally.in_neither if i in kept]
     unphotographed = sorted(set(workbook) - set(by_item), key=natural_key)
-    notes = _notes(tally, unphotographed, mixed_rows, views, cfg, workbook_path)
+    notes = _notes(tally, unphotographed, len(mixed_rows), views, cfg, workbook_path)
     for note in notes:
         log(note)
     splits = None if own_split is None else {k: v for k, v in own_split.items() if k in kept}
@@ -161,8 +161,9 @@ def _views(wanted) -> list[str]:
     return views
 
 
-def read_workbook(path: Path) -> tuple[dict[str, WorkbookRow], int]:
-    """The workbook's single-food rows by item id, and how many rows describe mixed photos (left out).
+def read_workbook(path: Path) -> tuple[dict[str, WorkbookRow], list[WorkbookRow]]:
+    """The workbook's single-food rows by item id, and its rows of mixed plates (left out of the
+    dataset; a benchmark of several foods in one photo reads them), one per food.
 
     Every sheet is read (one per food); a sheet whose header lacks a column is an error naming it.
     """
@@ -174,7 +175,7 @@ def read_workbook(path: Path) -> tuple[dict[str, WorkbookRow], int]:
     except Exception as exc:  # xlrd raises several types on a damaged file
         raise InputError(f"cannot read workbook {path}: {type(exc).__name__}: {exc}", path=path) from exc
     rows: dict[str, WorkbookRow] = {}
-    mixed = 0
+    mixed: list[WorkbookRow] = []
     for sheet in book.sheets():
         if sheet.nrows == 0:
             continue
@@ -193,9 +194,6 @@ def read_workbook(path: Path) -> tuple[dict[str, WorkbookRow], int]:
             if not item_id:
                 continue
             where = f"sheet {sheet.name!r} row {r + 1}"
-            if _food_of(item_id) == MIXED_FOOD:
-                mixed += 1
-                continue
             row = WorkbookRow(
                 item_id,
                 str(values[column["food"]]).strip(),
@@ -203,6 +201,9 @@ def read_workbook(path: Path) -> tuple[dict[str, WorkbookRow], int]:
                 _number(values[column["mass_g"]]),
                 where,
             )
+            if _food_of(item_id) == MIXED_FOOD:
+                mixed.append(row)
+                continue
             earlier = rows.get(item_id)
             if earlier is not None and (earlier.volume_ml, earlier.mass_g, earlier.food) != (
                 row.volume_ml,

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..errors import InputError
-from ..layout import unit_parts
+from ..estimate import unit_parts
 from .category import CategoryProbe
 from .food_box import FoundBox, box_feature
 
@@ -124,6 +124,7 @@ def photo_foods(first: Mapping, others: Sequence[Mapping]) -> dict:
                 "name": answer["name"],
                 "category": answer["category"],
                 "volume_ml": answer["volume_ml"],
+                "interval_ml": answer.get("interval_ml"),
                 "mass_g": answer.get("mass_g"),
                 "kcal": answer["kcal"],
                 "confident": answer["confident"],

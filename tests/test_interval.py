@@ -1,0 +1,77 @@
+"""An estimate's interval: conformal quantiles of held-out log errors, and what makes an answer confident."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from realscale.interval import (
+    CONFIDENT_MAX_RATIO,
+    answer_interval,
+    conformal_quantile,
+    coverage,
+    fit_interval,
+    with_interval,
+)
+
+
+def _predictions(rng, n, sigma, blended=None):
+    truth = rng.uniform(50, 400, n)
+    table = pd.DataFrame({"V_est_ml": truth * np.exp(rng.normal(0, sigma, n)), "gt_volume_ml": truth})
+    if blended is not None:
+        table["blended"] = blended
+    return table
+
+
+def test_the_conformal_quantile_is_the_ceil_n_plus_one_level_th_residual():
+    r = np.arange(1, 11, dtype=float)  # ten residuals 1..10
+    assert conformal_quantile(r, 0.8) == 9.0  # ceil(11 * 0.8) = 9th
+    assert conformal_quantile(r, 0.5) == 6.0  # ceil(5.5) = 6th
+    assert math.isinf(conformal_quantile(r[:3], 0.8))  # ceil(4 * 0.8) = 4 > 3: too few for the level
+    assert conformal_quantile(np.array([1.0, np.nan, 2.0, 3.0, 4.0]), 0.5) == 3.0  # NaN rows are left out
+
+
+def test_held_out_calibration_covers_new_photos_at_its_level():
+    rng = np.random.default_rng(0)
+    fit = fit_interval(_predictions(rng, 400, 0.3))
+    fresh = [coverage(fit, _predictions(rng, 400, 0.3)) for _ in range(20)]
+    assert 0.77 < np.mean(fresh) < 0.85  # at least 80% in expectation, not much more
+    assert fit["all"]["log_q"] == pytest.approx(0.3 * 1.2816, rel=0.1)  # the normal's 80% two-sided
+    # errors twice as large are covered far less: the level holds only for photos like the held-out ones
+    assert coverage(fit, _predictions(rng, 400, 0.6)) < 0.55
+
+
+def test_photos_with_a_reference_get_their_own_narrower_interval():
+    rng = np.random.default_rng(1)
+    table = pd.concat([_predictions(rng, 200, 0.1, True), _predictions(rng, 200, 0.5, False)], ignore_index=True)
+    fit = fit_interval(table)
+    assert fit["reference"]["log_q"] < 0.5 * fit["no_reference"]["log_q"]
+    assert 0.75 < coverage(fit, table) < 0.86
+    few = fit_interval(pd.concat([_predictions(rng, 10, 0.1, True), _predictions(rng, 200, 0.5, False)]))
+    assert "reference" not in few  # too few photos with a reference for a stratum of their own
+
+
+def test_the_answer_takes_its_sources_interval_and_is_confident_only_when_it_is_narrow():
+    calibration = {
+        "model": {"level": 0.8, "all": {"photos": 100, "log_q": 0.2}, "reference": {"photos": 50, "log_q": 0.1},
+                  "no_reference": {"photos": 50, "log_q": 0.5}},
+        "typical_portion": {"level": 0.8, "all": {"photos": 100, "log_q": 0.6}},
+    }
+    base = {"volume_ml": 100.0, "mass_g": 80.0, "kcal": 40.0, "warnings": [], "confident": True, "volume_source": "model"}
+    coin = with_interval({**base, "parts": {"pairwise_geom": 120.0, "coin_prior": 90.0}}, calibration)
+    assert coin["interval_ml"] == [round(100 / math.exp(0.1), 1), round(100 * math.exp(0.1), 1)]
+    assert coin["mass_g_interval"] == [round(80 / math.exp(0.1), 1), round(80 * math.exp(0.1), 1)]
+    assert coin["confident"] and coin["warnings"] == [] and "(reference)" in coin["interval_basis"]
+    bare = with_interval({**base, "parts": {"pairwise_geom": 100.0, "coin_prior": None}}, calibration)
+    ratio = bare["interval_ml"][1] / bare["interval_ml"][0]
+    assert ratio == pytest.approx(math.exp(1.0), rel=1e-2) and ratio > CONFIDENT_MAX_RATIO
+    assert "(no reference)" in bare["interval_basis"]
+    assert not bare["confident"] and "spans more than a factor 2" in bare["warnings"][0]
+    typical = answer_interval(calibration, 100.0, "typical portion", with_reference=False)
+    assert typical["interval_ml"][1] == round(100 * math.exp(0.6), 1) and "typical_portion" in typical["interval_basis"]
+    uncalibrated = with_interval(base, None)
+    assert uncalibrated["interval_ml"] is None and not uncalibrated["confident"]
+    assert "interval.json" in uncalibrated["warnings"][0]
+    warned = with_interval({**base, "warnings": ["no plate"], "parts": {"pairwise_geom": 1.0, "coin_prior": 1.0}}, calibration)
+    assert not warned["confident"] and warned["warnings"] == ["no plate"]  # narrow, but warned before
