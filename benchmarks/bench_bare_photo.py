@@ -93,6 +93,12 @@ def photo_answers(run: Path, name: str) -> list[dict]:
     return [first] + [json.loads((run / "estimates" / f"{f['name']}.json").read_text()) for f in first.get("foods", [])[1:]]
 
 
+def _inside(answer: dict, truth_ml: float) -> float:
+    """1 where the true volume lies in the answer's interval, 0 where not, NaN without one."""
+    interval = answer.get("interval_ml")
+    return float(interval[0] <= truth_ml <= interval[1]) if interval else float("nan")
+
+
 def mix_food_rows(answers: list[dict], boxes: dict, truths: dict) -> list[dict]:
     """Per annotated food: the APE of the estimated food that overlaps its box most (None: missed)."""
     rows = []
@@ -110,6 +116,7 @@ def mix_food_rows(answers: list[dict], boxes: dict, truths: dict) -> list[dict]:
             "ape": abs(answer["volume_ml"] - truth.volume_ml) / truth.volume_ml * 100 if found else float("nan"),
             "mass_ape": abs(answer["mass_g"] - truth.mass_g) / truth.mass_g * 100 if found and answer.get("mass_g") else float("nan"),
             "category_right": found and answer["category"] == CATEGORY_NAMES.get(food, food),
+            "inside": _inside(answer, truth.volume_ml) if found else float("nan"),
         })
     return rows
 
@@ -166,25 +173,27 @@ def main() -> None:
             for kind, name in (("bare", bare), ("given", given)):
                 mix_rows[kind] += mix_food_rows(photo_answers(args.run, name), boxes, foods)
         print(f"\n**Two foods in one photo**: {len(mixes)} mix test photos, {len(mix_rows['bare'])} foods\n")
-        print("| what the user gives | foods | found | per-food MAPE (%) | mass MAPE (%) | category right |")
-        print("| --- | ---: | ---: | ---: | ---: | ---: |")
+        print("| what the user gives | foods | found | per-food MAPE (%) | mass MAPE (%) | category right | inside the 80% interval |")
+        print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
         for kind, label in (("given", "both boxes and categories typed in"), ("bare", "the photo alone")):
             r = mix_rows[kind]
             print(
                 f"| {label} | {len(r)} | {np.mean([x['found'] for x in r]):.0%} | {np.nanmean([x['ape'] for x in r]):.1f} | "
-                f"{np.nanmean([x['mass_ape'] for x in r]):.1f} | {np.mean([x['category_right'] for x in r]):.0%} |"
+                f"{np.nanmean([x['mass_ape'] for x in r]):.1f} | {np.mean([x['category_right'] for x in r]):.0%} | "
+                f"{np.nanmean([x['inside'] for x in r]):.0%} |"
             )
         print()
     print("**One food per photo**\n")
-    print("| what the user gives | photos | MAPE (%) | mass MAPE (%) | food box right | coin used | coin right | category right | confident |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print("| what the user gives | photos | MAPE (%) | mass MAPE (%) | food box right | coin used | coin right | category right | confident | inside the 80% interval | MAPE of the confident |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for kind, label in (("given", "food box, coin box and category typed in"), ("bare", "the photo alone")):
         r = rows[kind]
         print(
             f"| {label} | {len(r)} | {np.mean([x['ape'] for x in r]):.1f} | {np.nanmean([x['mass_ape'] for x in r]):.1f} | "
             f"{np.mean([x['food_right'] for x in r]):.0%} | {np.mean([x['coin'] for x in r]):.0%} | "
             f"{np.mean([x['coin_right'] for x in r]):.0%} | {np.mean([x['category_right'] for x in r]):.0%} | "
-            f"{np.mean([x['confident'] for x in r]):.0%} |"
+            f"{np.mean([x['confident'] for x in r]):.0%} | {np.nanmean([x['inside'] for x in r]):.0%} | "
+            f"{np.mean([x['ape'] for x in r if x['confident']] or [np.nan]):.1f} |"
         )
 
 
