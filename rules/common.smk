@@ -461,19 +461,22 @@ def primary_meshes(wildcards):
 
 # --------------------------------------------------------------------------- estimates of your own photos
 
-from realscale.estimate import discover_photos
+from realscale.estimate import SIDE_SUFFIX, discover_photos, discover_side_photos
 
 ESTIMATE_PHOTOS = discover_photos("inputs")
+# <name>.side.<ext>: a side photo of <name>'s food, for the two-photo estimate
+ESTIMATE_SIDES = discover_side_photos("inputs")
 
 
 def estimate_photo(wildcards):
     """The photo in inputs/ of an estimate unit (a photo, or its k-th food: <photo>~<k>)."""
     photo, _ = unit_parts(wildcards.name)
-    if photo not in ESTIMATE_PHOTOS:
+    sides = {f"{name}{SIDE_SUFFIX}": path for name, path in ESTIMATE_SIDES.items()}
+    if photo not in ESTIMATE_PHOTOS and photo not in sides:
         raise ValueError(
             f"no photo named {photo!r} in inputs/ (found: {sorted(ESTIMATE_PHOTOS)})"
         )
-    return ESTIMATE_PHOTOS[photo]
+    return ESTIMATE_PHOTOS.get(photo) or sides[photo]
 
 
 def _given_mask(photo):
@@ -552,6 +555,23 @@ def estimate_model_files():
     return {"model": f"{folder}/model.pt", "card": f"{folder}/model.json"}
 
 
+def two_view_inputs(photo):
+    """The side photo's mask and coin, and coin_two_view's fit (and interval), of a two-photo estimate."""
+    side = f"{photo}{SIDE_SUFFIX}"
+    inputs = {
+        "side_photo": f"estimates/work/{side}/photo.png",
+        "side_meta": f"estimates/work/{side}/photo.json",
+        "side_mask": f"estimates/work/{side}/mask.png",
+        "two_view_fit": "results/models/reference/coin_two_view.json",
+    }
+    ref_file = Path("inputs") / f"{side}.ref.txt"
+    if ref_file.is_file():
+        inputs["side_ref_file"] = str(ref_file)
+    else:
+        inputs["side_coins"] = f"estimates/work/{side}/coins.json"
+    return inputs
+
+
 def estimate_interval_file():
     """The interval's calibration of the estimates' model (rule calibrate_interval); for a model
     of estimate.model_dir, its folder's interval.json where it has one."""
@@ -596,6 +616,8 @@ def estimate_inputs(wildcards):
         inputs["ref_file"] = str(ref_file)
     else:  # the coin detector looks for a coin, once per photo
         inputs["coins"] = f"estimates/work/{photo}/coins.json"
+    if index == 1 and photo in ESTIMATE_SIDES:  # a side photo of the food: coin_two_view
+        inputs.update(two_view_inputs(photo))
     if index == 1:  # the first food's answer lists the photo's other foods
         inputs["others"] = [
             f"estimates/{food_unit(photo, k)}.json"

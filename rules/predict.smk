@@ -112,6 +112,31 @@ rule coin_prior_fit:
         "../workflow_scripts/coin_prior_fit.py"
 
 
+rule coin_two_view_fit:
+    """coin_two_view's ridge fitted on the training items with a top and a side photo, and its
+    interval from their cross-validation: a two-photo estimate (<name>.side.<ext>) reads it."""
+    input:
+        item_sheet="results/items.csv",
+        frame_sheet="results/frames.csv",
+        masks=lambda wildcards: every_mask(),
+        references=DATASET["reference_objects"],
+    output:
+        fit="results/models/reference/coin_two_view.json",
+    log:
+        "logs/baseline/coin_two_view_fit.log",
+    localrule: True
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        code=code_version_of("../workflow_scripts/coin_two_view_fit.py"),
+        seed=SEED,
+        recon_frames=config["reconstruct"]["frames"],
+        folds=config["cross_validate"]["folds"],
+        fold_seed=config["train"]["seed"],
+    script:
+        "../workflow_scripts/coin_two_view_fit.py"
+
+
 rule real_scale_meshes:
     """Every test item's headline reconstruction scaled by cbrt(v_hat) into metres (pairwise model),
     {item}.glb each, in one job: the work per mesh is far below a process start-up."""

@@ -19,6 +19,7 @@ from realscale.estimate import (
     Reference,
     check_model_card,
     discover_photos,
+    discover_side_photos,
     energy,
     estimate_photo,
     find_plate_mask,
@@ -40,6 +41,11 @@ def test_discover_photos_skips_masks_and_refuses_bad_names(tmp_path):
     for name in ("meal.jpg", "meal.mask.png", "meal.txt", "b.png"):
         (tmp_path / name).write_bytes(b"x")
     assert discover_photos(str(tmp_path)) == {"b": str(tmp_path / "b.png"), "meal": str(tmp_path / "meal.jpg")}
+    # a side photo of a photo's food is not estimated on its own; without its photo, it is one
+    (tmp_path / "meal.side.jpg").write_bytes(b"x")
+    (tmp_path / "lone.side.png").write_bytes(b"x")
+    assert sorted(discover_photos(str(tmp_path))) == ["b", "lone.side", "meal"]
+    assert discover_side_photos(str(tmp_path)) == {"meal": str(tmp_path / "meal.side.jpg")}
     (tmp_path / "my lunch.png").write_bytes(b"x")
     with pytest.raises(ConfigError, match="my lunch"):
         discover_photos(str(tmp_path))

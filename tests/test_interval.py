@@ -70,6 +70,8 @@ def test_the_answer_takes_its_sources_interval_and_is_confident_only_when_it_is_
     assert not bare["confident"] and "spans more than a factor 2" in bare["warnings"][0]
     typical = answer_interval(calibration, 100.0, "typical portion", with_reference=False)
     assert typical["interval_ml"][1] == round(100 * math.exp(0.6), 1) and "typical_portion" in typical["interval_basis"]
+    two_view = with_interval({**base, "method": "coin_two_view"}, {**calibration, "two_view": {"level": 0.8, "all": {"photos": 30, "log_q": 0.15}}})
+    assert two_view["interval_ml"][1] == round(100 * math.exp(0.15), 1) and "coin_two_view" in two_view["interval_basis"]
     uncalibrated = with_interval(base, None)
     assert uncalibrated["interval_ml"] is None and not uncalibrated["confident"]
     assert "interval.json" in uncalibrated["warnings"][0]

@@ -13,6 +13,7 @@ from realscale.interval import with_interval
 from realscale.io import image_size, load_image, read_json, write_json
 from realscale.references import load_references
 from realscale.render import inference_view_indices, render_settings
+from realscale.two_view import side_photo_volume
 
 log = logs.configure(snakemake.log[0], "estimate")
 with logs.reported_errors(log):
@@ -48,6 +49,17 @@ with logs.reported_errors(log):
         original_size,
         photo_size,
     )
+    two_view, two_view_warnings = None, []
+    if "side_mask" in inputs.keys():  # a side photo of the food: coin_two_view, where both show a coin
+        side_scale = scale_object(
+            inputs.get("side_ref_file"), inputs.get("side_coins"), load_references(inputs.references), params.coin_object,
+            read_json(inputs.side_meta)["original_size"], image_size(inputs.side_photo),
+        )
+        two_view_fit = read_json(inputs.two_view_fit, "coin_two_view fit")
+        two_view, two_view_warnings = side_photo_volume(
+            two_view_fit, category.name, inputs.mask, scale.reference, inputs.side_mask, side_scale.reference,
+            foods_in_photo=len(inputs.get("others", [])) + 1,
+        )
     quality = mask_quality(load_image(inputs.mask, mode="L") > 127)
     for problem in quality.problems:
         log.info("%s: mask check: %s", snakemake.wildcards.name, problem)
@@ -63,16 +75,20 @@ with logs.reported_errors(log):
         log=log.info,
         reference=scale.reference,
         blend=params.method if params.method != params.model_method else None,
+        two_view_ml=two_view.volume_ml if two_view else None,
         extra={
             "food_found": food,
             "reference_object": scale.to_dict(),
             "category_found": category.to_dict(),
             "mask_quality": quality.to_dict(),
+            **({"side_photo": {"reference_object": side_scale.to_dict(), "used": bool(two_view and two_view.volume_ml)}} if "side_mask" in inputs.keys() else {}),
         },
-        extra_warnings=list(quality.problems),
+        extra_warnings=[*quality.problems, *two_view_warnings],
         plausibility=params.plausibility,
     )
     calibration = read_json(inputs.interval, "interval calibration") if "interval" in inputs.keys() else None
+    if calibration is not None and two_view and two_view.volume_ml:
+        calibration["two_view"] = two_view_fit["interval"]
     answer = with_interval(read_json(snakemake.output.answer), calibration)
     log.info("%s: %s interval %s mL (%s)", snakemake.wildcards.name, f"{answer['interval_level']:.0%}", answer["interval_ml"], answer["interval_basis"])
     others = [read_json(path, "another food's estimate") for path in inputs.get("others", [])]

@@ -339,31 +339,54 @@ def coin_ridge(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=print) 
     return out
 
 
-def coin_two_view(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=print) -> pd.DataFrame:
-    """One estimate per item from a top and a side photo, each scaled by its coin.
+@dataclass(frozen=True)
+class TwoViewFit:
+    """coin_two_view's ridge: log V from an item's coin-scaled extent seen from the top and from
+    the side (:func:`extents.view_means`'s columns) and its category (one-hot; another is zeros)."""
 
-    A ridge regression of log V on the coin-scaled extent (REFERENCE_FEATURES) of the item's top
-    photos and of its side photos (each the mean over that view's photos), plus the category; the
-    penalty is chosen as for coin_ridge, by item-wise CV on the training items. Every test photo
-    of an item gets the item's estimate; test items without a top and a side photo showing the
-    coin are skipped with a note. Not a single-photo method: it needs both photos of the food.
-    """
-    items, train, test = study.items, study.train, study.test
-    train_table, test_table = two_view_table(train), two_view_table(test)
+    categories: tuple[str, ...]
+    weights: np.ndarray
+    intercept: float
+    mean: np.ndarray
+    scale: np.ndarray
+    penalty: float
+    items: int
+
+    def predict(self, table: pd.DataFrame, categories: Sequence[str]) -> np.ndarray:
+        """Volumes (mL) of the items of ``table`` (one row each, both views), of ``categories``."""
+        x = np.hstack([table.to_numpy(dtype=float), _one_hot(np.asarray(categories, dtype=str), list(self.categories))])
+        return np.exp(_ridge_predict((self.weights, self.intercept, self.mean, self.scale), x))
+
+    def to_dict(self) -> dict:
+        return {
+            "method": "coin_two_view",
+            "categories": list(self.categories),
+            "weights": self.weights.tolist(),
+            "intercept": self.intercept,
+            "mean": self.mean.tolist(),
+            "scale": self.scale.tolist(),
+            "penalty": self.penalty,
+            "training_items": self.items,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> "TwoViewFit":
+        arrays = {k: np.asarray(data[k], dtype=float) for k in ("weights", "mean", "scale")}
+        return cls(tuple(data["categories"]), intercept=float(data["intercept"]), penalty=float(data["penalty"]),
+                   items=int(data["training_items"]), **arrays)
+
+
+def fit_coin_two_view(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=print) -> TwoViewFit:
+    """coin_two_view's ridge on the training items with both a top and a side photo that show a
+    coin, its penalty chosen as for coin_ridge, by item-wise CV on those items."""
+    items, train_table = study.items, two_view_table(study.train)
     if len(train_table) < 2:
-        raise InputError(
+        raise NothingToFit(
             f"coin_two_view needs training items with both a top and a side photo that show a coin; "
             f"{len(train_table)} found"
         )
-    has_both = test.item_id.isin(test_table.index).to_numpy()
-    _note_skipped(test[~has_both], "coin_two_view: {n} test photo(s) of items without both a top and a side photo with a coin are skipped", log)
     categories = sorted(set(items.loc[train_table.index, "category"].astype(str)))
-
-    def design(table: pd.DataFrame) -> np.ndarray:
-        category = items.loc[table.index, "category"].astype(str).to_numpy()
-        return np.hstack([table.to_numpy(dtype=float), _one_hot(category, categories)])
-
-    x_train = design(train_table)
+    x_train = np.hstack([train_table.to_numpy(dtype=float), _one_hot(items.loc[train_table.index, "category"].astype(str).to_numpy(), categories)])
     y_train = np.log(items.loc[train_table.index, "gt_volume_ml"].to_numpy(dtype=float))
     best, score = _cv_penalty(
         x_train, y_train, train_table.index.to_numpy(), items.loc[train_table.index, "category"].to_numpy(), seed, folds
@@ -372,7 +395,25 @@ def coin_two_view(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=prin
         f"coin_two_view: {len(train_table)} training items with both views; penalty {best:g} by "
         f"{folds}-fold item-wise CV (MAPE {100 * score:.1f}% on held-out training items)"
     )
-    per_item = pd.Series(np.exp(_ridge_predict(_ridge_fit(x_train, y_train, best), design(test_table))), index=test_table.index)
+    weights, intercept, mean, scale = _ridge_fit(x_train, y_train, best)
+    return TwoViewFit(tuple(categories), weights, intercept, mean, scale, best, len(train_table))
+
+
+def coin_two_view(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=print) -> pd.DataFrame:
+    """One estimate per item from a top and a side photo, each scaled by its coin.
+
+    A ridge regression of log V on the coin-scaled extent (REFERENCE_FEATURES) of the item's top
+    photos and of its side photos (each the mean over that view's photos), plus the category
+    (:func:`fit_coin_two_view`). Every test photo of an item gets the item's estimate; test
+    items without a top and a side photo showing the coin are skipped with a note. Not a
+    single-photo method: it needs both photos of the food.
+    """
+    items, test = study.items, study.test
+    fit = fit_coin_two_view(study, seed, folds, log)
+    test_table = two_view_table(test)
+    has_both = test.item_id.isin(test_table.index).to_numpy()
+    _note_skipped(test[~has_both], "coin_two_view: {n} test photo(s) of items without both a top and a side photo with a coin are skipped", log)
+    per_item = pd.Series(fit.predict(test_table, items.loc[test_table.index, "category"].astype(str).to_numpy()), index=test_table.index)
     rows = test[has_both]
     return _prediction_frame(rows, items, per_item.loc[rows.item_id].to_numpy(), seed)
 
@@ -714,6 +755,17 @@ def cross_validate_baseline(
 
 def _families(foods_table: str) -> dict[str, str]:
     return shape_families(load_foods(foods_table)) if foods_table else {}
+
+
+def coin_two_view_on_sheets(
+    items_csv: str, frames_csv: str, mask_paths: Sequence[str], references_table: str, recon_frames_setting, seed: int,
+    log: Callable[[str], None] = print,
+) -> TwoViewFit:
+    """coin_two_view's ridge fitted on the training items of the sheets: what an estimate of a
+    top and a side photo of one food, each with a coin, reads."""
+    items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
+    study = BaselineInputs.from_paths(mask_paths=mask_paths, references_table=references_table).coin_study(items, frames, "coin_two_view", log)
+    return fit_coin_two_view(study, seed=seed, log=log)
 
 
 def write_coin_prior_fit(

@@ -190,6 +190,7 @@ def estimate_photo(
     log: Log = print,
     reference: Reference | None = None,
     blend: str | None = None,
+    two_view_ml: float | None = None,
     extra: Mapping | None = None,
     extra_warnings: Sequence[str] = (),
     plausibility: bool = True,
@@ -201,7 +202,9 @@ def estimate_photo(
     ``reference`` object, as its training photos' cues were read. A ``blend``
     (``methods.BLEND_METHODS``) then averages the model's volume in log space with its reference
     part's (``inputs.reference_fit``) where the photo shows a reference object; the answer's
-    ``parts`` holds both. ``extra`` keys (what was given or found) are added to the answer, and
+    ``parts`` holds both. ``two_view_ml``, coin_two_view's volume from this photo and a side
+    photo of the food (:mod:`.two_view`), takes the place of the one-photo volume, which
+    ``parts`` keeps. ``extra`` keys (what was given or found) are added to the answer, and
     ``extra_warnings`` (a failed mask check) to its warnings. With ``plausibility``, a photo with
     nothing of known size gets its category's typical portion, and a volume outside the
     category's plausible range its nearest end (:mod:`.plausible`); ``model_volume_ml`` keeps
@@ -264,6 +267,12 @@ def estimate_photo(
             volume_ml = blended
         log(f"{name}: {blend} = {learned_name} {parts[learned_name]:.1f} mL with {reference_name} "
             + ("(no reference object in the photo: not blended)" if v_reference is None else f"{v_reference:.1f} mL"))
+    method = blend or card.get("method")
+    if two_view_ml is not None:  # the top and the side photo, each scaled by its coin
+        log(f"{name}: coin_two_view {two_view_ml:.1f} mL from the top and the side photo, in place of {method} {volume_ml:.1f} mL")
+        parts = {**(parts or {method: volume_ml}), "coin_two_view": two_view_ml}
+        std_ml *= two_view_ml / volume_ml
+        volume_ml, method = two_view_ml, "coin_two_view"
     warnings = [*extra_warnings, *photo_warnings(card.get("training_data"), category, plate_found, has_reference=reference is not None)]
     model_ml = volume_ml
     checked = plausible_volume(volume_ml, foods.get(category), plate_found or reference is not None) if plausibility else None
@@ -282,7 +291,7 @@ def estimate_photo(
         "views": int(len(view_idx)),
         **energy(volume_ml, category, foods),
         "category": category,
-        "method": blend or card.get("method"),
+        "method": method,
         "parts": parts,
         # whose correction the reference part took: "category", "family <shape>" or "overall"
         "reference_correction": reference_correction,
@@ -477,8 +486,11 @@ def _nice_ruler(length_cm: float) -> float:
 PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".heic", ".heif", ".tif", ".tiff", ".webp", ".bmp")
 
 
-def discover_photos(folder: str) -> dict[str, str]:
-    """``{name: path}`` of the photos in ``folder`` (``<name>.mask.png`` masks are not photos)."""
+#: ``<name>.side.<ext>`` beside ``<name>.<ext>`` is a side photo of the same food.
+SIDE_SUFFIX = ".side"
+
+
+def _all_photos(folder: str) -> dict[str, str]:
     root = Path(folder)
     if not root.is_dir():
         return {}
@@ -491,3 +503,20 @@ def discover_photos(folder: str) -> dict[str, str]:
             raise ConfigError(f"two photos named {name!r} in {folder}: {photos[name]} and {path}")
         photos[name] = str(path)
     return photos
+
+
+def _is_side(name: str, photos: Mapping[str, str]) -> bool:
+    return name.endswith(SIDE_SUFFIX) and name[: -len(SIDE_SUFFIX)] in photos
+
+
+def discover_photos(folder: str) -> dict[str, str]:
+    """``{name: path}`` of the photos in ``folder`` to estimate (``<name>.mask.png`` masks are not
+    photos, nor ``<name>.side.<ext>`` side photos of another)."""
+    photos = _all_photos(folder)
+    return {name: path for name, path in photos.items() if not _is_side(name, photos)}
+
+
+def discover_side_photos(folder: str) -> dict[str, str]:
+    """``{name: path}`` of the side photo of each photo ``<name>`` in ``folder`` that has one."""
+    photos = _all_photos(folder)
+    return {name[: -len(SIDE_SUFFIX)]: path for name, path in photos.items() if _is_side(name, photos)}

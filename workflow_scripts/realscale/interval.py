@@ -80,12 +80,16 @@ def _q(stratum: Mapping) -> float:
     return math.inf if stratum.get("log_q") is None else float(stratum["log_q"])
 
 
-def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_reference: bool) -> dict:
-    """The interval of an answer of ``volume_ml`` whose ``volume_source`` is ``source``, from the
-    calibration file (``{"model": fit, "typical_portion": fit, ...}``)."""
+def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_reference: bool, method: str = "") -> dict:
+    """The interval of an answer of ``volume_ml`` whose ``volume_source`` is ``source``, of
+    ``method``, from the calibration (``{"model": fit, "typical_portion": fit}``, and
+    ``"two_view"``: coin_two_view's fit for a two-photo answer)."""
     if source == "typical portion":
         fit, stratum = calibration["typical_portion"], "all"
         basis = "the typical_portion baseline's held-out photos"
+    elif method == "coin_two_view" and "two_view" in calibration:
+        fit, stratum = calibration["two_view"], "all"
+        basis = "coin_two_view's held-out training items"
     else:
         fit = calibration["model"]
         stratum = ("reference" if with_reference else "no_reference") if "reference" in fit else "all"
@@ -114,7 +118,7 @@ def with_interval(answer: Mapping, calibration: Mapping | None) -> dict:
     if calibration is None:
         found = {"interval_ml": None, "interval_level": LEVEL, "interval_basis": "none: the model comes without interval.json"}
     else:
-        found = answer_interval(calibration, answer["volume_ml"], answer.get("volume_source", "model"), with_reference)
+        found = answer_interval(calibration, answer["volume_ml"], answer.get("volume_source", "model"), with_reference, answer.get("method", ""))
     out = {**answer, **found}
     interval, warnings = found["interval_ml"], list(answer["warnings"])
     if interval:

@@ -1,0 +1,76 @@
+"""Two photos of one food: the top and the side photo, each with a coin, give coin_two_view's volume."""
+
+import math
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+from PIL import Image
+
+from realscale.baselines import TwoViewFit, _ridge_fit
+from realscale.estimate import Reference
+from realscale.extents import REFERENCE_FEATURES, TWO_VIEWS
+from realscale.two_view import side_photo_volume, two_view_volume
+
+COIN = 0.025  # m
+PX_PER_M = 4000.0  # the photos' scale: the coin is 100 px across
+
+
+def _mask(tmp_path, name, width_m, height_m):
+    """A food ellipse of ``width_m`` x ``height_m`` on a 400 x 300 photo at PX_PER_M."""
+    mask = np.zeros((300, 400), np.uint8)
+    cv2.ellipse(mask, (200, 150), (round(width_m * PX_PER_M / 2), round(height_m * PX_PER_M / 2)), 0, 0, 360, 255, -1)
+    path = tmp_path / f"{name}.png"
+    Image.fromarray(mask).save(path)
+    return str(path)
+
+
+def _coin(x0=10.0, y0=10.0):
+    side = COIN * PX_PER_M
+    return Reference("coin_cny_1yuan", f"{x0},{y0},{x0 + side},{y0 + side}", COIN)
+
+
+def _fit():
+    """A two-view ridge whose log volume is the sum of the top and side log extents (and a category offset)."""
+    rng = np.random.default_rng(0)
+    table = pd.DataFrame(rng.normal(-3.0, 0.3, (60, 6)), columns=pd.MultiIndex.from_product([REFERENCE_FEATURES, TWO_VIEWS]))
+    categories = np.where(np.arange(60) % 2, "apple", "pear")
+    y = table.to_numpy().sum(axis=1) / 2 + 16 + (categories == "pear") * 0.3
+    x = np.hstack([table.to_numpy(), (categories[:, None] == np.array(["apple", "pear"])[None]).astype(float)])
+    weights, intercept, mean, scale = _ridge_fit(x, y, 1e-6)
+    return TwoViewFit(("apple", "pear"), weights, intercept, mean, scale, 1e-6, 60)
+
+
+def test_the_top_and_side_photos_give_the_fits_volume_of_their_coin_scaled_extents(tmp_path):
+    fit = _fit()
+    top, side = _mask(tmp_path, "top", 0.08, 0.06), _mask(tmp_path, "side", 0.08, 0.05)
+    answer = two_view_volume(fit, "apple", top, _coin(), side, _coin(300, 200))
+    # the same extents measured by hand: sqrt(area), width and height in metres, per view
+    extents = {}
+    for view, (w, h) in (("top", (0.08, 0.06)), ("side", (0.08, 0.05))):
+        mask = np.asarray(Image.open(tmp_path / f"{view}.png")) > 127
+        ys, xs = np.nonzero(mask)
+        extents[view] = [math.log(math.sqrt(mask.sum()) / PX_PER_M), math.log((xs.ptp() + 1) / PX_PER_M), math.log((ys.ptp() + 1) / PX_PER_M)]
+    by_hand = pd.DataFrame([[extents[v][i] for i in range(3) for v in TWO_VIEWS]], columns=pd.MultiIndex.from_product([REFERENCE_FEATURES, TWO_VIEWS]))
+    assert answer.volume_ml == pytest.approx(fit.predict(by_hand, ["apple"])[0], rel=0.02)
+    # a larger food from the side is a larger volume; the category counts
+    assert two_view_volume(fit, "apple", top, _coin(), _mask(tmp_path, "tall", 0.08, 0.07), _coin()).volume_ml > answer.volume_ml
+    assert two_view_volume(fit, "pear", top, _coin(), side, _coin()).volume_ml == pytest.approx(answer.volume_ml * math.exp(0.3), rel=0.01)
+    # the fit's JSON gives the same volumes
+    assert TwoViewFit.from_dict(fit.to_dict()).predict(by_hand, ["apple"])[0] == pytest.approx(fit.predict(by_hand, ["apple"])[0])
+
+
+def test_without_a_coin_in_either_photo_or_a_fit_the_side_photo_is_not_used_and_says_why(tmp_path):
+    fit = _fit()
+    top, side = _mask(tmp_path, "top", 0.08, 0.06), _mask(tmp_path, "side", 0.08, 0.05)
+    missing = two_view_volume(fit, "apple", top, _coin(), side, None)
+    assert missing.volume_ml is None and "side photo" in missing.reason
+    answer, warnings = side_photo_volume(fit.to_dict(), "apple", top, None, side, None)
+    assert answer.volume_ml is None and "top and the side photo" in warnings[0]
+    answer, warnings = side_photo_volume({"model": None, "reason": "no training item has both views"}, "apple", top, _coin(), side, _coin())
+    assert answer is None and "no training item has both views" in warnings[0]
+    answer, warnings = side_photo_volume(fit.to_dict(), "apple", top, _coin(), side, _coin(), foods_in_photo=2)
+    assert answer is None and "2 foods" in warnings[0]
+    answer, warnings = side_photo_volume(fit.to_dict(), "apple", top, _coin(), side, _coin())
+    assert answer.volume_ml > 0 and warnings == []
