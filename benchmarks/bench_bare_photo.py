@@ -33,12 +33,13 @@ from realscale.find.coins import box_iou  # noqa: E402
 from realscale.segment import box_text  # noqa: E402
 
 
-def unseen_top_photos(root: Path, min_shot: int) -> dict[str, str]:
-    """``{item: stem}``: each test item's first top-view photo of shot ``min_shot`` or later."""
+def unseen_top_photos(root: Path, min_shot: int, view: str = "t") -> dict[str, str]:
+    """``{item: stem}``: each test item's first photo of ``view`` (t: top, s: side) of shot
+    ``min_shot`` or later."""
     picked: dict[str, str] = {}
     for stem in sorted((root / "ImageSets" / "Main" / "test.txt").read_text().split()):
         match = STEM.match(stem)
-        if not match or match["food"].startswith("mix") or match["view"].lower() != "t":
+        if not match or match["food"].startswith("mix") or match["view"].lower() != view:
             continue
         item = f"{match['food']}{match['number']}"
         if int(match["shot"]) >= min_shot and item not in picked and (root / "Annotations" / f"{stem}.xml").is_file():
@@ -46,19 +47,23 @@ def unseen_top_photos(root: Path, min_shot: int) -> dict[str, str]:
     return picked
 
 
-def stage(run: Path, root: Path, item: str, stem: str) -> tuple[str, str]:
+def stage(run: Path, root: Path, item: str, stem: str, kinds=("bare", "given"), name: str = "", suffix: str = "") -> tuple[str, ...]:
+    """Copies of the photo ``stem`` in RUN/inputs/ as ``<kind>_<name><suffix>.jpg``, the
+    ``given*`` ones with the annotation's food box, category and coin typed in beside them."""
     inputs = run / "inputs"
     inputs.mkdir(exist_ok=True)
-    name = re.sub(r"[^A-Za-z0-9]", "", stem)
+    name = name or re.sub(r"[^A-Za-z0-9]", "", stem)
     boxes = annotated_boxes(root / "Annotations" / f"{stem}.xml")
     food_name, food_box = next((n, b[0]) for n, b in boxes.items() if n != "coin")
-    for kind in ("bare", "given"):
-        shutil.copy(root / "JPEGImages" / f"{stem}.JPG", inputs / f"{kind}_{name}.jpg")
-    (inputs / f"given_{name}.box.txt").write_text(box_text(food_box) + "\n")
-    (inputs / f"given_{name}.txt").write_text(CATEGORY_NAMES.get(food_name, food_name) + "\n")
-    if "coin" in boxes:
-        (inputs / f"given_{name}.ref.txt").write_text(f"coin_cny_1yuan {box_text(boxes['coin'][0])}\n")
-    return f"bare_{name}", f"given_{name}"
+    for kind in kinds:
+        photo = f"{kind}_{name}{suffix}"
+        shutil.copy(root / "JPEGImages" / f"{stem}.JPG", inputs / f"{photo}.jpg")
+        if kind.endswith("given"):
+            (inputs / f"{photo}.box.txt").write_text(box_text(food_box) + "\n")
+            (inputs / f"{photo}.txt").write_text(CATEGORY_NAMES.get(food_name, food_name) + "\n")
+            if "coin" in boxes:
+                (inputs / f"{photo}.ref.txt").write_text(f"coin_cny_1yuan {box_text(boxes['coin'][0])}\n")
+    return tuple(f"{kind}_{name}" for kind in kinds)
 
 
 def mix_top_photos(root: Path, count: int, seed: int) -> dict[str, str]:
@@ -129,6 +134,7 @@ def main() -> None:
     parser.add_argument("--min-shot", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--mix", type=int, default=0, help="two-food (mix) test photos to estimate too")
+    parser.add_argument("--two-photo", action="store_true", help="each item's top photo with a side photo too (<name>.side.jpg)")
     parser.add_argument("--configfile", default=None)
     parser.add_argument(
         "--snakemake-args", default="", help="more arguments for snakemake, e.g. '--rerun-triggers mtime' in a run folder whose code was updated"
@@ -139,17 +145,24 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     items = sorted(rng.choice(sorted(unseen), size=min(args.photos, len(unseen)), replace=False))
     names = {item: stage(args.run, args.ecustfd, item, unseen[item]) for item in items}
+    sides = unseen_top_photos(args.ecustfd, args.min_shot, view="s") if args.two_photo else {}
+    for item in items:
+        if item in sides:  # top and side, bare and typed in: two_<top>.jpg + two_<top>.side.jpg
+            top = re.sub(r"[^A-Za-z0-9]", "", unseen[item])
+            names[item] += stage(args.run, args.ecustfd, item, unseen[item], ("two", "twogiven"), top)
+            stage(args.run, args.ecustfd, item, sides[item], ("two", "twogiven"), top, ".side")
     mixes = {item: stage_mix(args.run, args.ecustfd, stem) for item, stem in mix_top_photos(args.ecustfd, args.mix, args.seed).items()}
     command = ["snakemake", "-j2", "estimates/all.csv"] + (["--configfile", args.configfile] if args.configfile else [])
     command += args.snakemake_args.split()
     subprocess.run(command, cwd=args.run, check=True)
-    rows = {"bare": [], "given": []}
-    for item, (bare, given) in names.items():
+    rows = {"bare": [], "given": [], "two": [], "twogiven": []}
+    for item, staged in names.items():
         truth, mass = workbook[item].volume_ml, workbook[item].mass_g
         boxes = annotated_boxes(args.ecustfd / "Annotations" / f"{unseen[item]}.xml")
         food_box = next(b[0] for n, b in boxes.items() if n != "coin")
         coin = boxes.get("coin", [None])[0]
-        for kind, name in (("bare", bare), ("given", given)):
+        for name in staged:
+            kind = name.split("_", 1)[0]
             answer = json.loads((args.run / "estimates" / f"{name}.json").read_text())
             ref = answer.get("reference_object")
             # boxes are in the prepared photo's pixels: ECUSTFD's 816 px photos are not downscaled
@@ -186,8 +199,18 @@ def main() -> None:
     print("**One food per photo**\n")
     print("| what the user gives | photos | MAPE (%) | mass MAPE (%) | food box right | coin used | coin right | category right | confident | inside the 80% interval | MAPE of the confident |")
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
-    for kind, label in (("given", "food box, coin box and category typed in"), ("bare", "the photo alone")):
+    labels = {
+        "given": "food box, coin box and category typed in",
+        "bare": "the photo alone",
+        "twogiven": "top and side photo, boxes and category typed in",
+        "two": "top and side photo alone",
+    }
+    for kind, label in labels.items():
         r = rows[kind]
+        if not r:
+            continue
+        if kind.startswith("two"):
+            label += f" (both used: {np.mean([x['two_view'] for x in r]):.0%})"
         print(
             f"| {label} | {len(r)} | {np.mean([x['ape'] for x in r]):.1f} | {np.nanmean([x['mass_ape'] for x in r]):.1f} | "
             f"{np.mean([x['food_right'] for x in r]):.0%} | {np.mean([x['coin'] for x in r]):.0%} | "
