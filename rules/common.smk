@@ -524,7 +524,8 @@ def estimate_segmenter(wildcards):
 
 def photo_food_count(photo):
     """How many foods ``photo`` shows: one per line of a given box file, one for a given mask or a
-    segmenter; else as many as the food finder finds (the checkpoint estimate_foods runs first)."""
+    segmenter; else as many as the food finder finds (the checkpoint estimate_foods runs first).
+    """
     box = Path("inputs") / f"{photo}.box.txt"
     if _given_mask(photo):
         return 1
@@ -579,7 +580,9 @@ def estimate_interval_file():
         path = Path(config["estimate"]["model_dir"]) / "interval.json"
         return {"interval": str(path)} if path.is_file() else {}
     scope = "for_estimates" if config["estimate"]["own_model"] else "main"
-    return {"interval": f"results/intervals/{ENCODER}/{RECON}/{scope}/{ESTIMATE_METHOD}.json"}
+    return {
+        "interval": f"results/intervals/{ENCODER}/{RECON}/{scope}/{ESTIMATE_METHOD}.json"
+    }
 
 
 def estimate_inputs(wildcards):
@@ -606,7 +609,9 @@ def estimate_inputs(wildcards):
     named = 0
     if category_file.is_file():
         inputs["category_file"] = str(category_file)
-        named = sum(1 for line in category_file.read_text().splitlines() if line.strip())
+        named = sum(
+            1 for line in category_file.read_text().splitlines() if line.strip()
+        )
     if named < index:  # the category probe guesses it
         inputs["category_probe"] = (
             f"results/models/find/{ENCODER}/{RECON}/category.json"
@@ -616,7 +621,9 @@ def estimate_inputs(wildcards):
         inputs["ref_file"] = str(ref_file)
     else:  # the coin detector looks for a coin, once per photo
         inputs["coins"] = f"estimates/work/{photo}/coins.json"
-    if index == 1 and photo in ESTIMATE_SIDES:  # a side photo of the food: coin_two_view
+    if (
+        index == 1 and photo in ESTIMATE_SIDES
+    ):  # a side photo of the food: coin_two_view
         inputs.update(two_view_inputs(photo))
     if index == 1:  # the first food's answer lists the photo's other foods
         inputs["others"] = [

@@ -145,4 +145,3 @@ rule calibrate_interval:
         code=code_version_of("../workflow_scripts/calibrate_interval.py"),
     script:
         "../workflow_scripts/calibrate_interval.py"
-

@@ -27,10 +27,10 @@ checkpoint estimate_foods:
         unpack(estimate_food_inputs),
     output:
         foods="estimates/work/{name}/foods.json",
-    wildcard_constraints:
-        name=ID_REGEX,  # a photo, not one of its foods
     log:
         "logs/estimate/{name}/foods.log",
+    wildcard_constraints:
+        name=ID_REGEX,  # a photo, not one of its foods
     conda:
         "../envs/realscale.yaml"
     params:
@@ -64,9 +64,6 @@ rule estimate_segment:
 
 
 rule estimate_find:
-    """The coins in the photo (rule train_coin_finder's detector), each with its score."""
-    wildcard_constraints:
-        name=ID_REGEX,  # once per photo, for all its foods
     input:
         photo="estimates/work/{name}/photo.png",
         coin_model="results/models/find/coins.json",
@@ -74,6 +71,9 @@ rule estimate_find:
         coins="estimates/work/{name}/coins.json",
     log:
         "logs/estimate/{name}/find.log",
+    """The coins in the photo (rule train_coin_finder's detector), each with its score."""
+    wildcard_constraints:
+        name=ID_REGEX,  # once per photo, for all its foods
     conda:
         "../envs/realscale.yaml"
     params:

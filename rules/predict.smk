@@ -114,7 +114,8 @@ rule coin_prior_fit:
 
 rule coin_two_view_fit:
     """coin_two_view's ridge fitted on the training items with a top and a side photo, and its
-    interval from their cross-validation: a two-photo estimate (<name>.side.<ext>) reads it."""
+    interval from their cross-validation: a two-photo estimate (<name>.side.<ext>) reads it.
+    """
     input:
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
