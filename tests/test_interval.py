@@ -67,7 +67,7 @@ def test_the_answer_takes_its_sources_interval_and_is_confident_only_when_it_is_
     ratio = bare["interval_ml"][1] / bare["interval_ml"][0]
     assert ratio == pytest.approx(math.exp(1.0), rel=1e-2) and ratio > CONFIDENT_MAX_RATIO
     assert "(no reference)" in bare["interval_basis"]
-    assert not bare["confident"] and "spans more than a factor 2" in bare["warnings"][0]
+    assert not bare["confident"] and "spans more than a factor 2.25" in bare["warnings"][0]
     typical = answer_interval(calibration, 100.0, "typical portion", with_reference=False)
     assert typical["interval_ml"][1] == round(100 * math.exp(0.6), 1) and "typical_portion" in typical["interval_basis"]
     two_view = with_interval({**base, "method": "coin_two_view"}, {**calibration, "two_view": {"level": 0.8, "all": {"photos": 30, "log_q": 0.15}}})
