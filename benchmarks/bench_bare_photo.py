@@ -177,6 +177,8 @@ def main() -> None:
                 "coin_right": coin_right,
                 "category_right": answer["category"] == CATEGORY_NAMES.get(item.rstrip("0123456789"), item.rstrip("0123456789")),
                 "confident": answer["confident"],
+                "inside": _inside(answer, truth),
+                "two_view": answer.get("method") == "coin_two_view",
             })
     if mixes:
         truths = {(row.item_id, row.food): row for row in mixed}
