@@ -621,11 +621,10 @@ def estimate_inputs(wildcards):
         inputs["ref_file"] = str(ref_file)
     else:  # the coin detector looks for a coin, once per photo
         inputs["coins"] = f"estimates/work/{photo}/coins.json"
-    if (
-        index == 1 and photo in ESTIMATE_SIDES
-    ):  # a side photo of the food: coin_two_view
-        inputs.update(two_view_inputs(photo))
-    if index == 1:  # the first food's answer lists the photo's other foods
+    if index == 1:
+        if photo in ESTIMATE_SIDES:  # a side photo of the food: coin_two_view
+            inputs.update(two_view_inputs(photo))
+        # the first food's answer lists the photo's other foods
         inputs["others"] = [
             f"estimates/{food_unit(photo, k)}.json"
             for k in range(2, photo_food_count(photo) + 1)
