@@ -7,7 +7,7 @@ from PIL import Image
 from realscale.errors import InputError
 from realscale.estimate import discover_photos, prepare_photo
 from realscale.io import image_size, load_image
-from realscale.segment import box_from_file
+from realscale.segment import boxes_from_file
 
 RED, BLUE = (220, 30, 30), (30, 30, 220)
 
@@ -43,7 +43,7 @@ def test_exif_orientation_is_applied_to_pixels_size_and_prepared_photo(tmp_path)
     # a box drawn on the photo as a viewer shows it lands on the same pixels of the prepared photo
     box = tmp_path / "portrait.box.txt"
     box.write_text("90,0,120,40")
-    x0, y0, x1, y1 = box_from_file(str(box), meta["original_size"], image_size(tmp_path / "photo.png"))
+    [(x0, y0, x1, y1)] = boxes_from_file(str(box), meta["original_size"], image_size(tmp_path / "photo.png"))
     assert colour_near(load_image(tmp_path / "photo.png")[int((y0 + y1) / 2), int((x0 + x1) / 2)], RED)
 
 

@@ -41,10 +41,11 @@ with logs.reported_errors(log):
         reference_fit=inputs.get("reference_fit", ""),
     )
     original_size, photo_size = read_json(inputs.meta)["original_size"], image_size(inputs.photo)
+    references = load_references(inputs.references)
     scale = scale_object(
         inputs.get("ref_file"),
         inputs.get("coins"),
-        load_references(inputs.references),
+        references,
         params.coin_object,
         original_size,
         photo_size,
@@ -52,7 +53,7 @@ with logs.reported_errors(log):
     two_view, two_view_warnings = None, []
     if "side_mask" in inputs.keys():  # a side photo of the food: coin_two_view, where both show a coin
         side_scale = scale_object(
-            inputs.get("side_ref_file"), inputs.get("side_coins"), load_references(inputs.references), params.coin_object,
+            inputs.get("side_ref_file"), inputs.get("side_coins"), references, params.coin_object,
             read_json(inputs.side_meta)["original_size"], image_size(inputs.side_photo),
         )
         two_view_fit = read_json(inputs.two_view_fit, "coin_two_view fit")
@@ -63,7 +64,7 @@ with logs.reported_errors(log):
     quality = mask_quality(load_image(inputs.mask, mode="L") > 127)
     for problem in quality.problems:
         log.info("%s: mask check: %s", snakemake.wildcards.name, problem)
-    estimate_photo(
+    answer = estimate_photo(
         snakemake.wildcards.name,
         files,
         card,
@@ -89,7 +90,7 @@ with logs.reported_errors(log):
     calibration = read_json(inputs.interval, "interval calibration") if "interval" in inputs.keys() else None
     if calibration is not None and two_view and two_view.volume_ml:
         calibration["two_view"] = two_view_fit["interval"]
-    answer = with_interval(read_json(snakemake.output.answer), calibration)
+    answer = with_interval(answer, calibration)
     log.info("%s: %s interval %s mL (%s)", snakemake.wildcards.name, f"{answer['interval_level']:.0%}", answer["interval_ml"], answer["interval_basis"])
     others = [read_json(path, "another food's estimate") for path in inputs.get("others", [])]
     if others:  # the first food's answer lists every food of the photo

@@ -52,13 +52,18 @@ def log_residuals(predictions: pd.DataFrame) -> np.ndarray:
     return np.where((est > 0) & (true > 0), r, np.nan)
 
 
+def _blended(predictions: pd.DataFrame) -> np.ndarray:
+    """A blend's rows whose reference part was used (its ``blended`` column, read from CSV as text)."""
+    return predictions.blended.astype(str).str.lower().eq("true").to_numpy()
+
+
 def fit_interval(predictions: pd.DataFrame, level: float = LEVEL) -> dict:
     """The interval's quantiles from held-out ``predictions`` (``V_est_ml``, ``gt_volume_ml``, and
     ``blended`` for a blend): for all photos, and for those with and without a reference object."""
     r = log_residuals(predictions)
     fit = {"level": level, "all": _stratum(r, level)}
     if "blended" in predictions:
-        blended = predictions.blended.astype(str).str.lower().eq("true").to_numpy()
+        blended = _blended(predictions)
         if min(np.isfinite(r[blended]).sum(), np.isfinite(r[~blended]).sum()) >= MIN_PHOTOS:
             fit["reference"] = _stratum(r[blended], level)
             fit["no_reference"] = _stratum(r[~blended], level)
@@ -69,7 +74,7 @@ def coverage(fit: Mapping, predictions: pd.DataFrame) -> float:
     """The share of ``predictions``' photos inside their interval (NaN without any)."""
     r = log_residuals(predictions)
     if "reference" in fit and "blended" in predictions:
-        blended = predictions.blended.astype(str).str.lower().eq("true").to_numpy()
+        blended = _blended(predictions)
         q = np.where(blended, _q(fit["reference"]), _q(fit["no_reference"]))
     else:
         q = np.full(len(r), _q(fit["all"]))

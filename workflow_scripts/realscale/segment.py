@@ -806,8 +806,3 @@ def boxes_from_file(box_path: str | None, original_size: Sequence[int], photo_si
         raise InputError(f"box file {box_path} is empty; write x0,y0,x1,y1 in pixels of the photo, one food per line", path=box_path)
     return boxes
 
-
-def box_from_file(box_path: str | None, original_size: Sequence[int], photo_size: Sequence[int]):
-    """The first of :func:`boxes_from_file`, None without a file."""
-    boxes = boxes_from_file(box_path, original_size, photo_size)
-    return boxes[0] if boxes else None
