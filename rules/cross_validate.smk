@@ -2,6 +2,9 @@
 settings here, then score the test split once), and the held-out photos that calibrate an
 estimate's interval."""
 
+from realscale import versions
+from realscale.methods import BASELINE_METHODS, BLEND_METHODS, LEARNED_METHODS
+
 
 # Choosing settings without the test split: k-fold CV over the training items, e.g.
 #   snakemake -j2 results/cv/efficientnet-lite0/silhouette/pairwise_two_view.json --config ...

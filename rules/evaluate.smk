@@ -68,7 +68,10 @@ rule evaluate:
         code=code_version_of("../workflow_scripts/evaluate.py"),
         encoder=ENCODER,
         recon=RECON,
-        datasets={"train_dataset": TRAIN_DATASET, "test_dataset": TEST_DATASET},
+        datasets={
+            "train_dataset": PLAN.train_dataset,
+            "test_dataset": PLAN.test_dataset,
+        },
         notes=DATASET_NOTES,
     script:
         "../workflow_scripts/evaluate.py"

@@ -1,5 +1,7 @@
 """Predictions on test items, the non-learned baselines, and the real-scale meshes."""
 
+from realscale.methods import BASELINE_METHODS, BLEND_METHODS, LEARNED_METHODS
+
 
 rule predict:
     input:
@@ -115,6 +117,7 @@ rule coin_prior_fit:
 rule coin_two_view_fit:
     """coin_two_view's ridge fitted on the training items with a top and a side photo, and its
     interval from their cross-validation: a two-photo estimate (<name>.side.<ext>) reads it.
+
     """
     input:
         item_sheet="results/items.csv",

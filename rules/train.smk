@@ -1,5 +1,7 @@
 """The Real-Scale Module: an MLP over [f(x), f(r_i)] -> volume scale factor v = V_gt / V_recon."""
 
+from realscale import versions
+
 
 rule study_table:
     """Every usable item's photo and render features, V_recon and mask cues in one file, which

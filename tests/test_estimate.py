@@ -18,8 +18,6 @@ from realscale.estimate import (
     EstimateInputs,
     Reference,
     check_model_card,
-    discover_photos,
-    discover_side_photos,
     energy,
     estimate_photo,
     find_plate_mask,
@@ -30,6 +28,7 @@ from realscale.estimate import (
     trained_on,
 )
 from realscale.find.food import mask_box
+from realscale.user_inputs import discover_photos, discover_side_photos
 from realscale.foods import load_foods
 from realscale.references import GEOM_CUE_NAMES, load_references
 from workflow_utils import REPO, dry_run_jobs, make_workdir, snakemake

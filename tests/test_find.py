@@ -295,7 +295,7 @@ def test_two_foods_apart_get_a_box_and_a_category_each():
 def test_a_photos_foods_are_units_of_their_own_and_the_first_lists_them():
     from realscale.errors import InputError
     from realscale.find.food import food_entry, photo_foods
-    from realscale.estimate import UNIT_REGEX, food_unit, unit_parts
+    from realscale.user_inputs import UNIT_REGEX, food_unit, unit_parts
     from realscale.layout import ID_PATTERN
 
     assert food_unit("lunch", 1) == "lunch" and food_unit("lunch", 3) == "lunch~3"

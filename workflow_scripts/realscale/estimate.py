@@ -17,35 +17,14 @@ import numpy as np
 
 from .errors import ConfigError, InputError
 from .io import atomic_path, image_size, load_image, load_npy, read_json, save_image, write_csv, write_json
-from .layout import ID_REGEX, check_item_id
 from .render import read_views
 from .segment import box_text, checked_box, parse_box, plate_in_photo, scaled_box
+from .user_inputs import text_lines
 
 # The workflow's parse imports this module (to find the photos in inputs/), so references (cv2)
 # and scale_model (torch) are imported inside the functions that need them.
 
 Log = Callable[[str], None]
-
-#: A photo's k-th food (k >= 2, largest first) is estimated as the unit ``<photo>~<k>``; its
-#: first is the unit ``<photo>``. Photo names never hold the mark (:func:`check_item_id`).
-UNIT_MARK = "~"
-UNIT_REGEX = rf"{ID_REGEX}(?:{UNIT_MARK}[0-9]+)?"
-
-
-def food_unit(photo: str, index: int) -> str:
-    """The estimate unit of ``photo``'s ``index``-th food (1-based)."""
-    return photo if index == 1 else f"{photo}{UNIT_MARK}{index}"
-
-
-def unit_parts(unit: str) -> tuple[str, int]:
-    """``(photo, index)`` of an estimate unit: ``"lunch~2"`` -> ``("lunch", 2)``, ``"lunch"`` -> ``("lunch", 1)``."""
-    photo, mark, index = unit.partition(UNIT_MARK)
-    if not mark:
-        return unit, 1
-    if not index.isdigit() or int(index) < 2:
-        raise ValueError(f"estimate {unit!r}: after {UNIT_MARK!r} comes the food's number, 2 or more")
-    return photo, int(index)
-
 
 #: Photos are worked on at most this large (pixels, longest side); larger ones are downscaled with a note.
 MAX_PHOTO_SIDE = 1024
@@ -135,10 +114,9 @@ def find_plate_mask(photo_png: str, out_png: str) -> bool:
 def read_category(category_file: str | None, default: str, food: int = 1) -> str:
     """The category of the photo's ``food``-th food from ``<name>.txt`` (the first word of its
     ``food``-th non-empty line: one line per food, in the order of the boxes), else ``default``."""
-    if category_file and Path(category_file).is_file():
-        lines = [line.split() for line in Path(category_file).read_text().splitlines() if line.strip()]
-        if len(lines) >= food:
-            return lines[food - 1][0].strip().lower()
+    lines = text_lines(category_file)
+    if len(lines) >= food:
+        return lines[food - 1][1].split()[0].lower()
     return default
 
 
@@ -481,42 +459,3 @@ def _nice_ruler(length_cm: float) -> float:
         if step * 10**exponent <= length_cm:
             return step * 10**exponent
     return 10**exponent
-
-
-PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg", ".heic", ".heif", ".tif", ".tiff", ".webp", ".bmp")
-
-
-#: ``<name>.side.<ext>`` beside ``<name>.<ext>`` is a side photo of the same food.
-SIDE_SUFFIX = ".side"
-
-
-def _all_photos(folder: str) -> dict[str, str]:
-    root = Path(folder)
-    if not root.is_dir():
-        return {}
-    photos = {}
-    for path in sorted(root.iterdir()):
-        if path.suffix.lower() not in PHOTO_SUFFIXES or path.name.lower().endswith(".mask.png"):
-            continue
-        name = check_item_id(path.stem, source=str(path))
-        if name in photos:
-            raise ConfigError(f"two photos named {name!r} in {folder}: {photos[name]} and {path}")
-        photos[name] = str(path)
-    return photos
-
-
-def _is_side(name: str, photos: Mapping[str, str]) -> bool:
-    return name.endswith(SIDE_SUFFIX) and name[: -len(SIDE_SUFFIX)] in photos
-
-
-def discover_photos(folder: str) -> dict[str, str]:
-    """``{name: path}`` of the photos in ``folder`` to estimate (``<name>.mask.png`` masks are not
-    photos, nor ``<name>.side.<ext>`` side photos of another)."""
-    photos = _all_photos(folder)
-    return {name: path for name, path in photos.items() if not _is_side(name, photos)}
-
-
-def discover_side_photos(folder: str) -> dict[str, str]:
-    """``{name: path}`` of the side photo of each photo ``<name>`` in ``folder`` that has one."""
-    photos = _all_photos(folder)
-    return {name[: -len(SIDE_SUFFIX)]: path for name, path in photos.items() if _is_side(name, photos)}

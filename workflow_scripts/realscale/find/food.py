@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ..errors import InputError
-from ..estimate import unit_parts
+from ..user_inputs import unit_parts
 from .category import CategoryProbe
 from .food_box import FoundBox, box_feature
 
