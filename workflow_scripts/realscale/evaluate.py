@@ -22,6 +22,7 @@ import pandas as pd
 
 from .errors import InputError
 from .io import write_csv
+from .methods import UPPER_BOUND_METHODS as UPPER_BOUND_BASELINES
 
 Log = Callable[[str], None]
 
@@ -41,7 +42,7 @@ TABLE_METRICS: tuple[str, ...] = ("n_items",) + VOLUME_METRICS + ENERGY_METRICS
 METHOD_KEYS: tuple[str, ...] = ("method", "encoder", "recon")
 
 # Methods that see information a user would not have; tables flag them as upper bounds.
-UPPER_BOUND_METHODS: frozenset[str] = frozenset({"plate_prior_true", "oracle"})
+UPPER_BOUND_METHODS: frozenset[str] = frozenset({*UPPER_BOUND_BASELINES, "oracle"})
 UPPER_BOUND_RECONS: frozenset[str] = frozenset({"oracle"})
 
 PREDICTION_COLUMNS: tuple[str, ...] = (

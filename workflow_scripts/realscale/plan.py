@@ -16,7 +16,7 @@ import pandas as pd
 
 from . import adapters
 from .dataset import frame_ids, frame_order, recon_frames
-from .methods import BASELINE_METHODS, BLEND_METHODS, COIN_METHODS, LEARNED_METHODS
+from .methods import BY_NAME, BASELINE_METHODS, BLEND_METHODS, COIN_METHODS, LEARNED_METHODS
 
 Log = Callable[[str], None]
 
@@ -130,7 +130,7 @@ class Plan:
         combos = [(self.encoder, self.recon, m) for m in learned]
         for recon in self.config["evaluate"]["extra_recons"]:
             if recon != self.recon:
-                combos += [(self.encoder, recon, m) for m in learned if m != "image_direct"]
+                combos += [(self.encoder, recon, m) for m in learned if BY_NAME[m].reads_recon]
         for encoder in self.config["evaluate"]["extra_encoders"]:
             if encoder != self.encoder:
                 combos.append((encoder, self.recon, "pairwise"))

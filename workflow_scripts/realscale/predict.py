@@ -13,6 +13,7 @@ import pandas as pd
 from .errors import InputError
 from .evaluate import write_predictions
 from .scale_model import (
+    predicts_volume,
     adapted_to,
     check_feature_stats,
     load_model,
@@ -53,7 +54,7 @@ def predict_method(
         data = with_prior_cue(data, prior_ml)
     v_hat, v_std = predict_scale(model, data, test_idx, view_idx)
     rows = study.photos.iloc[test_idx]
-    direct = model.method == "image_direct"
+    direct = predicts_volume(model.method)
     v_recon = np.full(len(rows), np.nan) if direct else rows.V_recon.to_numpy(dtype=float)
     v_prior = prior_ml[test_idx] if uses_prior(model.method) else None
     v_est = scaled_volumes(model.method, v_hat, v_recon, v_prior)

@@ -32,18 +32,11 @@ from torch import nn
 
 from .errors import ConfigError, InputError
 from .io import atomic_path
-from .methods import GEOM_METHODS as GEOM_METHOD_NAMES
-from .methods import LEARNED_METHODS
+from .methods import BY_NAME, LEARNED_METHODS
 from .priors import CategoryPriors, ReferencePriors, priors_from_dict
 
-#: Methods served by the model; each name selects the input blocks.
+#: Methods served by the model; each name selects the input blocks (methods.TABLE).
 METHODS: tuple[str, ...] = LEARNED_METHODS
-#: Methods whose input carries the explicit geometric cues ``geom``.
-GEOM_METHODS: frozenset[str] = frozenset(GEOM_METHOD_NAMES)
-#: Methods whose target is relative to a prior volume: v = V_gt / V_prior.
-PRIOR_METHODS: frozenset[str] = frozenset({"pairwise_prior", "pairwise_ref", "pairwise_two_view"})
-#: Methods whose input has no render block: one prediction per photo.
-PHOTO_ONLY_METHODS: frozenset[str] = frozenset({"image_only", "image_direct"})
 #: Checkpoint layout version; bump when the saved dict changes.
 CHECKPOINT_FORMAT = 1
 #: A feature whose train-set std is below this is constant; it is centred but not scaled.
@@ -142,26 +135,31 @@ def check_method(method: str) -> None:
 
 
 def uses_photo(method: str) -> bool:
-    return method != "render_only"
+    return "photo" in BY_NAME[method].blocks
 
 
 def uses_render(method: str) -> bool:
-    return method not in PHOTO_ONLY_METHODS
+    return "render" in BY_NAME[method].blocks
 
 
 def uses_geom(method: str) -> bool:
-    return method in GEOM_METHODS
+    return "geom" in BY_NAME[method].blocks
 
 
 def uses_prior(method: str) -> bool:
-    return method in PRIOR_METHODS
+    return BY_NAME[method].target == "prior_scale"
+
+
+def predicts_volume(method: str) -> bool:
+    """image_direct: the model's output is V itself, in mL, not a scale factor."""
+    return BY_NAME[method].target == "volume"
 
 
 def scaled_volumes(method: str, v_hat: np.ndarray, v_recon: np.ndarray, v_prior: np.ndarray | None) -> np.ndarray:
     """V_est in mL from the model's scale: v_hat itself for image_direct, v_hat x V_prior for the
     prior-relative methods, v_hat x V_recon (the photo's reconstruction) otherwise."""
     v_hat = np.asarray(v_hat, dtype=float)
-    if method == "image_direct":
+    if predicts_volume(method):
         return v_hat
     return v_hat * np.asarray(v_prior if uses_prior(method) else v_recon, dtype=float)
 

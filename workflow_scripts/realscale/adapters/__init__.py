@@ -25,8 +25,11 @@ _ADAPTERS = {
     "photos_csv": photos_csv,
     "ecustfd": ecustfd,
 }
-# Adapters whose items have no ground-truth mesh (so no oracle reconstruction).
-MESHLESS = {"photos_csv", "ecustfd"}
+#: What an adapter module declares in ABILITIES: "mesh", a ground-truth mesh per item (the oracle
+#: reconstructor needs one), and "plates", a plate mask per photo (the plate-prior methods).
+ABILITY_NAMES = ("mesh", "plates")
+MESHLESS = {name for name, module in _ADAPTERS.items() if "mesh" not in module.ABILITIES}
+WITH_PLATES = {name for name, module in _ADAPTERS.items() if "plates" in module.ABILITIES}
 
 __all__ = [
     "SOURCE_FRAME_COLUMNS",
@@ -94,11 +97,6 @@ def measure_all(found: DatasetScan, cfg: Mapping, skip_invalid: bool = False, lo
     if skips.records:
         log(f"{len(skips.records)} item(s) skipped while measuring meshes")
     return pd.DataFrame(rows)
-
-
-# Datasets whose photos show a plate of recorded size (the plate-prior methods need one).
-# Datasets whose photos have plate masks: rendered (synthfood, meshes_csv) or found at staging (ECUSTFD).
-WITH_PLATES = {"synthfood", "meshes_csv", "ecustfd"}
 
 
 def combine_datasets(parts: Mapping[str, pd.DataFrame], train: str, test: str) -> pd.DataFrame:

@@ -31,6 +31,9 @@ from ..segment import box_text
 from .base import VIEWS, DatasetScan, ScanSettings, Skips, checked_id, finish_scan
 from .base import frame_rows, item_row, natural_key, require_dir, require_file
 
+#: What this dataset has (adapters.ABILITY_NAMES): no mesh; plates are found in its photos at staging.
+ABILITIES = frozenset({"plates"})
+
 # The dataset's food spellings -> the category names of config/foods.csv.
 CATEGORY_NAMES = {"qiwi": "kiwi", "fired_dough_twist": "fried_dough_twist"}
 STEM = re.compile(r"^(?P<food>[A-Za-z_]+?)(?P<number>\d+)(?P<view>[TtSs])\((?P<shot>\d+)\)$")

@@ -19,6 +19,9 @@ from .base import DatasetScan, MeasuredMesh, ScanSettings, Skips, checked_id
 from .base import closed_source_mesh, finish_scan, item_row, metres_per_unit, optional_mass, read_table
 from .base import resolve, unphotographed_frame_rows
 
+#: What this dataset has (adapters.ABILITY_NAMES): the workflow photographs the meshes on synthfood's plates.
+ABILITIES = frozenset({"mesh", "plates"})
+
 REQUIRED = ["item_id", "category", "mesh_path"]
 
 

@@ -37,6 +37,9 @@ from .base import (
     to_metres,
 )
 
+#: What this dataset has (adapters.ABILITY_NAMES): scanned meshes; its photos' plates are not masked.
+ABILITIES = frozenset({"mesh"})
+
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg"}
 # Our name -> the workbook's header (the workbook swaps category and id).
 WORKBOOK_COLUMNS = {

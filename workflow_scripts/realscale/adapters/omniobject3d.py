@@ -21,6 +21,9 @@ from ..errors import InputError
 from .base import DatasetScan, MeasuredMesh, ScanSettings, Skips, checked_id
 from .base import closed_source_mesh, finish_scan, frame_rows, item_row, require_dir
 
+#: What this dataset has (adapters.ABILITY_NAMES): scanned meshes; no plates.
+ABILITIES = frozenset({"mesh"})
+
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg"}
 FRAME_SOURCES = ("blender_renders", "videos")
 

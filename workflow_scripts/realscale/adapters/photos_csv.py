@@ -21,6 +21,9 @@ from ..segment import checked_box
 from .base import VIEWS, DatasetScan, ScanSettings, Skips, checked_id, finish_scan
 from .base import frame_rows, item_row, natural_key, optional_mass, read_table, resolve
 
+#: What this dataset has (adapters.ABILITY_NAMES): photos and volumes only.
+ABILITIES = frozenset()
+
 REQUIRED = ["item_id", "category", "photo", "gt_volume_ml"]
 RECONSTRUCTORS = ("silhouette", "command", "external")
 

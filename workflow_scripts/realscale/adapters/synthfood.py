@@ -14,6 +14,9 @@ from ..errors import ConfigError
 from ..foods import generated_categories, load_foods
 from .base import DatasetScan, ScanSettings, Skips, finish_scan, item_row, unphotographed_frame_rows
 
+#: What this dataset has (adapters.ABILITY_NAMES): its meshes are generated and its photos rendered on plates.
+ABILITIES = frozenset({"mesh", "plates"})
+
 
 def planned_categories(cfg: Mapping) -> list[str]:
     """``cfg["categories"]`` ("all": every category of the foods table with a generator), checked."""
