@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts")
 from bench_find import annotated_boxes  # noqa: E402
 from realscale.adapters.ecustfd import CATEGORY_NAMES, STEM, read_workbook  # noqa: E402
 from realscale.find.coins import box_iou  # noqa: E402
-from realscale.segment import box_text  # noqa: E402
+from realscale.segment.boxes import box_text  # noqa: E402
 
 
 def unseen_top_photos(root: Path, min_shot: int, view: str = "t") -> dict[str, str]:

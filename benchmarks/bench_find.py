@@ -44,7 +44,7 @@ from realscale.find.food import box_category_guess, mask_box  # noqa: E402
 from realscale.find.food_box import FoodBoxFinder, find_food_boxes  # noqa: E402
 from realscale.errors import InputError  # noqa: E402
 from realscale.io import load_image  # noqa: E402
-from realscale.segment import segment  # noqa: E402
+from realscale.segment.segmenters import segment  # noqa: E402
 from realscale.study import read_study_table  # noqa: E402
 
 

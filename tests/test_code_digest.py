@@ -178,3 +178,10 @@ def test_train_and_predict_cover_the_modules_the_hand_kept_lists_left_out():
     # The encoder is reached only by the embedding scripts, so editing it never retrains.
     assert "realscale/encoders.py" in _names(graph, SCRIPTS / "embed_item.py")
     assert "realscale/encoders.py" not in _names(graph, SCRIPTS / "train.py")
+
+
+def test_the_segment_job_covers_the_segment_package_and_its_deferred_segmenters():
+    graph = CodeGraph(SCRIPTS)
+    reached = _names(graph, SCRIPTS / "segment_item.py")
+    package = sorted(p.relative_to(SCRIPTS).as_posix() for p in (SCRIPTS / "realscale/segment").glob("*.py"))
+    assert len(package) > 5 and set(package) <= set(reached)  # grabcut and sam are imported inside functions

@@ -11,8 +11,9 @@ from realscale.code_digest import CodeGraph, imported_names
 SCRIPTS = Path(__file__).resolve().parents[1] / "workflow_scripts"
 # Imported by the per-item jobs (segment, render, estimate) and by reading the food table;
 # render_views reads its PLY without trimesh (bpy is the render job's own, needed package).
-LIGHT_MODULES = ("realscale.foods", "realscale.io", "realscale.estimate", "realscale.segment", "realscale.render",
-                 "realscale.features", "realscale.encoder_runtime")
+LIGHT_MODULES = ("realscale.foods", "realscale.io", "realscale.estimate", "realscale.segment.segmenters",
+                 "realscale.segment.masks", "realscale.segment.boxes", "realscale.render", "realscale.features",
+                 "realscale.encoder_runtime")
 HEAVY_PACKAGES = ("torch", "trimesh", "matplotlib", "pandas", "cv2", "scipy")
 
 

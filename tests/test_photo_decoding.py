@@ -7,7 +7,7 @@ from PIL import Image
 from realscale.errors import InputError
 from realscale.estimate import discover_photos, prepare_photo
 from realscale.io import image_size, load_image
-from realscale.segment import boxes_from_file
+from realscale.segment.boxes import boxes_from_file
 
 RED, BLUE = (220, 30, 30), (30, 30, 220)
 

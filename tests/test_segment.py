@@ -9,8 +9,11 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-from realscale import segment as seg
 from realscale.errors import ConfigError, InputError
+from realscale.segment.boxes import parse_box
+from realscale.segment.masks import load_mask, save_mask
+from realscale.segment.plates import find_plate, plate_in_photo
+from realscale.segment.segmenters import available_segmenters, segment, segment_to_file
 
 HEIGHT, WIDTH = 200, 260
 
@@ -33,25 +36,25 @@ def _iou(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def test_registry_lists_the_segmenters():
-    assert {"provided", "alpha", "grabcut", "sam"} <= set(seg.available_segmenters())
+    assert {"provided", "alpha", "grabcut", "sam"} <= set(available_segmenters())
     with pytest.raises(ConfigError, match="unknown segmenter"):
-        seg.segment("nope", "photo.png")
+        segment("nope", "photo.png")
 
 
 def test_grabcut_finds_a_bright_disk_on_dark_texture(tmp_path):
     disk = _disk()
     Image.fromarray(_textured_photo(disk)).save(tmp_path / "photo.png")
-    mask = seg.segment("grabcut", tmp_path / "photo.png")
+    mask = segment("grabcut", tmp_path / "photo.png")
     assert mask.shape == disk.shape and mask.dtype == bool
     assert _iou(mask, disk) > 0.8
-    again = seg.segment("grabcut", tmp_path / "photo.png")
+    again = segment("grabcut", tmp_path / "photo.png")
     assert np.array_equal(mask, again)  # deterministic
 
 
 def test_grabcut_on_off_centre_disk_at_reduced_resolution(tmp_path):
     disk = _disk(centre=(70, 80), radius=40)
     Image.fromarray(_textured_photo(disk, seed=1)).save(tmp_path / "photo.png")
-    mask = seg.segment("grabcut", tmp_path / "photo.png", params={"max_side": 128})
+    mask = segment("grabcut", tmp_path / "photo.png", params={"max_side": 128})
     assert mask.shape == disk.shape
     assert _iou(mask, disk) > 0.8
 
@@ -63,7 +66,7 @@ def test_provided_mask_grey_or_rgb(tmp_path):
     rgb[disk] = (0, 0, 3)  # dim blue still counts as foreground
     Image.fromarray(rgb).save(tmp_path / "mask_rgb.png")
     assert np.array_equal(
-        seg.segment("provided", tmp_path / "photo.png", provided_mask=tmp_path / "mask_rgb.png"), disk
+        segment("provided", tmp_path / "photo.png", provided_mask=tmp_path / "mask_rgb.png"), disk
     )
 
 
@@ -71,27 +74,27 @@ def test_provided_falls_back_to_alpha(tmp_path):
     disk = _disk()
     rgba = np.dstack([_textured_photo(disk), np.where(disk, 255, 0).astype(np.uint8)])
     Image.fromarray(rgba).save(tmp_path / "photo.png")
-    assert np.array_equal(seg.segment("provided", tmp_path / "photo.png"), disk)
-    assert np.array_equal(seg.segment("alpha", tmp_path / "photo.png"), disk)
+    assert np.array_equal(segment("provided", tmp_path / "photo.png"), disk)
+    assert np.array_equal(segment("alpha", tmp_path / "photo.png"), disk)
 
 
 def test_photo_without_alpha_and_without_mask_is_refused(tmp_path):
     Image.fromarray(_textured_photo(_disk())).save(tmp_path / "opaque.png")
     with pytest.raises(InputError, match="opaque.png.*no alpha"):
-        seg.segment("provided", tmp_path / "opaque.png")
+        segment("provided", tmp_path / "opaque.png")
 
 
 def test_mask_of_other_size_is_refused(tmp_path):
     Image.fromarray(_textured_photo(_disk())).save(tmp_path / "photo.png")
     Image.fromarray(np.full((10, 10), 255, np.uint8)).save(tmp_path / "small_mask.png")
     with pytest.raises(InputError, match="small_mask.png"):
-        seg.segment("provided", tmp_path / "photo.png", provided_mask=tmp_path / "small_mask.png")
+        segment("provided", tmp_path / "photo.png", provided_mask=tmp_path / "small_mask.png")
 
 
 def test_undecodable_photo_names_the_file(tmp_path):
     (tmp_path / "broken.jpg").write_bytes(b"\xff\xd8 not really a jpeg")
     with pytest.raises(InputError, match="broken.jpg"):
-        seg.segment("grabcut", tmp_path / "broken.jpg")
+        segment("grabcut", tmp_path / "broken.jpg")
 
 
 @pytest.mark.parametrize("fill, word", [(0, "empty"), (255, "whole image")])
@@ -99,21 +102,21 @@ def test_empty_and_full_masks_are_refused(tmp_path, fill, word):
     Image.fromarray(_textured_photo(_disk())).save(tmp_path / "photo.png")
     Image.fromarray(np.full((HEIGHT, WIDTH), fill, np.uint8)).save(tmp_path / "bad_mask.png")
     with pytest.raises(InputError, match=f"bad_mask.png.*{word}"):
-        seg.segment("provided", tmp_path / "photo.png", provided_mask=tmp_path / "bad_mask.png")
+        segment("provided", tmp_path / "photo.png", provided_mask=tmp_path / "bad_mask.png")
 
 
 def test_save_mask_writes_0_255_png(tmp_path):
     disk = _disk()
-    seg.save_mask(disk, tmp_path / "m.png")
+    save_mask(disk, tmp_path / "m.png")
     stored = np.asarray(Image.open(tmp_path / "m.png"))
     assert stored.dtype == np.uint8 and set(np.unique(stored)) == {0, 255}
-    assert np.array_equal(seg.load_mask(tmp_path / "m.png"), disk)
+    assert np.array_equal(load_mask(tmp_path / "m.png"), disk)
 
 
 def test_segment_to_file_tags_item_and_frame(tmp_path):
     (tmp_path / "broken.png").write_bytes(b"garbage")
     with pytest.raises(InputError, match=r"item 'apple_01', frame 'f3': .*broken.png"):
-        seg.segment_to_file("grabcut", tmp_path / "broken.png", tmp_path / "m.png", item="apple_01", frame="f3")
+        segment_to_file("grabcut", tmp_path / "broken.png", tmp_path / "m.png", item="apple_01", frame="f3")
     assert not (tmp_path / "m.png").exists()
 
 
@@ -123,10 +126,10 @@ def test_sam_without_package_or_checkpoint_says_how_to_fix(tmp_path):
         import segment_anything  # noqa: F401
     except ImportError:
         with pytest.raises(RuntimeError, match="pip install.*checkpoint"):
-            seg.segment("sam", tmp_path / "photo.png", params={"checkpoint": str(tmp_path / "sam.pth")})
+            segment("sam", tmp_path / "photo.png", params={"checkpoint": str(tmp_path / "sam.pth")})
     else:
         with pytest.raises(InputError, match="sam.pth"):
-            seg.segment("sam", tmp_path / "photo.png", params={"checkpoint": str(tmp_path / "sam.pth")})
+            segment("sam", tmp_path / "photo.png", params={"checkpoint": str(tmp_path / "sam.pth")})
 
 
 # --------------------------------------------------------------------------- real-photo-like scenes
@@ -176,7 +179,7 @@ def test_box_prompt_recovers_the_food(scene):
     path, truth = scene
     x0, y0, x1, y1 = _bbox(truth["food"])
     box = (x0 - 8, y0 - 8, x1 + 8, y1 + 8)
-    mask = seg.segment("grabcut", path, box=box)
+    mask = segment("grabcut", path, box=box)
     assert _iou(mask, truth["food"]) > 0.85
     assert not mask[:, : box[0]].any() and not mask[: box[1]].any()  # outside the box is background
 
@@ -184,7 +187,7 @@ def test_box_prompt_recovers_the_food(scene):
 def test_box_prompt_picks_what_it_boxes(scene):
     path, truth = scene
     x0, y0, x1, y1 = _bbox(truth["coin"])
-    mask = seg.segment("grabcut", path, box=(x0 - 6, y0 - 6, x1 + 6, y1 + 6))  # the coin, not the food
+    mask = segment("grabcut", path, box=(x0 - 6, y0 - 6, x1 + 6, y1 + 6))  # the coin, not the food
     assert _iou(mask, truth["coin"]) > 0.7
     assert not (mask & truth["food"]).any()
 
@@ -192,7 +195,7 @@ def test_box_prompt_picks_what_it_boxes(scene):
 def test_box_is_scaled_with_the_downsized_photo(scene):
     path, truth = scene
     x0, y0, x1, y1 = _bbox(truth["food"])
-    mask = seg.segment("grabcut", path, box=(x0 - 8, y0 - 8, x1 + 8, y1 + 8), params={"max_side": 160})
+    mask = segment("grabcut", path, box=(x0 - 8, y0 - 8, x1 + 8, y1 + 8), params={"max_side": 160})
     assert mask.shape == truth["food"].shape
     assert _iou(mask, truth["food"]) > 0.8
 
@@ -201,7 +204,7 @@ def test_box_is_scaled_with_the_downsized_photo(scene):
 def test_unprompted_grabcut_leaves_plate_and_coin_out(tmp_path, plate_rgb):
     photo, truth = _plate_scene(seed=1, plate_rgb=plate_rgb)
     Image.fromarray(photo).save(tmp_path / "scene.png")
-    mask = seg.segment("grabcut", tmp_path / "scene.png")
+    mask = segment("grabcut", tmp_path / "scene.png")
     assert _iou(mask, truth["food"]) > 0.8
     assert (mask & truth["plate"]).sum() < 0.05 * truth["plate"].sum()
     assert not (mask & truth["coin"]).any()
@@ -209,7 +212,7 @@ def test_unprompted_grabcut_leaves_plate_and_coin_out(tmp_path, plate_rgb):
 
 def test_find_plate_finds_the_plate_ellipse(scene):
     path, truth = scene
-    plate = seg.find_plate(np.asarray(Image.open(path)))
+    plate = find_plate(np.asarray(Image.open(path)))
     assert plate is not None
     assert _iou(plate.ellipse, truth["plate"] | truth["food"]) > 0.9
 
@@ -218,7 +221,7 @@ def test_find_plate_finds_the_plate_ellipse(scene):
 def test_plate_in_photo_gives_the_full_size_ellipse_and_its_colour(tmp_path, plate_rgb, white):
     photo, truth = _plate_scene(seed=2, plate_rgb=plate_rgb)
     Image.fromarray(photo).save(tmp_path / "scene.png")
-    mask, is_white = seg.plate_in_photo(tmp_path / "scene.png")  # found at 320 px, upsampled
+    mask, is_white = plate_in_photo(tmp_path / "scene.png")  # found at 320 px, upsampled
     assert mask.shape == truth["food"].shape and is_white is white
     assert _iou(mask, truth["plate"] | truth["food"]) > 0.9
 
@@ -272,23 +275,23 @@ def test_a_malformed_plate_objects_entry_is_refused():
 def test_bad_box_names_the_photo(scene, box, words):
     path, _ = scene
     with pytest.raises(InputError, match=f"scene.png.*{words}|{words}.*scene.png"):
-        seg.segment("grabcut", path, box=box)
+        segment("grabcut", path, box=box)
 
 
 def test_tiny_box_prompt_error_names_photo_and_box(scene):
     path, _ = scene
     with pytest.raises(InputError, match=r"food box \(10, 10, 12, 12\)") as caught:
-        seg.segment("grabcut", path, box=(10, 10, 12, 12))
+        segment("grabcut", path, box=(10, 10, 12, 12))
     assert "scene.png" in str(caught.value)
 
 
 def test_segment_to_file_passes_the_box(scene, tmp_path):
     path, truth = scene
     x0, y0, x1, y1 = _bbox(truth["food"])
-    seg.segment_to_file("grabcut", path, tmp_path / "m.png", box=(x0 - 8, y0 - 8, x1 + 8, y1 + 8))
-    assert _iou(seg.load_mask(tmp_path / "m.png"), truth["food"]) > 0.85
+    segment_to_file("grabcut", path, tmp_path / "m.png", box=(x0 - 8, y0 - 8, x1 + 8, y1 + 8))
+    assert _iou(load_mask(tmp_path / "m.png"), truth["food"]) > 0.85
     with pytest.raises(InputError, match=r"item 'it', frame 'f': .*zero area"):
-        seg.segment_to_file("grabcut", path, tmp_path / "n.png", box=(5, 5, 5, 5), item="it", frame="f")
+        segment_to_file("grabcut", path, tmp_path / "n.png", box=(5, 5, 5, 5), item="it", frame="f")
 
 
 @pytest.mark.parametrize(
@@ -296,10 +299,10 @@ def test_segment_to_file_passes_the_box(scene, tmp_path):
     [("", None), ("  ", None), (None, None), ("1,2,3,4", (1, 2, 3, 4)), (" 10.6, 20 ,30,40.2 ", (11, 20, 30, 40))],
 )
 def test_parse_box(text, box):
-    assert seg.parse_box(text) == box
+    assert parse_box(text) == box
 
 
 @pytest.mark.parametrize("text", ["1,2,3", "a,b,c,d", "1;2;3;4", "1,2,3,nan", "1,2,3,4,5"])
 def test_parse_box_refuses_malformed_text(text):
     with pytest.raises(InputError, match=re.escape(repr(text))):
-        seg.parse_box(text)
+        parse_box(text)

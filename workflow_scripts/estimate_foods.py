@@ -11,7 +11,7 @@ from realscale.find.embed import FeatureMaps
 from realscale.find.food import box_category_guess, found_foods
 from realscale.find.food_box import FoodBoxFinder, find_food_boxes
 from realscale.io import image_size, load_image, read_json, write_json
-from realscale.segment import boxes_from_file
+from realscale.segment.boxes import boxes_from_file
 
 log = logs.configure(snakemake.log[0], "estimate_foods")
 with logs.reported_errors(log):

@@ -9,7 +9,8 @@ from realscale.errors import InputError
 from realscale.estimate import find_plate_mask
 from realscale.find.food import food_entry
 from realscale.io import read_json, write_json
-from realscale.segment import save_mask, segment, segment_frames
+from realscale.segment.masks import save_mask
+from realscale.segment.segmenters import segment, segment_frames
 
 log = logs.configure(snakemake.log[0], "estimate_segment")
 with logs.reported_errors(log):

@@ -5,7 +5,8 @@ from realscale.worker import hand_over
 hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
 
 from realscale import logs
-from realscale.segment import frame_boxes, segment_frames
+from realscale.segment.boxes import frame_boxes
+from realscale.segment.segmenters import segment_frames
 
 log = logs.configure(snakemake.log[0], "segment_item")
 with logs.reported_errors(log):

@@ -53,7 +53,7 @@ def check_photo(path: str) -> None:
 
 
 def check_given_mask(path: str) -> None:
-    from .segment import load_mask, validate_mask
+    from .segment.masks import load_mask, validate_mask
 
     validate_mask(load_mask(path), path)
 

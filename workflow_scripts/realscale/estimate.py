@@ -19,10 +19,10 @@ from .errors import ConfigError, InputError
 from .io import atomic_path, image_size, load_image, load_npy, read_json, save_image, write_csv, write_json
 from .layout import ID_REGEX, check_item_id
 from .render import read_views
-from .segment import box_text, checked_box, parse_box, plate_in_photo, scaled_box
+from .segment.boxes import box_text, checked_box, parse_box, scaled_box
 
-# The workflow's parse imports this module (to find the photos in inputs/), so references (cv2)
-# and scale_model (torch) are imported inside the functions that need them.
+# The workflow's parse imports this module (to find the photos in inputs/), so references and
+# segment.plates (cv2) and scale_model (torch) are imported inside the functions that need them.
 
 Log = Callable[[str], None]
 
@@ -123,6 +123,8 @@ def read_reference(
 def find_plate_mask(photo_png: str, out_png: str) -> bool:
     """Write the plate of a user's photo as a mask of its fitted ellipse (all black when none is
     found); return whether one was found."""
+    from .segment.plates import plate_in_photo  # deferred: cv2 and scipy, see the imports
+
     plate = plate_in_photo(photo_png)
     if plate is None:
         height, width = load_image(photo_png, mode="L").shape

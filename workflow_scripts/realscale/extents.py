@@ -15,7 +15,7 @@ import pandas as pd
 from .errors import InputError
 from .io import cell_text, load_image
 from .references import binary_mask, box_measure_px
-from .segment import parse_box
+from .segment.boxes import parse_box
 
 #: The extent's logs, which the coin ridges regress on.
 REFERENCE_FEATURES: tuple[str, ...] = ("log_sqrt_area_m", "log_box_w_m", "log_box_h_m")

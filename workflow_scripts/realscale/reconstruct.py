@@ -74,7 +74,7 @@ from skimage import measure
 from . import mesh as meshlib
 from .errors import ConfigError, InputError
 from .io import load_image, save_image, write_json
-from .segment import load_mask, save_mask, validate_mask
+from .segment.masks import load_mask, save_mask, validate_mask
 
 Reconstructor = Callable[[Path, np.ndarray, dict], trimesh.Trimesh]
 

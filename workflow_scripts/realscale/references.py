@@ -19,12 +19,12 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from .errors import ConfigError, InputError
 from .io import cell_text, load_image
-from .segment import parse_box
+from .segment.boxes import parse_box
+from .segment.ellipse import fit_outline_ellipse
 
 SHAPES = ("disc", "rectangle")
 Box = tuple[int, int, int, int]
@@ -89,8 +89,6 @@ def metres_per_pixel(reference: ReferenceObject, box: Box, where: str = "") -> f
 
 
 MASK_THRESHOLD = 127  # grey level above which a mask pixel is "on"
-MIN_ELLIPSE_POINTS = 5  # cv2.fitEllipse needs at least five points
-BORDER_MARGIN_PX = 0.5  # outline points this close to the image edge are crop, not rim
 
 
 def binary_mask(mask: np.ndarray) -> np.ndarray:
@@ -104,50 +102,21 @@ def binary_mask(mask: np.ndarray) -> np.ndarray:
     return (mask > threshold).astype(np.uint8)
 
 
-def _plate_hull(plate_mask: np.ndarray) -> np.ndarray:
-    """Convex hull (N, 1, 2) of the plate's largest outer contour; fills the food-occluded centre."""
-    binary = binary_mask(plate_mask)
-    contours, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    if not contours:
-        raise InputError("plate mask is empty")
-    largest = max(contours, key=cv2.contourArea)
-    return cv2.convexHull(largest)
-
-
 def plate_ellipse_axes_px(plate_mask: np.ndarray) -> tuple[float, float]:
-    """(major, minor) full axis lengths in pixels of the ellipse fitted to the plate's outline."""
-    hull = _plate_hull(plate_mask)
-    if len(hull) >= MIN_ELLIPSE_POINTS:
-        # Densify the hull's edges so long straight chords across occluded rims weigh like arcs.
-        points = _densify(hull.reshape(-1, 2).astype(np.float64))
-        # Where the photo crops the plate the outline runs along the image border: not plate rim.
-        height, width = np.shape(plate_mask)[:2]
-        inside = (
-            (points[:, 0] > BORDER_MARGIN_PX)
-            & (points[:, 0] < width - 1 - BORDER_MARGIN_PX)
-            & (points[:, 1] > BORDER_MARGIN_PX)
-            & (points[:, 1] < height - 1 - BORDER_MARGIN_PX)
-        )
-        if inside.sum() >= MIN_ELLIPSE_POINTS:
-            points = points[inside]
-        _, (axis_a, axis_b), _ = cv2.fitEllipse(points.astype(np.float32))
+    """(major, minor) full axis lengths in pixels of the ellipse fitted to the plate's rim
+    (:func:`~realscale.segment.ellipse.fit_outline_ellipse` with ``rim=True``)."""
+    binary = binary_mask(plate_mask)
+    if not binary.any():
+        raise InputError("plate mask is empty")
+    fitted = fit_outline_ellipse(binary, rim=True)
+    major = minor = 0.0
+    if fitted is not None:
+        _, (_, (axis_a, axis_b), _) = fitted
         major, minor = max(axis_a, axis_b), min(axis_a, axis_b)
-    else:
-        major = minor = 0.0
     if not (np.isfinite(major) and major > 0):
         raise InputError("plate mask is too small to fit an ellipse")
     # Contour points sit on the centres of the boundary pixels, half a pixel inside the edge.
     return float(major + 1.0), float(minor + 1.0)
-
-
-def _densify(polygon: np.ndarray, step_px: float = 1.0) -> np.ndarray:
-    closed = np.vstack([polygon, polygon[:1]])
-    out = []
-    for start, end in zip(closed[:-1], closed[1:]):
-        count = max(1, int(math.ceil(np.linalg.norm(end - start) / step_px)))
-        fractions = np.arange(count)[:, None] / count
-        out.append(start + fractions * (end - start))
-    return np.vstack(out)
 
 
 def fit_ellipse_major_axis_px(plate_mask: np.ndarray) -> float:

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 from ..errors import ConfigError, InputError
-from ..segment import box_text
+from ..segment.boxes import box_text
 from .base import VIEWS, DatasetScan, ScanSettings, Skips, checked_id, finish_scan
 from .base import frame_rows, item_row, natural_key, require_dir, require_file
 

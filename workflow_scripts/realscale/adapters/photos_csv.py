@@ -17,7 +17,7 @@ from typing import Callable, Mapping
 import pandas as pd
 
 from ..errors import InputError
-from ..segment import checked_box
+from ..segment.boxes import checked_box
 from .base import VIEWS, DatasetScan, ScanSettings, Skips, checked_id, finish_scan
 from .base import frame_rows, item_row, natural_key, optional_mass, read_table, resolve
 

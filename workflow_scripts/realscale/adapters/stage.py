@@ -26,7 +26,9 @@ from ..io import cell_text, image_size, load_image, number_or_nan, read_json, sa
 from ..layout import ItemFiles, base_meta
 from ..mesh import save_mesh
 from ..references import load_references
-from ..segment import box_text, parse_box, plate_in_photo, segment
+from ..segment.boxes import box_text, parse_box
+from ..segment.plates import plate_in_photo
+from ..segment.segmenters import segment
 from . import measure
 from .base import MeasuredMesh
 

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from ..io import cell_text, load_image
-from ..segment import parse_box
+from ..segment.boxes import parse_box
 from ..study import read_study_table
 from .category import fit_category_probe
 from .coins import Embed, fit_detector, photo_proposals
