@@ -8,7 +8,7 @@ from realscale.errors import InputError
 from realscale.estimate import prepare_photo
 from realscale.user_inputs import discover_photos
 from realscale.io import image_size, load_image
-from realscale.segment import boxes_from_file
+from realscale.segment.boxes import boxes_from_file
 
 RED, BLUE = (220, 30, 30), (30, 30, 220)
 
