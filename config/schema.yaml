@@ -23,15 +23,15 @@ properties:
       adapter:
         description: Dataset adapter (README "Datasets"); synthfood is the embedded procedural default.
         default: synthfood
-        enum: [synthfood, metafood3d, omniobject3d, meshes_csv, photos_csv, ecustfd]
+        enum: [synthfood, ecustfd, meshes_csv, metafood3d, omniobject3d, photos_csv]  # derived: adapters
       train_dataset:
         description: Cross-dataset evaluation, with test_dataset; every item of this adapter trains. Empty = adapter (its own split).
         default: ""
-        enum: ["", synthfood, metafood3d, omniobject3d, meshes_csv, photos_csv, ecustfd]
+        enum: ["", synthfood, ecustfd, meshes_csv, metafood3d, omniobject3d, photos_csv]  # derived: adapters_or_empty
       test_dataset:
         description: Cross-dataset evaluation, with train_dataset; every item of this adapter is tested. Empty = adapter (its own split).
         default: ""
-        enum: ["", synthfood, metafood3d, omniobject3d, meshes_csv, photos_csv, ecustfd]
+        enum: ["", synthfood, ecustfd, meshes_csv, metafood3d, omniobject3d, photos_csv]  # derived: adapters_or_empty
       seed:
         description: Seed for item generation, the train/test split and frame sampling.
         default: 0
@@ -568,7 +568,7 @@ properties:
         default: {}
         type: object
         propertyNames:
-          enum: [image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, pairwise_two_view, image_direct]  # methods: learned
+          enum: [image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, pairwise_two_view, image_direct]  # derived: learned_methods
         additionalProperties:
           type: object
           propertyNames:
@@ -635,7 +635,7 @@ properties:
         minItems: 1
         uniqueItems: true
         items:
-          enum: [image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, pairwise_two_view, image_direct, dataset_mean, category_mean, typical_portion, coin_prior, coin_ridge, coin_two_view, plate_prior_nominal, plate_prior_true, pairwise_geom_coin, pairwise_two_view_coin]  # methods: all
+          enum: [image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, pairwise_two_view, image_direct, dataset_mean, category_mean, typical_portion, coin_prior, coin_ridge, coin_two_view, plate_prior_nominal, plate_prior_true, pairwise_geom_coin, pairwise_two_view_coin]  # derived: methods
       ablation_views:
         description: Inference view counts m for the views ablation (each at most render.views).
         default: [3, 6, 12]
@@ -724,7 +724,7 @@ properties:
           pairwise_geom_coin is pairwise_geom blended with coin_prior (fitted on this workflow's
           training photos) where <name>.ref.txt gives a coin, pairwise_geom alone otherwise.
         default: pairwise_geom_coin
-        enum: [pairwise, pairwise_geom, pairwise_geom_coin]  # methods: estimates
+        enum: [pairwise, pairwise_geom, pairwise_geom_coin]  # derived: estimate_methods
       model_dir:
         description: Folder holding a trained model.pt and model.json of estimate.method (e.g. copied from another machine); empty trains one here.
         default: ""

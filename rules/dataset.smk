@@ -6,7 +6,7 @@ other adapters stage theirs from their source files.
 
 from pathlib import Path
 
-from realscale.adapters import MESHLESS
+from realscale.adapters import has
 from realscale.checks import gate_paths, write_usable_items
 
 ITEM_INPUTS = [PLAN.gate_inputs(item) for item in PLAN.items.item_id]
@@ -45,7 +45,7 @@ def dataset_config(wildcards):
 
 def staged_mesh(wildcards):
     """The staged ground-truth mesh and its sidecar, when the item's dataset has one."""
-    if wildcards.dataset in MESHLESS:
+    if not has(wildcards.dataset, "mesh"):
         return {}
     folder = f"data/{wildcards.dataset}/{wildcards.item}"
     return {"mesh": f"{folder}/mesh.ply", "sidecar": f"{folder}/mesh.json"}

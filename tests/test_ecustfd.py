@@ -240,7 +240,7 @@ def test_the_workbook_reader(root):
 
 
 def test_ecustfd_has_no_mesh_so_no_oracle():
-    assert "ecustfd" in adapters.MESHLESS
+    assert not adapters.has("ecustfd", "mesh") and adapters.has("ecustfd", "plates")
     with pytest.raises(ConfigError, match="oracle"):
         adapters.check_reconstructors(["ecustfd"], ["silhouette", "oracle"])
 

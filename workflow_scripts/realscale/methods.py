@@ -2,17 +2,14 @@
 
 The rules, the model, the baselines and the plan read :data:`TABLE` through the views below;
 the config schema's method lists and the docs' table of methods are written from it
-(``python workflow_scripts/realscale/methods.py --write``; tests/test_methods.py checks them).
+(:mod:`realscale.derived`).
 Adding a method is a row here and the code that computes it. Standard library only: the
 Snakefile reads it while building the DAG.
 """
 
 from __future__ import annotations
 
-import re
-import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 #: A learned model's input blocks: the photo's features f(x), its renders' f(r_i), the mask's
 #: geometric cues, and the item's coin-scaled extent from the top and the side.
@@ -111,19 +108,8 @@ ESTIMATE_METHODS = tuple(m.name for m in TABLE if m.estimates)
 UPPER_BOUND_METHODS = tuple(m.name for m in TABLE if m.upper_bound)
 
 
-# --------------------------------------------------------------------------- what is written from the table
-
-#: config/schema.yaml lines ending in ``# methods: <list>`` carry these lists as their enum.
-SCHEMA_LISTS: dict[str, tuple[str, ...]] = {
-    "learned": LEARNED_METHODS,
-    "all": tuple(m.name for m in TABLE),
-    "estimates": ESTIMATE_METHODS,
-}
-DOCS_BEGIN, DOCS_END = "<!-- methods table: begin -->", "<!-- methods table: end -->"
-
-
 def docs_table() -> str:
-    """The table of methods for docs/method.md."""
+    """The table of methods for docs/method.md (realscale.derived writes it there)."""
     rows = ["| method | kind | what it does | needs | |", "| --- | --- | --- | --- | --- |"]
     for m in TABLE:
         parts = f" of {' and '.join(m.parts)}" if m.parts else ""
@@ -131,38 +117,3 @@ def docs_table() -> str:
         note += ", upper bound" if m.upper_bound else ""
         rows.append(f"| `{m.name}` | {m.kind}{parts} | {m.about} | {', '.join(m.needs) or '—'} | {note} |")
     return "\n".join(rows)
-
-
-def with_schema_lists(text: str) -> str:
-    """config/schema.yaml's text with every ``enum: [...]  # methods: <list>`` line written anew."""
-    def line(match: re.Match) -> str:
-        return f"{match['head']}[{', '.join(SCHEMA_LISTS[match['list']])}]{match['tail']}"
-    return re.sub(r"(?m)^(?P<head>.*?enum: )\[[^\]\n]*\](?P<tail>\s*# methods: (?P<list>\w+))$", line, text)
-
-
-def with_docs_table(text: str) -> str:
-    """docs/method.md's text with the table between its markers written anew."""
-    begin, end = text.index(DOCS_BEGIN) + len(DOCS_BEGIN), text.index(DOCS_END)
-    return f"{text[:begin]}\n{docs_table()}\n{text[end:]}"
-
-
-def main(argv: list[str]) -> int:
-    """``--write`` rewrites the schema's lists and the docs' table; ``--check`` fails where they differ."""
-    repo = Path(__file__).resolve().parents[2]
-    files = {repo / "config" / "schema.yaml": with_schema_lists, repo / "docs" / "method.md": with_docs_table}
-    stale = []
-    for path, rewrite in files.items():
-        text = path.read_text()
-        if rewrite(text) != text:
-            stale.append(str(path))
-            if "--write" in argv:
-                path.write_text(rewrite(text))
-    if stale and "--write" not in argv:
-        print(f"written from realscale/methods.py's table, and stale: {', '.join(stale)}; run "
-              f"python workflow_scripts/realscale/methods.py --write", file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))

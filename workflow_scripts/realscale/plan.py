@@ -91,7 +91,7 @@ class Plan:
 
     def gate_inputs(self, item: str) -> dict:
         """The files of one item that the item gate checks (plain values: a rule param)."""
-        meshless = self.dataset_of(item) in adapters.MESHLESS
+        meshless = not adapters.has(self.dataset_of(item), "mesh")
         return {
             "item_id": item,
             "frame_ids": self.frames,

@@ -17,6 +17,9 @@ from ..methods import PLATE_METHODS
 from . import ecustfd, meshes_csv, metafood3d, omniobject3d, photos_csv, synthfood
 from .base import SOURCE_FRAME_COLUMNS, SOURCE_ITEM_COLUMNS, DatasetScan, MeasuredMesh, ScanSettings, Skips
 
+#: The adapters by name: a new dataset is a module with ``scan`` and ``ABILITIES`` (and
+#: ``measure`` where it has meshes), its line here, and its section of config/schema.yaml.
+#: Imported by name, not discovered, so that the rules' code digests follow them.
 _ADAPTERS = {
     "synthfood": synthfood,
     "metafood3d": metafood3d,
@@ -28,8 +31,6 @@ _ADAPTERS = {
 #: What an adapter module declares in ABILITIES: "mesh", a ground-truth mesh per item (the oracle
 #: reconstructor needs one), and "plates", a plate mask per photo (the plate-prior methods).
 ABILITY_NAMES = ("mesh", "plates")
-MESHLESS = {name for name, module in _ADAPTERS.items() if "mesh" not in module.ABILITIES}
-WITH_PLATES = {name for name, module in _ADAPTERS.items() if "plates" in module.ABILITIES}
 
 __all__ = [
     "SOURCE_FRAME_COLUMNS",
@@ -40,6 +41,7 @@ __all__ = [
     "available_adapters",
     "check_reconstructors",
     "combine_datasets",
+    "has",
     "methods_for",
     "params_safe",
     "measure",
@@ -49,7 +51,8 @@ __all__ = [
 
 
 def available_adapters() -> list[str]:
-    return sorted(_ADAPTERS)
+    """The adapters' names: the embedded synthfood first, then the others by name."""
+    return sorted(_ADAPTERS, key=lambda name: (name != "synthfood", name))
 
 
 def _module(name: str):
@@ -57,6 +60,11 @@ def _module(name: str):
         return _ADAPTERS[name]
     except KeyError:
         raise ConfigError(f"unknown dataset adapter {name!r}; available: {available_adapters()}") from None
+
+
+def has(name: str, ability: str) -> bool:
+    """Whether dataset ``name`` has ``ability`` (:data:`ABILITY_NAMES`)."""
+    return ability in _module(name).ABILITIES
 
 
 def scan(name: str, cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = print) -> DatasetScan:
@@ -127,7 +135,7 @@ def combine_datasets(parts: Mapping[str, pd.DataFrame], train: str, test: str) -
 
 def methods_for(datasets: list[str], methods: list[str]) -> tuple[list[str], list[str]]:
     """The methods that can run on these datasets, and a note for each one left out."""
-    without = [d for d in datasets if d not in WITH_PLATES]
+    without = [d for d in datasets if not has(d, "plates")]
     if not without:
         return list(methods), []
     left_out = [m for m in methods if m in PLATE_METHODS]
@@ -137,7 +145,7 @@ def methods_for(datasets: list[str], methods: list[str]) -> tuple[list[str], lis
 
 def check_reconstructors(datasets: list[str], recons: list[str]) -> None:
     """Refuse the oracle when a dataset has no ground-truth mesh (before any job runs)."""
-    meshless = [d for d in datasets if d in MESHLESS]
+    meshless = [d for d in datasets if not has(d, "mesh")]
     if meshless and "oracle" in recons:
         raise ConfigError(
             f"reconstructor oracle needs ground-truth meshes, which dataset {', '.join(meshless)} does not have: "

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
 from ..errors import InputError
 from ..io import read_json
+from ..user_inputs import text_lines
 
 Box = tuple[int, int, int, int]  # (x0, y0, x1, y1), inclusive photo pixels
 
@@ -79,11 +79,9 @@ def boxes_from_file(box_path: str | None, original_size: Sequence[int], photo_si
     if not box_path:
         return []
     boxes = []
-    for number, line in enumerate(Path(box_path).read_text().splitlines(), start=1):
-        if not line.strip():
-            continue
+    for number, line in text_lines(box_path):
         try:
-            boxes.append(scaled_box(parse_box(line.strip()), original_size, photo_size))
+            boxes.append(scaled_box(parse_box(line), original_size, photo_size))
         except (InputError, ValueError) as exc:
             raise InputError(f"box file {box_path}, line {number}: {exc}", path=box_path) from None
     if not boxes:
