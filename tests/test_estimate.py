@@ -14,19 +14,10 @@ import trimesh
 from PIL import Image
 
 from realscale.errors import ConfigError, InputError
-from realscale.estimate import (
-    EstimateInputs,
-    Reference,
-    check_model_card,
-    energy,
-    estimate_photo,
-    find_plate_mask,
-    photo_warnings,
-    prepare_photo,
-    read_category,
-    read_reference,
-    trained_on,
-)
+from realscale.estimate.answer import EstimateInputs, check_model_card, energy, estimate_photo, photo_warnings, trained_on
+from realscale.estimate.given import Reference, read_category, read_reference
+from realscale.estimate.prepare import prepare_photo
+from realscale.segment.plates import find_plate_mask
 from realscale.find.food import mask_box
 from realscale.user_inputs import discover_photos, discover_side_photos
 from realscale.foods import load_foods

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -11,7 +12,8 @@ from realscale.code_digest import CodeGraph, imported_names
 SCRIPTS = Path(__file__).resolve().parents[1] / "workflow_scripts"
 # Imported by the per-item jobs (segment, render, estimate) and by reading the food table;
 # render_views reads its PLY without trimesh (bpy is the render job's own, needed package).
-LIGHT_MODULES = ("realscale.foods", "realscale.io", "realscale.estimate", "realscale.segment.segmenters",
+LIGHT_MODULES = ("realscale.foods", "realscale.io", "realscale.estimate.prepare", "realscale.estimate.given",
+                 "realscale.segment.segmenters",
                  "realscale.segment.masks", "realscale.segment.boxes", "realscale.render", "realscale.features",
                  "realscale.encoder_runtime")
 HEAVY_PACKAGES = ("torch", "trimesh", "matplotlib", "pandas", "cv2", "scipy")
@@ -60,9 +62,13 @@ def test_light_modules_import_no_heavy_package():
 
 
 def test_the_snakefile_parse_imports_no_mesh_or_model_package():
-    """rules/common.smk imports these on every parse, dry runs included: trimesh alone is ~1.5 s."""
-    parse_modules = ("realscale.dataset", "realscale.foods", "realscale.versions", "realscale.adapters",
-                     "realscale.checks", "realscale.code_digest", "realscale.estimate")
+    """The rule files import these on every parse, dry runs included: trimesh alone is ~1.5 s."""
+    found = set()
+    for path in (SCRIPTS.parent / "rules").glob("*.smk"):
+        for module, name in re.findall(r"^from (realscale[.\w]*) import (\w+)", path.read_text(), re.M):
+            found.add(f"{module}.{name}" if module == "realscale" else module)
+    assert {"realscale.plan", "realscale.user_inputs", "realscale.versions"} <= found
+    parse_modules = sorted(found)
     heavy = ("torch", "trimesh", "matplotlib", "cv2", "bpy")
     code = (
         f"import sys; import {', '.join(parse_modules)}; "

@@ -5,7 +5,7 @@ import pytest
 from PIL import Image
 
 from realscale.errors import InputError
-from realscale.estimate import prepare_photo
+from realscale.estimate.prepare import prepare_photo
 from realscale.user_inputs import discover_photos
 from realscale.io import image_size, load_image
 from realscale.segment.boxes import boxes_from_file

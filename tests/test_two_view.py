@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from realscale.baselines import TwoViewFit, _ridge_fit
-from realscale.estimate import Reference
+from realscale.estimate.given import Reference
 from realscale.extents import REFERENCE_FEATURES, TWO_VIEWS
 from realscale.two_view import side_photo_volume, two_view_volume
 

@@ -5,7 +5,8 @@ from realscale.worker import hand_over
 hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
 
 from realscale import logs
-from realscale.estimate import EstimateInputs, check_model_card, estimate_figure, estimate_photo
+from realscale.estimate.answer import EstimateInputs, check_model_card, estimate_photo
+from realscale.estimate.figure import estimate_figure
 from realscale.find.food import mask_quality, photo_foods
 from realscale.find.given_or_found import food_category, scale_object
 from realscale.foods import load_foods

@@ -5,7 +5,7 @@ from realscale.worker import hand_over
 hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
 
 from realscale import logs
-from realscale.estimate import collect_estimates
+from realscale.estimate.collect import collect_estimates
 
 log = logs.configure(snakemake.log[0], "estimate_all")
 with logs.reported_errors(log):

@@ -5,7 +5,7 @@ from realscale.worker import hand_over
 hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
 
 from realscale import logs
-from realscale.estimate import prepare_photo
+from realscale.estimate.prepare import prepare_photo
 from realscale.io import write_json
 
 log = logs.configure(snakemake.log[0], "estimate_prepare")

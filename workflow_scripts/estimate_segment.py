@@ -6,7 +6,7 @@ hand_over(snakemake)  # into the run's warm worker, if it has one, before the he
 
 from realscale import logs
 from realscale.errors import InputError
-from realscale.estimate import find_plate_mask
+from realscale.segment.plates import find_plate_mask
 from realscale.find.food import food_entry
 from realscale.io import read_json, write_json
 from realscale.segment.masks import save_mask

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from .baselines import TwoViewFit
-from .estimate import Reference
+from .estimate.given import Reference
 from .extents import REFERENCE_FEATURES, reference_scaled_extents, view_means
 
 

@@ -12,7 +12,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..errors import ConfigError
-from ..estimate import Reference, read_category, read_reference
+from ..estimate.given import Reference, read_category, read_reference
 from ..io import load_npy, read_json
 from .category import CategoryProbe
 

@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from ..io import load_image, save_image
 from .config import DEFAULT_SEGMENT_CONFIG, SegmentConfig
 from .ellipse import fit_outline_ellipse
 from .image import border_band, border_bands, load_small, to_lab, upsample
@@ -212,3 +213,15 @@ def plate_in_photo(
     if plate is None:
         return None
     return upsample(plate.ellipse, full), plate.is_white(config)
+
+
+def find_plate_mask(photo_png: str, out_png: str) -> bool:
+    """Write the plate of a user's photo as a mask of its fitted ellipse (all black when none is
+    found); return whether one was found."""
+    plate = plate_in_photo(photo_png)
+    if plate is None:
+        height, width = load_image(photo_png, mode="L").shape
+        save_image(out_png, np.zeros((height, width), dtype=np.uint8))
+        return False
+    save_image(out_png, plate[0].astype(np.uint8) * 255)
+    return True

@@ -1,0 +1,283 @@
+"""The answer for one food of a user's photo: the model's volume, its blend with the reference
+part, the two-photo volume, the plausibility check, the real-scale mesh, mass and kcal."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..blend import WEIGHT, geometric_blend
+from ..errors import ConfigError
+from ..io import load_image, load_npy, read_json, write_json
+from ..methods import BLEND_METHODS
+from ..plausible import plausible_volume
+from ..priors import ReferencePriors
+from ..references import geom_cues
+from ..scale_model import PairData, load_model, predict_scale, write_real_scale_mesh
+from ..train import reference_metric_ml
+from .given import Reference
+
+Log = Callable[[str], None]
+
+#: Settings a model must share with the current run for its features to mean the same.
+CARD_KEYS = ("encoder", "feature_version", "recon")
+
+
+RENDER_KEYS = ("elevations_deg", "views", "resolution", "samples", "background")
+
+
+def check_model_card(card_path: str, expected: Mapping, render_config: Mapping, method: str = "pairwise") -> dict:
+    """Refuse a model trained with another encoder, reconstructor, render rig or method, naming the setting."""
+    card = read_json(card_path)
+    for key in CARD_KEYS:
+        if card.get(key) != expected[key]:
+            raise ConfigError(
+                f"model {card_path} was trained with {key} = {card.get(key)!r} but this run uses "
+                f"{expected[key]!r}; retrain, or set the matching {key} in config"
+            )
+    trained_render = card.get("render", {})
+    for key in RENDER_KEYS:
+        if trained_render.get(key) != render_config.get(key):
+            raise ConfigError(
+                f"model {card_path} was trained on renders with render.{key} = {trained_render.get(key)!r} "
+                f"but this run renders with {render_config.get(key)!r}"
+            )
+    if card.get("method") != method:
+        raise ConfigError(
+            f"model {card_path} is a {card.get('method')!r} model but the estimate needs a {method!r} one (estimate.method); "
+            f"point estimate.model_dir at a {method} model"
+        )
+    return card
+
+
+def energy(volume_ml: float, category: str, foods: Mapping) -> dict:
+    """kcal from volume via the category's density and energy density; empty with a reason if unknown."""
+    spec = foods.get(category)
+    if spec is None:
+        reason = f"category {category!r} is not in the foods table" if category else "no category given"
+        return {"kcal": None, "mass_g": None, "food": None, "kcal_reason": reason}
+    mass_g = volume_ml * spec.density_g_per_ml
+    return {
+        "kcal": mass_g * spec.kcal_per_g,
+        "mass_g": mass_g,
+        "food": {
+            "category": category,
+            "fndds_code": spec.fndds_code,
+            "description": spec.fndds_description,
+            "density_g_per_ml": spec.density_g_per_ml,
+            "kcal_per_g": spec.kcal_per_g,
+        },
+        "kcal_reason": "",
+    }
+
+
+@dataclass(frozen=True)
+class EstimateInputs:
+    """The files one photo's estimate reads: the model and what the chain made of the photo."""
+
+    model: str  # the pairwise model (model.pt)
+    photo_feature: str  # the photo's embedding (.npy, (d,))
+    render_feature: str  # the embeddings of the views of its reconstruction (.npy, (views, d))
+    mesh: str  # the canonical reconstruction
+    sidecar: str  # the reconstruction's JSON (V_recon, backend)
+    meta: str  # what preparing the photo did (:func:`prepare_photo`'s JSON)
+    mask: str = ""  # the food mask (the geometric cues of pairwise_geom)
+    plate_mask: str = ""  # the plate found in the photo (all black: none); "" when not searched
+    reference_fit: str = ""  # a blend's reference part, fitted on the training photos (coin_prior's JSON)
+
+
+def estimate_photo(
+    name: str, inputs: EstimateInputs, card: Mapping, category: str, foods: Mapping, view_idx: np.ndarray,
+    out_json: str, out_glb: str, log: Log = print, reference: Reference | None = None, blend: str | None = None,
+    two_view_ml: float | None = None, extra: Mapping | None = None, extra_warnings: Sequence[str] = (),
+    plausibility: bool = True,
+) -> dict:
+    """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
+
+    ``card`` is the model's ``model.json``, as returned by :func:`check_model_card`. A model
+    with geometric cues (pairwise_geom) reads them from the food mask, the plate mask and the
+    ``reference`` object, as its training photos' cues were read. A ``blend``
+    (``methods.BLEND_METHODS``) then averages the model's volume in log space with its reference
+    part's (``inputs.reference_fit``) where the photo shows a reference object; the answer's
+    ``parts`` holds both. ``two_view_ml``, coin_two_view's volume from this photo and a side
+    photo of the food (:mod:`realscale.two_view`), takes the place of the one-photo volume, which
+    ``parts`` keeps. ``extra`` keys (what was given or found) are added to the answer, and
+    ``extra_warnings`` (a failed mask check) to its warnings. With ``plausibility``, a photo with
+    nothing of known size gets its category's typical portion, and a volume outside the
+    category's plausible range its nearest end (:mod:`realscale.plausible`); ``model_volume_ml``
+    keeps the model's own number.
+    """
+    seen = _model_volume(inputs, reference, view_idx)
+    volume = Volume(seen.volume_ml, seen.std_ml, blend or card.get("method"))
+    if blend:
+        volume = _blended(name, blend, volume, seen, inputs, category, reference, log)
+    if two_view_ml is not None:
+        volume = _with_side_photo(name, volume, two_view_ml, log)
+    warnings = [*extra_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None)]
+    model_ml = volume.ml
+    checked = plausible_volume(volume.ml, foods.get(category), seen.plate_found or reference is not None) if plausibility else None
+    if checked is not None and checked.warning:
+        volume = replace(volume, ml=checked.volume_ml, std_ml=volume.std_ml * checked.volume_ml / volume.ml)
+        warnings.append(checked.warning)
+    v_used = volume.ml / seen.v_recon
+    answer = {
+        "name": name,
+        "volume_ml": volume.ml,
+        "volume_ml_std_over_views": volume.std_ml,
+        "model_volume_ml": model_ml,
+        **(checked.to_dict() if checked else {"volume_source": "model", "plausible_range_ml": None}),
+        "views": int(len(view_idx)),
+        **energy(volume.ml, category, foods),
+        "category": category,
+        "method": volume.method,
+        "parts": volume.parts,
+        # whose correction the reference part took: "category", "family <shape>" or "overall"
+        "reference_correction": volume.correction,
+        "mesh": str(out_glb),
+        "mesh_volume_ml": write_real_scale_mesh(inputs.mesh, v_used, out_glb),
+        "v_hat": v_used,
+        "V_recon": seen.v_recon,
+        **_provenance(inputs, card, seen, reference),
+        "confident": not warnings,
+        "warnings": warnings,
+        **(extra or {}),
+    }
+    write_json(out_json, answer)
+    _log_answer(name, answer, log)
+    return answer
+
+
+def _provenance(inputs: EstimateInputs, card: Mapping, seen: "SeenVolume", reference: Reference | None) -> dict:
+    """What the answer rests on: the model, the plate and reference object, the reconstruction, the photo."""
+    return {
+        "trained_on": trained_on(card.get("training_data")),
+        "plate_found": seen.plate_found,
+        "reference_object": None if reference is None else {"name": reference.name, "box": reference.box, "size_m": reference.size_m},
+        "model": {"path": str(inputs.model), **{k: v for k, v in card.items() if k != "info"}},
+        "reconstruction": seen.backend,
+        "photo": dict(read_json(inputs.meta)),
+    }
+
+
+@dataclass(frozen=True)
+class SeenVolume:
+    """What the model makes of the photo: its volume (mL) and spread over views, and the cues."""
+
+    volume_ml: float
+    std_ml: float
+    v_recon: float
+    geom: np.ndarray | None  # the geometric cues the model read, (1, g); None for a model without
+    plate_found: bool
+    backend: str | None  # the reconstruction's backend
+
+
+@dataclass(frozen=True)
+class Volume:
+    """The volume an answer gives, as it passes the blend, the second photo and the plausibility check."""
+
+    ml: float
+    std_ml: float
+    method: str
+    parts: dict | None = None  # each part's volume, where two were combined or one replaced
+    correction: str | None = None  # whose correction a blend's reference part took
+
+
+def _model_volume(inputs: EstimateInputs, reference: Reference | None, view_idx: np.ndarray) -> SeenVolume:
+    model = load_model(inputs.model)
+    photo = load_npy(inputs.photo_feature, (model.feat_dim,))
+    renders = load_npy(inputs.render_feature, (None, model.feat_dim))
+    reconstruction = read_json(inputs.sidecar)
+    v_recon = float(reconstruction["V_recon"])
+    plate_found = bool(inputs.plate_mask) and bool((load_image(inputs.plate_mask, mode="L") > 127).any())
+    geom = None
+    if model.geom_dim:
+        plate = inputs.plate_mask if plate_found else None
+        box, size_m = (reference.box, reference.size_m) if reference else (None, None)
+        geom = geom_cues(inputs.mask, plate, box, size_m)[None, :]
+    data = PairData(
+        photo_feats=photo[None, :],
+        render_feats=renders[None, :, :],
+        photo_render=np.zeros(1, dtype=np.int64),
+        target=np.full(1, np.nan, dtype=np.float32),
+        geom=geom,
+    )
+    v_hat, v_std = predict_scale(model, data, [0], view_idx)
+    return SeenVolume(float(v_hat[0] * v_recon), float(v_std[0] * v_recon), v_recon, geom, plate_found,
+                      reconstruction.get("backend"))
+
+
+def _blended(name: str, blend: str, volume: Volume, seen: SeenVolume, inputs: EstimateInputs, category: str,
+             reference: Reference | None, log: Log) -> Volume:
+    """The blend of the model's volume with its reference part's, where the photo shows a reference object."""
+    learned_name, reference_name = BLEND_METHODS[blend]
+    v_reference, correction = None, None
+    if reference is not None:
+        geom = seen.geom if seen.geom is not None else geom_cues(inputs.mask, None, reference.box, reference.size_m)[None, :]
+        fit = ReferencePriors.from_dict(read_json(inputs.reference_fit)["priors"])
+        # the view of a user's photo is unknown: the category's correction over all views
+        v_reference = float(fit.lookup([category], [""], reference_metric_ml(geom))[0])
+        correction = fit.correction_source(category)
+        if correction != "category":
+            whose = "all training photos" if correction == "overall" else f"its {correction}"
+            log(f"{name}: no training photo shows a {category!r}; {reference_name} takes the correction of {whose}")
+    parts = {learned_name: volume.ml, reference_name: v_reference}
+    ml, std_ml = volume.ml, volume.std_ml
+    if v_reference is not None and math.isfinite(v_reference) and v_reference > 0:
+        ml = float(geometric_blend(volume.ml, v_reference))
+        std_ml *= WEIGHT * ml / volume.ml  # first order: dV/dV_learned of the blend
+    log(f"{name}: {blend} = {learned_name} {parts[learned_name]:.1f} mL with {reference_name} "
+        + ("(no reference object in the photo: not blended)" if v_reference is None else f"{v_reference:.1f} mL"))
+    return Volume(ml, std_ml, volume.method, parts, correction)
+
+
+def _with_side_photo(name: str, volume: "Volume", two_view_ml: float, log: Log) -> "Volume":
+    """coin_two_view's volume from the top and the side photo, each scaled by its coin, in place of the one-photo volume."""
+    log(f"{name}: coin_two_view {two_view_ml:.1f} mL from the top and the side photo, in place of "
+        f"{volume.method} {volume.ml:.1f} mL")
+    parts = {**(volume.parts or {volume.method: volume.ml}), "coin_two_view": two_view_ml}
+    return Volume(two_view_ml, volume.std_ml * two_view_ml / volume.ml, "coin_two_view", parts, volume.correction)
+
+
+def _log_answer(name: str, answer: Mapping, log: Log) -> None:
+    kcal = "n/a" if answer["kcal"] is None else f"{answer['kcal']:.0f} kcal"
+    log(f"{name}: {answer['volume_ml']:.1f} mL (± {answer['volume_ml_std_over_views']:.1f} over views), {kcal}")
+    for warning in answer["warnings"]:
+        log(f"{name}: warning: {warning}")
+
+
+def trained_on(summary: Mapping | None) -> str:
+    """One line on the model's training data, from its card's ``training_data``."""
+    if not summary:
+        return "unknown (the model card predates training_data)"
+    datasets = ", ".join(summary["datasets"]) or "unknown"
+    synthetic = " (procedural foods photographed by Blender)" if summary["datasets"] == ["synthfood"] else ""
+    return f"{datasets}{synthetic}: {summary['items']} items, {summary['photos']} photos, {len(summary['categories'])} categories"
+
+
+def photo_warnings(summary: Mapping | None, category: str, plate_found: bool, has_reference: bool) -> list[str]:
+    """Why an estimate of this photo should not be trusted as a confident number, if it should not.
+
+    A photo outside what the model saw in training gets no less of a number, but the answer
+    says so: a food category it never saw, or a photo with nothing of known size in it.
+    """
+    warnings = []
+    categories = list((summary or {}).get("categories", []))
+    if categories and category and category not in categories:
+        warnings.append(
+            f"the model never saw a {category!r} in training (it saw {', '.join(categories)}); its size "
+            "is guessed from other foods"
+        )
+    if not category:
+        warnings.append(
+            "the food's category is unknown (no <name>.txt, and the category probe was unsure): the "
+            "size takes no category's correction, and kcal cannot be computed"
+        )
+    if not plate_found and not has_reference:
+        warnings.append(
+            "no plate or reference object was found in the photo: nothing in it has a known size, so "
+            "the volume rests on how far away the training photos' cameras were"
+        )
+    return warnings
