@@ -20,7 +20,8 @@ from typing import Callable, Iterable, Mapping, Sequence
 import pandas as pd
 
 from .errors import InputError
-from .io import read_json, write_csv, write_json
+from .io import load_image, read_json, write_csv, write_json
+from .segment.masks import load_mask, validate_mask
 
 CHECK_VERSION = "1"
 EXCLUDED_COLUMNS = ["item_id", "category", "split", "frame_id", "path", "reason"]
@@ -47,27 +48,21 @@ def _recorded(item_id: str, frame_id: str, path: str, check: Callable[[], object
 
 
 def check_photo(path: str) -> None:
-    from .io import load_image
-
     load_image(path)
 
 
 def check_given_mask(path: str) -> None:
-    from .segment.masks import load_mask, validate_mask
-
     validate_mask(load_mask(path), path)
 
 
 def check_gt_mesh(path: str) -> float:
     """A ground-truth mesh must load and be closed: its volume *is* the label."""
-    from .mesh import check_mesh, load_mesh
+    from .mesh import check_mesh, load_mesh, open_edge_count  # the parse imports this module; trimesh is ~1 s
 
     mesh = load_mesh(path)
     mesh.merge_vertices()
     if not mesh.is_watertight:
-        import trimesh
-
-        open_edges = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
+        open_edges = open_edge_count(mesh)
         raise InputError(
             f"ground-truth mesh {path} is not watertight ({open_edges} open edges), "
             "so its volume cannot be trusted as the label",

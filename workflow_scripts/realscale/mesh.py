@@ -65,6 +65,11 @@ def load_mesh(path: str | os.PathLike) -> trimesh.Trimesh:
     return loaded
 
 
+def open_edge_count(mesh: trimesh.Trimesh) -> int:
+    """Edges that only one face uses: 0 for a closed mesh."""
+    return len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
+
+
 def save_mesh(mesh: trimesh.Trimesh, path: str | os.PathLike) -> None:
     """Write ``mesh`` atomically; the format follows the extension (pipeline meshes are .ply)."""
     path = Path(path)

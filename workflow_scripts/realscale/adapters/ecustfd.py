@@ -26,6 +26,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Mapping
 
+import xlrd
+
 from ..errors import ConfigError, InputError
 from ..segment.boxes import box_text
 from .base import VIEWS, DatasetScan, ScanSettings, Skips, checked_id, finish_scan
@@ -170,8 +172,6 @@ def read_workbook(path: Path) -> tuple[dict[str, WorkbookRow], list[WorkbookRow]
 
     Every sheet is read (one per food); a sheet whose header lacks a column is an error naming it.
     """
-    import xlrd  # only this adapter reads old .xls workbooks
-
     require_file(path, "ECUSTFD workbook")
     try:
         book = xlrd.open_workbook(str(path))

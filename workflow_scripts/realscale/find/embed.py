@@ -7,6 +7,7 @@ Real-Scale Module uses.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import torch
 
@@ -59,8 +60,6 @@ class FeatureMaps:
 
     def __call__(self, photo: np.ndarray) -> np.ndarray:
         """(rows, cols, channels) float32 features of an RGB uint8 photo."""
-        import cv2
-
         height, width = photo.shape[:2]
         scale = self.LONG_SIDE_PX / max(height, width)
         size = (max(32, round(width * scale / 32) * 32), max(32, round(height * scale / 32) * 32))

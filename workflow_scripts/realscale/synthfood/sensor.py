@@ -11,10 +11,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
-
-# cv2 and scipy are imported by apply_sensor only: the workflow's parse imports this module (through
-# the photo settings) and must stay light.
+from scipy import ndimage
 
 
 @dataclass(frozen=True)
@@ -66,9 +65,6 @@ def _to_srgb(linear: np.ndarray) -> np.ndarray:
 
 def apply_sensor(rgb: np.ndarray, effects: SensorEffects) -> np.ndarray:
     """``rgb`` (H, W, 3) uint8 as the camera of ``effects`` would have recorded it (uint8)."""
-    import cv2  # deferred: see the imports
-    from scipy import ndimage  # deferred: see the imports
-
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
         raise ValueError(f"expected an (H, W, 3) uint8 image, got {rgb.shape} {rgb.dtype}")
     # Exposure and white balance act on light, so on linear values; highlights clip as on a sensor.
