@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .dataset import frame_order, item_frame_of, load_sheets
+from .dataset import item_frame_of, load_sheets, primary_frame
 from .errors import ConfigError, InputError
 from .evaluate import PREDICTION_COLUMNS, write_predictions
 from .extents import REFERENCE_FEATURES, reference_scaled_extents, two_view_table, view_of
@@ -38,8 +38,8 @@ from .folds import stratified_folds, training_item_folds
 from .methods import BASELINE_METHODS, COIN_METHODS, PLATE_METHODS
 from .priors import ReferencePriors
 from .references import fit_ellipse_major_axis_px, load_references
+from .units import ML_PER_CUBIC_METRE
 
-ML_PER_CUBIC_METRE = 1e6
 PLATE_PRIOR_VARIANTS: tuple[str, ...] = ("nominal", "true")
 
 
@@ -61,7 +61,7 @@ class PlatePriorConfig:
 
 
 def choose_headline_frames(frames: pd.DataFrame, seed: int = 0) -> pd.Series:
-    """Boolean Series marking each item's primary frame (``dataset.frame_order(...)[0]``).
+    """Boolean Series marking each item's primary frame (:func:`dataset.primary_frame`).
 
     The same seeded frame the learned methods report as headline; independent of row order.
     """
@@ -69,7 +69,7 @@ def choose_headline_frames(frames: pd.DataFrame, seed: int = 0) -> pd.Series:
     item_ids = frames["item_id"].astype(str)
     frame_ids = frames["frame_id"].astype(str)
     for item_id, group in frame_ids.groupby(item_ids, sort=True):
-        primary = frame_order(item_id, sorted(set(group)), seed)[0]
+        primary = primary_frame(item_id, sorted(set(group)), seed)
         flags.at[group.index[group.to_numpy() == primary][0]] = True
     return flags
 

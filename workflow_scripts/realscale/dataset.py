@@ -17,6 +17,7 @@ import pandas as pd
 
 from .errors import ConfigError, InputError
 from .layout import check_item_id
+from .folds import ranked_by_category
 from .seeding import stable_seed
 
 ITEM_COLUMNS = [
@@ -75,14 +76,8 @@ def stratified_split(
     split of an item does not depend on the order of the sheet and adding one item
     moves at most the items at the category's cut-off.
     """
-    if len(item_ids) != len(categories):
-        raise ValueError("item_ids and categories differ in length")
-    by_category: dict[str, list[str]] = {}
-    for item, category in zip(item_ids, categories):
-        by_category.setdefault(category, []).append(item)
     split = {}
-    for category, members in by_category.items():
-        members = sorted(members, key=lambda item: (stable_seed(seed, "split", item), item))
+    for members in ranked_by_category(item_ids, categories, seed, "split").values():
         n_test = round(test_fraction * len(members))
         n_test = min(max(n_test, 1), len(members) - 1) if len(members) >= 2 else 0
         for rank, item in enumerate(members):
@@ -99,6 +94,12 @@ def frame_order(item_id: str, frames: Sequence[str], seed: int) -> list[str]:
     return sorted(frames, key=lambda frame: (stable_seed(seed, "frame", item_id, frame), frame))
 
 
+def primary_frame(item_id: str, frames: Sequence[str], seed: int) -> str:
+    """The item's primary (headline) frame: the first of :func:`frame_order`. Among any of its
+    reconstructed frames it is the same frame, since those are the first of that order."""
+    return frame_order(item_id, frames, seed)[0]
+
+
 def recon_frames(item_id: str, frames: Sequence[str], how_many: int | str, seed: int) -> list[str]:
     """Frames of an item that are reconstructed: ``"all"`` or the first N of :func:`frame_order`."""
     order = frame_order(item_id, frames, seed)
@@ -113,7 +114,7 @@ def pairing_frame(item_id: str, frame: str, reconstructed: Sequence[str], seed: 
     """The reconstructed frame whose renders pair with photo ``frame``: itself if reconstructed, else the primary."""
     if frame in reconstructed:
         return frame
-    return frame_order(item_id, reconstructed, seed)[0]
+    return primary_frame(item_id, reconstructed, seed)
 
 
 @dataclass(frozen=True)
@@ -187,7 +188,7 @@ def load_sheets(items_csv: str, frames_csv: str, recon_frames_setting, seed: int
         raise InputError(f"{frames_csv} names items missing from {items_csv}: {missing[:5]}", path=frames_csv)
     all_frames = frames.groupby("item_id").frame_id.apply(list).to_dict()
     recon = {item: recon_frames(item, fr, recon_frames_setting, seed) for item, fr in all_frames.items()}
-    primary = {item: frame_order(item, fr, seed)[0] for item, fr in all_frames.items()}
+    primary = {item: primary_frame(item, fr, seed) for item, fr in all_frames.items()}
     frames["split"] = items.loc[frames.item_id, "split"].to_numpy()
     frames["category"] = items.loc[frames.item_id, "category"].to_numpy()
     frames["headline"] = [primary[i] == f for i, f in zip(frames.item_id, frames.frame_id)]

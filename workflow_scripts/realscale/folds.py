@@ -32,6 +32,16 @@ def items_by_category(item_ids: Sequence[str], categories: Sequence[str]) -> dic
     return by_category
 
 
+def ranked_by_category(item_ids: Sequence[str], categories: Sequence[str], seed: int, salt: str) -> dict[str, list[str]]:
+    """Category -> its distinct items ranked by a hash of (seed, salt, item id): the draw that
+    every split of items makes, so that none depends on the order of the rows and adding an item
+    moves only the items ranked after it."""
+    return {
+        category: sorted(members, key=lambda item: (stable_seed(seed, salt, item), item))
+        for category, members in items_by_category(item_ids, categories).items()
+    }
+
+
 def stratified_folds(item_ids: Sequence[str], categories: Sequence[str], folds: int, seed: int) -> dict[str, int]:
     """Item -> fold in [0, folds) (one entry per item or per photo), stratified by category: a
     category's items are dealt to consecutive folds, so one with n items lies in min(n, folds)
@@ -40,12 +50,11 @@ def stratified_folds(item_ids: Sequence[str], categories: Sequence[str], folds: 
     held out 2-5 whole categories a draw, whose category prior then fell back to the global
     mean, and moved the CV figure by 5.5 points between draws (docs/datasets.md, "ECUSTFD").
     """
-    by_category = items_by_category(item_ids, categories)
+    by_category = ranked_by_category(item_ids, categories, seed, "cv-fold")
     order = sorted(by_category, key=lambda category: (stable_seed(seed, "cv-category", category), category))
     fold_of, dealt = {}, 0
     for category in order:
-        members = sorted(by_category[category], key=lambda item: (stable_seed(seed, "cv-fold", item), item))
-        for item in members:
+        for item in by_category[category]:
             fold_of[item] = dealt % folds
             dealt += 1
     return fold_of

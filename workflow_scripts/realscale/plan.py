@@ -15,7 +15,7 @@ from typing import Callable, Iterable, Mapping, Sequence
 import pandas as pd
 
 from . import adapters
-from .dataset import frame_ids, frame_order, recon_frames
+from .dataset import frame_ids, primary_frame, recon_frames
 from .methods import BY_NAME, BASELINE_METHODS, BLEND_METHODS, COIN_METHODS, LEARNED_METHODS
 
 Log = Callable[[str], None]
@@ -247,7 +247,7 @@ def make_plan(config: Mapping, log: Log = print) -> Plan:
         source_frames=source_frames,
         skipped_at_scan=[adapters.params_safe(r) for s in scans.values() for r in s.skipped.to_dict("records")],
         recon_frames=recon,
-        primary_frame={item: frame_order(item, fs, seed)[0] for item, fs in recon.items()},
+        primary_frame={item: primary_frame(item, fs, seed) for item, fs in recon.items()},
         methods=methods,
     )
 

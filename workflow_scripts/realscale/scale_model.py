@@ -33,6 +33,7 @@ from torch import nn
 from .errors import ConfigError, InputError
 from .io import atomic_path
 from .methods import BY_NAME, LEARNED_METHODS
+from .units import ML_PER_CUBIC_METRE
 from .priors import CategoryPriors, ReferencePriors, priors_from_dict
 
 #: Methods served by the model; each name selects the input blocks (methods.TABLE).
@@ -43,8 +44,6 @@ CHECKPOINT_FORMAT = 1
 MIN_FEATURE_STD = 1e-6
 #: Pairs per forward pass at prediction time (bounds memory, not results).
 PREDICT_CHUNK_PAIRS = 16384
-#: Cubic metres to millilitres.
-ML_PER_CUBIC_METRE = 1e6
 
 
 @dataclass

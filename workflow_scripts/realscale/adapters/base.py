@@ -19,8 +19,9 @@ import pandas as pd
 
 from ..dataset import frame_ids, stratified_split
 from ..errors import ConfigError, InputError
+from ..units import METRES_PER_UNIT, ML_PER_CUBIC_METRE
 from ..layout import check_item_id
-from ..seeding import stable_seed
+from ..folds import ranked_by_category
 
 if TYPE_CHECKING:
     import trimesh
@@ -105,7 +106,6 @@ SOURCE_FRAME_COLUMNS = [
 ]
 VIEWS = ("top", "side")
 
-METRES_PER_UNIT = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
 
 
 @dataclass(frozen=True)
@@ -264,9 +264,7 @@ def stratified_split_count(item_ids: Sequence[str], categories: Sequence[str], s
     """
     if not 0 < n_test < len(item_ids):
         raise ConfigError(f"test item count must be between 1 and {len(item_ids) - 1} (items found), got {n_test}")
-    by_category: dict[str, list[str]] = {}
-    for item, category in zip(item_ids, categories):
-        by_category.setdefault(category, []).append(item)
+    by_category = ranked_by_category(item_ids, categories, seed, "split")
     total = len(item_ids)
     quota = {c: n_test * len(m) / total for c, m in by_category.items()}
     counts = {c: min(max(math.floor(q), 1 if len(by_category[c]) >= 2 else 0), max(len(by_category[c]) - 1, 0)) for c, q in quota.items()}
@@ -287,7 +285,6 @@ def stratified_split_count(item_ids: Sequence[str], categories: Sequence[str], s
         counts[category] -= 1
     split = {}
     for category, members in by_category.items():
-        members = sorted(members, key=lambda item: (stable_seed(seed, "split", item), item))
         for rank, item in enumerate(members):
             split[item] = "test" if rank < counts[category] else "train"
     return [split[item] for item in item_ids]
@@ -415,7 +412,7 @@ def closed_volume_ml(mesh_m: trimesh.Trimesh) -> MeasuredMesh:
     from ..mesh import REPAIR_KEY, clean_mesh
 
     closed = clean_mesh(mesh_m)
-    return MeasuredMesh(closed, float(abs(closed.volume)) * 1e6, closed.metadata[REPAIR_KEY], {})
+    return MeasuredMesh(closed, float(abs(closed.volume)) * ML_PER_CUBIC_METRE, closed.metadata[REPAIR_KEY], {})
 
 
 def closed_source_mesh(item: Mapping, extent_range_m: Sequence[float]) -> MeasuredMesh:
@@ -487,4 +484,4 @@ def close_against_base(mesh_m: trimesh.Trimesh, z_up: bool | None = None) -> Mea
     closed = clean_mesh(mesh)
     if closed.metadata[REPAIR_KEY] == "voxel_remesh":
         repair = "voxel_remesh"
-    return MeasuredMesh(closed, float(abs(closed.volume)) * 1e6, repair, {"z_flipped": bool(flipped)})
+    return MeasuredMesh(closed, float(abs(closed.volume)) * ML_PER_CUBIC_METRE, repair, {"z_flipped": bool(flipped)})

@@ -16,6 +16,7 @@ import numpy as np  # noqa: E402
 from ..io import atomic_path, load_image, read_json  # noqa: E402
 from ..render import read_views  # noqa: E402
 from ..segment.boxes import parse_box  # noqa: E402
+from ..units import CM_PER_METRE, ML_PER_CUBIC_METRE  # noqa: E402
 
 
 def estimate_figure(
@@ -27,10 +28,10 @@ def estimate_figure(
     mask = load_image(mask_png, mode="L") > 127
     views = read_views(render_dir)
     picks = [views[int(i)] for i in np.linspace(0, len(views) - 1, n_views).round()]
-    # Canonical unit -> metres: the mesh was scaled by cbrt(v_hat * 1e-6).
-    metres_per_unit = float(np.cbrt(answer["v_hat"] * 1e-6))
+    # Canonical unit -> metres: the mesh was scaled by cbrt(v_hat / ML_PER_CUBIC_METRE).
+    metres_per_unit = float(np.cbrt(answer["v_hat"] / ML_PER_CUBIC_METRE))
     frame_width_units = render_settings.camera_distance * render_settings.sensor_mm / render_settings.focal_mm
-    frame_width_cm = 100 * frame_width_units * metres_per_unit
+    frame_width_cm = CM_PER_METRE * frame_width_units * metres_per_unit
 
     fig, axes = plt.subplots(1, n_views + 1, figsize=(3.2 * (n_views + 1), 4.2))
     _draw_photo(axes[0], photo, mask, answer)

@@ -25,8 +25,8 @@ import trimesh
 
 from ..errors import ConfigError
 from ..foods import GENERATORS, FoodSpec, sample_size
+from ..units import ML_PER_CUBIC_METRE
 
-M3_TO_ML = 1e6
 
 
 @dataclass(frozen=True)
@@ -315,7 +315,7 @@ def _subtract(mesh: trimesh.Trimesh, cutter: trimesh.Trimesh) -> trimesh.Trimesh
 
 def _nominal_length(size: float, size_dim: str) -> float:
     """A characteristic length in metres for a size (mL volumes become a cube root)."""
-    return (size / M3_TO_ML) ** (1.0 / 3.0) if size_dim == "volume" else size
+    return (size / ML_PER_CUBIC_METRE) ** (1.0 / 3.0) if size_dim == "volume" else size
 
 
 def _rotate_axis_z_to_x(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
@@ -776,7 +776,7 @@ def measure_size(mesh: trimesh.Trimesh, size_dim: str) -> float:
     if size_dim == "length":
         return float(extents.max())
     if size_dim == "volume":
-        return float(mesh.volume * M3_TO_ML)
+        return float(mesh.volume * ML_PER_CUBIC_METRE)
     raise ConfigError(f"unknown size_dim {size_dim!r}; expected diameter, length or volume")
 
 
@@ -819,7 +819,7 @@ def make_food_mesh(
     return FoodMesh(
         mesh=mesh,
         size=float(size),
-        volume_ml=float(mesh.volume * M3_TO_ML),
+        volume_ml=float(mesh.volume * ML_PER_CUBIC_METRE),
         extents_m=np.asarray(mesh.extents, float).copy(),
         params=params,
     )
