@@ -1,8 +1,6 @@
-# Embedded default: runs offline on 2 CPU cores (see README for the measured time).
+# Embedded default: runs offline on 2 CPU cores (the README's quick start has the time).
 # Sized for that budget: 14 categories x 8 items x 3 photos, 12 rig views rendered at
-# 128 px (the encoder resizes to 224), and 100 epochs instead of the paper's 300:
-# with StepLR(10, 0.7) the learning rate is below 3% of its start after 100 epochs, so
-# later epochs barely move the weights.
+# 128 px (the encoder resizes to 224), and 100 epochs (the paper's 300: config/paper.yaml).
 # Every key is documented (with its default) in config/schema.yaml.
 # The paper-faithful settings are in config/paper.yaml.
 
@@ -33,10 +31,11 @@ dataset:
       views: {oblique: 0.3, top: 0.4, side: 0.3}
       top_elevation_deg: [80, 89.5]
       side_elevation_deg: [10, 25]
+      # coins lie beside the food; see docs/experiments.md#coins-beside-the-food
       coins: {probability: 0.7, objects: [coin_cny_1yuan, coin_usd_quarter, coin_eur_1]}
       sensor: {enabled: true, exposure: [0.75, 1.3], white_balance: 0.08, blur_sigma_px: [0.0, 0.8],
                noise_sigma: [0.0, 4.0], jpeg_quality: [60, 95]}
-  # Other datasets (README "Datasets"); used when adapter, train_dataset or test_dataset names them.
+  # Other datasets (docs/datasets.md); used when adapter, train_dataset or test_dataset names them.
   train_dataset: ""
   test_dataset: ""
   metafood3d:
@@ -81,7 +80,7 @@ render:
   elevations_deg: [-45, 0, 45]
   views: 12
   resolution: 128
-  samples: 8  # 4 renders in half the time but costs render_only 11 points of MAPE (63.5 against 52.2%)
+  samples: 8  # Cycles samples per rig view; see docs/experiments.md#render-samples
   background: 0.5
   contact_sheet: true
 
@@ -92,7 +91,7 @@ features:
   runtime: onnx  # export once, embed without torch; torch: load the model in every job (GPU)
 
 train:
-  epochs: 100
+  epochs: 100  # see docs/experiments.md#training-epochs
   batch_size: 64
   lr: 1.0e-4
   step_size: 10
@@ -106,7 +105,7 @@ train:
   val_fraction: 0.0
   patience: 0
   restore_best: true
-  feature_noise: 0.0
+  feature_noise: 0.0  # see docs/experiments.md#cues-and-noise-of-the-embedded-default
   cues: all  # or a list of realscale.references.GEOM_CUE_NAMES: the cues pairwise_geom sees
 
 cross_validate:
@@ -146,13 +145,12 @@ estimate:
   segment: grabcut
   plausibility: true  # no scale cue: the category's typical portion; implausible: the range's end
   category: ""
-  # pairwise_geom blended with coin_prior where <name>.ref.txt gives a coin (chosen on ECUSTFD
-  # trainval photos: 25.7% against pairwise_geom's 33.0% and pairwise's 52.2%); pairwise: the paper's
+  # pairwise_geom blended with coin_prior where <name>.ref.txt gives a coin; pairwise: the paper's
+  # see docs/experiments.md#the-estimates-method
   method: pairwise_geom_coin
   model_dir: ""
-  # The estimates' own pairwise_geom: feature noise and no plate cues, as config/sim2real.yaml.
-  # On ECUSTFD's trainval photos, trained on this synthfood: 42.8% against 48.8% with train's
-  # settings (docs/estimate.md); the main job's metrics keep train's. false: the main job's model.
+  # The estimates' own pairwise_geom, with estimate.train over train; false: the main job's model
+  # see docs/experiments.md#the-estimates-own-model-and-the-shape-family-correction
   own_model: true
   train:
     feature_noise: 2.0

@@ -4,8 +4,8 @@
 #       --config 'dataset={"ecustfd": {"root": "/path/to/ECUSTFD-resized-"}}'
 # (or clone it beside this repository, where root below points). The dataset's own trainval/test split is used. Masks are GrabCut from
 # the dataset's food boxes, made when the photos are staged (segment.method: provided).
-# Training settings below were chosen on validation items held out of trainval
-# (docs/datasets.md, "ECUSTFD"); no choice looked at the test items.
+# Training settings below were chosen on the trainval items, never the test items:
+# see docs/experiments.md#ecustfd
 
 dataset:
   adapter: ecustfd
@@ -38,25 +38,21 @@ evaluate:
     - pairwise_two_view_coin
   ablation_views: [12]
 
+# Shared by every learned method; see docs/experiments.md#ecustfds-shared-training
 train:
   val_fraction: 0.2
   patience: 15
   weight_decay: 1.0e-4
   dropout: 0.3
   feature_noise: 0.1
-  # The category-prior methods, chosen by 5-fold item-wise CV on the 75 trainval items (per-photo
-  # MAPE; benchmarks/cv_train.py): no validation hold-out, 60 epochs at lr 1e-3, strong feature
-  # noise and weight decay, so that the model leans on the coin-scaled cues. pairwise_prior
-  # 18.2% -> 16.2%, pairwise_two_view 18.4% -> 15.0% (seed 1: 15.3%); coin_two_view's ridge
-  # scores 15.3% in the same kind of CV (docs/datasets.md, "ECUSTFD").
-  # pairwise_two_view, by the same CV with folds stratified by category (two draws, two seeds
-  # each): hidden layers of 64 and 32, not 512 and 256, 14.2% -> 13.4%; an ensemble of 5 of
-  # those 13.3%.
+  # The category-prior methods: all training items, long training, strong noise and weight decay
   methods:
+    # see docs/experiments.md#prior-relative-training
     pairwise_prior: &prior_relative {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3}
+    # see docs/experiments.md#stratified-folds-and-a-smaller-pairwise_two_view
     pairwise_two_view: {<<: *prior_relative, hidden: [64, 32], ensemble: 5}
 
-# A bare photo's food: the found box prompts GrabCut. Chosen on the later shots of trainval items
-# (IoU >= 0.7 with the annotated box in 97% of them, against 73% for GrabCut without a box).
+# A bare photo's food: the food finder's box prompts GrabCut
+# see docs/experiments.md#the-food-finder-on-ecustfd
 estimate:
   segment: learned

@@ -1,6 +1,7 @@
 # The embedded default's synthfood (14 foods x 8 items x 3 photos, all 112 items for training)
 # tested on ECUSTFD's real photos: the run that chose the estimates' settings (estimate.train)
-# and coin_prior's shape-family correction on ECUSTFD's trainval items (docs/estimate.md).
+# and coin_prior's shape-family correction on ECUSTFD's trainval items; see
+# docs/experiments.md#the-estimates-own-model-and-the-shape-family-correction
 #   snakemake -j2 results/metrics.csv --configfile config/embedded_on_ecustfd.yaml
 # Test-split figures: results/metrics_by_dataset_split.csv (ECUSTFD's own trainval / test).
 # pairwise_geom is trained here with the estimates' settings, so its rows are the estimates'

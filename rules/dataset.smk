@@ -84,7 +84,7 @@ checkpoint usable_items:
         Path(log[0]).write_text(f"{count} items passed their checks\n")
 
 
-# --------------------------------------------------------------------------- other datasets (README "Datasets")
+# --------------------------------------------------------------------------- other datasets (docs/datasets.md)
 
 
 rule stage_mesh:

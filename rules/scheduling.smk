@@ -3,11 +3,11 @@
 While a rate limit is set (``--max-jobs-per-timespan``, default 100/1s), Snakemake 9 arms a
 timer thread at the end of every pass of its scheduler loop, and each timer's wake-up runs
 another pass, which arms another. Every finished job starts one more such chain, so near
-the end of the main job some 500 chains wake the scheduler every second: the Snakemake
-process used about a fifth of a core, in a churn of short-lived threads, and the main job
-took 929 s instead of 718 s (docs/cluster.md, ``benchmarks/bench_scheduler.py``). A local
-run has nothing to pace, so its scheduler runs without the limit and wakes only when a job
-ends. Remote executors (SLURM) keep it.
+the end of the main job hundreds of chains wake the scheduler every second, and the Snakemake
+process takes CPU from the jobs in a churn of short-lived threads (docs/cluster.md;
+``benchmarks/bench_scheduler.py`` measures it). A local run has nothing to pace, so its
+scheduler runs without the limit and wakes only when a job ends. Remote executors (SLURM)
+keep it.
 
 A local run of many jobs also starts a warm worker (``realscale/worker.py``): it imports
 torch, bpy, trimesh and pandas once, and each rule script's job runs in a fork of it instead
