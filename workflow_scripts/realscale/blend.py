@@ -18,7 +18,7 @@ from .evaluate import load_predictions, write_predictions
 from .methods import BLEND_METHODS
 
 KEYS = ["item_id", "frame_id"]
-#: The learned part's weight: equal, chosen on ECUSTFD trainval (docs/datasets.md).
+#: The learned part's weight: equal, chosen on ECUSTFD trainval (docs/experiments.md, "The coin blend's weight").
 WEIGHT = 0.5
 
 

@@ -6,7 +6,7 @@ indirectly, reruns that rule. The modules are found by reading the ``import`` st
 (``ast``, nothing is imported), followed transitively, so the list can never go stale.
 
 A module is *local* when it resolves to a file under the scripts folder (``realscale`` and
-its subpackages, ``_study.py``); everything else (numpy, torch, the standard library) is left out.
+its subpackages, and the rule scripts); everything else (numpy, torch, the standard library) is left out.
 """
 
 from __future__ import annotations

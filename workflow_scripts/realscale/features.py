@@ -191,7 +191,7 @@ def embed_item(
         if len(set(counts)) > 1:
             odd = Path(dirs[counts.index(min(counts))]) / VIEWS_FILE
             raise InputError(f"{odd} lists {min(counts)} views, the item's other render sets {max(counts)}", path=odd)
-        # One batch per render set, as before, so the features match per-set embedding bit for bit.
+        # One batch per render set, so the features match per-set embedding bit for bit.
         stacks[recon] = np.stack([embed(views) for views in view_lists]) if view_lists else np.zeros((0, 0, 0))
     photos = embed(photo_paths)
     # Written only once everything is embedded, so a failure leaves no output of this job.

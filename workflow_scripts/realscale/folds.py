@@ -48,7 +48,7 @@ def stratified_folds(item_ids: Sequence[str], categories: Sequence[str], folds: 
     folds and is never wholly held out unless it has a single item. The deal runs on across
     categories, so fold sizes differ by at most one. A plain permutation of 75 ECUSTFD items
     held out 2-5 whole categories a draw, whose category prior then fell back to the global
-    mean, and moved the CV figure by 5.5 points between draws (docs/datasets.md, "ECUSTFD").
+    mean, and moved the CV figure by 5.5 points between draws (docs/experiments.md, "Stratified folds").
     """
     by_category = ranked_by_category(item_ids, categories, seed, "cv-fold")
     order = sorted(by_category, key=lambda category: (stable_seed(seed, "cv-category", category), category))

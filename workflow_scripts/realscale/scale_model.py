@@ -1,4 +1,4 @@
-"""The Real-Scale Module (DESIGN.md step 4): an MLP from frozen features to the volume scale factor.
+"""The Real-Scale Module: an MLP from frozen features to the volume scale factor.
 
 The network maps a photo feature f(x), a render feature f(r_i), or both, to the
 volume scale factor v = V_gt / V_recon (mL per canonical-unit^3); for the
@@ -7,8 +7,8 @@ volume scale factor v = V_gt / V_recon (mL per canonical-unit^3); for the
 category's training prior (:class:`CategoryPriors`, stored with the model), and for the
 ``pairwise_ref`` extension relative to the photo's reference-object prior
 (:class:`ReferencePriors`: the coin-scaled food area, corrected per category and view). One model class
-and one training loop (``realscale.training``) serve every method; the method
-name only selects which feature blocks form the input.
+and one training loop (``realscale.train``) serve every method; the method's row of
+``methods.TABLE`` selects which feature blocks form the input.
 
 Output bound: the network predicts log v through a scaled sigmoid,
 ``log v_hat = lo + (hi - lo) * sigmoid(z)``, where [lo, hi] is the training range
@@ -276,7 +276,7 @@ class ScaleEnsemble(nn.Module):
 
     The mean in log space is the geometric mean of the members' scales. It averages out what a
     single model's seed decides (its initialisation, batch order and feature noise), which
-    across datasets moves a method's MAPE by several points (docs/datasets.md, "Sim-to-real").
+    across datasets moves a method's MAPE by several points (docs/experiments.md, "An ensemble of 5 seeds").
     Every member shares the training set, its standardization and its log bounds.
     """
 
@@ -569,7 +569,7 @@ def save_model(model: ScaleModel, path: str | os.PathLike) -> None:
         "priors": None if model.priors is None else model.priors.to_dict(),
         "state_dict": {k: v.detach().cpu() for k, v in net.state_dict().items()},
     }
-    if isinstance(net, ScaleEnsemble):  # absent for one network, so its checkpoint is as before
+    if isinstance(net, ScaleEnsemble):  # absent for one network: its checkpoint is a single model's
         checkpoint["members"] = len(net.members)
     with atomic_path(path) as tmp:
         torch.save(checkpoint, tmp)

@@ -1,10 +1,7 @@
 """One food from two photos: the top photo and a side photo (``<name>.side.<ext>``), each scaled
 by the coin in it, give coin_two_view's volume (:class:`baselines.TwoViewFit`), fitted on the
-training items that have both views.
-
-On ECUSTFD, whose every food is shot from the top and from the side, coin_two_view is the best
-method that needs no learned model: 14.9% headline MAPE on the test items, trained on trainval,
-and 20.1% trained on synthfood alone (docs/datasets.md).
+training items that have both views. Its figures on ECUSTFD, whose every food is shot from the
+top and from the side, are in docs/datasets.md.
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ if it is killed, the child is killed too.
 Only third-party modules are preloaded, never ``realscale``: a child imports the library from
 disk, so an edit is always run. Without a worker (SLURM jobs, ``REALSCALE_WORKER=off``, a run
 of few jobs, a worker not ready yet or gone, another Python, a benchmarked rule) the script
-simply runs in its own process, as before.
+simply runs in its own process.
 """
 
 from __future__ import annotations
