@@ -102,7 +102,21 @@ def configure_cycles(
     bpy = import_bpy()
     scene = bpy.context.scene
     width, height = (resolution, resolution) if isinstance(resolution, int) else resolution
-    render = scene.render
+    _configure_output(scene.render, width, height, film_transparent, threads)
+    _configure_sampling(scene.cycles, samples, denoise, seed, max_bounces, filter_width_px)
+
+    scene.view_settings.view_transform = view_transform
+    scene.view_settings.look = "None"
+    scene.view_settings.exposure = 0.0
+    scene.view_settings.gamma = 1.0
+
+    if background is not None:
+        set_world_color(background, background_strength)
+    return scene
+
+
+def _configure_output(render, width: int, height: int, film_transparent: bool, threads: int) -> None:
+    """The engine, image size, threads and scratch PNG format of :func:`configure_cycles`."""
     render.engine = "CYCLES"
     render.resolution_x, render.resolution_y = int(width), int(height)
     render.resolution_percentage = 100
@@ -121,7 +135,11 @@ def configure_cycles(
     image.color_depth = "8"
     image.compression = 0  # the PNG is a scratch file, read straight back
 
-    cycles = scene.cycles
+
+def _configure_sampling(
+    cycles, samples: int, denoise: bool, seed: int, max_bounces: int, filter_width_px: float
+) -> None:
+    """The fixed CPU sampling, seed, denoiser, bounces and pixel filter of :func:`configure_cycles`."""
     cycles.device = "CPU"
     cycles.samples = int(samples)
     cycles.use_adaptive_sampling = False  # fixed sample count: same work for every pixel
@@ -143,15 +161,6 @@ def configure_cycles(
     cycles.caustics_refractive = False
     cycles.filter_width = filter_width_px
     cycles.use_auto_tile = False
-
-    scene.view_settings.view_transform = view_transform
-    scene.view_settings.look = "None"
-    scene.view_settings.exposure = 0.0
-    scene.view_settings.gamma = 1.0
-
-    if background is not None:
-        set_world_color(background, background_strength)
-    return scene
 
 
 def nodes_on(datablock) -> None:
@@ -324,6 +333,17 @@ def _emission_material(name: str, color: Sequence[float]):
 # Flat colours for up to three labelled objects; the channel picks the label.
 _LABEL_COLORS = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
+# The mask pass's render settings: (part of the scene, attribute, value); saved, set and
+# restored in this order.
+_MASK_PASS_SETTINGS = (
+    ("cycles", "samples", 1),
+    ("cycles", "use_denoising", False),
+    ("cycles", "max_bounces", 0),
+    ("cycles", "filter_width", POINT_FILTER_WIDTH_PX),
+    ("view_settings", "view_transform", "Standard"),
+    ("render", "film_transparent", False),
+)
+
 
 def render_label_masks(labelled: Mapping[str, Any], scratch_dir: str | os.PathLike) -> dict[str, np.ndarray]:
     """Render visible-pixel masks (bool, H x W) for up to three named objects in one cheap pass.
@@ -337,15 +357,7 @@ def render_label_masks(labelled: Mapping[str, Any], scratch_dir: str | os.PathLi
     if len(labelled) > len(_LABEL_COLORS):
         raise ValueError(f"at most {len(_LABEL_COLORS)} labelled objects per mask pass")
     scene = bpy.context.scene
-    cycles = scene.cycles
-    saved_settings = {
-        "samples": cycles.samples,
-        "use_denoising": cycles.use_denoising,
-        "max_bounces": cycles.max_bounces,
-        "filter_width": cycles.filter_width,
-        "view_transform": scene.view_settings.view_transform,
-        "film_transparent": scene.render.film_transparent,
-    }
+    saved_settings = [getattr(getattr(scene, part), name) for part, name, _ in _MASK_PASS_SETTINGS]
     black = _emission_material("mask_black", (0.0, 0.0, 0.0))
     label_materials = {
         label: _emission_material(f"mask_{label}", color) for label, color in zip(labelled, _LABEL_COLORS)
@@ -356,42 +368,52 @@ def render_label_masks(labelled: Mapping[str, Any], scratch_dir: str | os.PathLi
     world = scene.world
     saved_world = world.node_tree.nodes["Background"].inputs["Strength"].default_value if world else None
     try:
-        for obj in scene.objects:
-            if obj.type == "MESH":
-                saved_materials[obj.name] = list(obj.data.materials)
-                label = label_of.get(obj.name)
-                assign_material(obj, label_materials[label] if label else black)
-            elif obj.type == "LIGHT" and not obj.hide_render:
-                obj.hide_render = True
-                hidden_lights.append(obj)
+        _paint_labels(scene, label_of, label_materials, black, saved_materials, hidden_lights)
         if world is not None:
             world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
-        cycles.samples = 1
-        cycles.use_denoising = False
-        cycles.max_bounces = 0
-        cycles.filter_width = POINT_FILTER_WIDTH_PX
-        scene.view_settings.view_transform = "Standard"
-        scene.render.film_transparent = False
+        _set_render_settings(scene, [value for _, _, value in _MASK_PASS_SETTINGS])
         rgba = render_rgba(scratch_dir)
     finally:
-        for name, materials in saved_materials.items():
-            obj = scene.objects[name]
-            obj.data.materials.clear()
-            for material in materials:
-                obj.data.materials.append(material)
-        for obj in hidden_lights:
-            obj.hide_render = False
+        _unpaint_labels(scene, saved_materials, hidden_lights)
         if world is not None and saved_world is not None:
             world.node_tree.nodes["Background"].inputs["Strength"].default_value = saved_world
-        cycles.samples = saved_settings["samples"]
-        cycles.use_denoising = saved_settings["use_denoising"]
-        cycles.max_bounces = saved_settings["max_bounces"]
-        cycles.filter_width = saved_settings["filter_width"]
-        scene.view_settings.view_transform = saved_settings["view_transform"]
-        scene.render.film_transparent = saved_settings["film_transparent"]
+        _set_render_settings(scene, saved_settings)
         for material in [black, *label_materials.values()]:
             bpy.data.materials.remove(material)
     return {label: rgba[..., channel] > 127 for channel, label in enumerate(labelled)}
+
+
+def _set_render_settings(scene, values: Sequence) -> None:
+    """Set the :data:`_MASK_PASS_SETTINGS` attributes, in order, to ``values``."""
+    for (part, name, _), value in zip(_MASK_PASS_SETTINGS, values):
+        setattr(getattr(scene, part), name, value)
+
+
+def _paint_labels(scene, label_of, label_materials, black, saved_materials: dict, hidden_lights: list) -> None:
+    """Give every mesh its label's material (``black`` where it has none) and hide the lit lights.
+
+    What is changed is noted in ``saved_materials`` and ``hidden_lights`` as it goes, so that
+    :func:`_unpaint_labels` undoes a part done before a failure.
+    """
+    for obj in scene.objects:
+        if obj.type == "MESH":
+            saved_materials[obj.name] = list(obj.data.materials)
+            label = label_of.get(obj.name)
+            assign_material(obj, label_materials[label] if label else black)
+        elif obj.type == "LIGHT" and not obj.hide_render:
+            obj.hide_render = True
+            hidden_lights.append(obj)
+
+
+def _unpaint_labels(scene, saved_materials: dict, hidden_lights: list) -> None:
+    """Put back the materials and lights that :func:`_paint_labels` changed."""
+    for name, materials in saved_materials.items():
+        obj = scene.objects[name]
+        obj.data.materials.clear()
+        for material in materials:
+            obj.data.materials.append(material)
+    for obj in hidden_lights:
+        obj.hide_render = False
 
 
 def check_mesh_arrays(vertices: np.ndarray, faces: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:

@@ -134,57 +134,62 @@ def plot_est_vs_gt(
     colours = dict(config.bucket_colours)
     fig, axes = _grid(len(pred_frames), config)
     for axis, (method, frame) in zip(axes.flat, pred_frames.items()):
-        data = _finite_positive(_headline(frame), "V_est_ml", "gt_volume_ml")
-        gt = data["gt_volume_ml"].astype(float).to_numpy()
-        est = data["V_est_ml"].astype(float).to_numpy()
-        if gt.size == 0:
-            axis.set_title(f"{method}\n(no finite predictions)")
-            continue
-        buckets = [size_bucket(v) for v in gt]
-        for bucket in SIZE_BUCKET_ORDER:
-            chosen = np.array([b == bucket for b in buckets])
-            if chosen.any():
-                axis.scatter(
-                    gt[chosen],
-                    est[chosen],
-                    s=16,
-                    alpha=0.75,
-                    color=colours.get(bucket),
-                    label=bucket,
-                )
-        low = min(gt.min(), est.min()) / 1.5
-        high = max(gt.max(), est.max()) * 1.5
-        line = np.geomspace(low, high, 100)
-        axis.plot(line, line, color="black", linewidth=1, label="y = x")
-        if gt.size >= 2 and np.ptp(gt) > 0:
-            slope, intercept = np.polyfit(gt, est, 1)
-            fitted = slope * line + intercept
-            shown = fitted > 0
-            axis.plot(
-                line[shown],
-                fitted[shown],
-                "--",
-                color="grey",
-                linewidth=1,
-                label=f"fit: {slope:.2f}x {intercept:+.0f}",
-            )
-        scores = volume_metrics(est, gt)
-        axis.set_xscale("log")
-        axis.set_yscale("log")
-        axis.set_xlim(low, high)
-        axis.set_ylim(low, high)
-        axis.set_aspect("equal")
-        label_log_axis(axis, "x")
-        label_log_axis(axis, "y")
-        axis.set_title(
-            f"{method}\nMAPE {scores['MAPE_pct']:.1f}%  MAE {scores['MAE_ml']:.0f} mL  n={gt.size}"
-        )
-        axis.set_xlabel("true volume (mL)")
-        axis.set_ylabel("estimated volume (mL)")
-        axis.legend(fontsize=7, loc="upper left")
-        axis.grid(True, which="major", alpha=0.3)
+        _draw_est_vs_gt(axis, method, frame, colours)
     fig.tight_layout()
     _save(fig, png, config)
+
+
+def _draw_est_vs_gt(axis: plt.Axes, method: str, frame: pd.DataFrame, colours: Mapping[str, str]) -> None:
+    """One method's panel of :func:`plot_est_vs_gt`."""
+    data = _finite_positive(_headline(frame), "V_est_ml", "gt_volume_ml")
+    gt = data["gt_volume_ml"].astype(float).to_numpy()
+    est = data["V_est_ml"].astype(float).to_numpy()
+    if gt.size == 0:
+        axis.set_title(f"{method}\n(no finite predictions)")
+        return
+    buckets = [size_bucket(v) for v in gt]
+    for bucket in SIZE_BUCKET_ORDER:
+        chosen = np.array([b == bucket for b in buckets])
+        if chosen.any():
+            axis.scatter(
+                gt[chosen],
+                est[chosen],
+                s=16,
+                alpha=0.75,
+                color=colours.get(bucket),
+                label=bucket,
+            )
+    low = min(gt.min(), est.min()) / 1.5
+    high = max(gt.max(), est.max()) * 1.5
+    line = np.geomspace(low, high, 100)
+    axis.plot(line, line, color="black", linewidth=1, label="y = x")
+    if gt.size >= 2 and np.ptp(gt) > 0:
+        slope, intercept = np.polyfit(gt, est, 1)
+        fitted = slope * line + intercept
+        shown = fitted > 0
+        axis.plot(
+            line[shown],
+            fitted[shown],
+            "--",
+            color="grey",
+            linewidth=1,
+            label=f"fit: {slope:.2f}x {intercept:+.0f}",
+        )
+    scores = volume_metrics(est, gt)
+    axis.set_xscale("log")
+    axis.set_yscale("log")
+    axis.set_xlim(low, high)
+    axis.set_ylim(low, high)
+    axis.set_aspect("equal")
+    label_log_axis(axis, "x")
+    label_log_axis(axis, "y")
+    axis.set_title(
+        f"{method}\nMAPE {scores['MAPE_pct']:.1f}%  MAE {scores['MAE_ml']:.0f} mL  n={gt.size}"
+    )
+    axis.set_xlabel("true volume (mL)")
+    axis.set_ylabel("estimated volume (mL)")
+    axis.legend(fontsize=7, loc="upper left")
+    axis.grid(True, which="major", alpha=0.3)
 
 
 def plot_size_buckets(
@@ -358,24 +363,7 @@ def plot_error_vs_plate(
     Shows where a nominal plate size breaks down (plates far from the nominal) and where the
     learned methods win; frames without a plate diameter are left out.
     """
-    plates = frames_df[["item_id", "frame_id", "plate_diameter_m"]].copy()
-    plates["item_id"] = plates["item_id"].astype(str)
-    plates["frame_id"] = plates["frame_id"].astype(str)
-    joined = {}
-    for method, frame in pred_frames.items():
-        data = _finite_positive(_headline(frame), "gt_volume_ml").copy()
-        data["item_id"] = data["item_id"].astype(str)
-        data["frame_id"] = data["frame_id"].astype(str)
-        data = data.merge(plates, on=["item_id", "frame_id"], how="inner")
-        data = data[
-            np.isfinite(data["plate_diameter_m"].astype(float))
-            & np.isfinite(data["V_est_ml"].astype(float))
-        ]
-        if not data.empty:
-            data["ape_pct"] = (
-                100.0 * (data["V_est_ml"] - data["gt_volume_ml"]).abs() / data["gt_volume_ml"]
-            )
-            joined[method] = data
+    joined = _join_plate_errors(pred_frames, frames_df)
     if not joined:
         _save(_empty_figure("no predictions with a known plate diameter"), png, config)
         return
@@ -410,6 +398,32 @@ def plot_error_vs_plate(
     axis.grid(True, alpha=0.3)
     fig.tight_layout()
     _save(fig, png, config)
+
+
+def _join_plate_errors(
+    pred_frames: Mapping[str, pd.DataFrame], frames_df: pd.DataFrame
+) -> dict[str, pd.DataFrame]:
+    """Per method, its headline rows joined to their frame's plate_diameter_m, with ape_pct added:
+    only rows whose plate diameter and estimate are finite, only methods left with a row."""
+    plates = frames_df[["item_id", "frame_id", "plate_diameter_m"]].copy()
+    plates["item_id"] = plates["item_id"].astype(str)
+    plates["frame_id"] = plates["frame_id"].astype(str)
+    joined = {}
+    for method, frame in pred_frames.items():
+        data = _finite_positive(_headline(frame), "gt_volume_ml").copy()
+        data["item_id"] = data["item_id"].astype(str)
+        data["frame_id"] = data["frame_id"].astype(str)
+        data = data.merge(plates, on=["item_id", "frame_id"], how="inner")
+        data = data[
+            np.isfinite(data["plate_diameter_m"].astype(float))
+            & np.isfinite(data["V_est_ml"].astype(float))
+        ]
+        if not data.empty:
+            data["ape_pct"] = (
+                100.0 * (data["V_est_ml"] - data["gt_volume_ml"]).abs() / data["gt_volume_ml"]
+            )
+            joined[method] = data
+    return joined
 
 
 # --------------------------------------------------------------------------- the plots job

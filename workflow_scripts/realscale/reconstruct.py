@@ -231,51 +231,14 @@ def _reconstruct_command(photo_path: Path, mask: np.ndarray, params: dict) -> tr
         Path(workdir).mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"recon_{item}_{frame}_", dir=workdir) as tmp:
         tmp_dir = Path(tmp).resolve()  # absolute: the tool may run in another cwd
-        outdir = tmp_dir / "out"
-        outdir.mkdir()
-        mask_path = tmp_dir / "mask.png"
-        save_mask(mask, mask_path)
-        stem = f"{item}__{frame}"
-        masked, grey = _write_masked_crops(photo_path, mask, tmp_dir, stem, config.crop_margin)
-        values = {
-            "photo": str(Path(photo_path).resolve()),
-            "mask": str(mask_path),
-            "masked_photo": str(masked),
-            "grey_photo": str(grey),
-            "masked_stem": stem,
-            "outdir": str(outdir),
-            "item": item,
-            "frame": frame,
-        }
+        values = _command_inputs(photo_path, mask, tmp_dir, item, frame, config.crop_margin)
+        outdir = Path(values["outdir"])
         try:
             argv = [token.format(**values) for token in shlex.split(template)]
         except (KeyError, IndexError, ValueError) as exc:
             raise ConfigError(f"bad reconstructor command template {template!r}: {exc}") from exc
-        env = dict(os.environ, **{k: str(v) for k, v in (params.get("env") or {}).items()})
-        stdout_path, stderr_path = tmp_dir / "stdout.txt", tmp_dir / "stderr.txt"
-        with open(stdout_path, "wb") as out, open(stderr_path, "wb") as err:
-            try:
-                process = subprocess.Popen(
-                    argv, stdout=out, stderr=err, cwd=params.get("cwd"), env=env, start_new_session=True
-                )
-            except OSError as exc:
-                raise InputError(
-                    f"cannot start reconstructor {argv[0]!r} for photo {photo_path}: {exc}", path=photo_path
-                ) from exc
-            try:
-                code = process.wait(timeout=config.timeout_s)
-            except subprocess.TimeoutExpired:
-                _kill_group(process)
-                raise InputError(
-                    f"reconstructor timed out after {config.timeout_s:g} s on photo {photo_path} "
-                    f"(process group killed); stderr tail:\n{_stderr_tail(stderr_path, config.stderr_tail_chars)}",
-                    path=photo_path,
-                    item=params.get("item"),
-                    frame=params.get("frame"),
-                )
-            finally:
-                if process.poll() is None:  # interrupted (e.g. KeyboardInterrupt): never leave it running
-                    _kill_group(process)
+        stderr_path = tmp_dir / "stderr.txt"
+        code = _run_reconstructor(argv, photo_path, params, config, tmp_dir / "stdout.txt", stderr_path)
         if code != 0:
             raise InputError(
                 f"reconstructor exited with code {code} on photo {photo_path}; stderr tail:\n"
@@ -290,6 +253,61 @@ def _reconstruct_command(photo_path: Path, mask: np.ndarray, params: dict) -> tr
                 path=photo_path,
             )
         return meshlib.load_mesh(found)
+
+
+def _command_inputs(
+    photo_path: Path, mask: np.ndarray, tmp_dir: Path, item: str, frame: str, margin: float
+) -> dict[str, str]:
+    """Write the mask and the masked crops into ``tmp_dir``; the values of the template's placeholders."""
+    outdir = tmp_dir / "out"
+    outdir.mkdir()
+    mask_path = tmp_dir / "mask.png"
+    save_mask(mask, mask_path)
+    stem = f"{item}__{frame}"
+    masked, grey = _write_masked_crops(photo_path, mask, tmp_dir, stem, margin)
+    return {
+        "photo": str(Path(photo_path).resolve()),
+        "mask": str(mask_path),
+        "masked_photo": str(masked),
+        "grey_photo": str(grey),
+        "masked_stem": stem,
+        "outdir": str(outdir),
+        "item": item,
+        "frame": frame,
+    }
+
+
+def _run_reconstructor(
+    argv: list[str], photo_path: Path, params: dict, config: CommandConfig, stdout_path: Path, stderr_path: Path
+) -> int:
+    """Run ``argv`` in its own process group, output to the two files; its exit code.
+
+    Past ``config.timeout_s``, or when interrupted, the whole group is killed.
+    """
+    env = dict(os.environ, **{k: str(v) for k, v in (params.get("env") or {}).items()})
+    with open(stdout_path, "wb") as out, open(stderr_path, "wb") as err:
+        try:
+            process = subprocess.Popen(
+                argv, stdout=out, stderr=err, cwd=params.get("cwd"), env=env, start_new_session=True
+            )
+        except OSError as exc:
+            raise InputError(
+                f"cannot start reconstructor {argv[0]!r} for photo {photo_path}: {exc}", path=photo_path
+            ) from exc
+        try:
+            return process.wait(timeout=config.timeout_s)
+        except subprocess.TimeoutExpired:
+            _kill_group(process)
+            raise InputError(
+                f"reconstructor timed out after {config.timeout_s:g} s on photo {photo_path} "
+                f"(process group killed); stderr tail:\n{_stderr_tail(stderr_path, config.stderr_tail_chars)}",
+                path=photo_path,
+                item=params.get("item"),
+                frame=params.get("frame"),
+            )
+        finally:
+            if process.poll() is None:  # interrupted (e.g. KeyboardInterrupt): never leave it running
+                _kill_group(process)
 
 
 def _kill_group(process: subprocess.Popen) -> None:

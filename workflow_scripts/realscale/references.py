@@ -179,45 +179,74 @@ def geom_cues(
         food_bbox_h_frac=bbox_h / height,
         food_sqrt_area_frac=math.sqrt(area) / max_side,
     )
+    bbox_side = max(bbox_w, bbox_h)
     plate_path = cell_text(plate_mask_path) or None
     if plate_path is not None:
-        plate = load_image(plate_path, mode="L")
-        if plate.shape != food.shape:
-            raise InputError(
-                f"plate mask {plate_path} is {plate.shape[1]}x{plate.shape[0]} but food mask {mask_path} "
-                f"is {width}x{height}",
-                path=plate_path,
-            )
-        if binary_mask(plate).any():
-            try:
-                major, minor = plate_ellipse_axes_px(plate)
-            except InputError as exc:
-                raise InputError(f"{exc.message} in {plate_path}", path=plate_path) from exc
-            cues.update(
-                has_plate=1.0,
-                plate_major_frac=major / max_side,
-                plate_minor_to_major=minor / major,
-                food_to_plate_area=area / (math.pi / 4.0 * major * minor),
-                food_sqrt_area_to_plate_major=math.sqrt(area) / major,
-                food_bbox_to_plate_major=max(bbox_w, bbox_h) / major,
-            )
-            plate_size = float("nan") if plate_size_m is None else float(plate_size_m)
-            if math.isfinite(plate_size) and plate_size > 0:
-                m_per_px = plate_size / major
-                cues.update(
-                    has_known_plate=1.0,
-                    food_sqrt_area_m_plate=math.sqrt(area) * m_per_px,
-                    log_food_area_m2_plate=math.log(area * m_per_px**2),
-                )
+        cues.update(_plate_cues(plate_path, mask_path, food.shape, area, bbox_side, max_side, plate_size_m))
+    cues.update(_ref_cues(ref_box, ref_size_m, area, bbox_side, max_side))
+    return np.asarray([cues[name] for name in GEOM_CUE_NAMES], dtype=np.float32)
+
+
+def _plate_cues(
+    plate_path: str,
+    mask_path: str | os.PathLike,
+    food_shape: tuple[int, int],
+    area: float,
+    bbox_side: float,
+    max_side: float,
+    plate_size_m: float | None,
+) -> dict[str, float]:
+    """The plate cues of :func:`geom_cues` (none where the plate mask is empty).
+
+    ``area`` and ``bbox_side`` (the box's longer side) measure the food in pixels, ``max_side``
+    the image.
+    """
+    height, width = food_shape
+    plate = load_image(plate_path, mode="L")
+    if plate.shape != food_shape:
+        raise InputError(
+            f"plate mask {plate_path} is {plate.shape[1]}x{plate.shape[0]} but food mask {mask_path} "
+            f"is {width}x{height}",
+            path=plate_path,
+        )
+    if not binary_mask(plate).any():
+        return {}
+    try:
+        major, minor = plate_ellipse_axes_px(plate)
+    except InputError as exc:
+        raise InputError(f"{exc.message} in {plate_path}", path=plate_path) from exc
+    cues = dict(
+        has_plate=1.0,
+        plate_major_frac=major / max_side,
+        plate_minor_to_major=minor / major,
+        food_to_plate_area=area / (math.pi / 4.0 * major * minor),
+        food_sqrt_area_to_plate_major=math.sqrt(area) / major,
+        food_bbox_to_plate_major=bbox_side / major,
+    )
+    plate_size = float("nan") if plate_size_m is None else float(plate_size_m)
+    if math.isfinite(plate_size) and plate_size > 0:
+        m_per_px = plate_size / major
+        cues.update(
+            has_known_plate=1.0,
+            food_sqrt_area_m_plate=math.sqrt(area) * m_per_px,
+            log_food_area_m2_plate=math.log(area * m_per_px**2),
+        )
+    return cues
+
+
+def _ref_cues(
+    ref_box: str | None, ref_size_m: float | None, area: float, bbox_side: float, max_side: float
+) -> dict[str, float]:
+    """The reference-object cues of :func:`geom_cues` (none without a box and a size)."""
     box = parse_box(cell_text(ref_box))
     size = float("nan") if ref_size_m is None else float(ref_size_m)
-    if box is not None and math.isfinite(size) and size > 0:
-        m_per_px = size / box_measure_px(box, "disc")
-        cues.update(
-            has_ref=1.0,
-            ref_major_frac=box_measure_px(box, "disc") / max_side,
-            food_sqrt_area_m=math.sqrt(area) * m_per_px,
-            food_bbox_m=max(bbox_w, bbox_h) * m_per_px,
-            log_food_area_m2=math.log(area * m_per_px**2),
-        )
-    return np.asarray([cues[name] for name in GEOM_CUE_NAMES], dtype=np.float32)
+    if not (box is not None and math.isfinite(size) and size > 0):
+        return {}
+    m_per_px = size / box_measure_px(box, "disc")
+    return dict(
+        has_ref=1.0,
+        ref_major_frac=box_measure_px(box, "disc") / max_side,
+        food_sqrt_area_m=math.sqrt(area) * m_per_px,
+        food_bbox_m=bbox_side * m_per_px,
+        log_food_area_m2=math.log(area * m_per_px**2),
+    )

@@ -111,38 +111,16 @@ def scan(cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = prin
     items, frames = [], []
     for item_id in sorted(by_item, key=natural_key):
         try:
-            checked_id(item_id, photo_dir)
-            row = workbook.get(item_id)
-            if row is None:
-                skips.leave_out(
-                    item_id, by_item[item_id][0].path, f"has photos in {photo_dir} but no row in {workbook_path}"
-                )
-                continue
-            picked = _pick(item_id, by_item[item_id], xml_dir, photo_dir, settings, tally)
-            stray = next((p for p in picked if p.food != row.food), None)
-            if stray is not None:
-                where = stray.xml or stray.path
-                skips.leave_out(
-                    item_id,
-                    where,
-                    f"{where} names food {stray.food!r}, not in {workbook_path} for {item_id} ({row.where}: {row.food!r})",
-                )
-                continue
-            record = _item(item_id, row, float(cfg["max_density_g_per_ml"]), workbook_path)
-            if record["flag"]:
-                tally.flagged.append(item_id)
-                if not cfg["include_flagged"]:
-                    skips.leave_out(
-                        item_id, workbook_path, f"{record['flag']} (dataset.ecustfd.include_flagged is false)"
-                    )
-                    continue
-            frames += _frame_rows(item_id, picked, photo_dir, settings)
-            items.append(record)
-            tally.without_xml += sum(p.xml is None for p in picked)
-            tally.without_coin += sum(p.xml is not None and not p.ref_box for p in picked)
-            tally.clipped += sum(p.clipped for p in picked)
+            scanned = _scan_item(
+                item_id, by_item[item_id], workbook, workbook_path, xml_dir, photo_dir, cfg, settings, skips, tally
+            )
         except InputError as exc:
             skips.add(exc if exc.item else exc.for_item(item_id))
+            continue
+        if scanned is not None:
+            record, rows = scanned
+            frames += rows
+            items.append(record)
     kept = {r["item_id"] for r in items}
     tally.in_both = [i for i in tally.in_both if i in kept]
     tally.in_neither = [i for i in tally.in_neither if i in kept]
@@ -154,6 +132,47 @@ def scan(cfg: Mapping, settings: ScanSettings, log: Callable[[str], None] = prin
     return finish_scan(
         "ecustfd", items, frames, skips, settings, cfg["split_file"], int(cfg["test_items"]), notes, splits=splits
     )
+
+
+def _scan_item(
+    item_id: str,
+    photos: list[Photo],
+    workbook: Mapping[str, WorkbookRow],
+    workbook_path: Path,
+    xml_dir: Path,
+    photo_dir: Path,
+    cfg: Mapping,
+    settings: ScanSettings,
+    skips: Skips,
+    tally: Tally,
+) -> tuple[dict, list[dict]] | None:
+    """One item's record and frame rows, or None where it is left out (``skips`` is told why)."""
+    checked_id(item_id, photo_dir)
+    row = workbook.get(item_id)
+    if row is None:
+        skips.leave_out(item_id, photos[0].path, f"has photos in {photo_dir} but no row in {workbook_path}")
+        return None
+    picked = _pick(item_id, photos, xml_dir, photo_dir, settings, tally)
+    stray = next((p for p in picked if p.food != row.food), None)
+    if stray is not None:
+        where = stray.xml or stray.path
+        skips.leave_out(
+            item_id,
+            where,
+            f"{where} names food {stray.food!r}, not in {workbook_path} for {item_id} ({row.where}: {row.food!r})",
+        )
+        return None
+    record = _item(item_id, row, float(cfg["max_density_g_per_ml"]), workbook_path)
+    if record["flag"]:
+        tally.flagged.append(item_id)
+        if not cfg["include_flagged"]:
+            skips.leave_out(item_id, workbook_path, f"{record['flag']} (dataset.ecustfd.include_flagged is false)")
+            return None
+    rows = _frame_rows(item_id, picked, photo_dir, settings)
+    tally.without_xml += sum(p.xml is None for p in picked)
+    tally.without_coin += sum(p.xml is not None and not p.ref_box for p in picked)
+    tally.clipped += sum(p.clipped for p in picked)
+    return record, rows
 
 
 def _views(wanted) -> list[str]:

@@ -484,14 +484,7 @@ def render_item_photos(
     for spec, photo_path, mask_path, plate_path in zip(frames, photo_paths, mask_paths, plate_mask_paths):
         started = time.perf_counter()
         placed = scene.set_frame(spec, food_width, food_height)
-        with blender.scratch_directory(
-            Path(photo_path).parent if Path(photo_path).parent.exists() else None
-        ) as scratch:
-            photo = blender.render_rgba(scratch)[..., :3]
-            labelled = {"food": scene.food, "plate": scene.plate}
-            if scene.coin is not None:
-                labelled["coin"] = scene.coin
-            masks = blender.render_label_masks(labelled, scratch)
+        photo, masks = _shoot_frame(scene, photo_path)
         food_mask, plate_mask = masks["food"], masks["plate"]
         ref_box = coin_box(masks["coin"]) if "coin" in masks else ""
         if spec.sensor is not None:
@@ -506,31 +499,54 @@ def render_item_photos(
         save_image(photo_path, photo)
         save_image(mask_path, food_mask.astype(np.uint8) * 255)
         save_image(plate_path, plate_mask.astype(np.uint8) * 255)
-        columns = np.flatnonzero(food_mask.any(axis=0))
         camera_to_world = np.array(scene.camera.matrix_world, dtype=float)
         seconds = time.perf_counter() - started
-        records.append(
-            {
-                "frame_id": spec.frame_id,
-                **intrinsics.as_dict(),
-                "distance_m": placed["distance_m"],
-                "elevation_deg": spec.elevation_deg,
-                "azimuth_deg": spec.azimuth_deg,
-                "camera_to_world": camera_to_world.tolist(),
-                "plate_diameter_m": placed["plate_diameter_m"],
-                "food_area_fraction": float(food_mask.mean()),
-                "plate_area_fraction": float(plate_mask.mean()),
-                "food_width_fraction": float((columns[-1] - columns[0] + 1) / food_mask.shape[1]),
-                "table_style": spec.table_style,
-                "cutlery": spec.cutlery,
-                "view": spec.view,
-                "ref_object": spec.coin if ref_box else "",
-                "ref_box": ref_box,
-                "seconds": seconds,
-            }
-        )
+        record = _frame_record(spec, placed, food_mask, plate_mask, ref_box, camera_to_world, seconds)
+        records.append({"frame_id": spec.frame_id, **intrinsics.as_dict(), **record})
         log(f"item {name} frame {spec.frame_id} done in {seconds:.2f} s")
     return records
+
+
+def _shoot_frame(scene: _MealScene, photo_path: str | Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The RGB render of the scene's current frame and its food, plate (and coin) masks."""
+    with blender.scratch_directory(
+        Path(photo_path).parent if Path(photo_path).parent.exists() else None
+    ) as scratch:
+        photo = blender.render_rgba(scratch)[..., :3]
+        labelled = {"food": scene.food, "plate": scene.plate}
+        if scene.coin is not None:
+            labelled["coin"] = scene.coin
+        masks = blender.render_label_masks(labelled, scratch)
+    return photo, masks
+
+
+def _frame_record(
+    spec: FrameSpec,
+    placed: dict,
+    food_mask: np.ndarray,
+    plate_mask: np.ndarray,
+    ref_box: str,
+    camera_to_world: np.ndarray,
+    seconds: float,
+) -> dict:
+    """A frame's record after its frame_id and intrinsics: pose, plate, mask fractions, look, coin box."""
+    columns = np.flatnonzero(food_mask.any(axis=0))
+    return {
+        "distance_m": placed["distance_m"],
+        "elevation_deg": spec.elevation_deg,
+        "azimuth_deg": spec.azimuth_deg,
+        "camera_to_world": camera_to_world.tolist(),
+        "plate_diameter_m": placed["plate_diameter_m"],
+        "food_area_fraction": float(food_mask.mean()),
+        "plate_area_fraction": float(plate_mask.mean()),
+        "food_width_fraction": float((columns[-1] - columns[0] + 1) / food_mask.shape[1]),
+        "table_style": spec.table_style,
+        "cutlery": spec.cutlery,
+        "view": spec.view,
+        "ref_object": spec.coin if ref_box else "",
+        "ref_box": ref_box,
+        "seconds": seconds,
+    }
 
 
 def spec_as_dict(spec: FrameSpec) -> dict:
