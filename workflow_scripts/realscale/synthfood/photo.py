@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
+import trimesh
 
 from .. import blender
 from ..errors import InputError
@@ -25,9 +26,6 @@ from ..io import save_image
 from ..seeding import rng_for, stable_seed
 from . import materials
 from .sensor import SensorEffects, SensorRanges, apply_sensor, sample_sensor
-
-# trimesh (~1.8 s) is imported by the plate and cutlery builders only, so that importing this
-# module for its settings and frame specs stays light.
 
 CUTLERY_CHOICES = ("none", "fork", "knife", "both")
 VIEW_KINDS = ("top", "oblique", "side")  # overhead, today's three-quarter view, low side view
@@ -200,8 +198,6 @@ def camera_distance(
 
 def plate_mesh(diameter_m: float, segments: int = 64) -> tuple[np.ndarray, np.ndarray]:
     """A closed plate (flat well, sloped rim, foot) resting on z=0, centred on the z axis."""
-    import trimesh  # deferred: see the imports
-
     radius = diameter_m / 2.0
     well, rim, thick = PLATE_WELL_FRACTION * radius, PLATE_RIM_HEIGHT_M, PLATE_WELL_THICKNESS_M
     # (r, z) profile from the top centre, over the rim, back along the underside.
@@ -244,8 +240,6 @@ def plate_mesh(diameter_m: float, segments: int = 64) -> tuple[np.ndarray, np.nd
 
 
 def _box(extents: Sequence[float], centre: Sequence[float]):
-    import trimesh  # deferred: see the imports
-
     box = trimesh.creation.box(extents=extents)
     box.apply_translation(centre)
     return box
@@ -253,8 +247,6 @@ def _box(extents: Sequence[float], centre: Sequence[float]):
 
 def knife_mesh() -> tuple[np.ndarray, np.ndarray]:
     """A table knife 0.215 m long along +y, lying on z=0 (handle at -y)."""
-    import trimesh  # deferred: see the imports
-
     handle = _box((0.016, 0.095, 0.009), (0.0, -0.06, 0.0045))
     blade = _box((0.02, 0.12, 0.002), (0.0, 0.0475, 0.001))
     mesh = trimesh.util.concatenate([handle, blade])
@@ -263,8 +255,6 @@ def knife_mesh() -> tuple[np.ndarray, np.ndarray]:
 
 def fork_mesh() -> tuple[np.ndarray, np.ndarray]:
     """A table fork 0.19 m long along +y, lying on z=0 (handle at -y)."""
-    import trimesh  # deferred: see the imports
-
     parts = [
         _box((0.014, 0.1, 0.006), (0.0, -0.045, 0.003)),
         _box((0.024, 0.045, 0.002), (0.0, 0.0275, 0.001)),
@@ -277,8 +267,6 @@ def fork_mesh() -> tuple[np.ndarray, np.ndarray]:
 
 def coin_mesh(diameter_m: float, sections: int = 48) -> tuple[np.ndarray, np.ndarray]:
     """A coin (closed disc) of ``diameter_m`` lying on z=0, centred on the z axis."""
-    import trimesh  # deferred: see the imports
-
     coin = trimesh.creation.cylinder(radius=diameter_m / 2.0, height=COIN_THICKNESS_M, sections=sections)
     coin.apply_translation((0.0, 0.0, COIN_THICKNESS_M / 2.0))
     return np.asarray(coin.vertices), np.asarray(coin.faces)
