@@ -526,31 +526,74 @@ def plate_prior_predictions(
             f"plate_prior variant must be one of {PLATE_PRIOR_VARIANTS}, got {variant!r}"
         )
     items = _items_by_id(items)
-    frames = frames.copy()
-    frames["item_id"] = frames["item_id"].astype(str)
-    frames["frame_id"] = frames["frame_id"].astype(str)
-    unknown = sorted(set(frames["item_id"]) - set(items.index))
-    if unknown:
-        raise InputError(
-            f"frames name items missing from the items sheet: {unknown[:5]}", item=unknown[0]
-        )
-    if "pair_frame" in frames.columns:
-        source_frame = frames["pair_frame"].where(frames["pair_frame"].notna(), frames["frame_id"])
-    else:
-        source_frame = frames["frame_id"]
-    frames["source_key"] = list(zip(frames["item_id"], source_frame.astype(str)))
-    by_key = frames.drop_duplicates(["item_id", "frame_id"]).set_index(["item_id", "frame_id"])
-    plate_masks = by_key["plate_mask"] if "plate_mask" in by_key else pd.Series(dtype=object)
-    has_plate = np.array(
-        [key not in plate_masks.index or cell_text(plate_masks.loc[key]) != "" for key in frames["source_key"]]
-    )  # a source frame missing from the sheet is named by uncorrected() below
-    split = items.loc[frames["item_id"], "split"].astype(str).to_numpy()
-    message = f"plate_prior_{variant}: {{n}} test photo(s) have no plate mask and are skipped"
-    _note_skipped(frames[(split == "test") & ~has_plate], message, log)
-    train, test = frames[(split == "train") & has_plate], frames[(split == "test") & has_plate]
-    if train.empty:
-        raise NothingToFit("plate_prior needs training frames with a plate mask to fit its correction")
+    plates = _PlateFrames.of(items, frames, variant, log)
+    nominal_m = _nominal_diameter_m(plates.train, variant, config)
 
+    def uncorrected(keys: list[tuple[str, str]]) -> pd.DataFrame:
+        return _uncorrected_volumes(keys, plates.by_key, recon_sidecars, variant, nominal_m, config)
+
+    train_keys = sorted(set(plates.train["source_key"]))
+    correct = _plate_correction(items, train_keys, uncorrected(train_keys), plates.views, config)
+    test = plates.test
+    test_keys = list(test["source_key"])
+    test_metric = uncorrected(sorted(set(test_keys))).loc[test_keys]
+    test_categories = items.loc[test["item_id"], "category"].astype(str).to_numpy()
+    correction = np.array(
+        [correct(category, view) for category, view in zip(test_categories, plates.views.loc[test_keys].to_numpy())],
+        dtype=float,
+    )
+    v_est = test_metric["V_metric_ml"].to_numpy() * correction
+    v_recon = test_metric["V_recon"].to_numpy()
+    out = _prediction_frame(test, items, v_est, seed, v_hat=v_est / v_recon, v_recon=v_recon)
+    out["plate_major_px"] = test_metric["plate_major_px"].to_numpy()
+    out["plate_diameter_used_m"] = test_metric["diameter_m"].to_numpy()
+    out["correction"] = correction
+    out["upper_bound"] = variant == "true"
+    return out
+
+
+@dataclass(frozen=True)
+class _PlateFrames:
+    """The frames the plate prior scales: each with the key of the frame whose plate and
+    reconstruction it goes through, split into training and test frames that have a plate."""
+
+    by_key: pd.DataFrame  # one row per (item_id, frame_id)
+    train: pd.DataFrame
+    test: pd.DataFrame
+    views: pd.Series  # each frame's view ("" where the photos do not say), by (item_id, frame_id)
+
+    @classmethod
+    def of(cls, items: pd.DataFrame, frames: pd.DataFrame, variant: str, log) -> "_PlateFrames":
+        frames = frames.copy()
+        frames["item_id"] = frames["item_id"].astype(str)
+        frames["frame_id"] = frames["frame_id"].astype(str)
+        unknown = sorted(set(frames["item_id"]) - set(items.index))
+        if unknown:
+            raise InputError(
+                f"frames name items missing from the items sheet: {unknown[:5]}", item=unknown[0]
+            )
+        if "pair_frame" in frames.columns:
+            source_frame = frames["pair_frame"].where(frames["pair_frame"].notna(), frames["frame_id"])
+        else:
+            source_frame = frames["frame_id"]
+        frames["source_key"] = list(zip(frames["item_id"], source_frame.astype(str)))
+        by_key = frames.drop_duplicates(["item_id", "frame_id"]).set_index(["item_id", "frame_id"])
+        plate_masks = by_key["plate_mask"] if "plate_mask" in by_key else pd.Series(dtype=object)
+        has_plate = np.array(
+            [key not in plate_masks.index or cell_text(plate_masks.loc[key]) != "" for key in frames["source_key"]]
+        )  # a source frame missing from the sheet is named by _uncorrected_volumes
+        split = items.loc[frames["item_id"], "split"].astype(str).to_numpy()
+        message = f"plate_prior_{variant}: {{n}} test photo(s) have no plate mask and are skipped"
+        _note_skipped(frames[(split == "test") & ~has_plate], message, log)
+        train, test = frames[(split == "train") & has_plate], frames[(split == "test") & has_plate]
+        if train.empty:
+            raise NothingToFit("plate_prior needs training frames with a plate mask to fit its correction")
+        views = by_key["view"].map(cell_text) if "view" in by_key else pd.Series("", index=by_key.index)
+        return cls(by_key, train, test, views)
+
+
+def _nominal_diameter_m(train: pd.DataFrame, variant: str, config: PlatePriorConfig) -> float:
+    """The plate diameter the nominal variant assumes: the config's, else the training frames' median."""
     nominal_m = config.nominal_diameter_m
     if variant == "nominal" and nominal_m is None:
         if "plate_diameter_m" in train:
@@ -563,44 +606,56 @@ def plate_prior_predictions(
                 "no training frame gives plate_diameter_m; set a nominal plate diameter"
             )
         nominal_m = float(known.median())
-    nominal_m = float("nan") if nominal_m is None else float(nominal_m)
+    return float("nan") if nominal_m is None else float(nominal_m)
 
-    def uncorrected(keys: list[tuple[str, str]]) -> pd.DataFrame:
-        """Metric volume (mL) of each reconstructed frame, before the category correction."""
-        missing = [key for key in keys if key not in by_key.index]
-        if missing:
-            raise InputError(
-                "pair frame is not in the frames sheet", item=missing[0][0], frame=missing[0][1]
-            )
-        sources = by_key.loc[keys].reset_index()
-        diameters = _frame_diameters(sources, variant, nominal_m)
-        majors, recons, volumes = [], [], []
-        for (_, row), diameter in zip(sources.iterrows(), diameters):
-            major = _plate_major_px_in_frame_pixels(row, config)
-            v_recon, volume_px3 = _recon_volume_px3(recon_sidecars, row["item_id"], row["frame_id"])
-            majors.append(major)
-            recons.append(v_recon)
-            volumes.append(metric_volume_ml(volume_px3, diameter, major))
-        return pd.DataFrame(
-            {
-                "plate_major_px": majors,
-                "V_recon": recons,
-                "V_metric_ml": volumes,
-                "diameter_m": diameters,
-            },
-            index=pd.Index(keys, tupleize_cols=False),
+
+def _uncorrected_volumes(
+    keys: list[tuple[str, str]],
+    by_key: pd.DataFrame,
+    recon_sidecars: Mapping[tuple[str, str], Mapping],
+    variant: str,
+    nominal_m: float,
+    config: PlatePriorConfig,
+) -> pd.DataFrame:
+    """Metric volume (mL) of each reconstructed frame, before the category correction."""
+    missing = [key for key in keys if key not in by_key.index]
+    if missing:
+        raise InputError(
+            "pair frame is not in the frames sheet", item=missing[0][0], frame=missing[0][1]
         )
+    sources = by_key.loc[keys].reset_index()
+    diameters = _frame_diameters(sources, variant, nominal_m)
+    majors, recons, volumes = [], [], []
+    for (_, row), diameter in zip(sources.iterrows(), diameters):
+        major = _plate_major_px_in_frame_pixels(row, config)
+        v_recon, volume_px3 = _recon_volume_px3(recon_sidecars, row["item_id"], row["frame_id"])
+        majors.append(major)
+        recons.append(v_recon)
+        volumes.append(metric_volume_ml(volume_px3, diameter, major))
+    return pd.DataFrame(
+        {
+            "plate_major_px": majors,
+            "V_recon": recons,
+            "V_metric_ml": volumes,
+            "diameter_m": diameters,
+        },
+        index=pd.Index(keys, tupleize_cols=False),
+    )
 
-    train_keys = sorted(set(train["source_key"]))
-    train_metric = uncorrected(train_keys)
+
+def _plate_correction(items: pd.DataFrame, train_keys: list, train_metric: pd.DataFrame, views: pd.Series,
+                      config: PlatePriorConfig) -> Callable[[str, str], float]:
+    """V_gt / V_metric pooled over the training frames: per category and view, else per category,
+    else over all. A silhouette reconstructed from a top view and one from a side view are off by
+    different factors, so where the photos say their view the correction is per category and view."""
     train_gt = items.loc[[item for item, _ in train_keys], "gt_volume_ml"].astype(float).to_numpy()
-    ratios = pd.Series(train_gt / train_metric["V_metric_ml"].to_numpy())
+    ratios = train_gt / train_metric["V_metric_ml"].to_numpy()
     train_categories = items.loc[[item for item, _ in train_keys], "category"].astype(str).to_numpy()
-    global_factor = _pool_ratios(ratios.to_numpy(), config.correction)
+    global_factor = _pool_ratios(ratios, config.correction)
 
     def pooled(labels) -> dict:
         groups: dict = {}
-        for label, ratio in zip(labels, ratios.to_numpy()):
+        for label, ratio in zip(labels, ratios):
             groups.setdefault(label, []).append(ratio)
         return {
             label: _pool_ratios(np.asarray(values), config.correction)
@@ -608,30 +663,9 @@ def plate_prior_predictions(
             if len(values) >= config.min_category_frames
         }
 
-    # A silhouette reconstructed from a top view and one from a side view are off by different
-    # factors, so where the photos say their view the correction is per category and view.
-    views = by_key["view"].map(cell_text) if "view" in by_key else pd.Series("", index=by_key.index)
     by_category = pooled(train_categories)
     by_view = pooled(zip(train_categories, views.loc[train_keys].to_numpy()))
-
-    test_keys = list(test["source_key"])
-    test_metric = uncorrected(sorted(set(test_keys))).loc[test_keys]
-    test_categories = items.loc[test["item_id"], "category"].astype(str).to_numpy()
-    correction = np.array(
-        [
-            by_view.get((category, view), by_category.get(category, global_factor))
-            for category, view in zip(test_categories, views.loc[test_keys].to_numpy())
-        ],
-        dtype=float,
-    )
-    v_est = test_metric["V_metric_ml"].to_numpy() * correction
-    v_recon = test_metric["V_recon"].to_numpy()
-    out = _prediction_frame(test, items, v_est, seed, v_hat=v_est / v_recon, v_recon=v_recon)
-    out["plate_major_px"] = test_metric["plate_major_px"].to_numpy()
-    out["plate_diameter_used_m"] = test_metric["diameter_m"].to_numpy()
-    out["correction"] = correction
-    out["upper_bound"] = variant == "true"
-    return out
+    return lambda category, view: by_view.get((category, view), by_category.get(category, global_factor))
 
 
 # --------------------------------------------------------------------------- geometric cues
