@@ -10,7 +10,8 @@ from snakemake.utils import validate
 from realscale.references import GEOM_CUE_NAMES
 from realscale.methods import BASELINE_METHODS, BLEND_METHODS, LEARNED_METHODS
 from realscale.scale_model import METHODS
-from realscale.train import CUE_SETS, TrainConfig, train_config
+from realscale.cues import CUE_SETS
+from realscale.train import TrainConfig, train_config
 
 from workflow_utils import make_workdir, snakemake
 

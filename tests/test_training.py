@@ -10,25 +10,19 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+import torch
 
+from realscale.cross_validate import cross_validate
 from realscale.errors import ConfigError, InputError
 from realscale.evaluate import cv_summary
-from realscale.predict import predict_method
-from realscale.scale_model import CategoryPriors, PairData, ReferencePriors, load_model, predict_scale, priors_from_dict, save_model
-from realscale.train import (
-    PRIOR_FOLDS,
-    EarlyStopping,
-    Study,
-    TrainConfig,
-    cross_validate,
-    reference_metric_ml,
-    reference_priors,
-    train_method,
-    train_scale_model,
-    training_priors,
-)
 from realscale.folds import split_validation, stratified_folds
+from realscale.optim import Adam, EarlyStopping
+from realscale.predict import predict_method
+from realscale.priors import PRIOR_FOLDS, reference_metric_ml, reference_priors, training_priors
 from realscale.references import GEOM_CUE_NAMES
+from realscale.scale_model import CategoryPriors, PairData, ReferencePriors, load_model, predict_scale, priors_from_dict, save_model
+from realscale.study import Study
+from realscale.train import TrainConfig, train_method, train_scale_model, training_summary
 
 FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7, device="cpu")
 QUIET = lambda message: None  # noqa: E731
@@ -368,10 +362,6 @@ def test_pairwise_prior_needs_priors_and_geom_and_saves_them(tmp_path):
 
 @pytest.mark.parametrize("weight_decay", [0.0, 1e-3])
 def test_own_adam_and_step_schedule_match_torch_optim_bit_for_bit(weight_decay):
-    import torch
-
-    from realscale.train import Adam
-
     def run(make):
         torch.manual_seed(0)
         net = torch.nn.Sequential(torch.nn.Linear(6, 8), torch.nn.ReLU(), torch.nn.Linear(8, 1))
@@ -414,10 +404,6 @@ def test_own_adam_and_step_schedule_match_torch_optim_bit_for_bit(weight_decay):
 
 
 def test_training_summary_says_what_the_photos_were():
-    import pandas as pd
-
-    from realscale.train import training_summary
-
     photos = pd.DataFrame(
         {
             "item_id": ["a1", "a1", "b1", "e1"],

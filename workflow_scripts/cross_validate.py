@@ -5,10 +5,11 @@ from realscale.worker import hand_over
 hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
 
 from realscale import logs
+from realscale.cross_validate import cross_validate
 from realscale.evaluate import cv_summary, cv_summary_line
 from realscale.io import write_csv, write_json
 from realscale.render import inference_view_indices
-from realscale.train import cross_validate, study_of_job
+from realscale.study import study_of_job
 
 log = logs.configure(snakemake.log[0], "cross_validate")
 with logs.reported_errors(log):

@@ -5,7 +5,8 @@ from realscale.worker import hand_over
 hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
 
 from realscale import logs
-from realscale.train import study_of_job, train_method
+from realscale.study import study_of_job
+from realscale.train import train_method
 
 log = logs.configure(snakemake.log[0], "train")
 with logs.reported_errors(log):

@@ -36,10 +36,9 @@ from .foods import FoodSpec, load_foods, shape_families
 from .io import cell_text, load_image, read_json, write_json
 from .folds import stratified_folds, training_item_folds
 from .methods import BASELINE_METHODS, COIN_METHODS, PLATE_METHODS
-from .priors import ReferencePriors
+from .priors import ML_PER_CUBIC_METRE, ReferencePriors
 from .references import fit_ellipse_major_axis_px, load_references
 
-ML_PER_CUBIC_METRE = 1e6
 PLATE_PRIOR_VARIANTS: tuple[str, ...] = ("nominal", "true")
 
 

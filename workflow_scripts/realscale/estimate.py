@@ -18,11 +18,13 @@ import numpy as np
 from .errors import ConfigError, InputError
 from .io import atomic_path, image_size, load_image, load_npy, read_json, save_image, write_csv, write_json
 from .layout import ID_REGEX, check_item_id
+from .methods import BLEND_METHODS
+from .plausible import plausible_volume
 from .render import read_views
 from .segment import box_text, checked_box, parse_box, plate_in_photo, scaled_box
 
-# The workflow's parse imports this module (to find the photos in inputs/), so references (cv2)
-# and scale_model (torch) are imported inside the functions that need them.
+# The workflow's parse imports this module (to find the photos in inputs/), so references (cv2),
+# priors and blend (pandas) and scale_model (torch) are imported inside the functions that need them.
 
 Log = Callable[[str], None]
 
@@ -210,15 +212,11 @@ def estimate_photo(
     category's plausible range its nearest end (:mod:`.plausible`); ``model_volume_ml`` keeps
     the model's own number.
     """
-    # Deferred: the scale model brings torch (~3.5 s) and the blend pandas, which the other
-    # estimate jobs never need.
-    from .blend import WEIGHT, geometric_blend
-    from .methods import BLEND_METHODS
-    from .plausible import plausible_volume
-    from .priors import ReferencePriors
-    from .references import geom_cues
-    from .scale_model import PairData, load_model, predict_scale, write_real_scale_mesh
-    from .train import reference_metric_ml
+    # Deferred (the note at the top): the parse and the other estimate jobs need none of these.
+    from .blend import WEIGHT, geometric_blend  # pandas
+    from .priors import ReferencePriors, reference_metric_ml  # pandas, cv2
+    from .references import geom_cues  # cv2
+    from .scale_model import PairData, load_model, predict_scale, write_real_scale_mesh  # torch (~3.5 s)
 
     photo_meta = read_json(inputs.meta)
     model = load_model(inputs.model)
@@ -400,7 +398,7 @@ def estimate_figure(
     import matplotlib  # deferred (~1.5 s): only the figure draws
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # after use(): pyplot takes the backend at import
 
     answer = read_json(answer_json)
     photo = load_image(photo_png)

@@ -13,6 +13,8 @@ GEOM_METHODS: tuple[str, ...] = ("pairwise_geom", "pairwise_prior", "pairwise_re
 #: Learned methods that also read the coin-scaled food extent of the item's top and side photos
 #: (its other photos): not single-photo methods, like the coin_two_view baseline.
 TWO_VIEW_METHODS: tuple[str, ...] = ("pairwise_two_view",)
+#: Learned methods that predict relative to a prior volume, v = V_gt / V_prior (``priors``).
+PRIOR_METHODS: tuple[str, ...] = ("pairwise_prior", "pairwise_ref", "pairwise_two_view")
 #: Baselines scaled by a coin (or another reference object of kind "coin") in the photo.
 COIN_METHODS: tuple[str, ...] = ("coin_prior", "coin_ridge", "coin_two_view")
 #: Baselines scaled by the plate: its nominal diameter, or (an upper bound) its true one.

@@ -10,8 +10,10 @@ from typing import Callable, Sequence
 import numpy as np
 import pandas as pd
 
+from .cues import with_prior_cue
 from .errors import InputError
 from .evaluate import write_predictions
+from .priors import prior_volumes
 from .scale_model import (
     adapted_to,
     check_feature_stats,
@@ -21,7 +23,7 @@ from .scale_model import (
     uses_prior,
     write_real_scale_mesh,
 )
-from .train import Study, prior_volumes, with_prior_cue
+from .study import Study
 
 
 def predict_method(

@@ -3,8 +3,10 @@
 :class:`CategoryPriors`: the geometric mean of the training items' volumes per category
 (``pairwise_prior``). :class:`ReferencePriors`: the coin-scaled food area to the power 1.5,
 corrected per category and view (``coin_prior``, and ``pairwise_ref``'s prior). Both are fitted
-on training data only and saved with a model; neither needs torch, so the baseline job reads
-them without it.
+on training data only and saved with a model. :func:`fitted_priors` fits a method's priors on a
+study's training rows (out of fold for ``pairwise_ref``'s own training photos) and
+:func:`prior_volumes` reads V_prior back from saved ones. Nothing here needs torch, so the
+baseline and estimate jobs read it without it.
 """
 
 from __future__ import annotations
@@ -16,6 +18,15 @@ import numpy as np
 import pandas as pd
 
 from .errors import InputError
+from .io import cell_text
+from .methods import PRIOR_METHODS
+from .references import GEOM_CUE_NAMES
+from .seeding import rng_for
+
+#: Cubic metres to millilitres.
+ML_PER_CUBIC_METRE = 1e6
+#: Folds of the training items for pairwise_ref's out-of-fold priors of the training photos.
+PRIOR_FOLDS = 5
 
 
 @dataclass(frozen=True)
@@ -187,3 +198,79 @@ def _mean_by(values: pd.Series, *keys: pd.Series) -> dict[str, float]:
 def priors_from_dict(values: dict[str, Any]) -> CategoryPriors | ReferencePriors:
     """The saved priors of a checkpoint: reference priors where marked so, else category priors."""
     return ReferencePriors.from_dict(values) if values.get("kind") == "reference" else CategoryPriors.from_dict(values)
+
+
+# --------------------------------------------------------------------------- priors of a study's photos
+
+
+def fitted_priors(photos: pd.DataFrame, method: str, geom: np.ndarray | None, seed: int):
+    """A prior-relative method's priors fitted on the ``split == "train"`` rows and V_prior per
+    row (NaN without training rows); (None, None) for the other methods."""
+    if method not in PRIOR_METHODS:
+        return None, None
+    if method == "pairwise_ref":
+        return reference_priors(photos, reference_metric_ml(geom), seed)
+    priors = training_priors(photos)
+    return priors, priors.lookup(photos.category) if priors is not None else np.full(len(photos), np.nan)
+
+
+def training_priors(photos: pd.DataFrame) -> CategoryPriors | None:
+    """Category priors (mL) from the ``split == "train"`` rows, one gt volume per item; None without any.
+
+    Per category the geometric mean of its training items' gt volumes, and that of all training
+    items as the fallback.
+    """
+    train = photos[photos.split == "train"].drop_duplicates("item_id")
+    if train.empty:
+        return None
+    return CategoryPriors.from_items(train.category.astype(str), train.gt_volume_ml.to_numpy(dtype=float))
+
+
+def reference_metric_ml(geom: np.ndarray) -> np.ndarray:
+    """(food area in m^2, at the reference object's scale)^1.5 in mL per photo, from its cues;
+    NaN where the photo shows no reference object."""
+    geom = np.asarray(geom, dtype=np.float64)
+    shows = geom[:, GEOM_CUE_NAMES.index("has_ref")] > 0.5
+    log_area = geom[:, GEOM_CUE_NAMES.index("log_food_area_m2")]
+    return np.where(shows, np.exp(1.5 * log_area) * ML_PER_CUBIC_METRE, np.nan)
+
+
+def _views(photos: pd.DataFrame) -> np.ndarray:
+    return photos.view.map(cell_text).to_numpy() if "view" in photos else np.full(len(photos), "")
+
+
+def reference_priors(photos: pd.DataFrame, metric_ml: np.ndarray, seed: int):
+    """pairwise_ref's priors fitted on the ``split == "train"`` rows, and V_prior per row.
+
+    A training photo's V_prior is out of fold (fitted without the items of its fold, as a test
+    photo's never sees its own volume): in-fold, the prior would already hold the answer and the
+    network would learn to trust it more than it deserves. Other rows get the full fit, which is
+    the one saved with the model. Returns (None, NaN) without training rows.
+    """
+    train = (photos.split == "train").to_numpy()
+    if not train.any():
+        return None, np.full(len(photos), np.nan)
+    views, metric = _views(photos), np.asarray(metric_ml, dtype=float)
+
+    def fit(rows: np.ndarray) -> ReferencePriors:
+        return ReferencePriors.from_photos(
+            photos.category[rows], views[rows], metric[rows], photos.gt_volume_ml[rows], photos.item_id[rows]
+        )
+
+    full = fit(train)
+    prior = full.lookup(photos.category, views, metric)
+    items = np.array(sorted(set(photos.item_id[train].astype(str))))
+    fold_of = dict(zip(items, rng_for(seed, "prior-folds").permutation(len(items)) % PRIOR_FOLDS))
+    fold = photos.item_id.astype(str).map(fold_of).to_numpy()
+    for k in range(PRIOR_FOLDS):
+        held = train & (fold == k)
+        if held.any() and (train & ~held).any():
+            prior[held] = fit(train & ~held).lookup(photos.category, views, metric)[held]
+    return full, prior
+
+
+def prior_volumes(priors, photos: pd.DataFrame, geom: np.ndarray | None) -> np.ndarray:
+    """V_prior (mL) of every row of ``photos`` from fitted priors (a model's, at prediction)."""
+    if isinstance(priors, ReferencePriors):
+        return priors.lookup(photos.category, _views(photos), reference_metric_ml(geom))
+    return priors.lookup(photos.category.astype(str))

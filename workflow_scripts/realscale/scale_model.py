@@ -7,7 +7,7 @@ volume scale factor v = V_gt / V_recon (mL per canonical-unit^3); for the
 category's training prior (:class:`CategoryPriors`, stored with the model), and for the
 ``pairwise_ref`` extension relative to the photo's reference-object prior
 (:class:`ReferencePriors`: the coin-scaled food area, corrected per category and view). One model class
-and one training loop (``realscale.training``) serve every method; the method
+and one training loop (``realscale.train``) serve every method; the method
 name only selects which feature blocks form the input.
 
 Output bound: the network predicts log v through a scaled sigmoid,
@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import torch
 from torch import nn
 
@@ -34,14 +35,15 @@ from .errors import ConfigError, InputError
 from .io import atomic_path
 from .methods import GEOM_METHODS as GEOM_METHOD_NAMES
 from .methods import LEARNED_METHODS
-from .priors import CategoryPriors, ReferencePriors, priors_from_dict
+from .methods import PRIOR_METHODS as PRIOR_METHOD_NAMES
+from .priors import ML_PER_CUBIC_METRE, CategoryPriors, ReferencePriors, priors_from_dict
 
 #: Methods served by the model; each name selects the input blocks.
 METHODS: tuple[str, ...] = LEARNED_METHODS
 #: Methods whose input carries the explicit geometric cues ``geom``.
 GEOM_METHODS: frozenset[str] = frozenset(GEOM_METHOD_NAMES)
 #: Methods whose target is relative to a prior volume: v = V_gt / V_prior.
-PRIOR_METHODS: frozenset[str] = frozenset({"pairwise_prior", "pairwise_ref", "pairwise_two_view"})
+PRIOR_METHODS: frozenset[str] = frozenset(PRIOR_METHOD_NAMES)
 #: Methods whose input has no render block: one prediction per photo.
 PHOTO_ONLY_METHODS: frozenset[str] = frozenset({"image_only", "image_direct"})
 #: Checkpoint layout version; bump when the saved dict changes.
@@ -50,8 +52,6 @@ CHECKPOINT_FORMAT = 1
 MIN_FEATURE_STD = 1e-6
 #: Pairs per forward pass at prediction time (bounds memory, not results).
 PREDICT_CHUNK_PAIRS = 16384
-#: Cubic metres to millilitres.
-ML_PER_CUBIC_METRE = 1e6
 
 
 @dataclass
@@ -164,6 +164,18 @@ def scaled_volumes(method: str, v_hat: np.ndarray, v_recon: np.ndarray, v_prior:
     if method == "image_direct":
         return v_hat
     return v_hat * np.asarray(v_prior if uses_prior(method) else v_recon, dtype=float)
+
+
+def scale_target(method: str, photos: pd.DataFrame, prior_ml: np.ndarray | None) -> np.ndarray:
+    """What the model learns per photo, the inverse of :func:`scaled_volumes`: V_gt in mL
+    (image_direct), V_gt / V_prior (the prior-relative methods) or V_gt / V_recon."""
+    if method == "image_direct":
+        target = photos.gt_volume_ml.to_numpy(dtype=float)
+    elif uses_prior(method):
+        target = photos.gt_volume_ml.to_numpy(dtype=float) / prior_ml
+    else:
+        target = photos.gt_volume_ml.to_numpy(dtype=float) / photos.V_recon.to_numpy(dtype=float)
+    return target.astype(np.float32)
 
 
 #: How prediction standardizes the image features: the training photos' statistics, or the test photos' own.

@@ -1,6 +1,5 @@
-"""The train step: the study (every photo with its features, cues and pairing), the validation
-hold-out, and the training loop of the Real-Scale Module with its config and log table (the
-plots job draws the curves).
+"""The train step: the training loop of the Real-Scale Module, with its config and log table
+(the plots job draws the curves), and the train job that fits one method on a study.
 
 Defaults follow the paper (Vinod et al., "Size Matters"): Adam, 300 epochs,
 batch size 64, learning rate 1e-4, StepLR x0.7 every 10 epochs, normalized L1 loss,
@@ -16,47 +15,38 @@ import os
 import time
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Mapping
 
 import numpy as np
 import pandas as pd
 import torch
 
-from .dataset import load_sheets, recon_frames
+from .cues import CUE_SETS, cues_left_out, with_cues_only, with_prior_cue
 from .errors import ConfigError, InputError
-from .folds import split_validation, training_item_folds
+from .folds import split_validation
 from .io import cell_text, write_csv, write_json
-from .methods import TWO_VIEW_METHODS
-from .priors import CategoryPriors, ReferencePriors
+from .optim import Adam, EarlyStopping
+from .priors import CategoryPriors, prior_volumes
 from .references import GEOM_CUE_NAMES
 from .scale_model import (
-    ML_PER_CUBIC_METRE,
     FeatureTables,
     PairData,
     ScaleEnsemble,
     ScaleMLP,
     ScaleModel,
-    adapted_to,
-    check_feature_stats,
     check_method,
     check_targets,
     feature_standardization,
     input_dim,
     log_bounds_from_targets,
     normalized_l1,
-    predict_scale,
     predict_with_tables,
     save_model,
-    scaled_volumes,
     uses_geom,
     uses_prior,
 )
-from .seeding import rng_for, set_seed, stable_seed
-from .study import CUE_NAMES, read_study_table
-
-#: Named sets of cues for ``train.cues`` besides "all": ``no_plate`` leaves out every plate cue
-#: (synthfood's plates come in many sizes, so a model meant for real tables does without them).
-CUE_SETS: dict[str, tuple[str, ...]] = {"no_plate": tuple(name for name in GEOM_CUE_NAMES if "plate" not in name)}
+from .seeding import set_seed, stable_seed
+from .study import Study
 
 #: Aim for about this many log lines when ``log_every`` is 0 (auto).
 AUTO_LOG_LINES = 50
@@ -141,28 +131,6 @@ def resolve_device(name: str) -> torch.device:
         raise ConfigError(f"device: invalid {name!r}: {exc}") from exc
 
 
-@dataclass
-class EarlyStopping:
-    """The best validation loss so far, and whether ``patience`` epochs have passed without beating it.
-
-    Only a strictly lower, finite loss is an improvement; ``patience`` 0 never stops.
-    """
-
-    patience: int = 0
-    best_loss: float = math.inf
-    best_epoch: int = 0  # 0: no finite validation loss seen yet
-
-    def update(self, epoch: int, loss: float) -> bool:
-        """Record ``epoch``'s validation loss; True when it is the new best."""
-        if math.isfinite(loss) and loss < self.best_loss:
-            self.best_loss, self.best_epoch = float(loss), int(epoch)
-            return True
-        return False
-
-    def should_stop(self, epoch: int) -> bool:
-        return self.patience > 0 and self.best_epoch > 0 and epoch - self.best_epoch >= self.patience
-
-
 def _photo_indices(idx, n_photos: int, what: str) -> np.ndarray:
     idx = np.asarray(idx if idx is not None else [], dtype=np.int64).reshape(-1)
     if idx.size and (idx.min() < 0 or idx.max() >= n_photos):
@@ -194,6 +162,35 @@ def train_scale_model(
     K - 1 (member 0 is the single model of ``cfg.seed``), and history rows carry their ``member``.
     """
     cfg = cfg or TrainConfig()
+    train_idx, val_idx, target = _checked_inputs(data, train_idx, val_idx, method, cfg, priors)
+    device = resolve_device(cfg.device)
+    previous_threads = torch.get_num_threads()
+    torch.set_num_threads(cfg.threads)
+    try:
+        log_bounds = log_bounds_from_targets(target[train_idx], cfg.margin)
+        standardization = feature_standardization(data, method, train_idx)
+        tables = FeatureTables(data, method, device)
+        fits = []
+        for member in range(cfg.ensemble):
+            member_cfg = replace(cfg, seed=cfg.seed + member)
+            set_seed(member_cfg.seed)  # also turns on torch deterministic algorithms
+            # Built right after the seed: the weights' initialisation draws from it.
+            model = _new_model(data, method, cfg, log_bounds, standardization, device, priors)
+            if cfg.ensemble > 1:
+                log(f"ensemble member {member + 1}/{cfg.ensemble} (seed {member_cfg.seed})")
+            history, stopper = _fit(model, tables, target, train_idx, val_idx, member_cfg, device, log)
+            fit = {"seed": member_cfg.seed, "final_train_loss": history[-1]["train_loss"], **_stop_info(stopper, history, cfg)}
+            fits.append((model, history, fit))
+        model, history, summary = _one_model(fits, cfg)
+        model.info = _model_info(model, data, train_idx, val_idx, log_bounds, summary)
+        model.net.eval()
+        return model, history
+    finally:
+        torch.set_num_threads(previous_threads)
+
+
+def _checked_inputs(data: PairData, train_idx, val_idx, method: str, cfg: TrainConfig, priors):
+    """(train_idx, val_idx, float64 targets), once the config, the photos and their targets are valid."""
     cfg.validate()
     check_method(method)
     train_idx = _photo_indices(train_idx, data.n_photos, "train_idx")
@@ -206,72 +203,65 @@ def train_scale_model(
     check_targets(target[val_idx], val_idx)
     if uses_prior(method) and priors is None:
         raise InputError(f"method {method!r} predicts relative to prior volumes; pass the training priors")
+    return train_idx, val_idx, target
 
-    device = resolve_device(cfg.device)
-    previous_threads = torch.get_num_threads()
-    torch.set_num_threads(cfg.threads)
-    try:
-        log_lo, log_hi = log_bounds_from_targets(target[train_idx], cfg.margin)
-        geom_dim = data.geom_dim if uses_geom(method) else 0
-        standardization = feature_standardization(data, method, train_idx)
-        tables = FeatureTables(data, method, device)
-        fits = []
-        for member in range(cfg.ensemble):
-            member_cfg = replace(cfg, seed=cfg.seed + member)
-            set_seed(member_cfg.seed)  # also turns on torch deterministic algorithms
-            net = ScaleMLP(
-                input_dim(method, data.feat_dim),
-                tuple(cfg.hidden),
-                log_lo,
-                log_hi,
-                dropout=cfg.dropout,
-                geom_dim=geom_dim,
-                geom_width=cfg.geom_width,
-            )
-            net.set_standardization(*standardization)
-            net.to(device)
-            model = ScaleModel(
-                net=net,
-                method=method,
-                feat_dim=data.feat_dim,
-                geom_dim=geom_dim,
-                config={**asdict(cfg), "hidden": list(cfg.hidden)},
-                priors=priors if uses_prior(method) else None,
-            )
-            if cfg.ensemble > 1:
-                log(f"ensemble member {member + 1}/{cfg.ensemble} (seed {member_cfg.seed})")
-            history, stopper = _fit(model, tables, target, train_idx, val_idx, member_cfg, device, log)
-            fit = {"seed": member_cfg.seed, "final_train_loss": history[-1]["train_loss"], **_stop_info(stopper, history, cfg)}
-            fits.append((model, history, fit))
-        model, history, fit = fits[0]
-        summary = {key: value for key, value in fit.items() if key != "seed"}
-        if cfg.ensemble > 1:
-            # Each member's own fit; the ensemble has no single loss curve or best epoch.
-            members = [member_fit for _, _, member_fit in fits]
-            model = replace(model, net=ScaleEnsemble([member.net for member, _, _ in fits]))
-            history = [{**row, "member": k} for k, (_, rows, _) in enumerate(fits) for row in rows]
-            summary = {
-                "final_train_loss": float(np.mean([m["final_train_loss"] for m in members])),
-                "best_epoch": None, "best_val_loss": None, "stopped_epoch": None, "restored_best": False,
-                "members": members,
-            }
-        final_train_loss = summary.pop("final_train_loss")
-        model.info = {
-            "n_train_photos": int(train_idx.size),
-            "n_train_pairs": int(train_idx.size * data.n_views),
-            "n_val_photos": int(val_idx.size),
-            "n_views": data.n_views,
-            "final_train_loss": final_train_loss,
-            "log_bounds": [log_lo, log_hi],
-            **summary,
+
+def _new_model(data: PairData, method: str, cfg: TrainConfig, log_bounds, standardization, device, priors) -> ScaleModel:
+    """An untrained network for ``method``, standardized on the training photos, on ``device``."""
+    geom_dim = data.geom_dim if uses_geom(method) else 0
+    net = ScaleMLP(
+        input_dim(method, data.feat_dim),
+        tuple(cfg.hidden),
+        *log_bounds,
+        dropout=cfg.dropout,
+        geom_dim=geom_dim,
+        geom_width=cfg.geom_width,
+    )
+    net.set_standardization(*standardization)
+    net.to(device)
+    return ScaleModel(
+        net=net,
+        method=method,
+        feat_dim=data.feat_dim,
+        geom_dim=geom_dim,
+        config={**asdict(cfg), "hidden": list(cfg.hidden)},
+        priors=priors if uses_prior(method) else None,
+    )
+
+
+def _one_model(fits: list[tuple[ScaleModel, list[dict], dict]], cfg: TrainConfig):
+    """(model, history, fit summary) of the fitted members: the one member, or their ensemble."""
+    model, history, fit = fits[0]
+    summary = {key: value for key, value in fit.items() if key != "seed"}
+    if cfg.ensemble > 1:
+        # Each member's own fit; the ensemble has no single loss curve or best epoch.
+        members = [member_fit for _, _, member_fit in fits]
+        model = replace(model, net=ScaleEnsemble([member.net for member, _, _ in fits]))
+        history = [{**row, "member": k} for k, (_, rows, _) in enumerate(fits) for row in rows]
+        summary = {
+            "final_train_loss": float(np.mean([m["final_train_loss"] for m in members])),
+            "best_epoch": None, "best_val_loss": None, "stopped_epoch": None, "restored_best": False,
+            "members": members,
         }
-        if model.priors is not None:
-            categories = getattr(model.priors, "categories", model.priors)  # a ReferencePriors' fallback
-            model.info["category_priors_ml"] = dict(categories.by_category)
-        model.net.eval()
-        return model, history
-    finally:
-        torch.set_num_threads(previous_threads)
+    return model, history, summary
+
+
+def _model_info(model: ScaleModel, data: PairData, train_idx, val_idx, log_bounds, summary: dict) -> dict:
+    """The trained model's ``info``: what it was trained on and how the fit went."""
+    final_train_loss = summary.pop("final_train_loss")
+    info = {
+        "n_train_photos": int(train_idx.size),
+        "n_train_pairs": int(train_idx.size * data.n_views),
+        "n_val_photos": int(val_idx.size),
+        "n_views": data.n_views,
+        "final_train_loss": final_train_loss,
+        "log_bounds": list(log_bounds),
+        **summary,
+    }
+    if model.priors is not None:
+        categories = getattr(model.priors, "categories", model.priors)  # a ReferencePriors' fallback
+        info["category_priors_ml"] = dict(categories.by_category)
+    return info
 
 
 def _stop_info(stopper: EarlyStopping, history: list[dict], cfg: TrainConfig) -> dict:
@@ -284,59 +274,57 @@ def _stop_info(stopper: EarlyStopping, history: list[dict], cfg: TrainConfig) ->
     }
 
 
-class Adam:
-    """Adam with L2 weight decay and a StepLR schedule: ``torch.optim.Adam(fused=True)``'s update
-    and StepLR's decay, step for step.
+@dataclass
+class _Pairs:
+    """The training (photo, view) pairs as tensors on the device, and an epoch's batches."""
 
-    Written out because every torch.optim optimizer imports torch's compiler when it is
-    built, some 3 s per training process, more than the whole fit takes on a small dataset.
-    The fused kernel updates each parameter in one pass; the single-tensor update makes seven
-    over 1.4 M weights and took some 30% of a fit on the CPU.
-    """
+    photo: torch.Tensor  # photo row per pair
+    row: torch.Tensor  # render row per pair
+    target: torch.Tensor  # float32 target per pair
+    batch_size: int
+    starts: range  # first pair of each batch
+    weights: torch.Tensor  # float64 pairs per batch, for the pair-mean epoch loss
+    device: torch.device
 
-    def __init__(self, params, lr: float, weight_decay: float = 0.0, betas=(0.9, 0.999), eps: float = 1e-8,
-                 step_size: int = 1, gamma: float = 1.0):
-        self.params = [p for p in params if p.requires_grad]
-        self.lr, self.weight_decay, self.betas, self.eps = lr, weight_decay, betas, eps
-        self.step_size, self.gamma = step_size, gamma
-        self.epochs = 0
-        self.exp_avg = [torch.zeros_like(p) for p in self.params]
-        self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
-        # One step count per parameter, as a float tensor on its device: what the kernel reads.
-        self.state_steps = [torch.zeros((), dtype=torch.float32, device=p.device) for p in self.params]
-
-    def zero_grad(self) -> None:
-        for param in self.params:
-            param.grad = None
-
-    @torch.no_grad()
-    def step(self) -> None:
-        live = [k for k, param in enumerate(self.params) if param.grad is not None]
-        steps = [self.state_steps[k] for k in live]
-        for step in steps:
-            step.add_(1)
-        beta1, beta2 = self.betas
-        torch._fused_adam_(
-            [self.params[k] for k in live],
-            [self.params[k].grad for k in live],
-            [self.exp_avg[k] for k in live],
-            [self.exp_avg_sq[k] for k in live],
-            [],
-            steps,
-            lr=self.lr,
-            beta1=beta1,
-            beta2=beta2,
-            weight_decay=self.weight_decay,
-            eps=self.eps,
-            amsgrad=False,
-            maximize=False,
+    @classmethod
+    def of(cls, tables: FeatureTables, target: np.ndarray, train_idx: np.ndarray, batch_size: int, device) -> _Pairs:
+        n_views = tables.n_views
+        n_pairs = train_idx.size * n_views
+        photo = torch.as_tensor(np.repeat(train_idx, n_views), device=device)
+        view = torch.as_tensor(np.tile(np.arange(n_views), train_idx.size), device=device)
+        starts = range(0, n_pairs, batch_size)
+        return cls(
+            photo=photo,
+            row=tables.render_rows(photo, view),
+            target=torch.as_tensor(target[np.repeat(train_idx, n_views)], dtype=torch.float32, device=device),
+            batch_size=batch_size,
+            starts=starts,
+            weights=torch.tensor([min(batch_size, n_pairs - s) for s in starts], dtype=torch.float64, device=device),
+            device=device,
         )
 
-    def end_epoch(self) -> None:
-        """StepLR: the learning rate times gamma every ``step_size`` epochs (multiplied, as StepLR does)."""
-        self.epochs += 1
-        if self.epochs % self.step_size == 0:
-            self.lr *= self.gamma
+    def __len__(self) -> int:
+        return len(self.photo)
+
+
+@dataclass
+class _FeatureNoise:
+    """Gaussian feature augmentation of std ``feature_noise`` in standardized units."""
+
+    std: torch.Tensor  # in raw units: feature_noise / feat_scale
+    generator: torch.Generator
+    device: torch.device
+
+    @classmethod
+    def of(cls, cfg: TrainConfig, net: ScaleMLP, device) -> _FeatureNoise | None:
+        if not cfg.feature_noise > 0:
+            return None
+        generator = torch.Generator(device=device).manual_seed(stable_seed(cfg.seed, "feature_noise"))
+        return cls(std=cfg.feature_noise / net.feat_scale, generator=generator, device=device)
+
+    def added_to(self, feats: torch.Tensor) -> torch.Tensor:
+        noise = torch.randn(feats.shape, generator=self.generator, device=self.device, dtype=feats.dtype)
+        return feats + noise * self.std
 
 
 def _fit(
@@ -355,74 +343,36 @@ def _fit(
     photos and ``cfg.restore_best`` holds, else with the last epoch's.
     """
     net = model.net
-    n_views = tables.n_views
-    n_pairs = train_idx.size * n_views
-    pair_photo = torch.as_tensor(np.repeat(train_idx, n_views), device=device)
-    pair_view = torch.as_tensor(np.tile(np.arange(n_views), train_idx.size), device=device)
-    pair_row = tables.render_rows(pair_photo, pair_view)
-    pair_target = torch.as_tensor(target[np.repeat(train_idx, n_views)], dtype=torch.float32, device=device)
-    starts = range(0, n_pairs, cfg.batch_size)
-    batch_sizes = torch.tensor(
-        [min(cfg.batch_size, n_pairs - s) for s in starts], dtype=torch.float64, device=device
-    )  # weights for the pair-mean epoch loss
+    pairs = _Pairs.of(tables, target, train_idx, cfg.batch_size, device)
     optimizer = Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay, step_size=cfg.step_size, gamma=cfg.gamma)
     shuffle = torch.Generator().manual_seed(stable_seed(cfg.seed, "shuffle"))
-    log_every = cfg.log_every or max(1, cfg.epochs // AUTO_LOG_LINES)
-    val_target = target[val_idx]
     stopper = EarlyStopping(patience=int(cfg.patience) if val_idx.size else 0)
     best_state = None
-    # Noise of std feature_noise in standardized units is feature_noise / feat_scale in raw units.
-    noise_std = noise_gen = None
-    if cfg.feature_noise > 0:
-        noise_std = cfg.feature_noise / net.feat_scale
-        noise_gen = torch.Generator(device=device).manual_seed(stable_seed(cfg.seed, "feature_noise"))
+    noise = _FeatureNoise.of(cfg, net, device)
     if cfg.patience and not val_idx.size:
         log(f"patience {cfg.patience} ignored: no validation photos, so training runs all {cfg.epochs} epochs")
     log(
-        f"training {model.method}: {train_idx.size} photos x {n_views} views = {n_pairs} pairs, "
+        f"training {model.method}: {train_idx.size} photos x {tables.n_views} views = {len(pairs)} pairs, "
         f"{sum(p.numel() for p in net.parameters())} parameters, device {device}"
     )
     history = []
     for epoch in range(1, cfg.epochs + 1):
         started = time.perf_counter()
         lr = optimizer.lr
-        net.train()
-        # Shuffle the pair tables once per epoch so each batch is a slice (a view), not a gather.
-        order = torch.randperm(n_pairs, generator=shuffle).to(device)
-        photos, rows, targets = pair_photo[order], pair_row[order], pair_target[order]
-        batch_losses = []
-        for start in starts:
-            stop = start + cfg.batch_size
-            feats, geom = tables.gather(photos[start:stop], rows[start:stop])
-            if noise_std is not None:  # feature augmentation, in standardized units
-                noise = torch.randn(feats.shape, generator=noise_gen, device=device, dtype=feats.dtype)
-                feats = feats + noise * noise_std
-            loss = normalized_l1(torch.exp(net(feats, geom)), targets[start:stop])
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            batch_losses.append(loss.detach())
-        optimizer.end_epoch()
-        train_loss = float((torch.stack(batch_losses).double() * batch_sizes).sum()) / n_pairs
+        train_loss = _train_epoch(net, tables, pairs, optimizer, shuffle, noise)
         if not math.isfinite(train_loss):
             raise RuntimeError(
                 f"training {model.method}: loss became {train_loss} at epoch {epoch} (lr {lr:g}); "
                 "lower the learning rate or check the features"
             )
-        val_loss = float("nan")
-        if val_idx.size:
-            v_hat, _ = predict_with_tables(model, tables, val_idx)
-            val_loss = float(np.mean(np.abs(val_target - v_hat) / val_target))
-            if stopper.update(epoch, val_loss) and cfg.restore_best:
-                best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
-        seconds = time.perf_counter() - started
+        val_loss = _validation_loss(model, tables, target, val_idx)
+        if val_idx.size and stopper.update(epoch, val_loss) and cfg.restore_best:
+            best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
         history.append(
-            {"epoch": epoch, "train_loss": train_loss, "val_loss": val_loss, "lr": lr, "seconds": seconds}
+            {"epoch": epoch, "train_loss": train_loss, "val_loss": val_loss, "lr": lr, "seconds": time.perf_counter() - started}
         )
         stopping = stopper.should_stop(epoch)
-        if epoch % log_every == 0 or epoch in (1, cfg.epochs) or stopping:
-            val_text = f" val_loss {val_loss:.4f}" if val_idx.size else ""
-            log(f"epoch {epoch}/{cfg.epochs} loss {train_loss:.4f}{val_text} lr {lr:.3g} {seconds:.2f}s")
+        _log_epoch(history[-1], cfg, val_idx.size > 0, stopping, log)
         if stopping:
             log(
                 f"early stop at epoch {epoch}: no val improvement for {cfg.patience} epochs "
@@ -435,6 +385,45 @@ def _fit(
     return history, stopper
 
 
+def _train_epoch(net: ScaleMLP, tables: FeatureTables, pairs: _Pairs, optimizer: Adam, shuffle, noise) -> float:
+    """One pass over the training pairs in shuffled batches; the pair-mean training loss."""
+    net.train()
+    # Shuffle the pair tables once per epoch so each batch is a slice (a view), not a gather.
+    order = torch.randperm(len(pairs), generator=shuffle).to(pairs.device)
+    photos, rows, targets = pairs.photo[order], pairs.row[order], pairs.target[order]
+    batch_losses = []
+    for start in pairs.starts:
+        stop = start + pairs.batch_size
+        feats, geom = tables.gather(photos[start:stop], rows[start:stop])
+        if noise is not None:
+            feats = noise.added_to(feats)
+        loss = normalized_l1(torch.exp(net(feats, geom)), targets[start:stop])
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        batch_losses.append(loss.detach())
+    optimizer.end_epoch()
+    return float((torch.stack(batch_losses).double() * pairs.weights).sum()) / len(pairs)
+
+
+def _validation_loss(model: ScaleModel, tables: FeatureTables, target: np.ndarray, val_idx: np.ndarray) -> float:
+    """Normalized L1 of the view-averaged v_hat over the validation photos; NaN without any."""
+    if not val_idx.size:
+        return float("nan")
+    v_hat, _ = predict_with_tables(model, tables, val_idx)
+    val_target = target[val_idx]
+    return float(np.mean(np.abs(val_target - v_hat) / val_target))
+
+
+def _log_epoch(row: dict, cfg: TrainConfig, validated: bool, stopping: bool, log: Callable[[str], None]) -> None:
+    """Log every ``log_every`` epochs (auto: about AUTO_LOG_LINES lines), the first, the last and a stop."""
+    epoch = row["epoch"]
+    log_every = cfg.log_every or max(1, cfg.epochs // AUTO_LOG_LINES)
+    if epoch % log_every == 0 or epoch in (1, cfg.epochs) or stopping:
+        val_text = f" val_loss {row['val_loss']:.4f}" if validated else ""
+        log(f"epoch {epoch}/{cfg.epochs} loss {row['train_loss']:.4f}{val_text} lr {row['lr']:.3g} {row['seconds']:.2f}s")
+
+
 def write_train_log(history: list[dict], csv_path: str | os.PathLike) -> None:
     """Write the per-epoch history (epoch, train_loss, val_loss, lr, seconds, and an ensemble's
     member) as CSV, atomically."""
@@ -445,176 +434,6 @@ def write_train_log(history: list[dict], csv_path: str | os.PathLike) -> None:
 
 
 # --------------------------------------------------------------------------- the train job
-
-
-@dataclass
-class Study:
-    """Every photo of the dataset with its pairing, ready for the Real-Scale Module."""
-
-    photos: pd.DataFrame  # one row per photo: item_id, frame_id, category, split, headline, pair_frame, V_recon, gt_volume_ml
-    data: object  # scale_model.PairData
-    priors: object = None  # CategoryPriors or ReferencePriors of the train rows (prior-relative methods only)
-    prior_ml: np.ndarray | None = None  # V_prior per photo row for training (out of fold for pairwise_ref's train rows)
-
-    def index(self, split: str, headline_only: bool = False) -> np.ndarray:
-        rows = self.photos.split == split
-        if headline_only:
-            rows &= self.photos.headline
-        return np.flatnonzero(rows.to_numpy())
-
-
-def load_study(
-    table_path: str,
-    items_csv: str,
-    frames_csv: str,
-    recon_frames_setting,
-    seed: int,
-    method: str,
-    split: str | None = None,
-) -> Study:
-    """The study table's rows for the sheets' photos, each paired with its item's reconstructed frame.
-
-    ``split`` keeps only that split's photos (prediction needs no training rows).
-    """
-    items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
-    if split is not None:
-        frames = frames[frames.split == split].reset_index(drop=True)
-    table = read_study_table(table_path)
-    photo_rows = table.photo_rows(list(zip(frames.item_id, frames.frame_id)), table_path)
-    # Every reconstructed frame of the photos' items, item by item, as the table stores them.
-    item_frames = {item: sorted(group.frame_id) for item, group in frames.groupby("item_id")}
-    render_keys = [
-        (item, frame)
-        for item in sorted(item_frames)
-        for frame in recon_frames(item, item_frames[item], recon_frames_setting, seed)
-    ]
-    render_rows = table.render_rows(render_keys, table_path)
-    render_row = {key: row for row, key in enumerate(render_keys)}
-    pairs = list(zip(frames.item_id, frames.pair_frame))
-    for item, frame in pairs:
-        if (item, frame) not in render_row:
-            raise InputError("no render features for this frame's pair (is it in the workflow's inputs?)", item=item, frame=frame)
-    v_recon = dict(zip(render_keys, table.v_recon[render_rows]))
-    frames["V_recon"] = [float(v_recon[key]) for key in pairs]
-    frames["gt_volume_ml"] = items.loc[frames.item_id, "gt_volume_ml"].to_numpy(dtype=float)
-    geom = None
-    if uses_geom(method):
-        width = len(CUE_NAMES) if method in TWO_VIEW_METHODS else len(GEOM_CUE_NAMES)
-        geom = table.cues[photo_rows, :width]
-    # Relative to priors fitted on the train rows; NaN where there are none (a test-only study,
-    # whose predictions use the priors stored in the model).
-    priors, prior_ml = fitted_priors(frames, method, geom, seed)
-    data = PairData(
-        photo_feats=table.photo_feats[photo_rows].astype(np.float32),
-        render_feats=table.render_feats[render_rows].astype(np.float32),
-        photo_render=np.array([render_row[key] for key in pairs], dtype=np.int64),
-        target=scale_target(method, frames, prior_ml),
-        geom=None if geom is None else geom.astype(np.float32),
-    )
-    return Study(photos=frames.reset_index(drop=True), data=data, priors=priors, prior_ml=prior_ml)
-
-
-def scale_target(method: str, photos: pd.DataFrame, prior_ml: np.ndarray | None) -> np.ndarray:
-    """What the model learns per photo: V_gt in mL (image_direct), V_gt / V_prior (the
-    prior-relative methods) or V_gt / V_recon."""
-    if method == "image_direct":
-        target = photos.gt_volume_ml.to_numpy(dtype=float)
-    elif uses_prior(method):
-        target = photos.gt_volume_ml.to_numpy(dtype=float) / prior_ml
-    else:
-        target = photos.gt_volume_ml.to_numpy(dtype=float) / photos.V_recon.to_numpy(dtype=float)
-    return target.astype(np.float32)
-
-
-def fitted_priors(photos: pd.DataFrame, method: str, geom: np.ndarray | None, seed: int):
-    """A prior-relative method's priors fitted on the ``split == "train"`` rows and V_prior per
-    row (NaN without training rows); (None, None) for the other methods."""
-    if not uses_prior(method):
-        return None, None
-    if method == "pairwise_ref":
-        return reference_priors(photos, reference_metric_ml(geom), seed)
-    priors = training_priors(photos)
-    return priors, priors.lookup(photos.category) if priors is not None else np.full(len(photos), np.nan)
-
-
-def study_of_job(inputs, params, method: str) -> Study:
-    """:func:`load_study` on a train, predict or CV job's named inputs (``study``,
-    ``item_sheet``, ``frame_sheet``) and params (``recon_frames``, ``seed``, optional ``split``)."""
-    return load_study(
-        inputs.study,
-        inputs.item_sheet,
-        inputs.frame_sheet,
-        params.recon_frames,
-        params.seed,
-        method,
-        split=params.get("split"),
-    )
-
-
-def training_priors(photos: pd.DataFrame):
-    """Category priors (mL) from the ``split == "train"`` rows, one gt volume per item; None without any.
-
-    Returns a :class:`scale_model.CategoryPriors`: per category the geometric mean of its
-    training items' gt volumes, and that of all training items as the fallback.
-    """
-    train = photos[photos.split == "train"].drop_duplicates("item_id")
-    if train.empty:
-        return None
-    return CategoryPriors.from_items(train.category.astype(str), train.gt_volume_ml.to_numpy(dtype=float))
-
-
-#: Folds of the training items for pairwise_ref's out-of-fold priors of the training photos.
-PRIOR_FOLDS = 5
-
-
-def reference_metric_ml(geom: np.ndarray) -> np.ndarray:
-    """(food area in m^2, at the reference object's scale)^1.5 in mL per photo, from its cues;
-    NaN where the photo shows no reference object."""
-    geom = np.asarray(geom, dtype=np.float64)
-    shows = geom[:, GEOM_CUE_NAMES.index("has_ref")] > 0.5
-    log_area = geom[:, GEOM_CUE_NAMES.index("log_food_area_m2")]
-    return np.where(shows, np.exp(1.5 * log_area) * ML_PER_CUBIC_METRE, np.nan)
-
-
-def _views(photos: pd.DataFrame) -> np.ndarray:
-    return photos.view.map(cell_text).to_numpy() if "view" in photos else np.full(len(photos), "")
-
-
-def reference_priors(photos: pd.DataFrame, metric_ml: np.ndarray, seed: int):
-    """pairwise_ref's priors fitted on the ``split == "train"`` rows, and V_prior per row.
-
-    A training photo's V_prior is out of fold (fitted without the items of its fold, as a test
-    photo's never sees its own volume): in-fold, the prior would already hold the answer and the
-    network would learn to trust it more than it deserves. Other rows get the full fit, which is
-    the one saved with the model. Returns (None, NaN) without training rows.
-    """
-    train = (photos.split == "train").to_numpy()
-    if not train.any():
-        return None, np.full(len(photos), np.nan)
-    views, metric = _views(photos), np.asarray(metric_ml, dtype=float)
-
-    def fit(rows: np.ndarray) -> ReferencePriors:
-        return ReferencePriors.from_photos(
-            photos.category[rows], views[rows], metric[rows], photos.gt_volume_ml[rows], photos.item_id[rows]
-        )
-
-    full = fit(train)
-    prior = full.lookup(photos.category, views, metric)
-    items = np.array(sorted(set(photos.item_id[train].astype(str))))
-    fold_of = dict(zip(items, rng_for(seed, "prior-folds").permutation(len(items)) % PRIOR_FOLDS))
-    fold = photos.item_id.astype(str).map(fold_of).to_numpy()
-    for k in range(PRIOR_FOLDS):
-        held = train & (fold == k)
-        if held.any() and (train & ~held).any():
-            prior[held] = fit(train & ~held).lookup(photos.category, views, metric)[held]
-    return full, prior
-
-
-def prior_volumes(priors, photos: pd.DataFrame, geom: np.ndarray | None) -> np.ndarray:
-    """V_prior (mL) of every row of ``photos`` from fitted priors (a model's, at prediction)."""
-    if isinstance(priors, ReferencePriors):
-        return priors.lookup(photos.category, _views(photos), reference_metric_ml(geom))
-    return priors.lookup(photos.category.astype(str))
 
 
 def train_config(train_config: Mapping, threads: int):
@@ -652,7 +471,7 @@ def train_method(
 
     cfg = train_config(train_cfg, threads)
     cfg.validate()
-    train_idx, val_idx = _validation_split(study.photos, study.index("train"), cfg)
+    train_idx, val_idx = validation_holdout(study.photos, study.index("train"), cfg)
     if cfg.val_fraction > 0:
         n_items = study.photos.item_id.iloc[val_idx].nunique()
         log(f"{method}: {n_items} training items ({len(val_idx)} photos) held out for validation")
@@ -690,64 +509,12 @@ def training_data(data, method: str, cfg: TrainConfig, prior_ml: np.ndarray | No
     return data
 
 
-def _validation_split(photos: pd.DataFrame, rows: np.ndarray, cfg: TrainConfig) -> tuple[np.ndarray, np.ndarray]:
+def validation_holdout(photos: pd.DataFrame, rows: np.ndarray, cfg: TrainConfig) -> tuple[np.ndarray, np.ndarray]:
     """``rows`` split into (fit, validation) by ``cfg.val_fraction`` (no validation when 0)."""
     if cfg.val_fraction <= 0:
         return rows, np.zeros(0, dtype=np.int64)
     fit_rows, val_rows = split_validation(photos.iloc[rows], cfg.val_fraction, cfg.seed)
     return rows[fit_rows], rows[val_rows]
-
-
-def cross_validate(
-    study: Study,
-    method: str,
-    train_cfg: Mapping,
-    threads: int,
-    folds: int,
-    view_idx: np.ndarray,
-    feature_stats: str = "train",
-    seed: int = 0,
-    log: Callable[[str], None] = print,
-) -> pd.DataFrame:
-    """Item-wise ``folds``-fold cross-validation of ``method`` and its settings on the training items.
-
-    Each fold's items are held out: the priors, the validation hold-out and the fit see only
-    the other folds, as a test item is never seen by train. The test split is never read,
-    so settings can be chosen by this figure. ``seed`` is the workflow's (the study's), which
-    draws pairwise_ref's prior folds as :func:`load_study` does; the train seed draws the CV
-    folds, stratified by category (:func:`realscale.folds.stratified_folds`). Returns the
-    held-out photos' predictions (``fold``, ``V_est_ml``, ``gt_volume_ml``, ...), one row per photo.
-    """
-    check_feature_stats(feature_stats)
-    cfg = train_config(train_cfg, threads)
-    cfg.validate()
-    photos = study.photos
-    is_train = (photos.split == "train").to_numpy()
-    fold = training_item_folds(photos, folds, cfg.seed)
-    parts = []
-    for k in range(folds):
-        held = fold == k
-        fitted = photos.assign(split=np.where(is_train & ~held, "train", "held_out"))
-        priors, prior_ml = fitted_priors(fitted, method, study.data.geom, seed)
-        data = replace(study.data, target=scale_target(method, fitted, prior_ml))
-        data = training_data(data, method, cfg, prior_ml)
-        fit_idx, val_idx = _validation_split(fitted, np.flatnonzero(is_train & ~held), cfg)
-        started = time.perf_counter()
-        model, _ = train_scale_model(data, fit_idx, method, cfg, log=lambda _: None, val_idx=val_idx, priors=priors)
-        idx = np.flatnonzero(held)
-        if feature_stats == "test":
-            model = adapted_to(model, data, idx)
-        v_hat, _ = predict_scale(model, data, idx, view_idx)
-        rows = photos.iloc[idx]
-        v_est = scaled_volumes(method, v_hat, rows.V_recon, None if prior_ml is None else prior_ml[idx])
-        part = rows[["item_id", "frame_id", "category"]].assign(fold=k, V_est_ml=v_est, gt_volume_ml=rows.gt_volume_ml)
-        ape = np.abs(part.V_est_ml - part.gt_volume_ml) / part.gt_volume_ml
-        log(
-            f"{method}: fold {k + 1}/{folds}, {rows.item_id.nunique()} held-out items: MAPE {100 * ape.mean():.1f}% "
-            f"per photo ({time.perf_counter() - started:.0f} s)"
-        )
-        parts.append(part)
-    return pd.concat(parts).reset_index(drop=True)
 
 
 def training_summary(photos: pd.DataFrame) -> dict:
@@ -770,36 +537,3 @@ def training_summary(photos: pd.DataFrame) -> dict:
         "share_with_reference_object": round(float((refs != "").mean()), 4) if len(photos) else 0.0,
         "reference_objects": sorted(set(refs) - {""}),
     }
-
-
-def cues_left_out(keep: Sequence[str]) -> list[str]:
-    """The names of GEOM_CUE_NAMES not in ``keep``, in cue order."""
-    kept = set(keep)
-    return [name for name in GEOM_CUE_NAMES if name not in kept]
-
-
-def with_cues_only(data, keep: Sequence[str]):
-    """The study's pairs with every geometric cue outside ``keep`` set to 0 for training.
-
-    Cues after the first len(GEOM_CUE_NAMES) columns (pairwise_two_view's) are kept. A cue
-    constant over the training photos is switched off by the model's standardization
-    (``ScaleMLP.set_standardization``), so its value at prediction time can never matter: the
-    choice lives in the trained model, and prediction needs no setting of its own.
-    """
-    geom = np.array(data.geom, dtype=np.float32, copy=True)
-    # pairwise_two_view's item cues follow the photo's own; train.cues names only the latter.
-    if geom.ndim != 2 or geom.shape[1] < len(GEOM_CUE_NAMES):
-        raise InputError(f"train.cues: the cue table has shape {geom.shape}, not (photos, >= {len(GEOM_CUE_NAMES)})")
-    geom[:, [GEOM_CUE_NAMES.index(name) for name in cues_left_out(keep)]] = 0.0
-    return replace(data, geom=geom)
-
-
-def with_prior_cue(data, prior_ml):
-    """The study's pairs with log V_prior (one per photo row, mL) appended to each photo's cues.
-
-    A prior-relative model predicts log(V / V_prior); with the prior itself as a cue, a food
-    that is small for its category (a small coin-scaled area for a large prior) is a linear
-    read-out rather than a category lookup the network must learn from 75 items.
-    """
-    column = np.log(np.asarray(prior_ml, dtype=np.float64)).astype(np.float32)[:, None]
-    return replace(data, geom=np.hstack([np.asarray(data.geom, np.float32), column]))
