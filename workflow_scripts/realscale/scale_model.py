@@ -27,14 +27,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import torch
 from torch import nn
 
 from .errors import ConfigError, InputError
 from .io import atomic_path
 from .methods import BY_NAME, LEARNED_METHODS
-from .units import ML_PER_CUBIC_METRE
 from .priors import CategoryPriors, ReferencePriors, priors_from_dict
+from .units import ML_PER_CUBIC_METRE
 
 #: Methods served by the model; each name selects the input blocks (methods.TABLE).
 METHODS: tuple[str, ...] = LEARNED_METHODS
@@ -161,6 +162,18 @@ def scaled_volumes(method: str, v_hat: np.ndarray, v_recon: np.ndarray, v_prior:
     if predicts_volume(method):
         return v_hat
     return v_hat * np.asarray(v_prior if uses_prior(method) else v_recon, dtype=float)
+
+
+def scale_target(method: str, photos: pd.DataFrame, prior_ml: np.ndarray | None) -> np.ndarray:
+    """What the model learns per photo, the inverse of :func:`scaled_volumes`: V_gt in mL
+    (image_direct), V_gt / V_prior (the prior-relative methods) or V_gt / V_recon."""
+    if predicts_volume(method):
+        target = photos.gt_volume_ml.to_numpy(dtype=float)
+    elif uses_prior(method):
+        target = photos.gt_volume_ml.to_numpy(dtype=float) / prior_ml
+    else:
+        target = photos.gt_volume_ml.to_numpy(dtype=float) / photos.V_recon.to_numpy(dtype=float)
+    return target.astype(np.float32)
 
 
 #: How prediction standardizes the image features: the training photos' statistics, or the test photos' own.

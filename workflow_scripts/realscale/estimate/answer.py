@@ -14,10 +14,9 @@ from ..errors import ConfigError
 from ..io import load_image, load_npy, read_json, write_json
 from ..methods import BLEND_METHODS
 from ..plausible import plausible_volume
-from ..priors import ReferencePriors
+from ..priors import ReferencePriors, reference_metric_ml
 from ..references import geom_cues
 from ..scale_model import PairData, load_model, predict_scale, write_real_scale_mesh
-from ..train import reference_metric_ml
 from .given import Reference
 
 Log = Callable[[str], None]
