@@ -13,7 +13,7 @@ from PIL import Image
 from realscale import extents, references, study
 from realscale.dataset import recon_frames
 from realscale.errors import InputError
-from realscale.study import load_study
+from realscale.method_study import load_study
 
 DIM, VIEWS, SEED = 4, 3, 0
 # item: (split, category, gt mL, food side px per frame)

@@ -21,7 +21,7 @@ from realscale.predict import predict_method
 from realscale.priors import PRIOR_FOLDS, reference_metric_ml, reference_priors, training_priors
 from realscale.references import GEOM_CUE_NAMES
 from realscale.scale_model import CategoryPriors, PairData, ReferencePriors, load_model, predict_scale, priors_from_dict, save_model
-from realscale.study import Study
+from realscale.method_study import Study
 from realscale.train import TrainConfig, train_method, train_scale_model, training_summary
 
 FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7, device="cpu")

@@ -9,7 +9,7 @@ from realscale.cross_validate import cross_validate
 from realscale.evaluate import cv_summary, cv_summary_line
 from realscale.io import write_csv, write_json
 from realscale.render import inference_view_indices
-from realscale.study import study_of_job
+from realscale.method_study import study_of_job
 
 log = logs.configure(snakemake.log[0], "cross_validate")
 with logs.reported_errors(log):

@@ -7,7 +7,7 @@ hand_over(snakemake)  # into the run's warm worker, if it has one, before the he
 from realscale import logs
 from realscale.predict import predict_method
 from realscale.render import inference_view_indices
-from realscale.study import study_of_job
+from realscale.method_study import study_of_job
 
 log = logs.configure(snakemake.log[0], "predict")
 with logs.reported_errors(log):

@@ -5,7 +5,7 @@ from realscale.worker import hand_over
 hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
 
 from realscale import logs
-from realscale.study import study_of_job
+from realscale.method_study import study_of_job
 from realscale.train import train_method
 
 log = logs.configure(snakemake.log[0], "train")

@@ -18,7 +18,7 @@ import pandas as pd
 from .folds import training_item_folds
 from .priors import fitted_priors
 from .scale_model import adapted_to, check_feature_stats, predict_scale, scale_target, scaled_volumes
-from .study import Study
+from .method_study import Study
 from .train import train_config, train_scale_model, training_data, validation_holdout
 
 

@@ -24,7 +24,7 @@ from .scale_model import (
     uses_prior,
     write_real_scale_mesh,
 )
-from .study import Study
+from .method_study import Study
 
 
 def predict_method(

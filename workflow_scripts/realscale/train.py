@@ -46,7 +46,7 @@ from .scale_model import (
     uses_prior,
 )
 from .seeding import set_seed, stable_seed
-from .study import Study
+from .method_study import Study
 
 #: Aim for about this many log lines when ``log_every`` is 0 (auto).
 AUTO_LOG_LINES = 50
