@@ -7,7 +7,7 @@ other adapters stage theirs from their source files.
 from pathlib import Path
 
 from realscale.adapters import has
-from realscale.checks import gate_paths, write_usable_items
+from realscale.layout import gate_paths
 
 ITEM_INPUTS = [PLAN.gate_inputs(item) for item in PLAN.items.item_id]
 GATE_FILES = [path for row in ITEM_INPUTS for path in gate_paths(row)]
@@ -126,6 +126,9 @@ checkpoint usable_items:
         "logs/usable_items.log",
     localrule: True
     run:
+        # here, not at the top: the item checks read meshes (trimesh), which the parse need not
+        from realscale.checks import write_usable_items
+
         count = write_usable_items(input[0], output[0])
         Path(log[0]).write_text(f"{count} items passed their checks\n")
 

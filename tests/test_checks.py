@@ -127,7 +127,8 @@ def test_checked_items_rereads_only_what_changed(good_item, tmp_path):
 
 
 def test_checked_items_records_a_missing_file(good_item, tmp_path):
-    from realscale.checks import checked_items, gate_paths
+    from realscale.checks import checked_items
+    from realscale.layout import gate_paths
 
     missing = str(tmp_path / "nowhere.png")
     item = {"item_id": "apple_000", "frame_ids": ["f00"], "photos": [missing]}

@@ -19,9 +19,8 @@ from realscale.scale_model import (
     normalized_l1,
     predict_scale,
     save_model,
-    scale_to_metres,
-    write_real_scale_mesh,
 )
+from realscale.real_scale_mesh import scale_to_metres, write_real_scale_mesh
 from realscale.train import TrainConfig, train_scale_model, write_train_log
 
 FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7, device="cpu")

@@ -7,7 +7,7 @@ hand_over(snakemake)  # into the run's warm worker, if it has one, before the he
 from pathlib import Path
 
 from realscale import logs
-from realscale.predict import write_real_scale_meshes
+from realscale.real_scale_mesh import write_real_scale_meshes
 
 log = logs.configure(snakemake.log[0], "real_scale_meshes")
 with logs.reported_errors(log):

@@ -24,6 +24,7 @@ import numpy as np
 from PIL import Image
 
 from .errors import InputError
+from .optional import optional_import
 
 # A pixel filter this narrow makes each pixel one point sample: hard mask edges.
 POINT_FILTER_WIDTH_PX = 0.01
@@ -31,12 +32,9 @@ WORLD_UP = (0.0, 0.0, 1.0)
 
 
 def import_bpy():
-    """Import Blender's Python module with a clear error if it is missing."""
-    try:
-        import bpy  # noqa: PLC0415 (heavy import, deferred on purpose)
-    except ImportError as exc:  # pragma: no cover - environment problem
-        raise ImportError("the render stages need Blender as a module: pip install bpy==5.0.1") from exc
-    return bpy
+    """Blender's Python module, imported when a render stage first needs it (the renders' light
+    readers, such as :func:`render.read_views`, share this package), with a clear error if it is missing."""
+    return optional_import("bpy", "the render stages need Blender as a module: pip install bpy==5.0.1", ImportError)
 
 
 @contextlib.contextmanager
@@ -241,8 +239,7 @@ def look_at_rotation(position: Sequence[float], target: Sequence[float], up: Seq
 
 def look_at(obj, position: Sequence[float], target: Sequence[float], up: Sequence[float] = WORLD_UP) -> None:
     """Place ``obj`` (camera or light) at ``position`` (metres) aiming its -Z at ``target``."""
-    import mathutils  # noqa: PLC0415 (ships with bpy)
-
+    mathutils = optional_import("mathutils", "mathutils ships with bpy: pip install bpy==5.0.1", ImportError)
     matrix = mathutils.Matrix(look_at_rotation(position, target, up).tolist()).to_4x4()
     matrix.translation = mathutils.Vector([float(v) for v in position])
     obj.matrix_world = matrix

@@ -21,6 +21,8 @@ import pandas as pd
 
 from .errors import InputError
 from .io import load_image, read_json, write_csv, write_json
+from .layout import gate_paths
+from .mesh import check_mesh, load_mesh, open_edge_count
 from .segment.masks import load_mask, validate_mask
 
 CHECK_VERSION = "1"
@@ -57,8 +59,6 @@ def check_given_mask(path: str) -> None:
 
 def check_gt_mesh(path: str) -> float:
     """A ground-truth mesh must load and be closed: its volume *is* the label."""
-    from .mesh import check_mesh, load_mesh, open_edge_count  # the parse imports this module; trimesh is ~1 s
-
     mesh = load_mesh(path)
     mesh.merge_vertices()
     if not mesh.is_watertight:
@@ -92,13 +92,6 @@ def check_item(
         "problems": [asdict(p) for p in problems],
         "version": CHECK_VERSION,
     }
-
-
-def gate_paths(item: Mapping) -> list[str]:
-    """Every file of one item that the gate reads. ``item`` holds ``item_id``, ``frame_ids``,
-    ``photos`` (one per frame), optionally ``masks`` (one per frame) and ``gt_mesh``."""
-    gt_mesh = item.get("gt_mesh")
-    return [*item["photos"], *(item.get("masks") or ()), *([gt_mesh] if gt_mesh else [])]
 
 
 def file_stamps(paths: Iterable[str]) -> dict[str, list[int] | None]:

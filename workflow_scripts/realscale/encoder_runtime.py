@@ -26,6 +26,7 @@ from typing import Union
 import numpy as np
 
 from .errors import ConfigError, InputError
+from .optional import optional_import
 
 ImageLike = Union["PIL.Image.Image", np.ndarray]  # noqa: F821
 DEFAULT_ENCODER = "efficientnet-lite0"
@@ -166,7 +167,7 @@ class OnnxEncoder:
     """An exported encoder run by onnxruntime: ``encoder(batch[B,3,H,W] float32) -> [B, dim] float32``."""
 
     def __init__(self, path: str | os.PathLike, threads: int | None = None):
-        import onnxruntime  # heavy-ish and only needed here: the rest of this module stays importable without it
+        onnxruntime = optional_import("onnxruntime", "features.runtime: onnx needs the package onnxruntime (pip install onnxruntime)")
 
         self.path = Path(path)
         if not self.path.is_file() or self.path.stat().st_size == 0:

@@ -43,10 +43,16 @@ _ENCODER_CACHE: dict[tuple[str, str, str], tuple] = {}
 _ONNX_CACHE: dict[tuple[str, int | None], OnnxEncoder] = {}
 
 
+def _encoders():
+    """realscale.encoders (torch), imported by the torch runtime only: an onnx job runs without torch."""
+    from . import encoders
+
+    return encoders
+
+
 def get_encoder(name: str = DEFAULTS.encoder, device: str = DEFAULTS.device, weights=None):
     """``encoders.load_encoder`` cached per (name, device, weights), so a process loads each model once."""
-    from . import encoders  # torch: only the torch runtime needs it
-
+    encoders = _encoders()
     resolved = str(encoders.resolve_device(device))
     key = (name, resolved, "" if weights is None else str(Path(weights).expanduser().resolve()))
     if key not in _ENCODER_CACHE:
@@ -60,15 +66,6 @@ def get_onnx_encoder(path: str | os.PathLike, threads: int | None = None) -> Onn
     if key not in _ONNX_CACHE:
         _ONNX_CACHE[key] = OnnxEncoder(path, threads=threads)
     return _ONNX_CACHE[key]
-
-
-def _torch_runner(model, device: str) -> Callable[[np.ndarray], np.ndarray]:
-    import torch
-
-    from . import encoders
-
-    target = encoders.resolve_device(device)
-    return lambda batch: model(torch.from_numpy(batch).to(target)).detach().to("cpu", torch.float32).numpy()
 
 
 def _describe(image: ImageSource, index: int) -> str:
@@ -102,7 +99,7 @@ def embed_images(
     if batch_size < 1:
         raise ValueError(f"batch_size must be >= 1, got {batch_size}")
     images = list(images)
-    run = model if isinstance(model, OnnxEncoder) else _torch_runner(model, device)
+    run = model if isinstance(model, OnnxEncoder) else _encoders().torch_runner(model, device)
     starts = range(0, len(images), batch_size)
 
     def decode(start: int) -> np.ndarray:
@@ -149,9 +146,7 @@ class Encoding:
             preprocess = model.preprocess
         else:
             if self.threads is not None:
-                import torch
-
-                torch.set_num_threads(max(1, int(self.threads)))
+                _encoders().set_threads(self.threads)
             model, preprocess, _ = get_encoder(self.encoder, device=self.device, weights=self.weights)
         return lambda images: embed_images(images, model, preprocess, batch_size=self.batch_size, device=self.device)
 

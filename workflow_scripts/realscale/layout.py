@@ -66,3 +66,10 @@ def base_meta(dataset: str, item: dict) -> dict:
         "volume_ml": volume if math.isfinite(volume) else None,
         "source_mesh": item.get("source_mesh", ""),
     }
+
+
+def gate_paths(item: Mapping) -> list[str]:
+    """Every file of one item that the gate reads. ``item`` holds ``item_id``, ``frame_ids``,
+    ``photos`` (one per frame), optionally ``masks`` (one per frame) and ``gt_mesh``."""
+    gt_mesh = item.get("gt_mesh")
+    return [*item["photos"], *(item.get("masks") or ()), *([gt_mesh] if gt_mesh else [])]

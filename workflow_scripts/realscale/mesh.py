@@ -13,6 +13,7 @@ closed, so it was replaced by a voxelized closed volume).
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -250,3 +251,59 @@ def check_mesh(
     if not np.isfinite(volume) or volume <= config.min_relative_volume * float(np.prod(extents)):
         raise InputError(f"mesh encloses no volume ({method} volume {volume:.3g}){where}", path=path)
     return volume
+
+
+def base_side(mesh: trimesh.Trimesh, axis: int = 2) -> int:
+    """-1 if the base (table side) is at the low end of ``axis``, +1 if at the high end.
+
+    The open cut of a scan lies on the base; without one, the base is the end with
+    more surface area within 3% of the extent (food rests on a flat side).
+    """
+    coords = np.asarray(mesh.vertices)[:, axis]
+    low, high = float(coords.min()), float(coords.max())
+    loops = boundary_loops(mesh)
+    if loops:
+        ring = np.concatenate([np.asarray(loop) for loop in loops])
+        middle = float(coords[ring].mean())
+        return -1 if middle - low <= high - middle else 1
+    band = 0.03 * (high - low)
+    centres = np.asarray(mesh.triangles_center)[:, axis]
+    area = np.asarray(mesh.area_faces)
+    near_low = float(area[centres <= low + band].sum())
+    near_high = float(area[centres >= high - band].sum())
+    return -1 if near_low >= near_high else 1
+
+
+def close_against_base(mesh_m: trimesh.Trimesh, z_up: bool | None = None) -> tuple[trimesh.Trimesh, str, bool]:
+    """Turn a scan so z points up with its base at z = 0, cap its open cut on that plane and measure it.
+
+    ``z_up`` None detects the sign (see :func:`base_side`). Each boundary loop is closed by a
+    fan to its centroid dropped onto the base plane, which encloses the scan down to the table.
+    Returns the closed mesh, its repair and whether it was turned over.
+    """
+    mesh = trimesh.Trimesh(np.asarray(mesh_m.vertices, float), np.asarray(mesh_m.faces), process=False)
+    mesh.merge_vertices()
+    mesh.update_faces(mesh.nondegenerate_faces())
+    mesh.remove_unreferenced_vertices()
+    flipped = (base_side(mesh) == 1) if z_up is None else (not z_up)
+    if flipped:  # a half-turn about x keeps the mesh a proper rotation (no mirror)
+        mesh.apply_transform(trimesh.transformations.rotation_matrix(math.pi, [1, 0, 0]))
+    mesh.apply_translation([0.0, 0.0, -float(mesh.vertices[:, 2].min())])
+    loops = boundary_loops(mesh)
+    repair = "none"
+    if loops:
+        vertices, faces = [np.asarray(mesh.vertices)], [np.asarray(mesh.faces)]
+        next_index = len(mesh.vertices)
+        for loop in loops:
+            ring = np.asarray(loop)
+            apex = mesh.vertices[ring].mean(axis=0)
+            apex[2] = 0.0
+            vertices.append(apex[None, :])
+            faces.append(np.column_stack([np.roll(ring, -1), ring, np.full(len(ring), next_index)]))
+            next_index += 1
+        mesh = trimesh.Trimesh(np.vstack(vertices), np.vstack(faces), process=False)
+        repair = "base_closed"
+    closed = clean_mesh(mesh)
+    if closed.metadata[REPAIR_KEY] == "voxel_remesh":
+        repair = "voxel_remesh"
+    return closed, repair, bool(flipped)

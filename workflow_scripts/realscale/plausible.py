@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 
 from .foods import FoodSpec
+from .synthfood.shapes import typical_volume_ml
 
 #: The range's ends are divided and multiplied by this.
 MARGIN = 2.0
@@ -24,7 +25,6 @@ MARGIN = 2.0
 def volume_range_ml(spec: FoodSpec, seeds: int = 3) -> tuple[float, float, float]:
     """(low, typical, high) mL of ``spec``: its size range's ends as volumes, widened by
     ``MARGIN``, and the typical portion (the middle of the range)."""
-    from .synthfood.shapes import typical_volume_ml  # deferred: trimesh (~1.8 s)
 
     if spec.size_dim == "volume":
         low, high = spec.size_min, spec.size_max

@@ -4,7 +4,6 @@ real-scale meshes (each test item's reconstruction scaled by the cube root of it
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
@@ -22,7 +21,6 @@ from .scale_model import (
     predict_scale,
     scaled_volumes,
     uses_prior,
-    write_real_scale_mesh,
 )
 from .method_study import Study
 
@@ -81,18 +79,3 @@ def predict_method(
     ape = np.abs(head.V_est_ml - head.gt_volume_ml) / head.gt_volume_ml
     log(f"{model.method}: {len(head)} test items, headline MAPE {100 * ape.mean():.1f}% over m = {len(view_idx)} views")
     return predictions
-
-
-def write_real_scale_meshes(predictions_csv: str, mesh_paths: Sequence[str], out_paths: Sequence[str], log: Callable[[str], None] = print):
-    """Scale each test item's headline reconstruction by cbrt(v_hat) into metres; check V_est is kept."""
-    predictions = pd.read_csv(predictions_csv, dtype={"item_id": str, "frame_id": str})
-    headline = predictions[predictions.headline.astype(bool)].set_index("item_id")
-    for mesh_path, out_path in zip(mesh_paths, out_paths):
-        item = Path(out_path).stem
-        if item not in headline.index:
-            raise InputError(f"no headline prediction for this item in {predictions_csv}", item=item, path=predictions_csv)
-        row = headline.loc[item]
-        volume_ml = write_real_scale_mesh(mesh_path, float(row.v_hat), out_path)
-        if abs(volume_ml - row.V_est_ml) > 0.005 * row.V_est_ml:
-            raise InputError(f"scaled mesh holds {volume_ml:.2f} mL but V_est is {row.V_est_ml:.2f} mL", path=out_path, item=item)
-        log(f"{item}: {volume_ml:.1f} mL real-scale mesh -> {out_path}")

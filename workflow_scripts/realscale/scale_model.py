@@ -35,7 +35,6 @@ from .errors import ConfigError, InputError
 from .io import atomic_path
 from .methods import BY_NAME, LEARNED_METHODS
 from .priors import CategoryPriors, ReferencePriors, priors_from_dict
-from .units import ML_PER_CUBIC_METRE
 
 #: Methods served by the model; each name selects the input blocks (methods.TABLE).
 METHODS: tuple[str, ...] = LEARNED_METHODS
@@ -523,44 +522,6 @@ def check_compatible(model: ScaleModel, data: PairData) -> None:
         )
     if uses_geom(model.method) and data.geom_dim != model.geom_dim:
         raise InputError(f"geom has {data.geom_dim} cues but the model was trained on {model.geom_dim}")
-
-
-def scale_to_metres(canonical_mesh, v_hat: float):
-    """The reconstruction scaled to metres: volume [m^3] * 1e6 = v_hat * V_recon [mL].
-
-    ``v_hat`` is in mL per canonical-unit^3, so the linear factor is cbrt(v_hat * 1e-6).
-    Returns a new trimesh.Trimesh; the input is not modified.
-    """
-    if not (np.isfinite(v_hat) and v_hat > 0):
-        raise InputError(f"scale factor v_hat must be finite and > 0, got {v_hat}")
-    mesh = canonical_mesh.copy()
-    mesh.apply_scale(float(np.cbrt(float(v_hat) / ML_PER_CUBIC_METRE)))
-    return mesh
-
-
-def write_real_scale_mesh(
-    canonical_path: str | os.PathLike, v_hat: float, out_path: str | os.PathLike
-) -> float:
-    """Load a canonical mesh, scale it to metres (:func:`scale_to_metres`), write it atomically.
-
-    The output format follows ``out_path``'s extension. Returns the scaled volume in mL.
-    """
-    import trimesh  # deferred (~1.8 s): train and predict jobs import this module but write no mesh
-
-    canonical_path = Path(canonical_path)
-    if not canonical_path.is_file():
-        raise InputError(f"missing mesh {canonical_path}", path=canonical_path)
-    try:
-        mesh = trimesh.load(canonical_path, force="mesh", process=False)
-    except Exception as exc:  # trimesh raises many types for a bad file
-        raise InputError(f"cannot read mesh {canonical_path}: {exc}", path=canonical_path) from exc
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise InputError(f"mesh {canonical_path} has no faces", path=canonical_path)
-    scaled = scale_to_metres(mesh, v_hat)
-    out_path = Path(out_path)
-    with atomic_path(out_path) as tmp:
-        scaled.export(tmp, file_type=out_path.suffix.lstrip(".").lower())
-    return float(abs(scaled.volume) * ML_PER_CUBIC_METRE)
 
 
 def save_model(model: ScaleModel, path: str | os.PathLike) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+import random
 import time
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
@@ -45,7 +46,7 @@ from .scale_model import (
     uses_geom,
     uses_prior,
 )
-from .seeding import set_seed, stable_seed
+from .seeding import stable_seed
 from .method_study import Study
 
 #: Aim for about this many log lines when ``log_every`` is 0 (auto).
@@ -118,6 +119,19 @@ class TrainConfig:
                 f"use 'all' or names from {', '.join(GEOM_CUE_NAMES)}"
             )
         resolve_device(self.device)
+
+
+def set_seed(seed: int) -> None:
+    """Seed python, numpy and torch; on a GPU also make torch deterministic.
+
+    The CPU kernels the scale model uses (linear, ReLU, dropout, Adam) are deterministic
+    already, and the switch costs some 3 s per process: it imports torch's compiler.
+    """
+    random.seed(seed)
+    np.random.seed(seed % (2**32))
+    torch.manual_seed(seed)
+    if torch.cuda.is_available():
+        torch.use_deterministic_algorithms(True, warn_only=True)
 
 
 def resolve_device(name: str) -> torch.device:

@@ -26,10 +26,6 @@ from ..folds import ranked_by_category
 if TYPE_CHECKING:
     import trimesh
 
-# The mesh helpers below run in staging jobs only. They import trimesh (and ..mesh, which
-# needs it) when called: the Snakefile imports this module on every parse, and trimesh
-# costs some 1.5 s there.
-
 LOG = logging.getLogger("realscale.adapters")
 
 # One row per item: where its ground truth lives and what the source says about it.
@@ -407,81 +403,35 @@ def to_metres(mesh: trimesh.Trimesh, units: str, item: str, path: Path) -> trime
     return scaled
 
 
+def _mesh():
+    """realscale.mesh, imported when a mesh is measured: the parse reads every adapter, and the
+    mesh module's trimesh costs ~1 s there; only staging jobs measure meshes."""
+    from .. import mesh
+
+    return mesh
+
+
+def load_source_mesh(path: str | Path) -> trimesh.Trimesh:
+    return _mesh().load_mesh(path)
+
+
 def closed_volume_ml(mesh_m: trimesh.Trimesh) -> MeasuredMesh:
     """Close a mesh in metres (cap holes, else voxel remesh) and measure it in mL."""
-    from ..mesh import REPAIR_KEY, clean_mesh
-
-    closed = clean_mesh(mesh_m)
-    return MeasuredMesh(closed, float(abs(closed.volume)) * ML_PER_CUBIC_METRE, closed.metadata[REPAIR_KEY], {})
+    mesh = _mesh()
+    closed = mesh.clean_mesh(mesh_m)
+    return MeasuredMesh(closed, float(abs(closed.volume)) * ML_PER_CUBIC_METRE, closed.metadata[mesh.REPAIR_KEY], {})
 
 
 def closed_source_mesh(item: Mapping, extent_range_m: Sequence[float]) -> MeasuredMesh:
     """An item's source mesh in metres, refused when implausibly sized for its units, then closed and measured."""
-    from ..mesh import load_mesh
-
     path = Path(item["source_mesh"])
     units = str(item["mesh_units"])
-    mesh = to_metres(load_mesh(path), units, item["item_id"], path)
+    mesh = to_metres(load_source_mesh(path), units, item["item_id"], path)
     check_plausible_extent(mesh, units, extent_range_m, item["item_id"], path)
     return closed_volume_ml(mesh)
 
 
-def base_side(mesh: trimesh.Trimesh, axis: int = 2) -> int:
-    """-1 if the base (table side) is at the low end of ``axis``, +1 if at the high end.
-
-    The open cut of a scan lies on the base; without one, the base is the end with
-    more surface area within 3% of the extent (food rests on a flat side).
-    """
-    from ..mesh import boundary_loops
-
-    coords = np.asarray(mesh.vertices)[:, axis]
-    low, high = float(coords.min()), float(coords.max())
-    loops = boundary_loops(mesh)
-    if loops:
-        ring = np.concatenate([np.asarray(loop) for loop in loops])
-        middle = float(coords[ring].mean())
-        return -1 if middle - low <= high - middle else 1
-    band = 0.03 * (high - low)
-    centres = np.asarray(mesh.triangles_center)[:, axis]
-    area = np.asarray(mesh.area_faces)
-    near_low = float(area[centres <= low + band].sum())
-    near_high = float(area[centres >= high - band].sum())
-    return -1 if near_low >= near_high else 1
-
-
 def close_against_base(mesh_m: trimesh.Trimesh, z_up: bool | None = None) -> MeasuredMesh:
-    """Turn a scan so z points up with its base at z = 0, cap its open cut on that plane and measure it.
-
-    ``z_up`` None detects the sign (see :func:`base_side`). Each boundary loop is closed by a
-    fan to its centroid dropped onto the base plane, which encloses the scan down to the table.
-    """
-    import trimesh
-
-    from ..mesh import REPAIR_KEY, boundary_loops, clean_mesh
-
-    mesh = trimesh.Trimesh(np.asarray(mesh_m.vertices, float), np.asarray(mesh_m.faces), process=False)
-    mesh.merge_vertices()
-    mesh.update_faces(mesh.nondegenerate_faces())
-    mesh.remove_unreferenced_vertices()
-    flipped = (base_side(mesh) == 1) if z_up is None else (not z_up)
-    if flipped:  # a half-turn about x keeps the mesh a proper rotation (no mirror)
-        mesh.apply_transform(trimesh.transformations.rotation_matrix(math.pi, [1, 0, 0]))
-    mesh.apply_translation([0.0, 0.0, -float(mesh.vertices[:, 2].min())])
-    loops = boundary_loops(mesh)
-    repair = "none"
-    if loops:
-        vertices, faces = [np.asarray(mesh.vertices)], [np.asarray(mesh.faces)]
-        next_index = len(mesh.vertices)
-        for loop in loops:
-            ring = np.asarray(loop)
-            apex = mesh.vertices[ring].mean(axis=0)
-            apex[2] = 0.0
-            vertices.append(apex[None, :])
-            faces.append(np.column_stack([np.roll(ring, -1), ring, np.full(len(ring), next_index)]))
-            next_index += 1
-        mesh = trimesh.Trimesh(np.vstack(vertices), np.vstack(faces), process=False)
-        repair = "base_closed"
-    closed = clean_mesh(mesh)
-    if closed.metadata[REPAIR_KEY] == "voxel_remesh":
-        repair = "voxel_remesh"
-    return MeasuredMesh(closed, float(abs(closed.volume)) * ML_PER_CUBIC_METRE, repair, {"z_flipped": bool(flipped)})
+    """A scan turned z-up, its open cut capped on its base plane, and measured (:func:`mesh.close_against_base`)."""
+    closed, repair, flipped = _mesh().close_against_base(mesh_m, z_up)
+    return MeasuredMesh(closed, float(abs(closed.volume)) * ML_PER_CUBIC_METRE, repair, {"z_flipped": flipped})

@@ -30,6 +30,7 @@ from .base import (
     Skips,
     checked_id,
     close_against_base,
+    load_source_mesh,
     finish_scan,
     frame_rows,
     require_dir,
@@ -233,9 +234,8 @@ def _frames(object_id: str, video_dir: Path, settings: ScanSettings) -> list[dic
 def measure(item: Mapping, cfg: Mapping, log: Callable[[str], None] = print) -> MeasuredMesh:
     """Close the scan against its base plane (z sign detected), and cross-check it against the workbook volume."""
     path = Path(item["source_mesh"])
-    from ..mesh import load_mesh  # trimesh: not at parse time (see base.py)
 
-    mesh = to_metres(load_mesh(path), item["mesh_units"], item["item_id"], path)
+    mesh = to_metres(load_source_mesh(path), item["mesh_units"], item["item_id"], path)
     measured = close_against_base(mesh)
     workbook = float(item["gt_volume_ml"])
     disagreement = 100.0 * (measured.volume_ml - workbook) / workbook

@@ -16,7 +16,8 @@ from ..methods import BLEND_METHODS
 from ..plausible import plausible_volume
 from ..priors import ReferencePriors, reference_metric_ml
 from ..references import geom_cues
-from ..scale_model import PairData, load_model, predict_scale, write_real_scale_mesh
+from ..real_scale_mesh import write_real_scale_mesh
+from ..scale_model import PairData, load_model, predict_scale
 from .given import Reference
 
 Log = Callable[[str], None]

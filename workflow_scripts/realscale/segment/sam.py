@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, InputError
+from ..optional import optional_import
 from .boxes import Box
 from .config import SegmentConfig
 from .grabcut import prompt_box
@@ -15,16 +16,14 @@ from .image import largest_component_filled, load_small, small_box, upsample
 
 def segment_sam(photo_path: Path, box: Box | None, config: SegmentConfig, checkpoint: str | None) -> np.ndarray:
     """The food mask at the photo's size: SAM's best mask for the prompt box, its largest blob filled."""
-    try:
-        # deferred: an optional package (torch with it), needed only when SAM runs
-        from segment_anything import SamPredictor, sam_model_registry
-    except ImportError as exc:
-        raise RuntimeError(
-            "segmenter 'sam' needs the segment_anything package: "
-            "pip install 'git+https://github.com/facebookresearch/segment-anything.git' "
-            "(or pip install segment-anything), then set params.checkpoint to a local "
-            "sam_vit_b_01ec64.pth / sam_vit_l_0b3195.pth / sam_vit_h_4b8939.pth file"
-        ) from exc
+    segment_anything = optional_import(
+        "segment_anything",
+        "segmenter 'sam' needs the segment_anything package: "
+        "pip install 'git+https://github.com/facebookresearch/segment-anything.git' "
+        "(or pip install segment-anything), then set params.checkpoint to a local "
+        "sam_vit_b_01ec64.pth / sam_vit_l_0b3195.pth / sam_vit_h_4b8939.pth file",
+    )
+    SamPredictor, sam_model_registry = segment_anything.SamPredictor, segment_anything.sam_model_registry
     if not checkpoint:
         raise ConfigError(
             "segmenter 'sam' needs params.checkpoint: the path of a local SAM checkpoint "

@@ -80,20 +80,24 @@ def _segment_alpha(
     return _photo_alpha(photo_path)
 
 
+def _image_segmenters():
+    """The GrabCut and SAM modules, imported when one runs: cv2 and scipy (~0.45 s), which given
+    masks and alpha never need."""
+    from . import grabcut, sam
+
+    return grabcut, sam
+
+
 def _segment_grabcut(
     photo_path: Path, mask_path: Path | None, box: Box | None, config: SegmentConfig, extra: dict
 ) -> np.ndarray:
-    from .grabcut import segment_grabcut  # deferred: cv2 and scipy (~0.45 s), which given masks and alpha never need
-
-    return segment_grabcut(photo_path, box, config)
+    return _image_segmenters()[0].segment_grabcut(photo_path, box, config)
 
 
 def _segment_sam(
     photo_path: Path, mask_path: Path | None, box: Box | None, config: SegmentConfig, extra: dict
 ) -> np.ndarray:
-    from .sam import segment_sam  # deferred: as grabcut
-
-    return segment_sam(photo_path, box, config, extra.get("checkpoint"))
+    return _image_segmenters()[1].segment_sam(photo_path, box, config, extra.get("checkpoint"))
 
 
 _SEGMENTERS: dict[str, Segmenter] = {
