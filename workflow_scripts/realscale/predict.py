@@ -4,7 +4,7 @@ real-scale meshes (each test item's reconstruction scaled by the cube root of it
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from typing import Callable
 
 import numpy as np
 import pandas as pd
