@@ -560,7 +560,7 @@ SHUTIL_WRITERS = {"copy", "copy2", "copyfile", "copytree", "move"}
 # its own temp directory, the warm worker's own log (a stream, like Snakemake's).
 NOT_OUTPUTS = {
     ("io.py", "save_npy", "save"),
-    ("reconstruct.py", "_reconstruct_command", "open"),
+    ("reconstruct.py", "_run_reconstructor", "open"),
     ("worker.py", "start", "open"),
 }
 

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Callable
 
 from .adapters import available_adapters
+from .io import write_text
 from .methods import ESTIMATE_METHODS, LEARNED_METHODS, TABLE, docs_table
 
 #: A config/schema.yaml line ``enum: [...]  # derived: <list>`` carries this list as its enum.
@@ -49,5 +50,5 @@ def stale_files(repo: Path, write: bool = False) -> list[Path]:
         if rewrite(text) != text:
             stale.append(path)
             if write:
-                path.write_text(rewrite(text))
+                write_text(path, rewrite(text))
     return stale
