@@ -20,6 +20,7 @@ dataset:
     item_counts: {}
     photo:
       resolution: 224
+      aspect: "1:1"  # "4:3": a phone's frame held in landscape (224 x 168)
       samples: 4
       denoise: true
       distance_m: [0.20, 0.45]

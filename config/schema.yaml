@@ -96,11 +96,19 @@ properties:
             additionalProperties: false
             properties:
               resolution:
-                description: Photo width and height in pixels.
+                description: Photo width in pixels (and its height, in a square frame).
                 default: 224
                 type: integer
                 minimum: 32
                 maximum: 4096
+              aspect:
+                description: >-
+                  The photo's frame, width:height. "1:1" is square; "4:3" is a phone's frame held
+                  in landscape (224 x 168 at the default resolution). The encoder sees the centre
+                  square of a 4:3 frame (its preprocessing resizes the short side and crops the
+                  centre), and the segmenter, reconstructor and cues the whole frame.
+                default: "1:1"
+                enum: ["1:1", "4:3"]
               samples:
                 description: Cycles samples per pixel (denoised; 4 is enough for a clean 224 px photo).
                 default: 4

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from pathlib import Path
 
@@ -11,9 +12,11 @@ import pytest
 import trimesh
 from PIL import Image
 
+from realscale.errors import ConfigError
 from realscale.seeding import rng_for
 from realscale.synthfood import materials
 from realscale.synthfood.photo import (
+    frame_size,
     COIN_BEARING_RANGE_DEG,
     FrameSpec,
     PhotoSettings,
@@ -120,6 +123,23 @@ def test_one_tiny_frame_writes_photo_and_masks(tmp_path):
     assert record["plate_diameter_m"] >= spec.plate_diameter_m
     assert len(logs) == 1 and "f0" in logs[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.png", "p.png", "pm.png"]
+
+
+def test_a_phone_shaped_frame_is_four_wide_by_three_high_with_the_food_in_it(tmp_path):
+    settings = replace(TINY, aspect="4:3")
+    assert frame_size(settings) == (64, 48) and frame_size(TINY) == (64, 64)
+    spec = FrameSpec(**{**sample_frame_specs(rng_for(1), ["f0"], settings)[0].__dict__, "fill_fraction": 0.3})
+    paths = [tmp_path / "p.png"], [tmp_path / "m.png"], [tmp_path / "pm.png"]
+    apple = _apple()
+    record = render_item_photos(apple.vertices, apple.faces, "apple", [spec], *paths, settings, log=lambda _: None)[0]
+    rgb, food = np.asarray(Image.open(paths[0][0])), np.asarray(Image.open(paths[1][0]))
+    assert rgb.shape == (48, 64, 3) and food.shape == (48, 64)
+    assert (record["width"], record["height"], record["cx"], record["cy"]) == (64, 48, 32.0, 24.0)
+    # the food fills the same share of the frame's width as in a square frame, and lies wholly in it
+    assert 0.15 <= record["food_width_fraction"] <= 0.5
+    assert food.any() and not (food[0].any() or food[-1].any() or food[:, 0].any() or food[:, -1].any())
+    with pytest.raises(ConfigError, match="aspect"):
+        frame_size(replace(TINY, aspect="16:9"))
 
 
 def test_rerendering_a_denoised_frame_is_pixel_identical(tmp_path):

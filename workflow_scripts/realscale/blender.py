@@ -63,12 +63,13 @@ def reset_scene():
     return bpy.context.scene
 
 
-def fresh_cycles_scene(settings, seed: int, **look):
-    """:func:`reset_scene`, then :func:`configure_cycles` from ``settings``' resolution, samples,
-    denoise, threads and max_bounces; ``look`` passes the other options (background, view transform)."""
+def fresh_cycles_scene(settings, seed: int, size: tuple[int, int] | None = None, **look):
+    """:func:`reset_scene`, then :func:`configure_cycles` from ``settings``' samples, denoise, threads
+    and max_bounces, at ``size`` (width, height; square ``settings.resolution`` by default);
+    ``look`` passes the other options (background, view transform)."""
     reset_scene()
     configure_cycles(
-        resolution=settings.resolution,
+        resolution=size or settings.resolution,
         samples=settings.samples,
         denoise=settings.denoise,
         seed=seed,

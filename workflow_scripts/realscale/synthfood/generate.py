@@ -67,6 +67,7 @@ def photo_settings(photo_config: Mapping, threads: int = 1, references_table: st
     return replace(
         base,
         resolution=int(photo_config["resolution"]),
+        aspect=str(photo_config.get("aspect", base.aspect)),
         samples=int(photo_config["samples"]),
         denoise=bool(photo_config["denoise"]),
         distance_range_m=tuple(float(v) for v in photo_config["distance_m"]),

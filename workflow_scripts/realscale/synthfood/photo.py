@@ -21,13 +21,15 @@ import numpy as np
 import trimesh
 
 from .. import blender
-from ..errors import InputError
+from ..errors import ConfigError, InputError
 from ..io import save_image
 from ..seeding import rng_for, stable_seed
 from . import materials
 from .sensor import SensorEffects, SensorRanges, apply_sensor, sample_sensor
 
 CUTLERY_CHOICES = ("none", "fork", "knife", "both")
+#: Photo frames, width:height: square, or a phone's 4:3 held in landscape.
+ASPECTS = ("1:1", "4:3")
 VIEW_KINDS = ("top", "oblique", "side")  # overhead, today's three-quarter view, low side view
 COIN_THICKNESS_M = 0.0019  # ~1.85 mm (1 yuan), 1.75 mm (US quarter), 2.33 mm (1 euro)
 COIN_GAP_RANGE_M = (0.005, 0.03)  # from the food's (or the plate's) edge
@@ -53,7 +55,8 @@ WALL_COLOR = (0.35, 0.33, 0.3)  # world colour seen above the table at low eleva
 class PhotoSettings:
     """Camera, scene and render settings of the synthetic meal photos (metres, degrees)."""
 
-    resolution: int = 224  # pixels, square
+    resolution: int = 224  # frame width, pixels
+    aspect: str = "1:1"  # frame width:height (ASPECTS); "4:3" is a phone's landscape frame
     samples: int = 8
     denoise: bool = True
     focal_mm: float = 26.0  # a phone's main camera, 35 mm-equivalent
@@ -170,6 +173,14 @@ def _with_options(spec: FrameSpec, settings: PhotoSettings) -> FrameSpec:
     if settings.sensor is not None:
         changes["sensor"] = sample_sensor(rng, settings.sensor)
     return replace(spec, **changes) if changes else spec
+
+
+def frame_size(settings: PhotoSettings) -> tuple[int, int]:
+    """(width, height) of a photo in pixels: ``resolution`` wide, as high as ``aspect`` makes it."""
+    if settings.aspect not in ASPECTS:
+        raise ConfigError(f"dataset.synthfood.photo.aspect must be one of {', '.join(ASPECTS)}, got {settings.aspect!r}")
+    width, height = (int(part) for part in settings.aspect.split(":"))
+    return settings.resolution, round(settings.resolution * height / width)
 
 
 def frame_width_per_metre(settings: PhotoSettings) -> float:
@@ -342,7 +353,7 @@ class _MealScene:
         bpy = blender.import_bpy()
         self.bpy = bpy
         self.settings = settings
-        blender.fresh_cycles_scene(settings, seed, background=WALL_COLOR, view_transform="AgX")
+        blender.fresh_cycles_scene(settings, seed, frame_size(settings), background=WALL_COLOR, view_transform="AgX")
         lifted = np.asarray(vertices, dtype=float) + np.array([0.0, 0.0, PLATE_WELL_THICKNESS_M])
         self.food = blender.add_trimesh(lifted, faces, "food", smooth=True)
         blender.assign_material(self.food, materials.food_material(category, rng_for("food-look", seed)))
@@ -464,9 +475,7 @@ def render_item_photos(
     food_width, food_height = float(max(extent[0], extent[1])), float(extent[2])
     if food_width <= 0.0 or food_height <= 0.0:
         raise InputError(f"food mesh of item {name} is flat (extent {extent.tolist()} m)", item=item_id)
-    intrinsics = blender.pinhole_intrinsics(
-        settings.focal_mm, settings.sensor_mm, settings.resolution, settings.resolution
-    )
+    intrinsics = blender.pinhole_intrinsics(settings.focal_mm, settings.sensor_mm, *frame_size(settings))
     scene = _MealScene(vertices, faces, category, settings, seed=stable_seed("item", name))
     records = []
     for spec, photo_path, mask_path, plate_path in zip(frames, photo_paths, mask_paths, plate_mask_paths):
