@@ -211,6 +211,20 @@ def test_efficientnet_lite0_classifies_rendered_foods(lite0, food_photos):
         assert class_id in top, f"{kind}: ImageNet {class_id} not in top-{TOP_K} {top}"
 
 
+@pytest.mark.parametrize("name, size", [("efficientnet-lite1", 240), ("efficientnet-lite2", 260)])
+def test_larger_efficientnet_lites_ship_real_weights_at_their_own_input_size(name, size, food_photos):
+    model, preprocess, dim = encoders.load_encoder(name)
+    assert dim == 1280 and preprocess.config.crop_px == size
+    assert preprocess(np.full((90, 160, 3), 50, np.uint8)).shape == (3, size, size)
+    log_probs, true = _true_class_log_probs(model, preprocess, food_photos)
+    # ImageNet weights, not random ones (whose true-class log-probability is about log(1/1000) = -6.9):
+    # the distinct foods come out first, and the round citrus renders not far behind
+    for i, (kind, class_id) in enumerate(FOOD_CLASSES.items()):
+        if kind in ("granny_smith", "bagel", "banana"):
+            assert int(log_probs[i].argmax()) == class_id, kind
+    assert true.mean() > -3.0
+
+
 def test_lite_normalization_beats_imagenet_mean_std(lite0, food_photos):
     """The TF scaling (x - 127) / 128 fits these weights better than ImageNet mean/std."""
     model, preprocess, _ = lite0
@@ -361,7 +375,8 @@ def test_weights_dir_env_is_used(tmp_path, monkeypatch):
 def test_registry_and_versions():
     names = encoders.available_encoders()
     assert names[0] == encoders.DEFAULT_ENCODER
-    assert {"efficientnet-lite0", "clip-vit-l-14-336", "clip-vit-b-32", "dinov2-vits14", "deit-s"} <= set(names)
+    assert {"efficientnet-lite0", "efficientnet-lite1", "efficientnet-lite2", "clip-vit-l-14-336", "clip-vit-b-32",
+            "dinov2-vits14", "deit-s"} <= set(names)
     assert len({encoders.encoder_version(n) for n in names}) == len(names)
     assert encoders.ENCODER_VERSION in encoders.encoder_version("clip-vit-l-14-336")
     with pytest.raises(ConfigError, match="clip-vit-b-32"):

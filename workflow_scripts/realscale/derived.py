@@ -1,5 +1,5 @@
 """Text written from the code's own tables, so that it cannot drift from them: the config
-schema's lists of methods and adapters, and the docs' table of methods.
+schema's lists of methods, adapters and encoders, and the docs' table of methods.
 
 ``python workflow_scripts/write_derived.py`` writes them; ``--check`` fails where one is stale
 (tests/test_methods.py runs the check).
@@ -11,6 +11,7 @@ import re
 from pathlib import Path
 from typing import Callable
 
+from . import versions
 from .adapters import available_adapters
 from .methods import ESTIMATE_METHODS, LEARNED_METHODS, TABLE, docs_table
 
@@ -21,6 +22,9 @@ SCHEMA_LISTS: dict[str, tuple[str, ...]] = {
     "estimate_methods": ESTIMATE_METHODS,
     "adapters": tuple(available_adapters()),
     "adapters_or_empty": ('""', *available_adapters()),
+    "encoders": tuple(versions.ENCODERS),
+    # the food finder's feature maps and coin crops need a convolutional encoder
+    "conv_encoders": tuple(name for name in versions.ENCODERS if name.startswith("efficientnet-")),
 }
 DOCS_BEGIN, DOCS_END = "<!-- methods table: begin -->", "<!-- methods table: end -->"
 _SCHEMA_LINE = re.compile(r"(?m)^(?P<head>.*?enum: )\[[^\]\n]*\](?P<tail>\s*# derived: (?P<list>\w+))$")

@@ -10,6 +10,8 @@ PREPROCESS = "1"
 #: Per-encoder loading / pooling version.
 ENCODERS = {
     "efficientnet-lite0": "1",
+    "efficientnet-lite1": "1",
+    "efficientnet-lite2": "1",
     "clip-vit-l-14-336": "1",
     "clip-vit-b-32": "1",
     "dinov2-vits14": "1",
