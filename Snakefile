@@ -21,6 +21,7 @@ report: "report/workflow.rst"
 
 include: "rules/common.smk"
 include: "rules/scheduling.smk"
+include: "rules/dataset_inputs.smk"
 include: "rules/dataset.smk"
 include: "rules/segment.smk"
 include: "rules/reconstruct.smk"
@@ -30,7 +31,9 @@ include: "rules/train.smk"
 include: "rules/cross_validate.smk"
 include: "rules/predict.smk"
 include: "rules/evaluate.smk"
+include: "rules/find_inputs.smk"
 include: "rules/find.smk"
+include: "rules/estimate_inputs.smk"
 include: "rules/estimate.smk"
 
 

@@ -1,23 +1,6 @@
 """The finders of a bare photo (the food, coins, the food's category), fitted on the run's training photos."""
 
 
-def training_photos(wildcards, kinds=("photos",)):
-    """The sheets, and each training item's frame files of ``kinds`` (photos, masks)."""
-    items = gated_items("train")
-    files = {
-        kind: [f for item in items for f in _frame_files(item, kind)] for kind in kinds
-    }
-    return {
-        "item_sheet": "results/items.csv",
-        "frame_sheet": "results/frames.csv",
-        **files,
-    }
-
-
-def training_photos_and_masks(wildcards):
-    return training_photos(wildcards, ("photos", "masks"))
-
-
 rule train_coin_finder:
     """Coin detector: Hough-circle proposals scored by a logistic fit on crop embeddings."""
     input:

@@ -1,0 +1,172 @@
+"""Input functions of the estimate rules (rules/estimate.smk): the photos of inputs/ and the files beside them."""
+
+import json
+from pathlib import Path
+
+from realscale.methods import BLEND_METHODS
+from realscale.user_inputs import (
+    SIDE_SUFFIX,
+    beside,
+    discover_photos,
+    discover_side_photos,
+    food_unit,
+    text_lines,
+    unit_parts,
+)
+
+ESTIMATE = config["estimate"]
+ESTIMATE_PHOTOS = discover_photos("inputs")
+# <name>.side.<ext>: a side photo of <name>'s food, for the two-photo estimate
+ESTIMATE_SIDES = discover_side_photos("inputs")
+ESTIMATE_METHOD = ESTIMATE["method"]
+# A blend estimates with its learned part's model, and its reference part's fit on this workflow's
+# training photos.
+ESTIMATE_MODEL = BLEND_METHODS.get(ESTIMATE_METHOD, (ESTIMATE_METHOD,))[0]
+
+
+def estimate_photo(wildcards):
+    """The photo in inputs/ of an estimate unit (a photo, or its k-th food: <photo>~<k>)."""
+    photo, _ = unit_parts(wildcards.name)
+    sides = {f"{name}{SIDE_SUFFIX}": path for name, path in ESTIMATE_SIDES.items()}
+    if photo not in ESTIMATE_PHOTOS and photo not in sides:
+        raise ValueError(
+            f"no photo named {photo!r} in inputs/ (found: {sorted(ESTIMATE_PHOTOS)})"
+        )
+    return ESTIMATE_PHOTOS.get(photo) or sides[photo]
+
+
+def estimate_food_inputs(wildcards):
+    """The checkpoint estimate_foods's inputs: the prepared photo, a box beside it, the food finder."""
+    photo = wildcards.name
+    inputs = {
+        "photo": f"estimates/work/{photo}/photo.png",
+        "meta": f"estimates/work/{photo}/photo.json",
+    }
+    if beside(photo, "box"):
+        inputs["box"] = beside(photo, "box")
+    if not beside(photo, "mask") and ESTIMATE["segment"] == "learned":
+        inputs["food_model"] = "results/models/find/food.json"
+    return inputs
+
+
+def estimate_mask_inputs(wildcards):
+    photo, _ = unit_parts(wildcards.name)
+    inputs = {
+        "photo": f"estimates/work/{wildcards.name}/photo.png",
+        "foods": f"estimates/work/{photo}/foods.json",
+    }
+    if beside(photo, "mask"):
+        inputs["given"] = beside(photo, "mask")
+    return inputs
+
+
+def estimate_segmenter(wildcards):
+    """The given mask; else a given box prompts GrabCut; else estimate.segment."""
+    photo, _ = unit_parts(wildcards.name)
+    if beside(photo, "mask"):
+        return "provided"
+    if ESTIMATE["segment"] == "learned" and beside(photo, "box"):
+        return "grabcut"
+    return ESTIMATE["segment"]
+
+
+def photo_food_count(photo):
+    """How many foods ``photo`` shows: one per line of a given box file, one for a given mask or a
+    segmenter; else as many as the food finder finds (the checkpoint estimate_foods runs first).
+    """
+    if beside(photo, "mask"):
+        return 1
+    if beside(photo, "box"):
+        return max(1, len(text_lines(beside(photo, "box"))))
+    if ESTIMATE["segment"] != "learned":
+        return 1
+    foods = checkpoints.estimate_foods.get(name=photo).output.foods
+    with open(foods) as handle:
+        return len(json.load(handle)["foods"])
+
+
+def estimate_model_files():
+    """The model used for estimates (estimate.method): estimate.model_dir, else the one this workflow
+    trains for them (estimate.own_model, with estimate.train's settings), else the main job's.
+    """
+    own = "for_estimates/" if ESTIMATE["own_model"] else ""
+    folder = (
+        ESTIMATE["model_dir"]
+        or f"results/models/{ENCODER}/{RECON}/{own}{ESTIMATE_MODEL}"
+    )
+    return {"model": f"{folder}/model.pt", "card": f"{folder}/model.json"}
+
+
+def two_view_inputs(photo):
+    """The side photo's mask and coin, and coin_two_view's fit (and interval), of a two-photo estimate."""
+    side = f"{photo}{SIDE_SUFFIX}"
+    inputs = {
+        "side_photo": f"estimates/work/{side}/photo.png",
+        "side_meta": f"estimates/work/{side}/photo.json",
+        "side_mask": f"estimates/work/{side}/mask.png",
+        "two_view_fit": "results/models/reference/coin_two_view.json",
+    }
+    if beside(side, "ref"):
+        inputs["side_ref_file"] = beside(side, "ref")
+    else:
+        inputs["side_coins"] = f"estimates/work/{side}/coins.json"
+    return inputs
+
+
+def estimate_interval_file():
+    """The interval's calibration of the estimates' model (rule calibrate_interval); for a model
+    of estimate.model_dir, its folder's interval.json where it has one."""
+    if ESTIMATE["model_dir"]:
+        path = Path(ESTIMATE["model_dir"]) / "interval.json"
+        return {"interval": str(path)} if path.is_file() else {}
+    scope = "for_estimates" if ESTIMATE["own_model"] else "main"
+    return {
+        "interval": f"results/intervals/{ENCODER}/{RECON}/{scope}/{ESTIMATE_METHOD}.json"
+    }
+
+
+def estimate_inputs(wildcards):
+    photo, index = unit_parts(wildcards.name)
+    unit = f"estimates/work/{wildcards.name}"
+    work = f"{unit}/{RECON}"
+    inputs = {
+        "photo": f"{unit}/photo.png",
+        "meta": f"{unit}/photo.json",
+        "mask": f"{unit}/mask.png",
+        "plate_mask": f"{unit}/plate_mask.png",
+        "food": f"{unit}/food.json",
+        "references": DATASET["reference_objects"],
+        "mesh": f"{work}/mesh.ply",
+        "sidecar": f"{work}/mesh.json",
+        "renders": f"{work}/renders",
+        "photo_feature": f"{work}/{ENCODER}/photo.npy",
+        "render_feature": f"{work}/{ENCODER}/renders.npy",
+        "foods": DATASET["synthfood"]["foods_table"],
+        **estimate_model_files(),
+        **estimate_interval_file(),
+    }
+    # <photo>.txt names its foods, one line each; a food without a line is guessed by the probe
+    if beside(photo, "category"):
+        inputs["category_file"] = beside(photo, "category")
+    if len(text_lines(beside(photo, "category"))) < index:
+        inputs["category_probe"] = (
+            f"results/models/find/{ENCODER}/{RECON}/category.json"
+        )
+    if beside(photo, "ref"):
+        inputs["ref_file"] = beside(photo, "ref")
+    else:  # the coin detector looks for a coin, once per photo
+        inputs["coins"] = f"estimates/work/{photo}/coins.json"
+    if index == 1:
+        if photo in ESTIMATE_SIDES:  # a side photo of the food: coin_two_view
+            inputs.update(two_view_inputs(photo))
+        # the first food's answer lists the photo's other foods
+        inputs["others"] = [
+            f"estimates/{food_unit(photo, k)}.json"
+            for k in range(2, photo_food_count(photo) + 1)
+        ]
+    # a blend's reference part, used where a coin is given or found
+    if ESTIMATE_METHOD in BLEND_METHODS:
+        inputs["reference_fit"] = (
+            f"results/models/reference/{BLEND_METHODS[ESTIMATE_METHOD][1]}.json"
+        )
+    return inputs
