@@ -83,7 +83,6 @@ def encoder_version(wildcards):
 
 
 item_dir = PLAN.item_dir
-_frame_files = PLAN.frame_files
 
 
 def item_photos(wildcards):
@@ -146,12 +145,6 @@ def train_settings(wildcards):
 def estimate_train_settings(wildcards):
     """The settings of the model estimates use: :func:`train_settings`, then ``estimate.train``."""
     return {**train_settings(wildcards), **config["estimate"]["train"]}
-
-
-method_combos = PLAN.method_combos
-prediction_files = PLAN.prediction_files
-cv_summary_files = PLAN.cv_summary_files
-view_ablation_files = PLAN.view_ablation_files
 
 
 def every_mask():

@@ -89,7 +89,7 @@ rule cross_validate_blend:
 # its settings) here, then score the test split once with results/metrics.csv.
 rule cv_table:
     input:
-        summaries=lambda wildcards: cv_summary_files(),
+        summaries=lambda wildcards: PLAN.cv_summary_files(),
     output:
         table="results/cv_summary.csv",
     log:

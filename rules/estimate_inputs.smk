@@ -6,18 +6,18 @@ from pathlib import Path
 from realscale.methods import BLEND_METHODS
 from realscale.user_inputs import (
     SIDE_SUFFIX,
-    beside,
-    discover_photos,
-    discover_side_photos,
+    discover_inputs,
     food_unit,
+    given_files,
     text_lines,
     unit_parts,
 )
 
 ESTIMATE = config["estimate"]
-ESTIMATE_PHOTOS = discover_photos("inputs")
 # <name>.side.<ext>: a side photo of <name>'s food, for the two-photo estimate
-ESTIMATE_SIDES = discover_side_photos("inputs")
+ESTIMATE_PHOTOS, ESTIMATE_SIDES = discover_inputs("inputs")
+# each side photo is prepared, segmented and searched for a coin as a unit of its own
+SIDE_UNITS = {f"{name}{SIDE_SUFFIX}": path for name, path in ESTIMATE_SIDES.items()}
 ESTIMATE_METHOD = ESTIMATE["method"]
 # A blend estimates with its learned part's model, and its reference part's fit on this workflow's
 # training photos.
@@ -27,24 +27,24 @@ ESTIMATE_MODEL = BLEND_METHODS.get(ESTIMATE_METHOD, (ESTIMATE_METHOD,))[0]
 def estimate_photo(wildcards):
     """The photo in inputs/ of an estimate unit (a photo, or its k-th food: <photo>~<k>)."""
     photo, _ = unit_parts(wildcards.name)
-    sides = {f"{name}{SIDE_SUFFIX}": path for name, path in ESTIMATE_SIDES.items()}
-    if photo not in ESTIMATE_PHOTOS and photo not in sides:
+    if photo not in ESTIMATE_PHOTOS and photo not in SIDE_UNITS:
         raise ValueError(
             f"no photo named {photo!r} in inputs/ (found: {sorted(ESTIMATE_PHOTOS)})"
         )
-    return ESTIMATE_PHOTOS.get(photo) or sides[photo]
+    return ESTIMATE_PHOTOS.get(photo) or SIDE_UNITS[photo]
 
 
 def estimate_food_inputs(wildcards):
     """The checkpoint estimate_foods's inputs: the prepared photo, a box beside it, the food finder."""
     photo = wildcards.name
+    given = given_files(photo)
     inputs = {
         "photo": f"estimates/work/{photo}/photo.png",
         "meta": f"estimates/work/{photo}/photo.json",
     }
-    if beside(photo, "box"):
-        inputs["box"] = beside(photo, "box")
-    if not beside(photo, "mask") and ESTIMATE["segment"] == "learned":
+    if "box" in given:
+        inputs["box"] = given["box"]
+    if "mask" not in given and ESTIMATE["segment"] == "learned":
         inputs["food_model"] = "results/models/find/food.json"
     return inputs
 
@@ -55,17 +55,19 @@ def estimate_mask_inputs(wildcards):
         "photo": f"estimates/work/{wildcards.name}/photo.png",
         "foods": f"estimates/work/{photo}/foods.json",
     }
-    if beside(photo, "mask"):
-        inputs["given"] = beside(photo, "mask")
+    given = given_files(photo)
+    if "mask" in given:
+        inputs["given"] = given["mask"]
     return inputs
 
 
 def estimate_segmenter(wildcards):
     """The given mask; else a given box prompts GrabCut; else estimate.segment."""
     photo, _ = unit_parts(wildcards.name)
-    if beside(photo, "mask"):
+    given = given_files(photo)
+    if "mask" in given:
         return "provided"
-    if ESTIMATE["segment"] == "learned" and beside(photo, "box"):
+    if ESTIMATE["segment"] == "learned" and "box" in given:
         return "grabcut"
     return ESTIMATE["segment"]
 
@@ -74,10 +76,11 @@ def photo_food_count(photo):
     """How many foods ``photo`` shows: one per line of a given box file, one for a given mask or a
     segmenter; else as many as the food finder finds (the checkpoint estimate_foods runs first).
     """
-    if beside(photo, "mask"):
+    given = given_files(photo)
+    if "mask" in given:
         return 1
-    if beside(photo, "box"):
-        return max(1, len(text_lines(beside(photo, "box"))))
+    if "box" in given:
+        return max(1, len(text_lines(given["box"])))
     if ESTIMATE["segment"] != "learned":
         return 1
     foods = checkpoints.estimate_foods.get(name=photo).output.foods
@@ -106,8 +109,9 @@ def two_view_inputs(photo):
         "side_mask": f"estimates/work/{side}/mask.png",
         "two_view_fit": "results/models/reference/coin_two_view.json",
     }
-    if beside(side, "ref"):
-        inputs["side_ref_file"] = beside(side, "ref")
+    ref_file = given_files(side).get("ref")
+    if ref_file:
+        inputs["side_ref_file"] = ref_file
     else:
         inputs["side_coins"] = f"estimates/work/{side}/coins.json"
     return inputs
@@ -145,15 +149,16 @@ def estimate_inputs(wildcards):
         **estimate_model_files(),
         **estimate_interval_file(),
     }
+    given = given_files(photo)
     # <photo>.txt names its foods, one line each; a food without a line is guessed by the probe
-    if beside(photo, "category"):
-        inputs["category_file"] = beside(photo, "category")
-    if len(text_lines(beside(photo, "category"))) < index:
+    if "category" in given:
+        inputs["category_file"] = given["category"]
+    if len(text_lines(given.get("category"))) < index:
         inputs["category_probe"] = (
             f"results/models/find/{ENCODER}/{RECON}/category.json"
         )
-    if beside(photo, "ref"):
-        inputs["ref_file"] = beside(photo, "ref")
+    if "ref" in given:
+        inputs["ref_file"] = given["ref"]
     else:  # the coin detector looks for a coin, once per photo
         inputs["coins"] = f"estimates/work/{photo}/coins.json"
     if index == 1:

@@ -5,8 +5,8 @@ rule evaluate:
     input:
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
-        predictions=prediction_files(),
-        view_ablation=view_ablation_files(),
+        predictions=PLAN.prediction_files(),
+        view_ablation=PLAN.view_ablation_files(),
         real_scale=f"results/real_scale/{ENCODER}/{RECON}",
         excluded="results/excluded_items.csv",
     output:
@@ -81,10 +81,10 @@ rule plots:
     input:
         item_sheet="results/items.csv",
         frame_sheet="results/frames.csv",
-        predictions=prediction_files(),
+        predictions=PLAN.prediction_files(),
         train_logs=[
             f"results/models/{e}/{r}/{m}/train_log.csv"
-            for e, r, m in method_combos()
+            for e, r, m in PLAN.method_combos()
             if r == RECON and e == ENCODER
         ],
         photos=test_photos,

@@ -5,7 +5,8 @@ def training_photos(wildcards, kinds=("photos",)):
     """The sheets, and each training item's frame files of ``kinds`` (photos, masks)."""
     items = gated_items("train")
     files = {
-        kind: [f for item in items for f in _frame_files(item, kind)] for kind in kinds
+        kind: [f for item in items for f in PLAN.frame_files(item, kind)]
+        for kind in kinds
     }
     return {
         "item_sheet": "results/items.csv",

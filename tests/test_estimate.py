@@ -19,7 +19,7 @@ from realscale.estimate.given import Reference, read_category, read_reference
 from realscale.estimate.prepare import prepare_photo
 from realscale.segment.plates import find_plate_mask
 from realscale.find.food import mask_box
-from realscale.user_inputs import discover_photos, discover_side_photos
+from realscale.user_inputs import discover_inputs
 from realscale.foods import load_foods
 from realscale.references import GEOM_CUE_NAMES, load_references
 from workflow_utils import REPO, dry_run_jobs, make_workdir, snakemake
@@ -30,15 +30,15 @@ FOODS = load_foods(REPO / "config" / "foods.csv")
 def test_discover_photos_skips_masks_and_refuses_bad_names(tmp_path):
     for name in ("meal.jpg", "meal.mask.png", "meal.txt", "b.png"):
         (tmp_path / name).write_bytes(b"x")
-    assert discover_photos(str(tmp_path)) == {"b": str(tmp_path / "b.png"), "meal": str(tmp_path / "meal.jpg")}
+    assert discover_inputs(str(tmp_path))[0] == {"b": str(tmp_path / "b.png"), "meal": str(tmp_path / "meal.jpg")}
     # a side photo of a photo's food is not estimated on its own; without its photo, it is one
     (tmp_path / "meal.side.jpg").write_bytes(b"x")
     (tmp_path / "lone.side.png").write_bytes(b"x")
-    assert sorted(discover_photos(str(tmp_path))) == ["b", "lone.side", "meal"]
-    assert discover_side_photos(str(tmp_path)) == {"meal": str(tmp_path / "meal.side.jpg")}
+    assert sorted(discover_inputs(str(tmp_path))[0]) == ["b", "lone.side", "meal"]
+    assert discover_inputs(str(tmp_path))[1] == {"meal": str(tmp_path / "meal.side.jpg")}
     (tmp_path / "my lunch.png").write_bytes(b"x")
     with pytest.raises(ConfigError, match="my lunch"):
-        discover_photos(str(tmp_path))
+        discover_inputs(str(tmp_path))[0]
 
 
 def test_not_an_image_is_named(tmp_path):

@@ -6,7 +6,7 @@ from PIL import Image
 
 from realscale.errors import InputError
 from realscale.estimate.prepare import prepare_photo
-from realscale.user_inputs import discover_photos
+from realscale.user_inputs import discover_inputs
 from realscale.io import image_size, load_image
 from realscale.segment.boxes import boxes_from_file
 
@@ -71,7 +71,7 @@ def test_heic_is_read_and_discovered(tmp_path):
     pixels = np.full((48, 64, 3), BLUE, np.uint8)
     pixels[:, 32:] = RED
     Image.fromarray(pixels).save(tmp_path / "lunch.heic", quality=95)
-    assert discover_photos(str(tmp_path)) == {"lunch": str(tmp_path / "lunch.heic")}
+    assert discover_inputs(str(tmp_path))[0] == {"lunch": str(tmp_path / "lunch.heic")}
     decoded = load_image(tmp_path / "lunch.heic")
     assert decoded.shape == (48, 64, 3)
     assert colour_near(decoded[24, 8], BLUE) and colour_near(decoded[24, 56], RED)

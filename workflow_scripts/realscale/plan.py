@@ -9,7 +9,7 @@ has run, so the functions over the gated items take them as an argument.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Iterable, Mapping, Sequence
 
 import pandas as pd
@@ -27,13 +27,13 @@ class Plan:
 
     config: Mapping
     items: pd.DataFrame  # item_id (also the index), category, split, dataset
+    frames: list[str]  # every item's frame slots
     source_items: dict  # item -> the adapter's row, as plain values
     source_frames: dict  # item -> the adapter's frame rows
     skipped_at_scan: list
     recon_frames: dict  # item -> its reconstructed frames, sorted
     primary_frame: dict  # item -> its headline frame
     methods: list  # the methods of metrics.csv that can run here
-    notes: list = field(default_factory=list)
 
     # ------------------------------------------------------------------ settings
     @property
@@ -41,24 +41,12 @@ class Plan:
         return self.config["dataset"]
 
     @property
-    def seed(self) -> int:
-        return self.dataset["seed"]
-
-    @property
-    def frames(self) -> list[str]:
-        return frame_ids(self.dataset["frames_per_item"])
-
-    @property
-    def datasets(self) -> list[str]:
-        return dataset_names(self.dataset)
-
-    @property
     def train_dataset(self) -> str:
-        return self.dataset["train_dataset"] or self.dataset["adapter"]
+        return train_and_test(self.dataset)[0]
 
     @property
     def test_dataset(self) -> str:
-        return self.dataset["test_dataset"] or self.dataset["adapter"]
+        return train_and_test(self.dataset)[1]
 
     @property
     def segment(self) -> str:
@@ -171,11 +159,14 @@ class Plan:
         }
 
 
+def train_and_test(dataset: Mapping) -> tuple[str, str]:
+    """The training and the test dataset: dataset.train_dataset and test_dataset, else dataset.adapter."""
+    return dataset["train_dataset"] or dataset["adapter"], dataset["test_dataset"] or dataset["adapter"]
+
+
 def dataset_names(dataset: Mapping) -> list[str]:
     """The datasets a run reads: one (dataset.adapter), or a training and a test dataset."""
-    train = dataset["train_dataset"] or dataset["adapter"]
-    test = dataset["test_dataset"] or dataset["adapter"]
-    return list(dict.fromkeys([train, test]))
+    return list(dict.fromkeys(train_and_test(dataset)))
 
 
 def _scan(dataset: Mapping, log: Log) -> dict[str, adapters.DatasetScan]:
@@ -224,9 +215,7 @@ def make_plan(config: Mapping, log: Log = print) -> Plan:
     dataset = config["dataset"]
     scans = _scan(dataset, log)
     names = dataset_names(dataset)
-    train = dataset["train_dataset"] or dataset["adapter"]
-    test = dataset["test_dataset"] or dataset["adapter"]
-    items = adapters.combine_datasets({name: scans[name].items for name in names}, train, test)
+    items = adapters.combine_datasets({name: scans[name].items for name in names}, *train_and_test(dataset))
     source_frames: dict[str, list] = {}
     for scan in scans.values():  # one pass in row order: a groupby costs ~2 ms an item
         for frame in scan.frames.to_dict("records"):
@@ -243,6 +232,7 @@ def make_plan(config: Mapping, log: Log = print) -> Plan:
     return Plan(
         config=config,
         items=items,
+        frames=frames,
         source_items={row["item_id"]: adapters.params_safe(row) for row in items.to_dict("records")},
         source_frames=source_frames,
         skipped_at_scan=[adapters.params_safe(r) for s in scans.values() for r in s.skipped.to_dict("records")],

@@ -47,6 +47,11 @@ def beside(photo: str, kind: str, folder: str = "inputs") -> str | None:
     return str(path) if path.is_file() else None
 
 
+def given_files(photo: str, folder: str = "inputs") -> dict[str, str]:
+    """Every file beside ``photo`` in ``folder``, by kind (:data:`BESIDE`)."""
+    return {kind: path for kind in BESIDE if (path := beside(photo, kind))}
+
+
 def text_lines(path: str | None) -> list[tuple[int, str]]:
     """``(line number, stripped text)`` of each non-empty line of a text file; [] without one."""
     if not path or not Path(path).is_file():
@@ -74,14 +79,13 @@ def _is_side(name: str, photos: Mapping[str, str]) -> bool:
     return name.endswith(SIDE_SUFFIX) and name[: -len(SIDE_SUFFIX)] in photos
 
 
-def discover_photos(folder: str) -> dict[str, str]:
-    """``{name: path}`` of the photos in ``folder`` to estimate (``<name>.mask.png`` masks are not
-    photos, nor ``<name>.side.<ext>`` side photos of another)."""
+def discover_inputs(folder: str) -> tuple[dict[str, str], dict[str, str]]:
+    """``({name: path}, {name: side path})``, from one listing of ``folder``: the photos to estimate
+    (``<name>.mask.png`` masks are not photos, nor ``<name>.side.<ext>`` side photos of another),
+    and the side photo of each photo that has one."""
     photos = _all_photos(folder)
-    return {name: path for name, path in photos.items() if not _is_side(name, photos)}
-
-
-def discover_side_photos(folder: str) -> dict[str, str]:
-    """``{name: path}`` of the side photo of each photo ``<name>`` in ``folder`` that has one."""
-    photos = _all_photos(folder)
-    return {name[: -len(SIDE_SUFFIX)]: path for name, path in photos.items() if _is_side(name, photos)}
+    sides = [name for name in photos if _is_side(name, photos)]  # in name order, as the photos
+    return (
+        {name: path for name, path in photos.items() if name not in sides},
+        {name[: -len(SIDE_SUFFIX)]: photos[name] for name in sides},
+    )

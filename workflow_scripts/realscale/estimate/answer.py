@@ -24,8 +24,6 @@ Log = Callable[[str], None]
 
 #: Settings a model must share with the current run for its features to mean the same.
 CARD_KEYS = ("encoder", "feature_version", "recon")
-
-
 RENDER_KEYS = ("elevations_deg", "views", "resolution", "samples", "background")
 
 
