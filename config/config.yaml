@@ -141,6 +141,7 @@ find:
   coin_min_found_share: 0.8  # a detector that misses more of its own training coins is not used
   food_l2: 0.01
   category_l2: 0.01
+  plate_l2: 0.01  # the plate scorer (rule train_plate_finder): a plate is reported only where one is
 
 estimate:
   segment: grabcut

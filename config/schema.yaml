@@ -134,6 +134,12 @@ properties:
                 description: Put a fork of fixed real size beside the plate as an extra size cue.
                 default: true
                 type: boolean
+              plate_probability:
+                description: Chance that the food lies on a plate; the others lie on the bare table, as a snack on a counter does (the plate finder's false plates are measured on them).
+                default: 1.0
+                type: number
+                minimum: 0
+                maximum: 1
               views:
                 description: Weights of the camera's view kinds (top = overhead, oblique = elevation_deg, side = a low side view), as people photograph food.
                 default: {oblique: 0.3, top: 0.4, side: 0.3}
@@ -700,6 +706,11 @@ properties:
         exclusiveMinimum: 0
       category_l2:
         description: L2 penalty of the category probe's logistic fit.
+        default: 0.01
+        type: number
+        exclusiveMinimum: 0
+      plate_l2:
+        description: L2 penalty of the plate scorer's logistic fit over the plate finder's candidates.
         default: 0.01
         type: number
         exclusiveMinimum: 0

@@ -54,6 +54,7 @@ def estimate_mask_inputs(wildcards):
     inputs = {
         "photo": f"estimates/work/{wildcards.name}/photo.png",
         "foods": f"estimates/work/{photo}/foods.json",
+        "plate_model": "results/models/find/plates.json",
     }
     given = given_files(photo)
     if "mask" in given:

@@ -59,3 +59,23 @@ rule train_food_finder:
         seed=SEED,
     script:
         "../workflow_scripts/train_food_finder.py"
+
+
+rule train_plate_finder:
+    """The plate's score: a logistic fit on what the plate finder measures of each candidate, so that a plate is reported only where there is one."""
+    input:
+        unpack(training_photos_and_masks),
+    output:
+        model="results/models/find/plates.json",
+    log:
+        "logs/find/train_plate_finder.log",
+    benchmark:
+        "benchmarks/out/find/train_plate_finder.tsv"
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
+    params:
+        code=code_version_of("../workflow_scripts/train_plate_finder.py"),
+        find=config["find"],
+    script:
+        "../workflow_scripts/train_plate_finder.py"

@@ -17,7 +17,7 @@ from realscale.errors import ConfigError, InputError
 from realscale.estimate.answer import EstimateInputs, check_model_card, energy, estimate_photo, photo_warnings, trained_on
 from realscale.estimate.given import Reference, read_category, read_reference
 from realscale.estimate.prepare import prepare_photo
-from realscale.segment.plates import find_plate_mask
+from realscale.find.plates import write_plate_mask
 from realscale.find.food import mask_box
 from realscale.user_inputs import discover_inputs
 from realscale.foods import load_foods
@@ -111,10 +111,10 @@ def test_plate_mask_of_a_photo_with_and_without_a_plate(tmp_path):
     photo[food] = (200, 40, 30)
     Image.fromarray(photo).save(tmp_path / "with.png")
     Image.fromarray(table).save(tmp_path / "without.png")
-    assert find_plate_mask(str(tmp_path / "with.png"), str(tmp_path / "with_plate.png"))
+    assert write_plate_mask(str(tmp_path / "with.png"), str(tmp_path / "with_plate.png"), None)["found"]
     found = np.asarray(Image.open(tmp_path / "with_plate.png")) > 0
     assert (found & plate).sum() > 0.8 * plate.sum() and (found & ~plate).sum() < 0.1 * plate.sum()
-    assert not find_plate_mask(str(tmp_path / "without.png"), str(tmp_path / "without_plate.png"))
+    assert not write_plate_mask(str(tmp_path / "without.png"), str(tmp_path / "without_plate.png"), None)["found"]
     assert not np.asarray(Image.open(tmp_path / "without_plate.png")).any()
 
 

@@ -170,6 +170,23 @@ def test_options_off_keep_the_frames_of_before():
         assert b.coin == "coin_cny_1yuan" and b.coin_diameter_m == 0.025
 
 
+def test_plate_probability_below_one_puts_some_foods_on_the_bare_table(tmp_path):
+    ids = [f"f{i}" for i in range(40)]
+    plain = sample_frame_specs(rng_for(5, "x"), ids, PhotoSettings())
+    some = sample_frame_specs(rng_for(5, "x"), ids, PhotoSettings(plate_probability=0.5))
+    assert all(s.plate for s in plain)
+    assert 5 < sum(not s.plate for s in some) < 35
+    # a frame keeping its plate is the frame of before
+    assert all(a == b for a, b in zip(plain, some) if b.plate)
+    spec = FrameSpec(**{**plain[0].__dict__, "plate": False, "fill_fraction": 0.3, "cutlery": "none"})
+    paths = [[tmp_path / f"{kind}.png"] for kind in ("photo", "mask", "plate")]
+    apple = _apple()
+    record = render_item_photos(apple.vertices, apple.faces, "apple", [spec], *paths, TINY, log=lambda _: None)[0]
+    food, plate = (np.asarray(Image.open(p[0])) for p in paths[1:])
+    assert food.any() and not plate.any()
+    assert record["plate_area_fraction"] == 0.0 and math.isnan(record["plate_diameter_m"])
+
+
 def test_view_mix_draws_each_kind_within_its_elevation_range():
     settings = PhotoSettings(view_mix=(("top", 1.0), ("oblique", 1.0), ("side", 1.0)))
     specs = sample_frame_specs(rng_for(0), [f"f{i}" for i in range(60)], settings)

@@ -79,7 +79,8 @@ with logs.reported_errors(log):
         blend=params.method if params.method != params.model_method else None,
         two_view_ml=two_view.volume_ml if two_view else None,
         extra={
-            "food_found": food,
+            "food_found": {k: v for k, v in food.items() if k != "plate"},
+            "plate": food.get("plate"),
             "reference_object": scale.to_dict(),
             "category_found": category.to_dict(),
             "mask_quality": quality.to_dict(),
@@ -100,5 +101,5 @@ with logs.reported_errors(log):
     write_json(snakemake.output.answer, answer)
     estimate_figure(
         snakemake.output.answer, inputs.photo, inputs.mask, inputs.renders, render_settings(params.render),
-        snakemake.output.figure,
+        snakemake.output.figure, plate_png=inputs.plate_mask,
     )

@@ -6,7 +6,7 @@ hand_over(snakemake)  # into the run's warm worker, if it has one, before the he
 
 from realscale import logs
 from realscale.errors import InputError
-from realscale.segment.plates import find_plate_mask
+from realscale.find.plates import load_plate_scorer, write_plate_mask
 from realscale.find.food import food_entry
 from realscale.io import read_json, write_json
 from realscale.segment.masks import save_mask
@@ -38,6 +38,8 @@ with logs.reported_errors(log):
             log=log.info,
             boxes=[box],
         )
+    food["plate"] = write_plate_mask(inputs.photo, snakemake.output.plate_mask, load_plate_scorer(inputs.plate_model))
+    score = food["plate"]["score"]
+    log.info("%s: %s%s", unit, "plate found" if food["plate"]["found"] else "no plate found",
+             "" if score is None else f" (best candidate's score {score:.2f}, threshold {food['plate']['threshold']:.2f})")
     write_json(snakemake.output.food, food)
-    plate = find_plate_mask(inputs.photo, snakemake.output.plate_mask)
-    log.info("%s: %s", unit, "plate found" if plate else "no plate found")

@@ -20,9 +20,11 @@ from ..units import CM_PER_METRE, ML_PER_CUBIC_METRE  # noqa: E402
 
 
 def estimate_figure(
-    answer_json: str, photo_png: str, mask_png: str, render_dir: str, render_settings, out_png: str, n_views: int = 3
+    answer_json: str, photo_png: str, mask_png: str, render_dir: str, render_settings, out_png: str, n_views: int = 3,
+    plate_png: str | None = None,
 ) -> None:
-    """One page: the photo with the mask outline, renders of the scaled mesh with a cm ruler, and the numbers."""
+    """One page: the photo with the mask outline (and the plate's, where one was found), renders of
+    the scaled mesh with a cm ruler, and the numbers."""
     answer = read_json(answer_json)
     photo = load_image(photo_png)
     mask = load_image(mask_png, mode="L") > 127
@@ -35,6 +37,8 @@ def estimate_figure(
 
     fig, axes = plt.subplots(1, n_views + 1, figsize=(3.2 * (n_views + 1), 4.2))
     _draw_photo(axes[0], photo, mask, answer)
+    if plate_png:
+        _draw_plate(axes[0], load_image(plate_png, mode="L") > 127, answer.get("plate") or {})
     for axis, view in zip(axes[1:], picks):
         image = load_image(Path(render_dir) / view["file"])
         axis.imshow(image)
@@ -78,6 +82,16 @@ def _draw_photo(axis, photo: np.ndarray, mask: np.ndarray, answer: Mapping) -> N
         label = f"{other['category'] or 'food'} {other['volume_ml']:.0f} mL ({other['name']})"
         axis.text(x0, y1 + 12, label, color="orange", fontsize=7)
     axis.set_title("photo and mask")
+
+
+def _draw_plate(axis, plate: np.ndarray, found: Mapping) -> None:
+    """The found plate's ellipse, with its score."""
+    if not plate.any():
+        return
+    axis.contour(plate, levels=[0.5], colors="cyan", linewidths=1, linestyles="dotted")
+    rows, cols = np.nonzero(plate)
+    score = f" {found['score']:.2f}" if found.get("score") is not None else ""
+    axis.text(cols.min(), rows.max() + 12, f"plate (found{score})", color="cyan", fontsize=7)
 
 
 def _title(answer: Mapping) -> str:

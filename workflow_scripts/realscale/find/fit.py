@@ -14,6 +14,7 @@ from .category import fit_category_probe
 from .coins import Embed, fit_detector, photo_proposals
 from .food import mask_box
 from .food_box import box_feature, fit_food_box_finder
+from .plates import fit_plate_scorer, plate_photo
 from .segmenter import fit_food_segmenter
 
 Log = Callable[[str], None]
@@ -62,6 +63,30 @@ def fit_coins_on_frames(
         log(f"coin detector not used: {reason}")
         return {"model": None, "reason": reason, "fitted": detector.to_dict()}
     return detector.to_dict()
+
+
+def fit_plates_on_frames(frames: pd.DataFrame, l2: float, log: Log = print) -> dict:
+    """The plate scorer fitted on ``frames``' photos, their plate masks and food masks, as its
+    JSON; a dataset without plate masks (a ``plate_mask`` column) leaves nothing to learn from,
+    and the file then says why (estimates then take the unscored plate finder's plate)."""
+    if "plate_mask" not in frames or not frames.plate_mask.map(cell_text).any():
+        reason = "the training photos have no plate masks"
+        log(f"plate scorer not fitted: {reason}")
+        return {"model": None, "reason": reason}
+    photos = []
+    for n, row in enumerate(frames.itertuples(index=False), start=1):
+        plate_path = cell_text(row.plate_mask)
+        plate = load_image(plate_path, mode="L") > 127 if plate_path else None
+        photos.append(plate_photo(row.photo, plate, load_image(row.mask, mode="L") > 127))
+        if n % 50 == 0 or n == len(frames):
+            log(f"plate candidates of {n}/{len(frames)} training photos")
+    try:
+        scorer = fit_plate_scorer(photos, l2=l2)
+    except ValueError as exc:
+        log(f"plate scorer not fitted: {exc}")
+        return {"model": None, "reason": str(exc)}
+    log(f"plate scorer: threshold {scorer.threshold:.3f}; on its training photos {scorer.info}")
+    return scorer.to_dict()
 
 
 def fit_category_on_study(study_npz: str, items_csv: str, l2: float, log: Log = print) -> dict:

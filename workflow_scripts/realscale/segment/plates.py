@@ -11,7 +11,6 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from ..io import load_image, save_image
 from .config import DEFAULT_SEGMENT_CONFIG, SegmentConfig
 from .ellipse import fit_outline_ellipse
 from .image import border_band, border_bands, load_small, to_lab, upsample
@@ -62,15 +61,17 @@ def _border_share(hull: np.ndarray, height: int, width: int) -> float:
     return float(lengths[on_edge].sum() / max(lengths.sum(), 1e-6))
 
 
-def _ellipse_of(region: np.ndarray, config: SegmentConfig) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """(filled ellipse, convex hull, major axis in pixels) of ``region``, if its hull is elliptical
-    and is not the table running off the photo's edge; else None.
+def _ellipse_of(region: np.ndarray, config: SegmentConfig) -> tuple[np.ndarray, np.ndarray, float, float, float] | None:
+    """(filled ellipse, convex hull, major axis in pixels, fit, border share) of ``region``, if its
+    hull is elliptical and is not the table running off the photo's edge; else None. ``fit`` is
+    the lesser share of hull and ellipse that lies within the other.
 
     "Elliptical" allows a few pixels' slack, so the thin ellipse of a plate seen from the
     side passes."""
     height, width = region.shape
     fitted = fit_outline_ellipse(region)
-    if fitted is None or _border_share(fitted[0], height, width) > config.plate_max_border_share:
+    border_share = 1.0 if fitted is None else _border_share(fitted[0], height, width)
+    if border_share > config.plate_max_border_share:
         return None
     # a table seen from the side fills a whole edge of the photo; a plate cut off by it does not
     sides = (region[0], region[-1], region[:, 0], region[:, -1])
@@ -95,9 +96,10 @@ def _ellipse_of(region: np.ndarray, config: SegmentConfig) -> tuple[np.ndarray, 
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * slack + 1, 2 * slack + 1))
     hull_in_ellipse = (hull_mask & cv2.dilate(ellipse, kernel)).sum() / max(1, hull_mask.sum())
     ellipse_in_hull = (ellipse & cv2.dilate(hull_mask, kernel)).sum() / max(1, ellipse.sum())
-    if min(hull_in_ellipse, ellipse_in_hull) < config.plate_min_fit:
+    fit = float(min(hull_in_ellipse, ellipse_in_hull))
+    if fit < config.plate_min_fit:
         return None
-    return ellipse.astype(bool), hull_mask.astype(bool), major
+    return ellipse.astype(bool), hull_mask.astype(bool), major, fit, border_share
 
 
 def _edges(lab: np.ndarray, config: SegmentConfig) -> np.ndarray:
@@ -154,17 +156,40 @@ def _colour_peaks(
         yield colour, radius
 
 
-def find_plate(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG) -> Plate | None:
-    """The plate: the widest large, uniformly coloured, bright, elliptical region with food on it
-    (``photo`` is RGB uint8).
+#: What the plate scorer (:mod:`realscale.find.plates`) reads of each candidate, in this order.
+CANDIDATE_FEATURES = (
+    "major_share",  # its ellipse's major axis / the photo's longer side
+    "ellipse_share",  # its ellipse's area / the photo's
+    "held_share",  # share of its hull that is not its colour (the food on it)
+    "contrast",  # Lab distance across its edge
+    "neutral",  # 1 for a white or grey plate
+    "lightness",  # median L* of its pixels
+    "chroma",  # a*b* distance of its colour from grey
+    "aspect",  # its ellipse's height / width in the photo
+    "fit",  # how closely its hull follows its ellipse
+    "border_share",  # share of its outline along the photo's edge
+)
+
+
+@dataclass(frozen=True, eq=False)
+class PlateCandidate:
+    """A region that passes every test of a plate: the plate, its rank, and what a scorer reads."""
+
+    plate: Plate
+    rank: float  # the ellipse's width, a coloured plate's shrunk by plate_colour_width_margin
+    features: np.ndarray  # CANDIDATE_FEATURES
+
+
+def plate_candidates(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG) -> list[PlateCandidate]:
+    """Every large, uniformly coloured, bright, elliptical region with food on it (``photo`` is
+    RGB uint8), in the order found.
 
     Candidate colours are the peaks of the (a*, b*) histogram of bright pixels; a white and
     a red plate are each one peak. Strong edges cut a plate from a table of its colour.
     "Food on it" is what its convex hull holds that is not its colour: the food inside it
     seen from above, the notch the food cuts seen from the side. A round food holds nothing,
     so a coloured candidate (which could be an apple) must hold more. A plate's edge stands
-    out from what lies beyond it. The widest candidate wins, since a plate is wider than the
-    food on it (a coloured one must be clearly wider than a white one). None if none passes.
+    out from what lies beyond it.
     """
     height, width = photo.shape[:2]
     lab = to_lab(cv2.GaussianBlur(photo, (0, 0), 1.5))
@@ -172,7 +197,7 @@ def find_plate(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG
     table = np.median(np.concatenate(border_bands(chroma, border_band(photo.shape, config))), axis=0)
     bright = lab[..., 0] > config.plate_min_lightness
     smooth = bright & ~_edges(lab, config)
-    best: tuple[float, Plate] | None = None
+    found: list[PlateCandidate] = []
     min_pixels = config.plate_min_fraction * height * width
     for colour, radius in _colour_peaks(chroma[bright], min_pixels, config):
         same = bright & (np.linalg.norm(chroma - colour, axis=2) < radius)
@@ -183,24 +208,46 @@ def find_plate(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG
             continue  # the table's own colour
         lit = lab[..., 0] > np.median(lab[..., 0][same]) - config.plate_dark_step
         for region in _plate_regions([same, same & smooth, same & lit], min_pixels):
-            fitted = _ellipse_of(ndimage.binary_fill_holes(region), config)
-            if fitted is None:
-                continue
-            ellipse, hull, major = fitted
-            held = (ndimage.binary_opening(hull & ~region, iterations=2)).sum() / hull.sum()
-            least = config.plate_min_food_share if neutral else config.plate_colour_min_food_share
-            if not least <= held <= config.plate_max_food_share:
-                continue  # nothing on it (a food, a patch of table), or mostly not plate
-            if not neutral and ellipse.sum() < config.plate_colour_min_fraction * height * width:
-                continue
-            # white plates are the common case: a coloured one must be clearly wider to win
-            rank = major if neutral else major / config.plate_colour_width_margin
-            if best is not None and rank <= best[0]:
-                continue
-            if _boundary_contrast(lab, region, config) < config.plate_min_contrast:
-                continue  # a patch of table in other light, not an object on it
-            best = (rank, Plate(colour, radius, float(np.median(lab[..., 0][region])), ellipse, major))
-    return None if best is None else best[1]
+            candidate = _candidate(lab, region, colour, radius, neutral, config)
+            if candidate is not None:
+                found.append(candidate)
+    return found
+
+
+def _candidate(
+    lab: np.ndarray, region: np.ndarray, colour: np.ndarray, radius: float, neutral: bool, config: SegmentConfig
+) -> PlateCandidate | None:
+    """The plate candidate of one region of the plate's colour, or None where a test fails."""
+    height, width = region.shape
+    fitted = _ellipse_of(ndimage.binary_fill_holes(region), config)
+    if fitted is None:
+        return None
+    ellipse, hull, major, fit, border_share = fitted
+    held = (ndimage.binary_opening(hull & ~region, iterations=2)).sum() / hull.sum()
+    least = config.plate_min_food_share if neutral else config.plate_colour_min_food_share
+    if not least <= held <= config.plate_max_food_share:
+        return None  # nothing on it (a food, a patch of table), or mostly not plate
+    if not neutral and ellipse.sum() < config.plate_colour_min_fraction * height * width:
+        return None
+    contrast = _boundary_contrast(lab, region, config)
+    if contrast < config.plate_min_contrast:
+        return None  # a patch of table in other light, not an object on it
+    lightness = float(np.median(lab[..., 0][region]))
+    plate = Plate(colour, radius, lightness, ellipse, major)
+    rows, cols = ellipse.any(axis=1).sum(), ellipse.any(axis=0).sum()
+    features = np.array([
+        major / max(height, width), ellipse.mean(), held, contrast, float(neutral), lightness,
+        float(np.hypot(*colour)), rows / max(cols, 1), fit, border_share,
+    ])
+    # white plates are the common case: a coloured one must be clearly wider to win
+    return PlateCandidate(plate, major if neutral else major / config.plate_colour_width_margin, features)
+
+
+def find_plate(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG) -> Plate | None:
+    """The plate: the widest of :func:`plate_candidates` (the first, where two are as wide), since a
+    plate is wider than the food on it; None if there is none."""
+    candidates = plate_candidates(photo, config)
+    return max(candidates, key=lambda c: c.rank).plate if candidates else None
 
 
 def plate_in_photo(
@@ -213,15 +260,3 @@ def plate_in_photo(
     if plate is None:
         return None
     return upsample(plate.ellipse, full), plate.is_white(config)
-
-
-def find_plate_mask(photo_png: str, out_png: str) -> bool:
-    """Write the plate of a user's photo as a mask of its fitted ellipse (all black when none is
-    found); return whether one was found."""
-    plate = plate_in_photo(photo_png)
-    if plate is None:
-        height, width = load_image(photo_png, mode="L").shape
-        save_image(out_png, np.zeros((height, width), dtype=np.uint8))
-        return False
-    save_image(out_png, plate[0].astype(np.uint8) * 255)
-    return True

@@ -74,6 +74,7 @@ def photo_settings(photo_config: Mapping, threads: int = 1, references_table: st
         elevation_range_deg=tuple(float(v) for v in photo_config["elevation_deg"]),
         plate_diameter_range_m=tuple(float(v) for v in photo_config["plate_diameter_m"]),
         cutlery_probability=base.cutlery_probability if photo_config["cutlery"] else 0.0,
+        plate_probability=float(photo_config.get("plate_probability", base.plate_probability)),
         view_mix=tuple((kind, float(views.get(kind, 0.0))) for kind in VIEW_KINDS),
         top_elevation_range_deg=tuple(float(v) for v in photo_config.get("top_elevation_deg", base.top_elevation_range_deg)),
         side_elevation_range_deg=tuple(float(v) for v in photo_config.get("side_elevation_deg", base.side_elevation_range_deg)),

@@ -72,6 +72,7 @@ class PhotoSettings:
     color_temperature_range_k: tuple[float, float] = (3200.0, 6500.0)
     ambient_range: tuple[float, float] = (0.3, 0.8)  # world light strength
     cutlery_probability: float = 0.7
+    plate_probability: float = 1.0  # below 1, some foods lie on the bare table (no plate)
     # (kind, weight) over VIEW_KINDS; "oblique" uses elevation_range_deg.
     view_mix: tuple[tuple[str, float], ...] = (("oblique", 1.0),)
     top_elevation_range_deg: tuple[float, float] = (80.0, 89.5)
@@ -112,6 +113,7 @@ class FrameSpec:
     coin_on_plate: bool = False  # on the plate's well where there is room, else on the table
     coin_standing: bool = False  # on its edge facing the camera, as ECUSTFD's side views show it
     sensor: SensorEffects | None = None
+    plate: bool = True  # False: the food (and coin) lie on the bare table
 
 
 def sample_frame_specs(
@@ -172,6 +174,9 @@ def _with_options(spec: FrameSpec, settings: PhotoSettings) -> FrameSpec:
         )
     if settings.sensor is not None:
         changes["sensor"] = sample_sensor(rng, settings.sensor)
+    # drawn last, so that frames with a plate are those of before the option existed
+    if settings.plate_probability < 1.0 and rng.random() >= settings.plate_probability:
+        changes.update(plate=False, coin_on_plate=False)
     return replace(spec, **changes) if changes else spec
 
 
@@ -383,10 +388,14 @@ class _MealScene:
         self.bpy.context.scene.cycles.seed = spec.seed % (2**31)
         rng = rng_for("frame-look", spec.seed)
         plate_diameter = max(spec.plate_diameter_m, food_width_m / PLATE_WELL_FRACTION)
-        plate = blender.add_trimesh(*plate_mesh(plate_diameter), "plate", smooth=True)
-        blender.assign_material(plate, materials.plate_material(rng))
-        self.plate = plate
-        self.frame_objects.append(plate)
+        self.plate = None
+        if spec.plate:
+            self.plate = blender.add_trimesh(*plate_mesh(plate_diameter), "plate", smooth=True)
+            blender.assign_material(self.plate, materials.plate_material(rng))
+            self.frame_objects.append(self.plate)
+        else:
+            plate_diameter = food_width_m  # the coin and cutlery lie just beyond the food's edge
+        self.food.location = (0.0, 0.0, 0.0 if spec.plate else -PLATE_WELL_THICKNESS_M)
         self._add_cutlery(spec, plate_diameter)
         self.coin = None
         if spec.coin:
@@ -415,7 +424,7 @@ class _MealScene:
         toward = np.array(
             [math.cos(math.radians(spec.azimuth_deg)), math.sin(math.radians(spec.azimuth_deg)), 0.0]
         )
-        target = np.array([0.0, 0.0, PLATE_WELL_THICKNESS_M + 0.4 * food_height_m])
+        target = np.array([0.0, 0.0, (PLATE_WELL_THICKNESS_M if spec.plate else 0.0) + 0.4 * food_height_m])
         target += (
             settings.look_jitter * half_frame * (spec.look_jitter[0] * right + spec.look_jitter[1] * toward)
         )
@@ -423,7 +432,7 @@ class _MealScene:
         blender.look_at(self.camera, position, target)
         return {
             "distance_m": distance,
-            "plate_diameter_m": plate_diameter,
+            "plate_diameter_m": plate_diameter if spec.plate else float("nan"),
             "target": target,
             "position": position,
         }
@@ -510,10 +519,12 @@ def _shoot_frame(scene: _MealScene, photo_path: str | Path) -> tuple[np.ndarray,
         Path(photo_path).parent if Path(photo_path).parent.exists() else None
     ) as scratch:
         photo = blender.render_rgba(scratch)[..., :3]
-        labelled = {"food": scene.food, "plate": scene.plate}
-        if scene.coin is not None:
-            labelled["coin"] = scene.coin
+        labelled = {"food": scene.food}
+        for name, obj in (("plate", scene.plate), ("coin", scene.coin)):
+            if obj is not None:
+                labelled[name] = obj
         masks = blender.render_label_masks(labelled, scratch)
+    masks.setdefault("plate", np.zeros_like(masks["food"]))
     return photo, masks
 
 
