@@ -179,9 +179,10 @@ def test_a_photo_with_nothing_of_known_size_gets_its_category_typical_portion(tm
     )
     card = {"method": "pairwise", "encoder": "efficientnet-lite0"}
 
-    def answer(category, reference=None):
+    def answer(category, reference=None, mask_problems=()):
         return estimate_photo("snack", inputs, card, category, FOODS, np.arange(views), str(tmp_path / "snack.json"),
-                              str(tmp_path / "snack.glb"), log=lambda *_: None, reference=reference)
+                              str(tmp_path / "snack.glb"), log=lambda *_: None, reference=reference,
+                              mask_problems=mask_problems)
 
     low, typical, high = volume_range_ml(FOODS["apple"])
     assert low < typical < high
@@ -198,6 +199,10 @@ def test_a_photo_with_nothing_of_known_size_gets_its_category_typical_portion(tm
     clipped = answer(spec.category, coin)
     assert clipped["volume_source"] == "plausible range" and not clipped["confident"]
     assert clipped["volume_ml"] == pytest.approx(volume_range_ml(spec)[2])
+    # A mask that failed its checks (a gap between fingers) gives the typical portion, coin or not.
+    ragged = answer("apple", coin, mask_problems=["solidity 0.41 < 0.7"])
+    assert ragged["volume_source"] == "typical portion" and ragged["volume_ml"] == pytest.approx(typical)
+    assert any("mask fails its checks" in w for w in ragged["warnings"]) and not ragged["confident"]
     unknown = answer("", coin)  # no category: nothing to check against
     assert unknown["volume_source"] == "model" and unknown["volume_ml"] == pytest.approx(model_ml, rel=1e-5)
 

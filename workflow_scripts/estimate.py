@@ -88,6 +88,7 @@ with logs.reported_errors(log):
         },
         extra_warnings=[*quality.problems, *two_view_warnings],
         plausibility=params.plausibility,
+        mask_problems=quality.problems,
     )
     calibration = read_json(inputs.interval, "interval calibration") if "interval" in inputs.keys() else None
     if calibration is not None and two_view and two_view.volume_ml:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from functools import lru_cache
+from typing import Sequence
 
 from .foods import FoodSpec
 from .synthfood.shapes import typical_volume_ml
@@ -48,13 +49,24 @@ class Plausible:
         }
 
 
-def plausible_volume(volume_ml: float, spec: FoodSpec | None, has_scale_cue: bool) -> Plausible:
+def plausible_volume(
+    volume_ml: float, spec: FoodSpec | None, has_scale_cue: bool, mask_problems: Sequence[str] = ()
+) -> Plausible:
     """The answer's volume for the model's ``volume_ml`` of a food of ``spec`` (None: the category
     is unknown, so nothing can be checked); ``has_scale_cue``: the photo shows a plate or a
-    reference object."""
+    reference object; ``mask_problems``: the checks that the food's mask failed (a gap between
+    fingers, a sliver), which make the model's number one of something else."""
     if spec is None:
         return Plausible(volume_ml, "model", None, "")
     low, typical, high = volume_range_ml(spec)
+    if mask_problems:
+        return Plausible(
+            typical,
+            "typical portion",
+            (low, high),
+            f"the volume is a typical {spec.category}'s ({typical:.0f} mL), not a measurement: the food's mask "
+            f"fails its checks, so the model's {volume_ml:.0f} mL may be of something else",
+        )
     if not has_scale_cue:
         return Plausible(
             typical,

@@ -91,7 +91,7 @@ def estimate_photo(
     name: str, inputs: EstimateInputs, card: Mapping, category: str, foods: Mapping, view_idx: np.ndarray,
     out_json: str, out_glb: str, log: Log = print, reference: Reference | None = None, blend: str | None = None,
     two_view_ml: float | None = None, extra: Mapping | None = None, extra_warnings: Sequence[str] = (),
-    plausibility: bool = True,
+    plausibility: bool = True, mask_problems: Sequence[str] = (),
 ) -> dict:
     """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
 
@@ -104,7 +104,8 @@ def estimate_photo(
     photo of the food (:mod:`realscale.two_view`), takes the place of the one-photo volume, which
     ``parts`` keeps. ``extra`` keys (what was given or found) are added to the answer, and
     ``extra_warnings`` (a failed mask check) to its warnings. With ``plausibility``, a photo with
-    nothing of known size gets its category's typical portion, and a volume outside the
+    nothing of known size, or whose food mask failed a check (``mask_problems``), gets its
+    category's typical portion, and a volume outside the
     category's plausible range its nearest end (:mod:`realscale.plausible`); ``model_volume_ml``
     keeps the model's own number.
     """
@@ -116,7 +117,8 @@ def estimate_photo(
         volume = _with_side_photo(name, volume, two_view_ml, log)
     warnings = [*extra_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None)]
     model_ml = volume.ml
-    checked = plausible_volume(volume.ml, foods.get(category), seen.plate_found or reference is not None) if plausibility else None
+    has_scale_cue = seen.plate_found or reference is not None
+    checked = plausible_volume(volume.ml, foods.get(category), has_scale_cue, mask_problems) if plausibility else None
     if checked is not None and checked.warning:
         volume = replace(volume, ml=checked.volume_ml, std_ml=volume.std_ml * checked.volume_ml / volume.ml)
         warnings.append(checked.warning)
