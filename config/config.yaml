@@ -84,6 +84,7 @@ render:
   samples: 8  # Cycles samples per rig view; see docs/experiments.md#render-samples
   background: 0.5
   contact_sheet: true
+  colour: grey  # the paper's grey views; mesh: the reconstruction's photo colours (docs/method.md#colour)
 
 features:
   encoder: efficientnet-lite0

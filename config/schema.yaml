@@ -447,6 +447,15 @@ properties:
         description: Also write a contact.png grid of every mesh's views.
         default: true
         type: boolean
+      colour:
+        description: >-
+          The rendered mesh's colour. grey, the default: the neutral grey material of the paper's
+          ablations for every mesh. mesh: the mesh's own colours where it has them (a silhouette
+          reconstruction's photo colours, a scan's texture or vertex colours), grey otherwise;
+          docs/method.md#colour, measured in docs/experiments.md#coloured-renders.
+        default: grey
+        type: string
+        enum: [grey, mesh]
 
   features:
     description: The frozen image encoder.

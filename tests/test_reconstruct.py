@@ -41,6 +41,13 @@ def _ellipse(scale: int) -> np.ndarray:
     return ((rows - 60) / 30) ** 2 + ((cols - 75) / 55) ** 2 < 1
 
 
+def _photo_for(mask: np.ndarray, folder: Path, name: str = "photo.png") -> Path:
+    """A grey photo the size of ``mask`` (the silhouette backend reads the photo's colours)."""
+    path = folder / name
+    Image.fromarray(np.full((*mask.shape, 3), 128, np.uint8)).save(path)
+    return path
+
+
 @pytest.fixture
 def photo_and_mask(tmp_path):
     mask = _disk((120, 160), (60, 80), 40)
@@ -58,9 +65,9 @@ def test_registry():
 
 
 @pytest.mark.parametrize("radius", [25, 90])
-def test_silhouette_of_a_disk_is_a_sphere_of_the_right_size(radius):
+def test_silhouette_of_a_disk_is_a_sphere_of_the_right_size(radius, tmp_path):
     mask = _disk((2 * radius + 40, 2 * radius + 60), (radius + 17, radius + 31), radius)
-    mesh, info = rec.reconstruct("silhouette", "unused.png", mask)
+    mesh, info = rec.reconstruct("silhouette", _photo_for(mask, tmp_path), mask)
     assert info["watertight"] and info["volume_method"] == "exact"
     assert info["n_faces"] < 10000  # light enough to render many views
     volume_px = info["V_recon"] * info["pixels_per_unit"] ** 3
@@ -69,15 +76,15 @@ def test_silhouette_of_a_disk_is_a_sphere_of_the_right_size(radius):
     assert np.linalg.norm(mesh.vertices, axis=1).max() == pytest.approx(1.0)
 
 
-def test_silhouette_is_invariant_to_mask_resolution():
-    _, small = rec.reconstruct("silhouette", "unused.png", _ellipse(1))
-    _, large = rec.reconstruct("silhouette", "unused.png", _ellipse(2))
+def test_silhouette_is_invariant_to_mask_resolution(tmp_path):
+    _, small = rec.reconstruct("silhouette", _photo_for(_ellipse(1), tmp_path, "small.png"), _ellipse(1))
+    _, large = rec.reconstruct("silhouette", _photo_for(_ellipse(2), tmp_path, "large.png"), _ellipse(2))
     assert large["V_recon"] == pytest.approx(small["V_recon"], rel=0.02)
     assert large["pixels_per_unit"] == pytest.approx(2 * small["pixels_per_unit"], rel=0.02)
 
 
-def test_silhouette_thickness_follows_the_narrow_side():
-    mesh, _ = rec.reconstruct("silhouette", "unused.png", _ellipse(1))
+def test_silhouette_thickness_follows_the_narrow_side(tmp_path):
+    mesh, _ = rec.reconstruct("silhouette", _photo_for(_ellipse(1), tmp_path), _ellipse(1))
     width, height, depth = mesh.extents
     assert height / width == pytest.approx(30 / 55, rel=0.05)
     assert depth == pytest.approx(height, rel=0.06)  # circular cross-section across the minor axis

@@ -211,6 +211,21 @@ def add_trimesh(vertices: np.ndarray, faces: np.ndarray, name: str, smooth: bool
     return obj
 
 
+def srgb_to_linear(srgb: np.ndarray) -> np.ndarray:
+    """sRGB values in [0, 1] to linear light (IEC 61966-2-1), as Blender's colour attributes hold them."""
+    srgb = np.asarray(srgb, dtype=np.float64)
+    return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+
+
+def add_vertex_colours(obj, rgba: np.ndarray, name: str = "colour") -> str:
+    """Give ``obj``'s mesh a per-vertex colour attribute from (V, 4) uint8 sRGB ``rgba``; its name."""
+    rgba = np.asarray(rgba, dtype=np.float64) / 255.0
+    linear = np.column_stack([srgb_to_linear(rgba[:, :3]), rgba[:, 3]]).astype(np.float32)
+    attribute = obj.data.color_attributes.new(name, "FLOAT_COLOR", "POINT")
+    attribute.data.foreach_set("color", linear.ravel())
+    return attribute.name
+
+
 def assign_material(obj, material) -> None:
     """Make ``material`` the only material of ``obj``."""
     obj.data.materials.clear()

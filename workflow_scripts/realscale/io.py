@@ -221,7 +221,16 @@ _PLY_ORDER = {"binary_little_endian": "<", "binary_big_endian": ">"}
 
 
 def read_triangle_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray] | None:
-    """(vertices (V, 3) float64, faces (F, 3) int64) of a binary triangle PLY, read with numpy.
+    """(vertices (V, 3) float64, faces (F, 3) int64) of a binary triangle PLY, read with numpy;
+    None for any other PLY (:func:`read_coloured_triangle_ply`)."""
+    read = read_coloured_triangle_ply(path)
+    return None if read is None else read[:2]
+
+
+def read_coloured_triangle_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, np.ndarray | None] | None:
+    """(vertices (V, 3) float64, faces (F, 3) int64, RGBA (V, 4) uint8 or None) of a binary
+    triangle PLY, read with numpy; the colours are its uchar red, green, blue (and alpha) vertex
+    properties, None where it has none.
 
     Reads the layout the workflow writes (a vertex element with x, y, z among scalar properties,
     then a face element whose only property is a list of 3 indices). Returns None for any other
@@ -273,4 +282,13 @@ def read_triangle_ply(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray] 
     if (face_rows["n"] != 3).any():
         return None
     vertices = np.column_stack([vertex_rows[axis] for axis in "xyz"]).astype(np.float64)
-    return vertices, face_rows["v"].astype(np.int64)
+    return vertices, face_rows["v"].astype(np.int64), _ply_colours(vertex_rows)
+
+
+def _ply_colours(vertex_rows: np.ndarray) -> np.ndarray | None:
+    """RGBA (V, 4) uint8 from a PLY's uchar colour properties (alpha 255 where it has none), or None."""
+    names = vertex_rows.dtype.names
+    if not {"red", "green", "blue"} <= set(names) or any(vertex_rows.dtype[c] != np.uint8 for c in ("red", "green", "blue")):
+        return None
+    alpha = vertex_rows["alpha"] if "alpha" in names else np.full(len(vertex_rows), 255, np.uint8)
+    return np.column_stack([vertex_rows["red"], vertex_rows["green"], vertex_rows["blue"], alpha]).astype(np.uint8)

@@ -9,6 +9,10 @@ canonical units (canonical units^3); the Real-Scale Module predicts
 :func:`clean_mesh` records what it had to do in ``mesh.metadata[REPAIR_KEY]``:
 ``"none"``, ``"holes_filled"`` or ``"voxel_remesh"`` (the surface could not be
 closed, so it was replaced by a voxelized closed volume).
+
+Colour travels with a mesh as RGBA vertex colours (uint8): :func:`vertex_colours` reads them
+from vertex or face colours, or samples a UV texture at the vertices, and the repairs here hand
+them on to the vertices they make (each takes the colour of the nearest source vertex).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 from scipy import ndimage
+from scipy.spatial import cKDTree
 from skimage import measure
 
 from .errors import InputError
@@ -66,6 +71,51 @@ def load_mesh(path: str | os.PathLike) -> trimesh.Trimesh:
     return loaded
 
 
+def vertex_colours(mesh: trimesh.Trimesh) -> np.ndarray | None:
+    """(V, 4) uint8 RGBA per vertex: the mesh's vertex or face colours, or its UV texture sampled at
+    the vertices; None for a mesh without colour (a texture without an image counts as none)."""
+    visual = mesh.visual
+    if visual.kind in ("vertex", "face"):
+        return np.asarray(visual.vertex_colors, np.uint8)
+    if visual.kind == "texture" and _texture_image(visual.material) is not None:
+        return np.asarray(visual.to_color().vertex_colors, np.uint8)
+    return None
+
+
+def _texture_image(material):
+    """The colour image of a trimesh material (OBJ's map_Kd, glTF's base colour), or None."""
+    return getattr(material, "image", None) or getattr(material, "baseColorTexture", None)
+
+
+def with_texture(mesh: trimesh.Trimesh, image_path: str | os.PathLike) -> trimesh.Trimesh:
+    """``mesh`` with its UVs textured by ``image_path`` (a scan's texture named beside it, e.g. the
+    ``texture`` column of meshes_csv); unchanged when it has no UVs or already has an image."""
+    visual = mesh.visual
+    uv = getattr(visual, "uv", None)
+    if uv is None or len(uv) != len(mesh.vertices) or _texture_image(getattr(visual, "material", None)) is not None:
+        return mesh
+    from PIL import Image  # only for a texture given apart from its mesh
+
+    path = nonempty_file(image_path, "texture")
+    try:
+        with Image.open(path) as opened:
+            image = opened.convert("RGB")
+    except Exception as exc:  # PIL raises many types on garbage input
+        raise InputError(f"cannot read texture {path}: {type(exc).__name__}: {exc}", path=path) from exc
+    textured = mesh.copy()
+    textured.visual = trimesh.visual.TextureVisuals(uv=np.asarray(uv), image=image)
+    return textured
+
+
+def carry_colours(source_vertices: np.ndarray, colours: np.ndarray | None, target: trimesh.Trimesh) -> trimesh.Trimesh:
+    """Give ``target`` the colour of its nearest source vertex (same coordinates); nothing when ``colours`` is None."""
+    if colours is None or len(target.vertices) == 0:
+        return target
+    _, nearest = cKDTree(np.asarray(source_vertices, float)).query(np.asarray(target.vertices, float))
+    target.visual = trimesh.visual.ColorVisuals(target, vertex_colors=np.asarray(colours, np.uint8)[nearest])
+    return target
+
+
 def open_edge_count(mesh: trimesh.Trimesh) -> int:
     """Edges that only one face uses: 0 for a closed mesh."""
     return len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
@@ -89,6 +139,13 @@ def clean_mesh(
     and normals, caps boundary loops of at most ``max_hole_edges`` edges, and if
     the result is still not watertight replaces it with a voxelized closed volume.
     """
+    colours = vertex_colours(mesh)
+    out = _cleaned(mesh, max_hole_edges, config)
+    return carry_colours(mesh.vertices, colours, out)
+
+
+def _cleaned(mesh: trimesh.Trimesh, max_hole_edges: int, config: MeshConfig) -> trimesh.Trimesh:
+    """:func:`clean_mesh` on the geometry alone (the copy carries no colour)."""
     out = trimesh.Trimesh(vertices=np.asarray(mesh.vertices, float), faces=np.asarray(mesh.faces), process=False)
     out.merge_vertices()
     out.update_faces(out.nondegenerate_faces())
@@ -286,9 +343,12 @@ def close_against_base(mesh_m: trimesh.Trimesh, z_up: bool | None = None) -> tup
     mesh.update_faces(mesh.nondegenerate_faces())
     mesh.remove_unreferenced_vertices()
     flipped = (base_side(mesh) == 1) if z_up is None else (not z_up)
+    turn = np.eye(4)
     if flipped:  # a half-turn about x keeps the mesh a proper rotation (no mirror)
-        mesh.apply_transform(trimesh.transformations.rotation_matrix(math.pi, [1, 0, 0]))
-    mesh.apply_translation([0.0, 0.0, -float(mesh.vertices[:, 2].min())])
+        turn = trimesh.transformations.rotation_matrix(math.pi, [1, 0, 0])
+        mesh.apply_transform(turn)
+    lift = -float(mesh.vertices[:, 2].min())
+    mesh.apply_translation([0.0, 0.0, lift])
     loops = boundary_loops(mesh)
     repair = "none"
     if loops:
@@ -306,4 +366,5 @@ def close_against_base(mesh_m: trimesh.Trimesh, z_up: bool | None = None) -> tup
     closed = clean_mesh(mesh)
     if closed.metadata[REPAIR_KEY] == "voxel_remesh":
         repair = "voxel_remesh"
-    return closed, repair, bool(flipped)
+    moved = trimesh.transform_points(np.asarray(mesh_m.vertices, float), turn) + [0.0, 0.0, lift]
+    return carry_colours(moved, vertex_colours(mesh_m), closed), repair, bool(flipped)

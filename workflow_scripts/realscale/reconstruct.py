@@ -20,6 +20,9 @@ Backends
     view, so the prior is approximate; the learned Real-Scale Module absorbs that.
     The mesh carries ``metadata["pixels_per_unit"]``: input-mask pixels per unit
     of its coordinates (its volume in pixel^3 is ``V * pixels_per_unit**3``).
+    It takes the photo's colours as vertex colours: a vertex at (x, y) gets the photo pixel
+    under it (the nearest mask pixel where it falls outside the mask), on the hidden side
+    (z < 0) as on the visible one, since the shape is itself mirrored about the image plane.
 ``command``
     Runs an external single-view reconstructor. ``params["command"]`` is a template
     split like a shell line (no shell is involved unless you call one) with the
@@ -48,6 +51,11 @@ Backends
 ``external``
     A mesh made elsewhere, read from ``{root}/{item}/{frame}.{ext}`` (params ``root``,
     ``ext``, default ``ply``).
+
+Every backend's colours (vertex or face colours, or a UV texture, which is sampled at the
+vertices) are kept through cleaning and normalization and written into the ``.ply``. A
+``command``, ``external`` or ``oracle`` mesh without colour stays uncoloured: its frame is the
+tool's own, so no vertex is known to lie under a given photo pixel.
 ``oracle``
     The ground-truth mesh (``params["gt_mesh"]``) put through the same cleaning and
     normalization. It is an UPPER BOUND on what any reconstructor can give, not a
@@ -79,6 +87,9 @@ from .segment.masks import load_mask, save_mask, validate_mask
 Reconstructor = Callable[[Path, np.ndarray, dict], trimesh.Trimesh]
 
 PIXELS_PER_UNIT_KEY = "pixels_per_unit"
+#: (column, row) in photo pixels of the silhouette mesh's origin: a vertex (x, y) lies over the
+#: photo's continuous pixel position (x + column, row - y).
+PHOTO_ORIGIN_KEY = "photo_origin_px"
 SOURCE_SCALE_KEY = "source_scale"
 
 
@@ -170,14 +181,49 @@ def inflate_mask(mask: np.ndarray, config: SilhouetteConfig = DEFAULT_SILHOUETTE
     result = trimesh.Trimesh(vertices=positions, faces=faces, process=True)
     if result.volume < 0:
         result.invert()
+    # Field sample j sits at the centre of work pixel block j - 1 (np.pad added one), which is
+    # pad work pixels into the crop: back to continuous input-photo pixels.
+    shift = (step / 2 + pad) / zoom
+    result.metadata[PHOTO_ORIGIN_KEY] = (float(cols.min() - shift), float(rows.min() - shift))
     return result
+
+
+def photo_vertex_colours(photo: np.ndarray, mask: np.ndarray, vertices: np.ndarray, origin: tuple[float, float]) -> np.ndarray:
+    """(V, 4) uint8 RGBA: the photo's colour under each vertex of a silhouette mesh, both sides alike.
+
+    ``origin`` is the mesh's :data:`PHOTO_ORIGIN_KEY`. A vertex over a pixel outside the mask (the
+    rim lies up to half a voxel out) takes the nearest mask pixel, so no plate or table colour
+    leaks onto the food.
+    """
+    vertices = np.asarray(vertices, float)
+    height, width = mask.shape
+    cols = np.clip(np.floor(vertices[:, 0] + origin[0]).astype(int), 0, width - 1)
+    rows = np.clip(np.floor(origin[1] - vertices[:, 1]).astype(int), 0, height - 1)
+    _, (near_rows, near_cols) = ndimage.distance_transform_edt(~mask, return_indices=True)
+    rgb = photo[near_rows[rows, cols], near_cols[rows, cols], :3]
+    return np.column_stack([rgb, np.full(len(rgb), 255)]).astype(np.uint8)
 
 
 def _reconstruct_silhouette(photo_path: Path, mask: np.ndarray, params: dict) -> trimesh.Trimesh:
     config = _dataclass_from(DEFAULT_SILHOUETTE_CONFIG, params)
     inflated = inflate_mask(mask, config)
     inflated.metadata[PIXELS_PER_UNIT_KEY] = 1.0  # built in input-mask pixels
+    photo = _photo_like(photo_path, mask)
+    colours = photo_vertex_colours(photo, mask, inflated.vertices, inflated.metadata[PHOTO_ORIGIN_KEY])
+    inflated.visual = trimesh.visual.ColorVisuals(inflated, vertex_colors=colours)
     return inflated
+
+
+def _photo_like(photo_path: Path, mask: np.ndarray) -> np.ndarray:
+    """The RGB photo of ``mask``, refused where its size is not the mask's."""
+    photo = load_image(photo_path, mode="RGB")
+    if photo.shape[:2] != mask.shape:
+        raise InputError(
+            f"photo {photo_path} is {photo.shape[1]}x{photo.shape[0]} px but its mask is "
+            f"{mask.shape[1]}x{mask.shape[0]} px",
+            path=photo_path,
+        )
+    return photo
 
 
 # --------------------------------------------------------------------------- command
@@ -187,13 +233,7 @@ def _write_masked_crops(
     photo_path: Path, mask: np.ndarray, folder: Path, stem: str, margin: float
 ) -> tuple[Path, Path]:
     """RGBA crop (alpha = mask) and the same crop on 50% grey, square around the mask."""
-    photo = load_image(photo_path, mode="RGB")
-    if photo.shape[:2] != mask.shape:
-        raise InputError(
-            f"photo {photo_path} is {photo.shape[1]}x{photo.shape[0]} px but its mask is "
-            f"{mask.shape[1]}x{mask.shape[0]} px",
-            path=photo_path,
-        )
+    photo = _photo_like(photo_path, mask)
     rows, cols = np.nonzero(mask)
     centre_r, centre_c = (rows.min() + rows.max()) / 2, (cols.min() + cols.max()) / 2
     half = (1 + 2 * margin) * max(rows.max() - rows.min() + 1, cols.max() - cols.min() + 1) / 2

@@ -1,4 +1,8 @@
-"""The paper's multi-view render rig: grey views of a canonical mesh from a sphere of cameras.
+"""The paper's multi-view render rig: views of a canonical mesh from a sphere of cameras.
+
+The views are grey by default (``render.colour: grey``); ``mesh`` paints the mesh's own vertex
+colours (a silhouette reconstruction's photo colours, a scan's texture) with the same material,
+and a mesh without colour stays grey.
 
 Meshes arrive normalized to a unit bounding sphere centred at the origin, so
 the camera distance and focal length are fixed in those canonical units: the
@@ -25,9 +29,12 @@ import numpy as np
 
 from . import blender
 from .errors import ConfigError, InputError
-from .io import read_json, read_triangle_ply, save_image, write_json
+from .io import read_coloured_triangle_ply, read_json, save_image, write_json
 
 Log = Callable[[str], None]
+
+#: render.colour: the paper's grey material for every mesh, or the mesh's own colours where it has them.
+COLOURS = ("grey", "mesh")
 
 
 @dataclass(frozen=True)
@@ -52,6 +59,7 @@ class RenderSettings:
     contact_sheet: bool = True
     threads: int = 1
     blank_alpha_threshold: int = 8  # alpha (0..255) above which a pixel counts as object
+    colour: str = "grey"  # one of COLOURS
 
 
 @dataclass(frozen=True)
@@ -139,8 +147,21 @@ def _grey_material(grey: float):
     return material
 
 
-def _setup_rig_scene(vertices: np.ndarray, faces: np.ndarray, settings: RenderSettings):
-    """Build the grey-view scene in the current bpy session; return (camera, key light)."""
+def _colour_material(attribute: str):
+    """The grey material's BSDF with its base colour read from the mesh's colour ``attribute``."""
+    bpy = blender.import_bpy()
+    material = _grey_material(0.5)
+    material.name = "mesh_colour"
+    tree = material.node_tree
+    node = tree.nodes.new("ShaderNodeVertexColor")
+    node.layer_name = attribute
+    tree.links.new(node.outputs["Color"], tree.nodes["Principled BSDF"].inputs["Base Color"])
+    return material
+
+
+def _setup_rig_scene(vertices: np.ndarray, faces: np.ndarray, settings: RenderSettings, colours: np.ndarray | None = None):
+    """Build the rig's scene in the current bpy session (``colours``, RGBA per vertex, paint the
+    mesh under ``colour: mesh``); return the camera."""
     bpy = blender.import_bpy()
     if settings.engine.upper() != "CYCLES":
         raise ConfigError(f"render.engine={settings.engine!r}: only CYCLES (CPU) is supported")
@@ -148,7 +169,10 @@ def _setup_rig_scene(vertices: np.ndarray, faces: np.ndarray, settings: RenderSe
         settings, settings.seed, background=(1.0, 1.0, 1.0), background_strength=settings.ambient, film_transparent=True
     )
     obj = blender.add_trimesh(vertices, faces, "object", smooth=True)
-    blender.assign_material(obj, _grey_material(settings.mesh_grey))
+    if settings.colour == "mesh" and colours is not None:
+        blender.assign_material(obj, _colour_material(blender.add_vertex_colours(obj, colours)))
+    else:
+        blender.assign_material(obj, _grey_material(settings.mesh_grey))
     camera = blender.add_camera(settings.focal_mm, settings.sensor_mm)
     sun_data = bpy.data.lights.new("key", "SUN")
     sun_data.energy = settings.key_light_strength
@@ -189,8 +213,11 @@ def render_views(
     settings: RenderSettings = RenderSettings(),
     log: Callable[[str], None] = print,
     mesh_name: str | None = None,
+    colours: np.ndarray | None = None,
 ) -> list[View]:
     """Render every rig view of one canonical mesh in one bpy session into ``out_dir``.
+
+    ``colours`` (RGBA (V, 4) uint8, sRGB) paint the mesh where ``settings.colour`` is ``mesh``.
 
     Writes ``view_XX_e{elev}_a{azim}.png`` (RGB over the grey background),
     ``views.json`` (ordered views with their files) and, if asked,
@@ -201,12 +228,13 @@ def render_views(
     out_dir = Path(out_dir)
     name = mesh_name or str(out_dir)
     vertices, faces = blender.check_mesh_arrays(vertices, faces, name)
+    colours = _checked_colours(colours, len(vertices), name)
     views = camera_rig(settings.elevations_deg, settings.n_views)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     _remove_stale_temps(out_dir)
     tmp_dir = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".tmp", dir=out_dir.parent))
     try:
-        camera = _setup_rig_scene(vertices, faces, settings)
+        camera = _setup_rig_scene(vertices, faces, settings, colours)
         records, images, any_object = [], [], False
         started = time.perf_counter()
         with blender.scratch_directory(tmp_dir) as scratch:
@@ -237,6 +265,18 @@ def render_views(
         shutil.rmtree(tmp_dir, ignore_errors=True)
         raise
     return views
+
+
+def _checked_colours(colours: np.ndarray | None, n_vertices: int, name: str) -> np.ndarray | None:
+    """RGBA (V, 4) uint8 colours, refused when they are not one per vertex."""
+    if colours is None:
+        return None
+    colours = np.asarray(colours)
+    if colours.ndim != 2 or colours.shape[0] != n_vertices or colours.shape[1] not in (3, 4):
+        raise InputError(f"mesh {name} has colours of shape {colours.shape} for {n_vertices} vertices", path=name)
+    if colours.shape[1] == 3:
+        colours = np.column_stack([colours, np.full(n_vertices, 255)])
+    return colours.astype(np.uint8)
 
 
 def _remove_stale_temps(out_dir: Path) -> None:
@@ -270,7 +310,11 @@ def read_views(out_dir: str | os.PathLike) -> list[dict]:
 
 def render_settings(render_config: Mapping, threads: int = 1):
     """RenderSettings from the ``render`` config section."""
+    colour = str(render_config.get("colour", "grey"))
+    if colour not in COLOURS:
+        raise ConfigError(f"render.colour={colour!r}: must be one of {list(COLOURS)}")
     return RenderSettings(
+        colour=colour,
         elevations_deg=tuple(float(e) for e in render_config["elevations_deg"]),
         n_views=int(render_config["views"]),
         resolution=int(render_config["resolution"]),
@@ -283,13 +327,15 @@ def render_settings(render_config: Mapping, threads: int = 1):
 
 def render_mesh_views(mesh_path: str, out_dir: str, render_config: Mapping, threads: int = 1, log: Log = print):
     """Render the rig views of one canonical mesh into ``out_dir``."""
-    arrays = read_triangle_ply(mesh_path)  # the workflow's own PLY, without trimesh's import
+    arrays = read_coloured_triangle_ply(mesh_path)  # the workflow's own PLY, without trimesh's import
     if arrays is None:
-        from .mesh import load_mesh  # deferred: trimesh (~1.2 s), for any other mesh file
+        from .mesh import load_mesh, vertex_colours  # deferred: trimesh (~1.2 s), for any other mesh file
 
         mesh = load_mesh(mesh_path)
-        arrays = np.asarray(mesh.vertices), np.asarray(mesh.faces)
-    return render_views(*arrays, out_dir, render_settings(render_config, threads), log=log, mesh_name=str(mesh_path))
+        arrays = np.asarray(mesh.vertices), np.asarray(mesh.faces), vertex_colours(mesh)
+    vertices, faces, colours = arrays
+    settings = render_settings(render_config, threads)
+    return render_views(vertices, faces, out_dir, settings, log=log, mesh_name=str(mesh_path), colours=colours)
 
 
 def inference_view_indices(render_config: Mapping, m: int) -> np.ndarray:

@@ -24,7 +24,9 @@ Log = Callable[[str], None]
 
 #: Settings a model must share with the current run for its features to mean the same.
 CARD_KEYS = ("encoder", "feature_version", "recon")
-RENDER_KEYS = ("elevations_deg", "views", "resolution", "samples", "background")
+RENDER_KEYS = ("elevations_deg", "views", "resolution", "samples", "background", "colour")
+#: What a render key was before it was recorded: a card written before render.colour rendered grey.
+RENDER_KEY_DEFAULTS = {"colour": "grey"}
 
 
 def check_model_card(card_path: str, expected: Mapping, render_config: Mapping, method: str = "pairwise") -> dict:
@@ -38,10 +40,11 @@ def check_model_card(card_path: str, expected: Mapping, render_config: Mapping, 
             )
     trained_render = card.get("render", {})
     for key in RENDER_KEYS:
-        if trained_render.get(key) != render_config.get(key):
+        trained, now = (given.get(key, RENDER_KEY_DEFAULTS.get(key)) for given in (trained_render, render_config))
+        if trained != now:
             raise ConfigError(
-                f"model {card_path} was trained on renders with render.{key} = {trained_render.get(key)!r} "
-                f"but this run renders with {render_config.get(key)!r}"
+                f"model {card_path} was trained on renders with render.{key} = {trained!r} "
+                f"but this run renders with {now!r}"
             )
     if card.get("method") != method:
         raise ConfigError(
