@@ -96,6 +96,31 @@ def export(mesh: trimesh.Trimesh, path: Path) -> Path:
     return path
 
 
+#: The 2 x 1 px texture of :func:`textured_ball`: its +x half takes the left pixel, the rest the right.
+TEXTURE_RED, TEXTURE_BLUE = (220, 30, 30), (30, 30, 220)
+
+
+def textured_ball(folder: Path, stem: str, radius: float = 0.03, form: str = "obj") -> Path:
+    """A ball (metres) with UVs into a small PNG texture: red where x > 0, blue elsewhere.
+
+    ``form``: ``obj`` (OBJ + MTL + PNG, as scans come), ``glb`` (the texture baked in) or
+    ``obj_bare`` (an OBJ with UVs but no MTL, beside ``{stem}.png``: meshes_csv's ``texture`` column
+    names the image).
+    """
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=radius)
+    uv = np.where(ball.vertices[:, :1] > 0, [0.25, 0.5], [0.75, 0.5])
+    image = Image.fromarray(np.array([[TEXTURE_RED, TEXTURE_BLUE]], np.uint8))
+    ball.visual = trimesh.visual.TextureVisuals(uv=uv, image=image)
+    folder.mkdir(parents=True, exist_ok=True)
+    if form != "obj_bare":
+        return export(ball, folder / f"{stem}.{form}")
+    image.save(folder / f"{stem}.png")
+    text = ball.export(file_type="obj", include_texture=True, mtl_name=f"{stem}.mtl")  # the MTL is not written
+    lines = [line for line in text.splitlines() if not line.startswith(("mtllib", "usemtl"))]
+    (folder / f"{stem}.obj").write_text("\n".join(lines) + "\n")
+    return folder / f"{stem}.obj"
+
+
 WORKBOOK_HEADER = [
     "Object_name",
     "Food_Type",

@@ -201,6 +201,32 @@ def test_meshes_csv_units_and_volumes(tmp_path):
     assert set(found.frames.source_photo) == {""}
 
 
+def test_textured_scans_are_staged_with_their_colours(tmp_path):
+    """An OBJ whose MTL names its texture, and bare UVs with the texture in meshes_csv's ``texture``
+    column: the staged mesh.ply holds the texture's colours (red where x > 0, blue elsewhere)."""
+    import trimesh
+
+    from realscale.adapters import stage
+
+    layouts.textured_ball(tmp_path / "meshes", "with_mtl", form="obj")
+    layouts.textured_ball(tmp_path / "meshes", "bare", form="obj_bare")
+    layouts.export(trimesh.creation.icosphere(radius=0.03), tmp_path / "meshes" / "plain.ply")
+    (tmp_path / "meshes.csv").write_text(
+        "item_id,category,mesh_path,texture\n"
+        "with_mtl,tomato,meshes/with_mtl.obj,\nbare,tomato,meshes/bare.obj,meshes/bare.png\nplain,tomato,meshes/plain.ply,\n"
+    )
+    found = adapters.scan("meshes_csv", {"csv": str(tmp_path / "meshes.csv")}, SETTINGS)
+    for item in found.items.to_dict("records"):
+        out = tmp_path / "data" / item["item_id"]
+        stage.stage_mesh_files("meshes_csv", item, {}, str(out / "mesh.ply"), str(out / "mesh.json"))
+        mesh = trimesh.load(out / "mesh.ply", process=False)
+        if item["item_id"] == "plain":
+            assert mesh.visual.kind is None
+            continue
+        colours, x = np.asarray(mesh.visual.vertex_colors)[:, :3], mesh.vertices[:, 0]
+        assert (colours[x > 0.003] == layouts.TEXTURE_RED).all() and (colours[x < -0.003] == layouts.TEXTURE_BLUE).all()
+
+
 def test_meshes_csv_refuses_an_apple_seven_metres_across(tmp_path):
     units = dict(layouts.UNITS, tofu_2="m")  # stored in cm, declared as metres
     csv = layouts.meshes_csv(tmp_path, units=units)

@@ -81,6 +81,10 @@ def test_mismatched_model_is_refused(tmp_path):
         check_model_card(str(card), {**ok, "encoder": "clip-vit-l-14-336"}, render)
     with pytest.raises(ConfigError, match="render.views"):
         check_model_card(str(card), ok, {**render, "views": 75})
+    # A card from before render.colour was recorded holds a grey-render model.
+    check_model_card(str(card), ok, {**render, "colour": "grey"})
+    with pytest.raises(ConfigError, match="render.colour = 'grey' but this run renders with 'mesh'"):
+        check_model_card(str(card), ok, {**render, "colour": "mesh"})
     with pytest.raises(ConfigError, match="needs a 'pairwise_geom' one"):
         check_model_card(str(card), ok, render, "pairwise_geom")
 

@@ -8,7 +8,9 @@ import trimesh
 
 from realscale import mesh as meshlib
 from realscale.errors import InputError
-from realscale.io import read_triangle_ply
+from realscale.io import read_coloured_triangle_ply, read_triangle_ply
+
+import adapter_layouts as layouts
 
 
 def _holed_sphere(cap_height: float) -> tuple[trimesh.Trimesh, trimesh.Trimesh]:
@@ -133,3 +135,72 @@ def test_the_fast_ply_reader_matches_trimesh_and_leaves_other_files_to_it(tmp_pa
     truncated.write_bytes(path.read_bytes()[:-10])
     with pytest.raises(InputError, match="truncated.ply.*truncated"):
         read_triangle_ply(truncated)
+
+
+# --------------------------------------------------------------------------- colour
+
+
+def _two_coloured(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """``mesh`` painted red where x > 0 and blue elsewhere (vertex colours)."""
+    mesh.visual.vertex_colors = np.where(mesh.vertices[:, :1] > 0, [200, 0, 0, 255], [0, 0, 200, 255])
+    return mesh
+
+
+def _red_where_x_is_positive(mesh: trimesh.Trimesh, margin: float) -> bool:
+    colours, x = meshlib.vertex_colours(mesh), mesh.vertices[:, 0]
+    return bool((colours[x > margin, 0] == 200).all() and (colours[x < -margin, 2] == 200).all())
+
+
+@pytest.mark.parametrize("cap_height, max_hole_edges, repair", [(0.95, 64, "holes_filled"), (0.8, 4, "voxel_remesh")])
+def test_repairs_hand_the_colours_on_to_the_vertices_they_make(cap_height, max_hole_edges, repair):
+    _, holed = _holed_sphere(cap_height)
+    closed = meshlib.clean_mesh(_two_coloured(holed), max_hole_edges=max_hole_edges)
+    assert closed.metadata[meshlib.REPAIR_KEY] == repair
+    assert len(meshlib.vertex_colours(closed)) == len(closed.vertices)
+    assert _red_where_x_is_positive(closed, margin=0.1)
+
+
+def test_a_scan_closed_against_its_base_keeps_its_colours():
+    _, holed = _holed_sphere(cap_height=0.0)  # a bowl, open at the top: turned over (about x) and lifted
+    closed, repair, flipped = meshlib.close_against_base(_two_coloured(holed))
+    assert repair == "base_closed" and flipped
+    assert _red_where_x_is_positive(closed, margin=0.1)
+    lit = _two_coloured(_holed_sphere(cap_height=0.0)[1])
+    lit.visual.vertex_colors[lit.vertices[:, 1] > 0.5] = [0, 200, 0, 255]  # green where y > 0.5, before the turn
+    turned, _, _ = meshlib.close_against_base(lit)
+    assert (meshlib.vertex_colours(turned)[turned.vertices[:, 1] < -0.6, 1] == 200).all()
+
+
+def test_a_mesh_without_colour_has_none():
+    assert meshlib.vertex_colours(trimesh.creation.icosphere()) is None
+    assert meshlib.vertex_colours(meshlib.clean_mesh(trimesh.creation.icosphere())) is None
+
+
+@pytest.mark.parametrize("form", ["obj", "glb", "obj_bare"])
+def test_a_uv_texture_becomes_vertex_colours(tmp_path, form):
+    """An OBJ with its MTL, a GLB with its texture baked in, or bare UVs textured by a named image."""
+    path = layouts.textured_ball(tmp_path, "ball", form=form)
+    mesh = meshlib.load_mesh(path)
+    if form == "obj_bare":
+        assert meshlib.vertex_colours(mesh) is None  # UVs alone are no colour
+        mesh = meshlib.with_texture(mesh, tmp_path / "ball.png")
+    closed = meshlib.clean_mesh(mesh)
+    colours, x = meshlib.vertex_colours(closed), closed.vertices[:, 0]
+    assert (colours[x > 0.003, :3] == layouts.TEXTURE_RED).all()
+    assert (colours[x < -0.003, :3] == layouts.TEXTURE_BLUE).all()
+
+
+def test_a_texture_that_cannot_be_read_names_its_file(tmp_path):
+    path = layouts.textured_ball(tmp_path, "ball", form="obj_bare")
+    (tmp_path / "ball.png").write_bytes(b"not a png")
+    with pytest.raises(InputError, match="ball.png"):
+        meshlib.with_texture(meshlib.load_mesh(path), tmp_path / "ball.png")
+
+
+def test_the_fast_ply_reader_reads_vertex_colours(tmp_path):
+    sphere = _two_coloured(trimesh.creation.icosphere(subdivisions=2))
+    sphere.export(tmp_path / "coloured.ply")
+    vertices, faces, colours = read_coloured_triangle_ply(tmp_path / "coloured.ply")
+    assert np.array_equal(colours, sphere.visual.vertex_colors) and len(faces) == len(sphere.faces)
+    trimesh.creation.icosphere().export(tmp_path / "plain.ply")
+    assert read_coloured_triangle_ply(tmp_path / "plain.ply")[2] is None

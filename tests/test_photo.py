@@ -125,6 +125,21 @@ def test_one_tiny_frame_writes_photo_and_masks(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.png", "p.png", "pm.png"]
 
 
+def test_a_scan_is_photographed_in_its_own_colours(tmp_path):
+    """meshes_csv: a scan's vertex colours (here a blue no category has) replace its category's look."""
+    apple = _apple()
+    spec = FrameSpec(**{**sample_frame_specs(rng_for(1), ["f0"], TINY)[0].__dict__, "fill_fraction": 0.4})
+    blue = np.tile([20, 40, 230, 255], (len(apple.vertices), 1)).astype(np.uint8)
+    looks = {}
+    for name, colours in (("look", None), ("scan", blue)):
+        paths = [tmp_path / f"{name}.png"], [tmp_path / f"{name}_m.png"], [tmp_path / f"{name}_pm.png"]
+        render_item_photos(apple.vertices, apple.faces, "apple", [spec], *paths, TINY, log=lambda _: None, colours=colours)
+        food = np.asarray(Image.open(paths[1][0])) > 0
+        looks[name] = np.asarray(Image.open(paths[0][0])).astype(int)[food].mean(axis=0)
+    assert looks["scan"][2] > looks["scan"][0] + 40  # blue
+    assert looks["look"][0] > looks["look"][2] + 20  # the apple's red
+
+
 def test_a_phone_shaped_frame_is_four_wide_by_three_high_with_the_food_in_it(tmp_path):
     settings = replace(TINY, aspect="4:3")
     assert frame_size(settings) == (64, 48) and frame_size(TINY) == (64, 64)

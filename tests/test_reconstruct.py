@@ -241,3 +241,59 @@ def test_degenerate_inputs_raise_named_errors(tmp_path, photo_and_mask):
             "fr",
         )
     assert not (tmp_path / "a.ply").exists() and not (tmp_path / "a.json").exists()
+
+
+# --------------------------------------------------------------------------- colour
+
+
+def _red_food_on_a_white_plate(tmp_path):
+    """A red ellipse (the food) on a white disk (the plate) on a dark table; its photo and mask paths."""
+    rows, cols = np.mgrid[:120, :160]
+    plate = (rows - 60) ** 2 + (cols - 80) ** 2 < 58**2
+    food = ((rows - 60) / 25) ** 2 + ((cols - 80) / 45) ** 2 < 1
+    photo = np.full((120, 160, 3), 60, np.uint8)
+    photo[plate] = 250
+    photo[food] = (210, 40, 30)
+    Image.fromarray(photo).save(tmp_path / "photo.png")
+    Image.fromarray(np.where(food, 255, 0).astype(np.uint8)).save(tmp_path / "mask.png")
+    return tmp_path / "photo.png", tmp_path / "mask.png"
+
+
+def test_silhouette_mesh_of_a_red_food_on_a_white_plate_is_red_on_both_sides(tmp_path):
+    photo, mask = _red_food_on_a_white_plate(tmp_path)
+    rec.reconstruct_to_files("silhouette", photo, mask, tmp_path / "m.ply", tmp_path / "m.json", {}, "it", "fr")
+    saved = trimesh.load(tmp_path / "m.ply", process=False)
+    colours = np.asarray(saved.visual.vertex_colors)
+    assert len(colours) == len(saved.vertices)
+    assert (colours[:, :3] == (210, 40, 30)).all()  # no plate white nor table grey on the rim
+    assert (saved.vertices[:, 2] < -0.1).sum() > 50  # the hidden side has vertices, and they are red too
+
+
+def test_silhouette_colours_land_on_their_own_pixels(tmp_path):
+    """Each quadrant of the photo colours the same quadrant of the mesh (x right, y up)."""
+    rows, cols = np.mgrid[:100, :140]
+    mask = ((rows - 50) / 35) ** 2 + ((cols - 70) / 55) ** 2 < 1
+    photo = np.zeros((100, 140, 3), np.uint8)
+    photo[..., 0] = np.where(cols >= 70, 255, 0)  # red: image right
+    photo[..., 1] = np.where(rows < 50, 255, 0)  # green: image top
+    Image.fromarray(photo).save(tmp_path / "photo.png")
+    mesh, _ = rec.reconstruct("silhouette", tmp_path / "photo.png", mask)
+    colours, (x, y) = np.asarray(mesh.visual.vertex_colors), mesh.vertices[:, :2].T
+    clear = (np.abs(x) > 0.1) & (np.abs(y) > 0.1)  # half a voxel from the boundaries
+    assert ((colours[clear, 0] == 255) == (x[clear] > 0)).all()
+    assert ((colours[clear, 1] == 255) == (y[clear] > 0)).all()
+
+
+def test_a_mesh_made_elsewhere_keeps_its_colours_and_an_uncoloured_one_stays_so(tmp_path, photo_and_mask):
+    photo, _ = photo_and_mask
+    (tmp_path / "meshes" / "it").mkdir(parents=True)
+    coloured = trimesh.creation.icosphere(subdivisions=2)
+    coloured.visual.vertex_colors = np.where(coloured.vertices[:, :1] > 0, [0, 200, 0, 255], [0, 0, 200, 255])
+    coloured.export(tmp_path / "meshes" / "it" / "green.ply")
+    trimesh.creation.icosphere(subdivisions=2).export(tmp_path / "meshes" / "it" / "plain.ply")
+    params = {"root": str(tmp_path / "meshes"), "ext": "ply"}
+    for frame in ("green", "plain"):
+        rec.reconstruct_to_files("external", photo, None, tmp_path / f"{frame}.ply", tmp_path / f"{frame}.json", params, "it", frame)
+    green = trimesh.load(tmp_path / "green.ply", process=False)
+    assert (np.asarray(green.visual.vertex_colors)[green.vertices[:, 0] > 0.2, 1] == 200).all()
+    assert trimesh.load(tmp_path / "plain.ply", process=False).visual.kind is None

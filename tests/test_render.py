@@ -11,14 +11,17 @@ import trimesh
 from PIL import Image
 from scipy.spatial import ConvexHull
 
+import adapter_layouts as layouts
+
 from realscale import blender
-from realscale.errors import InputError
+from realscale.errors import ConfigError, InputError
 from realscale.render import (
     RenderSettings,
     View,
     camera_position,
     camera_rig,
     render_mesh_views,
+    render_settings,
     render_views,
     subsample_views,
     views_per_elevation,
@@ -147,3 +150,67 @@ def test_a_mesh_file_renders_alike_through_the_fast_ply_reader_and_through_trime
         a = np.asarray(Image.open(view))
         b = np.asarray(Image.open(tmp_path / "views_sphere.obj" / view.name))
         assert np.array_equal(a, b), view.name
+
+
+# --------------------------------------------------------------------------- colour
+
+COLOUR_CONFIG = {"elevations_deg": [0.0], "views": 2, "resolution": 32, "samples": 2, "background": 0.5,
+                 "contact_sheet": False}
+
+
+def _views(folder) -> dict[str, np.ndarray]:
+    return {p.name: np.asarray(Image.open(p)).astype(int) for p in sorted(folder.glob("view_*.png"))}
+
+
+def _object_pixels(image: np.ndarray, background: int = 128) -> np.ndarray:
+    return image[(np.abs(image - background) > 6).any(axis=-1)]
+
+
+def test_grey_renders_ignore_the_mesh_colours_and_are_todays(tmp_path):
+    """render.colour: grey (the default) draws a coloured mesh exactly as the uncoloured one."""
+    sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.8)
+    sphere.export(tmp_path / "plain.ply")
+    sphere.visual.vertex_colors = np.tile([230, 20, 20, 255], (len(sphere.vertices), 1))
+    sphere.export(tmp_path / "red.ply")
+    render_mesh_views(str(tmp_path / "plain.ply"), str(tmp_path / "plain"), COLOUR_CONFIG, log=lambda _: None)
+    grey = {**COLOUR_CONFIG, "colour": "grey"}
+    render_mesh_views(str(tmp_path / "red.ply"), str(tmp_path / "red_grey"), grey, log=lambda _: None)
+    plain, red_grey = _views(tmp_path / "plain"), _views(tmp_path / "red_grey")
+    assert plain.keys() == red_grey.keys() and all(np.array_equal(plain[k], red_grey[k]) for k in plain)
+    pixels = _object_pixels(next(iter(red_grey.values())))
+    assert len(pixels) > 50 and (pixels.max(axis=1) - pixels.min(axis=1) <= 1).all()  # grey: R = G = B
+
+
+def test_mesh_renders_show_the_mesh_colours_and_a_plain_mesh_stays_grey(tmp_path):
+    sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.8)
+    sphere.export(tmp_path / "plain.ply")
+    sphere.visual.vertex_colors = np.tile([230, 20, 20, 255], (len(sphere.vertices), 1))
+    sphere.export(tmp_path / "red.ply")
+    mesh = {**COLOUR_CONFIG, "colour": "mesh"}
+    for name in ("plain", "red"):
+        render_mesh_views(str(tmp_path / f"{name}.ply"), str(tmp_path / name), mesh, log=lambda _: None)
+    red = _object_pixels(next(iter(_views(tmp_path / "red").values())))
+    assert (red[:, 0] > 2 * red[:, 1] + 20).mean() > 0.9  # red, shaded
+    plain = _object_pixels(next(iter(_views(tmp_path / "plain").values())))
+    assert (plain.max(axis=1) - plain.min(axis=1) <= 1).all()
+
+
+def test_a_textured_scan_renders_with_its_texture(tmp_path):
+    """An OBJ + MTL + PNG ball, red where x > 0, blue elsewhere: the view from +x is red, from -x blue."""
+    path = layouts.textured_ball(tmp_path, "ball", radius=0.8)
+    for colour in ("mesh", "grey"):
+        render_mesh_views(str(path), str(tmp_path / colour), {**COLOUR_CONFIG, "colour": colour}, log=lambda _: None)
+    front, back = (_object_pixels(image) for image in _views(tmp_path / "mesh").values())  # azimuths 0 and 180
+    assert (front[:, 0] > front[:, 2] + 40).mean() > 0.8
+    assert (back[:, 2] > back[:, 0] + 40).mean() > 0.8
+    grey = _object_pixels(next(iter(_views(tmp_path / "grey").values())))
+    assert (grey.max(axis=1) - grey.min(axis=1) <= 1).all()
+
+
+def test_colour_setting_and_colours_are_checked(tmp_path):
+    sphere = trimesh.creation.icosphere(subdivisions=1, radius=0.8)
+    with pytest.raises(ConfigError, match="render.colour='rainbow'"):
+        render_settings({**COLOUR_CONFIG, "colour": "rainbow"})
+    with pytest.raises(InputError, match="bowl_7.*colours of shape"):
+        render_views(sphere.vertices, sphere.faces, tmp_path / "out", FAST, log=lambda _: None, mesh_name="bowl_7",
+                     colours=np.zeros((3, 4), np.uint8))

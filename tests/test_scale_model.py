@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import math
+import struct
 
 import numpy as np
 import pytest
 import torch
 import trimesh
+from PIL import Image
 
 from realscale.errors import ConfigError, InputError
 from realscale.scale_model import (
@@ -21,6 +24,7 @@ from realscale.scale_model import (
     save_model,
 )
 from realscale.real_scale_mesh import scale_to_metres, write_real_scale_mesh
+from realscale.reconstruct import reconstruct_to_files
 from realscale.train import TrainConfig, train_scale_model, write_train_log
 
 FAST = dict(epochs=30, lr=3e-3, hidden=(32, 16), step_size=10, gamma=0.7, device="cpu")
@@ -153,6 +157,24 @@ def test_real_scale_mesh_volume_equals_predicted_volume(tmp_path):
         scale_to_metres(canonical, -1.0)
     with pytest.raises(InputError, match="missing.ply"):
         write_real_scale_mesh(tmp_path / "missing.ply", 1.0, tmp_path / "x.ply")
+
+
+def test_a_users_real_scale_mesh_carries_the_photos_colours_as_color_0(tmp_path):
+    rows, cols = np.mgrid[:90, :120]
+    food = ((rows - 45) / 25) ** 2 + ((cols - 60) / 40) ** 2 < 1
+    photo = np.full((90, 120, 3), 245, np.uint8)  # a white plate
+    photo[food] = (200, 150, 20)  # a yellow food
+    Image.fromarray(photo).save(tmp_path / "photo.png")
+    Image.fromarray(np.where(food, 255, 0).astype(np.uint8)).save(tmp_path / "mask.png")
+    reconstruct_to_files("silhouette", tmp_path / "photo.png", tmp_path / "mask.png", tmp_path / "m.ply",
+                         tmp_path / "m.json", {}, "banana_1", "f0")
+    write_real_scale_mesh(tmp_path / "m.ply", 150.0, tmp_path / "banana_1.glb")
+    data = (tmp_path / "banana_1.glb").read_bytes()
+    length = struct.unpack("<I", data[12:16])[0]  # glTF binary: header, then the JSON chunk
+    gltf = json.loads(data[20 : 20 + length])
+    assert "COLOR_0" in gltf["meshes"][0]["primitives"][0]["attributes"]
+    loaded = trimesh.load(tmp_path / "banana_1.glb", force="mesh")
+    assert (np.asarray(loaded.visual.vertex_colors)[:, :3] == (200, 150, 20)).all()
 
 
 def test_same_seed_same_predictions(case):

@@ -83,8 +83,18 @@ def vertex_colours(mesh: trimesh.Trimesh) -> np.ndarray | None:
 
 
 def _texture_image(material):
-    """The colour image of a trimesh material (OBJ's map_Kd, glTF's base colour), or None."""
-    return getattr(material, "image", None) or getattr(material, "baseColorTexture", None)
+    """The colour image of a trimesh material (OBJ's map_Kd, glTF's base colour), or None.
+
+    UVs without a material get trimesh's placeholder (a 2 x 2 image of its default grey): no texture.
+    """
+    image = getattr(material, "image", None) or getattr(material, "baseColorTexture", None)
+    if image is None or image.size == (2, 2) and np.array_equal(np.asarray(image), _PLACEHOLDER):
+        return None
+    return image
+
+
+#: What trimesh gives UVs that come without a material.
+_PLACEHOLDER = np.asarray(trimesh.visual.material.color_image())
 
 
 def with_texture(mesh: trimesh.Trimesh, image_path: str | os.PathLike) -> trimesh.Trimesh:

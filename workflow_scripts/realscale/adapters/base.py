@@ -19,6 +19,7 @@ import pandas as pd
 
 from ..dataset import frame_ids, stratified_split
 from ..errors import ConfigError, InputError
+from ..io import cell_text
 from ..units import METRES_PER_UNIT, ML_PER_CUBIC_METRE
 from ..layout import check_item_id
 from ..folds import ranked_by_category
@@ -411,8 +412,11 @@ def _mesh():
     return mesh
 
 
-def load_source_mesh(path: str | Path) -> trimesh.Trimesh:
-    return _mesh().load_mesh(path)
+def load_source_mesh(path: str | Path, texture: str = "") -> trimesh.Trimesh:
+    """A source mesh, its UVs textured by ``texture`` (an image named beside it) where its own
+    file names none; an OBJ's MTL or a GLB's baked texture comes with it."""
+    mesh = _mesh().load_mesh(path)
+    return _mesh().with_texture(mesh, texture) if texture else mesh
 
 
 def closed_volume_ml(mesh_m: trimesh.Trimesh) -> MeasuredMesh:
@@ -426,7 +430,7 @@ def closed_source_mesh(item: Mapping, extent_range_m: Sequence[float]) -> Measur
     """An item's source mesh in metres, refused when implausibly sized for its units, then closed and measured."""
     path = Path(item["source_mesh"])
     units = str(item["mesh_units"])
-    mesh = to_metres(load_source_mesh(path), units, item["item_id"], path)
+    mesh = to_metres(load_source_mesh(path, cell_text(item.get("texture"))), units, item["item_id"], path)
     check_plausible_extent(mesh, units, extent_range_m, item["item_id"], path)
     return closed_volume_ml(mesh)
 

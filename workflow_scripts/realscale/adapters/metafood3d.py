@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
+from ..io import cell_text
 from .base import (
     DatasetScan,
     MeasuredMesh,
@@ -235,7 +236,7 @@ def measure(item: Mapping, cfg: Mapping, log: Callable[[str], None] = print) -> 
     """Close the scan against its base plane (z sign detected), and cross-check it against the workbook volume."""
     path = Path(item["source_mesh"])
 
-    mesh = to_metres(load_source_mesh(path), item["mesh_units"], item["item_id"], path)
+    mesh = to_metres(load_source_mesh(path, cell_text(item.get("texture"))), item["mesh_units"], item["item_id"], path)
     measured = close_against_base(mesh)
     workbook = float(item["gt_volume_ml"])
     disagreement = 100.0 * (measured.volume_ml - workbook) / workbook

@@ -16,7 +16,7 @@ from ..layout import ItemFiles, base_meta
 from ..foods import load_foods
 from ..io import read_json, write_json
 from ..errors import ConfigError
-from ..mesh import load_mesh, save_mesh
+from ..mesh import load_mesh, save_mesh, vertex_colours
 from ..references import load_references
 from ..seeding import rng_for
 from .photo import VIEW_KINDS, PhotoSettings, render_item_photos, sample_frame_specs, spec_as_dict
@@ -132,9 +132,11 @@ def photograph(
     shoot: PhotoShoot,
     files: ItemFiles,
     log: Callable[[str], None] = print,
+    colours: np.ndarray | None = None,
 ) -> list[dict]:
     """Photograph a mesh (metres, resting on z=0) on the table scene, one frame drawn from
-    ``frames_rng`` per frame id; returns the ``frames`` entries of its meta.json."""
+    ``frames_rng`` per frame id; returns the ``frames`` entries of its meta.json. ``colours``
+    (RGBA per vertex) paint it in place of its category's look."""
     settings = photo_settings(shoot.photo_config, shoot.threads, shoot.references_table)
     specs = sample_frame_specs(frames_rng, list(shoot.frame_ids), settings)
     records = render_item_photos(
@@ -148,6 +150,7 @@ def photograph(
         settings,
         log=log,
         item_id=item_id,
+        colours=colours,
     )
     return frame_metas(records, specs, files)
 
@@ -183,10 +186,12 @@ def photograph_mesh_item(
     sidecar_path: str,
     log: Callable[[str], None] = print,
 ) -> dict:
-    """meshes_csv: photograph the staged mesh on the synthfood table scene (plate, table, camera ranges from config)."""
+    """meshes_csv: photograph the staged mesh on the synthfood table scene (plate, table, camera ranges
+    from config), in its own colours where it has them (a texture or vertex colours), else its category's look."""
+    mesh = load_mesh(files.mesh)
     frames = photograph(
-        item["item_id"], load_mesh(files.mesh), str(item["category"]), rng_for(seed, dataset, "frames", item["item_id"]),
-        shoot, files, log,
+        item["item_id"], mesh, str(item["category"]), rng_for(seed, dataset, "frames", item["item_id"]),
+        shoot, files, log, colours=vertex_colours(mesh),
     )
     meta = {**base_meta(dataset, item), **read_json(sidecar_path), "mesh": str(files.mesh), "frames": frames}
     write_json(files.meta, meta)

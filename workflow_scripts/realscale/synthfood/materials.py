@@ -202,6 +202,17 @@ def food_material(category: str, rng: np.random.Generator):
     return nodes.material
 
 
+def scan_material(attribute: str, roughness: float = 0.6):
+    """A scan's own colours (the colour ``attribute`` of its mesh: its texture or vertex colours) on
+    a plain food BSDF, in place of the category's procedural look."""
+    nodes = _Nodes("food_scan")
+    colour = nodes.new("ShaderNodeVertexColor")
+    colour.layer_name = attribute
+    nodes.link(colour.outputs["Color"], nodes.bsdf.inputs["Base Color"])
+    nodes.bsdf.inputs["Roughness"].default_value = roughness
+    return nodes.material
+
+
 def table_material(style: str, rng: np.random.Generator):
     """Wood planks (0.12 m wide) or a checked cloth (3 cm checks): fixed real size, random colour."""
     nodes = _Nodes(f"table_{style}")

@@ -348,7 +348,13 @@ class _MealScene:
     """The bpy scene of one item; per-frame parts (plate, cutlery, lights, table) are rebuilt."""
 
     def __init__(
-        self, vertices: np.ndarray, faces: np.ndarray, category: str, settings: PhotoSettings, seed: int
+        self,
+        vertices: np.ndarray,
+        faces: np.ndarray,
+        category: str,
+        settings: PhotoSettings,
+        seed: int,
+        colours: np.ndarray | None = None,
     ):
         bpy = blender.import_bpy()
         self.bpy = bpy
@@ -356,7 +362,10 @@ class _MealScene:
         blender.fresh_cycles_scene(settings, seed, frame_size(settings), background=WALL_COLOR, view_transform="AgX")
         lifted = np.asarray(vertices, dtype=float) + np.array([0.0, 0.0, PLATE_WELL_THICKNESS_M])
         self.food = blender.add_trimesh(lifted, faces, "food", smooth=True)
-        blender.assign_material(self.food, materials.food_material(category, rng_for("food-look", seed)))
+        if colours is None:
+            blender.assign_material(self.food, materials.food_material(category, rng_for("food-look", seed)))
+        else:  # a scan's texture or vertex colours (meshes_csv)
+            blender.assign_material(self.food, materials.scan_material(blender.add_vertex_colours(self.food, colours)))
         self.food_top = float(lifted[:, 2].max())
         self.camera = blender.add_camera(settings.focal_mm, settings.sensor_mm)
         table_v = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], dtype=float) * TABLE_SIZE_M / 2
@@ -457,8 +466,11 @@ def render_item_photos(
     settings: PhotoSettings = PhotoSettings(),
     log: Callable[[str], None] = print,
     item_id: str | None = None,
+    colours: np.ndarray | None = None,
 ) -> list[dict]:
     """Photograph one food mesh (metres, resting on z=0, centred at x=y=0) for every frame, in one bpy session.
+
+    ``colours`` (RGBA (V, 4) uint8, a scan's own) paint the food in place of its category's look.
 
     Writes per frame an RGB photo PNG, a food mask PNG and a visible-plate mask
     PNG (uint8 0/255), each atomically. Returns one dict per frame: frame_id,
@@ -476,7 +488,7 @@ def render_item_photos(
     if food_width <= 0.0 or food_height <= 0.0:
         raise InputError(f"food mesh of item {name} is flat (extent {extent.tolist()} m)", item=item_id)
     intrinsics = blender.pinhole_intrinsics(settings.focal_mm, settings.sensor_mm, *frame_size(settings))
-    scene = _MealScene(vertices, faces, category, settings, seed=stable_seed("item", name))
+    scene = _MealScene(vertices, faces, category, settings, seed=stable_seed("item", name), colours=colours)
     records = []
     for spec, photo_path, mask_path, plate_path in zip(frames, photo_paths, mask_paths, plate_mask_paths):
         started = time.perf_counter()
