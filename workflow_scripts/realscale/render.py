@@ -149,7 +149,6 @@ def _grey_material(grey: float):
 
 def _colour_material(attribute: str):
     """The grey material's BSDF with its base colour read from the mesh's colour ``attribute``."""
-    bpy = blender.import_bpy()
     material = _grey_material(0.5)
     material.name = "mesh_colour"
     tree = material.node_tree
