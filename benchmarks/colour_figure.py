@@ -3,9 +3,10 @@
     python benchmarks/colour_figure.py --run RUN [--item ITEM] [--out docs/coloured_mesh.png]
 
 RUN is a finished run of the embedded default (synthfood). The item is a test item (by default the
-first banana); its headline photo, its real-scale ``.glb`` from ``results/real_scale/`` and the
-pairwise prediction give the four panels: the photo, the mesh in the paper's grey, and the mesh in
-its own colours seen from the photo's side and from behind (the mirrored hidden side).
+first banana); its headline photo (cut around the food), its real-scale ``.glb`` from
+``results/real_scale/`` and the pairwise prediction give the four panels: the photo, the mesh in
+the paper's grey, and the mesh in its own colours seen from the photo's side and from behind (the
+mirrored hidden side).
 """
 
 from __future__ import annotations
@@ -60,6 +61,15 @@ def mesh_views(glb: Path) -> list[np.ndarray]:
     return [views[0][0], *views[1]]
 
 
+def food_crop(photo: np.ndarray, mask: np.ndarray, margin: float = 0.6) -> np.ndarray:
+    """A square of the photo around the food's mask box, ``margin`` of its longest side on each side."""
+    rows, cols = np.nonzero(mask)
+    half = (1 + 2 * margin) * max(rows.ptp(), cols.ptp(), 8) / 2
+    centre_r, centre_c = (rows.min() + rows.max()) / 2, (cols.min() + cols.max()) / 2
+    r0, c0 = (max(0, int(centre - half)) for centre in (centre_r, centre_c))
+    return photo[r0 : int(centre_r + half) + 1, c0 : int(centre_c + half) + 1]
+
+
 def figure(photo: np.ndarray, views: list[np.ndarray], labels: list[str]) -> Image.Image:
     """The photo and the views side by side, each with its label underneath."""
     panels = [Image.fromarray(photo).resize((PANEL_PX, PANEL_PX)), *(Image.fromarray(v) for v in views)]
@@ -82,15 +92,16 @@ def main() -> None:
     row = headline_row(args.run, args.item)
     glb = args.run / f"results/real_scale/{ENCODER}/{RECON}/{row.item_id}.glb"
     photo = load_image(args.run / f"data/synthfood/{row.item_id}/photos/{row.frame_id}.png")
+    mask = load_image(args.run / f"results/masks/provided/{row.item_id}/{row.frame_id}.png", mode="L") > 127
     extent_cm = 100 * float(np.max(trimesh.load(glb, force="mesh").extents))
     labels = [
-        f"synthfood photo\n{row.item_id}/{row.frame_id}",
+        f"synthfood photo (around the food)\n{row.item_id}/{row.frame_id}",
         f"grey (the paper's renders)\n{extent_cm:.1f} cm across",
         f"photo colours, photo's side\nV_est {row.V_est_ml:.0f} mL",
         f"from behind (mirrored)\ntrue {row.gt_volume_ml:.0f} mL",
     ]
     with atomic_path(args.out) as tmp:
-        figure(photo, mesh_views(glb), labels).save(tmp, optimize=True)
+        figure(food_crop(photo, mask), mesh_views(glb), labels).save(tmp, optimize=True)
     print(f"{args.out}: {row.item_id} frame {row.frame_id}, {args.out.stat().st_size / 1000:.0f} kB")
 
 
