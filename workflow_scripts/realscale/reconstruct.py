@@ -51,15 +51,15 @@ Backends
 ``external``
     A mesh made elsewhere, read from ``{root}/{item}/{frame}.{ext}`` (params ``root``,
     ``ext``, default ``ply``).
+``oracle``
+    The ground-truth mesh (``params["gt_mesh"]``) put through the same cleaning and
+    normalization. It is an UPPER BOUND on what any reconstructor can give, not a
+    method: it leaks the true shape.
 
 Every backend's colours (vertex or face colours, or a UV texture, which is sampled at the
 vertices) are kept through cleaning and normalization and written into the ``.ply``. A
 ``command``, ``external`` or ``oracle`` mesh without colour stays uncoloured: its frame is the
 tool's own, so no vertex is known to lie under a given photo pixel.
-``oracle``
-    The ground-truth mesh (``params["gt_mesh"]``) put through the same cleaning and
-    normalization. It is an UPPER BOUND on what any reconstructor can give, not a
-    method: it leaks the true shape.
 """
 
 from __future__ import annotations
