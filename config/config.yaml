@@ -34,6 +34,8 @@ dataset:
       side_elevation_deg: [10, 25]
       # coins lie beside the food; see docs/experiments.md#coins-beside-the-food
       coins: {probability: 0.7, objects: [coin_cny_1yuan, coin_usd_quarter, coin_eur_1]}
+      # a bank card in the coin's place, for training the card finder (docs/estimate.md#a-bank-card)
+      cards: {probability: 0.0, objects: [card_id1]}
       sensor: {enabled: true, exposure: [0.75, 1.3], white_balance: 0.08, blur_sigma_px: [0.0, 0.8],
                noise_sigma: [0.0, 4.0], jpeg_quality: [60, 95]}
   # Other datasets (docs/datasets.md); used when adapter, train_dataset or test_dataset names them.
@@ -139,6 +141,8 @@ find:
   coin_object: coin_cny_1yuan  # what a found coin is taken to be (config/reference_objects.csv)
   coin_l2: 0.01
   coin_min_found_share: 0.8  # a detector that misses more of its own training coins is not used
+  card_object: card_id1  # what a found bank card is taken to be (config/reference_objects.csv)
+  card_l2: 0.01
   food_l2: 0.01
   category_l2: 0.01
 

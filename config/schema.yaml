@@ -168,6 +168,26 @@ properties:
                     default: [coin_cny_1yuan, coin_usd_quarter, coin_eur_1]
                     type: array
                     items: {type: string}
+              cards:
+                description: >
+                  A bank card of real size lying on the table beside the plate, in the coin's place
+                  where drawn, recorded as the frame's reference object where it is wholly seen
+                  (docs/estimate.md#a-bank-card). For training the card finder (rule train_card_finder).
+                default: {}
+                type: object
+                additionalProperties: false
+                properties:
+                  probability:
+                    description: Chance that a photo has a card instead of its coin (0 = never; then nothing is drawn for it).
+                    default: 0.0
+                    type: number
+                    minimum: 0
+                    maximum: 1
+                  objects:
+                    description: Cards to draw from, by name in dataset.reference_objects (rectangles).
+                    default: [card_id1]
+                    type: array
+                    items: {type: string}
               sensor:
                 description: A phone camera's effects on the clean render, drawn per photo.
                 default: {}
@@ -693,6 +713,15 @@ properties:
         type: number
         minimum: 0
         maximum: 1
+      card_object:
+        description: The object of config/reference_objects.csv that a found bank card is taken to be (a rectangle).
+        default: card_id1
+        type: string
+      card_l2:
+        description: L2 penalty of the card detector's logistic fit (per unit of sample weight).
+        default: 0.01
+        type: number
+        exclusiveMinimum: 0
       food_l2:
         description: L2 penalty of the food finder's logistic fit over feature-map cells.
         default: 0.01

@@ -85,6 +85,25 @@ rule estimate_find:
         "../workflow_scripts/estimate_find.py"
 
 
+rule estimate_find_cards:
+    """The bank cards in the photo (rule train_card_finder's detector), each with its score."""
+    input:
+        photo="estimates/work/{name}/photo.png",
+        card_model="results/models/find/cards.json",
+    output:
+        cards="estimates/work/{name}/cards.json",
+    log:
+        "logs/estimate/{name}/find_cards.log",
+    wildcard_constraints:
+        name=ID_REGEX,  # once per photo, for all its foods
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        code=code_version_of("../workflow_scripts/estimate_find_cards.py"),
+    script:
+        "../workflow_scripts/estimate_find_cards.py"
+
+
 use rule reconstruct as estimate_reconstruct with:
     input:
         photo="estimates/work/{name}/photo.png",
@@ -155,6 +174,7 @@ rule estimate:
         method=ESTIMATE_METHOD,
         model_method=ESTIMATE_MODEL,
         coin_object=config["find"]["coin_object"],
+        card_object=config["find"]["card_object"],
         plausibility=config["estimate"]["plausibility"],
     script:
         "../workflow_scripts/estimate.py"

@@ -159,8 +159,9 @@ def estimate_inputs(wildcards):
         )
     if "ref" in given:
         inputs["ref_file"] = given["ref"]
-    else:  # the coin detector looks for a coin, once per photo
+    else:  # the coin and card detectors look for one, once per photo
         inputs["coins"] = f"estimates/work/{photo}/coins.json"
+        inputs["cards"] = f"estimates/work/{photo}/cards.json"
     if index == 1:
         if photo in ESTIMATE_SIDES:  # a side photo of the food: coin_two_view
             inputs.update(two_view_inputs(photo))

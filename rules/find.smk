@@ -1,4 +1,4 @@
-"""The finders of a bare photo (the food, coins, the food's category), fitted on the run's training photos."""
+"""The finders of a bare photo (the food, coins, bank cards, the food's category), fitted on the run's training photos."""
 
 
 rule train_coin_finder:
@@ -19,6 +19,27 @@ rule train_coin_finder:
         find=config["find"],
     script:
         "../workflow_scripts/train_coin_finder.py"
+
+
+rule train_card_finder:
+    """Bank-card detector: quadrilateral proposals, rectified, scored by a logistic fit on crop embeddings."""
+    input:
+        unpack(training_photos),
+        references=DATASET["reference_objects"],
+    output:
+        model="results/models/find/cards.json",
+    log:
+        "logs/find/train_card_finder.log",
+    benchmark:
+        "benchmarks/out/find/train_card_finder.tsv"
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
+    params:
+        code=code_version_of("../workflow_scripts/train_card_finder.py"),
+        find=config["find"],
+    script:
+        "../workflow_scripts/train_card_finder.py"
 
 
 rule train_category_probe:

@@ -50,6 +50,8 @@ with logs.reported_errors(log):
         params.coin_object,
         original_size,
         photo_size,
+        cards_json=inputs.get("cards"),
+        card_object=params.card_object,
     )
     two_view, two_view_warnings = None, []
     if "side_mask" in inputs.keys():  # a side photo of the food: coin_two_view, where both show a coin

@@ -27,6 +27,8 @@ from .segment.boxes import parse_box
 from .segment.ellipse import fit_outline_ellipse
 
 SHAPES = ("disc", "rectangle")
+#: A bank card's long side over its short side (ISO/IEC 7810 ID-1: 85.60 x 53.98 mm).
+CARD_ASPECT = 85.60 / 53.98
 Box = tuple[int, int, int, int]
 
 

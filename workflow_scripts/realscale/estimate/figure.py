@@ -64,6 +64,8 @@ def _draw_photo(axis, photo: np.ndarray, mask: np.ndarray, answer: Mapping) -> N
         axis.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="yellow", linewidth=1.5))
         score = f" {scale_object['score']:.2f}" if scale_object.get("score") is not None else ""
         axis.text(x0, y0 - 4, f"{scale_object['name']} ({scale_object.get('source', 'given')}{score})", color="yellow", fontsize=7)
+        if scale_object.get("quad"):  # a found card's corners
+            axis.add_patch(plt.Polygon(scale_object["quad"], closed=True, fill=False, edgecolor="orange", linewidth=1))
     food = answer.get("food_found") or {}
     if food.get("box"):  # the food's box: found (with its score) or given
         x0, y0, x1, y1 = food["box"]

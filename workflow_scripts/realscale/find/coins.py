@@ -12,8 +12,8 @@ threshold chosen on the same photos, so that photos without a coin rarely report
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Callable, Sequence
+from dataclasses import dataclass, replace
+from typing import Callable, ClassVar, Sequence
 
 import cv2
 import numpy as np
@@ -57,6 +57,8 @@ class Coin:
 class CoinDetector:
     """The fitted scorer of proposals and the score a coin must reach to be reported."""
 
+    WHAT: ClassVar[str] = "coin detector"  # what the errors call it (find.cards subclasses it)
+
     model: Logistic
     threshold: float
     info: dict
@@ -70,7 +72,7 @@ class CoinDetector:
     @classmethod
     def from_dict(cls, data: dict) -> "CoinDetector":
         if data.get("model") is None:
-            raise ValueError(f"the coin detector was not fitted: {data.get('reason', 'no reason recorded')}")
+            raise ValueError(f"the {cls.WHAT} was not fitted: {data.get('reason', 'no reason recorded')}")
         info = {k: v for k, v in data.items() if k not in ("model", "threshold", "box_scale")}
         return cls(Logistic.from_dict(data["model"]), float(data["threshold"]), info, float(data.get("box_scale", 1.0)))
 
@@ -171,13 +173,21 @@ def box_iou(box: Sequence[float], others: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PhotoProposals:
-    """One photo's proposals: their features, boxes (photo px), and how they lie to the true coin."""
+    """One photo's proposals: their features, boxes (photo px), and how they lie to the true
+    object (the coin here, the card in :mod:`.cards`)."""
 
     features: np.ndarray  # (n, d) embeddings of the crops
     boxes: np.ndarray  # (n, 4)
-    matches: np.ndarray  # bool (n,): IoU >= MATCH_IOU with the coin (all False without one)
-    apart: np.ndarray  # bool (n,): does not touch the coin (all True without one)
-    coin: tuple[float, float, float, float] | None  # the true coin's box
+    matches: np.ndarray  # bool (n,): IoU >= MATCH_IOU with the object (all False without one)
+    apart: np.ndarray  # bool (n,): does not touch the object (all True without one)
+    target: tuple[float, float, float, float] | None  # the true object's box
+
+
+def labelled_proposals(features: np.ndarray, boxes: np.ndarray, target_box: Sequence[float] | None) -> PhotoProposals:
+    """A photo's proposals labelled against ``target_box`` (None: the photo shows no such object)."""
+    overlap = np.zeros(len(boxes)) if target_box is None or not len(boxes) else box_iou(target_box, boxes)
+    target = None if target_box is None else tuple(float(v) for v in target_box)
+    return PhotoProposals(features, boxes, overlap >= MATCH_IOU, overlap == 0, target)
 
 
 def photo_proposals(photo: np.ndarray, embed: Embed, coin_box: Sequence[float] | None = None) -> PhotoProposals:
@@ -186,9 +196,7 @@ def photo_proposals(photo: np.ndarray, embed: Embed, coin_box: Sequence[float] |
     proposals = propose(rgb)
     boxes = rim_boxes(rgb, proposals) / factor
     features = np.asarray(embed(crops(rgb, proposals)), dtype=np.float64) if len(proposals) else np.zeros((0, 0))
-    overlap = np.zeros(len(boxes)) if coin_box is None or not len(boxes) else box_iou(coin_box, boxes)
-    coin = None if coin_box is None else tuple(float(v) for v in coin_box)
-    return PhotoProposals(features, boxes, overlap >= MATCH_IOU, overlap == 0, coin)
+    return labelled_proposals(features, boxes, coin_box)
 
 
 def fit_detector(photos: Sequence[PhotoProposals], l2: float = 0.01) -> CoinDetector:
@@ -200,54 +208,67 @@ def fit_detector(photos: Sequence[PhotoProposals], l2: float = 0.01) -> CoinDete
     best proposal apart from the coin: each photo less its coin stands for a coinless photo of
     the same camera and table, so that a dataset whose every photo shows a coin sets it too.
     """
+    model = fit_proposal_scorer(photos, ("other", "coin"), l2)
+    return calibrated(CoinDetector(model, 0.5, {}), photos, "coin", MAX_FALSE_SHARE)
+
+
+def fit_proposal_scorer(photos: Sequence[PhotoProposals], classes: tuple[str, str], l2: float) -> Logistic:
+    """The logistic scorer of proposals: positives those on the photo's object, each photo's
+    proposals weighing as much as another's, the positives as much as the rest."""
     usable = [p for p in photos if len(p.features)]
     if not any(p.matches.any() for p in usable):
-        raise ValueError("no training photo has a proposal on its coin: cannot fit a coin detector")
+        raise ValueError(f"no training photo has a proposal on its {classes[1]}: cannot fit a {classes[1]} detector")
     features = np.concatenate([p.features for p in usable])
     labels = np.concatenate([p.matches.astype(np.int64) for p in usable])
     weights = np.concatenate([np.full(len(p.features), 1.0 / len(p.features)) for p in usable])
     positive = labels == 1
     weights[positive] *= weights[~positive].sum() / weights[positive].sum()
-    detector = CoinDetector(fit_logistic(features, labels, ("other", "coin"), l2=l2, sample_weight=weights), 0.5, {})
-    apart = np.array([_top(detector, p, p.apart)[0] for p in photos])
-    threshold = float(max(0.5, np.quantile(apart, 1.0 - MAX_FALSE_SHARE, method="higher") + 1e-6))
-    best = [_top(detector, p) for p in photos if p.coin is not None]
-    box_scale = _box_scale(detector, [p for p in photos if p.coin is not None])
-    coinless = [_top(detector, p)[0] for p in photos if p.coin is None]
+    return fit_logistic(features, labels, classes, l2=l2, sample_weight=weights)
+
+
+def calibrated(detector: CoinDetector, photos: Sequence[PhotoProposals], noun: str, max_false_share: float):
+    """``detector`` with its threshold (the lowest score, at least 0.5, that at most
+    ``max_false_share`` of the photos reach apart from their object), box scale and the
+    training photos' figures, named after ``noun`` (coin, card)."""
+    apart = np.array([top_score(detector, p, p.apart)[0] for p in photos])
+    threshold = float(max(0.5, np.quantile(apart, 1.0 - max_false_share, method="higher") + 1e-6))
+    shown = [p for p in photos if p.target is not None]
+    best = [top_score(detector, p) for p in shown]
+    absent = [top_score(detector, p)[0] for p in photos if p.target is None]
     info = {
         "photos": len(photos),
-        "photos_with_coin": len(best),
-        "proposed_on_coin": int(sum(p.matches.any() for p in photos)),
+        f"photos_with_{noun}": len(best),
+        f"proposed_on_{noun}": int(sum(p.matches.any() for p in photos)),
         "train_found_share": float(np.mean([s >= threshold and on for s, on in best])) if best else None,
-        "train_false_share": float(np.mean(np.array(coinless) >= threshold)) if coinless else None,
-        "train_false_share_apart_from_coin": float(np.mean(apart >= threshold)),
+        "train_false_share": float(np.mean(np.array(absent) >= threshold)) if absent else None,
+        f"train_false_share_apart_from_{noun}": float(np.mean(apart >= threshold)),
     }
-    return CoinDetector(detector.model, threshold, info, box_scale)
+    return replace(detector, threshold=threshold, info=info, box_scale=box_scale_of(detector, shown))
 
 
 def _size(box: Sequence[float]) -> float:
     return math.sqrt(max(box[2] - box[0], 1e-9) * max(box[3] - box[1], 1e-9))
 
 
-def _box_scale(detector: CoinDetector, photos: Sequence[PhotoProposals]) -> float:
-    """Median of the true box's size over the found one's, where the best proposal is on the coin."""
+def box_scale_of(detector: CoinDetector, photos: Sequence[PhotoProposals]) -> float:
+    """Median of the true box's size over the found one's, where the best proposal is on the object."""
     ratios = []
     for photo in photos:
         if len(photo.features):
             top = int(np.argmax(detector.scores(photo.features)))
             if photo.matches[top]:
-                ratios.append(_size(photo.coin) / _size(photo.boxes[top]))
+                ratios.append(_size(photo.target) / _size(photo.boxes[top]))
     return float(np.median(ratios)) if ratios else 1.0
 
 
-def _grown(box: Sequence[float], factor: float) -> tuple[float, float, float, float]:
+def grown(box: Sequence[float], factor: float) -> tuple[float, float, float, float]:
     cx, cy = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
     half_w, half_h = (box[2] - box[0]) / 2 * factor, (box[3] - box[1]) / 2 * factor
     return (cx - half_w, cy - half_h, cx + half_w, cy + half_h)
 
 
-def _top(detector: CoinDetector, photo: PhotoProposals, among: np.ndarray | None = None) -> tuple[float, bool]:
-    """(top score, whether that proposal is on the coin) among ``among`` (all proposals by default)."""
+def top_score(detector: CoinDetector, photo: PhotoProposals, among: np.ndarray | None = None) -> tuple[float, bool]:
+    """(top score, whether that proposal is on the object) among ``among`` (all proposals by default)."""
     keep = np.ones(len(photo.features), dtype=bool) if among is None else among
     if not keep.any():
         return 0.0, False
@@ -270,7 +291,7 @@ def find_coins(photo: np.ndarray, detector: CoinDetector, embed: Embed, keep: in
     for i in np.argsort(-scores, kind="stable"):
         if scores[i] < detector.threshold or len(coins) == keep:
             break
-        box = _grown(found.boxes[i], detector.box_scale)
+        box = grown(found.boxes[i], detector.box_scale)
         if coins and box_iou(box, np.array([c.box for c in coins])).max() > 0.3:
             continue
         coins.append(Coin(box=box, score=float(scores[i])))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 import pandas as pd
@@ -10,6 +10,7 @@ import pandas as pd
 from ..io import cell_text, load_image
 from ..segment.boxes import parse_box
 from ..study import read_study_table
+from . import cards
 from .category import fit_category_probe
 from .coins import Embed, fit_detector, photo_proposals
 from .food import mask_box
@@ -61,6 +62,33 @@ def fit_coins_on_frames(
         )
         log(f"coin detector not used: {reason}")
         return {"model": None, "reason": reason, "fitted": detector.to_dict()}
+    return detector.to_dict()
+
+
+def fit_cards_on_frames(frames: pd.DataFrame, embed: Embed, references: Mapping, l2: float, log: Log = print) -> dict:
+    """The card detector fitted on ``frames``' photos, as its JSON; a frame's card is its
+    ``ref_box`` where its ``ref_object`` is a rectangle of ``references`` (a bank card).
+
+    Where no training photo shows a card that the proposals reach, the file says so and
+    estimates look for no card."""
+    names = [cell_text(getattr(row, "ref_object", "")) for row in frames.itertuples(index=False)]
+    shown = [name in references and references[name].shape == "rectangle" for name in names]
+    photos = []
+    if any(shown):  # without a card to learn from, the photos are not even proposed on
+        for n, (row, is_card) in enumerate(zip(frames.itertuples(index=False), shown), start=1):
+            box = parse_box(cell_text(getattr(row, "ref_box", ""))) if is_card else None
+            photos.append(cards.photo_proposals(load_image(row.photo), embed, box).labelled)
+            if n % 50 == 0 or n == len(frames):
+                log(f"card proposals of {n}/{len(frames)} training photos")
+    if not any(p.matches.any() for p in photos):
+        reason = (
+            f"none of the {len(frames)} training photos has a card that the proposals reach ({sum(shown)} show one; "
+            "dataset.synthfood.photo.cards.probability puts cards in synthfood's photos)"
+        )
+        log(f"card detector not fitted: {reason}; estimates will find no card")
+        return {"model": None, "reason": reason}
+    detector = cards.fit_card_detector(photos, l2=l2)
+    log(f"card detector: threshold {detector.threshold:.3f}; on its training photos {detector.info}")
     return detector.to_dict()
 
 

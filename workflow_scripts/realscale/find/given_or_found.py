@@ -6,7 +6,7 @@ user sees why the number is what it is.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -22,14 +22,15 @@ class ScaleObject:
     """The object of known size that sets the scale, if any, and where it came from."""
 
     reference: Reference | None
-    source: str  # "given" (<name>.ref.txt), "found" (the coin detector) or "none"
+    source: str  # "given" (<name>.ref.txt), "found" (the coin or card detector) or "none"
     score: float | None = None
+    found: dict = field(default_factory=dict)  # a found card's quad and its scale from the quad
 
     def to_dict(self) -> dict | None:
         if self.reference is None:
             return None
         ref = self.reference
-        return {"name": ref.name, "box": ref.box, "size_m": ref.size_m, "source": self.source, "score": self.score}
+        return {"name": ref.name, "box": ref.box, "size_m": ref.size_m, "source": self.source, "score": self.score, **self.found}
 
 
 def scale_object(
@@ -39,19 +40,37 @@ def scale_object(
     coin_object: str,
     original_size: Sequence[int],
     photo_size: Sequence[int],
+    cards_json: str | None = None,
+    card_object: str = "card_id1",
 ) -> ScaleObject:
-    """``<name>.ref.txt`` where given; else the best coin found (taken to be ``coin_object``)."""
+    """``<name>.ref.txt`` where given; else the best coin found (taken to be ``coin_object``) or
+    the best card found (``card_object``), whichever scored higher (each cleared its own threshold)."""
     given = read_reference(ref_file, references, original_size, photo_size)
     if given is not None:
         return ScaleObject(given, "given")
     coins = read_json(coins_json, "found coins")["coins"] if coins_json else []
+    cards = read_json(cards_json, "found cards")["cards"] if cards_json else []
+    if cards and (not coins or float(cards[0]["score"]) > float(coins[0]["score"])):
+        return _found(cards[0], card_object, references, "find.card_object", _quad_scale)
     if not coins:
         return ScaleObject(None, "none")
-    if coin_object not in references:
-        raise ConfigError(f"find.coin_object {coin_object!r} is not in the reference-object table ({', '.join(sorted(references))})")
-    best = coins[0]
+    return _found(coins[0], coin_object, references, "find.coin_object")
+
+
+def _quad_scale(best: dict, size_m: float) -> dict:
+    """A card's quad beside its box, and the scale its quad's longest side gives (metres per pixel)."""
+    long_side = float(best.get("long_side_px") or 0.0)
+    return {"quad": best.get("quad"), "long_side_px": long_side, "metres_per_pixel_quad": size_m / long_side if long_side > 0 else None}
+
+
+def _found(best: dict, name: str, references: Mapping, setting: str, extra=None) -> ScaleObject:
+    """The found object ``best`` (its box and score) taken to be ``name`` of ``references``."""
+    if name not in references:
+        raise ConfigError(f"{setting} {name!r} is not in the reference-object table ({', '.join(sorted(references))})")
+    size_m = float(references[name].size_m)
     box = ",".join(f"{v:.1f}" for v in best["box"])
-    return ScaleObject(Reference(coin_object, box, float(references[coin_object].size_m)), "found", float(best["score"]))
+    found = extra(best, size_m) if extra else {}
+    return ScaleObject(Reference(name, box, size_m), "found", float(best["score"]), found)
 
 
 @dataclass(frozen=True)

@@ -38,8 +38,8 @@ class PhotoShoot:
 def photo_settings(photo_config: Mapping, threads: int = 1, references_table: str | None = None) -> PhotoSettings:
     """PhotoSettings from the ``dataset.synthfood.photo`` config section.
 
-    Keys added after the first release (views, coins, sensor) may be absent: they then give
-    the photos of before (oblique views, no coin, the clean render).
+    Keys added after the first release (views, coins, cards, sensor) may be absent: they then
+    give the photos of before (oblique views, no coin, no card, the clean render).
     """
     base = PhotoSettings()
     views = dict(photo_config.get("views") or {"oblique": 1.0})
@@ -63,6 +63,7 @@ def photo_settings(photo_config: Mapping, threads: int = 1, references_table: st
                 f"(not found or not a disc: {missing})"
             )
         coin_sizes = tuple((n, float(table[n].size_m)) for n in coin_names)
+    cards = photo_config.get("cards") or {}
     sensor = photo_config.get("sensor") or {}
     return replace(
         base,
@@ -79,6 +80,8 @@ def photo_settings(photo_config: Mapping, threads: int = 1, references_table: st
         side_elevation_range_deg=tuple(float(v) for v in photo_config.get("side_elevation_deg", base.side_elevation_range_deg)),
         coin_probability=float(coins.get("probability", 0.0)),
         coins=coin_sizes,
+        card_probability=float(cards.get("probability", 0.0)),
+        cards=_card_sizes(cards, references_table),
         sensor=SensorRanges(
             exposure=tuple(float(v) for v in sensor.get("exposure", SensorRanges.exposure)),
             white_balance=float(sensor.get("white_balance", SensorRanges.white_balance)),
@@ -90,6 +93,23 @@ def photo_settings(photo_config: Mapping, threads: int = 1, references_table: st
         else None,
         threads=threads,
     )
+
+
+def _card_sizes(cards: Mapping, references_table: str | None) -> tuple[tuple[str, float], ...]:
+    """(name, long side m) of each card of ``dataset.synthfood.photo.cards``; () when none is drawn."""
+    names = list(cards.get("objects", ["card_id1"]))
+    if float(cards.get("probability", 0.0)) <= 0:
+        return ()
+    if not references_table:
+        raise ConfigError("dataset.synthfood.photo.cards needs the reference-object table (dataset.reference_objects)")
+    table = load_references(references_table)
+    wrong = [n for n in names if n not in table or table[n].shape != "rectangle"]
+    if wrong or not names:
+        raise ConfigError(
+            f"dataset.synthfood.photo.cards.objects = {names}: each must be a rectangle in {references_table} "
+            f"(not found or not a rectangle: {wrong})"
+        )
+    return tuple((n, float(table[n].size_m)) for n in names)
 
 
 def generate_item(

@@ -264,3 +264,71 @@ def metal_material():
     nodes.bsdf.inputs["Metallic"].default_value = 1.0
     nodes.bsdf.inputs["Roughness"].default_value = 0.25
     return nodes.material
+
+
+@dataclass(frozen=True)
+class CardLook:
+    """How one bank card looks: a saturated base colour, a second colour as a gradient along
+    its long side or as a stripe across it, and maybe a gold chip."""
+
+    base: RGB
+    accent: RGB
+    style: str  # gradient | stripe
+    stripe_at: float  # the stripe's centre, as a share of the short side from the card's middle
+    chip: bool
+    roughness: float
+
+
+def card_look(rng: np.random.Generator) -> CardLook:
+    """A random card look: hue anywhere, high saturation, mid to high value (linear RGB)."""
+    def colour() -> RGB:
+        hue, value = rng.uniform(0.0, 1.0), rng.uniform(0.25, 0.9)
+        rgb = np.clip(np.abs(np.mod(hue * 6.0 + np.array([0.0, 4.0, 2.0]), 6.0) - 3.0) - 1.0, 0.0, 1.0)
+        rgb = value * (1.0 - rng.uniform(0.6, 0.95) * (1.0 - rgb))
+        return tuple(float(c) ** 2.2 for c in rgb)
+
+    return CardLook(
+        base=colour(),
+        accent=colour(),
+        style=str(rng.choice(["gradient", "stripe"])),
+        stripe_at=float(rng.uniform(-0.3, 0.3)),
+        chip=bool(rng.random() < 0.7),
+        roughness=float(rng.uniform(0.2, 0.5)),
+    )
+
+
+def _math(nodes: _Nodes, operation: str, a, b: float):
+    """A Math node ``a (op) b`` of a socket and a constant; returns its output socket."""
+    node = nodes.new("ShaderNodeMath")
+    node.operation = operation
+    nodes.link(a, node.inputs[0])
+    node.inputs[1].default_value = b
+    return node.outputs["Value"]
+
+
+def card_material(look: CardLook, length_m: float, width_m: float):
+    """A card's plastic, its patterns laid out in the card's own frame (object coordinates,
+    long side on x, metres)."""
+    nodes = _Nodes("card")
+    xyz = nodes.new("ShaderNodeSeparateXYZ")
+    nodes.link(nodes.object_coords, xyz.inputs[0])
+    x, y = xyz.outputs["X"], xyz.outputs["Y"]
+    width = width_m
+    if look.style == "gradient":
+        factor = _math(nodes, "ADD", _math(nodes, "DIVIDE", x, length_m), 0.5)
+    else:  # a band a fifth of the short side wide
+        offset = _math(nodes, "ABSOLUTE", _math(nodes, "SUBTRACT", y, look.stripe_at * width), 0.0)
+        factor = _math(nodes, "LESS_THAN", offset, 0.1 * width)
+    color = nodes.mix_color(factor, (*look.base, 1.0), (*look.accent, 1.0))
+    if look.chip:  # ISO 7816's contact plate: about 11 x 9 mm, left of the middle
+        in_x = _math(nodes, "LESS_THAN", _math(nodes, "ABSOLUTE", _math(nodes, "ADD", x, 0.3 * length_m), 0.0), 0.0055)
+        in_y = _math(nodes, "LESS_THAN", _math(nodes, "ABSOLUTE", _math(nodes, "SUBTRACT", y, 0.05 * width), 0.0), 0.0045)
+        chip = nodes.new("ShaderNodeMath")
+        chip.operation = "MULTIPLY"
+        nodes.link(in_x, chip.inputs[0])
+        nodes.link(in_y, chip.inputs[1])
+        color = nodes.mix_color(chip.outputs["Value"], color, (0.75, 0.55, 0.2, 1.0))
+    nodes.link(color, nodes.bsdf.inputs["Base Color"])
+    nodes.bsdf.inputs["Roughness"].default_value = look.roughness
+    nodes.bsdf.inputs["Coat Weight"].default_value = 0.3
+    return nodes.material

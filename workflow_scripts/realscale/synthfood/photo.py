@@ -4,8 +4,8 @@ Every photo carries size cues of fixed real size (table planks or checks,
 cutlery), while the camera distance is set from a random *fill fraction* of the
 frame: the food's pixel size alone says nothing about its real size.
 Plates vary in diameter (as real plates do), so they are a weaker cue. Optionally a coin
-of real size lies beside the food (its box is recorded as the frame's reference object), the
-camera takes the overhead and low side views people take, and the clean render goes through
+of real size lies beside the food (its box is recorded as the frame's reference object), or a
+bank card in its place, the camera takes the overhead and low side views people take, and the clean render goes through
 a phone camera's exposure, white balance, blur, noise and JPEG (:mod:`.sensor`).
 """
 
@@ -23,6 +23,7 @@ import trimesh
 from .. import blender
 from ..errors import ConfigError, InputError
 from ..io import save_image
+from ..references import CARD_ASPECT
 from ..seeding import rng_for, stable_seed
 from . import materials
 from .sensor import SensorEffects, SensorRanges, apply_sensor, sample_sensor
@@ -41,6 +42,11 @@ COIN_BEARING_RANGE_DEG = (60.0, 100.0)
 COIN_FRAME_MARGIN = 1.3  # the half frame at the food spans the coin's reach times this
 COIN_MIN_PX = 6  # a coin narrower than this in the photo gives no usable scale
 COIN_MIN_VISIBLE = 0.85  # visible pixels / the box's ellipse: below it the coin is partly hidden
+CARD_THICKNESS_M = 0.00076  # ISO/IEC 7810 ID-1
+CARD_CORNER_RADIUS_M = 0.00318
+CARD_GAP_RANGE_M = (0.005, 0.03)  # from the plate's rim to the card's circumscribed circle
+CARD_MIN_PX = 12  # a card shorter than this in the photo gives no usable scale
+CARD_MIN_VISIBLE = 0.85  # visible pixels / the projected card's area: below it the card is partly hidden
 PLATE_WELL_THICKNESS_M = 0.006  # food rests on the plate's flat well at this height
 PLATE_RIM_HEIGHT_M = 0.02
 PLATE_WELL_FRACTION = 0.72  # flat well radius / plate radius
@@ -78,6 +84,8 @@ class PhotoSettings:
     side_elevation_range_deg: tuple[float, float] = (10.0, 25.0)  # lower, a plate's rim can hide a flat food
     coin_probability: float = 0.0
     coins: tuple[tuple[str, float], ...] = ()  # (reference-object name, diameter m)
+    card_probability: float = 0.0  # a card takes the coin's place where drawn
+    cards: tuple[tuple[str, float], ...] = ()  # (reference-object name, long side m)
     sensor: SensorRanges | None = None  # None: the clean render is the photo
     max_bounces: int = 3
     threads: int = 1
@@ -112,6 +120,16 @@ class FrameSpec:
     coin_on_plate: bool = False  # on the plate's well where there is room, else on the table
     coin_standing: bool = False  # on its edge facing the camera, as ECUSTFD's side views show it
     sensor: SensorEffects | None = None
+    card: str = ""  # reference-object name of the card on the table (in the coin's place), or ""
+    card_length_m: float = 0.0  # long side; the short side is references.CARD_ASPECT shorter
+    card_bearing_deg: float = 0.0  # from the camera's azimuth, beside the plate as the coin is
+    card_gap_m: float = 0.0
+    card_yaw_deg: float = 0.0  # the card's long side from its bearing's direction
+
+
+#: FrameSpec's card fields: left out of a frame's scene record when it has no card, so that the
+#: records of before the option are unchanged.
+CARD_FIELDS = ("card", "card_length_m", "card_bearing_deg", "card_gap_m", "card_yaw_deg")
 
 
 def sample_frame_specs(
@@ -144,7 +162,7 @@ def sample_frame_specs(
         )
     # The options below draw from each frame's own stream, so with all of them off the frames
     # (and the photos) are exactly those of before the options existed.
-    return [_with_options(spec, settings) for spec in specs]
+    return [_with_card(_with_options(spec, settings), settings) for spec in specs]
 
 
 def _with_options(spec: FrameSpec, settings: PhotoSettings) -> FrameSpec:
@@ -175,6 +193,31 @@ def _with_options(spec: FrameSpec, settings: PhotoSettings) -> FrameSpec:
     return replace(spec, **changes) if changes else spec
 
 
+def _with_card(spec: FrameSpec, settings: PhotoSettings) -> FrameSpec:
+    """A card in place of the frame's coin, with ``card_probability``, from a stream of its own:
+    at probability 0 nothing is drawn, and the other options' draws never change."""
+    if not settings.cards or settings.card_probability <= 0:
+        return spec
+    rng = rng_for("frame-card", spec.seed)
+    if rng.random() >= settings.card_probability:
+        return spec
+    name, length = settings.cards[int(rng.integers(len(settings.cards)))]
+    return replace(
+        spec,
+        coin="",
+        coin_diameter_m=0.0,
+        coin_bearing_deg=0.0,
+        coin_gap_m=0.0,
+        coin_on_plate=False,
+        coin_standing=False,
+        card=str(name),
+        card_length_m=float(length),
+        card_bearing_deg=float(rng.choice([-1.0, 1.0]) * rng.uniform(*COIN_BEARING_RANGE_DEG)),
+        card_gap_m=float(rng.uniform(*CARD_GAP_RANGE_M)),
+        card_yaw_deg=float(rng.uniform(0.0, 180.0)),
+    )
+
+
 def frame_size(settings: PhotoSettings) -> tuple[int, int]:
     """(width, height) of a photo in pixels: ``resolution`` wide, as high as ``aspect`` makes it."""
     if settings.aspect not in ASPECTS:
@@ -202,6 +245,10 @@ def camera_distance(
     if spec.coin and plate_diameter_m is not None:
         x, y, _ = coin_position(spec, food_width_m, plate_diameter_m)
         reach = math.hypot(x, y) + spec.coin_diameter_m / 2.0
+        wanted = max(wanted, 2.0 * COIN_FRAME_MARGIN * reach / frame_width_per_metre(settings))
+    if spec.card and plate_diameter_m is not None:
+        x, y, _ = card_position(spec, plate_diameter_m)
+        reach = math.hypot(x, y) + card_radius(spec.card_length_m)
         wanted = max(wanted, 2.0 * COIN_FRAME_MARGIN * reach / frame_width_per_metre(settings))
     low, high = settings.distance_range_m
     return float(np.clip(wanted, low, high))
@@ -339,6 +386,78 @@ def placed_coin(spec: FrameSpec, food_width_m: float, plate_diameter_m: float) -
     return vertices + np.array(coin_position(spec, food_width_m, plate_diameter_m)), faces
 
 
+def card_radius(length_m: float) -> float:
+    """Half the card's diagonal (metres): the circle that holds it, whichever way it turns."""
+    return 0.5 * math.hypot(length_m, length_m / CARD_ASPECT)
+
+
+def card_outline(length_m: float, corner_segments: int = 6) -> np.ndarray:
+    """(n, 2) outline (metres, counter-clockwise) of a card centred at the origin, its long side on x."""
+    half_x, half_y, r = length_m / 2.0, length_m / CARD_ASPECT / 2.0, CARD_CORNER_RADIUS_M
+    points = []
+    for k, (cx, cy) in enumerate([(half_x - r, half_y - r), (-half_x + r, half_y - r), (-half_x + r, -half_y + r), (half_x - r, -half_y + r)]):
+        for a in np.linspace(k * math.pi / 2, (k + 1) * math.pi / 2, corner_segments):
+            points.append((cx + r * math.cos(a), cy + r * math.sin(a)))
+    return np.asarray(points)
+
+
+def card_mesh(length_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """A closed, thin rounded-corner slab (CARD_THICKNESS_M) lying on z=0, centred on the z axis."""
+    outline = card_outline(length_m)
+    n = len(outline)
+    bottom = np.column_stack([outline, np.zeros(n)])
+    top = np.column_stack([outline, np.full(n, CARD_THICKNESS_M)])
+    vertices = np.vstack([bottom, top, [[0.0, 0.0, 0.0], [0.0, 0.0, CARD_THICKNESS_M]]])
+    faces = []
+    for i in range(n):
+        j = (i + 1) % n
+        faces += [(2 * n, j, i), (2 * n + 1, n + i, n + j), (i, j, n + j), (i, n + j, n + i)]
+    return vertices, np.asarray(faces)
+
+
+def card_position(spec: FrameSpec, plate_diameter_m: float) -> tuple[float, float, float]:
+    """Where the card's centre lies (metres): on the table beyond the plate's rim, at
+    ``card_bearing_deg`` from the camera's azimuth (beside the food, as a coin lies)."""
+    distance = plate_diameter_m / 2.0 + spec.card_gap_m + card_radius(spec.card_length_m)
+    bearing = math.radians(spec.azimuth_deg + spec.card_bearing_deg)
+    return distance * math.cos(bearing), distance * math.sin(bearing), 0.0
+
+
+def card_yaw(spec: FrameSpec) -> float:
+    """The card's turn about z (radians): its bearing's direction plus its own yaw."""
+    return math.radians(spec.azimuth_deg + spec.card_bearing_deg + spec.card_yaw_deg)
+
+
+def card_corners(spec: FrameSpec, plate_diameter_m: float) -> np.ndarray:
+    """(4, 3) world corners (metres) of the card's top face, square-cornered."""
+    half_x, half_y = spec.card_length_m / 2.0, spec.card_length_m / CARD_ASPECT / 2.0
+    local = np.array([[half_x, half_y], [-half_x, half_y], [-half_x, -half_y], [half_x, -half_y]])
+    c, s = math.cos(card_yaw(spec)), math.sin(card_yaw(spec))
+    x, y, z = card_position(spec, plate_diameter_m)
+    turned = local @ np.array([[c, s], [-s, c]])
+    return np.column_stack([turned[:, 0] + x, turned[:, 1] + y, np.full(4, z + CARD_THICKNESS_M)])
+
+
+def card_box(card_mask: np.ndarray, corners_px: np.ndarray) -> str:
+    """The card's box "x0,y0,x1,y1" (x1, y1 exclusive) when the whole card is seen, else "".
+
+    As for a coin: a card cut by the frame's edge, partly hidden (fewer visible pixels than
+    CARD_MIN_VISIBLE of its projected ``corners_px`` quad's area) or too small gives no box.
+    """
+    if not card_mask.any():
+        return ""
+    rows, cols = np.nonzero(card_mask)
+    x0, x1, y0, y1 = int(cols.min()), int(cols.max()) + 1, int(rows.min()), int(rows.max()) + 1
+    height, width = card_mask.shape
+    if x0 == 0 or y0 == 0 or x1 == width or y1 == height or max(x1 - x0, y1 - y0) < CARD_MIN_PX:
+        return ""
+    x, y = np.asarray(corners_px, dtype=float).T
+    area = 0.5 * abs(np.dot(x, np.roll(y, 1)) - np.dot(y, np.roll(x, 1)))
+    if card_mask.sum() < CARD_MIN_VISIBLE * area:
+        return ""
+    return f"{x0},{y0},{x1},{y1}"
+
+
 def _spherical(distance: float, elevation_deg: float, azimuth_deg: float) -> np.ndarray:
     el, az = math.radians(elevation_deg), math.radians(azimuth_deg)
     return distance * np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
@@ -394,6 +513,7 @@ class _MealScene:
             self.coin = blender.add_trimesh(vertices, faces, "coin", smooth=False)
             blender.assign_material(self.coin, self.metal)
             self.frame_objects.append(self.coin)
+        self.card = self._add_card(spec, plate_diameter) if spec.card else None
         if spec.table_style not in self.table_materials:
             self.table_materials[spec.table_style] = materials.table_material(spec.table_style, rng)
         blender.assign_material(self.table, self.table_materials[spec.table_style])
@@ -427,6 +547,16 @@ class _MealScene:
             "target": target,
             "position": position,
         }
+
+    def _add_card(self, spec: FrameSpec, plate_diameter: float):
+        """The frame's card, built in its own frame (its look's patterns follow it) and placed."""
+        card = blender.add_trimesh(*card_mesh(spec.card_length_m), "card", smooth=False)
+        card.location = card_position(spec, plate_diameter)
+        card.rotation_euler = (0.0, 0.0, card_yaw(spec))
+        look = materials.card_look(rng_for("card-look", spec.seed))
+        blender.assign_material(card, materials.card_material(look, spec.card_length_m, spec.card_length_m / CARD_ASPECT))
+        self.frame_objects.append(card)
+        return card
 
     def _add_cutlery(self, spec: FrameSpec, plate_diameter: float) -> None:
         if spec.cutlery == "none":
@@ -465,7 +595,7 @@ def render_item_photos(
     intrinsics in pixels (fx, fy, cx, cy, width, height), camera pose
     (distance_m, elevation_deg, azimuth_deg, camera_to_world 4x4), plate_diameter_m,
     food_area_fraction, plate_area_fraction, food_width_fraction, table_style,
-    cutlery, view, ref_object and ref_box (the coin, where it is wholly seen), seconds.
+    cutlery, view, ref_object and ref_box (the coin or card, where it is wholly seen), seconds.
     """
     name = item_id or category
     if not (len(frames) == len(photo_paths) == len(mask_paths) == len(plate_mask_paths)):
@@ -484,6 +614,10 @@ def render_item_photos(
         photo, masks = _shoot_frame(scene, photo_path)
         food_mask, plate_mask = masks["food"], masks["plate"]
         ref_box = coin_box(masks["coin"]) if "coin" in masks else ""
+        if "card" in masks:
+            corners = card_corners(spec, placed["plate_diameter_m"])
+            camera = np.array(scene.camera.matrix_world, dtype=float)
+            ref_box = card_box(masks["card"], blender.project_points(corners, camera, intrinsics))
         if spec.sensor is not None:
             photo = apply_sensor(np.ascontiguousarray(photo), spec.sensor)
         if not food_mask.any():
@@ -513,6 +647,8 @@ def _shoot_frame(scene: _MealScene, photo_path: str | Path) -> tuple[np.ndarray,
         labelled = {"food": scene.food, "plate": scene.plate}
         if scene.coin is not None:
             labelled["coin"] = scene.coin
+        if scene.card is not None:
+            labelled["card"] = scene.card
         masks = blender.render_label_masks(labelled, scratch)
     return photo, masks
 
@@ -540,12 +676,13 @@ def _frame_record(
         "table_style": spec.table_style,
         "cutlery": spec.cutlery,
         "view": spec.view,
-        "ref_object": spec.coin if ref_box else "",
+        "ref_object": (spec.card or spec.coin) if ref_box else "",
         "ref_box": ref_box,
         "seconds": seconds,
     }
 
 
 def spec_as_dict(spec: FrameSpec) -> dict:
-    """A FrameSpec as a JSON-ready dict."""
-    return asdict(spec)
+    """A FrameSpec as a JSON-ready dict (without the card's fields where it has no card)."""
+    record = asdict(spec)
+    return record if spec.card else {k: v for k, v in record.items() if k not in CARD_FIELDS}
