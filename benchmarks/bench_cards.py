@@ -91,10 +91,13 @@ def measure(run: Path, ecustfd: Path, count: int) -> dict:
             false_synth.append(bool(cards))
         else:
             found.append(bool(cards) and box_iou(truth, np.array([cards[0].box]))[0] >= 0.5)
-    for path in ecustfd_photos(ecustfd, count):
+    print(f"{len(seconds)} synthfood test photos measured", file=sys.stderr)
+    for n, path in enumerate(ecustfd_photos(ecustfd, count), start=1):
         started = time.perf_counter()
         false_ecustfd.append(bool(find_cards(load_image(path), detector, embed)))
         seconds.append(time.perf_counter() - started)
+        if n % 20 == 0:
+            print(f"{n} ECUSTFD photos measured, {sum(false_ecustfd)} with a card", file=sys.stderr)
     return {
         "fitted": True,
         "threshold": round(detector.threshold, 4),

@@ -296,6 +296,10 @@ def test_estimates_of_fresh_photos(tmp_path):
     else:
         assert cheese["reference_object"]["source"] == "found"
     assert json.loads((workdir / "results/models/reference/coin_prior.json").read_text())["training_photos"] >= 1
+    # the tiny config's photos show no card: the card finder says so, and no card is sought
+    card_finder = json.loads((workdir / "results/models/find/cards.json").read_text())
+    assert card_finder["model"] is None and "0 show one" in card_finder["reason"]
+    assert json.loads((workdir / "estimates/work/snack_cheese/cards.json").read_text())["cards"] == []
     assert apple["kcal"] > 0 and apple["food"]["category"] == "apple"
     # the lunch's first food lists both, and the second is the cheese in the second box
     second = json.loads((workdir / "estimates/lunch_apple~2.json").read_text())

@@ -55,7 +55,7 @@ REGION_SAMPLE = 4000
 CONTRAST_WINDOW = 0.15
 CONTRAST_LEVELS = (12.0, 25.0)
 #: Proposals kept (largest first), and the overlap (IoU of boxes) above which one repeats another.
-MAX_PROPOSALS = 160
+MAX_PROPOSALS = 40
 REPEAT_IOU = 0.75
 #: Crops are card-shaped (pixels), with this margin (share of each side) around the quad.
 CROP_W, CROP_H = 96, 64
@@ -180,7 +180,8 @@ def _contrast_outlines(lab: np.ndarray) -> list[np.ndarray]:
 
 
 def propose(rgb: np.ndarray) -> np.ndarray:
-    """(n, 4, 2) card-like quads (working pixels, ordered by :func:`_ordered`), largest first."""
+    """(n, 4, 2) card-like quads (working pixels, ordered by :func:`_ordered`), largest first
+    (a card is among the larger things on a table; the many small quads of a pattern are not)."""
     photo_area = float(rgb.shape[0] * rgb.shape[1])
     quads = []
     lab = cv2.cvtColor(cv2.GaussianBlur(rgb, (0, 0), 1.0), cv2.COLOR_RGB2Lab)  # smoothed: sensor noise
