@@ -13,7 +13,7 @@ photos where the card's box is known (synthfood's ``photo.cards``).
 from __future__ import annotations
 
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Iterator, Sequence
 
@@ -31,6 +31,7 @@ from .coins import (
     fit_proposal_scorer,
     grown,
     labelled_proposals,
+    top_score,
     working_image,
 )
 
@@ -62,6 +63,8 @@ CROP_W, CROP_H = 96, 64
 CROP_MARGIN = 0.1
 #: Share of the training photos that may report a card apart from theirs at the chosen threshold.
 MAX_FALSE_SHARE = 0.01
+#: Folds of the training photos whose held-out scores bound the threshold from below.
+HELD_OUT_FOLDS = 4
 
 
 @dataclass(frozen=True)
@@ -254,9 +257,32 @@ def photo_proposals(photo: np.ndarray, embed: Embed, card_box: Sequence[float] |
 
 def fit_card_detector(photos: Sequence[PhotoProposals], l2: float = 0.01) -> CardDetector:
     """The card scorer and its threshold, fitted on training photos as the coin detector is
-    (:func:`.coins.fit_detector`), at most ``MAX_FALSE_SHARE`` of them reporting a card apart from theirs."""
+    (:func:`.coins.fit_detector`), at most ``MAX_FALSE_SHARE`` of them reporting a card apart
+    from theirs, and no lower than the same rule gives on held-out photos
+    (:func:`held_out_threshold`)."""
     model = fit_proposal_scorer(photos, ("other", "card"), l2)
-    return calibrated(CardDetector(model, 0.5, {}), photos, "card", MAX_FALSE_SHARE)
+    floor, held_out = held_out_threshold(photos, l2)
+    detector = calibrated(CardDetector(model, 0.5, {}), photos, "card", MAX_FALSE_SHARE, floor)
+    return replace(detector, info={**detector.info, **held_out})
+
+
+def held_out_threshold(photos: Sequence[PhotoProposals], l2: float, folds: int = HELD_OUT_FOLDS) -> tuple[float, dict]:
+    """The threshold rule on scores of photos held out of the fit (contiguous blocks of the
+    frame sheet, so mostly whole items): the fit's own photos score too well apart from their
+    cards to set it alone. Returns it (0.5 where no fold can be fitted) and its figures."""
+    apart, found = [], []
+    for held in np.array_split(np.arange(len(photos)), folds):
+        rest = [p for i, p in enumerate(photos) if not held[0] <= i <= held[-1]] if len(held) else []
+        if not len(held) or not any(p.matches.any() for p in rest if len(p.features)):
+            continue
+        detector = CardDetector(fit_proposal_scorer(rest, ("other", "card"), l2), 0.5, {})
+        apart += [top_score(detector, photos[i], photos[i].apart)[0] for i in held]
+        found += [top_score(detector, photos[i]) for i in held if photos[i].target is not None]
+    if not apart:
+        return 0.5, {"held_out_threshold": None}
+    threshold = float(max(0.5, np.quantile(apart, 1.0 - MAX_FALSE_SHARE, method="higher") + 1e-6))
+    share = float(np.mean([s >= threshold and on for s, on in found])) if found else None
+    return threshold, {"held_out_threshold": threshold, "held_out_found_share": share}
 
 
 def find_cards(photo: np.ndarray, detector: CardDetector, embed: Embed, keep: int = 3) -> list[Card]:

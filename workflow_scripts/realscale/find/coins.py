@@ -226,12 +226,14 @@ def fit_proposal_scorer(photos: Sequence[PhotoProposals], classes: tuple[str, st
     return fit_logistic(features, labels, classes, l2=l2, sample_weight=weights)
 
 
-def calibrated(detector: CoinDetector, photos: Sequence[PhotoProposals], noun: str, max_false_share: float):
-    """``detector`` with its threshold (the lowest score, at least 0.5, that at most
+def calibrated(
+    detector: CoinDetector, photos: Sequence[PhotoProposals], noun: str, max_false_share: float, floor: float = 0.5
+):
+    """``detector`` with its threshold (the lowest score, at least ``floor``, that at most
     ``max_false_share`` of the photos reach apart from their object), box scale and the
     training photos' figures, named after ``noun`` (coin, card)."""
     apart = np.array([top_score(detector, p, p.apart)[0] for p in photos])
-    threshold = float(max(0.5, np.quantile(apart, 1.0 - max_false_share, method="higher") + 1e-6))
+    threshold = float(max(floor, np.quantile(apart, 1.0 - max_false_share, method="higher") + 1e-6))
     shown = [p for p in photos if p.target is not None]
     best = [top_score(detector, p) for p in shown]
     absent = [top_score(detector, p)[0] for p in photos if p.target is None]
