@@ -76,7 +76,7 @@ def ecustfd_photos(root: Path, count: int, seed: int = 0) -> list[Path]:
     return [photos[i] for i in sorted(picked)]
 
 
-def measure(run: Path, ecustfd: Path, count: int) -> dict:
+def measure(run: Path, ecustfd: Path, count: int, seed: int = 1) -> dict:
     detector, reason = load_card_detector(run / "results/models/find/cards.json")
     if detector is None:
         return {"fitted": False, "reason": reason}
@@ -92,7 +92,7 @@ def measure(run: Path, ecustfd: Path, count: int) -> dict:
         else:
             found.append(bool(cards) and box_iou(truth, np.array([cards[0].box]))[0] >= 0.5)
     print(f"{len(seconds)} synthfood test photos measured", file=sys.stderr)
-    for n, path in enumerate(ecustfd_photos(ecustfd, count), start=1):
+    for n, path in enumerate(ecustfd_photos(ecustfd, count, seed), start=1):
         started = time.perf_counter()
         false_ecustfd.append(bool(find_cards(load_image(path), detector, embed)))
         seconds.append(time.perf_counter() - started)
@@ -120,11 +120,12 @@ def main() -> None:
     parser.add_argument("--items", type=int, default=3, help="items per category (4 categories)")
     parser.add_argument("--frames", type=int, default=3, help="photos per item")
     parser.add_argument("--photos", type=int, default=100, help="ECUSTFD photos, as negatives")
+    parser.add_argument("--seed", type=int, default=1, help="of the ECUSTFD sample (0 drew the photos the settings were chosen on)")
     args = parser.parse_args()
     if not (args.run / "config").is_dir():
         make_run(args.run, args.items, args.frames)
     build(args.run)
-    print(json.dumps(measure(args.run, args.ecustfd, args.photos), indent=2))
+    print(json.dumps(measure(args.run, args.ecustfd, args.photos, args.seed), indent=2))
 
 
 if __name__ == "__main__":

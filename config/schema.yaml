@@ -719,7 +719,7 @@ properties:
         type: string
       card_l2:
         description: L2 penalty of the card detector's logistic fit (per unit of sample weight).
-        default: 0.01
+        default: 1.0
         type: number
         exclusiveMinimum: 0
       food_l2:

@@ -115,6 +115,8 @@ def test_card_detector_finds_cards_and_stays_quiet_without_one():
     assert sum(p.matches.any() for p in train) >= 9
     detector = fit_card_detector(train, l2=0.01)
     assert 0.5 <= detector.threshold < 1.0 and detector.info["photos_with_card"] == 12
+    # the threshold is no lower than the one that held-out photos set
+    assert detector.threshold >= detector.info["held_out_threshold"] >= 0.5
     again = CardDetector.from_dict(json.loads(json.dumps(detector.to_dict())))
     assert again.threshold == detector.threshold and again.box_scale == detector.box_scale
     found, false = [], []

@@ -60,7 +60,7 @@ MAX_PROPOSALS = 40
 REPEAT_IOU = 0.75
 #: Crops are card-shaped (pixels), with this margin (share of each side) around the quad.
 CROP_W, CROP_H = 96, 64
-CROP_MARGIN = 0.1
+CROP_MARGIN = 0.25  # the table around a card tells it from a flat patch of a food
 #: Share of the training photos that may report a card apart from theirs at the chosen threshold.
 MAX_FALSE_SHARE = 0.01
 #: Folds of the training photos whose held-out scores bound the threshold from below.
