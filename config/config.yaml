@@ -142,7 +142,7 @@ find:
   coin_l2: 0.01
   coin_min_found_share: 0.8  # a detector that misses more of its own training coins is not used
   card_object: card_id1  # what a found bank card is taken to be (config/reference_objects.csv)
-  card_l2: 1.0  # chosen on bench_cards' small run (docs/estimate.md#a-bank-card)
+  card_l2: 1.0  # docs/experiments.md#the-card-finders-crop-margin-and-penalty
   food_l2: 0.01
   category_l2: 0.01
 
