@@ -239,3 +239,20 @@ def test_a_frame_with_a_card_records_its_box(tmp_path):
     food = np.asarray(Image.open(paths[1][0])) > 0
     assert not food[y0:y1, x0:x1].any()  # beside the plate, not under the food
     assert card_corners(spec, record["plate_diameter_m"]).shape == (4, 3)
+
+
+def test_the_estimates_picture_draws_a_found_cards_box_and_quad():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from realscale.estimate.figure import _draw_photo
+
+    figure, axis = plt.subplots()
+    found = {"name": "card_id1", "box": "28,85,60,124", "source": "found", "score": 0.97,
+             "quad": [[58.7, 92.6], [49.3, 122.8], [28.8, 116.4], [38.2, 86.2]]}
+    _draw_photo(axis, np.zeros((128, 128, 3), np.uint8), np.zeros((128, 128)), {"reference_object": found, "category": "apple"})
+    assert [type(p).__name__ for p in axis.patches] == ["Rectangle", "Polygon"]
+    assert "card_id1 (found 0.97)" in [t.get_text() for t in axis.texts]
+    plt.close(figure)
