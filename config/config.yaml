@@ -147,6 +147,13 @@ find:
   food_l2: 0.01
   category_l2: 0.01
   plate_l2: 0.01  # the plate scorer (rule train_plate_finder): a plate is reported only where one is
+  # The finders' own synthfood photos (rule finder_shoot_item): coins large enough to learn, cards,
+  # and tables without a plate; the coin, card and plate finders train on them beside the run's photos.
+  # Off (0 items): see docs/experiments.md#the-finders-own-photos
+  shoot:
+    items: 0
+    frames_per_item: 3
+    photo: {resolution: 512, coins: {probability: 0.6}, cards: {probability: 0.3}, plate_probability: 0.7}
 
 estimate:
   segment: grabcut

@@ -56,3 +56,4 @@ train:
 # see docs/experiments.md#the-food-finder-on-ecustfd
 estimate:
   segment: learned
+

@@ -752,6 +752,26 @@ properties:
         default: 0.01
         type: number
         exclusiveMinimum: 0
+      shoot:
+        description: The finders' own synthfood photos, made only where an estimate needs a finder (rule finder_shoot_item); the coin, card and plate finders train on them beside the run's training photos.
+        default: {}
+        type: object
+        additionalProperties: false
+        properties:
+          items:
+            description: Items photographed, over the run's synthfood categories in turn (0 = none: the finders train on the run's photos alone).
+            default: 0
+            type: integer
+            minimum: 0
+          frames_per_item:
+            description: Photos of each item.
+            default: 3
+            type: integer
+            minimum: 1
+          photo:
+            description: Settings of dataset.synthfood.photo that the shoot changes (the rest are the run's), e.g. resolution, coins, cards, plate_probability.
+            default: {}
+            type: object
   estimate:
     description: Estimating your own photos placed in inputs/ (snakemake estimates/<name>.json or estimates/all.csv).
     default: {}

@@ -1,10 +1,38 @@
 """The finders of a bare photo (the food, coins, bank cards, the food's category), fitted on the run's training photos."""
 
 
+rule finder_shoot_item:
+    """One synthfood item photographed for the finders (find.shoot): larger frames, coins, cards and bare tables."""
+    input:
+        foods=DATASET["synthfood"]["foods_table"],
+        references=DATASET["reference_objects"],
+    output:
+        mesh="results/find/shoot/{item}/mesh.ply",
+        meta="results/find/shoot/{item}/meta.json",
+        photos=expand("results/find/shoot/{{item}}/photos/{frame}.png", frame=SHOOT_FRAMES),
+        masks=expand("results/find/shoot/{{item}}/masks/{frame}.png", frame=SHOOT_FRAMES),
+        plate_masks=expand(
+            "results/find/shoot/{{item}}/plate_masks/{frame}.png", frame=SHOOT_FRAMES
+        ),
+    log:
+        "logs/find/shoot/{item}.log",
+    conda:
+        "../envs/realscale.yaml"
+    threads: 1
+    params:
+        code=code_version_of("../workflow_scripts/synthfood_item.py"),
+        category=shoot_category,
+        seed=SEED,
+        frames=SHOOT_FRAMES,
+        photo=shoot_photo_config(),
+    script:
+        "../workflow_scripts/synthfood_item.py"
+
+
 rule train_coin_finder:
     """Coin detector: Hough-circle proposals scored by a logistic fit on crop embeddings."""
     input:
-        unpack(training_photos),
+        unpack(finder_photos),
     output:
         model="results/models/find/coins.json",
     log:
@@ -24,7 +52,7 @@ rule train_coin_finder:
 rule train_card_finder:
     """Bank-card detector: quadrilateral proposals, rectified, scored by a logistic fit on crop embeddings."""
     input:
-        unpack(training_photos),
+        unpack(finder_photos),
         references=DATASET["reference_objects"],
     output:
         model="results/models/find/cards.json",
@@ -85,7 +113,7 @@ rule train_food_finder:
 rule train_plate_finder:
     """The plate's score: a logistic fit on what the plate finder measures of each candidate, so that a plate is reported only where there is one."""
     input:
-        unpack(training_photos_and_masks),
+        unpack(finder_photos_and_masks),
     output:
         model="results/models/find/plates.json",
     log:

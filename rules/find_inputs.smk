@@ -1,5 +1,8 @@
 """Input functions of the finders (rules/find.smk): the training photos they fit on."""
 
+from realscale.adapters.synthfood import planned_categories
+from realscale.find.shoot import merged, shoot_items
+
 
 def training_photos(wildcards, kinds=("photos",)):
     """The sheets, and each training item's frame files of ``kinds`` (photos, masks)."""
@@ -17,3 +20,32 @@ def training_photos(wildcards, kinds=("photos",)):
 
 def training_photos_and_masks(wildcards):
     return training_photos(wildcards, ("photos", "masks"))
+
+
+# The finders' own photos (realscale.find.shoot): built only where an estimate needs a finder.
+SHOOT = config["find"]["shoot"]
+SHOOT_ITEMS = shoot_items(
+    planned_categories(DATASET["synthfood"]) if SHOOT["items"] else [], int(SHOOT["items"])
+)
+SHOOT_FRAMES = [f"f{i:02d}" for i in range(int(SHOOT["frames_per_item"]))]
+
+
+def shoot_category(wildcards):
+    return SHOOT_ITEMS[wildcards.item]
+
+
+def shoot_photo_config():
+    """The run's synthfood scene with find.shoot.photo on top."""
+    return merged(DATASET["synthfood"]["photo"], SHOOT["photo"])
+
+
+def finder_photos(wildcards, kinds=("photos",)):
+    """The training photos of ``kinds`` and the meta.json of each shoot item."""
+    return {
+        **training_photos(wildcards, kinds),
+        "shoot": [f"results/find/shoot/{item}/meta.json" for item in SHOOT_ITEMS],
+    }
+
+
+def finder_photos_and_masks(wildcards):
+    return finder_photos(wildcards, ("photos", "masks"))
