@@ -759,7 +759,7 @@ properties:
         additionalProperties: false
         properties:
           items:
-            description: Items photographed, over the run's synthfood categories in turn (0 = none: the finders train on the run's photos alone).
+            description: Items photographed, over the run's synthfood categories in turn (0 = none, and the finders train on the run's photos alone).
             default: 0
             type: integer
             minimum: 0
