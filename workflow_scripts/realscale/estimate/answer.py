@@ -107,10 +107,9 @@ def estimate_photo(
     photo of the food (:mod:`realscale.two_view`), takes the place of the one-photo volume, which
     ``parts`` keeps. ``extra`` keys (what was given or found) are added to the answer, and
     ``extra_warnings`` (a failed mask check) to its warnings. With ``plausibility``, a photo with
-    nothing of known size, or whose food mask failed a check (``mask_problems``), gets its
-    category's typical portion, and a volume outside the
-    category's plausible range its nearest end (:mod:`realscale.plausible`); ``model_volume_ml``
-    keeps the model's own number.
+    nothing of known size, or a failed mask check (``mask_problems``), gets its typical portion,
+    and a volume outside the category's plausible range its nearest end
+    (:mod:`realscale.plausible`); ``model_volume_ml`` keeps the model's own number.
     """
     seen = _model_volume(inputs, reference, view_idx)
     volume = Volume(seen.volume_ml, seen.std_ml, blend or card.get("method"))

@@ -562,6 +562,7 @@ class _MealScene:
         return {
             "distance_m": distance,
             "plate_diameter_m": plate_diameter if spec.plate else float("nan"),
+            "layout_diameter_m": plate_diameter,  # what the coin, card and cutlery were laid around
             "target": target,
             "position": position,
         }
@@ -634,11 +635,7 @@ def render_item_photos(
         placed = scene.set_frame(spec, food_width, food_height)
         photo, masks = _shoot_frame(scene, photo_path)
         food_mask, plate_mask = masks["food"], masks["plate"]
-        ref_box = coin_box(masks["coin"]) if "coin" in masks else ""
-        if "card" in masks:
-            corners = card_corners(spec, placed["plate_diameter_m"])
-            camera = np.array(scene.camera.matrix_world, dtype=float)
-            ref_box = card_box(masks["card"], blender.project_points(corners, camera, intrinsics))
+        ref_box = _reference_box(scene, spec, placed, masks, intrinsics)
         if spec.sensor is not None:
             photo = apply_sensor(np.ascontiguousarray(photo), spec.sensor)
         if not food_mask.any():
@@ -657,6 +654,15 @@ def render_item_photos(
         records.append({"frame_id": spec.frame_id, **intrinsics.as_dict(), **record})
         log(f"item {name} frame {spec.frame_id} done in {seconds:.2f} s")
     return records
+
+
+def _reference_box(scene: _MealScene, spec: FrameSpec, placed: dict, masks: dict, intrinsics) -> str:
+    """The box of the frame's coin or card where it is wholly seen, else ""."""
+    if "card" in masks:
+        corners = card_corners(spec, placed["layout_diameter_m"])
+        camera = np.array(scene.camera.matrix_world, dtype=float)
+        return card_box(masks["card"], blender.project_points(corners, camera, intrinsics))
+    return coin_box(masks["coin"]) if "coin" in masks else ""
 
 
 def _shoot_frame(scene: _MealScene, photo_path: str | Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
