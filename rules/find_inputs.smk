@@ -25,7 +25,8 @@ def training_photos_and_masks(wildcards):
 # The finders' own photos (realscale.find.shoot): built only where an estimate needs a finder.
 SHOOT = config["find"]["shoot"]
 SHOOT_ITEMS = shoot_items(
-    planned_categories(DATASET["synthfood"]) if SHOOT["items"] else [], int(SHOOT["items"])
+    planned_categories(DATASET["synthfood"]) if SHOOT["items"] else [],
+    int(SHOOT["items"]),
 )
 SHOOT_FRAMES = [f"f{i:02d}" for i in range(int(SHOOT["frames_per_item"]))]
 

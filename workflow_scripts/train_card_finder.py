@@ -6,17 +6,14 @@ hand_over(snakemake)  # into the run's warm worker, if it has one, before the he
 
 from realscale import logs
 from realscale.find.embed import crop_embedder
-from realscale.find.fit import fit_cards_on_frames, training_frames
-from realscale.find.shoot import with_shoot
+from realscale.find.fit import fit_cards_on_frames, finder_frames
 from realscale.io import write_json
 from realscale.references import load_references
 
 log = logs.configure(snakemake.log[0], "train_card_finder")
 with logs.reported_errors(log):
     settings = snakemake.params.find
-    run = training_frames(snakemake.input.item_sheet, snakemake.input.frame_sheet)
-    frames = with_shoot(run, snakemake.input.shoot)
-    log.info("%d training photos and %d of the finders' own (find.shoot)", len(run), len(frames) - len(run))
+    frames = finder_frames(snakemake.input.item_sheet, snakemake.input.frame_sheet, snakemake.input.shoot, log=log.info)
     references = load_references(snakemake.input.references)
     fitted = fit_cards_on_frames(frames, crop_embedder(settings["encoder"]), references, settings["card_l2"], log=log.info)
     write_json(snakemake.output.model, {**fitted, "encoder": settings["encoder"]})

@@ -20,8 +20,6 @@ from typing import Iterator, Sequence
 import cv2
 import numpy as np
 
-from ..errors import InputError
-from ..io import read_json
 from .coins import (
     CoinDetector,
     Embed,
@@ -31,6 +29,7 @@ from .coins import (
     fit_proposal_scorer,
     grown,
     labelled_proposals,
+    load_detector,
     top_score,
     working_image,
 )
@@ -307,15 +306,7 @@ def find_cards(photo: np.ndarray, detector: CardDetector, embed: Embed, keep: in
 def load_card_detector(path: str | Path) -> tuple[CardDetector | None, str]:
     """The card detector of ``path`` (rule train_card_finder's file), or None and the file's
     reason where it was not fitted; a file that is neither is an error naming it."""
-    fitted = read_json(path, "card detector")
-    if not isinstance(fitted, dict) or "model" not in fitted:
-        raise InputError(f"{path}: not a card detector (no 'model' key); rerun rule train_card_finder", path=path)
-    if fitted["model"] is None:
-        return None, str(fitted.get("reason", "no reason recorded"))
-    try:
-        return CardDetector.from_dict(fitted), ""
-    except (KeyError, TypeError, ValueError) as exc:
-        raise InputError(f"{path}: invalid card detector ({exc}); rerun rule train_card_finder", path=path) from exc
+    return load_detector(path, CardDetector, "train_card_finder")
 
 
 def metres_per_pixel_of_quad(card: Card, long_side_m: float) -> float:

@@ -19,7 +19,9 @@ import cv2
 import numpy as np
 from scipy.ndimage import map_coordinates
 
-from .logistic import Logistic, fit_logistic
+from ..errors import InputError
+from ..io import read_json
+from .logistic import Logistic, fit_logistic, photo_balanced_weights
 
 #: The detector works on the photo resized to at most this long side (pixels).
 WORK_SIDE_PX = 640
@@ -78,6 +80,20 @@ class CoinDetector:
 
     def scores(self, features: np.ndarray) -> np.ndarray:
         return self.model.probabilities(features)[:, 1]
+
+
+def load_detector(path, cls: type[CoinDetector] = CoinDetector, rule: str = "train_coin_finder") -> tuple[CoinDetector | None, str]:
+    """The ``cls`` detector of ``path`` (rule ``rule``'s file), or None and the file's reason where
+    it was not fitted; a file that is neither is an error naming it."""
+    fitted = read_json(path, cls.WHAT)
+    if not isinstance(fitted, dict) or "model" not in fitted:
+        raise InputError(f"{path}: not a {cls.WHAT} (no 'model' key); rerun rule {rule}", path=path)
+    if fitted["model"] is None:
+        return None, str(fitted.get("reason", "no reason recorded"))
+    try:
+        return cls.from_dict(fitted), ""
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"{path}: invalid {cls.WHAT} ({exc}); rerun rule {rule}", path=path) from exc
 
 
 def working_image(photo: np.ndarray) -> tuple[np.ndarray, float]:
@@ -219,11 +235,8 @@ def fit_proposal_scorer(photos: Sequence[PhotoProposals], classes: tuple[str, st
     if not any(p.matches.any() for p in usable):
         raise ValueError(f"no training photo has a proposal on its {classes[1]}: cannot fit a {classes[1]} detector")
     features = np.concatenate([p.features for p in usable])
-    labels = np.concatenate([p.matches.astype(np.int64) for p in usable])
-    weights = np.concatenate([np.full(len(p.features), 1.0 / len(p.features)) for p in usable])
-    positive = labels == 1
-    weights[positive] *= weights[~positive].sum() / weights[positive].sum()
-    return fit_logistic(features, labels, classes, l2=l2, sample_weight=weights)
+    labels = [p.matches.astype(np.int64) for p in usable]
+    return fit_logistic(features, np.concatenate(labels), classes, l2=l2, sample_weight=photo_balanced_weights(labels))
 
 
 def calibrated(
@@ -270,7 +283,10 @@ def grown(box: Sequence[float], factor: float) -> tuple[float, float, float, flo
 
 
 def top_score(detector: CoinDetector, photo: PhotoProposals, among: np.ndarray | None = None) -> tuple[float, bool]:
-    """(top score, whether that proposal is on the object) among ``among`` (all proposals by default)."""
+    """(top score, whether that proposal is on the object) among ``among`` (all proposals by default).
+
+    Any scorer with ``scores(features)`` and any photo with ``features`` and ``matches`` will do:
+    the plate scorer's candidates are ranked the same way."""
     keep = np.ones(len(photo.features), dtype=bool) if among is None else among
     if not keep.any():
         return 0.0, False

@@ -16,6 +16,7 @@ from .coins import Embed, fit_detector, photo_proposals
 from .food import mask_box
 from .food_box import box_feature, fit_food_box_finder
 from .plates import fit_plate_scorer, plate_photo
+from .shoot import with_shoot
 from .segmenter import fit_food_segmenter
 
 Log = Callable[[str], None]
@@ -30,6 +31,15 @@ def training_frames(items_csv: str, frames_csv: str, split: str = "train") -> pd
     frames = pd.read_csv(frames_csv, dtype={"item_id": str, "frame_id": str, "ref_box": str, "ref_object": str})
     keep = items[items.split == split][["item_id", "category"]]
     return frames.merge(keep, on="item_id", how="inner")
+
+
+def finder_frames(items_csv: str, frames_csv: str, shoot_metas, log: Log = print) -> pd.DataFrame:
+    """The training photos of the coin, card and plate finders: the run's training frames and the
+    finders' own photos (``find.shoot``), in one sheet."""
+    run = training_frames(items_csv, frames_csv)
+    frames = with_shoot(run, shoot_metas)
+    log(f"{len(run)} training photos and {len(frames) - len(run)} of the finders' own (find.shoot)")
+    return frames
 
 
 def fit_coins_on_frames(

@@ -7,6 +7,7 @@ finders of a bare photo need, without a learning library.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from scipy.optimize import minimize
@@ -88,3 +89,12 @@ def fit_logistic(
     result = minimize(loss_and_grad, np.zeros(d * k + k), jac=True, method="L-BFGS-B", options={"maxiter": max_iter})
     theta = result.x
     return Logistic(tuple(classes), mean, scale, theta[: d * k].reshape(d, k), theta[d * k :])
+
+
+def photo_balanced_weights(labels_per_photo: Sequence[np.ndarray]) -> np.ndarray:
+    """Row weights for a fit over photos' candidates: each photo's rows weigh as much in total as
+    another's, and the positive rows (label 1) as much as the rest."""
+    weights = np.concatenate([np.full(len(labels), 1.0 / len(labels)) for labels in labels_per_photo])
+    positive = np.concatenate(labels_per_photo) == 1
+    weights[positive] *= weights[~positive].sum() / weights[positive].sum()
+    return weights

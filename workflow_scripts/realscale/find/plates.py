@@ -25,7 +25,8 @@ from ..io import load_image, read_json, save_image
 from ..segment.config import DEFAULT_SEGMENT_CONFIG, SegmentConfig
 from ..segment.image import load_small, upsample
 from ..segment.plates import CANDIDATE_FEATURES, Plate, plate_candidates, plate_in_photo
-from .logistic import Logistic, fit_logistic
+from .coins import top_score
+from .logistic import Logistic, fit_logistic, photo_balanced_weights
 
 #: What the scorer reads of CANDIDATE_FEATURES: not the colour, since synthfood's plates are all
 #: white and ECUSTFD's red plate would then look like a food.
@@ -132,16 +133,14 @@ def fit_plate_scorer(photos: Sequence[PlatePhoto], l2: float = 0.01) -> PlateSco
         raise ValueError("no training photo has a candidate apart from its plate: nothing to tell a plate from")
     keep = [p.matches | p.apart for p in usable]
     features = np.concatenate([p.features[k][:, _COLUMNS] for p, k in zip(usable, keep)])
-    labels = np.concatenate([p.matches[k].astype(np.int64) for p, k in zip(usable, keep)])
-    weights = np.concatenate([np.full(k.sum(), 1.0 / k.sum()) for k in keep])
-    positive = labels == 1
-    weights[positive] *= weights[~positive].sum() / weights[positive].sum()
-    model = fit_logistic(features, labels, ("other", "plate"), l2=l2, sample_weight=weights)
+    labels = [p.matches[k].astype(np.int64) for p, k in zip(usable, keep)]
+    weights = photo_balanced_weights(labels)
+    model = fit_logistic(features, np.concatenate(labels), ("other", "plate"), l2=l2, sample_weight=weights)
     scorer = PlateScorer(model, 0.5, {})
-    false_best = np.array([_best(scorer, p, p.apart)[0] for p in photos])
+    false_best = np.array([top_score(scorer, p, p.apart)[0] for p in photos])
     threshold = float(max(0.5, np.quantile(false_best, 1.0 - MAX_FALSE_SHARE, method="higher") + 1e-6)) if len(photos) else 0.5
     with_plate = [p for p in photos if p.has_plate]
-    found = [score >= threshold and on for score, on in (_best(scorer, p) for p in with_plate)]
+    found = [score >= threshold and on for score, on in (top_score(scorer, p) for p in with_plate)]
     info = {
         "photos": len(photos),
         "photos_with_plate": len(with_plate),
@@ -160,16 +159,6 @@ def _geometric_found_share(photos: Sequence[PlatePhoto]) -> float | None:
         return None
     major = CANDIDATE_FEATURES.index("major_share")
     return float(np.mean([bool(len(p.features)) and bool(p.matches[int(np.argmax(p.features[:, major]))]) for p in photos]))
-
-
-def _best(scorer: PlateScorer, photo: PlatePhoto, among: np.ndarray | None = None) -> tuple[float, bool]:
-    """(best score, whether that candidate is the plate) among ``among`` (all candidates by default)."""
-    keep = np.ones(len(photo.features), dtype=bool) if among is None else among
-    if not keep.any():
-        return 0.0, False
-    scores = scorer.scores(photo.features[keep])
-    top = int(np.argmax(scores))
-    return float(scores[top]), bool(photo.matches[keep][top])
 
 
 @dataclass(frozen=True, eq=False)

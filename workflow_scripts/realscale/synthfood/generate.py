@@ -50,19 +50,6 @@ def photo_settings(photo_config: Mapping, threads: int = 1, references_table: st
             "at least one of them positive"
         )
     coins = photo_config.get("coins") or {}
-    coin_names = list(coins.get("objects", []))
-    coin_sizes = ()
-    if float(coins.get("probability", 0.0)) > 0:
-        if not references_table:
-            raise ConfigError("dataset.synthfood.photo.coins needs the reference-object table (dataset.reference_objects)")
-        table = load_references(references_table)
-        missing = [n for n in coin_names if n not in table or table[n].shape != "disc"]
-        if missing or not coin_names:
-            raise ConfigError(
-                f"dataset.synthfood.photo.coins.objects = {coin_names}: each must be a disc in {references_table} "
-                f"(not found or not a disc: {missing})"
-            )
-        coin_sizes = tuple((n, float(table[n].size_m)) for n in coin_names)
     cards = photo_config.get("cards") or {}
     sensor = photo_config.get("sensor") or {}
     return replace(
@@ -80,9 +67,9 @@ def photo_settings(photo_config: Mapping, threads: int = 1, references_table: st
         top_elevation_range_deg=tuple(float(v) for v in photo_config.get("top_elevation_deg", base.top_elevation_range_deg)),
         side_elevation_range_deg=tuple(float(v) for v in photo_config.get("side_elevation_deg", base.side_elevation_range_deg)),
         coin_probability=float(coins.get("probability", 0.0)),
-        coins=coin_sizes,
+        coins=_object_sizes("coins", coins, "disc", [], references_table),
         card_probability=float(cards.get("probability", 0.0)),
-        cards=_card_sizes(cards, references_table),
+        cards=_object_sizes("cards", cards, "rectangle", ["card_id1"], references_table),
         sensor=SensorRanges(
             exposure=tuple(float(v) for v in sensor.get("exposure", SensorRanges.exposure)),
             white_balance=float(sensor.get("white_balance", SensorRanges.white_balance)),
@@ -96,19 +83,22 @@ def photo_settings(photo_config: Mapping, threads: int = 1, references_table: st
     )
 
 
-def _card_sizes(cards: Mapping, references_table: str | None) -> tuple[tuple[str, float], ...]:
-    """(name, long side m) of each card of ``dataset.synthfood.photo.cards``; () when none is drawn."""
-    names = list(cards.get("objects", ["card_id1"]))
-    if float(cards.get("probability", 0.0)) <= 0:
+def _object_sizes(
+    key: str, section: Mapping, shape: str, default_names: list[str], references_table: str | None
+) -> tuple[tuple[str, float], ...]:
+    """(name, size m) of each object of ``dataset.synthfood.photo.<key>`` (coins: discs, cards:
+    rectangles); () when none is drawn."""
+    names = list(section.get("objects", default_names))
+    if float(section.get("probability", 0.0)) <= 0:
         return ()
     if not references_table:
-        raise ConfigError("dataset.synthfood.photo.cards needs the reference-object table (dataset.reference_objects)")
+        raise ConfigError(f"dataset.synthfood.photo.{key} needs the reference-object table (dataset.reference_objects)")
     table = load_references(references_table)
-    wrong = [n for n in names if n not in table or table[n].shape != "rectangle"]
+    wrong = [n for n in names if n not in table or table[n].shape != shape]
     if wrong or not names:
         raise ConfigError(
-            f"dataset.synthfood.photo.cards.objects = {names}: each must be a rectangle in {references_table} "
-            f"(not found or not a rectangle: {wrong})"
+            f"dataset.synthfood.photo.{key}.objects = {names}: each must be a {shape} in {references_table} "
+            f"(not found or not a {shape}: {wrong})"
         )
     return tuple((n, float(table[n].size_m)) for n in names)
 
