@@ -67,12 +67,14 @@ rule estimate_segment:
 
 
 rule estimate_find:
-    """The coins in the photo (rule train_coin_finder's detector), each with its score."""
+    """The coins and the bank cards in the photo (rules train_coin_finder's and train_card_finder's detectors), each with its score."""
     input:
         photo="estimates/work/{name}/photo.png",
         coin_model="results/models/find/coins.json",
+        card_model="results/models/find/cards.json",
     output:
         coins="estimates/work/{name}/coins.json",
+        cards="estimates/work/{name}/cards.json",
     log:
         "logs/estimate/{name}/find.log",
     wildcard_constraints:
@@ -83,25 +85,6 @@ rule estimate_find:
         code=code_version_of("../workflow_scripts/estimate_find.py"),
     script:
         "../workflow_scripts/estimate_find.py"
-
-
-rule estimate_find_cards:
-    """The bank cards in the photo (rule train_card_finder's detector), each with its score."""
-    input:
-        photo="estimates/work/{name}/photo.png",
-        card_model="results/models/find/cards.json",
-    output:
-        cards="estimates/work/{name}/cards.json",
-    log:
-        "logs/estimate/{name}/find_cards.log",
-    wildcard_constraints:
-        name=ID_REGEX,  # once per photo, for all its foods
-    conda:
-        "../envs/realscale.yaml"
-    params:
-        code=code_version_of("../workflow_scripts/estimate_find_cards.py"),
-    script:
-        "../workflow_scripts/estimate_find_cards.py"
 
 
 use rule reconstruct as estimate_reconstruct with:
