@@ -33,11 +33,11 @@ from realscale.find.coins import box_iou  # noqa: E402
 from realscale.segment.boxes import box_text  # noqa: E402
 
 
-def unseen_top_photos(root: Path, min_shot: int, view: str = "t") -> dict[str, str]:
-    """``{item: stem}``: each test item's first photo of ``view`` (t: top, s: side) of shot
+def unseen_top_photos(root: Path, min_shot: int, view: str = "t", split: str = "test") -> dict[str, str]:
+    """``{item: stem}``: each ``split`` item's first photo of ``view`` (t: top, s: side) of shot
     ``min_shot`` or later."""
     picked: dict[str, str] = {}
-    for stem in sorted((root / "ImageSets" / "Main" / "test.txt").read_text().split()):
+    for stem in sorted((root / "ImageSets" / "Main" / f"{split}.txt").read_text().split()):
         match = STEM.match(stem)
         if not match or match["food"].startswith("mix") or match["view"].lower() != view:
             continue
@@ -132,6 +132,11 @@ def main() -> None:
     parser.add_argument("--ecustfd", type=Path, required=True)
     parser.add_argument("--photos", type=int, default=24)
     parser.add_argument("--min-shot", type=int, default=5)
+    parser.add_argument(
+        "--split", default="test", choices=("test", "trainval"),
+        help="whose photos: trainval for choosing settings (a synthfood-trained model never saw them), test to report",
+    )
+    parser.add_argument("--kinds", default="bare,given", help="which copies of each photo: bare (the photo alone), given (typed in)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--mix", type=int, default=0, help="two-food (mix) test photos to estimate too")
     parser.add_argument("--two-photo", action="store_true", help="each item's top photo with a side photo too (<name>.side.jpg)")
@@ -141,16 +146,18 @@ def main() -> None:
     )
     args = parser.parse_args()
     workbook, mixed = read_workbook(args.ecustfd / "density.xls")
-    unseen = unseen_top_photos(args.ecustfd, args.min_shot)
+    unseen = unseen_top_photos(args.ecustfd, args.min_shot, split=args.split)
     rng = np.random.default_rng(args.seed)
     items = sorted(rng.choice(sorted(unseen), size=min(args.photos, len(unseen)), replace=False))
-    names = {item: stage(args.run, args.ecustfd, item, unseen[item]) for item in items}
-    sides = unseen_top_photos(args.ecustfd, args.min_shot, view="s") if args.two_photo else {}
+    kinds = tuple(args.kinds.split(","))
+    names = {item: stage(args.run, args.ecustfd, item, unseen[item], kinds) for item in items}
+    sides = unseen_top_photos(args.ecustfd, args.min_shot, view="s", split=args.split) if args.two_photo else {}
     for item in items:
         if item in sides:  # top and side, bare and typed in: two_<top>.jpg + two_<top>.side.jpg
             top = re.sub(r"[^A-Za-z0-9]", "", unseen[item])
-            names[item] += stage(args.run, args.ecustfd, item, unseen[item], ("two", "twogiven"), top)
-            stage(args.run, args.ecustfd, item, sides[item], ("two", "twogiven"), top, ".side")
+            two = tuple("two" + kind.removeprefix("bare") for kind in kinds)
+            names[item] += stage(args.run, args.ecustfd, item, unseen[item], two, top)
+            stage(args.run, args.ecustfd, item, sides[item], two, top, ".side")
     mixes = {item: stage_mix(args.run, args.ecustfd, stem) for item, stem in mix_top_photos(args.ecustfd, args.mix, args.seed).items()}
     command = ["snakemake", "-j2", "estimates/all.csv"] + (["--configfile", args.configfile] if args.configfile else [])
     command += args.snakemake_args.split()

@@ -117,6 +117,22 @@ def test_exit_status_and_error_reach_the_job(tmp_path, running_worker, tail, cod
         assert message in stderr
 
 
+def test_a_job_leaves_no_blender_session_folder(tmp_path, running_worker):
+    """A child ends with os._exit, which skips Blender's removal of its session folder in /tmp."""
+    pytest.importorskip("bpy")
+    folder_file = tmp_path / "blender_folder.txt"
+    tail = (
+        "import bpy, pathlib\n"
+        "bpy.ops.wm.read_factory_settings(use_empty=True)\n"
+        f"pathlib.Path({str(folder_file)!r}).write_text(bpy.app.tempdir)\n"
+    )
+    code, _, stderr, record, client_pid = run_job(tmp_path, running_worker, tail=tail)
+    assert code == 0, stderr
+    assert record["pid"] != client_pid
+    folder = folder_file.read_text()
+    assert folder and not os.path.exists(folder), f"{folder} is left behind"
+
+
 def test_without_a_worker_the_script_runs_in_its_own_process(tmp_path):
     code, _, stderr, record, client_pid = run_job(tmp_path, None)
     assert code == 0, stderr

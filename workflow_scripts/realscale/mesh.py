@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+from PIL import Image
 from scipy import ndimage
 from scipy.spatial import cKDTree
 from skimage import measure
@@ -104,8 +105,6 @@ def with_texture(mesh: trimesh.Trimesh, image_path: str | os.PathLike) -> trimes
     uv = getattr(visual, "uv", None)
     if uv is None or len(uv) != len(mesh.vertices) or _texture_image(getattr(visual, "material", None)) is not None:
         return mesh
-    from PIL import Image  # only for a texture given apart from its mesh
-
     path = nonempty_file(image_path, "texture")
     try:
         with Image.open(path) as opened:

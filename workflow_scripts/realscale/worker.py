@@ -17,11 +17,13 @@ simply runs in its own process.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import pickle
 import runpy
 import selectors
+import shutil
 import signal
 import socket
 import struct
@@ -152,9 +154,18 @@ def _receive_job(connection: socket.socket) -> tuple[dict, list[int]]:
     return pickle.loads(payload), fds
 
 
+def _blender_session_folder() -> str | None:
+    """Blender's session folder (``bpy.app.tempdir``) where bpy is loaded: each process that loads
+    factory settings gets its own, and Blender removes it only at a normal exit."""
+    bpy = sys.modules.get("bpy")
+    folder = getattr(getattr(bpy, "app", None), "tempdir", "") if bpy is not None else ""
+    return folder or None
+
+
 def _run_child(job: dict, fds: list[int]) -> None:
     """In the forked child: become the job's process and run its script; never returns."""
     code = 1
+    inherited = _blender_session_folder()
     try:
         for target, fd in zip((0, 1, 2), fds):
             os.dup2(fd, target)
@@ -190,6 +201,9 @@ def _run_child(job: dict, fds: list[int]) -> None:
                 stream.flush()
             except Exception:
                 pass
+        own = _blender_session_folder()
+        if own is not None and own != inherited:  # os._exit skips Blender's own clean-up
+            shutil.rmtree(own, ignore_errors=True)
         os._exit(code)
 
 
@@ -248,6 +262,8 @@ def serve(path: str, parent_pid: int, preload=PRELOAD, idle_exit_s: float = IDLE
             _terminate(pid)
         listener.close()
         Path(path).unlink(missing_ok=True)
+        with contextlib.suppress(OSError):  # the folder start() made, also when its run was killed
+            os.rmdir(os.path.dirname(path))
 
 
 def _start_job(connection, selector, listener, running) -> None:
