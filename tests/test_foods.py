@@ -25,6 +25,8 @@ CATEGORIES = {
 ECUSTFD_LIKE = {
     "pear", "peach", "plum", "kiwi", "mango", "tomato", "litchi", "doughnut", "bread", "bun", "mooncake", "sachima",
 }  # fmt: skip
+#: ECUSTFD's foods that synthfood makes with a generator of their own.
+ECUSTFD_OWN = {"grape", "fried_dough_twist"}
 
 
 def read_rows() -> list[dict[str, str]]:
@@ -41,10 +43,12 @@ def write_rows(path: Path, rows: list[dict[str, str]], columns: list[str] | None
     return path
 
 
-def test_shipped_table_has_the_26_categories_with_sources():
+def test_shipped_table_has_the_28_categories_with_sources():
     foods = load_foods(FOODS_CSV)
-    assert set(generated_categories(foods)) == CATEGORIES | ECUSTFD_LIKE
-    assert {"grape", "fried_dough_twist"} <= set(foods) - set(generated_categories(foods))  # not generated
+    # Every row has a generator: synthfood makes all 28 foods.
+    assert generated_categories(foods) == list(foods)
+    assert set(foods) == CATEGORIES | ECUSTFD_LIKE | ECUSTFD_OWN and len(foods) == 28
+    assert {foods[name].generator for name in ECUSTFD_OWN} == ECUSTFD_OWN
     # The embedded default makes the first 14 only; its config lists them.
     config = yaml.safe_load((FOODS_CSV.parent / "config.yaml").read_text())
     assert set(config["dataset"]["synthfood"]["categories"]) == CATEGORIES

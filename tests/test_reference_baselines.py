@@ -229,11 +229,12 @@ def test_the_saved_coin_prior_fit_predicts_what_coin_prior_predicts(tmp_path):
 
 def test_an_unseen_category_takes_the_correction_of_its_shape_family(tmp_path):
     """ECUSTFD's bread is made by synthfood's bread_slice generator: a model that saw bread slices
-    corrects a bread photo as a slice; grape has no generator and takes the mean over all photos."""
+    corrects a bread photo as a slice; grape has a generator of its own, which no training photo
+    shows, and takes the mean over all photos."""
     from realscale.foods import shape_families
 
     families = shape_families(load_foods(FOODS))
-    assert families["bread"] == "bread_slice" and "grape" not in families
+    assert families["bread"] == "bread_slice" and families["grape"] == "grape"
     # correction 0.5 for bread_slice (gt 62.5 mL on 125 mL), 2 for apple (250 mL)
     train = [("s1", "train", "bread_slice", "top", 20, 10, 62.5), ("a1", "train", "apple", "top", 20, 10, 250.0)]
     test = [("b1", "test", "bread", "top", 20, 10, 60.0), ("g1", "test", "grape", "top", 20, 10, 100.0)]

@@ -170,3 +170,64 @@ def test_category_mean_baseline_is_a_weak_predictor():
     print(f"category-mean baseline MAPE averaged over categories: {100 * mean_mape:.1f}%")
     assert mean_mape >= 0.5
     assert math.isfinite(mean_mape)
+
+
+def test_every_row_of_the_food_table_is_generated():
+    # grape and fried_dough_twist were the last rows without a generator: "categories: all" is all 28.
+    from realscale.foods import generated_categories
+
+    foods = load_foods(FOODS_CSV)
+    assert generated_categories(foods) == list(foods) and len(foods) == 28
+
+
+def test_union_has_the_volume_of_the_union_not_the_sum():
+    # Two spheres of radius r, centres r apart: the lens they share is 5/12 pi r^3.
+    r = 0.01
+    first, second = shapes.sphere(r), shapes.sphere(r)
+    second.apply_translation([r, 0.0, 0.0])
+    union = shapes._union([first, second])
+    assert union.is_watertight and union.body_count == 1
+    expected = 2 * shapes.sphere_volume(r) - 5.0 / 12.0 * math.pi * r**3
+    assert union.volume == pytest.approx(expected, rel=0.01)
+
+
+@pytest.mark.parametrize("category", ["grape", "fried_dough_twist"])
+def test_grape_and_fried_dough_twist_are_one_solid_of_their_drawn_volume(category):
+    spec = FOODS[category]
+    for index in range(8):
+        item = shapes.make_food_mesh(spec, rng_for("own shape", category, index))
+        mesh = item.mesh
+        assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0
+        assert mesh.body_count == 1, f"{category} #{index} falls apart"
+        assert mesh.bounds[0, 2] == pytest.approx(0.0, abs=1e-9)
+        assert np.allclose(mesh.bounds.mean(axis=0)[:2], 0.0, atol=1e-9)
+        # size_dim is volume (mL): the union's own volume, scaled to the drawn size, in the table's range.
+        assert spec.size_dim == "volume" and spec.size_min <= item.volume_ml <= spec.size_max
+        assert item.volume_ml == pytest.approx(item.size, rel=1e-6)
+        assert item.volume_ml == pytest.approx(mesh.volume * 1e6)
+    again = shapes.make_food_mesh(spec, rng_for("own shape", category, 7))
+    assert np.array_equal(again.mesh.vertices, mesh.vertices) and again.params == item.params
+
+
+def test_a_bunch_of_grapes_is_a_low_heap_of_grape_sized_berries():
+    spec = FOODS["grape"]
+    for index, size in enumerate([spec.size_min, 120.0, spec.size_max]):
+        item = shapes.make_food_mesh(spec, rng_for("bunch", index), size=size)
+        berries = item.params["berries"]
+        assert 8 <= berries <= 34
+        # Mean berry diameter after sizing: 1.5-2.5 cm grapes (up to ~2.7 cm in the biggest bunches).
+        diameter = item.params["berry_diameter_m"] * item.params["rescale"]
+        assert 0.015 <= diameter <= 0.028
+        # A low heap: about two berries high, lower than it is wide.
+        length, width, height = sorted(item.extents_m, reverse=True)
+        assert height < 3.5 * diameter and height < width
+
+
+def test_a_fried_dough_twist_is_a_long_braid_lying_along_x():
+    spec = FOODS["fried_dough_twist"]
+    for index, size in enumerate([spec.size_min, 70.0, spec.size_max]):
+        item = shapes.make_food_mesh(spec, rng_for("twist", index), size=size)
+        length, width, height = item.extents_m
+        assert item.params["strands"] in (2, 3)
+        assert 0.09 <= length <= 0.24  # ~10 cm at 30 mL to ~20 cm at 150 mL
+        assert width < length / 3 and height < length / 3

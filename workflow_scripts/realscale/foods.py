@@ -25,8 +25,8 @@ SIZE_DIMS = ("diameter", "length", "volume")
 #: The values of the ``generator`` column: the shapes :mod:`realscale.synthfood.shapes` makes.
 #: Listed here so that reading the table does not import trimesh; shapes registers exactly these.
 GENERATORS = (
-    "apple", "bagel", "banana", "bread_slice", "cake_slice", "cheese", "cookie",
-    "egg", "lemon", "muffin", "orange", "potato", "rice_mound", "sushi_roll",
+    "apple", "bagel", "banana", "bread_slice", "cake_slice", "cheese", "cookie", "egg",
+    "fried_dough_twist", "grape", "lemon", "muffin", "orange", "potato", "rice_mound", "sushi_roll",
 )
 
 _TRUE_WORDS = {"true", "yes", "1"}

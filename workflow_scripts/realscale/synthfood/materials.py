@@ -85,6 +85,10 @@ FOOD_LOOKS: dict[str, FoodLook] = {
         (0.6, 0.33, 0.1), (0.45, 0.24, 0.06), "voronoi", 200.0, 0.6, 0.2, edge_darkening=0.3, coat=0.2
     ),
     "sachima": FoodLook((0.8, 0.58, 0.22), (0.65, 0.42, 0.12), "voronoi", 300.0, 0.6, 0.5),
+    "grape": FoodLook((0.07, 0.008, 0.045), (0.16, 0.02, 0.09), "noise", 80.0, 0.25, 0.01, coat=0.5),
+    "fried_dough_twist": FoodLook(
+        (0.5, 0.23, 0.05), (0.7, 0.42, 0.12), "noise", 150.0, 0.45, 0.15, edge_darkening=0.35, coat=0.25
+    ),
 }
 NEUTRAL_LOOK = FoodLook((0.6, 0.55, 0.5), (0.5, 0.45, 0.4), "noise", 100.0, 0.6, 0.05)
 

@@ -756,6 +756,194 @@ def _rice_mound(rng, size, size_dim, config):
     return _lumpy(mesh, rng, params["noise_amplitude"], config), params, None
 
 
+def _manifold(mesh: trimesh.Trimesh) -> "manifold3d.Manifold":
+    """A watertight trimesh as a manifold3d solid (float32 vertices, as :func:`_subtract` passes them)."""
+    solid = manifold3d.Manifold(
+        manifold3d.Mesh(
+            vert_properties=np.asarray(mesh.vertices, np.float32), tri_verts=np.asarray(mesh.faces, np.uint32)
+        )
+    )
+    if solid.status() != manifold3d.Error.NoError:  # else the union would drop the part silently
+        raise RuntimeError(f"manifold3d refused a part: {solid.status()}")
+    return solid
+
+
+def _union(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
+    """Boolean union of overlapping watertight parts with manifold3d: one solid whose volume is the
+    union's, not the sum of the parts'."""
+    result = manifold3d.Manifold.batch_boolean([_manifold(p) for p in parts], manifold3d.OpType.Add).to_mesh()
+    mesh = _oriented(
+        trimesh.Trimesh(np.asarray(result.vert_properties)[:, :3], np.asarray(result.tri_verts), process=True)
+    )
+    bodies = mesh.split(only_watertight=False)
+    if len(bodies) > 1:
+        # Where parts barely touch or close a pocket the union also has slivers of no volume and
+        # inward-facing void shells: keep the outward shells, the solid a photo and a scale see.
+        mesh = trimesh.util.concatenate([b for b in bodies if b.volume > 1e-3 * mesh.volume])
+    return mesh
+
+
+def _berry_layout(
+    rng: np.random.Generator,
+    radii: np.ndarray,
+    heights: np.ndarray,
+    overlap: float,
+    spread: float,
+    on_top: int,
+) -> np.ndarray:
+    """Centres (n, 3) of berries in a low heap: a connected layer on the plate, then ``on_top`` berries
+    dropped into its hollows.
+
+    ``radii`` are the berries' smallest semi-axes and ``heights`` their half-heights as they lie.
+    Every berry is pressed ``overlap`` (a fraction of the touching distance) into one it rests
+    against, so that the union is one solid; the layer grows towards an oval ``spread`` times as
+    long (x) as wide.
+    """
+    n, tries = len(radii), 12
+    centres = np.zeros((n, 3))
+    centres[0, 2] = heights[0]
+    for i in range(1, n - on_top):
+        parents = rng.integers(0, i, tries)
+        angles = rng.uniform(0.0, 2.0 * math.pi, tries)
+        reach = (radii[i] + radii[parents]) * (1.0 - overlap)
+        xy = centres[parents, :2] + reach[:, None] * np.column_stack([np.cos(angles), np.sin(angles)])
+        gaps = np.linalg.norm(xy[:, None, :] - centres[None, :i, :2], axis=2)
+        # Pressed no deeper than twice the overlap into any other berry of the layer.
+        crowding = np.clip((radii[i] + radii[:i]) * (1.0 - 2.0 * overlap) - gaps, 0.0, None).sum(axis=1)
+        compactness = (xy[:, 0] / spread) ** 2 + xy[:, 1] ** 2
+        fits = crowding == 0
+        best = int(np.argmin(np.where(fits, compactness, np.inf))) if fits.any() else int(np.argmin(crowding))
+        centres[i] = (*xy[best], heights[i])
+    for i in range(n - on_top, n):
+        # Over the midpoint of a layer berry and its nearest neighbour (a hollow), the lowest of a few.
+        base = rng.integers(0, n - on_top, tries)
+        apart = np.linalg.norm(centres[base, None, :2] - centres[None, : n - on_top, :2], axis=2)
+        apart[np.arange(tries), base] = np.inf
+        nearest = np.argmin(apart, axis=1) if n - on_top > 1 else base
+        xy = 0.5 * (centres[base, :2] + centres[nearest, :2]) + rng.normal(0.0, 0.15 * radii[i], (tries, 2))
+        reach = (radii[i] + radii[:i]) * (1.0 - overlap)
+        gaps = np.linalg.norm(xy[:, None, :] - centres[None, :i, :2], axis=2)
+        # The height at which it rests on each berry below it (pressed ``overlap`` in).
+        lift = centres[None, :i, 2] + np.sqrt(np.clip(reach**2 - gaps**2, 0.0, None))
+        lift = np.where(gaps < reach, lift, -np.inf)
+        rest = np.maximum(lift.max(axis=1), heights[i])
+        best = int(np.argmin(rest))
+        centres[i] = (*xy[best], rest[best])
+    return centres
+
+
+@_generator("grape")
+def _grape(rng, size, size_dim, config):
+    """A small bunch lying on the plate (no stalk): slightly oval berries in a low heap, unioned."""
+    params = {
+        "berry_diameter_m": _u(rng, 0.017, 0.023),  # mean, before sizing; each berry +-12%
+        "elongation": _u(rng, 1.0, 1.15),  # largest long / short semi-axis of a berry
+        "overlap": _u(rng, 0.05, 0.1),  # how far berries press into each other
+        "spread_ratio": _u(rng, 1.0, 1.8),  # bunch length / width on the plate
+        "top_fraction": _u(rng, 0.2, 0.4),  # of the berries, lying on the others
+    }
+    bunch_m3 = _nominal_length(size, size_dim) ** 3 * (1.0 if size_dim == "volume" else 0.3)
+    berry_m3 = sphere_volume(params["berry_diameter_m"] / 2.0)
+    # As many berries as the drawn volume holds, within a small bunch's count.
+    n = int(np.clip(round(bunch_m3 / berry_m3), 8, 34))
+    params["berries"] = n
+    radii = params["berry_diameter_m"] / 2.0 * rng.uniform(0.88, 1.12, n)
+    stretch = rng.uniform(1.0, params["elongation"], n)
+    yaw, tilt = rng.uniform(0.0, 2.0 * math.pi, n), rng.uniform(-0.4, 0.4, n)
+    # Half-height of each berry as it lies: its long axis (x) tilted by ``tilt`` out of the plate.
+    heights = radii * np.sqrt((stretch * np.sin(tilt)) ** 2 + np.cos(tilt) ** 2)
+    on_top = int(round(params["top_fraction"] * n))
+    # Coarser berries in bigger bunches keep the union within max_faces (its seams add ~80%).
+    segments = int(np.clip(math.sqrt(0.35 * config.max_faces / n), 10, config.segments)) // 2 * 2
+    # A faceted berry reaches only this far along its short axes (its facets' planes): the reach that
+    # makes neighbours overlap.
+    inscribed = math.cos(math.pi / segments) ** 2
+    layout = (params["overlap"], params["spread_ratio"], on_top)
+    centres = _berry_layout(rng, radii * inscribed, heights, *layout)
+    # One unit sphere, stretched, turned and moved per berry (cheaper than a mesh built for each).
+    template = ellipsoid((1.0, 1.0, 1.0), segments, segments // 2)
+    berries = []
+    for i in range(n):
+        turn = trimesh.transformations.rotation_matrix(yaw[i], [0.0, 0.0, 1.0]) @ (
+            trimesh.transformations.rotation_matrix(tilt[i], [0.0, 1.0, 0.0])
+        )
+        axes = radii[i] * np.array([stretch[i], 1.0, 1.0])
+        vertices = (template.vertices * axes) @ turn[:3, :3].T + centres[i]
+        berries.append(trimesh.Trimesh(vertices, template.faces, process=False))
+    return _union(berries), params, None
+
+
+def _twisted_strand(
+    t: np.ndarray, axis_yz: np.ndarray, radius: np.ndarray, x: np.ndarray, segments: int, lumps: SmoothNoise
+) -> trimesh.Trimesh:
+    """One strand swept along x: rings in the planes x = const around centres ``axis_yz`` (R, 2).
+
+    A ring is the strand's oblique section, an ellipse ``radius`` across and longer along the way the
+    strand leans, so the strand keeps its thickness on a steep helix; planar rings at distinct x
+    cannot cross each other, however tight the twist.
+    """
+    lean = np.column_stack([np.gradient(axis_yz[:, 0], x), np.gradient(axis_yz[:, 1], x)])
+    slope = np.linalg.norm(lean, axis=1)
+    # (a strand straight along x has no lean: its ellipse then is a circle, any way round)
+    along = np.where(slope[:, None] > 1e-12, lean / np.maximum(slope, 1e-12)[:, None], [1.0, 0.0])
+    across = np.column_stack([-along[:, 1], along[:, 0]])
+    phi = 2.0 * np.pi * np.arange(segments) / segments
+    # Lumps: a few along the strand (3 units along half its length), varying around it.
+    along_t = 3.0 * (2.0 * t[:, None] - 1.0)
+    directions = np.stack(np.broadcast_arrays(along_t, np.cos(phi), np.sin(phi)), axis=-1)
+    r = radius[1:-1, None] * (1.0 + lumps(directions[1:-1].reshape(-1, 3)).reshape(len(t) - 2, segments))
+    offset = (
+        np.cos(phi)[None, :, None] * across[1:-1, None, :]
+        + (np.sin(phi)[None, :] * np.sqrt(1.0 + slope[1:-1, None] ** 2))[..., None] * along[1:-1, None, :]
+    ) * r[..., None]
+    yz = axis_yz[1:-1, None, :] + offset
+    rings = np.concatenate([np.broadcast_to(x[1:-1, None, None], (len(t) - 2, segments, 1)), yz], axis=-1)
+    poles = [np.array([x[k], *axis_yz[k]]) for k in (0, -1)]
+    return _closed_tube(rings, poles[0], poles[1])
+
+
+@_generator("fried_dough_twist")
+def _fried_dough_twist(rng, size, size_dim, config):
+    """Chinese mahua: two or three dough strands twisted around each other along x, pinched together
+    at the tips, unioned into one solid."""
+    strands = int(rng.integers(2, 4))
+    params = {
+        "strands": strands,
+        "turns": _u(rng, 1.5, 3.0),  # full twists over the length
+        # strand axis off the twist's axis / strand radius: close enough that the strands merge
+        "helix_ratio": _u(rng, 0.6, 0.85) if strands == 2 else _u(rng, 0.75, 1.0),
+        "end_pinch": _u(rng, 0.25, 0.5),  # that offset at the tips, as a fraction of the middle's
+        "end_power": _u(rng, 3.0, 5.0),  # higher: blunter tips
+        "bow_frac": _u(rng, -0.04, 0.04),  # sideways sag / length
+        "noise_amplitude": _u(rng, 0.02, 0.05),
+    }
+    if size_dim == "volume":
+        # ~10 cm long at 30 mL to ~20 cm at 150 mL (length ~ V^0.43); the strands' girth makes up the rest.
+        length = 0.1 * (size / 30.0) ** 0.43 * _u(rng, 0.9, 1.1)
+        strand_r = math.sqrt(size / ML_PER_CUBIC_METRE / (strands * math.pi * length))
+    else:
+        length = _nominal_length(size, size_dim)
+        strand_r = length * _u(rng, 0.04, 0.06)
+    params.update(length_m=length, strand_radius_m=strand_r)
+    rings = config.banana_rings + 8
+    segments = config.banana_segments - 2 * strands
+    # Rings crowd at the tips, where the strands round off (half cosine, half even spacing).
+    i = np.arange(rings + 2) / (rings + 1)
+    t = 0.25 * (1.0 - np.cos(np.pi * i)) + 0.5 * i
+    u = 2.0 * t - 1.0
+    x = length * u / 2.0
+    profile = np.clip(1.0 - np.abs(u) ** params["end_power"], 0.0, None) ** (1.0 / params["end_power"])
+    helix_r = params["helix_ratio"] * strand_r * (params["end_pinch"] + (1.0 - params["end_pinch"]) * profile)
+    bow = params["bow_frac"] * length * (1.0 - u**2)
+    parts = []
+    for k in range(strands):
+        psi = 2.0 * np.pi * (params["turns"] * t + k / strands)
+        axis_yz = np.column_stack([bow + helix_r * np.cos(psi), helix_r * np.sin(psi)])
+        lumps = SmoothNoise(rng, params["noise_amplitude"], config.noise_terms, config.noise_frequency)
+        parts.append(_twisted_strand(t, axis_yz, strand_r * profile, x, segments, lumps))
+    return _union(parts), params, None
+
+
 # --------------------------------------------------------------------------- public face
 
 
