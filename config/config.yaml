@@ -1,5 +1,5 @@
 # Embedded default: runs offline on 2 CPU cores (the README's quick start has the time).
-# Sized for that budget: 14 categories x 8 items x 3 photos, 12 rig views rendered at
+# Sized for that budget: 28 categories x 3 items x 3 photos, 12 rig views rendered at
 # 128 px (the encoder resizes to 224), and 100 epochs (the paper's 300: config/paper.yaml).
 # Every key is documented (with its default) in config/schema.yaml.
 # The paper-faithful settings are in config/paper.yaml.
@@ -13,10 +13,10 @@ dataset:
   reference_objects: config/reference_objects.csv
   synthfood:
     foods_table: config/foods.csv
-    # The embedded default's 14 foods; "all" adds the 12 ECUSTFD-like foods (config/sim2real.yaml).
-    categories: [apple, orange, lemon, egg, banana, bread_slice, cheese, bagel, muffin, cookie, sushi_roll,
-                 cake_slice, potato, rice_mound]
-    items_per_category: 8
+    # Every food of the foods table, so that the estimates' model has seen each food a user may
+    # photograph; see docs/experiments.md#the-foods-of-the-embedded-default
+    categories: all
+    items_per_category: 3
     item_counts: {}
     photo:
       resolution: 224

@@ -1,4 +1,4 @@
-# The embedded default's synthfood (14 foods x 8 items x 3 photos, all 112 items for training)
+# The embedded default's synthfood (28 foods x 3 items x 3 photos, all 84 items for training)
 # tested on ECUSTFD's real photos: the run that chose the estimates' settings (estimate.train)
 # and coin_prior's shape-family correction on ECUSTFD's trainval items; see
 # docs/experiments.md#the-estimates-own-model-and-the-shape-family-correction

@@ -3,21 +3,23 @@
 #       --config 'dataset={"ecustfd": {"root": "/path/to/ECUSTFD-resized-"}}'
 # synthfood is photographed as people photograph food: overhead, oblique and low side views,
 # a coin of real size in most photos, a phone camera's exposure, white balance, blur, noise and
-# JPEG, and all 26 foods of config/foods.csv (the embedded default's 14 plus 12 that ECUSTFD
-# has), 10 items each.
+# JPEG, and 26 foods of config/foods.csv, 10 items each (the run its tables come from; "all"
+# adds grape and fried_dough_twist).
 # Settings chosen on ECUSTFD's trainval items, never its test items: see docs/experiments.md#sim-to-real
 # ECUSTFD keeps config/ecustfd.yaml's 4 photos per item (2 top, 2 side), so this run shares
 # that run's staged photos, masks, renders and features; synthfood is then photographed 4
 # times per item too (the main job takes 3). ECUSTFD's masks are box-prompted GrabCut.
-# The training split is synthfood's; every ECUSTFD food but grape and fried_dough_twist is a
-# synthfood category, so category_mean knows them; typical_portion needs no training data.
+# The training split is synthfood's; every ECUSTFD food but grape and fried_dough_twist is one of
+# its categories, so category_mean knows them; typical_portion needs no training data.
 
 dataset:
   frames_per_item: 4
   train_dataset: synthfood
   test_dataset: ecustfd
   synthfood:
-    categories: all
+    categories: [apple, orange, lemon, egg, banana, bread_slice, cheese, bagel, muffin, cookie, sushi_roll,
+                 cake_slice, potato, rice_mound, pear, peach, plum, kiwi, mango, tomato, litchi, doughnut,
+                 bread, bun, mooncake, sachima]
     items_per_category: 10  # see docs/experiments.md#items-per-food
     photo:
       views: {oblique: 0.3, top: 0.4, side: 0.3}

@@ -49,9 +49,9 @@ def test_shipped_table_has_the_28_categories_with_sources():
     assert generated_categories(foods) == list(foods)
     assert set(foods) == CATEGORIES | ECUSTFD_LIKE | ECUSTFD_OWN and len(foods) == 28
     assert {foods[name].generator for name in ECUSTFD_OWN} == ECUSTFD_OWN
-    # The embedded default makes the first 14 only; its config lists them.
+    # The embedded default makes every food, so that its estimates have seen each one.
     config = yaml.safe_load((FOODS_CSV.parent / "config.yaml").read_text())
-    assert set(config["dataset"]["synthfood"]["categories"]) == CATEGORIES
+    assert config["dataset"]["synthfood"]["categories"] == "all"
     for spec in foods.values():
         assert isinstance(spec, FoodSpec)
         assert spec.size_min < spec.size_max
