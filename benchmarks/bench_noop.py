@@ -2,12 +2,12 @@
 Snakefile's ``gc.freeze()``.
 
 The workdir is bench_dag's (the real workflow, a dataset stage that looks finished, every
-output present as an empty file) at the main job's size by default: 112 items x 3 frames. The
+output present as an empty file) at the main job's size by default: 84 items x 3 frames. The
 bare baseline is the same Snakefile less its ``gc.freeze()`` line, written beside it so that
 its includes resolve to the same rules. The two are timed in turn, ``--repeats`` times each,
 so that a slow spell of the machine hits both.
 
-Run: python benchmarks/bench_noop.py [--item-frames 336] [--repeats 10]
+Run: python benchmarks/bench_noop.py [--item-frames 252] [--repeats 10]
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ def noop_seconds(workdir: Path, *extra: str) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--item-frames", type=int, default=336)
+    parser.add_argument("--item-frames", type=int, default=252)
     parser.add_argument("--frames-per-item", type=int, default=3)
     parser.add_argument("--repeats", type=int, default=10)
     args = parser.parse_args()
