@@ -808,6 +808,14 @@ properties:
         description: Folder holding a trained model.pt and model.json of estimate.method (e.g. copied from another machine); empty trains one here.
         default: ""
         type: string
+      train_items:
+        description: >
+          Which items the estimates' model, its interval, coin corrections and finders fit on:
+          all (in a run of synthfood alone, every item, since its test split scores only the
+          main job; a run with another dataset keeps its test split) or train (the main job's
+          training split).
+        default: all
+        enum: [all, train]
       own_model:
         description: >
           true: estimates use a model of their own, trained with estimate.train's settings over

@@ -126,13 +126,21 @@ def study_table_inputs(wildcards):
     return PLAN.study_table_inputs(wildcards.encoder, wildcards.recon, gated_items())
 
 
-def study_inputs(wildcards):
+def study_inputs(wildcards, item_sheet="results/items.csv"):
     """What the Real-Scale Module's train, predict and CV jobs read: the sheets and the study table."""
     return {
-        "item_sheet": "results/items.csv",
+        "item_sheet": item_sheet,
         "frame_sheet": "results/frames.csv",
         "study": f"results/studies/{wildcards.encoder}/{wildcards.recon}.npz",
     }
+
+
+# What estimates fit on (estimate.train_items; rule estimate_item_sheet).
+ESTIMATE_ITEM_SHEET = PLAN.estimate_item_sheet
+
+
+def estimate_study_inputs(wildcards):
+    return study_inputs(wildcards, ESTIMATE_ITEM_SHEET)
 
 
 def train_settings(wildcards):

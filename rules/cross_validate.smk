@@ -106,6 +106,8 @@ rule cv_table:
 # The estimates' own model (rule train_for_estimates) cross-validated with its own settings: the
 # held-out photos of its interval.
 use rule cross_validate as cross_validate_for_estimates with:
+    input:
+        unpack(estimate_study_inputs),
     output:
         predictions="results/cv/{encoder}/{recon}/for_estimates/{method}.csv",
         summary="results/cv/{encoder}/{recon}/for_estimates/{method}.json",
@@ -115,10 +117,26 @@ use rule cross_validate as cross_validate_for_estimates with:
         train=estimate_train_settings,
 
 
+# The baselines in the estimates' folds: on what the estimates fit on (estimate.train_items).
+use rule cross_validate_baseline as cross_validate_baseline_for_estimates with:
+    input:
+        unpack(baseline_masks),
+        item_sheet=ESTIMATE_ITEM_SHEET,
+        frame_sheet="results/frames.csv",
+        sidecars=baseline_sidecars,
+        foods=DATASET["synthfood"]["foods_table"],
+        references=DATASET["reference_objects"],
+    output:
+        predictions="results/cv/baselines/for_estimates/{method}.csv",
+        summary="results/cv/baselines/for_estimates/{method}.json",
+    log:
+        "logs/cv/baselines/for_estimates/{method}.log",
+
+
 use rule cross_validate_blend as cross_validate_blend_for_estimates with:
     input:
         learned=lambda wildcards: f"results/cv/{wildcards.encoder}/{wildcards.recon}/for_estimates/{BLEND_METHODS[wildcards.method][0]}.csv",
-        reference=lambda wildcards: f"results/cv/baselines/{BLEND_METHODS[wildcards.method][1]}.csv",
+        reference=lambda wildcards: f"results/cv/baselines/for_estimates/{BLEND_METHODS[wildcards.method][1]}.csv",
     output:
         predictions="results/cv/{encoder}/{recon}/for_estimates/{method}.csv",
         summary="results/cv/{encoder}/{recon}/for_estimates/{method}.json",
@@ -134,7 +152,9 @@ rule calibrate_interval:
         model=lambda wildcards: f"results/cv/{wildcards.encoder}/{wildcards.recon}/"
         + ("for_estimates/" if wildcards.scope == "for_estimates" else "")
         + f"{wildcards.method}.csv",
-        typical="results/cv/baselines/typical_portion.csv",
+        typical=lambda wildcards: "results/cv/baselines/"
+        + ("for_estimates/" if wildcards.scope == "for_estimates" else "")
+        + "typical_portion.csv",
     output:
         interval="results/intervals/{encoder}/{recon}/{scope}/{method}.json",
     log:

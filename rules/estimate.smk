@@ -4,6 +4,25 @@ from realscale import versions
 from realscale.layout import ID_REGEX
 
 
+rule estimate_item_sheet:
+    """results/items.csv with every item a training item: what the estimates' model, its
+    interval, its coin corrections and the finders fit on (estimate.train_items: all).
+    """
+    input:
+        item_sheet="results/items.csv",
+    output:
+        item_sheet="results/for_estimates/items.csv",
+    log:
+        "logs/estimate_item_sheet.log",
+    localrule: True
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        code=code_version_of("../workflow_scripts/estimate_item_sheet.py"),
+    script:
+        "../workflow_scripts/estimate_item_sheet.py"
+
+
 rule estimate_prepare:
     """Decode the photo (any format), downscale a huge one with a note, save it as PNG."""
     input:

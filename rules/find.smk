@@ -9,8 +9,12 @@ rule finder_shoot_item:
     output:
         mesh="results/find/shoot/{item}/mesh.ply",
         meta="results/find/shoot/{item}/meta.json",
-        photos=expand("results/find/shoot/{{item}}/photos/{frame}.png", frame=SHOOT_FRAMES),
-        masks=expand("results/find/shoot/{{item}}/masks/{frame}.png", frame=SHOOT_FRAMES),
+        photos=expand(
+            "results/find/shoot/{{item}}/photos/{frame}.png", frame=SHOOT_FRAMES
+        ),
+        masks=expand(
+            "results/find/shoot/{{item}}/masks/{frame}.png", frame=SHOOT_FRAMES
+        ),
         plate_masks=expand(
             "results/find/shoot/{{item}}/plate_masks/{frame}.png", frame=SHOOT_FRAMES
         ),
@@ -73,7 +77,7 @@ rule train_card_finder:
 rule train_category_probe:
     """Food category: a linear probe on the photo features of the training items."""
     input:
-        item_sheet="results/items.csv",
+        item_sheet=ESTIMATE_ITEM_SHEET,
         study="results/studies/{encoder}/{recon}.npz",
     output:
         model="results/models/find/{encoder}/{recon}/category.json",

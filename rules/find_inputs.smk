@@ -5,14 +5,16 @@ from realscale.find.shoot import merged, shoot_items
 
 
 def training_photos(wildcards, kinds=("photos",)):
-    """The sheets, and each training item's frame files of ``kinds`` (photos, masks)."""
-    items = gated_items("train")
+    """The sheets, and the frame files of ``kinds`` (photos, masks) of each item the estimates
+    fit on (estimate.train_items)."""
+    every = ESTIMATE_ITEM_SHEET != "results/items.csv"
+    items = gated_items(None if every else "train")
     files = {
         kind: [f for item in items for f in PLAN.frame_files(item, kind)]
         for kind in kinds
     }
     return {
-        "item_sheet": "results/items.csv",
+        "item_sheet": ESTIMATE_ITEM_SHEET,
         "frame_sheet": "results/frames.csv",
         **files,
     }

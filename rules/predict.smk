@@ -94,7 +94,7 @@ rule blend:
 rule coin_prior_fit:
     """coin_prior's corrections fitted on the training photos: an estimate's blend reads them."""
     input:
-        item_sheet="results/items.csv",
+        item_sheet=ESTIMATE_ITEM_SHEET,
         frame_sheet="results/frames.csv",
         masks=lambda wildcards: every_mask(),
         references=DATASET["reference_objects"],
@@ -120,7 +120,7 @@ rule coin_two_view_fit:
 
     """
     input:
-        item_sheet="results/items.csv",
+        item_sheet=ESTIMATE_ITEM_SHEET,
         frame_sheet="results/frames.csv",
         masks=lambda wildcards: every_mask(),
         references=DATASET["reference_objects"],

@@ -55,6 +55,8 @@ rule train:
 # The model that estimates of user photos use: trained like ``train``, with ``estimate.train``'s
 # settings on top (chosen for real photos, where the main job's are chosen for its test split).
 use rule train as train_for_estimates with:
+    input:
+        unpack(estimate_study_inputs),
     output:
         model=protected(
             "results/models/{encoder}/{recon}/for_estimates/{method}/model.pt"

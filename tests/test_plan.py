@@ -6,11 +6,13 @@ import copy
 import subprocess
 import sys
 
+import pandas as pd
 import pytest
 import yaml
 from snakemake.utils import validate
 
 from adapter_layouts import photos_csv
+from realscale.dataset import every_item_trains
 from realscale.methods import BASELINE_METHODS, BLEND_METHODS, COIN_METHODS, LEARNED_METHODS
 from realscale.plan import make_plan, runnable_methods
 from workflow_utils import REPO, deep_update
@@ -109,3 +111,22 @@ def test_the_plan_imports_no_heavy_package():
     code = "import sys, realscale.plan; print(' '.join(p for p in ('torch', 'cv2', 'trimesh', 'scipy', 'matplotlib') if p in sys.modules))"
     loaded = subprocess.run([sys.executable, "-c", code], cwd=REPO / "workflow_scripts", capture_output=True, text=True, check=True)
     assert loaded.stdout.split() == []
+
+
+def test_estimates_fit_on_every_synthfood_item_but_keep_a_real_datasets_test_split(tmp_path):
+    """The synthfood test split scores only the main job, so estimates may fit on it; a real
+    dataset's test photos are what a benchmark of the estimates photographs, so they stay out."""
+    every = "results/for_estimates/items.csv"
+    assert make_plan(small(), log=lambda _: None).estimate_item_sheet == every
+    own_split = small({"estimate": {"train_items": "train"}})
+    assert make_plan(own_split, log=lambda _: None).estimate_item_sheet == "results/items.csv"
+    csv_path = photos_csv(tmp_path)
+    real = small({"dataset": {"test_dataset": "photos_csv", "photos_csv": {"csv": str(csv_path)}}})
+    assert make_plan(real, log=lambda _: None).estimate_item_sheet == "results/items.csv"
+
+
+def test_every_item_trains_keeps_every_other_cell():
+    items = pd.DataFrame({"item_id": ["a_000", "a_001"], "split": ["train", "test"], "flag": ["", "dense"]})
+    out = every_item_trains(items)
+    assert list(out.split) == ["train", "train"] and list(items.split) == ["train", "test"]
+    assert out.drop(columns="split").equals(items.drop(columns="split"))

@@ -85,6 +85,12 @@ def stratified_split(
     return [split[item] for item in item_ids]
 
 
+def every_item_trains(items: pd.DataFrame) -> pd.DataFrame:
+    """The item sheet with every item in the training split: what estimates fit on where the test
+    split scores only the main job (``estimate.train_items: all``)."""
+    return items.assign(split="train")
+
+
 def frame_order(item_id: str, frames: Sequence[str], seed: int) -> list[str]:
     """A seeded permutation of an item's frames; its first frame is the item's primary frame.
 
