@@ -8,7 +8,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import yaml
 import pytest
 
 from realscale.foods import GENERATORS, load_foods
@@ -18,8 +17,11 @@ from realscale.synthfood import shapes
 FOODS_CSV = Path(__file__).resolve().parents[1] / "config" / "foods.csv"
 # The categories synthfood makes (rows with a generator; the others are real datasets' foods).
 FOODS = {name: spec for name, spec in load_foods(FOODS_CSV).items() if spec.generator}
-#: The embedded default's foods (config.yaml), whose size ranges are wide on purpose.
-DEFAULT_CATEGORIES = set(yaml.safe_load((FOODS_CSV.parent / "config.yaml").read_text())["dataset"]["synthfood"]["categories"])
+#: Foods whose size ranges are wide on purpose (ECUSTFD's own come in narrower ranges).
+WIDE_RANGE_CATEGORIES = {
+    "apple", "orange", "lemon", "egg", "banana", "bread_slice", "cheese", "bagel", "muffin", "cookie",
+    "sushi_roll", "cake_slice", "potato", "rice_mound",
+}
 PORTION_CATEGORIES = {"cheese", "bread_slice", "cake_slice", "rice_mound", "potato"}
 ITEMS_PER_CATEGORY = 6
 
@@ -151,7 +153,7 @@ def category_mean_mape(items_per_category: int = 10, seed: int = 0) -> dict[str,
     """Leave-one-out category-mean volume baseline: MAPE (fraction) per category."""
     mape = {}
     for category, spec in sorted(FOODS.items()):
-        if category not in DEFAULT_CATEGORIES:
+        if category not in WIDE_RANGE_CATEGORIES:
             continue  # ECUSTFD's foods come in narrower ranges, as ECUSTFD's own items do
         volumes = np.array(
             [
