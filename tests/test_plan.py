@@ -120,7 +120,7 @@ def test_estimates_fit_on_every_synthfood_item_but_keep_a_real_datasets_test_spl
     assert make_plan(small(), log=lambda _: None).estimate_item_sheet == every
     own_split = small({"estimate": {"train_items": "train"}})
     assert make_plan(own_split, log=lambda _: None).estimate_item_sheet == "results/items.csv"
-    csv_path = photos_csv(tmp_path)
+    csv_path = photos_csv(tmp_path, frames=3)
     real = small({"dataset": {"test_dataset": "photos_csv", "photos_csv": {"csv": str(csv_path)}}})
     assert make_plan(real, log=lambda _: None).estimate_item_sheet == "results/items.csv"
 
