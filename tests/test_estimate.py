@@ -283,9 +283,11 @@ def test_estimates_of_fresh_photos(tmp_path):
     assert apple["confident"] == (not apple["warnings"])
     # each answer has an 80% interval, calibrated on the estimates' own model's held-out photos
     calibration = json.loads((workdir / "results/intervals/efficientnet-lite0/silhouette/for_estimates/pairwise_geom_coin.json").read_text())
-    # two training items give two held-out photos: too few for an 80% interval, which says so
-    assert calibration["model"]["all"] == {"photos": 2, "log_q": None}
-    assert apple["interval_ml"] is None and apple["interval_level"] == 0.8 and "too few" in apple["interval_basis"]
+    # estimate.train_items all: every item of the tiny run (4, both splits) is a held-out photo,
+    # just enough for an 80% interval, and one this barely trained model's errors make wide
+    assert calibration["model"]["all"]["photos"] == 4 and calibration["model"]["all"]["log_q"] > 0
+    low, high = apple["interval_ml"]
+    assert 0 < low < high and apple["interval_level"] == 0.8 and "4 photos" in apple["interval_basis"]
     assert not apple["confident"] and any("interval" in w for w in apple["warnings"])
     cheese = json.loads((workdir / "estimates/snack_cheese.json").read_text())
     # the default method blends where a coin is given, from coin_prior fitted on the training photos
