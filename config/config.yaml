@@ -166,7 +166,7 @@ estimate:
   # The estimates' own pairwise_geom, with estimate.train over train; false: the main job's model
   # see docs/experiments.md#the-estimates-own-model-and-the-shape-family-correction
   own_model: true
-  # every synthfood item trains what estimates use; train: the main job's training split only
+  # all: every synthfood item trains what estimates use (docs/experiments.md#what-the-estimates-fit-on)
   train_items: all
   train:
     feature_noise: 2.0
