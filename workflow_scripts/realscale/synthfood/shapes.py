@@ -296,21 +296,24 @@ def _lumpy(
     return _oriented(trimesh.Trimesh(vertices, mesh.faces, process=True))
 
 
-def _subtract(mesh: trimesh.Trimesh, cutter: trimesh.Trimesh) -> trimesh.Trimesh:
-    """Boolean difference mesh - cutter with manifold3d (both watertight)."""
+def _to_manifold(mesh: trimesh.Trimesh) -> "manifold3d.Manifold":
+    """A watertight trimesh as a manifold3d solid (float32 vertices)."""
+    return manifold3d.Manifold(
+        manifold3d.Mesh(vert_properties=np.asarray(mesh.vertices, np.float32), tri_verts=np.asarray(mesh.faces, np.uint32))
+    )
 
-    def to_manifold(m: trimesh.Trimesh) -> "manifold3d.Manifold":
-        return manifold3d.Manifold(
-            manifold3d.Mesh(
-                vert_properties=np.asarray(m.vertices, np.float32),
-                tri_verts=np.asarray(m.faces, np.uint32),
-            )
-        )
 
-    result = (to_manifold(mesh) - to_manifold(cutter)).to_mesh()
+def _from_manifold(solid: "manifold3d.Manifold") -> trimesh.Trimesh:
+    """A manifold3d solid back as an outward-facing trimesh."""
+    result = solid.to_mesh()
     return _oriented(
         trimesh.Trimesh(np.asarray(result.vert_properties)[:, :3], np.asarray(result.tri_verts), process=True)
     )
+
+
+def _subtract(mesh: trimesh.Trimesh, cutter: trimesh.Trimesh) -> trimesh.Trimesh:
+    """Boolean difference mesh - cutter with manifold3d (both watertight)."""
+    return _from_manifold(_to_manifold(mesh) - _to_manifold(cutter))
 
 
 def _nominal_length(size: float, size_dim: str) -> float:
@@ -756,25 +759,14 @@ def _rice_mound(rng, size, size_dim, config):
     return _lumpy(mesh, rng, params["noise_amplitude"], config), params, None
 
 
-def _manifold(mesh: trimesh.Trimesh) -> "manifold3d.Manifold":
-    """A watertight trimesh as a manifold3d solid (float32 vertices, as :func:`_subtract` passes them)."""
-    solid = manifold3d.Manifold(
-        manifold3d.Mesh(
-            vert_properties=np.asarray(mesh.vertices, np.float32), tri_verts=np.asarray(mesh.faces, np.uint32)
-        )
-    )
-    if solid.status() != manifold3d.Error.NoError:  # else the union would drop the part silently
-        raise RuntimeError(f"manifold3d refused a part: {solid.status()}")
-    return solid
-
-
 def _union(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
     """Boolean union of overlapping watertight parts with manifold3d: one solid whose volume is the
     union's, not the sum of the parts'."""
-    result = manifold3d.Manifold.batch_boolean([_manifold(p) for p in parts], manifold3d.OpType.Add).to_mesh()
-    mesh = _oriented(
-        trimesh.Trimesh(np.asarray(result.vert_properties)[:, :3], np.asarray(result.tri_verts), process=True)
-    )
+    solids = [_to_manifold(p) for p in parts]
+    for solid in solids:
+        if solid.status() != manifold3d.Error.NoError:  # else the union would drop the part silently
+            raise RuntimeError(f"manifold3d refused a part: {solid.status()}")
+    mesh = _from_manifold(manifold3d.Manifold.batch_boolean(solids, manifold3d.OpType.Add))
     bodies = mesh.split(only_watertight=False)
     if len(bodies) > 1:
         # Where parts barely touch or close a pocket the union also has slivers of no volume and
