@@ -160,18 +160,21 @@ def every_mask():
     return PLAN.masks(gated_items())
 
 
-def baseline_masks(wildcards):
-    """The food masks the coin methods measure (every frame: the training frames fit them)."""
-    return {"masks": every_mask()} if wildcards.method in COIN_METHODS else {}
-
-
-def baseline_sidecars(wildcards):
-    """The silhouette reconstructions the plate prior scales (the other baselines need none)."""
-    if not wildcards.method.startswith("plate_prior"):
-        return []
-    pattern = "results/meshes/silhouette/{item}/{frame}.json"
-    pairs = PLAN.recon_frame_pairs(gated_items())
-    return [pattern.format(item=item, frame=frame) for item, frame in pairs]
+def baseline_inputs(wildcards, item_sheet="results/items.csv"):
+    """What a baseline's job and its CV read: the sheets, the foods and the references; for the
+    coin methods every frame's food mask (the training frames fit them), and for the plate prior
+    the silhouette reconstructions it scales."""
+    method, pattern = wildcards.method, "results/meshes/silhouette/{item}/{frame}.json"
+    plate = method.startswith("plate_prior")
+    pairs = PLAN.recon_frame_pairs(gated_items()) if plate else []
+    return {
+        "item_sheet": item_sheet,
+        "frame_sheet": "results/frames.csv",
+        "sidecars": [pattern.format(item=item, frame=frame) for item, frame in pairs],
+        "foods": DATASET["synthfood"]["foods_table"],
+        "references": DATASET["reference_objects"],
+        **({"masks": every_mask()} if method in COIN_METHODS else {}),
+    }
 
 
 def test_photos(wildcards):

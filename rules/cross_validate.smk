@@ -38,12 +38,7 @@ rule cross_validate:
 # The baselines' CV in the same folds (a method's train.seed deals them, the shared one here).
 rule cross_validate_baseline:
     input:
-        unpack(baseline_masks),
-        item_sheet="results/items.csv",
-        frame_sheet="results/frames.csv",
-        sidecars=baseline_sidecars,
-        foods=DATASET["synthfood"]["foods_table"],
-        references=DATASET["reference_objects"],
+        unpack(baseline_inputs),
     output:
         predictions="results/cv/baselines/{method}.csv",
         summary="results/cv/baselines/{method}.json",
@@ -120,12 +115,7 @@ use rule cross_validate as cross_validate_for_estimates with:
 # The baselines in the estimates' folds: on what the estimates fit on (estimate.train_items).
 use rule cross_validate_baseline as cross_validate_baseline_for_estimates with:
     input:
-        unpack(baseline_masks),
-        item_sheet=ESTIMATE_ITEM_SHEET,
-        frame_sheet="results/frames.csv",
-        sidecars=baseline_sidecars,
-        foods=DATASET["synthfood"]["foods_table"],
-        references=DATASET["reference_objects"],
+        unpack(lambda wildcards: baseline_inputs(wildcards, ESTIMATE_ITEM_SHEET)),
     output:
         predictions="results/cv/baselines/for_estimates/{method}.csv",
         summary="results/cv/baselines/for_estimates/{method}.json",

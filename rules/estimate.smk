@@ -5,9 +5,7 @@ from realscale.layout import ID_REGEX
 
 
 rule estimate_item_sheet:
-    """results/items.csv with every item a training item: what the estimates' model, its
-    interval, its coin corrections and the finders fit on (estimate.train_items: all).
-    """
+    """results/items.csv with every item a training item: what estimates fit on (estimate.train_items)."""
     input:
         item_sheet="results/items.csv",
     output:

@@ -7,8 +7,7 @@ from realscale.find.shoot import merged, shoot_items
 def training_photos(wildcards, kinds=("photos",)):
     """The sheets, and the frame files of ``kinds`` (photos, masks) of each item the estimates
     fit on (estimate.train_items)."""
-    every = ESTIMATE_ITEM_SHEET != "results/items.csv"
-    items = gated_items(None if every else "train")
+    items = gated_items(None if PLAN.estimates_fit_every_item else "train")
     files = {
         kind: [f for item in items for f in PLAN.frame_files(item, kind)]
         for kind in kinds

@@ -48,12 +48,7 @@ use rule predict as predict_views with:
 rule baseline:
     """The non-learned baselines: means, the typical portion, coin and plate reference-object scaling."""
     input:
-        unpack(baseline_masks),
-        item_sheet="results/items.csv",
-        frame_sheet="results/frames.csv",
-        sidecars=baseline_sidecars,
-        foods=DATASET["synthfood"]["foods_table"],
-        references=DATASET["reference_objects"],
+        unpack(baseline_inputs),
     output:
         predictions="results/predictions/baselines/{method}.csv",
     log:

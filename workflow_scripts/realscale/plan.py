@@ -49,12 +49,16 @@ class Plan:
         return train_and_test(self.dataset)[1]
 
     @property
+    def estimates_fit_every_item(self) -> bool:
+        """Whether estimates fit on every item (estimate.train_items: all, in a run of synthfood
+        alone, whose test split scores only the main job); else on the main job's training split,
+        since a real dataset's test photos are what a benchmark of the estimates photographs."""
+        return self.config["estimate"]["train_items"] == "all" and dataset_names(self.dataset) == ["synthfood"]
+
+    @property
     def estimate_item_sheet(self) -> str:
-        """The item sheet that estimates fit on (estimate.train_items): every item of a run of
-        synthfood alone, whose test split scores only the main job; else the main job's, since a
-        real dataset's test photos are what a benchmark of the estimates photographs."""
-        every = self.config["estimate"]["train_items"] == "all" and dataset_names(self.dataset) == ["synthfood"]
-        return "results/for_estimates/items.csv" if every else "results/items.csv"
+        """The item sheet that estimates fit on (rule estimate_item_sheet's, or the main job's)."""
+        return "results/for_estimates/items.csv" if self.estimates_fit_every_item else "results/items.csv"
 
     @property
     def segment(self) -> str:
