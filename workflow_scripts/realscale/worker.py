@@ -157,9 +157,7 @@ def _receive_job(connection: socket.socket) -> tuple[dict, list[int]]:
 def _blender_session_folder() -> str | None:
     """Blender's session folder (``bpy.app.tempdir``) where bpy is loaded: each process that loads
     factory settings gets its own, and Blender removes it only at a normal exit."""
-    bpy = sys.modules.get("bpy")
-    folder = getattr(getattr(bpy, "app", None), "tempdir", "") if bpy is not None else ""
-    return folder or None
+    return getattr(getattr(sys.modules.get("bpy"), "app", None), "tempdir", "") or None
 
 
 def _run_child(job: dict, fds: list[int]) -> None:
