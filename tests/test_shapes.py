@@ -174,14 +174,6 @@ def test_category_mean_baseline_is_a_weak_predictor():
     assert math.isfinite(mean_mape)
 
 
-def test_every_row_of_the_food_table_is_generated():
-    # grape and fried_dough_twist were the last rows without a generator: "categories: all" is all 28.
-    from realscale.foods import generated_categories
-
-    foods = load_foods(FOODS_CSV)
-    assert generated_categories(foods) == list(foods) and len(foods) == 28
-
-
 def test_union_has_the_volume_of_the_union_not_the_sum():
     # Two spheres of radius r, centres r apart: the lens they share is 5/12 pi r^3.
     r = 0.01

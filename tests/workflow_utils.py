@@ -33,7 +33,7 @@ TINY = {
     "train": {"epochs": 3, "hidden": [32, 16]},
     "predict": {"views": 3},
     "evaluate": {"ablation_views": [1, 3], "extra_recons": ["oracle"]},
-    "cross_validate": {"folds": 2},  # two training items: the estimates' interval cross-validates them
+    "cross_validate": {"folds": 2},  # the main job's two training items; the estimates' CV has all four
     # the finders' own photos: two small ones, without a card (the fresh-photos test checks that none is sought)
     "find": {"shoot": {"items": 2, "frames_per_item": 1, "photo": {"resolution": 128, "cards": {"probability": 0.0}}}},
 }
