@@ -112,7 +112,13 @@ use rule cross_validate as cross_validate_for_estimates with:
         train=estimate_train_settings,
 
 
-# The baselines in the estimates' folds: on what the estimates fit on (estimate.train_items).
+# The baselines in the estimates' folds: on what the estimates fit on (estimate.train_items);
+# where that is the main job's split, the main job's own baseline CV serves.
+ESTIMATE_BASELINE_CV = "results/cv/baselines/" + (
+    "for_estimates/" if PLAN.estimates_fit_every_item else ""
+)
+
+
 use rule cross_validate_baseline as cross_validate_baseline_for_estimates with:
     input:
         unpack(lambda wildcards: baseline_inputs(wildcards, ESTIMATE_ITEM_SHEET)),
@@ -126,7 +132,7 @@ use rule cross_validate_baseline as cross_validate_baseline_for_estimates with:
 use rule cross_validate_blend as cross_validate_blend_for_estimates with:
     input:
         learned=lambda wildcards: f"results/cv/{wildcards.encoder}/{wildcards.recon}/for_estimates/{BLEND_METHODS[wildcards.method][0]}.csv",
-        reference=lambda wildcards: f"results/cv/baselines/for_estimates/{BLEND_METHODS[wildcards.method][1]}.csv",
+        reference=lambda wildcards: f"{ESTIMATE_BASELINE_CV}{BLEND_METHODS[wildcards.method][1]}.csv",
     output:
         predictions="results/cv/{encoder}/{recon}/for_estimates/{method}.csv",
         summary="results/cv/{encoder}/{recon}/for_estimates/{method}.json",
@@ -142,8 +148,11 @@ rule calibrate_interval:
         model=lambda wildcards: f"results/cv/{wildcards.encoder}/{wildcards.recon}/"
         + ("for_estimates/" if wildcards.scope == "for_estimates" else "")
         + f"{wildcards.method}.csv",
-        typical=lambda wildcards: "results/cv/baselines/"
-        + ("for_estimates/" if wildcards.scope == "for_estimates" else "")
+        typical=lambda wildcards: (
+            ESTIMATE_BASELINE_CV
+            if wildcards.scope == "for_estimates"
+            else "results/cv/baselines/"
+        )
         + "typical_portion.csv",
     output:
         interval="results/intervals/{encoder}/{recon}/{scope}/{method}.json",
