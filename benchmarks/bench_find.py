@@ -160,6 +160,8 @@ def categories(run: Path) -> dict:
     if fitted["model"] is None:
         return {"category probe": f"not fitted: {fitted['reason']}"}
     probe = CategoryProbe.from_dict(fitted)
+    if probe.features != "encoder":  # bench_bare_photo.py measures a look probe, on the photos' own masks
+        return {"category probe": f"reads the {probe.features}, not the study table's features"}
     study = next((run / "results" / "studies").glob("*/*.npz"))
     table = read_study_table(study)
     items = pd.read_csv(run / "results" / "items.csv", dtype=str).set_index("item_id")

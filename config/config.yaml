@@ -140,11 +140,15 @@ find:
   # What a bare photo's estimate finds for itself (rules/find.smk); a file beside the photo overrides each.
   encoder: efficientnet-lite0  # coin crops and food feature maps (a convolutional encoder)
   coin_object: coin_cny_1yuan  # what a found coin is taken to be (config/reference_objects.csv)
-  coin_l2: 0.01
+  # shape: a disc's rim and evenness, which carry over to real photos (docs/experiments.md#a-coin-by-its-shape)
+  coin_features: shape
+  coin_l2: 0.1
   coin_min_found_share: 0.8  # a detector that misses more of its own training coins is not used
   card_object: card_id1  # what a found bank card is taken to be (config/reference_objects.csv)
   card_l2: 1.0  # docs/experiments.md#the-card-finders-crop-margin-and-penalty
   food_l2: 0.01
+  # look: the food mask's colours and outline, which carry over to real photos (docs/experiments.md#a-foods-category-by-its-look)
+  category_features: look
   category_l2: 0.01
   plate_l2: 0.01  # the plate scorer (rule train_plate_finder): a plate is reported only where one is
   # The finders' own synthfood photos (rule finder_shoot_item): coins large enough to learn, cards,

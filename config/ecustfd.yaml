@@ -57,3 +57,10 @@ train:
 estimate:
   segment: learned
 
+
+# Finders trained on real photos read the encoder's features
+# (docs/experiments.md#a-coin-by-its-shape, docs/experiments.md#a-foods-category-by-its-look)
+find:
+  category_features: encoder
+  coin_features: embedding
+  coin_l2: 0.01

@@ -715,15 +715,23 @@ properties:
         description: The object of config/reference_objects.csv that a found coin is taken to be.
         default: coin_cny_1yuan
         type: string
+      coin_features:
+        description: >
+          What the coin detector scores a disc by: shape (its rim and how even it is inside and
+          around; carries over from synthfood to real photos), embedding (the encoder's view of a
+          crop around it; best where the detector trains on real photos), or both.
+        default: shape
+        enum: [shape, embedding, both]
       coin_l2:
         description: L2 penalty of the coin detector's logistic fit (per unit of sample weight).
-        default: 0.01
+        default: 0.1
         type: number
         exclusiveMinimum: 0
       coin_min_found_share:
         description: >
           The share of its own training photos in which the coin detector must find the coin to be
-          used; below it estimates find no coin (synthfood's 224-pixel photos show coins too small).
+          used; below it estimates find no coin (synthfood's 224-pixel photos show coins a few
+          pixels wide, and the embedded default's detector is not used).
         default: 0.8
         type: number
         minimum: 0
@@ -742,6 +750,13 @@ properties:
         default: 0.01
         type: number
         exclusiveMinimum: 0
+      category_features:
+        description: >
+          What the category probe reads: look (the colours and outline of the food's mask; carries
+          over from synthfood to real photos) or encoder (the encoder's photo feature; best where
+          the probe trains on real photos).
+        default: look
+        enum: [look, encoder]
       category_l2:
         description: L2 penalty of the category probe's logistic fit.
         default: 0.01

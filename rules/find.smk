@@ -75,10 +75,10 @@ rule train_card_finder:
 
 
 rule train_category_probe:
-    """Food category: a linear probe on the photo features of the training items."""
+    """Food category: a linear probe on the photo features of the training items, or on the look
+    of their food masks (find.category_features)."""
     input:
-        item_sheet=ESTIMATE_ITEM_SHEET,
-        study="results/studies/{encoder}/{recon}.npz",
+        unpack(category_probe_inputs),
     output:
         model="results/models/find/{encoder}/{recon}/category.json",
     log:

@@ -23,6 +23,14 @@ def training_photos_and_masks(wildcards):
     return training_photos(wildcards, ("photos", "masks"))
 
 
+def category_probe_inputs(wildcards):
+    """The training photos and masks (find.category_features: look), or the study table's features."""
+    if config["find"]["category_features"] == "look":
+        return training_photos_and_masks(wildcards)
+    study = f"results/studies/{wildcards.encoder}/{wildcards.recon}.npz"
+    return {"item_sheet": ESTIMATE_ITEM_SHEET, "study": study}
+
+
 # The finders' own photos (realscale.find.shoot): built only where an estimate needs a finder.
 SHOOT = config["find"]["shoot"]
 SHOOT_ITEMS = shoot_items(

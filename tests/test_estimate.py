@@ -183,10 +183,10 @@ def test_a_photo_with_nothing_of_known_size_gets_its_category_typical_portion(tm
     )
     card = {"method": "pairwise", "encoder": "efficientnet-lite0"}
 
-    def answer(category, reference=None, mask_problems=()):
-        return estimate_photo("snack", inputs, card, category, FOODS, np.arange(views), str(tmp_path / "snack.json"),
+    def answer(category, reference=None, mask_problems=(), guessed=False, model_card=card):
+        return estimate_photo("snack", inputs, model_card, category, FOODS, np.arange(views), str(tmp_path / "snack.json"),
                               str(tmp_path / "snack.glb"), log=lambda *_: None, reference=reference,
-                              mask_problems=mask_problems)
+                              mask_problems=mask_problems, category_guessed=guessed)
 
     low, typical, high = volume_range_ml(FOODS["apple"])
     assert low < typical < high
@@ -207,6 +207,13 @@ def test_a_photo_with_nothing_of_known_size_gets_its_category_typical_portion(tm
     ragged = answer("apple", coin, mask_problems=["solidity 0.41 < 0.7"])
     assert ragged["volume_source"] == "typical portion" and ragged["volume_ml"] == pytest.approx(typical)
     assert any("mask fails its checks" in w for w in ragged["warnings"]) and not ragged["confident"]
+    # A category guessed by a probe of rendered foods is no ground for its range: the number stands.
+    rendered = {**card, "training_data": SUMMARY}
+    guess = answer(spec.category, coin, guessed=True, model_card=rendered)
+    assert guess["volume_source"] == "model" and guess["volume_ml"] == pytest.approx(model_ml, rel=1e-5)
+    assert any("is a guess" in w for w in guess["warnings"]) and not guess["confident"]
+    real = {**card, "training_data": {**SUMMARY, "datasets": ["ecustfd"]}}
+    assert answer(spec.category, coin, guessed=True, model_card=real)["volume_source"] == "plausible range"
     unknown = answer("", coin)  # no category: nothing to check against
     assert unknown["volume_source"] == "model" and unknown["volume_ml"] == pytest.approx(model_ml, rel=1e-5)
 
@@ -222,6 +229,11 @@ def test_warnings_say_when_a_photo_is_outside_the_training_data():
     no_scale = photo_warnings(SUMMARY, "apple", plate_found=False, has_reference=False)
     assert len(no_scale) == 1 and "no plate or reference object" in no_scale[0]
     assert photo_warnings(SUMMARY, "apple", plate_found=False, has_reference=True) == []
+    # a guessed category: a warning where the probe saw only rendered foods, none where it saw real ones
+    guessed = photo_warnings(SUMMARY, "apple", plate_found=True, has_reference=False, category_guessed=True)
+    assert len(guessed) == 1 and "'apple', is a guess" in guessed[0] and "<name>.txt" in guessed[0]
+    real = {**SUMMARY, "datasets": ["ecustfd"]}
+    assert photo_warnings(real, "apple", plate_found=True, has_reference=False, category_guessed=True) == []
     assert trained_on(SUMMARY) == "synthfood (procedural foods photographed by Blender): 84 items, 252 photos, 2 categories"
 
 

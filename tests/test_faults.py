@@ -414,36 +414,41 @@ def _holes(path: Path) -> None:
     mesh.export(path)
 
 
-# The last field: whether the test then fixes the file and reruns to the clean metrics (once per
-# kind of file: the rerun does not depend on how the file was broken, and each costs a retraining).
 GATE_FAULTS = [
-    ("truncated_photo", "photos/f00.png", _truncated, "cannot decode image", True),
-    ("garbage_photo", "photos/f00.png", _garbage, "cannot decode image", False),
-    ("zero_byte_mask", "masks/f00.png", _zero_bytes, "empty (0 bytes)", True),
-    ("all_white_mask", "masks/f00.png", _all_white, "covers the whole image", False),
-    ("garbage_gt_mesh", "mesh.ply", _garbage, "cannot read mesh", False),
-    ("gt_mesh_with_holes", "mesh.ply", _holes, "not watertight", True),
+    ("truncated_photo", "photos/f00.png", _truncated, "cannot decode image"),
+    ("garbage_photo", "photos/f00.png", _garbage, "cannot decode image"),
+    ("zero_byte_mask", "masks/f00.png", _zero_bytes, "empty (0 bytes)"),
+    ("all_white_mask", "masks/f00.png", _all_white, "covers the whole image"),
+    ("garbage_gt_mesh", "mesh.ply", _garbage, "cannot read mesh"),
+    ("gt_mesh_with_holes", "mesh.ply", _holes, "not watertight"),
 ]
 
 
-@pytest.mark.parametrize("name,file,corrupt,message,fix", GATE_FAULTS, ids=[f[0] for f in GATE_FAULTS])
-def test_bad_dataset_file_stops_the_run_naming_item_and_file(run_dir, baseline, name, file, corrupt, message, fix):
-    item = first_item(baseline, "test")
-    bad = f"data/synthfood/{item}/{file}"
-    corrupt(run_dir / bad)
+def test_bad_dataset_files_stop_the_run_naming_each_item_and_file(run_dir, baseline):
+    """Six items, each with a different kind of bad file, in one run: the gate names every one."""
+    items = [str(item) for item in baseline.items.item_id]
+    assert len(items) >= len(GATE_FAULTS)
+    bad = {}
+    for item, (_, file, corrupt, message) in zip(items, GATE_FAULTS):
+        bad[item] = (f"data/synthfood/{item}/{file}", message)
+        corrupt(run_dir / bad[item][0])
     result = snakemake(run_dir, "-j2", TARGET, check=False)
     assert result.returncode != 0
     text = output_text(result)
-    assert message in text and f"item {item!r}" in text and bad in text
-    assert "skip_invalid" in text  # the message says how to go on without the item
-    # The check recorded the problem and the gate refused it: no item sheet is left behind.
-    record = json.loads((run_dir / f"results/checks/{item}.json").read_text())
-    assert not record["ok"] and record["problems"][0]["path"] == bad
+    assert f"problem(s) with the inputs of {len(bad)} item(s)" in text
+    assert "skip_invalid" in text  # the message says how to go on without the items
+    for item, (path, message) in bad.items():
+        line = next((line for line in text.splitlines() if path in line and f"item {item!r}" in line), "")
+        assert message in line, (item, path, message)
+        # The check recorded the problem and the gate refused it: no item sheet is left behind.
+        record = json.loads((run_dir / f"results/checks/{item}.json").read_text())
+        assert not record["ok"] and record["problems"][0]["path"] == path
     assert not (run_dir / "results/items.csv").exists()
     assert leftover_temps(run_dir) == []
-    if fix:  # the original file put back, as a user would: the metrics match the clean run's
-        shutil.copyfile(baseline.pristine / bad, run_dir / bad)
-        rerun_matches_baseline(run_dir, baseline)
+    # The original files put back, as a user would: the metrics match the clean run's.
+    for path, _ in bad.values():
+        shutil.copyfile(baseline.pristine / path, run_dir / path)
+    rerun_matches_baseline(run_dir, baseline)
 
 
 def test_skip_invalid_leaves_out_one_bad_item_and_says_so(run_dir, baseline):

@@ -7,8 +7,9 @@ import re
 import cv2
 import numpy as np
 import pytest
+from PIL import Image
 
-from realscale.find.category import CategoryProbe, fit_category_probe
+from realscale.find.category import CategoryProbe, fit_category_probe, look_features
 from realscale.find.coins import CoinDetector, box_iou, crops, find_coins, fit_detector, photo_proposals
 from realscale.find.food import mask_box
 from realscale.find.given_or_found import food_category, scale_object
@@ -89,6 +90,25 @@ def test_coin_detector_finds_coins_and_stays_quiet_without_one():
     assert sum(false) <= 1, false
 
 
+def test_shape_scored_coin_detector_needs_no_encoder_and_carries_over_to_larger_photos():
+    rng = np.random.default_rng(4)
+    train = [photo_proposals(*(lambda p, b: (p, None, b, "shape"))(*scene(rng, coin=i % 4 != 0))) for i in range(40)]
+    detector = fit_detector(train, l2=0.1, features="shape")
+    again = CoinDetector.from_dict(json.loads(json.dumps(detector.to_dict())))
+    assert again.features == "shape" and {p.features.shape[1] for p in train if len(p.features)} == {11}
+    found, false = [], []
+    for _ in range(12):  # photos twice as large as the training ones, as a phone's are beside synthfood's
+        photo, box = scene(rng)
+        large = cv2.resize(photo, None, fx=2, fy=2, interpolation=cv2.INTER_LINEAR)
+        coins = find_coins(large, again, None)
+        found.append(bool(coins) and box_iou([2 * v for v in box], np.array([coins[0].box]))[0] >= 0.5)
+        false.append(bool(find_coins(cv2.resize(scene(rng, coin=False)[0], None, fx=2, fy=2), again, None)))
+    assert sum(found) >= 10, found
+    assert sum(false) <= 1, false
+    with pytest.raises(ValueError, match="coin features"):
+        photo_proposals(photo, None, None, "colour")
+
+
 def test_coin_detector_needs_a_coin_to_learn_from():
     rng = np.random.default_rng(2)
     with pytest.raises(ValueError, match="no training photo"):
@@ -115,6 +135,39 @@ def test_category_probe_guesses_known_foods_and_admits_an_unknown_one():
     assert len(guess["top"]) == 3 and guess["top"][0]["probability"] >= guess["top"][1]["probability"]
     # a food halfway between all four is none of them
     assert probe.guess(np.array([0.5, 0.5, 0.5, 0.5]))["category"] == ""
+
+
+def looked_food(rng, category, size=(160, 120), tint=(1.0, 1.0, 1.0)):
+    """A grey table under a tint, with a red round 'apple' or a yellow long 'banana', and its mask."""
+    width, height = size
+    photo = np.empty((height, width, 3), np.float32)
+    photo[:] = rng.uniform(110, 170)
+    colour, axes = ((200, 40, 40), (26, 24)) if category == "apple" else ((225, 200, 60), (45, 12))
+    angle = float(rng.uniform(0, 180))
+    cv2.ellipse(photo, (width // 2, height // 2), axes, angle, 0, 360, tuple(float(v) for v in rng.normal(colour, 12)), -1)
+    photo += rng.normal(0, 8, (height, width, 3))  # grain and speckle, on the food as on the table
+    photo = np.clip(photo * np.asarray(tint, np.float32), 0, 255).astype(np.uint8)
+    mask = cv2.ellipse(np.zeros((height, width), np.uint8), (width // 2, height // 2), axes, angle, 0, 360, 255, -1)
+    return photo, mask > 0
+
+
+def test_look_probe_tells_foods_by_colour_and_outline_under_another_light_and_size(tmp_path):
+    rng = np.random.default_rng(5)
+    cats = ["apple", "banana"] * 20
+    looks = [look_features(*looked_food(rng, c)) for c in cats]
+    fitted = fit_category_probe(np.array(looks), cats, [f"{c}{i // 2}" for i, c in enumerate(cats)], kind="look")
+    probe_file = tmp_path / "category.json"
+    probe_file.write_text(json.dumps(fitted.to_dict()))
+    assert CategoryProbe.from_dict(fitted.to_dict()).features == "look"
+    assert look_features(np.zeros((10, 10, 3), np.uint8), np.zeros((10, 10), bool)) is None  # no food to look at
+    for category in ("apple", "banana"):  # twice the size, under a warm light
+        photo, mask = looked_food(rng, category, tint=(1.1, 1.0, 0.85))
+        photo = cv2.resize(photo, (320, 240))
+        mask = cv2.resize(mask.astype(np.uint8) * 255, (320, 240), interpolation=cv2.INTER_NEAREST)
+        Image.fromarray(photo).save(tmp_path / "photo.png")
+        Image.fromarray(mask).save(tmp_path / "mask.png")
+        found = food_category(None, str(probe_file), None, "", look=(str(tmp_path / "photo.png"), str(tmp_path / "mask.png")))
+        assert found.top[0]["category"] == category and found.top[0]["probability"] > 0.9
 
 
 def test_given_files_override_what_was_found(tmp_path):

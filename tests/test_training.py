@@ -15,7 +15,7 @@ import torch
 from realscale.cross_validate import cross_validate
 from realscale.errors import ConfigError, InputError
 from realscale.evaluate import cv_summary
-from realscale.folds import split_validation, stratified_folds
+from realscale.folds import proportional_counts, split_validation, stratified_folds
 from realscale.optim import Adam, EarlyStopping
 from realscale.predict import predict_method
 from realscale.priors import PRIOR_FOLDS, reference_metric_ml, reference_priors, training_priors
@@ -59,6 +59,16 @@ def test_split_validation_is_itemwise_stratified_and_deterministic():
     again = photo_sheet({"apple": 10, "bread": 4, "egg": 1}, seed=5)
     assert set(again.item_id.iloc[split_validation(again, 0.25, seed=0)[1]]) == val_items
     assert set(photos.item_id.iloc[split_validation(photos, 0.25, seed=1)[1]]) != val_items
+
+
+def test_proportional_counts_share_by_largest_remainder_and_keep_an_item_in():
+    sizes = {"a": 10, "b": 5, "c": 1, "d": 2}
+    # quotas of 6: a 3.33, b 1.67, c 0.33, d 0.67: floors, then the two largest remainders
+    assert proportional_counts(sizes, 6, seed=0, at_least_one=False) == {"a": 3, "b": 2, "c": 0, "d": 1}
+    # at_least_one: every category of two or more items first gets one, a lone item never goes
+    assert proportional_counts(sizes, 3, seed=0, at_least_one=True) == {"a": 1, "b": 1, "c": 0, "d": 1}
+    # no category is emptied, even where that leaves the total short
+    assert proportional_counts({"a": 2, "b": 1}, 3, seed=0, at_least_one=False) == {"a": 1, "b": 0}
 
 
 def test_split_validation_keeps_a_train_item_per_category_and_checks_fraction():

@@ -29,6 +29,7 @@ with logs.reported_errors(log):
         params.default_category,
         box_guess=food.get("category_guess"),
         food=food.get("index", 1),
+        look=(inputs.photo, inputs.mask),
     )
     files = EstimateInputs(
         model=inputs.model,
@@ -91,6 +92,7 @@ with logs.reported_errors(log):
         extra_warnings=[*quality.problems, *two_view_warnings],
         plausibility=params.plausibility,
         mask_problems=quality.problems,
+        category_guessed=category.source == "found",
     )
     calibration = read_json(inputs.interval, "interval calibration") if "interval" in inputs.keys() else None
     if calibration is not None and two_view and two_view.volume_ml:

@@ -17,7 +17,7 @@ import pandas as pd
 
 from .errors import ConfigError, InputError
 from .layout import check_item_id
-from .folds import ranked_by_category
+from .folds import held_out_items, ranked_by_category
 from .seeding import stable_seed
 
 ITEM_COLUMNS = [
@@ -76,13 +76,15 @@ def stratified_split(
     split of an item does not depend on the order of the sheet and adding one item
     moves at most the items at the category's cut-off.
     """
-    split = {}
-    for members in ranked_by_category(item_ids, categories, seed, "split").values():
-        n_test = round(test_fraction * len(members))
-        n_test = min(max(n_test, 1), len(members) - 1) if len(members) >= 2 else 0
-        for rank, item in enumerate(members):
-            split[item] = "test" if rank < n_test else "train"
-    return [split[item] for item in item_ids]
+    ranked = ranked_by_category(item_ids, categories, seed, "split")
+    counts = {category: _test_count(len(members), test_fraction) for category, members in ranked.items()}
+    test = held_out_items(ranked, counts)
+    return ["test" if str(item) in test else "train" for item in item_ids]
+
+
+def _test_count(n_items: int, test_fraction: float) -> int:
+    """A category's test items: round(fraction x n), at least one and at most n - 1 where n >= 2."""
+    return min(max(round(test_fraction * n_items), 1), n_items - 1) if n_items >= 2 else 0
 
 
 def every_item_trains(items: pd.DataFrame) -> pd.DataFrame:

@@ -1,5 +1,9 @@
-"""Cross-validation folds of the training items, shared by every method's CV (learned or not),
-and the validation hold-out that early stopping watches.
+"""How items are split, in one place: the train/test split of a dataset, the cross-validation
+folds of the training items (shared by every method's CV, learned or not), the validation
+hold-out that early stopping watches, and the out-of-fold priors' folds.
+
+Every split draws the same way (:func:`ranked_by_category`): a category's items ranked by a
+hash of (seed, salt, item id), the first of them held out. A split's counts say how many.
 
 Kept free of torch: the baseline CV job reads it without loading the Real-Scale Module.
 """
@@ -12,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import ConfigError, InputError
-from .seeding import rng_for, stable_seed
+from .seeding import stable_seed
 
 
 def items_by_category(item_ids: Sequence[str], categories: Sequence[str]) -> dict[str, list[str]]:
@@ -42,7 +46,7 @@ def ranked_by_category(item_ids: Sequence[str], categories: Sequence[str], seed:
     }
 
 
-def stratified_folds(item_ids: Sequence[str], categories: Sequence[str], folds: int, seed: int) -> dict[str, int]:
+def stratified_folds(item_ids: Sequence[str], categories: Sequence[str], folds: int, seed: int, salt: str = "cv") -> dict[str, int]:
     """Item -> fold in [0, folds) (one entry per item or per photo), stratified by category: a
     category's items are dealt to consecutive folds, so one with n items lies in min(n, folds)
     folds and is never wholly held out unless it has a single item. The deal runs on across
@@ -50,8 +54,8 @@ def stratified_folds(item_ids: Sequence[str], categories: Sequence[str], folds: 
     held out 2-5 whole categories a draw, whose category prior then fell back to the global
     mean, and moved the CV figure by 5.5 points between draws (docs/experiments.md, "Stratified folds").
     """
-    by_category = ranked_by_category(item_ids, categories, seed, "cv-fold")
-    order = sorted(by_category, key=lambda category: (stable_seed(seed, "cv-category", category), category))
+    by_category = ranked_by_category(item_ids, categories, seed, f"{salt}-fold")
+    order = sorted(by_category, key=lambda category: (stable_seed(seed, f"{salt}-category", category), category))
     fold_of, dealt = {}, 0
     for category in order:
         for item in by_category[category]:
@@ -72,36 +76,45 @@ def training_item_folds(photos: pd.DataFrame, folds: int, seed: int) -> np.ndarr
     return item_ids.map(fold_of).where(is_train).to_numpy(dtype=float)
 
 
+def held_out_items(ranked: dict[str, list[str]], counts: dict[str, int]) -> set[str]:
+    """The first ``counts[category]`` items of each category's ranking (:func:`ranked_by_category`)."""
+    return {item for category, members in ranked.items() for item in members[: counts.get(category, 0)]}
+
+
+def proportional_counts(sizes: dict[str, int], total: int, seed: int, at_least_one: bool) -> dict[str, int]:
+    """``total`` held-out items shared among categories of ``sizes`` items, by largest remainder
+    of ``total`` x their share; every category keeps one item in. ``at_least_one`` gives each
+    category of two or more items one held out first (as far as ``total`` allows). Ties in the
+    remainders are broken by a seeded hash, so no category is favoured by its name."""
+    n_items = sum(sizes.values())
+    quota = {cat: total * size / n_items for cat, size in sizes.items()}
+    floor = 1 if at_least_one else 0
+    counts = {cat: min(max(int(np.floor(quota[cat])), floor if sizes[cat] >= 2 else 0), max(sizes[cat] - 1, 0)) for cat in sizes}
+    order = sorted(sizes, key=lambda cat: (-(quota[cat] - np.floor(quota[cat])), stable_seed(seed, "share-tie", cat), cat))
+    while sum(counts.values()) < total:
+        grown = [cat for cat in order if counts[cat] < sizes[cat] - 1][: total - sum(counts.values())]
+        if not grown:
+            break
+        for cat in grown:
+            counts[cat] += 1
+    while sum(counts.values()) > total:
+        cat = max(counts, key=lambda c: (counts[c] - quota[c], stable_seed(seed, "share-tie", c), c))
+        counts[cat] -= 1
+    return counts
+
+
 def split_validation(photos: pd.DataFrame, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Hold out about ``fraction`` of the items of ``photos``, stratified by category.
 
-    Every photo of an item goes to the same side. round(fraction x items) items are held
-    out in all, shared among the categories by largest remainder of fraction x their
-    item count, and every category keeps at least one training item. Which items go is
-    drawn per category from ``seed``, independent of row order. Returns (train, val)
-    positional row indices into ``photos``, each ascending.
+    Every photo of an item goes to the same side. round(fraction x items) items are held out
+    in all, shared among the categories by :func:`proportional_counts`, and every category keeps
+    at least one training item. Returns (train, val) positional row indices into ``photos``,
+    each ascending.
     """
     if not 0 <= fraction < 1:
         raise ConfigError(f"val_fraction: must be in [0, 1), got {fraction}")
-    grouped = items_by_category(photos.item_id, photos.category)
-    by_category = {cat: sorted(grouped[cat]) for cat in sorted(grouped)}
-    n_items = sum(len(ids) for ids in by_category.values())
-    quota = {cat: fraction * len(ids) for cat, ids in by_category.items()}
-    n_val = {cat: min(int(np.floor(quota[cat])), len(ids) - 1) for cat, ids in by_category.items()}
-    left = int(np.floor(fraction * n_items + 0.5)) - sum(n_val.values())
-    # Largest remainders first; seeded ties, so no category is favoured by its name.
-    def remainder_first(cat: str) -> tuple[float, int]:
-        return -(quota[cat] - np.floor(quota[cat])), stable_seed(seed, "val-tie", cat)
-
-    for cat in sorted(by_category, key=remainder_first):
-        if left <= 0:
-            break
-        if n_val[cat] < len(by_category[cat]) - 1:
-            n_val[cat] += 1
-            left -= 1
-    val_items = set()
-    for cat, ids in by_category.items():
-        pick = rng_for(seed, "validation", cat).permutation(len(ids))[: n_val[cat]]
-        val_items.update(ids[i] for i in pick)
-    is_val = photos.item_id.astype(str).isin(val_items).to_numpy()
+    ranked = ranked_by_category(photos.item_id, photos.category, seed, "validation")
+    sizes = {cat: len(members) for cat, members in ranked.items()}
+    counts = proportional_counts(sizes, int(np.floor(fraction * sum(sizes.values()) + 0.5)), seed, at_least_one=False)
+    is_val = photos.item_id.astype(str).isin(held_out_items(ranked, counts)).to_numpy()
     return np.flatnonzero(~is_val), np.flatnonzero(is_val)

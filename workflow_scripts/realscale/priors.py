@@ -21,7 +21,7 @@ from .errors import InputError
 from .io import cell_text
 from .methods import PRIOR_METHODS
 from .references import GEOM_CUE_NAMES
-from .seeding import rng_for
+from .folds import stratified_folds
 from .units import ML_PER_CUBIC_METRE
 
 #: Folds of the training items for pairwise_ref's out-of-fold priors of the training photos.
@@ -258,8 +258,7 @@ def reference_priors(photos: pd.DataFrame, metric_ml: np.ndarray, seed: int):
 
     full = fit(train)
     prior = full.lookup(photos.category, views, metric)
-    items = np.array(sorted(set(photos.item_id[train].astype(str))))
-    fold_of = dict(zip(items, rng_for(seed, "prior-folds").permutation(len(items)) % PRIOR_FOLDS))
+    fold_of = stratified_folds(photos.item_id[train].astype(str), photos.category[train].astype(str), PRIOR_FOLDS, seed, salt="prior")
     fold = photos.item_id.astype(str).map(fold_of).to_numpy()
     for k in range(PRIOR_FOLDS):
         held = train & (fold == k)

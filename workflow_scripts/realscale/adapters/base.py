@@ -22,7 +22,7 @@ from ..errors import ConfigError, InputError
 from ..io import cell_text
 from ..units import METRES_PER_UNIT, ML_PER_CUBIC_METRE
 from ..layout import check_item_id
-from ..folds import ranked_by_category
+from ..folds import held_out_items, proportional_counts, ranked_by_category
 
 if TYPE_CHECKING:
     import trimesh
@@ -261,30 +261,10 @@ def stratified_split_count(item_ids: Sequence[str], categories: Sequence[str], s
     """
     if not 0 < n_test < len(item_ids):
         raise ConfigError(f"test item count must be between 1 and {len(item_ids) - 1} (items found), got {n_test}")
-    by_category = ranked_by_category(item_ids, categories, seed, "split")
-    total = len(item_ids)
-    quota = {c: n_test * len(m) / total for c, m in by_category.items()}
-    counts = {c: min(max(math.floor(q), 1 if len(by_category[c]) >= 2 else 0), max(len(by_category[c]) - 1, 0)) for c, q in quota.items()}
-    # Largest remainders first; ties broken by category name so the result is deterministic.
-    order = sorted(by_category, key=lambda c: (-(quota[c] - math.floor(quota[c])), c))
-    while sum(counts.values()) < n_test:
-        grown = False
-        for category in order:
-            if sum(counts.values()) >= n_test:
-                break
-            if counts[category] < len(by_category[category]) - 1:
-                counts[category] += 1
-                grown = True
-        if not grown:
-            break
-    while sum(counts.values()) > n_test:
-        category = max(counts, key=lambda c: (counts[c] - quota[c], c))
-        counts[category] -= 1
-    split = {}
-    for category, members in by_category.items():
-        for rank, item in enumerate(members):
-            split[item] = "test" if rank < counts[category] else "train"
-    return [split[item] for item in item_ids]
+    ranked = ranked_by_category(item_ids, categories, seed, "split")
+    counts = proportional_counts({c: len(m) for c, m in ranked.items()}, n_test, seed, at_least_one=True)
+    test = held_out_items(ranked, counts)
+    return ["test" if str(item) in test else "train" for item in item_ids]
 
 
 def read_split_file(path: Path, item_ids: Sequence[str]) -> list[str]:

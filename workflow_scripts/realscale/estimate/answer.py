@@ -94,33 +94,32 @@ def estimate_photo(
     name: str, inputs: EstimateInputs, card: Mapping, category: str, foods: Mapping, view_idx: np.ndarray,
     out_json: str, out_glb: str, log: Log = print, reference: Reference | None = None, blend: str | None = None,
     two_view_ml: float | None = None, extra: Mapping | None = None, extra_warnings: Sequence[str] = (),
-    plausibility: bool = True, mask_problems: Sequence[str] = (),
+    plausibility: bool = True, mask_problems: Sequence[str] = (), category_guessed: bool = False,
 ) -> dict:
     """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
 
-    ``card`` is the model's ``model.json``, as returned by :func:`check_model_card`. A model
-    with geometric cues (pairwise_geom) reads them from the food mask, the plate mask and the
-    ``reference`` object, as its training photos' cues were read. A ``blend``
-    (``methods.BLEND_METHODS``) then averages the model's volume in log space with its reference
-    part's (``inputs.reference_fit``) where the photo shows a reference object; the answer's
-    ``parts`` holds both. ``two_view_ml``, coin_two_view's volume from this photo and a side
-    photo of the food (:mod:`realscale.two_view`), takes the place of the one-photo volume, which
-    ``parts`` keeps. ``extra`` keys (what was given or found) are added to the answer, and
-    ``extra_warnings`` (a failed mask check) to its warnings. With ``plausibility``, a photo with
-    nothing of known size, or a failed mask check (``mask_problems``), gets its typical portion,
-    and a volume outside the category's plausible range its nearest end
-    (:mod:`realscale.plausible`); ``model_volume_ml`` keeps the model's own number.
-    """
+    ``card``: the model's ``model.json`` (:func:`check_model_card`). A model with geometric cues
+    reads them from the food mask, the plate mask and the ``reference`` object. A ``blend``
+    (``methods.BLEND_METHODS``) averages the model's volume in log space with its reference part's
+    (``inputs.reference_fit``) where there is a reference object. ``two_view_ml``, coin_two_view's
+    volume from a side photo too (:mod:`realscale.two_view`), takes the one-photo volume's place;
+    ``parts`` keeps them all. ``extra`` keys are added to the answer, ``extra_warnings`` to its
+    warnings. With ``plausibility``, nothing of known size or a failed mask check
+    (``mask_problems``) gives the typical portion, and a volume outside the category's plausible
+    range its nearest end (:mod:`realscale.plausible`), unless ``category_guessed`` by a probe of
+    rendered foods alone (:func:`photo_warnings`); ``model_volume_ml`` keeps the model's number."""
     seen = _model_volume(inputs, reference, view_idx)
     volume = Volume(seen.volume_ml, seen.std_ml, blend or card.get("method"))
     if blend:
         volume = _blended(name, blend, volume, seen, inputs, category, reference, log)
     if two_view_ml is not None:
         volume = _with_side_photo(name, volume, two_view_ml, log)
-    warnings = [*extra_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None)]
-    model_ml = volume.ml
     has_scale_cue = seen.plate_found or reference is not None
-    checked = plausible_volume(volume.ml, foods.get(category), has_scale_cue, mask_problems) if plausibility else None
+    warnings = [*extra_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None, category_guessed)]
+    model_ml = volume.ml
+    # a category that a probe of rendered foods guessed is no ground for the food's size range
+    trusted = not (category_guessed and _rendered_only(card.get("training_data")))
+    checked = plausible_volume(volume.ml, foods.get(category), has_scale_cue, mask_problems) if plausibility and trusted else None
     if checked is not None and checked.warning:
         volume = replace(volume, ml=checked.volume_ml, std_ml=volume.std_ml * checked.volume_ml / volume.ml)
         warnings.append(checked.warning)
@@ -259,13 +258,28 @@ def trained_on(summary: Mapping | None) -> str:
     return f"{datasets}{synthetic}: {summary['items']} items, {summary['photos']} photos, {len(summary['categories'])} categories"
 
 
-def photo_warnings(summary: Mapping | None, category: str, plate_found: bool, has_reference: bool) -> list[str]:
+def _rendered_only(summary: Mapping | None) -> bool:
+    """Whether a model's training data (its card's ``training_data``) was synthfood alone."""
+    return list((summary or {}).get("datasets", [])) == ["synthfood"]
+
+
+def photo_warnings(
+    summary: Mapping | None, category: str, plate_found: bool, has_reference: bool, category_guessed: bool = False
+) -> list[str]:
     """Why an estimate of this photo should not be trusted as a confident number, if it should not.
 
     A photo outside what the model saw in training gets no less of a number, but the answer
-    says so: a food category it never saw, or a photo with nothing of known size in it.
+    says so: a food category it never saw, a photo with nothing of known size in it, or a
+    category guessed (``category_guessed``) by a probe that saw only rendered foods, which is
+    more often wrong than right on real photos (docs/experiments.md#a-foods-category-by-its-look).
     """
     warnings = []
+    if category_guessed and category and _rendered_only(summary):
+        warnings.append(
+            f"the food's category, {category!r}, is a guess of a probe that saw only rendered foods and is "
+            "often wrong on real photos, so its size range is not checked: name the food in <name>.txt "
+            "for its own size range, density and kcal"
+        )
     categories = list((summary or {}).get("categories", []))
     if categories and category and category not in categories:
         warnings.append(

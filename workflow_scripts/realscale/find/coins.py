@@ -1,12 +1,18 @@
-"""Finding the coin in a photo: circle proposals, scored on what a frozen encoder sees in them.
+"""Finding the coin in a photo: circle proposals, scored on their shape or on what a frozen
+encoder sees in them.
 
 A coin is a small disc with a sharp, closed rim. Hough circles propose the discs of a photo at
 the sizes a coin takes there, and each proposal's rim is refined to the ellipse that fits it
-best (a coin seen at a slant). A crop around each proposal is embedded by a frozen ImageNet
-encoder (``embed``, any function of (n, CROP_PX, CROP_PX, 3) uint8 crops), and a logistic model
+best (a coin seen at a slant). Each proposal is described either by its shape (``"shape"``,
+:func:`shape_features`: how strong, closed and radial its rim is, how even its inside and its
+surround are) or by a frozen ImageNet encoder's embedding of a crop around it (``"embedding"``:
+``embed``, any function of (n, CROP_PX, CROP_PX, 3) uint8 crops), or both. A logistic model
 fitted on the run's training photos, where the coin's box is known exactly (synthfood) or
 annotated (ECUSTFD), scores them. The best proposal is the coin when its score clears the
 threshold chosen on the same photos, so that photos without a coin rarely report one.
+
+The shape features carry over from rendered photos to real ones, where the embedding does not
+(docs/experiments.md#a-coin-by-its-shape).
 """
 
 from __future__ import annotations
@@ -43,6 +49,12 @@ CROP_MARGIN = 1.5
 
 Embed = Callable[[np.ndarray], np.ndarray]  # (n, CROP_PX, CROP_PX, 3) uint8 -> (n, d) features
 
+#: What describes a proposal to the scorer (find.coin_features).
+FEATURE_KINDS = ("shape", "embedding", "both")
+#: Rings (x the proposal's radius) where its inside and its surround are sampled.
+INSIDE_RINGS = np.linspace(0.1, 0.6, 4)
+SURROUND_RINGS = np.linspace(1.3, 1.6, 3)
+
 
 @dataclass(frozen=True)
 class Coin:
@@ -67,16 +79,23 @@ class CoinDetector:
     #: Found boxes are grown by this about their centre: the training boxes' median size over the
     #: found ones, so that found coins follow the convention the coin-scaled fits were made with.
     box_scale: float = 1.0
+    features: str = "embedding"  # one of FEATURE_KINDS: what the scorer was fitted on
 
     def to_dict(self) -> dict:
-        return {"model": self.model.to_dict(), "threshold": self.threshold, "box_scale": self.box_scale, **self.info}
+        return {
+            "model": self.model.to_dict(), "threshold": self.threshold, "box_scale": self.box_scale,
+            "features": self.features, **self.info,
+        }
 
     @classmethod
     def from_dict(cls, data: dict) -> "CoinDetector":
         if data.get("model") is None:
             raise ValueError(f"the {cls.WHAT} was not fitted: {data.get('reason', 'no reason recorded')}")
-        info = {k: v for k, v in data.items() if k not in ("model", "threshold", "box_scale")}
-        return cls(Logistic.from_dict(data["model"]), float(data["threshold"]), info, float(data.get("box_scale", 1.0)))
+        info = {k: v for k, v in data.items() if k not in ("model", "threshold", "box_scale", "features")}
+        features = str(data.get("features", "embedding"))
+        if features not in FEATURE_KINDS:
+            raise ValueError(f"features {features!r} is none of {FEATURE_KINDS}")
+        return cls(Logistic.from_dict(data["model"]), float(data["threshold"]), info, float(data.get("box_scale", 1.0)), features)
 
     def scores(self, features: np.ndarray) -> np.ndarray:
         return self.model.probabilities(features)[:, 1]
@@ -128,27 +147,72 @@ def _samples(image: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     return map_coordinates(image, [ys.ravel(), xs.ravel()], order=1, mode="nearest").reshape(xs.shape)
 
 
-def rim_boxes(rgb: np.ndarray, proposals: np.ndarray) -> np.ndarray:
-    """(n, 4) boxes ``x0,y0,x1,y1`` (working px): each proposal's rim, refined to a fitted ellipse.
+@dataclass(frozen=True)
+class _Gradients:
+    """A photo's lightness, its gradient and its chroma (Lab), as the rim and shape measures read them."""
 
-    At each of ``RIM_ANGLES`` angles the rim is where the radial brightness gradient is
-    strongest within ``RIM_STEPS`` of the proposed radius, on the side (darker or brighter
-    inside) that most of the rim takes.
-    """
-    l_chan = cv2.GaussianBlur(cv2.cvtColor(rgb.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab)[..., 0], (0, 0), 1.0)
-    gx, gy = cv2.Sobel(l_chan, cv2.CV_32F, 1, 0) / 8.0, cv2.Sobel(l_chan, cv2.CV_32F, 0, 1) / 8.0
-    typical = float(np.hypot(gx, gy).mean()) + 0.5
-    theta = np.linspace(0, 2 * math.pi, RIM_ANGLES, endpoint=False)
-    cos, sin = np.cos(theta), np.sin(theta)
+    lightness: np.ndarray
+    gx: np.ndarray
+    gy: np.ndarray
+    chroma: np.ndarray
+    typical: float  # the photo's mean gradient magnitude, plus a floor: rims are measured against it
+
+    @classmethod
+    def of(cls, rgb: np.ndarray) -> "_Gradients":
+        lab = cv2.cvtColor(rgb.astype(np.float32) / 255.0, cv2.COLOR_RGB2Lab)
+        lightness = cv2.GaussianBlur(lab[..., 0], (0, 0), 1.0)
+        gx, gy = cv2.Sobel(lightness, cv2.CV_32F, 1, 0) / 8.0, cv2.Sobel(lightness, cv2.CV_32F, 0, 1) / 8.0
+        return cls(lightness, gx, gy, np.hypot(lab[..., 1], lab[..., 2]), float(np.hypot(gx, gy).mean()) + 0.5)
+
+
+_THETA = np.linspace(0, 2 * math.pi, RIM_ANGLES, endpoint=False)
+_COS, _SIN = np.cos(_THETA), np.sin(_THETA)
+
+
+def _rim(grad: _Gradients, cx: float, cy: float, r: float):
+    """The rim of one proposal: at each angle, the step of ``RIM_STEPS`` where the radial
+    gradient is strongest on the side (darker or brighter inside) that most of the rim takes.
+    Returns (points, strength over the typical gradient, tangential gradient there, steps)."""
+    rx, ry = cx + np.outer(RIM_STEPS * r, _COS), cy + np.outer(RIM_STEPS * r, _SIN)
+    sx, sy = _samples(grad.gx, rx, ry), _samples(grad.gy, rx, ry)
+    radial = sx * _COS + sy * _SIN
+    sign = 1.0 if np.median(radial) >= 0 else -1.0
+    at = (np.argmax(sign * radial, axis=0), np.arange(RIM_ANGLES))
+    points = np.column_stack([rx[at], ry[at]]).astype(np.float32)
+    tangential = np.abs(sy * _COS - sx * _SIN)[at]
+    return points, sign * radial[at] / grad.typical, tangential / grad.typical, RIM_STEPS[at[0]]
+
+
+def rim_boxes(rgb: np.ndarray, proposals: np.ndarray) -> np.ndarray:
+    """(n, 4) boxes ``x0,y0,x1,y1`` (working px): each proposal's rim (:func:`_rim`), refined to
+    the ellipse fitted to its strong points."""
+    grad = _Gradients.of(rgb)
     boxes = []
     for cx, cy, r in proposals:
-        rx, ry = cx + np.outer(RIM_STEPS * r, cos), cy + np.outer(RIM_STEPS * r, sin)
-        radial = _samples(gx, rx, ry) * cos + _samples(gy, rx, ry) * sin
-        sign = 1.0 if np.median(radial) >= 0 else -1.0
-        at = (np.argmax(sign * radial, axis=0), np.arange(RIM_ANGLES))
-        points = np.column_stack([rx[at], ry[at]]).astype(np.float32)
-        boxes.append(_rim_box(points, sign * radial[at] > 2.0 * typical, cx, cy, r))
+        points, strength, _, _ = _rim(grad, cx, cy, r)
+        boxes.append(_rim_box(points, strength > 2.0, cx, cy, r))
     return np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+
+
+def shape_features(rgb: np.ndarray, proposals: np.ndarray) -> np.ndarray:
+    """(n, 11) descriptions of the proposals by their shape, free of the photo's size and look:
+    the rim's median strength (log), the shares of its angles with a strong and a very strong
+    edge, the spread of its radius, its median tangential gradient (log: a real rim has little),
+    the lightness spread inside and around it, the inside's lightness against the surround's,
+    and the chroma inside, around, and its spread inside (coins are grey metal)."""
+    grad = _Gradients.of(rgb)
+    rows = []
+    for cx, cy, r in proposals:
+        _, strength, tangential, steps = _rim(grad, cx, cy, r)
+        inside = [_samples(m, cx + np.outer(INSIDE_RINGS * r, _COS), cy + np.outer(INSIDE_RINGS * r, _SIN)) for m in (grad.lightness, grad.chroma)]
+        around = [_samples(m, cx + np.outer(SURROUND_RINGS * r, _COS), cy + np.outer(SURROUND_RINGS * r, _SIN)) for m in (grad.lightness, grad.chroma)]
+        rows.append([
+            np.log1p(max(np.median(strength), 0.0)), np.mean(strength > 2.0), np.mean(strength > 4.0),
+            np.std(steps), np.log1p(np.median(tangential)),
+            inside[0].std() / 100, around[0].std() / 100, (inside[0].mean() - around[0].mean()) / 100,
+            inside[1].mean() / 100, around[1].mean() / 100, inside[1].std() / 100,
+        ])
+    return np.asarray(rows, dtype=np.float64).reshape(-1, 11)
 
 
 def _rim_box(points: np.ndarray, strong: np.ndarray, cx: float, cy: float, r: float) -> list[float]:
@@ -206,16 +270,25 @@ def labelled_proposals(features: np.ndarray, boxes: np.ndarray, target_box: Sequ
     return PhotoProposals(features, boxes, overlap >= MATCH_IOU, overlap == 0, target)
 
 
-def photo_proposals(photo: np.ndarray, embed: Embed, coin_box: Sequence[float] | None = None) -> PhotoProposals:
-    """Propose discs in ``photo`` (RGB uint8), embed them, and label them against ``coin_box``."""
+def photo_proposals(photo: np.ndarray, embed: Embed | None, coin_box: Sequence[float] | None = None, features: str = "embedding") -> PhotoProposals:
+    """Propose discs in ``photo`` (RGB uint8), describe them (``features``, one of
+    ``FEATURE_KINDS``; ``embed`` is only called for an embedding), and label them against ``coin_box``."""
+    if features not in FEATURE_KINDS:
+        raise ValueError(f"coin features {features!r}: expected one of {FEATURE_KINDS}")
     rgb, factor = working_image(photo[..., :3])
     proposals = propose(rgb)
     boxes = rim_boxes(rgb, proposals) / factor
-    features = np.asarray(embed(crops(rgb, proposals)), dtype=np.float64) if len(proposals) else np.zeros((0, 0))
-    return labelled_proposals(features, boxes, coin_box)
+    if not len(proposals):
+        return labelled_proposals(np.zeros((0, 0)), boxes, coin_box)
+    parts = []
+    if features in ("shape", "both"):
+        parts.append(shape_features(rgb, proposals))
+    if features in ("embedding", "both"):
+        parts.append(np.asarray(embed(crops(rgb, proposals)), dtype=np.float64))
+    return labelled_proposals(np.hstack(parts), boxes, coin_box)
 
 
-def fit_detector(photos: Sequence[PhotoProposals], l2: float = 0.01) -> CoinDetector:
+def fit_detector(photos: Sequence[PhotoProposals], l2: float = 0.01, features: str = "embedding") -> CoinDetector:
     """Fit the proposal scorer on training photos and choose the reporting threshold.
 
     Positives are the proposals that match a photo's coin; each photo's proposals weigh as
@@ -225,7 +298,7 @@ def fit_detector(photos: Sequence[PhotoProposals], l2: float = 0.01) -> CoinDete
     the same camera and table, so that a dataset whose every photo shows a coin sets it too.
     """
     model = fit_proposal_scorer(photos, ("other", "coin"), l2)
-    return calibrated(CoinDetector(model, 0.5, {}), photos, "coin", MAX_FALSE_SHARE)
+    return calibrated(CoinDetector(model, 0.5, {}, features=features), photos, "coin", MAX_FALSE_SHARE)
 
 
 def fit_proposal_scorer(photos: Sequence[PhotoProposals], classes: tuple[str, str], l2: float) -> Logistic:
@@ -295,13 +368,13 @@ def top_score(detector: CoinDetector, photo: PhotoProposals, among: np.ndarray |
     return float(scores[top]), bool(photo.matches[keep][top])
 
 
-def find_coins(photo: np.ndarray, detector: CoinDetector, embed: Embed, keep: int = 3) -> list[Coin]:
+def find_coins(photo: np.ndarray, detector: CoinDetector, embed: Embed | None, keep: int = 3) -> list[Coin]:
     """The discs in ``photo`` scored as coins, best first, boxes in the photo's pixels.
 
     Only proposals at or above the detector's threshold are returned; a proposal overlapping a
     better one is dropped.
     """
-    found = photo_proposals(photo, embed)
+    found = photo_proposals(photo, embed, features=detector.features)
     if not len(found.features):
         return []
     scores = detector.scores(found.features)

@@ -11,7 +11,7 @@ from ..io import cell_text, load_image
 from ..segment.boxes import parse_box
 from ..study import read_study_table
 from . import cards
-from .category import fit_category_probe
+from .category import fit_category_probe, look_features
 from .coins import Embed, fit_detector, photo_proposals
 from .food import mask_box
 from .food_box import box_feature, fit_food_box_finder
@@ -43,10 +43,12 @@ def finder_frames(items_csv: str, frames_csv: str, shoot_metas, log: Log = print
 
 
 def fit_coins_on_frames(
-    frames: pd.DataFrame, embed: Embed, l2: float, min_found_share: float = 0.0, log: Log = print
+    frames: pd.DataFrame, embed: Embed | None, l2: float, min_found_share: float = 0.0, log: Log = print,
+    features: str = "embedding",
 ) -> dict:
     """The coin detector fitted on ``frames``' photos, as its JSON; a frame's coin is its
     ``ref_box`` where its ``ref_object`` is a coin (cards and plates are not discs to find here).
+    ``features`` (``coins.FEATURE_KINDS``) describe the proposals; ``embed`` serves an embedding.
 
     Training photos without a coin on which a proposal lands leave nothing to learn from, and a
     detector that finds the coin in fewer than ``min_found_share`` of its own training photos is
@@ -55,14 +57,14 @@ def fit_coins_on_frames(
     for n, row in enumerate(frames.itertuples(index=False), start=1):
         name = cell_text(getattr(row, "ref_object", ""))
         box = parse_box(cell_text(getattr(row, "ref_box", ""))) if name.startswith("coin") else None
-        photos.append(photo_proposals(load_image(row.photo), embed, box))
+        photos.append(photo_proposals(load_image(row.photo), embed, box, features))
         if n % 50 == 0 or n == len(frames):
             log(f"proposals of {n}/{len(frames)} training photos")
     if not any(p.matches.any() for p in photos):
         reason = f"none of the {len(photos)} training photos has a coin that the proposals reach"
         log(f"coin detector not fitted: {reason}; estimates will find no coin")
         return {"model": None, "reason": reason}
-    detector = fit_detector(photos, l2=l2)
+    detector = fit_detector(photos, l2=l2, features=features)
     log(f"coin detector: threshold {detector.threshold:.3f}; on its training photos {detector.info}")
     found = detector.info["train_found_share"]
     if found < min_found_share:
@@ -141,6 +143,28 @@ def fit_category_on_study(study_npz: str, items_csv: str, l2: float, log: Log = 
         return {"model": None, "reason": reason}
     probe = fit_category_probe(table.photo_feats[train], categories, photo_items[train], l2=l2)
     log(f"category probe: {len(probe.model.classes)} categories, 'unknown' below p = {probe.min_probability:.3f}; {probe.info}")
+    return probe.to_dict()
+
+
+def fit_category_on_looks(items_csv: str, frames_csv: str, l2: float, log: Log = print) -> dict:
+    """The category probe fitted on the look of the training photos' food masks
+    (:func:`.category.look_features`), as its JSON (saying why not, as :func:`fit_category_on_study`)."""
+    frames = training_frames(items_csv, frames_csv)
+    features, categories, items = [], [], []
+    for n, row in enumerate(frames.itertuples(index=False), start=1):
+        look = look_features(load_image(row.photo, mode="RGB"), load_image(row.mask, mode="L") > 127)
+        if look is not None:
+            features.append(look)
+            categories.append(row.category)
+            items.append(row.item_id)
+        if n % 100 == 0 or n == len(frames):
+            log(f"the look of {n}/{len(frames)} training photos")
+    if len(set(categories)) < 2:
+        reason = f"the training photos show {len(set(categories))} category: nothing to tell apart"
+        log(f"category probe not fitted: {reason}")
+        return {"model": None, "reason": reason}
+    probe = fit_category_probe(np.array(features), categories, items, l2=l2, kind="look")
+    log(f"category probe (the masks' look): {len(probe.model.classes)} categories, 'unknown' below p = {probe.min_probability:.3f}; {probe.info}")
     return probe.to_dict()
 
 

@@ -13,8 +13,8 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..estimate.given import Reference, read_category, read_reference
-from ..io import load_npy, read_json
-from .category import CategoryProbe
+from ..io import load_image, load_npy, read_json
+from .category import CategoryProbe, look_features
 
 
 @dataclass(frozen=True)
@@ -83,6 +83,16 @@ class Category:
         return {"name": self.name, "source": self.source, "top": list(self.top)}
 
 
+def _probe_guess(probe: CategoryProbe, photo_feature: str | None, look: tuple[str, str] | None) -> dict | None:
+    """The probe's guess from what it reads: the photo's feature, or the look of (photo, mask)."""
+    if probe.features == "look":
+        if look is None:
+            return None
+        feature = look_features(load_image(look[0], mode="RGB"), load_image(look[1], mode="L") > 127)
+        return probe.guess(feature) if feature is not None else None
+    return probe.guess(np.asarray(load_npy(photo_feature), dtype=np.float64).reshape(-1)) if photo_feature else None
+
+
 def food_category(
     category_file: str | None,
     probe_json: str | None,
@@ -90,19 +100,19 @@ def food_category(
     default: str,
     box_guess: dict | None = None,
     food: int = 1,
+    look: tuple[str, str] | None = None,
 ) -> Category:
     """The ``food``-th line of ``<name>.txt`` where given; else the probe's best guess when it is sure enough; else
     ``default`` (estimate.category), recorded as such; the probe's guesses are kept either way.
 
     ``box_guess``, the box category probe's guess for this food (:mod:`.food`), takes the place
     of the whole photo's probe: it tells apart the foods of one photo, and it was the better of
-    the two in cross-validation on ECUSTFD's trainval photos."""
+    the two in cross-validation on ECUSTFD's trainval photos. ``look``, the (photo, mask) files,
+    serves a probe that reads the mask's look (``find.category_features: look``)."""
     guess = box_guess
     fitted = read_json(probe_json, "category probe") if probe_json and guess is None else None
-    if fitted and fitted["model"] is not None and photo_feature:
-        probe = CategoryProbe.from_dict(fitted)
-        feature = load_npy(photo_feature)
-        guess = probe.guess(np.asarray(feature, dtype=np.float64).reshape(-1))
+    if fitted and fitted["model"] is not None:
+        guess = _probe_guess(CategoryProbe.from_dict(fitted), photo_feature, look)
     top = tuple(guess["top"]) if guess is not None else ()
     given = read_category(category_file, "", food)
     if given:
