@@ -491,9 +491,14 @@ BAD_SECTIONS = [
 ]
 
 
+# These need no finished run, so they leave the baseline's worker to the tests that do.
+@pytest.mark.xdist_group("faults_up_front")
 @pytest.mark.parametrize("section,value,key", BAD_SECTIONS, ids=[s for s, _, _ in BAD_SECTIONS])
-def test_invalid_config_value_is_refused_before_any_job(run_dir, tmp_path, section, value, key):
+def test_invalid_config_value_is_refused_before_any_job(tmp_path, section, value, key):
     """Each top-level section: the schema refuses the value, naming the key, and nothing runs."""
+    run_dir = make_workdir(tmp_path / "work", FAULT_CONFIG)
+    (run_dir / "results").mkdir()
+    (run_dir / "results/items.csv").write_text("item_id,category,split\n")  # what a run left
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump({section: value}))
     before = {p: p.stat().st_mtime_ns for p in (run_dir / "results").rglob("*")}
@@ -509,6 +514,7 @@ def test_invalid_config_value_is_refused_before_any_job(run_dir, tmp_path, secti
 # --------------------------------------------------------------------------- item ids
 
 
+@pytest.mark.xdist_group("faults_up_front")
 @pytest.mark.parametrize("category", ["green apple", "apple/red", "pâté"], ids=["space", "slash", "unicode"])
 def test_unusable_item_id_is_refused_up_front(tmp_path, category):
     workdir = make_workdir(tmp_path, FAULT_CONFIG)

@@ -66,9 +66,8 @@ class PairData:
     target: np.ndarray
     geom: np.ndarray | None = None
 
-    @property
-    def n_photos(self) -> int:
-        return int(self.photo_feats.shape[0])
+    n_photos = property(lambda self: int(self.photo_feats.shape[0]), doc="Photos, P.")
+    feat_dim = property(lambda self: int(self.photo_feats.shape[1]), doc="Feature dimension, d.")
 
     @property
     def n_views(self) -> int:
@@ -76,11 +75,8 @@ class PairData:
         return 1 if self.render_feats is None else int(self.render_feats.shape[1])
 
     @property
-    def feat_dim(self) -> int:
-        return int(self.photo_feats.shape[1])
-
-    @property
     def geom_dim(self) -> int:
+        """Geometric cues per photo, g (0 without them)."""
         return 0 if self.geom is None else int(self.geom.shape[1])
 
     def validate(self, method: str, photo_idx: np.ndarray | None = None) -> None:
