@@ -33,9 +33,6 @@ from workflow_utils import clone_workdir, dry_run_jobs, make_workdir, override, 
 
 # One xdist worker runs the whole module: its baseline run is built once.
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("faults")]
-# The tests that kill or block a run go to a group of their own, which may run on the other
-# worker with a baseline of its own, so that the fault tests do not all queue on one worker.
-KILLS = pytest.mark.xdist_group("kills")
 
 TARGET = "results/metrics.csv"
 FAULT_CONFIG = {
@@ -133,7 +130,6 @@ def remove(workdir: Path, *paths: str) -> None:
 # --------------------------------------------------------------------------- hanging reconstructor
 
 
-@KILLS
 def test_hanging_reconstructor_is_killed_and_named(run_dir, baseline):
     item = first_item(baseline, "train")
     pid_file = run_dir / "hang.pid"
@@ -258,7 +254,6 @@ def unlock_after_kill(workdir: Path) -> None:
     snakemake(workdir, "--unlock")
 
 
-@KILLS
 def test_sigkill_mid_render_then_rerun_incomplete(run_dir, baseline):
     render_root = run_dir / f"results/renders/{RECON}"
     rerendered = [first_item(baseline, "train"), first_item(baseline, "test")]
@@ -285,7 +280,6 @@ def test_sigkill_mid_render_then_rerun_incomplete(run_dir, baseline):
     rerun_matches_baseline(run_dir, baseline)
 
 
-@KILLS
 def test_sigkill_mid_training_then_rerun_incomplete(run_dir, baseline):
     remove(run_dir, *PAIRWISE_CHAIN)
 
@@ -358,7 +352,6 @@ def _mount_tmpfs(where: Path, size: str) -> str:
     return "" if result.returncode == 0 else f"mount failed: {result.stderr.strip()}"
 
 
-@KILLS
 def test_disk_full_on_a_real_small_tmpfs(run_dir, baseline):
     """Photo features written onto a one-page tmpfs (a feature file is bigger than 4 KiB)."""
     # The tmpfs holds the encoder's folder, so the photos/ folder that Snakemake tidies up
@@ -551,7 +544,6 @@ def test_plan_refuses_unusable_item_ids(category):
 # --------------------------------------------------------------------------- two snakemake processes
 
 
-@KILLS
 def test_second_snakemake_on_the_same_directory_is_locked_out(run_dir, baseline):
     remove(run_dir, *PAIRWISE_CHAIN)  # gives the first run work to do
     locks = run_dir / ".snakemake" / "locks"
