@@ -17,7 +17,7 @@ import pandas as pd
 
 from .errors import ConfigError, InputError
 from .layout import check_item_id
-from .folds import held_out_items, ranked_by_category
+from .folds import split_by_counts
 from .seeding import stable_seed
 
 ITEM_COLUMNS = [
@@ -76,10 +76,7 @@ def stratified_split(
     split of an item does not depend on the order of the sheet and adding one item
     moves at most the items at the category's cut-off.
     """
-    ranked = ranked_by_category(item_ids, categories, seed, "split")
-    counts = {category: _test_count(len(members), test_fraction) for category, members in ranked.items()}
-    test = held_out_items(ranked, counts)
-    return ["test" if str(item) in test else "train" for item in item_ids]
+    return split_by_counts(item_ids, categories, seed, lambda sizes: {c: _test_count(n, test_fraction) for c, n in sizes.items()})
 
 
 def _test_count(n_items: int, test_fraction: float) -> int:

@@ -10,7 +10,7 @@ Kept free of torch: the baseline CV job reads it without loading the Real-Scale 
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import pandas as pd
@@ -79,6 +79,16 @@ def training_item_folds(photos: pd.DataFrame, folds: int, seed: int) -> np.ndarr
 def held_out_items(ranked: dict[str, list[str]], counts: dict[str, int]) -> set[str]:
     """The first ``counts[category]`` items of each category's ranking (:func:`ranked_by_category`)."""
     return {item for category, members in ranked.items() for item in members[: counts.get(category, 0)]}
+
+
+def split_by_counts(
+    item_ids: Sequence[str], categories: Sequence[str], seed: int, counts_of: Callable[[dict[str, int]], dict[str, int]]
+) -> list[str]:
+    """"test" or "train" per entry of ``item_ids``: each category's first ranked items held out,
+    as many as ``counts_of`` (category -> its item count) gives it."""
+    ranked = ranked_by_category(item_ids, categories, seed, "split")
+    test = held_out_items(ranked, counts_of({category: len(members) for category, members in ranked.items()}))
+    return ["test" if str(item) in test else "train" for item in item_ids]
 
 
 def proportional_counts(sizes: dict[str, int], total: int, seed: int, at_least_one: bool) -> dict[str, int]:

@@ -22,7 +22,7 @@ from ..errors import ConfigError, InputError
 from ..io import cell_text
 from ..units import METRES_PER_UNIT, ML_PER_CUBIC_METRE
 from ..layout import check_item_id
-from ..folds import held_out_items, proportional_counts, ranked_by_category
+from ..folds import proportional_counts, split_by_counts
 
 if TYPE_CHECKING:
     import trimesh
@@ -261,10 +261,7 @@ def stratified_split_count(item_ids: Sequence[str], categories: Sequence[str], s
     """
     if not 0 < n_test < len(item_ids):
         raise ConfigError(f"test item count must be between 1 and {len(item_ids) - 1} (items found), got {n_test}")
-    ranked = ranked_by_category(item_ids, categories, seed, "split")
-    counts = proportional_counts({c: len(m) for c, m in ranked.items()}, n_test, seed, at_least_one=True)
-    test = held_out_items(ranked, counts)
-    return ["test" if str(item) in test else "train" for item in item_ids]
+    return split_by_counts(item_ids, categories, seed, lambda sizes: proportional_counts(sizes, n_test, seed, at_least_one=True))
 
 
 def read_split_file(path: Path, item_ids: Sequence[str]) -> list[str]:

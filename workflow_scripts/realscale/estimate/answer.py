@@ -118,7 +118,7 @@ def estimate_photo(
     warnings = [*extra_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None, category_guessed)]
     model_ml = volume.ml
     # a category that a probe of rendered foods guessed is no ground for the food's size range
-    trusted = not (category_guessed and _rendered_only(card.get("training_data")))
+    trusted = not _untrusted_guess(card.get("training_data"), category_guessed)
     checked = plausible_volume(volume.ml, foods.get(category), has_scale_cue, mask_problems) if plausibility and trusted else None
     if checked is not None and checked.warning:
         volume = replace(volume, ml=checked.volume_ml, std_ml=volume.std_ml * checked.volume_ml / volume.ml)
@@ -258,9 +258,10 @@ def trained_on(summary: Mapping | None) -> str:
     return f"{datasets}{synthetic}: {summary['items']} items, {summary['photos']} photos, {len(summary['categories'])} categories"
 
 
-def _rendered_only(summary: Mapping | None) -> bool:
-    """Whether a model's training data (its card's ``training_data``) was synthfood alone."""
-    return list((summary or {}).get("datasets", [])) == ["synthfood"]
+def _untrusted_guess(summary: Mapping | None, category_guessed: bool) -> bool:
+    """Whether the category is a probe's guess and the model's training data (its card's
+    ``training_data``) was synthfood alone: a guess that is more often wrong than right."""
+    return category_guessed and list((summary or {}).get("datasets", [])) == ["synthfood"]
 
 
 def photo_warnings(
@@ -274,7 +275,7 @@ def photo_warnings(
     more often wrong than right on real photos (docs/experiments.md#a-foods-category-by-its-look).
     """
     warnings = []
-    if category_guessed and category and _rendered_only(summary):
+    if category and _untrusted_guess(summary, category_guessed):
         warnings.append(
             f"the food's category, {category!r}, is a guess of a probe that saw only rendered foods and is "
             "often wrong on real photos, so its size range is not checked: name the food in <name>.txt "

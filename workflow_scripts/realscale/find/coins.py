@@ -183,27 +183,21 @@ def _rim(grad: _Gradients, cx: float, cy: float, r: float):
     return points, sign * radial[at] / grad.typical, tangential / grad.typical, RIM_STEPS[at[0]]
 
 
-def rim_boxes(rgb: np.ndarray, proposals: np.ndarray) -> np.ndarray:
+def rim_boxes(rims: Sequence[tuple], proposals: np.ndarray) -> np.ndarray:
     """(n, 4) boxes ``x0,y0,x1,y1`` (working px): each proposal's rim (:func:`_rim`), refined to
     the ellipse fitted to its strong points."""
-    grad = _Gradients.of(rgb)
-    boxes = []
-    for cx, cy, r in proposals:
-        points, strength, _, _ = _rim(grad, cx, cy, r)
-        boxes.append(_rim_box(points, strength > 2.0, cx, cy, r))
+    boxes = [_rim_box(points, strength > 2.0, cx, cy, r) for (points, strength, _, _), (cx, cy, r) in zip(rims, proposals)]
     return np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
 
 
-def shape_features(rgb: np.ndarray, proposals: np.ndarray) -> np.ndarray:
+def shape_features(grad: _Gradients, rims: Sequence[tuple], proposals: np.ndarray) -> np.ndarray:
     """(n, 11) descriptions of the proposals by their shape, free of the photo's size and look:
     the rim's median strength (log), the shares of its angles with a strong and a very strong
     edge, the spread of its radius, its median tangential gradient (log: a real rim has little),
     the lightness spread inside and around it, the inside's lightness against the surround's,
     and the chroma inside, around, and its spread inside (coins are grey metal)."""
-    grad = _Gradients.of(rgb)
     rows = []
-    for cx, cy, r in proposals:
-        _, strength, tangential, steps = _rim(grad, cx, cy, r)
+    for (_, strength, tangential, steps), (cx, cy, r) in zip(rims, proposals):
         inside = [_samples(m, cx + np.outer(INSIDE_RINGS * r, _COS), cy + np.outer(INSIDE_RINGS * r, _SIN)) for m in (grad.lightness, grad.chroma)]
         around = [_samples(m, cx + np.outer(SURROUND_RINGS * r, _COS), cy + np.outer(SURROUND_RINGS * r, _SIN)) for m in (grad.lightness, grad.chroma)]
         rows.append([
@@ -277,12 +271,14 @@ def photo_proposals(photo: np.ndarray, embed: Embed | None, coin_box: Sequence[f
         raise ValueError(f"coin features {features!r}: expected one of {FEATURE_KINDS}")
     rgb, factor = working_image(photo[..., :3])
     proposals = propose(rgb)
-    boxes = rim_boxes(rgb, proposals) / factor
+    grad = _Gradients.of(rgb)
+    rims = [_rim(grad, cx, cy, r) for cx, cy, r in proposals]  # read once: the boxes and the shape share them
+    boxes = rim_boxes(rims, proposals) / factor
     if not len(proposals):
         return labelled_proposals(np.zeros((0, 0)), boxes, coin_box)
     parts = []
     if features in ("shape", "both"):
-        parts.append(shape_features(rgb, proposals))
+        parts.append(shape_features(grad, rims, proposals))
     if features in ("embedding", "both"):
         parts.append(np.asarray(embed(crops(rgb, proposals)), dtype=np.float64))
     return labelled_proposals(np.hstack(parts), boxes, coin_box)

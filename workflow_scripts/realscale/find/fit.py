@@ -137,12 +137,18 @@ def fit_category_on_study(study_npz: str, items_csv: str, l2: float, log: Log = 
     photo_items = table.photo_item.astype(str)
     train = np.array([items.split.get(item) == "train" for item in photo_items])
     categories = items.category.reindex(photo_items[train]).to_numpy()
+    return _category_probe_json(table.photo_feats[train], categories, photo_items[train], l2, "encoder", log)
+
+
+def _category_probe_json(features, categories, items, l2: float, kind: str, log: Log, what: str = "category probe") -> dict:
+    """The probe fitted on the training photos' ``kind`` features, as its JSON, or why not
+    (fewer than two categories); ``what`` names it in the log."""
     if len(set(categories)) < 2:
-        reason = f"the training items show {len(set(categories))} category: nothing to tell apart"
-        log(f"category probe not fitted: {reason}")
+        reason = f"the training photos show {len(set(categories))} category: nothing to tell apart"
+        log(f"{what} not fitted: {reason}")
         return {"model": None, "reason": reason}
-    probe = fit_category_probe(table.photo_feats[train], categories, photo_items[train], l2=l2)
-    log(f"category probe: {len(probe.model.classes)} categories, 'unknown' below p = {probe.min_probability:.3f}; {probe.info}")
+    probe = fit_category_probe(np.asarray(features), categories, items, l2=l2, kind=kind)
+    log(f"{what} ({kind}): {len(probe.model.classes)} categories, 'unknown' below p = {probe.min_probability:.3f}; {probe.info}")
     return probe.to_dict()
 
 
@@ -159,13 +165,7 @@ def fit_category_on_looks(items_csv: str, frames_csv: str, l2: float, log: Log =
             items.append(row.item_id)
         if n % 100 == 0 or n == len(frames):
             log(f"the look of {n}/{len(frames)} training photos")
-    if len(set(categories)) < 2:
-        reason = f"the training photos show {len(set(categories))} category: nothing to tell apart"
-        log(f"category probe not fitted: {reason}")
-        return {"model": None, "reason": reason}
-    probe = fit_category_probe(np.array(features), categories, items, l2=l2, kind="look")
-    log(f"category probe (the masks' look): {len(probe.model.classes)} categories, 'unknown' below p = {probe.min_probability:.3f}; {probe.info}")
-    return probe.to_dict()
+    return _category_probe_json(features, categories, items, l2, "look", log)
 
 
 #: The food finder's training photos at most (a seeded sample): their feature maps are held in
@@ -209,11 +209,6 @@ def _fit_box_category(frames, features, boxes, shapes, with_box, l2: float, log:
     """The category probe on the features of each training photo's food box, as its JSON (saying
     why not, where the photos show fewer than two categories)."""
     categories = frames.category.astype(str).to_numpy()[with_box]
-    if len(set(categories)) < 2:
-        reason = f"the training photos show {len(set(categories))} category: nothing to tell apart"
-        log(f"box category probe not fitted: {reason}")
-        return {"model": None, "reason": reason}
-    x = np.stack([box_feature(features[i], boxes[i], shapes[i]) for i in with_box])
-    probe = fit_category_probe(x, categories, frames.item_id.astype(str).to_numpy()[with_box], l2=l2)
-    log(f"box category probe: {len(probe.model.classes)} categories, 'unknown' below p = {probe.min_probability:.3f}; {probe.info}")
-    return probe.to_dict()
+    x = np.stack([box_feature(features[i], boxes[i], shapes[i]) for i in with_box]) if with_box else np.zeros((0, 0))
+    items = frames.item_id.astype(str).to_numpy()[with_box]
+    return _category_probe_json(x, categories, items, l2, "encoder", log, what="box category probe")
