@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -30,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts")
 from bench_find import annotated_boxes  # noqa: E402
 from realscale.adapters.ecustfd import CATEGORY_NAMES, STEM, read_workbook  # noqa: E402
 from realscale.find.coins import box_iou  # noqa: E402
+from realscale.methods import TWO_PHOTO_METHODS  # noqa: E402
 from realscale.segment.boxes import box_text  # noqa: E402
 
 
@@ -47,6 +47,14 @@ def unseen_top_photos(root: Path, min_shot: int, view: str = "t", split: str = "
     return picked
 
 
+def _put(path: Path, data: bytes | str) -> None:
+    """Write ``data`` to ``path`` unless it holds it already: a staged photo keeps its mtime, so a
+    second run of the benchmark (another ``--configfile``) redoes only what its settings change."""
+    data = data.encode() if isinstance(data, str) else data
+    if not path.is_file() or path.read_bytes() != data:
+        path.write_bytes(data)
+
+
 def stage(run: Path, root: Path, item: str, stem: str, kinds=("bare", "given"), name: str = "", suffix: str = "") -> tuple[str, ...]:
     """Copies of the photo ``stem`` in RUN/inputs/ as ``<kind>_<name><suffix>.jpg``, the
     ``given*`` ones with the annotation's food box, category and coin typed in beside them."""
@@ -57,12 +65,12 @@ def stage(run: Path, root: Path, item: str, stem: str, kinds=("bare", "given"), 
     food_name, food_box = next((n, b[0]) for n, b in boxes.items() if n != "coin")
     for kind in kinds:
         photo = f"{kind}_{name}{suffix}"
-        shutil.copy(root / "JPEGImages" / f"{stem}.JPG", inputs / f"{photo}.jpg")
+        _put(inputs / f"{photo}.jpg", (root / "JPEGImages" / f"{stem}.JPG").read_bytes())
         if kind.endswith("given"):
-            (inputs / f"{photo}.box.txt").write_text(box_text(food_box) + "\n")
-            (inputs / f"{photo}.txt").write_text(CATEGORY_NAMES.get(food_name, food_name) + "\n")
+            _put(inputs / f"{photo}.box.txt", box_text(food_box) + "\n")
+            _put(inputs / f"{photo}.txt", CATEGORY_NAMES.get(food_name, food_name) + "\n")
             if "coin" in boxes:
-                (inputs / f"{photo}.ref.txt").write_text(f"coin_cny_1yuan {box_text(boxes['coin'][0])}\n")
+                _put(inputs / f"{photo}.ref.txt", f"coin_cny_1yuan {box_text(boxes['coin'][0])}\n")
     return tuple(f"{kind}_{name}" for kind in kinds)
 
 
@@ -86,9 +94,9 @@ def stage_mix(run: Path, root: Path, stem: str) -> tuple[str, str, dict]:
     name = re.sub(r"[^A-Za-z0-9]", "", stem)
     boxes = {n: b[0] for n, b in annotated_boxes(root / "Annotations" / f"{stem}.xml").items() if n != "coin"}
     for kind in ("mix", "mixgiven"):
-        shutil.copy(root / "JPEGImages" / f"{stem}.JPG", inputs / f"{kind}_{name}.jpg")
-    (inputs / f"mixgiven_{name}.box.txt").write_text("".join(box_text(b) + "\n" for b in boxes.values()))
-    (inputs / f"mixgiven_{name}.txt").write_text("".join(CATEGORY_NAMES.get(n, n) + "\n" for n in boxes))
+        _put(inputs / f"{kind}_{name}.jpg", (root / "JPEGImages" / f"{stem}.JPG").read_bytes())
+    _put(inputs / f"mixgiven_{name}.box.txt", "".join(box_text(b) + "\n" for b in boxes.values()))
+    _put(inputs / f"mixgiven_{name}.txt", "".join(CATEGORY_NAMES.get(n, n) + "\n" for n in boxes))
     return f"mix_{name}", f"mixgiven_{name}", boxes
 
 
@@ -185,7 +193,7 @@ def main() -> None:
                 "category_right": answer["category"] == CATEGORY_NAMES.get(item.rstrip("0123456789"), item.rstrip("0123456789")),
                 "confident": answer["confident"],
                 "inside": _inside(answer, truth),
-                "two_view": answer.get("method") == "coin_two_view",
+                "two_view": answer.get("method") in TWO_PHOTO_METHODS,
             })
     if mixes:
         truths = {(row.item_id, row.food): row for row in mixed}

@@ -847,3 +847,27 @@ properties:
         type: object
         propertyNames:
           enum: *train_setting_names  # the train settings, as train.methods' above
+      two_photo:
+        description: >
+          A photo with a side photo of the same food beside it (inputs/<name>.side.<ext>), where
+          both show a coin (docs/estimate.md#two-photos-of-one-food).
+        default: {}
+        type: object
+        additionalProperties: false
+        properties:
+          method:
+            description: >
+              coin_two_view: a ridge on the food's coin-scaled extent in both photos (rule
+              coin_two_view_fit); pairwise_two_view_coin: that ridge blended with pairwise_two_view,
+              a model of the estimates' own (rule train_for_estimates) that reads both photos'
+              extents beside the top photo's features.
+            default: coin_two_view
+            enum: [coin_two_view, pairwise_two_view_coin]  # derived: two_photo_methods
+          train:
+            description: >
+              Settings of pairwise_two_view for estimates that differ from estimate.train's (over
+              train's and train.methods'); the default is config/sim2real.yaml's.
+            default: {}
+            type: object
+            propertyNames:
+              enum: *train_setting_names

@@ -9,7 +9,7 @@ sys.path.insert(0, str(Path(workflow.basedir) / "workflow_scripts"))
 from realscale import versions
 from realscale.code_digest import CodeGraph
 from realscale.layout import ID_REGEX
-from realscale.methods import COIN_METHODS
+from realscale.methods import COIN_METHODS, TWO_VIEW_METHODS
 from realscale.plan import make_plan, usable_items_sheet
 from realscale.user_inputs import UNIT_REGEX
 
@@ -151,8 +151,11 @@ def train_settings(wildcards):
 
 
 def estimate_train_settings(wildcards):
-    """The settings of the model estimates use: :func:`train_settings`, then ``estimate.train``."""
-    return {**train_settings(wildcards), **config["estimate"]["train"]}
+    """:func:`train_settings`, then ``estimate.train`` (and ``two_photo.train`` for two views)."""
+    own = config["estimate"]["train"]
+    if wildcards.method in TWO_VIEW_METHODS:
+        own = {**own, **config["estimate"]["two_photo"]["train"]}
+    return {**train_settings(wildcards), **own}
 
 
 def every_mask():

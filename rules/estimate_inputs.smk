@@ -22,6 +22,8 @@ ESTIMATE_METHOD = ESTIMATE["method"]
 # A blend estimates with its learned part's model, and its reference part's fit on this workflow's
 # training photos.
 ESTIMATE_MODEL = BLEND_METHODS.get(ESTIMATE_METHOD, (ESTIMATE_METHOD,))[0]
+# A photo with a side photo: coin_two_view, or pairwise_two_view_coin with a model of its own
+TWO_PHOTO_METHOD = ESTIMATE["two_photo"]["method"]
 
 
 def estimate_photo(wildcards):
@@ -89,16 +91,18 @@ def photo_food_count(photo):
         return len(json.load(handle)["foods"])
 
 
-def estimate_model_files():
+def estimate_model_files(method=ESTIMATE_MODEL, model_dir=ESTIMATE["model_dir"]):
     """The model used for estimates (estimate.method): estimate.model_dir, else the one this workflow
     trains for them (estimate.own_model, with estimate.train's settings), else the main job's.
     """
     own = "for_estimates/" if ESTIMATE["own_model"] else ""
-    folder = (
-        ESTIMATE["model_dir"]
-        or f"results/models/{ENCODER}/{RECON}/{own}{ESTIMATE_MODEL}"
-    )
+    folder = model_dir or f"results/models/{ENCODER}/{RECON}/{own}{method}"
     return {"model": f"{folder}/model.pt", "card": f"{folder}/model.json"}
+
+
+def estimate_scope():
+    """Whose held-out photos calibrate the interval: the estimates' own model's, or the main job's."""
+    return "for_estimates" if ESTIMATE["own_model"] else "main"
 
 
 def two_view_inputs(photo):
@@ -110,6 +114,16 @@ def two_view_inputs(photo):
         "side_mask": f"estimates/work/{side}/mask.png",
         "two_view_fit": "results/models/reference/coin_two_view.json",
     }
+    if TWO_PHOTO_METHOD != "coin_two_view":  # a blend with a learned two-view model
+        learned = BLEND_METHODS[TWO_PHOTO_METHOD][0]
+        files = estimate_model_files(learned, model_dir="")
+        inputs["two_view_model"], inputs["two_view_card"] = (
+            files["model"],
+            files["card"],
+        )
+        inputs["two_view_interval"] = (
+            f"results/intervals/{ENCODER}/{RECON}/{estimate_scope()}/{TWO_PHOTO_METHOD}.json"
+        )
     ref_file = given_files(side).get("ref")
     if ref_file:
         inputs["side_ref_file"] = ref_file
@@ -124,9 +138,8 @@ def estimate_interval_file():
     if ESTIMATE["model_dir"]:
         path = Path(ESTIMATE["model_dir"]) / "interval.json"
         return {"interval": str(path)} if path.is_file() else {}
-    scope = "for_estimates" if ESTIMATE["own_model"] else "main"
     return {
-        "interval": f"results/intervals/{ENCODER}/{RECON}/{scope}/{ESTIMATE_METHOD}.json"
+        "interval": f"results/intervals/{ENCODER}/{RECON}/{estimate_scope()}/{ESTIMATE_METHOD}.json"
     }
 
 

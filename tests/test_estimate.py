@@ -338,17 +338,24 @@ def test_estimates_of_fresh_photos(tmp_path):
     assert "Nothing to be done" in rerun.stdout + rerun.stderr
 
 
-def test_estimates_use_the_main_jobs_model_when_asked(tmp_path):
-    def planned(name: str, estimate: dict) -> dict[str, int]:
+def test_estimates_plan_their_own_models_or_the_main_jobs_and_a_side_photos_chain(tmp_path):
+    def planned(name: str, estimate: dict, photos=("lunch",)) -> dict[str, int]:
         workdir = make_workdir(tmp_path / name, {"evaluate": {"extra_recons": []}, "estimate": estimate})
         (workdir / "inputs").mkdir(exist_ok=True)
-        Image.fromarray(np.full((64, 64, 3), 128, np.uint8)).save(workdir / "inputs/lunch.png")
+        for photo in photos:
+            Image.fromarray(np.full((64, 64, 3), 128, np.uint8)).save(workdir / f"inputs/{photo}.png")
         return dry_run_jobs(workdir, "estimates/lunch.json")
 
     main = planned("main", {"own_model": False})
     assert "train_for_estimates" not in main and main["train"] == 1
-    own = planned("own", {})
-    assert own["train_for_estimates"] == 1 and "train" not in own
+    own = planned("own", {"two_photo": {"method": "pairwise_two_view_coin"}}, photos=("lunch", "lunch.side"))
+    assert "train" not in own
+    # the side photo is prepared, segmented and searched for a coin, but not reconstructed
+    assert own["estimate_prepare"] == 2 and own["estimate_segment"] == 2 and own["estimate_find"] == 2
+    assert own["estimate_reconstruct"] == 1 and own["coin_two_view_fit"] == 1
+    # pairwise_geom and pairwise_two_view for estimates, each with its interval from its blend's CV
+    assert own["train_for_estimates"] == 2 and own["cross_validate_for_estimates"] == 2
+    assert own["cross_validate_blend_for_estimates"] == 2 and own["calibrate_interval"] == 2
 
 
 GEOM_VIEWS = 4
@@ -437,3 +444,41 @@ def test_a_blend_averages_the_model_with_the_coin_prior_where_the_photo_shows_a_
     alone = answer(None, "pairwise_geom_coin")
     assert alone["parts"]["coin_prior"] is None
     assert alone["volume_ml"] == pytest.approx(answer(None, None)["volume_ml"])
+
+
+def test_a_two_view_model_reads_both_photos_cues_and_its_categorys_prior(tmp_path):
+    from realscale.cues import with_prior_cue
+    from realscale.estimate.answer import learned_volume
+    from realscale.extents import TWO_VIEW_CUE_NAMES
+    from realscale.priors import CategoryPriors
+    from realscale.references import geom_cues
+    from realscale.scale_model import PairData, ScaleMLP, ScaleModel, input_dim, load_model, predict_scale, save_model
+    from realscale.two_view import TwoViewAnswer
+
+    inputs = _geometric_model_inputs(tmp_path)
+    n_cues = len(GEOM_CUE_NAMES) + len(TWO_VIEW_CUE_NAMES) + 1  # the photo's, its item's, log V_prior
+    torch.manual_seed(2)
+    net = ScaleMLP(input_dim("pairwise_two_view", 8), (16, 8), -2.0, 2.0, geom_dim=n_cues)
+    priors = CategoryPriors({"apple": 150.0, "pear": 300.0}, 200.0)
+    save_model(ScaleModel(net=net, method="pairwise_two_view", feat_dim=8, geom_dim=n_cues, priors=priors), tmp_path / "two.pt")
+    two = EstimateInputs(**{**inputs.__dict__, "model": str(tmp_path / "two.pt")})
+    coin = Reference(name="coin_cny_1yuan", box="10,10,30,30", size_m=0.025)
+    cues = np.linspace(0.5, 1.5, len(TWO_VIEW_CUE_NAMES)).astype(np.float32)
+    apple = learned_volume(two, coin, np.arange(GEOM_VIEWS), "apple", cues)
+    # by hand: the photo's cues, then its item's, then log V_prior; the volume is v_hat x V_prior
+    geom = np.hstack([geom_cues(two.mask, None, coin.box, coin.size_m), cues])[None]
+    data = PairData(np.load(two.photo_feature)[None], np.load(two.render_feature)[None], np.zeros(1, np.int64),
+                    np.full(1, np.nan, np.float32), geom=geom)
+    v_hat = predict_scale(load_model(two.model), with_prior_cue(data, [150.0]), [0], np.arange(GEOM_VIEWS))[0][0]
+    assert apple == pytest.approx(float(v_hat) * 150.0, rel=1e-5)
+    assert learned_volume(two, coin, np.arange(GEOM_VIEWS), "pear", cues) != pytest.approx(apple)  # the prior counts
+    assert learned_volume(two, coin, np.arange(GEOM_VIEWS), "apple", cues * 2) != pytest.approx(apple)  # so do the cues
+    # the answer takes the two-photo volume, and keeps every part
+    card = {"method": "pairwise_geom", "encoder": "efficientnet-lite0"}
+    side = TwoViewAnswer(90.0, method="pairwise_two_view_coin", parts={"pairwise_two_view": 81.0, "coin_two_view": 100.0})
+    answer = estimate_photo("lunch", inputs, card, "apple", FOODS, np.arange(GEOM_VIEWS), str(tmp_path / "lunch.json"),
+                            str(tmp_path / "lunch.glb"), log=lambda *_: None, reference=coin, two_view=side, plausibility=False)
+    assert answer["volume_ml"] == 90.0 and answer["method"] == "pairwise_two_view_coin"
+    assert set(answer["parts"]) == {"pairwise_geom", "pairwise_two_view", "coin_two_view"}
+    assert answer["v_hat"] == pytest.approx(90.0 / 4.0)  # the mesh is scaled to it (V_recon 4)
+

@@ -7,7 +7,9 @@ import pandas as pd
 import pytest
 
 from realscale.interval import (
+    CONFIDENT_ERROR,
     CONFIDENT_MAX_RATIO,
+    confident_max_ratio,
     answer_interval,
     conformal_quantile,
     coverage,
@@ -67,13 +69,28 @@ def test_the_answer_takes_its_sources_interval_and_is_confident_only_when_it_is_
     ratio = bare["interval_ml"][1] / bare["interval_ml"][0]
     assert ratio == pytest.approx(math.exp(1.0), rel=1e-2) and ratio > CONFIDENT_MAX_RATIO
     assert "(no reference)" in bare["interval_basis"]
-    assert not bare["confident"] and "spans more than a factor 2.25" in bare["warnings"][0]
+    assert not bare["confident"] and "spans more than a factor 1.62" in bare["warnings"][0]
     typical = answer_interval(calibration, 100.0, "typical portion", with_reference=False)
     assert typical["interval_ml"][1] == round(100 * math.exp(0.6), 1) and "typical_portion" in typical["interval_basis"]
     two_view = with_interval({**base, "method": "coin_two_view"}, {**calibration, "two_view": {"level": 0.8, "all": {"photos": 30, "log_q": 0.15}}})
     assert two_view["interval_ml"][1] == round(100 * math.exp(0.15), 1) and "coin_two_view" in two_view["interval_basis"]
+    # the learned two-photo blend takes its held-out photos whose two views both showed a coin
+    blend_fit = {"level": 0.8, "all": {"photos": 60, "log_q": 0.5}, "reference": {"photos": 24, "log_q": 0.2},
+                 "no_reference": {"photos": 36, "log_q": 0.7}}
+    learned = with_interval({**base, "method": "pairwise_two_view_coin"}, {**calibration, "two_view": blend_fit})
+    assert learned["interval_ml"][1] == round(100 * math.exp(0.2), 1)
+    assert "pairwise_two_view_coin's held-out training photos: 24 photos" in learned["interval_basis"]
     uncalibrated = with_interval(base, None)
     assert uncalibrated["interval_ml"] is None and not uncalibrated["confident"]
     assert "interval.json" in uncalibrated["warnings"][0]
     warned = with_interval({**base, "warnings": ["no plate"], "parts": {"pairwise_geom": 1.0, "coin_prior": 1.0}}, calibration)
     assert not warned["confident"] and warned["warnings"] == ["no plate"]  # narrow, but warned before
+
+
+def test_a_confident_interval_is_one_whose_errors_average_at_most_15_percent():
+    # log errors whose mean size is 15%: their 80% interval spans the confident limit
+    s = CONFIDENT_ERROR / math.sqrt(2 / math.pi)
+    errors = np.random.default_rng(0).normal(0.0, s, 200_000)
+    assert np.abs(errors).mean() == pytest.approx(CONFIDENT_ERROR, rel=0.01)
+    assert math.exp(2 * conformal_quantile(np.abs(errors))) == pytest.approx(CONFIDENT_MAX_RATIO, rel=0.01)
+    assert confident_max_ratio(0.10) < CONFIDENT_MAX_RATIO < confident_max_ratio(0.20)

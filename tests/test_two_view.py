@@ -10,8 +10,8 @@ from PIL import Image
 
 from realscale.baselines import TwoViewFit, _ridge_fit
 from realscale.estimate.given import Reference
-from realscale.extents import REFERENCE_FEATURES, TWO_VIEWS
-from realscale.two_view import side_photo_volume, two_view_volume
+from realscale.extents import REFERENCE_FEATURES, TWO_VIEW_CUE_NAMES, TWO_VIEWS, two_view_cues
+from realscale.two_view import item_cues, side_photo_volume, two_view_volume
 
 COIN = 0.025  # m
 PX_PER_M = 4000.0  # the photos' scale: the coin is 100 px across
@@ -74,3 +74,31 @@ def test_without_a_coin_in_either_photo_or_a_fit_the_side_photo_is_not_used_and_
     assert answer is None and "2 foods" in warnings[0]
     answer, warnings = side_photo_volume(fit.to_dict(), "apple", top, _coin(), side, _coin())
     assert answer.volume_ml > 0 and warnings == []
+
+
+def test_the_learned_two_view_part_reads_the_cues_its_training_items_had_and_is_blended(tmp_path):
+    fit = _fit()
+    top, side = _mask(tmp_path, "top", 0.08, 0.06), _mask(tmp_path, "side", 0.08, 0.05)
+    cues = item_cues(top, _coin(), side, _coin(300, 200))
+    # the same row as a training item of two photos gets (extents.two_view_cues), both views shown
+    frames = pd.DataFrame({"item_id": ["a", "a"], "frame_id": ["f0", "f1"], "view": ["top", "side"], "ref_object": "coin_cny_1yuan",
+                           "ref_box": [_coin().box, _coin(300, 200).box], "ref_size_m": COIN})
+    training = two_view_cues(frames, {("a", "f0"): top, ("a", "f1"): side})
+    np.testing.assert_allclose(cues, training[0])
+    assert cues.shape == (len(TWO_VIEW_CUE_NAMES),) and cues[TWO_VIEW_CUE_NAMES.index("top_shown")] == 1.0
+    assert cues[TWO_VIEW_CUE_NAMES.index("side_shown")] == 1.0
+    seen = []
+
+    def learned(row):
+        seen.append(row)
+        return 50.0
+
+    answer, warnings = side_photo_volume(fit.to_dict(), "apple", top, _coin(), side, _coin(300, 200), learned=learned)
+    ridge = two_view_volume(fit, "apple", top, _coin(), side, _coin(300, 200)).volume_ml
+    np.testing.assert_allclose(seen[0], cues)
+    assert answer.method == "pairwise_two_view_coin" and warnings == []
+    assert answer.parts == {"pairwise_two_view": 50.0, "coin_two_view": pytest.approx(ridge)}
+    assert answer.volume_ml == pytest.approx(math.sqrt(50.0 * ridge))
+    # without a coin in the side photo neither part is used
+    answer, warnings = side_photo_volume(fit.to_dict(), "apple", top, _coin(), side, None, learned=learned)
+    assert answer.volume_ml is None and len(seen) == 1 and "side photo is not used" in warnings[0]

@@ -5,7 +5,10 @@ from realscale.worker import hand_over
 hand_over(snakemake)  # into the run's warm worker, if it has one, before the heavy imports
 
 from realscale import logs
-from realscale.estimate.answer import EstimateInputs, check_model_card, estimate_photo
+from dataclasses import replace
+from functools import partial
+
+from realscale.estimate.answer import EstimateInputs, check_model_card, estimate_photo, learned_volume
 from realscale.estimate.figure import estimate_figure
 from realscale.find.food import mask_quality, photo_foods
 from realscale.find.given_or_found import food_category, scale_object
@@ -43,6 +46,7 @@ with logs.reported_errors(log):
         reference_fit=inputs.get("reference_fit", ""),
     )
     original_size, photo_size = read_json(inputs.meta)["original_size"], image_size(inputs.photo)
+    view_idx = inference_view_indices(params.render, params.views)
     references = load_references(inputs.references)
     scale = scale_object(
         inputs.get("ref_file"),
@@ -55,15 +59,20 @@ with logs.reported_errors(log):
         card_object=params.card_object,
     )
     two_view, two_view_warnings = None, []
-    if "side_mask" in inputs.keys():  # a side photo of the food: coin_two_view, where both show a coin
+    if "side_mask" in inputs.keys():  # a side photo of the food: estimate.two_photo.method, where both show a coin
         side_scale = scale_object(
             inputs.get("side_ref_file"), inputs.get("side_coins"), references, params.coin_object,
             read_json(inputs.side_meta)["original_size"], image_size(inputs.side_photo),
         )
         two_view_fit = read_json(inputs.two_view_fit, "coin_two_view fit")
+        learned = None
+        if "two_view_model" in inputs.keys():  # pairwise_two_view_coin: a learned two-view model too
+            check_model_card(inputs.two_view_card, expected, params.render, "pairwise_two_view")
+            # its volume from the food's cues of both photos (two_view.item_cues)
+            learned = partial(learned_volume, replace(files, model=inputs.two_view_model), scale.reference, view_idx, category.name)
         two_view, two_view_warnings = side_photo_volume(
             two_view_fit, category.name, inputs.mask, scale.reference, inputs.side_mask, side_scale.reference,
-            foods_in_photo=len(inputs.get("others", [])) + 1,
+            foods_in_photo=len(inputs.get("others", [])) + 1, learned=learned,
         )
     quality = mask_quality(load_image(inputs.mask, mode="L") > 127)
     for problem in quality.problems:
@@ -74,13 +83,13 @@ with logs.reported_errors(log):
         card,
         category.name,
         load_foods(inputs.foods),
-        inference_view_indices(params.render, params.views),
+        view_idx,
         snakemake.output.answer,
         snakemake.output.mesh,
         log=log.info,
         reference=scale.reference,
         blend=params.method if params.method != params.model_method else None,
-        two_view_ml=two_view.volume_ml if two_view else None,
+        two_view=two_view,
         extra={
             "food_found": {k: v for k, v in food.items() if k != "plate"},
             "plate": food.get("plate"),
@@ -96,7 +105,10 @@ with logs.reported_errors(log):
     )
     calibration = read_json(inputs.interval, "interval calibration") if "interval" in inputs.keys() else None
     if calibration is not None and two_view and two_view.volume_ml:
-        calibration["two_view"] = two_view_fit["interval"]
+        calibration["two_view"] = (
+            read_json(inputs.two_view_interval, "two-photo interval calibration")["model"]
+            if two_view.method != "coin_two_view" else two_view_fit["interval"]
+        )
     answer = with_interval(answer, calibration)
     log.info("%s: %s interval %s mL (%s)", snakemake.wildcards.name, f"{answer['interval_level']:.0%}", answer["interval_ml"], answer["interval_basis"])
     others = [read_json(path, "another food's estimate") for path in inputs.get("others", [])]

@@ -14,13 +14,14 @@ from typing import Callable
 from . import versions
 from .adapters import available_adapters
 from .io import write_text
-from .methods import ESTIMATE_METHODS, LEARNED_METHODS, TABLE, docs_table
+from .methods import ESTIMATE_METHODS, LEARNED_METHODS, TABLE, TWO_PHOTO_METHODS, docs_table
 
 #: A config/schema.yaml line ``enum: [...]  # derived: <list>`` carries this list as its enum.
 SCHEMA_LISTS: dict[str, tuple[str, ...]] = {
     "learned_methods": LEARNED_METHODS,
     "methods": tuple(m.name for m in TABLE),
     "estimate_methods": ESTIMATE_METHODS,
+    "two_photo_methods": TWO_PHOTO_METHODS,
     "adapters": tuple(available_adapters()),
     "adapters_or_empty": ('""', *available_adapters()),
     "encoders": tuple(versions.ENCODERS),

@@ -16,19 +16,37 @@ on real photos) the coverage is measured, not promised.
 from __future__ import annotations
 
 import math
+from statistics import NormalDist
 from typing import Mapping
 
 import numpy as np
 import pandas as pd
 
+from .methods import TWO_PHOTO_METHODS
+
 #: The share of held-out photos that the interval is calibrated to hold.
 LEVEL = 0.8
 #: A stratum (photos with or without a reference object) needs this many photos of its own.
 MIN_PHOTOS = 20
-#: An answer is confident only where its interval spans at most this factor (hi / lo), and it
-#: has no warning: 1.5 squared, an interval within a factor 1.5 either way (67-150 mL for 100 mL).
-#: On synthfood's held-out photos, the embedded model's coin photos span 2.09 and the others 3.29.
-CONFIDENT_MAX_RATIO = 2.25
+#: The mean error that a confident answer's interval may imply: 15%.
+CONFIDENT_ERROR = 0.15
+
+
+def confident_max_ratio(error: float = CONFIDENT_ERROR, level: float = LEVEL) -> float:
+    """The widest interval (hi / lo) whose calibrated errors average at most ``error``.
+
+    For log errors e ~ N(0, s^2), the interval's half-width in log space is q = z s, with z the
+    standard normal's (1 + level) / 2 quantile, and E|e| = s sqrt(2 / pi): E|e| = q sqrt(2 / pi) / z
+    (0.62 q at 80%). E|e| <= error gives q <= error z / sqrt(2 / pi), and hi / lo = e^(2q).
+    """
+    z = NormalDist().inv_cdf((1.0 + level) / 2.0)
+    return math.exp(2.0 * error * z / math.sqrt(2.0 / math.pi))
+
+
+#: An answer is confident only where its interval spans at most this factor (hi / lo), about
+#: 1.62 (a factor 1.27 either way: 79-127 mL for 100 mL), and it has no warning. Its interval's
+#: held-out errors then average 15% or less.
+CONFIDENT_MAX_RATIO = confident_max_ratio()
 
 
 def conformal_quantile(residuals: np.ndarray, level: float = LEVEL) -> float:
@@ -89,13 +107,15 @@ def _q(stratum: Mapping) -> float:
 def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_reference: bool, method: str = "") -> dict:
     """The interval of an answer of ``volume_ml`` whose ``volume_source`` is ``source``, of
     ``method``, from the calibration (``{"model": fit, "typical_portion": fit}``, and
-    ``"two_view"``: coin_two_view's fit for a two-photo answer)."""
+    ``"two_view"``: the two-photo method's fit for a two-photo answer)."""
     if source == "typical portion":
         fit, stratum = calibration["typical_portion"], "all"
         basis = "the typical_portion baseline's held-out photos"
-    elif method == "coin_two_view" and "two_view" in calibration:
-        fit, stratum = calibration["two_view"], "all"
-        basis = "coin_two_view's held-out training items"
+    elif method in TWO_PHOTO_METHODS and "two_view" in calibration:
+        # coin_two_view's fit is per item; pairwise_two_view_coin's photos with both views blended
+        fit = calibration["two_view"]
+        stratum = "reference" if "reference" in fit else "all"
+        basis = f"{method}'s held-out training " + ("items" if method == "coin_two_view" else "photos")
     else:
         fit = calibration["model"]
         stratum = ("reference" if with_reference else "no_reference") if "reference" in fit else "all"
@@ -137,7 +157,7 @@ def with_interval(answer: Mapping, calibration: Mapping | None) -> dict:
     elif not narrow_enough(interval):
         warnings.append(
             f"the {found['interval_level']:.0%} interval, {interval[0]:.0f}-{interval[1]:.0f} mL, spans more than a "
-            f"factor {CONFIDENT_MAX_RATIO:g}"
+            f"factor {CONFIDENT_MAX_RATIO:.2f}, the spread of errors that average over {CONFIDENT_ERROR:.0%}"
         )
     out["warnings"], out["confident"] = warnings, not warnings
     return out

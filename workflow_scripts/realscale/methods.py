@@ -31,6 +31,7 @@ class Method:
     needs: tuple[str, ...] = ()  # NEEDS; a blend needs what its reference part needs
     parts: tuple[str, str] = ()  # blend: (learned method, reference baseline), averaged in log space
     estimates: bool = False  # offered as estimate.method for a user's photo
+    two_photos: bool = False  # offered as estimate.two_photo.method for a photo with a side photo
     upper_bound: bool = False  # sees what a user would not have; tables flag it
     paper: bool = False  # the paper's own method or baseline; the others are extensions
 
@@ -62,7 +63,7 @@ TABLE: tuple[Method, ...] = (
            needs=("coin",)),
     Method("coin_ridge", "baseline", "a ridge on the coin-scaled mask extent", needs=("coin",)),
     Method("coin_two_view", "baseline", "a ridge on the coin-scaled extent of an item's top and side photos",
-           needs=("coin", "two_views")),
+           needs=("coin", "two_views"), two_photos=True),
     Method("plate_prior_nominal", "baseline", "the reconstruction scaled by a plate of median size",
            needs=("plate",), paper=True),
     Method("plate_prior_true", "baseline", "the reconstruction scaled by the true plate size",
@@ -70,7 +71,7 @@ TABLE: tuple[Method, ...] = (
     Method("pairwise_geom_coin", "blend", "pairwise_geom blended with coin_prior (pairwise_geom without a coin)",
            parts=("pairwise_geom", "coin_prior"), estimates=True),
     Method("pairwise_two_view_coin", "blend", "pairwise_two_view blended with coin_two_view",
-           parts=("pairwise_two_view", "coin_two_view"), needs=("coin", "two_views")),
+           parts=("pairwise_two_view", "coin_two_view"), needs=("coin", "two_views"), two_photos=True),
 )
 BY_NAME: dict[str, Method] = {m.name: m for m in TABLE}
 
@@ -105,6 +106,8 @@ BASELINE_METHODS = names("baseline")
 BLEND_METHODS: dict[str, tuple[str, str]] = {m.name: m.parts for m in TABLE if m.kind == "blend"}
 #: What estimate.method may be.
 ESTIMATE_METHODS = tuple(m.name for m in TABLE if m.estimates)
+#: What estimate.two_photo.method may be: the estimate of a food from its top and side photos.
+TWO_PHOTO_METHODS = tuple(m.name for m in TABLE if m.two_photos)
 UPPER_BOUND_METHODS = tuple(m.name for m in TABLE if m.upper_bound)
 
 

@@ -1,25 +1,34 @@
 """One food from two photos: the top photo and a side photo (``<name>.side.<ext>``), each scaled
 by the coin in it, give coin_two_view's volume (:class:`baselines.TwoViewFit`), fitted on the
-training items that have both views. Its figures on ECUSTFD, whose every food is shot from the
-top and from the side, are in docs/datasets.md.
+training items that have both views. With ``estimate.two_photo.method: pairwise_two_view_coin``
+that volume is blended with pairwise_two_view's, the learned model that reads the two photos'
+coin-scaled extents beside the top photo's features. Their figures on ECUSTFD, whose every food
+is shot from the top and from the side, are in docs/datasets.md.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import pandas as pd
 
 from .baselines import TwoViewFit
+from .blend import geometric_blend
 from .estimate.given import Reference
-from .extents import REFERENCE_FEATURES, reference_scaled_extents, view_means
+from .extents import REFERENCE_FEATURES, TWO_VIEWS, reference_scaled_extents, two_view_cues, view_means
+
+#: A learned two-view model's volume (mL) of the food from its two photos' cues (TWO_VIEW_CUE_NAMES).
+LearnedVolume = Callable[[np.ndarray], float]
 
 
 @dataclass(frozen=True)
 class TwoViewAnswer:
     volume_ml: float | None  # None: the two photos do not give one, ``reason`` says why
     reason: str = ""
+    method: str = "coin_two_view"
+    parts: dict | None = None  # the blend's parts (pairwise_two_view_coin)
 
 
 def _extent(mask_png: str, reference: Reference | None, view: str) -> dict | None:
@@ -43,15 +52,37 @@ def two_view_volume(fit, category: str, top_mask: str, top_reference: Reference 
     return TwoViewAnswer(float(fit.predict(table, [category])[0]))
 
 
+def item_cues(top_mask: str, top_reference: Reference, side_mask: str, side_reference: Reference) -> np.ndarray:
+    """The food's TWO_VIEW_CUE_NAMES from its two photos, as pairwise_two_view's training items
+    have them (``extents.two_view_cues``)."""
+    frames = pd.DataFrame([
+        {"item_id": "photo", "frame_id": view, "view": view, "ref_object": ref.name, "ref_box": ref.box, "ref_size_m": ref.size_m}
+        for view, ref in zip(TWO_VIEWS, (top_reference, side_reference))
+    ])
+    return two_view_cues(frames, {("photo", "top"): top_mask, ("photo", "side"): side_mask})[0]
+
+
+def with_learned(answer: TwoViewAnswer, learned_ml: float) -> TwoViewAnswer:
+    """pairwise_two_view_coin: the learned two-view volume and coin_two_view's, blended as in
+    the evaluated method (:func:`blend.geometric_blend`)."""
+    ml = float(geometric_blend(learned_ml, answer.volume_ml))
+    return TwoViewAnswer(ml, method="pairwise_two_view_coin", parts={"pairwise_two_view": learned_ml, "coin_two_view": answer.volume_ml})
+
+
 def side_photo_volume(
     fit_json: dict, category: str, top_mask: str, top_reference: Reference | None, side_mask: str,
-    side_reference: Reference | None, foods_in_photo: int = 1,
+    side_reference: Reference | None, foods_in_photo: int = 1, learned: LearnedVolume | None = None,
 ) -> tuple[TwoViewAnswer | None, list[str]]:
-    """coin_two_view's answer for a photo with a side photo (None where it is not used), and the
-    warnings that say why not: several foods on the top photo, no fit, or a coin missing."""
+    """The two-photo answer for a photo with a side photo (None where it is not used), and the
+    warnings that say why not: several foods on the top photo, no fit, or a coin missing.
+    coin_two_view's, or blended with ``learned``'s volume from the two photos' cues where given."""
     if foods_in_photo > 1:
         return None, [f"the side photo is not used: the photo shows {foods_in_photo} foods"]
     if fit_json.get("model", "") is None:
         return None, [f"the side photo is not used: coin_two_view is not fitted ({fit_json['reason']})"]
     answer = two_view_volume(TwoViewFit.from_dict(fit_json), category, top_mask, top_reference, side_mask, side_reference)
-    return answer, ([] if answer.volume_ml is not None else [f"the side photo is not used: {answer.reason}"])
+    if answer.volume_ml is None:
+        return answer, [f"the side photo is not used: {answer.reason}"]
+    if learned is not None:
+        answer = with_learned(answer, learned(item_cues(top_mask, top_reference, side_mask, side_reference)))
+    return answer, []

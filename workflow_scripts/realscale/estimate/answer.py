@@ -5,20 +5,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 import numpy as np
+import pandas as pd
 
 from ..blend import WEIGHT, geometric_blend
+from ..cues import with_prior_cue
 from ..errors import ConfigError
 from ..io import load_image, load_npy, read_json, write_json
 from ..methods import BLEND_METHODS
 from ..plausible import plausible_volume
-from ..priors import ReferencePriors, reference_metric_ml
+from ..priors import ReferencePriors, prior_volumes, reference_metric_ml
 from ..references import geom_cues
 from ..real_scale_mesh import write_real_scale_mesh
-from ..scale_model import PairData, load_model, predict_scale
+from ..scale_model import PairData, load_model, predict_scale, scaled_volumes, uses_prior
 from .given import Reference
+
+if TYPE_CHECKING:  # the answer only reads a TwoViewAnswer's fields
+    from ..two_view import TwoViewAnswer
 
 Log = Callable[[str], None]
 
@@ -93,7 +98,7 @@ class EstimateInputs:
 def estimate_photo(
     name: str, inputs: EstimateInputs, card: Mapping, category: str, foods: Mapping, view_idx: np.ndarray,
     out_json: str, out_glb: str, log: Log = print, reference: Reference | None = None, blend: str | None = None,
-    two_view_ml: float | None = None, extra: Mapping | None = None, extra_warnings: Sequence[str] = (),
+    two_view: "TwoViewAnswer | None" = None, extra: Mapping | None = None, extra_warnings: Sequence[str] = (),
     plausibility: bool = True, mask_problems: Sequence[str] = (), category_guessed: bool = False,
 ) -> dict:
     """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
@@ -101,9 +106,9 @@ def estimate_photo(
     ``card``: the model's ``model.json`` (:func:`check_model_card`). A model with geometric cues
     reads them from the food mask, the plate mask and the ``reference`` object. A ``blend``
     (``methods.BLEND_METHODS``) averages the model's volume in log space with its reference part's
-    (``inputs.reference_fit``) where there is a reference object. ``two_view_ml``, coin_two_view's
-    volume from a side photo too (:mod:`realscale.two_view`), takes the one-photo volume's place;
-    ``parts`` keeps them all. ``extra`` keys are added to the answer, ``extra_warnings`` to its
+    (``inputs.reference_fit``) where there is a reference object. ``two_view``, the volume from a
+    side photo too (:mod:`realscale.two_view`), takes the one-photo volume's place; ``parts``
+    keeps them all. ``extra`` keys are added to the answer, ``extra_warnings`` to its
     warnings. With ``plausibility``, nothing of known size or a failed mask check
     (``mask_problems``) gives the typical portion, and a volume outside the category's plausible
     range its nearest end (:mod:`realscale.plausible`), unless ``category_guessed`` by a probe of
@@ -112,8 +117,8 @@ def estimate_photo(
     volume = Volume(seen.volume_ml, seen.std_ml, blend or card.get("method"))
     if blend:
         volume = _blended(name, blend, volume, seen, inputs, category, reference, log)
-    if two_view_ml is not None:
-        volume = _with_side_photo(name, volume, two_view_ml, log)
+    if two_view is not None and two_view.volume_ml is not None:
+        volume = _with_side_photo(name, volume, two_view, log)
     has_scale_cue = seen.plate_found or reference is not None
     warnings = [*extra_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None, category_guessed)]
     model_ml = volume.ml
@@ -186,7 +191,11 @@ class Volume:
     correction: str | None = None  # whose correction a blend's reference part took
 
 
-def _model_volume(inputs: EstimateInputs, reference: Reference | None, view_idx: np.ndarray) -> SeenVolume:
+def _model_volume(inputs: EstimateInputs, reference: Reference | None, view_idx: np.ndarray, category: str = "",
+                  item_cues: np.ndarray | None = None) -> SeenVolume:
+    """The model's volume of the photo. A two-view model reads ``item_cues`` (the food's
+    ``extents.TWO_VIEW_CUE_NAMES`` from its two photos) after the photo's own cues, and a
+    prior-relative one the log of its ``category``'s prior last, as at training (``cues``)."""
     model = load_model(inputs.model)
     photo = load_npy(inputs.photo_feature, (model.feat_dim,))
     renders = load_npy(inputs.render_feature, (None, model.feat_dim))
@@ -198,6 +207,8 @@ def _model_volume(inputs: EstimateInputs, reference: Reference | None, view_idx:
         plate = inputs.plate_mask if plate_found else None
         box, size_m = (reference.box, reference.size_m) if reference else (None, None)
         geom = geom_cues(inputs.mask, plate, box, size_m)[None, :]
+        if item_cues is not None:
+            geom = np.hstack([geom, np.asarray(item_cues, dtype=np.float32)[None, :]])
     data = PairData(
         photo_feats=photo[None, :],
         render_feats=renders[None, :, :],
@@ -205,8 +216,13 @@ def _model_volume(inputs: EstimateInputs, reference: Reference | None, view_idx:
         target=np.full(1, np.nan, dtype=np.float32),
         geom=geom,
     )
+    prior_ml = None
+    if uses_prior(model.method):
+        prior_ml = prior_volumes(model.priors, pd.DataFrame({"category": [category]}), geom)
+        data = with_prior_cue(data, prior_ml)
     v_hat, v_std = predict_scale(model, data, [0], view_idx)
-    return SeenVolume(float(v_hat[0] * v_recon), float(v_std[0] * v_recon), v_recon, geom, plate_found,
+    base = float(scaled_volumes(model.method, [1.0], [v_recon], prior_ml)[0])  # mL per unit of v_hat
+    return SeenVolume(float(v_hat[0] * base), float(v_std[0] * base), v_recon, geom, plate_found,
                       reconstruction.get("backend"))
 
 
@@ -234,12 +250,21 @@ def _blended(name: str, blend: str, volume: Volume, seen: SeenVolume, inputs: Es
     return Volume(ml, std_ml, volume.method, parts, correction)
 
 
-def _with_side_photo(name: str, volume: "Volume", two_view_ml: float, log: Log) -> "Volume":
-    """coin_two_view's volume from the top and the side photo, each scaled by its coin, in place of the one-photo volume."""
-    log(f"{name}: coin_two_view {two_view_ml:.1f} mL from the top and the side photo, in place of "
+def _with_side_photo(name: str, volume: Volume, two_view: "TwoViewAnswer", log: Log) -> Volume:
+    """The two-photo volume (coin_two_view's, or its blend with the learned two-view model's) in
+    place of the one-photo volume."""
+    ml = two_view.volume_ml
+    log(f"{name}: {two_view.method} {ml:.1f} mL from the top and the side photo, in place of "
         f"{volume.method} {volume.ml:.1f} mL")
-    parts = {**(volume.parts or {volume.method: volume.ml}), "coin_two_view": two_view_ml}
-    return Volume(two_view_ml, volume.std_ml * two_view_ml / volume.ml, "coin_two_view", parts, volume.correction)
+    parts = {**(volume.parts or {volume.method: volume.ml}), **(two_view.parts or {two_view.method: ml})}
+    return Volume(ml, volume.std_ml * ml / volume.ml, two_view.method, parts, volume.correction)
+
+
+def learned_volume(inputs: EstimateInputs, reference: Reference | None, view_idx: np.ndarray, category: str,
+                   item_cues: np.ndarray) -> float:
+    """A two-view model's volume (mL) of the photo of ``inputs`` (whose ``model`` it is), with
+    its food's ``item_cues`` from both photos."""
+    return _model_volume(inputs, reference, view_idx, category, item_cues).volume_ml
 
 
 def _log_answer(name: str, answer: Mapping, log: Log) -> None:
