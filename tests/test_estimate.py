@@ -267,6 +267,8 @@ def test_estimates_of_fresh_photos(tmp_path):
     (inputs / "lunch_apple.txt").write_text("apple\ncheese\n")
     (inputs / "lunch_apple.ref.txt").write_text("coin_cny_1yuan 10,10,30,30\n")  # blended with coin_prior
     truth["lunch_apple~2"] = truth["snack_cheese"]
+    # a side photo of the cheese joins it as a second view (here the same shot)
+    shutil.copy(inputs / "snack_cheese.png", inputs / "snack_cheese.side.png")
 
     snakemake(workdir, "-j2", "estimates/all.csv")
     table = pd.read_csv(workdir / "estimates/all.csv")
@@ -333,6 +335,10 @@ def test_estimates_of_fresh_photos(tmp_path):
     assert apple["total"]["volume_ml"] == pytest.approx(apple["volume_ml"] + second["volume_ml"], abs=0.2)
     assert "foods" not in second and "foods" not in cheese
     assert (cheese["kcal"] is None) == (cheese["category"] == "") and (cheese["kcal"] is not None or cheese["kcal_reason"])
+    # the side photo had its own chain, but the tiny run's items have one photo each: no two-view fit
+    assert (workdir / "estimates/work/snack_cheese.side/mask.png").is_file()
+    assert cheese["side_photo"]["used"] is False and cheese["method"] == "pairwise_geom_coin"
+    assert any("side photo is not used: coin_two_view is not fitted" in w for w in cheese["warnings"])
     # photos already estimated are not redone
     rerun = snakemake(workdir, "-n", "estimates/all.csv")
     assert "Nothing to be done" in rerun.stdout + rerun.stderr

@@ -168,6 +168,10 @@ def test_look_probe_tells_foods_by_colour_and_outline_under_another_light_and_si
         Image.fromarray(mask).save(tmp_path / "mask.png")
         found = food_category(None, str(probe_file), None, "", look=(str(tmp_path / "photo.png"), str(tmp_path / "mask.png")))
         assert found.top[0]["category"] == category and found.top[0]["probability"] > 0.9
+        # the look of the found food's own mask takes the place of the box probe's guess
+        box_guess = {"category": "cheese", "top": [{"category": "cheese", "probability": 0.95}]}
+        found = food_category(None, str(probe_file), None, "", box_guess=box_guess, look=(str(tmp_path / "photo.png"), str(tmp_path / "mask.png")))
+        assert found.top[0]["category"] == category and found.name != "cheese"
 
 
 def test_given_files_override_what_was_found(tmp_path):
@@ -192,6 +196,9 @@ def test_given_files_override_what_was_found(tmp_path):
     np.save(feature, np.array([2.0, 0.0, 0.1, 0.0], dtype=np.float32))
     assert food_category(None, str(probe), str(feature), "").name == "apple"
     assert food_category(None, str(probe), str(feature), "").source == "found"
+    # a probe of the photo's feature gives way to the box probe's guess for the food
+    box_guess = {"category": "egg", "top": [{"category": "egg", "probability": 0.8}]}
+    assert food_category(None, str(probe), str(feature), "", box_guess=box_guess).name == "egg"
     typed = tmp_path / "lunch.txt"
     typed.write_text("Egg\n")
     chosen = food_category(str(typed), str(probe), str(feature), "")

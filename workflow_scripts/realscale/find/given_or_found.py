@@ -106,13 +106,18 @@ def food_category(
     ``default`` (estimate.category), recorded as such; the probe's guesses are kept either way.
 
     ``box_guess``, the box category probe's guess for this food (:mod:`.food`), takes the place
-    of the whole photo's probe: it tells apart the foods of one photo, and it was the better of
-    the two in cross-validation on ECUSTFD's trainval photos. ``look``, the (photo, mask) files,
-    serves a probe that reads the mask's look (``find.category_features: look``)."""
+    of a probe of the whole photo's feature: it tells apart the foods of one photo, and it was
+    the better of the two in cross-validation on ECUSTFD's trainval photos. A probe of the look
+    of the food's own mask (``find.category_features: look``; ``look``, the (photo, mask) files)
+    tells them apart too, and carries over from synthfood to real photos where the box probe's
+    encoder features do not (docs/experiments.md#the-look-probe-for-found-foods), so it takes
+    the box guess's place."""
+    fitted = read_json(probe_json, "category probe") if probe_json else None
+    usable = fitted is not None and fitted["model"] is not None
+    probe = CategoryProbe.from_dict(fitted) if usable else None
     guess = box_guess
-    fitted = read_json(probe_json, "category probe") if probe_json and guess is None else None
-    if fitted and fitted["model"] is not None:
-        guess = _probe_guess(CategoryProbe.from_dict(fitted), photo_feature, look)
+    if probe is not None and (guess is None or probe.features == "look"):
+        guess = _probe_guess(probe, photo_feature, look) or box_guess
     top = tuple(guess["top"]) if guess is not None else ()
     given = read_category(category_file, "", food)
     if given:
