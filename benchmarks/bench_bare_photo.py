@@ -8,7 +8,7 @@ default), is copied into RUN/inputs/ twice: ``bare_<stem>.jpg`` alone, and ``giv
 with ``.box.txt``, ``.ref.txt`` and ``.txt`` from the dataset's annotation. Then ``snakemake -j2
 estimates/all.csv`` runs in RUN (with ``--configfile`` where given), and the APE of each answer
 against the workbook's volume is tabulated, with the mass's against the workbook's weighing (an
-estimate's mass uses its category's density from ``config/foods.csv``), how often the coin and
+estimate's mass uses its category's density from ``config/foods.csv``) and of its kcal against the weighed mass at the true food's kcal per gram, how often the coin and
 the category were found and right, and how often the food was found (the box of the food
 finder, ``estimate.segment: learned``, with IoU >= 0.7 against the annotated one). Photos already estimated are not redone.
 """
@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts")
 from bench_find import annotated_boxes  # noqa: E402
 from realscale.adapters.ecustfd import CATEGORY_NAMES, STEM, read_workbook  # noqa: E402
 from realscale.find.coins import box_iou  # noqa: E402
+from realscale.foods import load_foods  # noqa: E402
 from realscale.methods import TWO_PHOTO_METHODS  # noqa: E402
 from realscale.segment.boxes import box_text  # noqa: E402
 
@@ -106,6 +107,15 @@ def photo_answers(run: Path, name: str) -> list[dict]:
     return [first] + [json.loads((run / "estimates" / f"{f['name']}.json").read_text()) for f in first.get("foods", [])[1:]]
 
 
+def _kcal_ape(answer: dict, mass_g: float, truth_food) -> float:
+    """The answer's kcal against the weighed mass's kcal at the true food's energy density
+    (``config/foods.csv``); NaN where either is unknown."""
+    if truth_food is None or answer.get("kcal") is None:
+        return float("nan")
+    truth = mass_g * truth_food.kcal_per_g
+    return abs(answer["kcal"] - truth) / truth * 100
+
+
 def _inside(answer: dict, truth_ml: float) -> float:
     """1 where the true volume lies in the answer's interval, 0 where not, NaN without one."""
     interval = answer.get("interval_ml")
@@ -154,6 +164,7 @@ def main() -> None:
     )
     args = parser.parse_args()
     workbook, mixed = read_workbook(args.ecustfd / "density.xls")
+    foods = load_foods(args.run / "config" / "foods.csv")
     unseen = unseen_top_photos(args.ecustfd, args.min_shot, split=args.split)
     rng = np.random.default_rng(args.seed)
     items = sorted(rng.choice(sorted(unseen), size=min(args.photos, len(unseen)), replace=False))
@@ -167,8 +178,11 @@ def main() -> None:
             names[item] += stage(args.run, args.ecustfd, item, unseen[item], two, top)
             stage(args.run, args.ecustfd, item, sides[item], two, top, ".side")
     mixes = {item: stage_mix(args.run, args.ecustfd, stem) for item, stem in mix_top_photos(args.ecustfd, args.mix, args.seed).items()}
-    command = ["snakemake", "-j2", "estimates/all.csv"] + (["--configfile", args.configfile] if args.configfile else [])
-    command += args.snakemake_args.split()
+    command = ["snakemake", "-j2"] + (["--configfile", args.configfile] if args.configfile else [])
+    # each answer named too: with --rerun-triggers mtime, snakemake leaves a deleted one missing
+    # while estimates/all.csv is newer than the photos
+    answers = [f"estimates/{name}.json" for staged in [*names.values(), *((b, g) for b, g, _ in mixes.values())] for name in staged]
+    command += [*args.snakemake_args.split(), "--", "estimates/all.csv", *answers]
     subprocess.run(command, cwd=args.run, check=True)
     rows = {"bare": [], "given": [], "two": [], "twogiven": []}
     for item, staged in names.items():
@@ -186,6 +200,7 @@ def main() -> None:
                 "item": item,
                 "ape": abs(answer["volume_ml"] - truth) / truth * 100,
                 "mass_ape": abs(answer["mass_g"] - mass) / mass * 100 if answer.get("mass_g") else float("nan"),
+                "kcal_ape": _kcal_ape(answer, mass, foods.get(CATEGORY_NAMES.get(item.rstrip("0123456789"), item.rstrip("0123456789")))),
                 "food_right": bool((answer.get("food_found") or {}).get("box"))
                 and box_iou(food_box, np.array([answer["food_found"]["box"]]))[0] >= 0.7,
                 "coin": bool(ref),
@@ -214,8 +229,8 @@ def main() -> None:
             )
         print()
     print("**One food per photo**\n")
-    print("| what the user gives | photos | MAPE (%) | mass MAPE (%) | food box right | coin used | coin right | category right | confident | inside the 80% interval | MAPE of the confident |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print("| what the user gives | photos | MAPE (%) | mass MAPE (%) | kcal MAPE (%) | food box right | coin used | coin right | category right | confident | inside the 80% interval | MAPE of the confident |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     labels = {
         "given": "food box, coin box and category typed in",
         "bare": "the photo alone",
@@ -230,7 +245,7 @@ def main() -> None:
             label += f" (both used: {np.mean([x['two_view'] for x in r]):.0%})"
         print(
             f"| {label} | {len(r)} | {np.mean([x['ape'] for x in r]):.1f} | {np.nanmean([x['mass_ape'] for x in r]):.1f} | "
-            f"{np.mean([x['food_right'] for x in r]):.0%} | {np.mean([x['coin'] for x in r]):.0%} | "
+            f"{np.nanmean([x['kcal_ape'] for x in r]):.1f} | {np.mean([x['food_right'] for x in r]):.0%} | {np.mean([x['coin'] for x in r]):.0%} | "
             f"{np.mean([x['coin_right'] for x in r]):.0%} | {np.mean([x['category_right'] for x in r]):.0%} | "
             f"{np.mean([x['confident'] for x in r]):.0%} | {np.nanmean([x['inside'] for x in r]):.0%} | "
             f"{np.mean([x['ape'] for x in r if x['confident']] or [np.nan]):.1f} |"
