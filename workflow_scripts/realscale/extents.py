@@ -100,7 +100,12 @@ def two_view_cues(frames: pd.DataFrame, mask_paths: Mapping[tuple[str, str], str
     """
     extents = reference_scaled_extents(frames, mask_paths)
     rows = pd.concat([frames.item_id.astype(str), view_of(frames).rename("view"), extents], axis=1)
-    table = view_means(rows).reindex(frames.item_id.astype(str))
+    return view_cues(view_means(rows).reindex(frames.item_id.astype(str)))
+
+
+def view_cues(table: pd.DataFrame) -> np.ndarray:
+    """float32 (len(table), len(TWO_VIEW_CUE_NAMES)) from a :func:`view_means` table: per view, 1
+    where it has the extent and the extent itself (0 and 0 where not)."""
     blocks = []
     for view in TWO_VIEWS:
         values = table.xs(view, axis=1, level=1)[list(REFERENCE_FEATURES)].to_numpy(dtype=float)

@@ -17,7 +17,7 @@ import pandas as pd
 from .baselines import TwoViewFit
 from .blend import geometric_blend
 from .estimate.given import Reference
-from .extents import REFERENCE_FEATURES, TWO_VIEWS, reference_scaled_extents, two_view_cues, view_means
+from .extents import TWO_VIEWS, reference_scaled_extents, view_cues, view_means
 
 #: A learned two-view model's volume (mL) of the food from its two photos' cues (TWO_VIEW_CUE_NAMES).
 LearnedVolume = Callable[[np.ndarray], float]
@@ -31,35 +31,35 @@ class TwoViewAnswer:
     parts: dict | None = None  # the blend's parts (pairwise_two_view_coin)
 
 
-def _extent(mask_png: str, reference: Reference | None, view: str) -> dict | None:
-    """The coin-scaled extent of the food of one photo, as a row of the training photos' table."""
-    if reference is None:
-        return None
-    frame = pd.DataFrame([{"item_id": "photo", "frame_id": view, "ref_object": reference.name, "ref_box": reference.box, "ref_size_m": reference.size_m}])
-    extent = reference_scaled_extents(frame, {("photo", view): mask_png}).iloc[0]
-    return {"item_id": "photo", "view": view, **{k: float(extent[k]) for k in REFERENCE_FEATURES}}
-
-
-def two_view_volume(fit, category: str, top_mask: str, top_reference: Reference | None, side_mask: str, side_reference: Reference | None) -> TwoViewAnswer:
-    """coin_two_view's volume of a food from its top and side photos' masks and coins."""
-    missing = [view for view, ref in (("top", top_reference), ("side", side_reference)) if ref is None]
-    if missing:
-        return TwoViewAnswer(None, f"no coin in the {' and the '.join(missing)} photo: the top photo is estimated alone")
-    rows = pd.DataFrame([_extent(top_mask, top_reference, "top"), _extent(side_mask, side_reference, "side")])
-    table = view_means(rows)
-    if not np.isfinite(table.to_numpy(dtype=float)).all():
-        return TwoViewAnswer(None, "the food's extent could not be measured in both photos: the top photo is estimated alone")
-    return TwoViewAnswer(float(fit.predict(table, [category])[0]))
+def _view_table(top_mask: str, top_reference: Reference, side_mask: str, side_reference: Reference) -> pd.DataFrame:
+    """The food's coin-scaled extent from the top and from the side, one row of
+    :func:`extents.view_means`, as a training item's: what the ridge and the learned model read."""
+    frames = pd.DataFrame([
+        {"item_id": "photo", "frame_id": view, "view": view, "ref_object": ref.name, "ref_box": ref.box, "ref_size_m": ref.size_m}
+        for view, ref in zip(TWO_VIEWS, (top_reference, side_reference))
+    ])
+    extents = reference_scaled_extents(frames, {("photo", "top"): top_mask, ("photo", "side"): side_mask})
+    return view_means(pd.concat([frames[["item_id", "view"]], extents], axis=1))
 
 
 def item_cues(top_mask: str, top_reference: Reference, side_mask: str, side_reference: Reference) -> np.ndarray:
     """The food's TWO_VIEW_CUE_NAMES from its two photos, as pairwise_two_view's training items
     have them (``extents.two_view_cues``)."""
-    frames = pd.DataFrame([
-        {"item_id": "photo", "frame_id": view, "view": view, "ref_object": ref.name, "ref_box": ref.box, "ref_size_m": ref.size_m}
-        for view, ref in zip(TWO_VIEWS, (top_reference, side_reference))
-    ])
-    return two_view_cues(frames, {("photo", "top"): top_mask, ("photo", "side"): side_mask})[0]
+    return view_cues(_view_table(top_mask, top_reference, side_mask, side_reference))[0]
+
+
+def two_view_volume(fit, category: str, top_mask: str, top_reference: Reference | None, side_mask: str,
+                    side_reference: Reference | None, learned: LearnedVolume | None = None) -> TwoViewAnswer:
+    """coin_two_view's volume of a food from its top and side photos' masks and coins, blended
+    with ``learned``'s volume from the same extents where given (pairwise_two_view_coin)."""
+    missing = [view for view, ref in (("top", top_reference), ("side", side_reference)) if ref is None]
+    if missing:
+        return TwoViewAnswer(None, f"no coin in the {' and the '.join(missing)} photo: the top photo is estimated alone")
+    table = _view_table(top_mask, top_reference, side_mask, side_reference)
+    if not np.isfinite(table.to_numpy(dtype=float)).all():
+        return TwoViewAnswer(None, "the food's extent could not be measured in both photos: the top photo is estimated alone")
+    answer = TwoViewAnswer(float(fit.predict(table, [category])[0]))
+    return answer if learned is None else with_learned(answer, learned(view_cues(table)[0]))
 
 
 def with_learned(answer: TwoViewAnswer, learned_ml: float) -> TwoViewAnswer:
@@ -80,9 +80,5 @@ def side_photo_volume(
         return None, [f"the side photo is not used: the photo shows {foods_in_photo} foods"]
     if fit_json.get("model", "") is None:
         return None, [f"the side photo is not used: coin_two_view is not fitted ({fit_json['reason']})"]
-    answer = two_view_volume(TwoViewFit.from_dict(fit_json), category, top_mask, top_reference, side_mask, side_reference)
-    if answer.volume_ml is None:
-        return answer, [f"the side photo is not used: {answer.reason}"]
-    if learned is not None:
-        answer = with_learned(answer, learned(item_cues(top_mask, top_reference, side_mask, side_reference)))
-    return answer, []
+    answer = two_view_volume(TwoViewFit.from_dict(fit_json), category, top_mask, top_reference, side_mask, side_reference, learned)
+    return answer, ([] if answer.volume_ml is not None else [f"the side photo is not used: {answer.reason}"])
