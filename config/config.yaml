@@ -178,6 +178,6 @@ estimate:
   # A photo with a side photo (<name>.side.<ext>) where both show a coin; see
   # docs/experiments.md#the-two-photo-estimates-method
   two_photo:
-    method: coin_two_view
+    method: coin_fill
     # pairwise_two_view_coin's learned part, over estimate.train: config/sim2real.yaml's settings
     train: {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3, ensemble: 5}

@@ -24,6 +24,7 @@ evaluate:
     - coin_prior
     - coin_ridge
     - coin_two_view
+    - coin_fill
     - plate_prior_nominal
     - plate_prior_true
     - image_direct

@@ -678,7 +678,7 @@ properties:
         minItems: 1
         uniqueItems: true
         items:
-          enum: [image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, pairwise_two_view, image_direct, dataset_mean, category_mean, typical_portion, coin_prior, coin_ridge, coin_two_view, plate_prior_nominal, plate_prior_true, pairwise_geom_coin, pairwise_two_view_coin]  # derived: methods
+          enum: [image_only, render_only, pairwise, pairwise_geom, pairwise_prior, pairwise_ref, pairwise_two_view, image_direct, dataset_mean, category_mean, typical_portion, coin_prior, coin_ridge, coin_two_view, coin_fill, plate_prior_nominal, plate_prior_true, pairwise_geom_coin, pairwise_two_view_coin]  # derived: methods
       ablation_views:
         description: Inference view counts m for the views ablation (each at most render.views).
         default: [3, 6, 12]
@@ -857,12 +857,15 @@ properties:
         properties:
           method:
             description: >
-              coin_two_view: a ridge on the food's coin-scaled extent in both photos (rule
-              coin_two_view_fit); pairwise_two_view_coin: that ridge blended with pairwise_two_view,
-              a model of the estimates' own (rule train_for_estimates) that reads both photos'
-              extents beside the top photo's features.
-            default: coin_two_view
-            enum: [coin_two_view, pairwise_two_view_coin]  # derived: two_photo_methods
+              coin_fill: the top photo's coin-scaled food area times the side photo's height
+              times the fill of the food's shape, measured on its synthfood meshes, and one photo
+              factor fitted on the training items (rule two_photo_fit); coin_two_view: a ridge on
+              the food's coin-scaled extent in both photos (rule two_photo_fit);
+              pairwise_two_view_coin: that ridge blended with pairwise_two_view, a model of the
+              estimates' own (rule train_for_estimates) that reads both photos' extents beside the
+              top photo's features.
+            default: coin_fill
+            enum: [coin_two_view, coin_fill, pairwise_two_view_coin]  # derived: two_photo_methods
           train:
             description: >
               Settings of pairwise_two_view for estimates that differ from estimate.train's (over

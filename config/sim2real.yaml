@@ -58,6 +58,7 @@ evaluate:
     - coin_prior
     - coin_ridge
     - coin_two_view
+    - coin_fill
     - image_direct
     - image_only
     - render_only

@@ -22,8 +22,10 @@ ESTIMATE_METHOD = ESTIMATE["method"]
 # A blend estimates with its learned part's model, and its reference part's fit on this workflow's
 # training photos.
 ESTIMATE_MODEL = BLEND_METHODS.get(ESTIMATE_METHOD, (ESTIMATE_METHOD,))[0]
-# A photo with a side photo: coin_two_view, or pairwise_two_view_coin with a model of its own
+# A photo with a side photo: a two-photo baseline (coin_fill, coin_two_view), or
+# pairwise_two_view_coin with a model of its own and coin_two_view's fit
 TWO_PHOTO_METHOD = ESTIMATE["two_photo"]["method"]
+TWO_PHOTO_FIT = BLEND_METHODS.get(TWO_PHOTO_METHOD, (None, TWO_PHOTO_METHOD))[1]
 
 
 def estimate_photo(wildcards):
@@ -106,15 +108,16 @@ def estimate_scope():
 
 
 def two_view_inputs(photo):
-    """The side photo's mask and coin, and coin_two_view's fit (and interval), of a two-photo estimate."""
+    """The side photo's mask and coin, and the two-photo baseline's fit (and interval), of a
+    two-photo estimate; a blend's learned model and its interval beside them."""
     side = f"{photo}{SIDE_SUFFIX}"
     inputs = {
         "side_photo": f"estimates/work/{side}/photo.png",
         "side_meta": f"estimates/work/{side}/photo.json",
         "side_mask": f"estimates/work/{side}/mask.png",
-        "two_view_fit": "results/models/reference/coin_two_view.json",
+        "two_view_fit": f"results/models/reference/{TWO_PHOTO_FIT}.json",
     }
-    if TWO_PHOTO_METHOD != "coin_two_view":  # a blend with a learned two-view model
+    if TWO_PHOTO_METHOD in BLEND_METHODS:  # a blend with a learned two-view model
         learned = BLEND_METHODS[TWO_PHOTO_METHOD][0]
         files = estimate_model_files(learned, model_dir="")
         inputs["two_view_model"], inputs["two_view_card"] = (
@@ -177,7 +180,9 @@ def estimate_inputs(wildcards):
         inputs["coins"] = f"estimates/work/{photo}/coins.json"
         inputs["cards"] = f"estimates/work/{photo}/cards.json"
     if index == 1:
-        if photo in ESTIMATE_SIDES:  # a side photo of the food: coin_two_view
+        if (
+            photo in ESTIMATE_SIDES
+        ):  # a side photo of the food: estimate.two_photo.method
             inputs.update(two_view_inputs(photo))
         # the first food's answer lists the photo's other foods
         inputs["others"] = [

@@ -1,6 +1,11 @@
 """Predictions on test items, the non-learned baselines, and the real-scale meshes."""
 
-from realscale.methods import BASELINE_METHODS, BLEND_METHODS, LEARNED_METHODS
+from realscale.methods import (
+    BASELINE_METHODS,
+    BLEND_METHODS,
+    LEARNED_METHODS,
+    TWO_PHOTO_BASELINES,
+)
 
 
 rule predict:
@@ -109,31 +114,35 @@ rule coin_prior_fit:
         "../workflow_scripts/coin_prior_fit.py"
 
 
-rule coin_two_view_fit:
-    """coin_two_view's ridge fitted on the training items with a top and a side photo, and its
-    interval from their cross-validation: a two-photo estimate (<name>.side.<ext>) reads it.
+rule two_photo_fit:
+    """A two-photo baseline (coin_two_view's ridge, or coin_fill's factors) fitted on the
+    training items with a top and a side photo, and its interval from their cross-validation:
+    a two-photo estimate (<name>.side.<ext>) reads it.
 
     """
     input:
         item_sheet=ESTIMATE_ITEM_SHEET,
         frame_sheet="results/frames.csv",
         masks=lambda wildcards: every_mask(),
+        foods=DATASET["synthfood"]["foods_table"],
         references=DATASET["reference_objects"],
     output:
-        fit="results/models/reference/coin_two_view.json",
+        fit="results/models/reference/{method}.json",
     log:
-        "logs/baseline/coin_two_view_fit.log",
+        "logs/baseline/{method}_fit.log",
+    wildcard_constraints:
+        method="|".join(TWO_PHOTO_BASELINES),
     localrule: True
     conda:
         "../envs/realscale.yaml"
     params:
-        code=code_version_of("../workflow_scripts/coin_two_view_fit.py"),
+        code=code_version_of("../workflow_scripts/two_photo_fit.py"),
         seed=SEED,
         recon_frames=config["reconstruct"]["frames"],
         folds=config["cross_validate"]["folds"],
         fold_seed=config["train"]["seed"],
     script:
-        "../workflow_scripts/coin_two_view_fit.py"
+        "../workflow_scripts/two_photo_fit.py"
 
 
 rule real_scale_meshes:

@@ -335,10 +335,14 @@ def test_estimates_of_fresh_photos(tmp_path):
     assert apple["total"]["volume_ml"] == pytest.approx(apple["volume_ml"] + second["volume_ml"], abs=0.2)
     assert "foods" not in second and "foods" not in cheese
     assert (cheese["kcal"] is None) == (cheese["category"] == "") and (cheese["kcal"] is not None or cheese["kcal_reason"])
-    # the side photo had its own chain, but the tiny run's items have one photo each: no two-view fit
+    # the side photo had its own chain; the tiny run's items have one photo each, so coin_fill
+    # is the meshes' fill alone, and with no coin found in either photo the side photo is not used
     assert (workdir / "estimates/work/snack_cheese.side/mask.png").is_file()
+    fill_fit = json.loads((workdir / "results/models/reference/coin_fill.json").read_text())
+    assert fill_fit["photo_factor"] == 1.0 and fill_fit["training_items"] == 0 and fill_fit["fills"]["cheese"] > 0.9
     assert cheese["side_photo"]["used"] is False and cheese["method"] == "pairwise_geom_coin"
-    assert any("side photo is not used: coin_two_view is not fitted" in w for w in cheese["warnings"])
+    if cheese["side_photo"]["reference_object"] is None:
+        assert any("side photo is not used: no coin in the" in w for w in cheese["warnings"])
     # photos already estimated are not redone
     rerun = snakemake(workdir, "-n", "estimates/all.csv")
     assert "Nothing to be done" in rerun.stdout + rerun.stderr
@@ -358,7 +362,7 @@ def test_estimates_plan_their_own_models_or_the_main_jobs_and_a_side_photos_chai
     assert "train" not in own
     # the side photo is prepared, segmented and searched for a coin, but not reconstructed
     assert own["estimate_prepare"] == 2 and own["estimate_segment"] == 2 and own["estimate_find"] == 2
-    assert own["estimate_reconstruct"] == 1 and own["coin_two_view_fit"] == 1
+    assert own["estimate_reconstruct"] == 1 and own["two_photo_fit"] == 1
     # pairwise_geom and pairwise_two_view for estimates, each with its interval from its blend's CV
     assert own["train_for_estimates"] == 2 and own["cross_validate_for_estimates"] == 2
     assert own["cross_validate_blend_for_estimates"] == 2 and own["calibrate_interval"] == 2

@@ -38,7 +38,7 @@ def test_every_row_is_well_formed():
 
 def test_the_views_follow_the_rows():
     assert methods.PHOTO_ONLY_METHODS == ("image_only", "image_direct")
-    assert methods.COIN_METHODS == ("coin_prior", "coin_ridge", "coin_two_view")
+    assert methods.COIN_METHODS == ("coin_prior", "coin_ridge", "coin_two_view", "coin_fill")
     assert methods.BLEND_METHODS["pairwise_geom_coin"] == ("pairwise_geom", "coin_prior")
     assert [m for m in methods.LEARNED_METHODS if scale_model.uses_prior(m)] == list(methods.PRIOR_METHODS)
     assert not scale_model.uses_photo("render_only") and not scale_model.uses_render("image_direct")

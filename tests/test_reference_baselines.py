@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from PIL import Image
 
-from realscale import baselines, extents, references
+from realscale import baselines, extents, fill, references
 from realscale.errors import ConfigError, InputError
 from realscale.foods import load_foods
 from realscale.references import load_references, metres_per_pixel
@@ -178,6 +178,26 @@ def test_coin_two_view_reads_the_area_from_above_and_the_height_from_the_side(tm
     study = baselines.reference_study(items, frames, masks, KINDS, log=lambda _: None)
     with pytest.raises(InputError, match="both a top and a side photo"):
         baselines.coin_two_view(study, log=lambda _: None)
+
+
+def test_coin_fill_fits_one_photo_factor_over_the_shapes_fill(tmp_path):
+    # V = 0.5 x the shape's fill x top area x side height: one factor, whatever the item's sizes
+    foods = load_foods("config/foods.csv")
+    rng = np.random.default_rng(2)
+    rows = []
+    for i in range(12):
+        category = ("apple", "cheese")[i % 2]
+        top, height = int(rng.integers(12, 40)), int(rng.integers(12, 40))
+        gt = 0.5 * fill.shape_fill(foods[category]) * (top * 0.0025) ** 2 * (height * 0.0025) * 1e6
+        split = "test" if i >= 8 else "train"
+        rows += [(f"x{i:02d}", split, category, "top", top, 10, gt), (f"x{i:02d}", split, category, "side", height, 10, gt)]
+    items, frames, masks = _study(tmp_path, rows)
+    notes = []
+    study = baselines.reference_study(items, frames, masks, KINDS, what="coin_fill", log=notes.append)
+    out = baselines.coin_fill(study, foods, log=notes.append)
+    assert sorted(set(out.item_id)) == [f"x{i:02d}" for i in range(8, 12)] and len(out) == 8
+    assert np.abs(out.V_est_ml / out.gt_volume_ml - 1).max() < 1e-6
+    assert any("photo factor 0.500 from 8 training items" in n for n in notes)
 
 
 def test_typical_portion_is_the_middle_of_the_foods_range(tmp_path):

@@ -1,4 +1,4 @@
-"""Two photos of one food: the top and the side photo, each with a coin, give coin_two_view's volume."""
+"""Two photos of one food: the top and the side photo, each with a coin, give a two-photo baseline's volume."""
 
 import math
 
@@ -11,6 +11,7 @@ from PIL import Image
 from realscale.baselines import TwoViewFit, _ridge_fit
 from realscale.estimate.given import Reference
 from realscale.extents import REFERENCE_FEATURES, TWO_VIEW_CUE_NAMES, TWO_VIEWS, two_view_cues
+from realscale.fill import FillFit
 from realscale.two_view import item_cues, side_photo_volume, two_view_volume
 
 COIN = 0.025  # m
@@ -59,6 +60,22 @@ def test_the_top_and_side_photos_give_the_fits_volume_of_their_coin_scaled_exten
     assert two_view_volume(fit, "pear", top, _coin(), side, _coin()).volume_ml == pytest.approx(answer.volume_ml * math.exp(0.3), rel=0.01)
     # the fit's JSON gives the same volumes
     assert TwoViewFit.from_dict(fit.to_dict()).predict(by_hand, ["apple"])[0] == pytest.approx(fit.predict(by_hand, ["apple"])[0])
+
+
+def test_coin_fill_is_the_top_area_times_the_side_height_times_the_shapes_fill(tmp_path):
+    fit = FillFit({"apple": 0.7}, photo_factor=0.8, items=20)
+    top, side = _mask(tmp_path, "top", 0.08, 0.06), _mask(tmp_path, "side", 0.08, 0.05)
+    answer, warnings = side_photo_volume(fit.to_dict(), "apple", top, _coin(), side, _coin(300, 200))
+    area_px = (np.asarray(Image.open(top)) > 127).sum()
+    height_px = np.ptp(np.nonzero(np.asarray(Image.open(side)) > 127)[0]) + 1
+    prism_ml = area_px / PX_PER_M**2 * height_px / PX_PER_M * 1e6
+    assert answer.method == "coin_fill" and warnings == []
+    assert answer.volume_ml == pytest.approx(0.7 * 0.8 * prism_ml, rel=1e-6)
+    # a category the fit has no fill for is taken as an ellipsoid
+    other, _ = side_photo_volume(fit.to_dict(), "plum", top, _coin(), side, _coin(300, 200))
+    assert other.volume_ml == pytest.approx(2 / 3 * 0.8 * prism_ml, rel=1e-6)
+    answer, warnings = side_photo_volume({"method": "coin_fill", "model": None, "reason": "no coin"}, "apple", top, _coin(), side, _coin())
+    assert answer is None and "coin_fill is not fitted (no coin)" in warnings[0]
 
 
 def test_without_a_coin_in_either_photo_or_a_fit_the_side_photo_is_not_used_and_says_why(tmp_path):

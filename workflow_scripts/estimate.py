@@ -64,7 +64,7 @@ with logs.reported_errors(log):
             inputs.get("side_ref_file"), inputs.get("side_coins"), references, params.coin_object,
             read_json(inputs.side_meta)["original_size"], image_size(inputs.side_photo),
         )
-        two_view_fit = read_json(inputs.two_view_fit, "coin_two_view fit")
+        two_view_fit = read_json(inputs.two_view_fit, "two-photo fit")
         learned = None
         if "two_view_model" in inputs.keys():  # pairwise_two_view_coin: a learned two-view model too
             check_model_card(inputs.two_view_card, expected, params.render, "pairwise_two_view")
@@ -107,7 +107,7 @@ with logs.reported_errors(log):
     if calibration is not None and two_view and two_view.volume_ml:
         calibration["two_view"] = (
             read_json(inputs.two_view_interval, "two-photo interval calibration")["model"]
-            if two_view.method != "coin_two_view" else two_view_fit["interval"]
+            if "two_view_interval" in inputs.keys() else two_view_fit["interval"]
         )
     answer = with_interval(answer, calibration)
     log.info("%s: %s interval %s mL (%s)", snakemake.wildcards.name, f"{answer['interval_level']:.0%}", answer["interval_ml"], answer["interval_basis"])

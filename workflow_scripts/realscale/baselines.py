@@ -15,6 +15,8 @@
   view, plus category and view, with the penalty chosen by item-wise cross-validation.
 * ``coin_two_view``: the same ridge, per item, on the coin-scaled extent of its top photo and
   of its side photo together (area from above, height from the side); it needs both photos.
+* ``coin_fill``: the same two photos' area times height, times the fill of the food's shape
+  (:mod:`realscale.fill`): one fitted factor where the ridge fits seven weights.
 Every function returns the predictions-CSV columns (``evaluate.PREDICTION_COLUMNS``);
 :func:`run_baseline` runs one by name, as the baseline job does.
 """
@@ -24,6 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 import pandas as pd
@@ -32,6 +35,7 @@ from .dataset import item_frame_of, load_sheets, primary_frame
 from .errors import ConfigError, InputError
 from .evaluate import PREDICTION_COLUMNS, write_predictions
 from .extents import REFERENCE_FEATURES, reference_scaled_extents, two_view_table, view_of
+from .fill import FillFit, fill_factors, fit_fill
 from .foods import FoodSpec, load_foods, shape_families
 from .io import cell_text, load_image, read_json, write_json
 from .folds import stratified_folds, training_item_folds
@@ -344,6 +348,7 @@ class TwoViewFit:
     """coin_two_view's ridge: log V from an item's coin-scaled extent seen from the top and from
     the side (:func:`extents.view_means`'s columns) and its category (one-hot; another is zeros)."""
 
+    METHOD: ClassVar[str] = "coin_two_view"
     categories: tuple[str, ...]
     weights: np.ndarray
     intercept: float
@@ -359,7 +364,7 @@ class TwoViewFit:
 
     def to_dict(self) -> dict:
         return {
-            "method": "coin_two_view",
+            "method": self.METHOD,
             "categories": list(self.categories),
             "weights": self.weights.tolist(),
             "intercept": self.intercept,
@@ -408,14 +413,40 @@ def coin_two_view(study: ReferenceStudy, seed: int = 0, folds: int = 5, log=prin
     items without a top and a side photo showing the coin are skipped with a note. Not a
     single-photo method: it needs both photos of the food.
     """
+    return _two_view_predictions(study, fit_coin_two_view(study, seed, folds, log), "coin_two_view", seed, log)
+
+
+def _two_view_predictions(study: ReferenceStudy, fit, what: str, seed: int, log) -> pd.DataFrame:
+    """A two-photo fit's estimate of each test item with both views, on every photo of it."""
     items, test = study.items, study.test
-    fit = fit_coin_two_view(study, seed, folds, log)
     test_table = two_view_table(test)
     has_both = test.item_id.isin(test_table.index).to_numpy()
-    _note_skipped(test[~has_both], "coin_two_view: {n} test photo(s) of items without both a top and a side photo with a coin are skipped", log)
+    _note_skipped(test[~has_both], what + ": {n} test photo(s) of items without both a top and a side photo with a coin are skipped", log)
     per_item = pd.Series(fit.predict(test_table, items.loc[test_table.index, "category"].astype(str).to_numpy()), index=test_table.index)
     rows = test[has_both]
     return _prediction_frame(rows, items, per_item.loc[rows.item_id].to_numpy(), seed)
+
+
+def fit_coin_fill(study: ReferenceStudy, foods: Mapping[str, FoodSpec], log=print) -> FillFit:
+    """coin_fill's factors (:mod:`realscale.fill`): each category's fill from its meshes, every
+    category of the foods table and of the items, and the photo factors from the training items
+    with both a top and a side photo that show a coin."""
+    items, train_table = study.items, two_view_table(study.train)
+    fills = fill_factors(foods, [*foods, *items.category.astype(str)])
+    categories = items.loc[train_table.index, "category"].astype(str).to_numpy()
+    fit = fit_fill(train_table, categories, items.loc[train_table.index, "gt_volume_ml"].to_numpy(dtype=float), fills)
+    log(
+        f"coin_fill: photo factor {fit.photo_factor:.3f} from {fit.items} training items with both views"
+        f"{'' if fit.items else ' (none: the meshes alone)'}; {len(fit.by_category)} categories with their own"
+    )
+    return fit
+
+
+def coin_fill(study: ReferenceStudy, foods: Mapping[str, FoodSpec], seed: int = 0, log=print) -> pd.DataFrame:
+    """One estimate per item from a top and a side photo, each scaled by its coin: the top's area
+    times the side's height times the shape's fill and the photo factor (:func:`fit_coin_fill`).
+    Every test photo of an item gets the item's estimate; it needs both photos of the food."""
+    return _two_view_predictions(study, fit_coin_fill(study, foods, log), "coin_fill", seed, log)
 
 
 # --------------------------------------------------------------------------- plate prior
@@ -732,6 +763,8 @@ def baseline_predictions(
             return coin_prior(study, seed=seed, family_of=_families(inputs.foods_table))
         if method == "coin_ridge":
             return coin_ridge(study, seed=seed, log=log)
+        if method == "coin_fill":
+            return coin_fill(study, load_foods(inputs.foods_table) if inputs.foods_table else {}, seed=seed, log=log)
         return coin_two_view(study, seed=seed, log=log)
     if method in PLATE_METHODS:
         return plate_prior_predictions(items, frames, inputs.sidecars, method.removeprefix("plate_prior_"), seed=seed, log=log)
@@ -791,14 +824,16 @@ def _families(foods_table: str) -> dict[str, str]:
     return shape_families(load_foods(foods_table)) if foods_table else {}
 
 
-def coin_two_view_on_sheets(
-    items_csv: str, frames_csv: str, mask_paths: Sequence[str], references_table: str, recon_frames_setting, seed: int,
+def two_view_fit_on_sheets(
+    method: str, items_csv: str, frames_csv: str, inputs: BaselineInputs, recon_frames_setting, seed: int,
     log: Callable[[str], None] = print,
-) -> TwoViewFit:
-    """coin_two_view's ridge fitted on the training items of the sheets: what an estimate of a
-    top and a side photo of one food, each with a coin, reads."""
+) -> TwoViewFit | FillFit:
+    """A two-photo baseline (coin_two_view or coin_fill) fitted on the training items of the
+    sheets: what an estimate of a top and a side photo of one food, each with a coin, reads."""
     items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
-    study = BaselineInputs.from_paths(mask_paths=mask_paths, references_table=references_table).coin_study(items, frames, "coin_two_view", log)
+    study = inputs.coin_study(items, frames, method, log)
+    if method == "coin_fill":
+        return fit_coin_fill(study, load_foods(inputs.foods_table) if inputs.foods_table else {}, log=log)
     return fit_coin_two_view(study, seed=seed, log=log)
 
 

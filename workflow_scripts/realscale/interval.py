@@ -22,7 +22,7 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
-from .methods import TWO_PHOTO_METHODS
+from .methods import TWO_PHOTO_BASELINES, TWO_PHOTO_METHODS
 
 #: The share of held-out photos that the interval is calibrated to hold.
 LEVEL = 0.8
@@ -112,10 +112,10 @@ def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_re
         fit, stratum = calibration["typical_portion"], "all"
         basis = "the typical_portion baseline's held-out photos"
     elif method in TWO_PHOTO_METHODS and "two_view" in calibration:
-        # coin_two_view's fit is per item; pairwise_two_view_coin's photos with both views blended
+        # a two-photo baseline's fit is per item; pairwise_two_view_coin's photos with both views blended
         fit = calibration["two_view"]
         stratum = "reference" if "reference" in fit else "all"
-        basis = f"{method}'s held-out training " + ("items" if method == "coin_two_view" else "photos")
+        basis = f"{method}'s held-out training " + ("items" if method in TWO_PHOTO_BASELINES else "photos")
     else:
         fit = calibration["model"]
         stratum = ("reference" if with_reference else "no_reference") if "reference" in fit else "all"

@@ -64,6 +64,8 @@ TABLE: tuple[Method, ...] = (
     Method("coin_ridge", "baseline", "a ridge on the coin-scaled mask extent", needs=("coin",)),
     Method("coin_two_view", "baseline", "a ridge on the coin-scaled extent of an item's top and side photos",
            needs=("coin", "two_views"), two_photos=True),
+    Method("coin_fill", "baseline", "coin-scaled top area × side height × the fill of the food's shape (its meshes)",
+           needs=("coin", "two_views"), two_photos=True),
     Method("plate_prior_nominal", "baseline", "the reconstruction scaled by a plate of median size",
            needs=("plate",), paper=True),
     Method("plate_prior_true", "baseline", "the reconstruction scaled by the true plate size",
@@ -108,6 +110,8 @@ BLEND_METHODS: dict[str, tuple[str, str]] = {m.name: m.parts for m in TABLE if m
 ESTIMATE_METHODS = tuple(m.name for m in TABLE if m.estimates)
 #: What estimate.two_photo.method may be: the estimate of a food from its top and side photos.
 TWO_PHOTO_METHODS = tuple(m.name for m in TABLE if m.two_photos)
+#: The two-photo methods that are baselines: fitted by rule two_photo_fit, and a blend's part.
+TWO_PHOTO_BASELINES = tuple(m for m in TWO_PHOTO_METHODS if BY_NAME[m].kind == "baseline")
 UPPER_BOUND_METHODS = tuple(m.name for m in TABLE if m.upper_bound)
 
 
