@@ -10,7 +10,16 @@ import pytest
 from PIL import Image
 
 from realscale.find.category import CategoryProbe, fit_category_probe, look_features
-from realscale.find.coins import CoinDetector, box_iou, crops, find_coins, fit_detector, photo_proposals
+from realscale.find.coins import (
+    CoinDetector,
+    box_iou,
+    coin_candidates,
+    crops,
+    find_coins,
+    fit_detector,
+    load_gated_detector,
+    photo_proposals,
+)
 from realscale.find.food import mask_box
 from realscale.find.given_or_found import food_category, scale_object
 from realscale.find.logistic import Logistic, fit_logistic
@@ -73,7 +82,7 @@ def test_crops_centre_each_proposal_at_the_crop_size():
     assert out[0, 32, 32].min() == 255 and out[0, 2, 2].max() == 0
 
 
-def test_coin_detector_finds_coins_and_stays_quiet_without_one():
+def test_coin_detector_finds_coins_and_stays_quiet_without_one(tmp_path):
     rng = np.random.default_rng(1)
     train = [photo_proposals(*(lambda p, b: (p, pixel_embed, b))(*scene(rng, coin=i % 4 != 0))) for i in range(40)]
     assert sum(p.matches.any() for p in train) >= 25  # the proposals reach the coins
@@ -88,6 +97,18 @@ def test_coin_detector_finds_coins_and_stays_quiet_without_one():
         false.append(bool(find_coins(scene(rng, coin=False)[0], again, pixel_embed)))
     assert sum(found) >= 10, found
     assert sum(false) <= 1, false
+    # the candidates are the best discs whatever their score; the found coins, those over the threshold
+    below = []
+    for photo in [photo] + [scene(rng, coin=False)[0] for _ in range(6)]:
+        candidates = coin_candidates(photo, again, pixel_embed)
+        assert len(candidates) <= 3 and [c.score for c in candidates] == sorted((c.score for c in candidates), reverse=True)
+        assert find_coins(photo, again, pixel_embed) == [c for c in candidates if c.score >= again.threshold]
+        below += [c for c in candidates if c.score < again.threshold]
+    assert below  # the coinless photos' discs are kept too
+    # a detector not trusted on its own is still read for its candidates
+    gated = tmp_path / "coins.json"
+    gated.write_text(json.dumps({"model": None, "reason": "too few found", "fitted": detector.to_dict()}))
+    assert load_gated_detector(gated).threshold == again.threshold
 
 
 def test_shape_scored_coin_detector_needs_no_encoder_and_carries_over_to_larger_photos():

@@ -1,5 +1,6 @@
 """Two photos of one food: the top and the side photo, each with a coin, give a two-photo baseline's volume."""
 
+import json
 import math
 
 import cv2
@@ -12,7 +13,16 @@ from realscale.baselines import TwoViewFit, _ridge_fit
 from realscale.estimate.given import Reference
 from realscale.extents import REFERENCE_FEATURES, TWO_VIEW_CUE_NAMES, TWO_VIEWS, two_view_cues
 from realscale.fill import FillFit
-from realscale.two_view import item_cues, side_photo_volume, two_view_volume
+from realscale.find.given_or_found import ScaleObject
+from realscale.references import ReferenceObject
+from realscale.two_view import (
+    cross_checked_coins,
+    item_cues,
+    paired_references,
+    side_photo_record,
+    side_photo_volume,
+    two_view_volume,
+)
 
 COIN = 0.025  # m
 PX_PER_M = 4000.0  # the photos' scale: the coin is 100 px across
@@ -119,3 +129,36 @@ def test_the_learned_two_view_part_reads_the_cues_its_training_items_had_and_is_
     # without a coin in the side photo neither part is used
     answer, warnings = side_photo_volume(fit.to_dict(), "apple", top, _coin(), side, None, learned=learned)
     assert answer.volume_ml is None and len(seen) == 1 and "side photo is not used" in warnings[0]
+
+
+def test_the_best_discs_of_both_photos_are_the_coins_where_they_agree_on_the_foods_width(tmp_path):
+    top, side = _mask(tmp_path, "top", 0.08, 0.06), _mask(tmp_path, "side", 0.08, 0.05)
+    coin_px = COIN * PX_PER_M
+
+    def disc(side_px, score, x0=10.0):
+        return {"box": [x0, 10.0, x0 + side_px, 10.0 + side_px], "score": score}
+
+    # the wrong discs score higher, but under their scales the side photo's width (0.2 m or
+    # 0.08 m) is nowhere near the top photo's footprint (0.06-0.08 m or 0.10-0.13 m)
+    top_discs, side_discs = [disc(60, 0.9), disc(coin_px, 0.8, 200)], [disc(40, 0.95), disc(coin_px, 0.7, 300)]
+    pair = cross_checked_coins(top, top_discs, side, side_discs, "coin_cny_1yuan", COIN)
+    assert pair is not None and [r.box for r in pair] == ["200.0,10.0,300.0,110.0", "300.0,10.0,400.0,110.0"]
+    assert pair[0].size_m == COIN and pair[0].name == "coin_cny_1yuan"
+    assert cross_checked_coins(top, top_discs[:1], side, side_discs, "coin_cny_1yuan", COIN) is None
+
+    # the answer's references: each photo's own where both have one or one was given, else the pair
+    paths = []
+    for name, discs in (("top", top_discs), ("side", side_discs)):
+        paths.append(str(tmp_path / f"{name}_coins.json"))
+        (tmp_path / f"{name}_coins.json").write_text(json.dumps({"coins": [], "threshold": None, "candidates": discs}))
+    coin = ReferenceObject("coin_cny_1yuan", "coin", "disc", COIN, "test")
+    none = ScaleObject(None, "none")
+    top_ref, side_ref, checked = paired_references(none, none, *paths, top, side, coin)
+    assert checked and (top_ref, side_ref) == pair
+    given = ScaleObject(_coin(), "given")
+    assert paired_references(given, none, *paths, top, side, coin) == (given.reference, None, False)
+    assert paired_references(none, none, *paths, top, side, None) == (None, None, False)
+    answer, warnings = side_photo_volume(FillFit({"apple": 0.7}, 0.8).to_dict(), "apple", top, top_ref, side, side_ref, cross_checked=True)
+    assert answer.volume_ml > 0 and "best discs that agree" in warnings[0]
+    record = side_photo_record(none, answer, top_ref, side_ref, checked)
+    assert record["used"] and record["cross_checked_coins"]["side"] == side_ref.box

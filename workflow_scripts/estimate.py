@@ -17,7 +17,7 @@ from realscale.interval import with_interval
 from realscale.io import image_size, load_image, read_json, write_json
 from realscale.references import load_references
 from realscale.render import inference_view_indices, render_settings
-from realscale.two_view import side_photo_volume
+from realscale.two_view import paired_references, side_photo_record, side_photo_volume
 
 log = logs.configure(snakemake.log[0], "estimate")
 with logs.reported_errors(log):
@@ -58,22 +58,28 @@ with logs.reported_errors(log):
         cards_json=inputs.get("cards"),
         card_object=params.card_object,
     )
-    two_view, two_view_warnings = None, []
+    two_view, two_view_warnings, side_photo = None, [], None
     if "side_mask" in inputs.keys():  # a side photo of the food: estimate.two_photo.method, where both show a coin
         side_scale = scale_object(
             inputs.get("side_ref_file"), inputs.get("side_coins"), references, params.coin_object,
             read_json(inputs.side_meta)["original_size"], image_size(inputs.side_photo),
+        )
+        # where the finder trusts no coin in either photo alone, the best discs of both that agree
+        top_ref, side_ref, cross_checked = paired_references(
+            scale, side_scale, inputs.get("coins"), inputs.get("side_coins"), inputs.mask, inputs.side_mask,
+            references.get(params.coin_object),
         )
         two_view_fit = read_json(inputs.two_view_fit, "two-photo fit")
         learned = None
         if "two_view_model" in inputs.keys():  # pairwise_two_view_coin: a learned two-view model too
             check_model_card(inputs.two_view_card, expected, params.render, "pairwise_two_view")
             # its volume from the food's cues of both photos (two_view.item_cues)
-            learned = partial(learned_volume, replace(files, model=inputs.two_view_model), scale.reference, view_idx, category.name)
+            learned = partial(learned_volume, replace(files, model=inputs.two_view_model), top_ref, view_idx, category.name)
         two_view, two_view_warnings = side_photo_volume(
-            two_view_fit, category.name, inputs.mask, scale.reference, inputs.side_mask, side_scale.reference,
-            foods_in_photo=len(inputs.get("others", [])) + 1, learned=learned,
+            two_view_fit, category.name, inputs.mask, top_ref, inputs.side_mask, side_ref,
+            foods_in_photo=len(inputs.get("others", [])) + 1, learned=learned, cross_checked=cross_checked,
         )
+        side_photo = side_photo_record(side_scale, two_view, top_ref, side_ref, cross_checked)
     quality = mask_quality(load_image(inputs.mask, mode="L") > 127)
     for problem in quality.problems:
         log.info("%s: mask check: %s", snakemake.wildcards.name, problem)
@@ -96,7 +102,7 @@ with logs.reported_errors(log):
             "reference_object": scale.to_dict(),
             "category_found": category.to_dict(),
             "mask_quality": quality.to_dict(),
-            **({"side_photo": {"reference_object": side_scale.to_dict(), "used": bool(two_view and two_view.volume_ml)}} if "side_mask" in inputs.keys() else {}),
+            **({"side_photo": side_photo} if side_photo else {}),
         },
         extra_warnings=[*quality.problems, *two_view_warnings],
         plausibility=params.plausibility,

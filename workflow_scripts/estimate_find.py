@@ -1,5 +1,7 @@
 """Rule estimate_find: the coins and the bank cards in a user's photo, with their scores, in one
-process (one load of the encoder)."""
+process (one load of the encoder). The coins' file also lists the best discs whatever their
+score (``candidates``), from a detector not trusted on its own too: a two-photo estimate may
+cross-check them against the side photo's (``realscale.two_view.cross_checked_coins``)."""
 
 from realscale.worker import hand_over
 
@@ -7,29 +9,45 @@ hand_over(snakemake)  # into the run's warm worker, if it has one, before the he
 
 from realscale import logs
 from realscale.find.cards import CardDetector, find_cards
-from realscale.find.coins import CoinDetector, find_coins, load_detector
+from realscale.find.coins import CoinDetector, coin_candidates, load_detector, load_gated_detector
 from realscale.find.embed import crop_embedder
 from realscale.io import load_image, write_json
 
 log = logs.configure(snakemake.log[0], "estimate_find")
 with logs.reported_errors(log):
-    name, photo, embedders = snakemake.wildcards.name, None, {}
-    finders = (
-        ("coin", CoinDetector, "train_coin_finder", find_coins, snakemake.input.coin_model, snakemake.output.coins),
-        ("card", CardDetector, "train_card_finder", find_cards, snakemake.input.card_model, snakemake.output.cards),
-    )
-    for noun, cls, rule, find, model, out in finders:
-        detector, reason = load_detector(model, cls, rule)
-        if detector is None:
-            log.info("%s: no %s sought: %s", name, noun, reason)
-            write_json(out, {f"{noun}s": [], "threshold": None, "reason": reason})
-            continue
-        photo = load_image(snakemake.input.photo) if photo is None else photo
+    name, embedders = snakemake.wildcards.name, {}
+    photo = load_image(snakemake.input.photo)
+
+    def embedder(detector):
         encoder = detector.info["encoder"]
-        embedders.setdefault(encoder, crop_embedder(encoder))
-        found = find(photo, detector, embedders[encoder])
+        if encoder not in embedders:  # loaded once for both finders
+            embedders[encoder] = crop_embedder(encoder)
+        return embedders[encoder]
+
+    def report(noun, detector, found):
         if found:
             log.info("%s: %s at %s (score %.2f; threshold %.2f)", name, noun, found[0].to_dict()["box"], found[0].score, detector.threshold)
         else:
             log.info("%s: no %s found (threshold %.2f)", name, noun, detector.threshold)
-        write_json(out, {f"{noun}s": [c.to_dict() for c in found], "threshold": detector.threshold})
+
+    detector, reason = load_detector(snakemake.input.coin_model, CoinDetector, "train_coin_finder")
+    scorer = detector or load_gated_detector(snakemake.input.coin_model)
+    candidates = coin_candidates(photo, scorer, embedder(scorer)) if scorer else []
+    coins = {"candidates": [c.to_dict() for c in candidates]}
+    if detector is None:
+        log.info("%s: no coin sought: %s", name, reason)
+        coins.update({"coins": [], "threshold": None, "reason": reason})
+    else:
+        found = [c for c in candidates if c.score >= detector.threshold]
+        report("coin", detector, found)
+        coins.update({"coins": [c.to_dict() for c in found], "threshold": detector.threshold})
+    write_json(snakemake.output.coins, coins)
+
+    cards, reason = load_detector(snakemake.input.card_model, CardDetector, "train_card_finder")
+    if cards is None:
+        log.info("%s: no card sought: %s", name, reason)
+        write_json(snakemake.output.cards, {"cards": [], "threshold": None, "reason": reason})
+    else:
+        found = find_cards(photo, cards, embedder(cards))
+        report("card", cards, found)
+        write_json(snakemake.output.cards, {"cards": [c.to_dict() for c in found], "threshold": cards.threshold})

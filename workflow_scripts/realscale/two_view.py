@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+import cv2
 import numpy as np
 import pandas as pd
 
@@ -20,6 +21,9 @@ from .blend import geometric_blend
 from .estimate.given import Reference
 from .extents import TWO_VIEWS, reference_scaled_extents, view_cues, view_means
 from .fill import FillFit
+from .find.given_or_found import ScaleObject
+from .io import load_image, read_json
+from .references import binary_mask, box_measure_px
 
 #: Each two-photo baseline's fit, as rule two_photo_fit writes it (its ``"method"``).
 FITS = {fit.METHOD: fit for fit in (TwoViewFit, FillFit)}
@@ -75,13 +79,84 @@ def with_learned(answer: TwoViewAnswer, learned_ml: float) -> TwoViewAnswer:
     return TwoViewAnswer(ml, method="pairwise_two_view_coin", parts={"pairwise_two_view": learned_ml, answer.method: answer.volume_ml})
 
 
+CROSS_CHECKED_WARNING = (
+    "the coins of the top and the side photo are the coin finder's best discs that agree on the food's width, "
+    "not coins it trusts in either photo alone: put a <name>.ref.txt beside each photo to be sure"
+)
+#: How far (a factor) the food's width seen from the side may lie outside its footprint's
+#: narrowest and widest extent seen from the top for two candidate coins to agree.
+WIDTH_TOLERANCE = 1.15
+
+
+def _footprint_px(mask: np.ndarray) -> tuple[float, float]:
+    """The food's narrowest and widest extent (pixels) seen from the top: its mask's smallest
+    enclosing rotated rectangle."""
+    points = np.column_stack(np.nonzero(mask)[::-1]).astype(np.float32)
+    (_, _), (a, b), _ = cv2.minAreaRect(points)
+    return float(min(a, b)) + 1.0, float(max(a, b)) + 1.0
+
+
+def cross_checked_coins(top_mask: str, top_candidates: list[dict], side_mask: str, side_candidates: list[dict],
+                        coin_name: str, coin_size_m: float) -> tuple[Reference, Reference] | None:
+    """The two photos' coins from their best discs (``{"box", "score"}`` each) where no finder
+    trusts one on its own: the best scoring pair, one disc per photo taken as ``coin_name``, under
+    whose scales the food's width seen from the side lies between its narrowest and widest
+    extent seen from the top (within WIDTH_TOLERANCE). A wrong disc sets a scale off by its size
+    against the coin's, so the two photos agree only by chance; None where no pair agrees."""
+    top, side = binary_mask(load_image(top_mask, mode="L")), binary_mask(load_image(side_mask, mode="L"))
+    if not top.any() or not side.any():
+        return None
+    narrow_px, wide_px = _footprint_px(top)
+    columns = np.nonzero(side.any(axis=0))[0]
+    side_width_px = float(columns[-1] - columns[0] + 1)
+    best = None
+    for t in top_candidates:
+        for c in side_candidates:
+            top_m, side_m = (coin_size_m / box_measure_px(d["box"], "disc") for d in (t, c))
+            width = side_width_px * side_m
+            agree = narrow_px * top_m / WIDTH_TOLERANCE <= width <= wide_px * top_m * WIDTH_TOLERANCE
+            score = float(t["score"]) + float(c["score"])
+            if agree and (best is None or score > best[0]):
+                best = (score, t, c)
+    if best is None:
+        return None
+    return tuple(Reference(coin_name, ",".join(f"{v:.1f}" for v in d["box"]), coin_size_m) for d in best[1:])
+
+
+def paired_references(top: ScaleObject, side: ScaleObject, top_coins_json: str | None, side_coins_json: str | None,
+                      top_mask: str, side_mask: str, coin) -> tuple[Reference | None, Reference | None, bool]:
+    """The references that the two-photo estimate reads, and whether they were cross-checked:
+    each photo's own where both have one or either was given; else the two photos' best discs
+    taken as ``coin`` (find.coin_object's row of the reference objects, or None) where a pair
+    agrees (:func:`cross_checked_coins`, from the coin finder's files)."""
+    if (top.reference is not None and side.reference is not None) or "given" in (top.source, side.source):
+        return top.reference, side.reference, False
+    if coin is not None and top_coins_json and side_coins_json:
+        candidates = [read_json(path, "found coins").get("candidates", []) for path in (top_coins_json, side_coins_json)]
+        pair = cross_checked_coins(top_mask, candidates[0], side_mask, candidates[1], coin.name, float(coin.size_m))
+        if pair is not None:
+            return pair[0], pair[1], True
+    return top.reference, side.reference, False
+
+
+def side_photo_record(side: ScaleObject, answer: TwoViewAnswer | None, top_ref: Reference | None,
+                      side_ref: Reference | None, cross_checked: bool) -> dict:
+    """The answer's ``side_photo``: the side photo's own coin, whether it was used, and the
+    cross-checked coins of both photos where those were read."""
+    record = {"reference_object": side.to_dict(), "used": bool(answer and answer.volume_ml)}
+    if cross_checked:
+        record["cross_checked_coins"] = {"top": top_ref.box, "side": side_ref.box, "name": top_ref.name}
+    return record
+
+
 def side_photo_volume(
     fit_json: dict, category: str, top_mask: str, top_reference: Reference | None, side_mask: str,
     side_reference: Reference | None, foods_in_photo: int = 1, learned: LearnedVolume | None = None,
+    cross_checked: bool = False,
 ) -> tuple[TwoViewAnswer | None, list[str]]:
     """The two-photo answer for a photo with a side photo (None where it is not used), and the
-    warnings that say why not: several foods on the top photo, no fit, or a coin missing.
-    The fit's baseline (``fit_json["method"]``), or blended with ``learned``'s volume from the
+    warnings that say why not: several foods on the top photo, no fit, or a coin missing (and
+    that the coins were only cross-checked, where ``cross_checked``). The fit's baseline (``fit_json["method"]``), or blended with ``learned``'s volume from the
     two photos' cues where given."""
     method = fit_json.get("method", "coin_two_view")
     if foods_in_photo > 1:
@@ -90,4 +165,6 @@ def side_photo_volume(
         return None, [f"the side photo is not used: {method} is not fitted ({fit_json['reason']})"]
     fit = FITS[method].from_dict(fit_json)
     answer = two_view_volume(fit, category, top_mask, top_reference, side_mask, side_reference, learned)
-    return answer, ([] if answer.volume_ml is not None else [f"the side photo is not used: {answer.reason}"])
+    if answer.volume_ml is None:
+        return answer, [f"the side photo is not used: {answer.reason}"]
+    return answer, [CROSS_CHECKED_WARNING] if cross_checked else []

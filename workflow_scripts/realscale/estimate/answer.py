@@ -117,10 +117,12 @@ def estimate_photo(
     volume = Volume(seen.volume_ml, seen.std_ml, blend or card.get("method"))
     if blend:
         volume = _blended(name, blend, volume, seen, inputs, category, reference, log)
-    if two_view is not None and two_view.volume_ml is not None:
+    two_photos = two_view is not None and two_view.volume_ml is not None
+    if two_photos:
         volume = _with_side_photo(name, volume, two_view, log)
-    has_scale_cue = seen.plate_found or reference is not None
-    warnings = [*extra_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None, category_guessed)]
+    # a two-photo volume is scaled by the coins of both photos (perhaps cross-checked ones)
+    has_scale_cue = seen.plate_found or reference is not None or two_photos
+    warnings = [*extra_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None or two_photos, category_guessed)]
     model_ml = volume.ml
     # a category that a probe of rendered foods guessed is no ground for the food's size range
     trusted = not _untrusted_guess(card.get("training_data"), category_guessed)

@@ -364,22 +364,32 @@ def top_score(detector: CoinDetector, photo: PhotoProposals, among: np.ndarray |
     return float(scores[top]), bool(photo.matches[keep][top])
 
 
-def find_coins(photo: np.ndarray, detector: CoinDetector, embed: Embed | None, keep: int = 3) -> list[Coin]:
-    """The discs in ``photo`` scored as coins, best first, boxes in the photo's pixels.
-
-    Only proposals at or above the detector's threshold are returned; a proposal overlapping a
-    better one is dropped.
-    """
+def coin_candidates(photo: np.ndarray, detector: CoinDetector, embed: Embed | None, keep: int = 3) -> list[Coin]:
+    """The ``keep`` best scoring discs in ``photo``, best first, whatever their score (boxes in the
+    photo's pixels); a proposal overlapping a better one is dropped."""
     found = photo_proposals(photo, embed, features=detector.features)
     if not len(found.features):
         return []
     scores = detector.scores(found.features)
     coins: list[Coin] = []
     for i in np.argsort(-scores, kind="stable"):
-        if scores[i] < detector.threshold or len(coins) == keep:
+        if len(coins) == keep:
             break
         box = grown(found.boxes[i], detector.box_scale)
         if coins and box_iou(box, np.array([c.box for c in coins])).max() > 0.3:
             continue
         coins.append(Coin(box=box, score=float(scores[i])))
     return coins
+
+
+def find_coins(photo: np.ndarray, detector: CoinDetector, embed: Embed | None, keep: int = 3) -> list[Coin]:
+    """The discs in ``photo`` scored as coins, best first: the :func:`coin_candidates` at or
+    above the detector's threshold."""
+    return [c for c in coin_candidates(photo, detector, embed, keep) if c.score >= detector.threshold]
+
+
+def load_gated_detector(path) -> CoinDetector | None:
+    """The coin detector that train_coin_finder fitted but did not trust with a scale on its own
+    (``"fitted"`` beside ``"model": null``), or None: its candidates may still be cross-checked."""
+    fitted = read_json(path, CoinDetector.WHAT).get("fitted")
+    return CoinDetector.from_dict(fitted) if isinstance(fitted, dict) else None
