@@ -107,8 +107,8 @@ def test_coin_detector_finds_coins_and_stays_quiet_without_one(tmp_path):
     assert below  # the coinless photos' discs are kept too
     # a detector not trusted on its own is still read for its candidates
     gated = tmp_path / "coins.json"
-    gated.write_text(json.dumps({"model": None, "reason": "too few found", "fitted": detector.to_dict()}))
-    assert load_gated_detector(gated).threshold == again.threshold
+    gated.write_text(json.dumps({"model": None, "reason": "too few found", "fitted": detector.to_dict(), "encoder": "efficientnet-lite0"}))
+    assert load_gated_detector(gated).threshold == again.threshold and load_gated_detector(gated).info["encoder"] == "efficientnet-lite0"
 
 
 def test_shape_scored_coin_detector_needs_no_encoder_and_carries_over_to_larger_photos():

@@ -138,13 +138,16 @@ def test_the_best_discs_of_both_photos_are_the_coins_where_they_agree_on_the_foo
     def disc(side_px, score, x0=10.0):
         return {"box": [x0, 10.0, x0 + side_px, 10.0 + side_px], "score": score}
 
-    # the wrong discs score higher, but under their scales the side photo's width (0.2 m or
-    # 0.08 m) is nowhere near the top photo's footprint (0.06-0.08 m or 0.10-0.13 m)
-    top_discs, side_discs = [disc(60, 0.9), disc(coin_px, 0.8, 200)], [disc(40, 0.95), disc(coin_px, 0.7, 300)]
-    pair = cross_checked_coins(top, top_discs, side, side_discs, "coin_cny_1yuan", COIN)
+    # under the coins' scales the side photo's width (0.08 m) lies within the top's footprint
+    # (0.06-0.08 m); a wrong disc in either photo puts it at 0.2 m, or the footprint at 0.10-0.13 m
+    top_discs, side_discs = [disc(coin_px, 0.8, 200), disc(60, 0.5)], [disc(coin_px, 0.7, 300), disc(40, 0.6)]
+    pair = cross_checked_coins(top, top_discs[0], side, side_discs[0], "coin_cny_1yuan", COIN)
     assert pair is not None and [r.box for r in pair] == ["200.0,10.0,300.0,110.0", "300.0,10.0,400.0,110.0"]
     assert pair[0].size_m == COIN and pair[0].name == "coin_cny_1yuan"
-    assert cross_checked_coins(top, top_discs[:1], side, side_discs, "coin_cny_1yuan", COIN) is None
+    assert cross_checked_coins(top, top_discs[1], side, side_discs[0], "coin_cny_1yuan", COIN) is None
+    assert cross_checked_coins(top, top_discs[0], side, side_discs[1], "coin_cny_1yuan", COIN) is None
+    # the same wrong size in both photos cannot be told by their widths alone
+    assert cross_checked_coins(top, disc(60, 0.9), side, disc(60, 0.9), "coin_cny_1yuan", COIN) is not None
 
     # the answer's references: each photo's own where both have one or one was given, else the pair
     paths = []

@@ -96,44 +96,36 @@ def _footprint_px(mask: np.ndarray) -> tuple[float, float]:
     return float(min(a, b)) + 1.0, float(max(a, b)) + 1.0
 
 
-def cross_checked_coins(top_mask: str, top_candidates: list[dict], side_mask: str, side_candidates: list[dict],
+def cross_checked_coins(top_mask: str, top_best: dict, side_mask: str, side_best: dict,
                         coin_name: str, coin_size_m: float) -> tuple[Reference, Reference] | None:
-    """The two photos' coins from their best discs (``{"box", "score"}`` each) where no finder
-    trusts one on its own: the best scoring pair, one disc per photo taken as ``coin_name``, under
-    whose scales the food's width seen from the side lies between its narrowest and widest
-    extent seen from the top (within WIDTH_TOLERANCE). A wrong disc sets a scale off by its size
-    against the coin's, so the two photos agree only by chance; None where no pair agrees."""
+    """The two photos' coins where no finder trusts one on its own: each photo's best scoring
+    disc (``{"box", "score"}``) taken as ``coin_name``, where under their scales the food's width
+    seen from the side lies between its narrowest and widest extent seen from the top (within
+    WIDTH_TOLERANCE); None where they disagree. A wrong disc sets a scale off by its size
+    against the coin's, which the other photo's coin does not share."""
     top, side = binary_mask(load_image(top_mask, mode="L")), binary_mask(load_image(side_mask, mode="L"))
     if not top.any() or not side.any():
         return None
     narrow_px, wide_px = _footprint_px(top)
     columns = np.nonzero(side.any(axis=0))[0]
-    side_width_px = float(columns[-1] - columns[0] + 1)
-    best = None
-    for t in top_candidates:
-        for c in side_candidates:
-            top_m, side_m = (coin_size_m / box_measure_px(d["box"], "disc") for d in (t, c))
-            width = side_width_px * side_m
-            agree = narrow_px * top_m / WIDTH_TOLERANCE <= width <= wide_px * top_m * WIDTH_TOLERANCE
-            score = float(t["score"]) + float(c["score"])
-            if agree and (best is None or score > best[0]):
-                best = (score, t, c)
-    if best is None:
+    top_m, side_m = (coin_size_m / box_measure_px(d["box"], "disc") for d in (top_best, side_best))
+    width = float(columns[-1] - columns[0] + 1) * side_m
+    if not narrow_px * top_m / WIDTH_TOLERANCE <= width <= wide_px * top_m * WIDTH_TOLERANCE:
         return None
-    return tuple(Reference(coin_name, ",".join(f"{v:.1f}" for v in d["box"]), coin_size_m) for d in best[1:])
+    return tuple(Reference(coin_name, ",".join(f"{v:.1f}" for v in d["box"]), coin_size_m) for d in (top_best, side_best))
 
 
 def paired_references(top: ScaleObject, side: ScaleObject, top_coins_json: str | None, side_coins_json: str | None,
                       top_mask: str, side_mask: str, coin) -> tuple[Reference | None, Reference | None, bool]:
     """The references that the two-photo estimate reads, and whether they were cross-checked:
     each photo's own where both have one or either was given; else the two photos' best discs
-    taken as ``coin`` (find.coin_object's row of the reference objects, or None) where a pair
-    agrees (:func:`cross_checked_coins`, from the coin finder's files)."""
+    taken as ``coin`` (find.coin_object's row of the reference objects, or None) where they
+    agree (:func:`cross_checked_coins`, from the coin finder's files)."""
     if (top.reference is not None and side.reference is not None) or "given" in (top.source, side.source):
         return top.reference, side.reference, False
     if coin is not None and top_coins_json and side_coins_json:
         candidates = [read_json(path, "found coins").get("candidates", []) for path in (top_coins_json, side_coins_json)]
-        pair = cross_checked_coins(top_mask, candidates[0], side_mask, candidates[1], coin.name, float(coin.size_m))
+        pair = cross_checked_coins(top_mask, candidates[0][0], side_mask, candidates[1][0], coin.name, float(coin.size_m)) if all(candidates) else None
         if pair is not None:
             return pair[0], pair[1], True
     return top.reference, side.reference, False

@@ -391,5 +391,7 @@ def find_coins(photo: np.ndarray, detector: CoinDetector, embed: Embed | None, k
 def load_gated_detector(path) -> CoinDetector | None:
     """The coin detector that train_coin_finder fitted but did not trust with a scale on its own
     (``"fitted"`` beside ``"model": null``), or None: its candidates may still be cross-checked."""
-    fitted = read_json(path, CoinDetector.WHAT).get("fitted")
-    return CoinDetector.from_dict(fitted) if isinstance(fitted, dict) else None
+    data = read_json(path, CoinDetector.WHAT)
+    fitted = data.get("fitted")
+    # the file names its encoder beside the model (rule train_coin_finder)
+    return CoinDetector.from_dict({"encoder": data.get("encoder"), **fitted}) if isinstance(fitted, dict) else None
