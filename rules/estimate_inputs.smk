@@ -180,9 +180,8 @@ def estimate_inputs(wildcards):
         inputs["coins"] = f"estimates/work/{photo}/coins.json"
         inputs["cards"] = f"estimates/work/{photo}/cards.json"
     if index == 1:
-        if (
-            photo in ESTIMATE_SIDES
-        ):  # a side photo of the food: estimate.two_photo.method
+        # a side photo of the food: estimate.two_photo.method
+        if photo in ESTIMATE_SIDES:
             inputs.update(two_view_inputs(photo))
         # the first food's answer lists the photo's other foods
         inputs["others"] = [

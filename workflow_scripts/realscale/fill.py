@@ -22,6 +22,7 @@ from typing import ClassVar
 
 import numpy as np
 import pandas as pd
+from PIL import Image, ImageDraw
 
 from .foods import FoodSpec
 from .units import ML_PER_CUBIC_METRE
@@ -39,8 +40,6 @@ MIN_CATEGORY_ITEMS = 3
 
 def footprint_area_m2(vertices: np.ndarray, faces: np.ndarray, pixels: int = FOOTPRINT_PIXELS) -> float:
     """The area (m²) of a mesh's shadow straight down: its triangles projected on the table."""
-    from PIL import Image, ImageDraw
-
     xy = np.asarray(vertices, dtype=float)[:, :2]
     low = xy.min(axis=0)
     per_m = (pixels - 1) / max(float((xy.max(axis=0) - low).max()), 1e-12)

@@ -79,6 +79,7 @@ def with_learned(answer: TwoViewAnswer, learned_ml: float) -> TwoViewAnswer:
     return TwoViewAnswer(ml, method="pairwise_two_view_coin", parts={"pairwise_two_view": learned_ml, answer.method: answer.volume_ml})
 
 
+#: What an answer whose two coins were only cross-checked says (it is then not confident).
 CROSS_CHECKED_WARNING = (
     "the coins of the top and the side photo are the coin finder's best discs that agree on the food's width, "
     "not coins it trusts in either photo alone: put a <name>.ref.txt beside each photo to be sure"
@@ -148,8 +149,9 @@ def side_photo_volume(
 ) -> tuple[TwoViewAnswer | None, list[str]]:
     """The two-photo answer for a photo with a side photo (None where it is not used), and the
     warnings that say why not: several foods on the top photo, no fit, or a coin missing (and
-    that the coins were only cross-checked, where ``cross_checked``). The fit's baseline (``fit_json["method"]``), or blended with ``learned``'s volume from the
-    two photos' cues where given."""
+    that the coins were only cross-checked, where ``cross_checked``). The volume is the fit's
+    baseline's (``fit_json["method"]``), blended with ``learned``'s from the two photos' cues
+    where given."""
     method = fit_json.get("method", "coin_two_view")
     if foods_in_photo > 1:
         return None, [f"the side photo is not used: the photo shows {foods_in_photo} foods"]
