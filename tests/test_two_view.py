@@ -16,12 +16,12 @@ from realscale.fill import FillFit
 from realscale.find.given_or_found import ScaleObject
 from realscale.references import ReferenceObject
 from realscale.two_view import (
-    cross_checked_coins,
     item_cues,
     paired_references,
     side_photo_record,
     side_photo_volume,
     two_view_volume,
+    widths_agree,
 )
 
 COIN = 0.025  # m
@@ -131,37 +131,42 @@ def test_the_learned_two_view_part_reads_the_cues_its_training_items_had_and_is_
     assert answer.volume_ml is None and len(seen) == 1 and "side photo is not used" in warnings[0]
 
 
-def test_the_best_discs_of_both_photos_are_the_coins_where_they_agree_on_the_foods_width(tmp_path):
+def test_a_photo_without_a_coin_takes_its_best_disc_where_the_two_photos_agree_on_the_foods_width(tmp_path):
     top, side = _mask(tmp_path, "top", 0.08, 0.06), _mask(tmp_path, "side", 0.08, 0.05)
     coin_px = COIN * PX_PER_M
 
     def disc(side_px, score, x0=10.0):
         return {"box": [x0, 10.0, x0 + side_px, 10.0 + side_px], "score": score}
 
+    def as_coin(d):
+        return Reference("coin_cny_1yuan", ",".join(f"{v:.1f}" for v in d["box"]), COIN)
+
     # under the coins' scales the side photo's width (0.08 m) lies within the top's footprint
     # (0.06-0.08 m); a wrong disc in either photo puts it at 0.2 m, or the footprint at 0.10-0.13 m
-    top_discs, side_discs = [disc(coin_px, 0.8, 200), disc(60, 0.5)], [disc(coin_px, 0.7, 300), disc(40, 0.6)]
-    pair = cross_checked_coins(top, top_discs[0], side, side_discs[0], "coin_cny_1yuan", COIN)
-    assert pair is not None and [r.box for r in pair] == ["200.0,10.0,300.0,110.0", "300.0,10.0,400.0,110.0"]
-    assert pair[0].size_m == COIN and pair[0].name == "coin_cny_1yuan"
-    assert cross_checked_coins(top, top_discs[1], side, side_discs[0], "coin_cny_1yuan", COIN) is None
-    assert cross_checked_coins(top, top_discs[0], side, side_discs[1], "coin_cny_1yuan", COIN) is None
+    right_top, right_side, wrong_top, wrong_side = disc(coin_px, 0.8, 200), disc(coin_px, 0.7, 300), disc(60, 0.9), disc(40, 0.9)
+    assert widths_agree(top, as_coin(right_top), side, as_coin(right_side))
+    assert not widths_agree(top, as_coin(wrong_top), side, as_coin(right_side))
+    assert not widths_agree(top, as_coin(right_top), side, as_coin(wrong_side))
     # the same wrong size in both photos cannot be told by their widths alone
-    assert cross_checked_coins(top, disc(60, 0.9), side, disc(60, 0.9), "coin_cny_1yuan", COIN) is not None
+    assert widths_agree(top, as_coin(disc(60, 0.9)), side, as_coin(disc(60, 0.9)))
 
-    # the answer's references: each photo's own where both have one or one was given, else the pair
-    paths = []
-    for name, discs in (("top", top_discs), ("side", side_discs)):
-        paths.append(str(tmp_path / f"{name}_coins.json"))
+    paths = {}
+    for name, discs in (("top", [right_top, wrong_top]), ("side", [right_side, wrong_side]), ("wrong", [wrong_side])):
+        paths[name] = str(tmp_path / f"{name}_coins.json")
         (tmp_path / f"{name}_coins.json").write_text(json.dumps({"coins": [], "threshold": None, "candidates": discs}))
     coin = ReferenceObject("coin_cny_1yuan", "coin", "disc", COIN, "test")
     none = ScaleObject(None, "none")
-    top_ref, side_ref, checked = paired_references(none, none, *paths, top, side, coin)
-    assert checked and (top_ref, side_ref) == pair
-    given = ScaleObject(_coin(), "given")
-    assert paired_references(given, none, *paths, top, side, coin) == (given.reference, None, False)
-    assert paired_references(none, none, *paths, top, side, None) == (None, None, False)
-    answer, warnings = side_photo_volume(FillFit({"apple": 0.7}, 0.8).to_dict(), "apple", top, top_ref, side, side_ref, cross_checked=True)
-    assert answer.volume_ml > 0 and "best discs that agree" in warnings[0]
+    # neither photo has a coin: both best discs, which agree
+    top_ref, side_ref, checked = paired_references(none, none, paths["top"], paths["side"], top, side, coin)
+    assert checked == ("top", "side") and (top_ref, side_ref) == (as_coin(right_top), as_coin(right_side))
+    # a given coin is kept, and the other photo's best disc is checked against it
+    given = ScaleObject(as_coin(right_top), "given")
+    assert paired_references(given, none, None, paths["side"], top, side, coin) == (given.reference, as_coin(right_side), ("side",))
+    assert paired_references(given, none, None, paths["wrong"], top, side, coin) == (given.reference, None, ())
+    assert paired_references(given, given, None, None, top, side, coin) == (given.reference, given.reference, ())
+    assert paired_references(none, none, paths["top"], paths["side"], top, side, None) == (None, None, ())
+    fit = FillFit({"apple": 0.7}, 0.8).to_dict()
+    answer, warnings = side_photo_volume(fit, "apple", top, top_ref, side, side_ref, cross_checked=checked)
+    assert answer.volume_ml > 0 and "coin of the top and the side photo is the coin finder's best disc" in warnings[0]
     record = side_photo_record(none, answer, top_ref, side_ref, checked)
-    assert record["used"] and record["cross_checked_coins"]["side"] == side_ref.box
+    assert record["used"] and record["cross_checked_coins"] == {"top": top_ref.box, "side": side_ref.box, "views": ["top", "side"]}

@@ -1,7 +1,7 @@
 """Rule estimate_find: the coins and the bank cards in a user's photo, with their scores, in one
 process (one load of the encoder). The coins' file also lists the best discs whatever their
 score (``candidates``), from a detector not trusted on its own too: a two-photo estimate may
-cross-check them against the side photo's (``realscale.two_view.cross_checked_coins``)."""
+cross-check them against the other photo's coin (``realscale.two_view.paired_references``)."""
 
 from realscale.worker import hand_over
 

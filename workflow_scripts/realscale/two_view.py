@@ -24,6 +24,7 @@ from .fill import FillFit
 from .find.given_or_found import ScaleObject
 from .io import load_image, read_json
 from .references import binary_mask, box_measure_px
+from .segment.boxes import parse_box
 
 #: Each two-photo baseline's fit, as rule two_photo_fit writes it (its ``"method"``).
 FITS = {fit.METHOD: fit for fit in (TwoViewFit, FillFit)}
@@ -79,13 +80,18 @@ def with_learned(answer: TwoViewAnswer, learned_ml: float) -> TwoViewAnswer:
     return TwoViewAnswer(ml, method="pairwise_two_view_coin", parts={"pairwise_two_view": learned_ml, answer.method: answer.volume_ml})
 
 
-#: What an answer whose two coins were only cross-checked says (it is then not confident).
-CROSS_CHECKED_WARNING = (
-    "the coins of the top and the side photo are the coin finder's best discs that agree on the food's width, "
-    "not coins it trusts in either photo alone: put a <name>.ref.txt beside each photo to be sure"
-)
+def cross_checked_warning(views: tuple[str, ...]) -> str:
+    """What an answer says whose coin in ``views`` is only a cross-checked best disc (the answer
+    is then not confident)."""
+    photos = " and the ".join(views)
+    return (
+        f"the coin of the {photos} photo is the coin finder's best disc, which agrees on the food's width "
+        "with the other photo's coin but is not one the finder trusts alone: put a <name>.ref.txt beside each photo to be sure"
+    )
+
+
 #: How far (a factor) the food's width seen from the side may lie outside its footprint's
-#: narrowest and widest extent seen from the top for two candidate coins to agree.
+#: narrowest and widest extent seen from the top for the two photos' coins to agree.
 WIDTH_TOLERANCE = 1.15
 
 
@@ -97,59 +103,62 @@ def _footprint_px(mask: np.ndarray) -> tuple[float, float]:
     return float(min(a, b)) + 1.0, float(max(a, b)) + 1.0
 
 
-def cross_checked_coins(top_mask: str, top_best: dict, side_mask: str, side_best: dict,
-                        coin_name: str, coin_size_m: float) -> tuple[Reference, Reference] | None:
-    """The two photos' coins where no finder trusts one on its own: each photo's best scoring
-    disc (``{"box", "score"}``) taken as ``coin_name``, where under their scales the food's width
-    seen from the side lies between its narrowest and widest extent seen from the top (within
-    WIDTH_TOLERANCE); None where they disagree. A wrong disc sets a scale off by its size
-    against the coin's, which the other photo's coin does not share."""
+def _metres_per_px(reference: Reference) -> float:
+    return reference.size_m / box_measure_px(parse_box(reference.box), "disc")
+
+
+def widths_agree(top_mask: str, top_reference: Reference, side_mask: str, side_reference: Reference) -> bool:
+    """Whether, under the two photos' scales, the food's width seen from the side lies between
+    its narrowest and widest extent seen from the top (its mask's smallest rotated rectangle),
+    within WIDTH_TOLERANCE. A wrong disc sets its photo's scale off by its size against the
+    coin's, which the other photo's coin does not share."""
     top, side = binary_mask(load_image(top_mask, mode="L")), binary_mask(load_image(side_mask, mode="L"))
     if not top.any() or not side.any():
-        return None
+        return False
     narrow_px, wide_px = _footprint_px(top)
     columns = np.nonzero(side.any(axis=0))[0]
-    top_m, side_m = (coin_size_m / box_measure_px(d["box"], "disc") for d in (top_best, side_best))
-    width = float(columns[-1] - columns[0] + 1) * side_m
-    if not narrow_px * top_m / WIDTH_TOLERANCE <= width <= wide_px * top_m * WIDTH_TOLERANCE:
-        return None
-    return tuple(Reference(coin_name, ",".join(f"{v:.1f}" for v in d["box"]), coin_size_m) for d in (top_best, side_best))
+    width = float(columns[-1] - columns[0] + 1) * _metres_per_px(side_reference)
+    top_m = _metres_per_px(top_reference)
+    return narrow_px * top_m / WIDTH_TOLERANCE <= width <= wide_px * top_m * WIDTH_TOLERANCE
 
 
 def paired_references(top: ScaleObject, side: ScaleObject, top_coins_json: str | None, side_coins_json: str | None,
-                      top_mask: str, side_mask: str, coin) -> tuple[Reference | None, Reference | None, bool]:
-    """The references that the two-photo estimate reads, and whether they were cross-checked:
-    each photo's own where both have one or either was given; else the two photos' best discs
-    taken as ``coin`` (find.coin_object's row of the reference objects, or None) where they
-    agree (:func:`cross_checked_coins`, from the coin finder's files)."""
-    if (top.reference is not None and side.reference is not None) or "given" in (top.source, side.source):
-        return top.reference, side.reference, False
-    if coin is not None and top_coins_json and side_coins_json:
-        candidates = [read_json(path, "found coins").get("candidates", []) for path in (top_coins_json, side_coins_json)]
-        pair = cross_checked_coins(top_mask, candidates[0][0], side_mask, candidates[1][0], coin.name, float(coin.size_m)) if all(candidates) else None
-        if pair is not None:
-            return pair[0], pair[1], True
-    return top.reference, side.reference, False
+                      top_mask: str, side_mask: str, coin) -> tuple[Reference | None, Reference | None, tuple[str, ...]]:
+    """The references that the two-photo estimate reads, and the views whose coin is only
+    cross-checked. Each photo keeps its own (given or found); a photo without one takes its
+    best disc (the coin finder's file's ``candidates``) as ``coin`` (find.coin_object's row of
+    the reference objects, or None), where the two photos then agree (:func:`widths_agree`)."""
+    own = {"top": top.reference, "side": side.reference}
+    if all(own.values()) or coin is None:
+        return own["top"], own["side"], ()
+    paired = dict(own)
+    for view, path in (("top", top_coins_json), ("side", side_coins_json)):
+        if paired[view] is None and path:
+            best = read_json(path, "found coins").get("candidates", [])[:1]
+            paired[view] = Reference(coin.name, ",".join(f"{v:.1f}" for v in best[0]["box"]), float(coin.size_m)) if best else None
+    if not all(paired.values()) or not widths_agree(top_mask, paired["top"], side_mask, paired["side"]):
+        return own["top"], own["side"], ()
+    return paired["top"], paired["side"], tuple(view for view in own if own[view] is None)
 
 
 def side_photo_record(side: ScaleObject, answer: TwoViewAnswer | None, top_ref: Reference | None,
-                      side_ref: Reference | None, cross_checked: bool) -> dict:
+                      side_ref: Reference | None, cross_checked: tuple[str, ...]) -> dict:
     """The answer's ``side_photo``: the side photo's own coin, whether it was used, and the
-    cross-checked coins of both photos where those were read."""
+    coins of both photos where one of them was cross-checked (``views``: whose)."""
     record = {"reference_object": side.to_dict(), "used": bool(answer and answer.volume_ml)}
     if cross_checked:
-        record["cross_checked_coins"] = {"top": top_ref.box, "side": side_ref.box, "name": top_ref.name}
+        record["cross_checked_coins"] = {"top": top_ref.box, "side": side_ref.box, "views": list(cross_checked)}
     return record
 
 
 def side_photo_volume(
     fit_json: dict, category: str, top_mask: str, top_reference: Reference | None, side_mask: str,
     side_reference: Reference | None, foods_in_photo: int = 1, learned: LearnedVolume | None = None,
-    cross_checked: bool = False,
+    cross_checked: tuple[str, ...] = (),
 ) -> tuple[TwoViewAnswer | None, list[str]]:
     """The two-photo answer for a photo with a side photo (None where it is not used), and the
     warnings that say why not: several foods on the top photo, no fit, or a coin missing (and
-    that the coins were only cross-checked, where ``cross_checked``). The volume is the fit's
+    whose coin was only cross-checked: the views ``cross_checked``). The volume is the fit's
     baseline's (``fit_json["method"]``), blended with ``learned``'s from the two photos' cues
     where given."""
     method = fit_json.get("method", "coin_two_view")
@@ -161,4 +170,4 @@ def side_photo_volume(
     answer = two_view_volume(fit, category, top_mask, top_reference, side_mask, side_reference, learned)
     if answer.volume_ml is None:
         return answer, [f"the side photo is not used: {answer.reason}"]
-    return answer, [CROSS_CHECKED_WARNING] if cross_checked else []
+    return answer, [cross_checked_warning(cross_checked)] if cross_checked else []
