@@ -19,6 +19,8 @@ with logs.reported_errors(log):
     photo = load_image(snakemake.input.photo)
 
     def embedder(detector):
+        if getattr(detector, "features", "") == "shape":  # a disc's shape needs no encoder
+            return None
         encoder = detector.info["encoder"]
         if encoder not in embedders:  # loaded once for both finders
             embedders[encoder] = crop_embedder(encoder)

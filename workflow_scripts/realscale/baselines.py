@@ -763,9 +763,7 @@ def baseline_predictions(
             return coin_prior(study, seed=seed, family_of=_families(inputs.foods_table))
         if method == "coin_ridge":
             return coin_ridge(study, seed=seed, log=log)
-        if method == "coin_fill":
-            return coin_fill(study, load_foods(inputs.foods_table) if inputs.foods_table else {}, seed=seed, log=log)
-        return coin_two_view(study, seed=seed, log=log)
+        return _two_view_predictions(study, fit_two_photo(method, study, inputs.foods_table, seed, log), method, seed, log)
     if method in PLATE_METHODS:
         return plate_prior_predictions(items, frames, inputs.sidecars, method.removeprefix("plate_prior_"), seed=seed, log=log)
     raise InputError(f"unknown baseline {method!r}; known: {', '.join(BASELINE_METHODS)}")
@@ -831,9 +829,14 @@ def two_view_fit_on_sheets(
     """A two-photo baseline (coin_two_view or coin_fill) fitted on the training items of the
     sheets: what an estimate of a top and a side photo of one food, each with a coin, reads."""
     items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
-    study = inputs.coin_study(items, frames, method, log)
+    return fit_two_photo(method, inputs.coin_study(items, frames, method, log), inputs.foods_table, seed, log)
+
+
+def fit_two_photo(method: str, study: ReferenceStudy, foods_table: str, seed: int = 0, log=print) -> TwoViewFit | FillFit:
+    """A two-photo baseline's fit (coin_fill's factors, or coin_two_view's ridge) on the study's
+    training items; ``foods_table`` gives coin_fill its categories' shapes."""
     if method == "coin_fill":
-        return fit_coin_fill(study, load_foods(inputs.foods_table) if inputs.foods_table else {}, log=log)
+        return fit_coin_fill(study, load_foods(foods_table) if foods_table else {}, log=log)
     return fit_coin_two_view(study, seed=seed, log=log)
 
 

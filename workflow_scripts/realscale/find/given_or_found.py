@@ -68,9 +68,13 @@ def _found(best: dict, name: str, references: Mapping, setting: str, extra=None)
     if name not in references:
         raise ConfigError(f"{setting} {name!r} is not in the reference-object table ({', '.join(sorted(references))})")
     size_m = float(references[name].size_m)
-    box = ",".join(f"{v:.1f}" for v in best["box"])
     found = extra(best, size_m) if extra else {}
-    return ScaleObject(Reference(name, box, size_m), "found", float(best["score"]), found)
+    return ScaleObject(found_reference(best, name, size_m), "found", float(best["score"]), found)
+
+
+def found_reference(best: dict, name: str, size_m: float) -> Reference:
+    """A finder's object (``{"box": [x0, y0, x1, y1], ...}``) taken to be ``name`` of ``size_m``."""
+    return Reference(name, ",".join(f"{v:.1f}" for v in best["box"]), size_m)
 
 
 @dataclass(frozen=True)
