@@ -145,8 +145,13 @@ def _ellipse(centre, axes, angle_deg=0.0, shape=(SCENE_H, SCENE_W)) -> np.ndarra
     return (u / axes[0]) ** 2 + (v / axes[1]) ** 2 <= 1
 
 
-def _plate_scene(seed: int = 0, plate_rgb=(236, 236, 232)) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """A rendered top view: a textured food on a plate on wood grain, a grey coin beside; and its true masks."""
+def _plate_scene(
+    seed: int = 0, plate_rgb=(236, 236, 232), food_rgb=(200, 40, 35), shadow: bool = False
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """A rendered top view: a textured food on a plate on wood grain, a grey coin beside; and its true masks.
+
+    ``shadow``: the food casts a shadow on the plate, down and to the right, darker and warmer
+    than the plate, as a room's lamp casts it."""
     rng = np.random.default_rng(seed)
     rows, cols = np.mgrid[:SCENE_H, :SCENE_W].astype(float)
     grain = np.sin(cols / 7.0 + 3 * np.sin(rows / 40.0)) * 12 + rng.normal(0, 5, (SCENE_H, SCENE_W))
@@ -155,12 +160,17 @@ def _plate_scene(seed: int = 0, plate_rgb=(236, 236, 232)) -> tuple[np.ndarray, 
     shade = 1 - 0.08 * ((cols - 205) ** 2 + (rows - 150) ** 2) / 125**2  # plates darken to the rim
     photo[plate] = (np.array(plate_rgb, float)[None, :] * shade[plate][:, None]) + rng.normal(0, 2, (plate.sum(), 1))
     food = _ellipse((215, 140), (62, 44), angle_deg=25)
+    cast = plate & _ellipse((240, 165), (62, 44), angle_deg=25) & ~food
+    if shadow:
+        photo[cast] = photo[cast] * 0.55 + np.array([10.0, 2.0, -12.0])
     spots = rng.normal(0, 14, (SCENE_H, SCENE_W))
-    photo[food] = np.stack([200 + spots, 40 + 0.6 * spots, 35 + 0.3 * spots], axis=2)[food]  # a red apple
+    red, green, blue = food_rgb  # a red apple by default
+    photo[food] = np.stack([red + spots, green + 0.6 * spots, blue + 0.3 * spots], axis=2)[food]
     coin = _ellipse((40, 250), (16, 16))
     photo[coin] = 165 + rng.normal(0, 6, (coin.sum(), 1))
     photo = np.clip(photo, 0, 255).astype(np.uint8)
-    return photo, {"food": food, "plate": plate & ~food, "coin": coin}
+    truth = {"food": food, "plate": plate & ~food, "coin": coin}
+    return photo, truth | ({"shadow": cast} if shadow else {})
 
 
 def _bbox(mask: np.ndarray) -> tuple[int, int, int, int]:
@@ -208,6 +218,18 @@ def test_unprompted_grabcut_leaves_plate_and_coin_out(tmp_path, plate_rgb):
     assert _iou(mask, truth["food"]) > 0.8
     assert (mask & truth["plate"]).sum() < 0.05 * truth["plate"].sum()
     assert not (mask & truth["coin"]).any()
+
+
+@pytest.mark.parametrize("food_rgb", [(200, 40, 35), (226, 216, 196)], ids=["red apple", "pale bun"])
+def test_unprompted_grabcut_leaves_the_foods_shadow_on_a_white_plate_out(tmp_path, food_rgb):
+    photo, truth = _plate_scene(seed=1, food_rgb=food_rgb, shadow=True)
+    Image.fromarray(photo).save(tmp_path / "scene.png")
+    mask = segment("grabcut", tmp_path / "scene.png")
+    assert _iou(mask, truth["food"]) > 0.8  # a food nearly as light as the plate is no shadow
+    assert (mask & truth["shadow"]).sum() < 0.1 * truth["shadow"].sum()
+    if food_rgb == (200, 40, 35):  # without the shadow test, GrabCut takes the shadow as food
+        unchecked = segment("grabcut", tmp_path / "scene.png", params={"shadow_chroma": 0.0})
+        assert (unchecked & truth["shadow"]).sum() > 0.5 * truth["shadow"].sum()
 
 
 def test_find_plate_finds_the_plate_ellipse(scene):

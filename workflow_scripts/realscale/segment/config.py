@@ -22,6 +22,8 @@ class SegmentConfig:
     plate_radius_chroma: float = 20.0  # ... growing in proportion above this plate chroma
     plate_min_lightness: float = 35.0  # L*: plates are bright
     plate_dark_step: float = 20.0  # plate pieces are at most this much darker (L*) than its median
+    shadow_chroma: float = 24.0  # a*b* distance from a white plate's colour within which ...
+    shadow_darkness: float = 0.8  # ... a pixel darker than this share of its L* is shadow
     shadow_min_lightness: float = 15.0  # L*: darker than this is not a shadow on the plate
     plate_neutral_chroma: float = 12.0  # a white plate's a*b* chroma is below this
     plate_min_fraction: float = 0.015  # a plate's own pixels cover at least this share of the photo

@@ -38,6 +38,8 @@ def _food_candidates(photo: np.ndarray, config: SegmentConfig) -> tuple[np.ndarr
     if plate is not None:
         inner = ndimage.binary_erosion(plate.ellipse, iterations=grow_px)
         candidate = ~plate.matches(lab, config) & (inner | candidate)
+        if not plate.seen_from_side:  # from the side the food's shadow falls behind it, and dark food is shadow-like
+            candidate &= ~plate.shadow(lab, config)
     candidate = ndimage.binary_opening(candidate, iterations=2)
     labels, count = ndimage.label(candidate, structure=np.ones((3, 3), bool))
     if count == 0:

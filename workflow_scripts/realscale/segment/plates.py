@@ -38,6 +38,16 @@ class Plate:
         """Pixels of the plate's colour, shadows included; too dark to tell is not plate."""
         return (self.distance(lab) < self.radius) & (lab[..., 0] >= config.shadow_min_lightness)
 
+    def shadow(self, lab: np.ndarray, config: SegmentConfig) -> np.ndarray:
+        """On a white plate, pixels clearly darker than it whose a*b* stay within
+        ``shadow_chroma`` of its colour: the food's shadow, tinted by the room's light (relit,
+        the tint would grow). None on a coloured plate, where food of its hue would pass."""
+        if not self.is_white(config):
+            return np.zeros(lab.shape[:2], bool)
+        near = np.linalg.norm(lab[..., 1:] - self.colour, axis=2) < config.shadow_chroma
+        lightness = lab[..., 0]
+        return near & (lightness < config.shadow_darkness * self.lightness) & (lightness >= config.shadow_min_lightness)
+
     def is_white(self, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG) -> bool:
         """Its colour is neutral (a white or grey plate), not a coloured one."""
         return bool(np.hypot(*self.colour) < config.plate_neutral_chroma)
