@@ -34,17 +34,20 @@ from realscale.methods import TWO_PHOTO_METHODS  # noqa: E402
 from realscale.segment.boxes import box_text  # noqa: E402
 
 
-def unseen_top_photos(root: Path, min_shot: int, view: str = "t", split: str = "test") -> dict[str, str]:
-    """``{item: stem}``: each ``split`` item's first photo of ``view`` (t: top, s: side) of shot
-    ``min_shot`` or later."""
+def unseen_top_photos(root: Path, min_shot: int, view: str = "t", split: str = "test", nth: int = 0) -> dict[str, str]:
+    """``{item: stem}``: each ``split`` item's first (or ``nth``, from 0) annotated photo of
+    ``view`` (t: top, s: side) of shot ``min_shot`` or later."""
     picked: dict[str, str] = {}
+    seen: dict[str, int] = {}
     for stem in sorted((root / "ImageSets" / "Main" / f"{split}.txt").read_text().split()):
         match = STEM.match(stem)
         if not match or match["food"].startswith("mix") or match["view"].lower() != view:
             continue
         item = f"{match['food']}{match['number']}"
-        if int(match["shot"]) >= min_shot and item not in picked and (root / "Annotations" / f"{stem}.xml").is_file():
-            picked[item] = stem
+        if int(match["shot"]) >= min_shot and (root / "Annotations" / f"{stem}.xml").is_file():
+            if seen.get(item, 0) == nth:
+                picked[item] = stem
+            seen[item] = seen.get(item, 0) + 1
     return picked
 
 

@@ -24,26 +24,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts"))
 
+from bench_bare_photo import unseen_top_photos  # noqa: E402
 from bench_find import annotated_boxes  # noqa: E402
-from realscale.adapters.ecustfd import STEM  # noqa: E402
 from realscale.segment.segmenters import segment  # noqa: E402
-
-
-def later_photos(root: Path, split: str, view: str, min_shot: int, nth: int) -> list[str]:
-    """Each ``split`` item's ``nth`` annotated photo of ``view`` of shot ``min_shot`` or later."""
-    seen: dict[str, int] = {}
-    picked = []
-    for stem in sorted((root / "ImageSets" / "Main" / f"{split}.txt").read_text().split()):
-        match = STEM.match(stem)
-        if not match or match["food"].startswith("mix") or match["view"].lower() != view:
-            continue
-        if int(match["shot"]) < min_shot or not (root / "Annotations" / f"{stem}.xml").is_file():
-            continue
-        item = f"{match['food']}{match['number']}"
-        if seen.get(item, 0) == nth:
-            picked.append(stem)
-        seen[item] = seen.get(item, 0) + 1
-    return picked
 
 
 def _params(pairs: list[str]) -> dict[str, float]:
@@ -71,7 +54,7 @@ def main() -> None:
     parser.add_argument("--variant", nargs="+", action="append", help="a set of settings to measure (repeatable; default shadow_chroma=24)")
     args = parser.parse_args()
 
-    stems = later_photos(args.ecustfd, args.split, args.view, args.min_shot, args.nth)
+    stems = list(unseen_top_photos(args.ecustfd, args.min_shot, args.view, args.split, args.nth).values())
     stems = stems[: args.photos] if args.photos else stems
     ways = {" ".join(args.baseline) or "defaults": _params(args.baseline)}
     ways |= {" ".join(variant): _params(variant) for variant in args.variant or [["shadow_chroma=24"]]}
