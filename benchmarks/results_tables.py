@@ -78,6 +78,7 @@ TABLES: dict[str, Table] = {
         Column("trainval", "split:train", MAPE, 1),
         Column("test items", "split:test", MAPE, 1),
         Column("all items", "headline", MAPE, 1),
+        Column("mass, all items", "headline", "mass_MAPE_pct", 1),
     )),
     "embedded_on_ecustfd": Table("config/embedded_on_ecustfd.yaml", ("synthfood", "ecustfd"), (
         Column("trainval", "split:train", MAPE, 1),

@@ -20,7 +20,8 @@ LEARNED = ("efficientnet-lite0", "silhouette")
 def write_metrics(run: Path, name: str, rows: list[dict], datasets=("ecustfd", "ecustfd")) -> None:
     (run / "results").mkdir(parents=True, exist_ok=True)
     with (run / "results" / name).open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=COLUMNS + (["dataset_split"] if "dataset_split" in rows[0] else []))
+        extra = [key for key in ("dataset_split", "mass_MAPE_pct") if key in rows[0]]
+        writer = csv.DictWriter(handle, fieldnames=COLUMNS + extra)
         writer.writeheader()
         for row in rows:
             writer.writerow({"protocol": "headline", "upper_bound": "False", "cos_sim": "0.9",
@@ -158,7 +159,8 @@ def test_errors(run, tmp_path, case):
 
 def test_a_cross_dataset_table_reads_each_split(run, tmp_path):
     datasets = ("synthfood", "ecustfd")
-    write_metrics(run, "metrics.csv", [row("pairwise_two_view", 146, 24.43, learned=True)], datasets=datasets)
+    write_metrics(run, "metrics.csv", [row("pairwise_two_view", 146, 24.43, learned=True, mass_MAPE_pct=23.36)],
+                  datasets=datasets)
     write_metrics(run, "metrics_by_dataset_split.csv", [
         row("pairwise_two_view", 71, 24.62, learned=True, dataset_split="test"),
         row("pairwise_two_view", 75, 24.08, learned=True, dataset_split="train"),
@@ -167,9 +169,9 @@ def test_a_cross_dataset_table_reads_each_split(run, tmp_path):
     doc.write_text("<!-- results:sim2real begin -->\n<!-- results:sim2real end -->\n")
     assert tables(["--run", run, "--table", "sim2real", doc]) == 0
     assert doc.read_text().splitlines()[1:4] == [
-        "| method | trainval | test items | all items |",
-        "| --- | ---: | ---: | ---: |",
-        "| pairwise_two_view | 24.1 | 24.6 | 24.4 |",
+        "| method | trainval | test items | all items | mass, all items |",
+        "| --- | ---: | ---: | ---: | ---: |",
+        "| pairwise_two_view | 24.1 | 24.6 | 24.4 | 23.4 |",
     ]
 
 
