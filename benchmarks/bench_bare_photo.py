@@ -59,9 +59,14 @@ def _put(path: Path, data: bytes | str) -> None:
         path.write_bytes(data)
 
 
+#: What each kind of copy has typed in beside the photo: the food box, the category, the coin box.
+TYPED_IN = {"bare": (), "given": ("box", "category", "coin"), "coin": ("coin",), "category": ("category",)}
+
+
 def stage(run: Path, root: Path, item: str, stem: str, kinds=("bare", "given"), name: str = "", suffix: str = "") -> tuple[str, ...]:
-    """Copies of the photo ``stem`` in RUN/inputs/ as ``<kind>_<name><suffix>.jpg``, the
-    ``given*`` ones with the annotation's food box, category and coin typed in beside them."""
+    """Copies of the photo ``stem`` in RUN/inputs/ as ``<kind>_<name><suffix>.jpg``, each with
+    what :data:`TYPED_IN` gives its kind from the annotation beside it (``two<kind>``: the same,
+    for a two-photo pair)."""
     inputs = run / "inputs"
     inputs.mkdir(exist_ok=True)
     name = name or re.sub(r"[^A-Za-z0-9]", "", stem)
@@ -70,11 +75,13 @@ def stage(run: Path, root: Path, item: str, stem: str, kinds=("bare", "given"), 
     for kind in kinds:
         photo = f"{kind}_{name}{suffix}"
         _put(inputs / f"{photo}.jpg", (root / "JPEGImages" / f"{stem}.JPG").read_bytes())
-        if kind.endswith("given"):
+        typed = TYPED_IN[kind.removeprefix("two") or "bare"]
+        if "box" in typed:
             _put(inputs / f"{photo}.box.txt", box_text(food_box) + "\n")
+        if "category" in typed:
             _put(inputs / f"{photo}.txt", CATEGORY_NAMES.get(food_name, food_name) + "\n")
-            if "coin" in boxes:
-                _put(inputs / f"{photo}.ref.txt", f"coin_cny_1yuan {box_text(boxes['coin'][0])}\n")
+        if "coin" in typed and "coin" in boxes:
+            _put(inputs / f"{photo}.ref.txt", f"coin_cny_1yuan {box_text(boxes['coin'][0])}\n")
     return tuple(f"{kind}_{name}" for kind in kinds)
 
 
@@ -157,7 +164,10 @@ def main() -> None:
         "--split", default="test", choices=("test", "trainval"),
         help="whose photos: trainval for choosing settings (a synthfood-trained model never saw them), test to report",
     )
-    parser.add_argument("--kinds", default="bare,given", help="which copies of each photo: bare (the photo alone), given (typed in)")
+    parser.add_argument(
+        "--kinds", default="bare,given",
+        help="which copies of each photo: bare (the photo alone), given (food box, category and coin typed in), coin or category (only that typed in)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--mix", type=int, default=0, help="two-food (mix) test photos to estimate too")
     parser.add_argument("--two-photo", action="store_true", help="each item's top photo with a side photo too (<name>.side.jpg)")
@@ -187,7 +197,7 @@ def main() -> None:
     answers = [f"estimates/{name}.json" for staged in [*names.values(), *((b, g) for b, g, _ in mixes.values())] for name in staged]
     command += [*args.snakemake_args.split(), "--", "estimates/all.csv", *answers]
     subprocess.run(command, cwd=args.run, check=True)
-    rows = {"bare": [], "given": [], "two": [], "twogiven": []}
+    rows = {kind: [] for kind in ("bare", "given", "coin", "category", "two", "twogiven", "twocoin", "twocategory")}
     for item, staged in names.items():
         truth, mass = workbook[item].volume_ml, workbook[item].mass_g
         boxes = annotated_boxes(args.ecustfd / "Annotations" / f"{unseen[item]}.xml")
@@ -237,8 +247,12 @@ def main() -> None:
     labels = {
         "given": "food box, coin box and category typed in",
         "bare": "the photo alone",
+        "coin": "the coin box typed in",
+        "category": "the category typed in",
         "twogiven": "top and side photo, boxes and category typed in",
         "two": "top and side photo alone",
+        "twocoin": "top and side photo, coin boxes typed in",
+        "twocategory": "top and side photo, category typed in",
     }
     for kind, label in labels.items():
         r = rows[kind]

@@ -67,6 +67,7 @@ TABLES: dict[str, Table] = {
         Column("headline", "headline", MAPE, 1),
         Column("per photo", "per_photo", MAPE, 1),
         Column("per item", "all_frames", MAPE, 1),
+        Column("mass", "headline", "mass_MAPE_pct", 1),
     )),
     "ecustfd_cv": Table("config/ecustfd.yaml", ("ecustfd", "ecustfd"), (
         Column("CV per photo", "cv", "MAPE_pct_per_photo", 1),

@@ -13,15 +13,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import results_tables  # noqa: E402
 
 COLUMNS = ["method", "encoder", "recon", "protocol", "upper_bound", "n_items", "MAE_ml", "MAPE_pct", "pearson_r",
-           "R2", "cos_sim", "train_dataset", "test_dataset"]
+           "R2", "cos_sim", "mass_MAPE_pct", "train_dataset", "test_dataset"]
 LEARNED = ("efficientnet-lite0", "silhouette")
 
 
 def write_metrics(run: Path, name: str, rows: list[dict], datasets=("ecustfd", "ecustfd")) -> None:
     (run / "results").mkdir(parents=True, exist_ok=True)
     with (run / "results" / name).open("w", newline="") as handle:
-        extra = [key for key in ("dataset_split", "mass_MAPE_pct") if key in rows[0]]
-        writer = csv.DictWriter(handle, fieldnames=COLUMNS + extra)
+        writer = csv.DictWriter(handle, fieldnames=COLUMNS + (["dataset_split"] if "dataset_split" in rows[0] else []))
         writer.writeheader()
         for row in rows:
             writer.writerow({"protocol": "headline", "upper_bound": "False", "cos_sim": "0.9",
@@ -31,7 +30,7 @@ def write_metrics(run: Path, name: str, rows: list[dict], datasets=("ecustfd", "
 def row(method, n, mape, mae=10.0, r=0.5, r2=0.25, learned=False, **extra):
     encoder, recon = LEARNED if learned else ("", "")
     return {"method": method, "encoder": encoder, "recon": recon, "n_items": n, "MAPE_pct": mape, "MAE_ml": mae,
-            "pearson_r": r, "R2": r2, **extra}
+            "pearson_r": r, "R2": r2, "mass_MAPE_pct": mape / 2, **extra}
 
 
 @pytest.fixture
@@ -62,12 +61,12 @@ STALE = """# Doc
 Some text that stays.
 
 <!-- results:ecustfd begin -->
-| method | items | headline | per photo | per item |
-| --- | ---: | ---: | ---: | ---: |
-| category_mean | 70 | 1.0 | 1.0 | 1.0 |
-| plate_prior_true (the items with a plate) | 59 | 40.7 | 40.7 | 40.70 |
-| pairwise, [f(x), f(r)] (the paper's) | 71 | 1.0 | 1.0 | 1.0 |
-| **pairwise_two_view_coin** (extension) | 71 | **9.9** | **9.9** | 9.9 |
+| method | items | headline | per photo | per item | mass |
+| --- | ---: | ---: | ---: | ---: | ---: |
+| category_mean | 70 | 1.0 | 1.0 | 1.0 | 1.0 |
+| plate_prior_true (the items with a plate) | 59 | 40.7 | 40.7 | 40.70 | 1.0 |
+| pairwise, [f(x), f(r)] (the paper's) | 71 | 1.0 | 1.0 | 1.0 | 1.0 |
+| **pairwise_two_view_coin** (extension) | 71 | **9.9** | **9.9** | 9.9 | 1.0 |
 <!-- results:ecustfd end -->
 
 <!-- results:main begin -->
@@ -77,12 +76,12 @@ Some text that stays.
 <!-- results:main end -->
 """
 
-FRESH_TABLE = """| method | items | headline | per photo | per item |
-| --- | ---: | ---: | ---: | ---: |
-| category_mean | 71 | 22.8 | 22.8 | 22.8 |
-| plate_prior_true (the items with a plate) | 59 | 40.7 | 40.7 | 40.70 |
-| pairwise, [f(x), f(r)] (the paper's) | 71 | 42.9 | 38.1 | 36.6 |
-| **pairwise_two_view_coin** (extension) | 71 | **14.7** | **14.8** | 14.7 |
+FRESH_TABLE = """| method | items | headline | per photo | per item | mass |
+| --- | ---: | ---: | ---: | ---: | ---: |
+| category_mean | 71 | 22.8 | 22.8 | 22.8 | 11.4 |
+| plate_prior_true (the items with a plate) | 59 | 40.7 | 40.7 | 40.70 | 20.4 |
+| pairwise, [f(x), f(r)] (the paper's) | 71 | 42.9 | 38.1 | 36.6 | 21.5 |
+| **pairwise_two_view_coin** (extension) | 71 | **14.7** | **14.8** | 14.7 | 7.4 |
 """
 
 
@@ -121,7 +120,7 @@ def test_an_empty_block_gets_every_method_of_the_run(run, tmp_path):
     lines = doc.read_text().splitlines()[1:-1]
     assert [line.split(" | ")[0].lstrip("| ") for line in lines[2:]] == [
         "category_mean", "coin_two_view", "plate_prior_true", "pairwise", "pairwise_two_view_coin"]
-    assert lines[5] == "| pairwise | 71 | 42.9 | 38.1 | 36.6 |"  # the main encoder's row, not the ablation's
+    assert lines[5] == "| pairwise | 71 | 42.9 | 38.1 | 36.6 | 21.5 |"  # the main encoder's row, not the ablation's
 
 
 def test_negative_zero_and_missing_figures(run, tmp_path):
@@ -159,8 +158,7 @@ def test_errors(run, tmp_path, case):
 
 def test_a_cross_dataset_table_reads_each_split(run, tmp_path):
     datasets = ("synthfood", "ecustfd")
-    write_metrics(run, "metrics.csv", [row("pairwise_two_view", 146, 24.43, learned=True, mass_MAPE_pct=23.36)],
-                  datasets=datasets)
+    write_metrics(run, "metrics.csv", [row("pairwise_two_view", 146, 24.43, learned=True, mass_MAPE_pct=23.36)], datasets=datasets)
     write_metrics(run, "metrics_by_dataset_split.csv", [
         row("pairwise_two_view", 71, 24.62, learned=True, dataset_split="test"),
         row("pairwise_two_view", 75, 24.08, learned=True, dataset_split="train"),
