@@ -1,11 +1,13 @@
 """Estimates of unseen ECUSTFD test photos with nothing but the photo, beside the same photos
 with the dataset's food box, coin box and category typed in.
 
-    python benchmarks/bench_bare_photo.py --run RUN --ecustfd ROOT [--photos 24] [--configfile config/ecustfd.yaml]
+    python benchmarks/bench_bare_photo.py --run RUN --ecustfd ROOT [--photos 24] [--split trainval] [--nth 0] \
+        [--kinds bare,given] [--two-photo] [--configfile config/ecustfd.yaml]
 
 One top-view photo per test item, from shots that no workflow run reads (``--min-shot``, 5 by
-default), is copied into RUN/inputs/ twice: ``bare_<stem>.jpg`` alone, and ``given_<stem>.jpg``
-with ``.box.txt``, ``.ref.txt`` and ``.txt`` from the dataset's annotation. Then ``snakemake -j2
+default; ``--nth`` picks a later one), is copied into RUN/inputs/ once per kind: ``bare_<stem>.jpg``
+alone, ``given_<stem>.jpg`` with ``.box.txt``, ``.ref.txt`` and ``.txt`` from the dataset's
+annotation, ``coin_`` or ``category_`` with only that one. Then ``snakemake -j2
 estimates/all.csv`` runs in RUN (with ``--configfile`` where given), and the APE of each answer
 against the workbook's volume is tabulated, with the mass's against the workbook's weighing (an
 estimate's mass uses its category's density from ``config/foods.csv``) and of its kcal against the weighed mass at the true food's kcal per gram, how often the coin and
@@ -160,6 +162,7 @@ def main() -> None:
     parser.add_argument("--ecustfd", type=Path, required=True)
     parser.add_argument("--photos", type=int, default=24)
     parser.add_argument("--min-shot", type=int, default=5)
+    parser.add_argument("--nth", type=int, default=0, help="which later photo of each item and view (0: the first; 1: a second set, held out)")
     parser.add_argument(
         "--split", default="test", choices=("test", "trainval"),
         help="whose photos: trainval for choosing settings (a synthfood-trained model never saw them), test to report",
@@ -178,12 +181,12 @@ def main() -> None:
     args = parser.parse_args()
     workbook, mixed = read_workbook(args.ecustfd / "density.xls")
     foods = load_foods(args.run / "config" / "foods.csv")
-    unseen = unseen_top_photos(args.ecustfd, args.min_shot, split=args.split)
+    unseen = unseen_top_photos(args.ecustfd, args.min_shot, split=args.split, nth=args.nth)
     rng = np.random.default_rng(args.seed)
     items = sorted(rng.choice(sorted(unseen), size=min(args.photos, len(unseen)), replace=False))
     kinds = tuple(args.kinds.split(","))
     names = {item: stage(args.run, args.ecustfd, item, unseen[item], kinds) for item in items}
-    sides = unseen_top_photos(args.ecustfd, args.min_shot, view="s", split=args.split) if args.two_photo else {}
+    sides = unseen_top_photos(args.ecustfd, args.min_shot, view="s", split=args.split, nth=args.nth) if args.two_photo else {}
     for item in items:
         if item in sides:  # top and side, bare and typed in: two_<top>.jpg + two_<top>.side.jpg
             top = re.sub(r"[^A-Za-z0-9]", "", unseen[item])

@@ -2,6 +2,7 @@
 
 import json
 import math
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -16,6 +17,7 @@ from realscale.fill import FillFit
 from realscale.find.given_or_found import ScaleObject
 from realscale.references import ReferenceObject
 from realscale.two_view import (
+    checked_against_one_photo,
     item_cues,
     paired_references,
     side_photo_record,
@@ -142,13 +144,18 @@ def test_a_photo_without_a_coin_takes_its_best_disc_where_the_two_photos_agree_o
         return Reference("coin_cny_1yuan", ",".join(f"{v:.1f}" for v in d["box"]), COIN)
 
     # under the coins' scales the side photo's width (0.08 m) lies within the top's footprint
-    # (0.06-0.08 m); a wrong disc in either photo puts it at 0.2 m, or the footprint at 0.10-0.13 m
-    right_top, right_side, wrong_top, wrong_side = disc(coin_px, 0.8, 200), disc(coin_px, 0.7, 300), disc(60, 0.9), disc(40, 0.9)
+    # (0.06-0.08 m); a wrong disc in either photo puts it at 0.2 m, or the footprint at 0.12-0.16 m
+    right_top, right_side, wrong_top, wrong_side = disc(coin_px, 0.8, 200), disc(coin_px, 0.7, 300), disc(50, 0.9), disc(40, 0.9)
     assert widths_agree(top, as_coin(right_top), side, as_coin(right_side))
     assert not widths_agree(top, as_coin(wrong_top), side, as_coin(right_side))
     assert not widths_agree(top, as_coin(right_top), side, as_coin(wrong_side))
     # the same wrong size in both photos cannot be told by their widths alone
     assert widths_agree(top, as_coin(disc(60, 0.9)), side, as_coin(disc(60, 0.9)))
+    # seen from the side a food may read narrower than from above (0.05 m against 0.06 m, the
+    # top's perspective), but not by much more (0.04 m)
+    narrower, much_narrower = _mask(tmp_path, "narrower", 0.05, 0.05), _mask(tmp_path, "much_narrower", 0.04, 0.05)
+    assert widths_agree(top, as_coin(right_top), narrower, as_coin(right_side))
+    assert not widths_agree(top, as_coin(right_top), much_narrower, as_coin(right_side))
 
     paths = {}
     for name, discs in (("top", [right_top, wrong_top]), ("side", [right_side, wrong_side]), ("wrong", [wrong_side])):
@@ -167,6 +174,15 @@ def test_a_photo_without_a_coin_takes_its_best_disc_where_the_two_photos_agree_o
     assert paired_references(none, none, paths["top"], paths["side"], top, side, None) == (None, None, ())
     fit = FillFit({"apple": 0.7}, 0.8).to_dict()
     answer, warnings = side_photo_volume(fit, "apple", top, top_ref, side, side_ref, cross_checked=checked)
-    assert answer.volume_ml > 0 and "coin of the top and the side photo is the coin finder's best disc" in warnings[0]
-    record = side_photo_record(none, answer, top_ref, side_ref, checked)
+    assert answer.volume_ml > 0 and answer.cross_checked == checked and warnings == []
+    # the cross-checked answer stands beside a one-photo volume within a factor 3 of it ...
+    kept, warnings = checked_against_one_photo(answer, answer.volume_ml * 2.5)
+    assert kept == answer and "coin of the top and the side photo is the coin finder's best disc" in warnings[0]
+    # ... and is refused beyond: two false discs of one size pass the width check
+    refused, warnings = checked_against_one_photo(answer, answer.volume_ml / 3.5)
+    assert refused.volume_ml is None and "side photo is not used" in warnings[0] and "3.5 times" in warnings[0]
+    # coins of the user's own are not second-guessed
+    given_answer = replace(answer, cross_checked=())
+    assert checked_against_one_photo(given_answer, answer.volume_ml / 10) == (given_answer, [])
+    record = side_photo_record(none, kept.volume_ml is not None, top_ref, side_ref, checked)
     assert record["used"] and record["cross_checked_coins"] == {"top": top_ref.box, "side": side_ref.box, "views": ["top", "side"]}

@@ -15,6 +15,7 @@ from realscale.find.given_or_found import food_category, scale_object
 from realscale.foods import load_foods
 from realscale.interval import with_interval
 from realscale.io import image_size, load_image, read_json, write_json
+from realscale.methods import TWO_PHOTO_METHODS
 from realscale.references import load_references
 from realscale.render import inference_view_indices, render_settings
 from realscale.two_view import paired_references, side_photo_record, side_photo_volume
@@ -58,7 +59,7 @@ with logs.reported_errors(log):
         cards_json=inputs.get("cards"),
         card_object=params.card_object,
     )
-    two_view, two_view_warnings, side_photo = None, [], None
+    two_view, two_view_warnings = None, []
     if "side_mask" in inputs.keys():  # a side photo of the food: estimate.two_photo.method, where both show a coin
         side_scale = scale_object(
             inputs.get("side_ref_file"), inputs.get("side_coins"), references, params.coin_object,
@@ -79,7 +80,6 @@ with logs.reported_errors(log):
             two_view_fit, category.name, inputs.mask, top_ref, inputs.side_mask, side_ref,
             foods_in_photo=len(inputs.get("others", [])) + 1, learned=learned, cross_checked=cross_checked,
         )
-        side_photo = side_photo_record(side_scale, two_view, top_ref, side_ref, cross_checked)
     quality = mask_quality(load_image(inputs.mask, mode="L") > 127)
     for problem in quality.problems:
         log.info("%s: mask check: %s", snakemake.wildcards.name, problem)
@@ -102,15 +102,17 @@ with logs.reported_errors(log):
             "reference_object": scale.to_dict(),
             "category_found": category.to_dict(),
             "mask_quality": quality.to_dict(),
-            **({"side_photo": side_photo} if side_photo else {}),
         },
         extra_warnings=[*quality.problems, *two_view_warnings],
         plausibility=params.plausibility,
         mask_problems=quality.problems,
         category_guessed=category.source == "found",
     )
+    two_photos = answer["method"] in TWO_PHOTO_METHODS  # not where the side photo was refused
+    if "side_mask" in inputs.keys():
+        answer["side_photo"] = side_photo_record(side_scale, two_photos, top_ref, side_ref, cross_checked)
     calibration = read_json(inputs.interval, "interval calibration") if "interval" in inputs.keys() else None
-    if calibration is not None and two_view and two_view.volume_ml:
+    if calibration is not None and two_photos:
         calibration["two_view"] = (
             read_json(inputs.two_view_interval, "two-photo interval calibration")["model"]
             if "two_view_interval" in inputs.keys() else two_view_fit["interval"]

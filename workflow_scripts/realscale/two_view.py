@@ -9,7 +9,7 @@ is shot from the top and from the side, are in docs/datasets.md.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import cv2
@@ -39,6 +39,7 @@ class TwoViewAnswer:
     reason: str = ""
     method: str = "coin_two_view"
     parts: dict | None = None  # the blend's parts (pairwise_two_view_coin)
+    cross_checked: tuple[str, ...] = ()  # the views whose coin is only a best disc, cross-checked
 
 
 def _view_table(top_mask: str, top_reference: Reference, side_mask: str, side_reference: Reference) -> pd.DataFrame:
@@ -90,9 +91,17 @@ def cross_checked_warning(views: tuple[str, ...]) -> str:
     )
 
 
-#: How far (a factor) the food's width seen from the side may lie outside its footprint's
-#: narrowest and widest extent seen from the top for the two photos' coins to agree.
-WIDTH_TOLERANCE = 1.15
+#: How far (a factor) the food's width seen from the side may lie below its footprint's narrowest
+#: and above its widest extent seen from the top for the two photos' coins to agree. Below is
+#: wider: seen from above, the food's widest section is nearer the camera than the coin on the
+#: table, so it reads wider than from the side (docs/experiments.md#coins-cross-checked-between-two-photos).
+WIDTH_TOLERANCE_BELOW, WIDTH_TOLERANCE_ABOVE = 1.4, 1.15
+
+#: A two-photo volume from cross-checked discs is refused where it lies further than this factor
+#: from the top photo's own estimate: two false discs of one size pass the width check, and a
+#: disc 1.44 times the coin's size puts the volume off by 3
+#: (docs/experiments.md#coins-cross-checked-between-two-photos).
+CROSS_CHECK_MAX_RATIO = 3.0
 
 
 def _footprint_px(mask: np.ndarray) -> tuple[float, float]:
@@ -110,8 +119,8 @@ def _metres_per_px(reference: Reference) -> float:
 def widths_agree(top_mask: str, top_reference: Reference, side_mask: str, side_reference: Reference) -> bool:
     """Whether, under the two photos' scales, the food's width seen from the side lies between
     its narrowest and widest extent seen from the top (its mask's smallest rotated rectangle),
-    within WIDTH_TOLERANCE. A wrong disc sets its photo's scale off by its size against the
-    coin's, which the other photo's coin does not share."""
+    within WIDTH_TOLERANCE_BELOW and WIDTH_TOLERANCE_ABOVE. A wrong disc sets its photo's scale
+    off by its size against the coin's, which the other photo's coin does not share."""
     top, side = binary_mask(load_image(top_mask, mode="L")), binary_mask(load_image(side_mask, mode="L"))
     if not top.any() or not side.any():
         return False
@@ -119,7 +128,7 @@ def widths_agree(top_mask: str, top_reference: Reference, side_mask: str, side_r
     columns = np.nonzero(side.any(axis=0))[0]
     width = float(columns[-1] - columns[0] + 1) * _metres_per_px(side_reference)
     top_m = _metres_per_px(top_reference)
-    return narrow_px * top_m / WIDTH_TOLERANCE <= width <= wide_px * top_m * WIDTH_TOLERANCE
+    return narrow_px * top_m / WIDTH_TOLERANCE_BELOW <= width <= wide_px * top_m * WIDTH_TOLERANCE_ABOVE
 
 
 def paired_references(top: ScaleObject, side: ScaleObject, top_coins_json: str | None, side_coins_json: str | None,
@@ -141,11 +150,11 @@ def paired_references(top: ScaleObject, side: ScaleObject, top_coins_json: str |
     return paired["top"], paired["side"], tuple(view for view in own if own[view] is None)
 
 
-def side_photo_record(side: ScaleObject, answer: TwoViewAnswer | None, top_ref: Reference | None,
+def side_photo_record(side: ScaleObject, used: bool, top_ref: Reference | None,
                       side_ref: Reference | None, cross_checked: tuple[str, ...]) -> dict:
     """The answer's ``side_photo``: the side photo's own coin, whether it was used, and the
     coins of both photos where one of them was cross-checked (``views``: whose)."""
-    record = {"reference_object": side.to_dict(), "used": bool(answer and answer.volume_ml)}
+    record = {"reference_object": side.to_dict(), "used": bool(used)}
     if cross_checked:
         record["cross_checked_coins"] = {"top": top_ref.box, "side": side_ref.box, "views": list(cross_checked)}
     return record
@@ -170,4 +179,21 @@ def side_photo_volume(
     answer = two_view_volume(fit, category, top_mask, top_reference, side_mask, side_reference, learned)
     if answer.volume_ml is None:
         return answer, [f"the side photo is not used: {answer.reason}"]
-    return answer, [cross_checked_warning(cross_checked)] if cross_checked else []
+    return replace(answer, cross_checked=tuple(cross_checked)), []
+
+
+def checked_against_one_photo(answer: TwoViewAnswer, one_photo_ml: float) -> tuple[TwoViewAnswer, list[str]]:
+    """The two-photo answer, checked against the top photo's own volume where its coins were only
+    cross-checked, and the warnings: whose coin was cross-checked, or, beyond
+    CROSS_CHECK_MAX_RATIO, that the side photo is not used (the answer's ``volume_ml`` None)."""
+    if answer.volume_ml is None or not answer.cross_checked:
+        return answer, []
+    ratio = max(answer.volume_ml / one_photo_ml, one_photo_ml / answer.volume_ml)
+    if ratio <= CROSS_CHECK_MAX_RATIO:
+        return answer, [cross_checked_warning(answer.cross_checked)]
+    reason = (
+        f"the best discs of both photos agree on the food's width but give {answer.volume_ml:.0f} mL, "
+        f"{ratio:.1f} times the top photo's own {one_photo_ml:.0f} mL (more than {CROSS_CHECK_MAX_RATIO:g}): "
+        "they are likely not coins; put a <name>.ref.txt beside each photo"
+    )
+    return replace(answer, volume_ml=None, reason=reason), [f"the side photo is not used: {reason}"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Callable, Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -20,10 +20,8 @@ from ..priors import ReferencePriors, prior_volumes, reference_metric_ml
 from ..references import geom_cues
 from ..real_scale_mesh import write_real_scale_mesh
 from ..scale_model import PairData, load_model, predict_scale, scaled_volumes, uses_prior
+from ..two_view import TwoViewAnswer, checked_against_one_photo
 from .given import Reference
-
-if TYPE_CHECKING:  # the answer only reads a TwoViewAnswer's fields
-    from ..two_view import TwoViewAnswer
 
 Log = Callable[[str], None]
 
@@ -98,7 +96,7 @@ class EstimateInputs:
 def estimate_photo(
     name: str, inputs: EstimateInputs, card: Mapping, category: str, foods: Mapping, view_idx: np.ndarray,
     out_json: str, out_glb: str, log: Log = print, reference: Reference | None = None, blend: str | None = None,
-    two_view: "TwoViewAnswer | None" = None, extra: Mapping | None = None, extra_warnings: Sequence[str] = (),
+    two_view: TwoViewAnswer | None = None, extra: Mapping | None = None, extra_warnings: Sequence[str] = (),
     plausibility: bool = True, mask_problems: Sequence[str] = (), category_guessed: bool = False,
 ) -> dict:
     """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
@@ -107,8 +105,9 @@ def estimate_photo(
     reads them from the food mask, the plate mask and the ``reference`` object. A ``blend``
     (``methods.BLEND_METHODS``) averages the model's volume in log space with its reference part's
     (``inputs.reference_fit``) where there is a reference object. ``two_view``, the volume from a
-    side photo too (:mod:`realscale.two_view`), takes the one-photo volume's place; ``parts``
-    keeps them all. ``extra`` keys are added to the answer, ``extra_warnings`` to its
+    side photo too (:mod:`realscale.two_view`), takes the one-photo volume's place (unless its
+    coins were only cross-checked and it lies far from the one-photo volume:
+    :func:`~realscale.two_view.checked_against_one_photo`); ``parts`` keeps them all. ``extra`` keys are added to the answer, ``extra_warnings`` to its
     warnings. With ``plausibility``, nothing of known size or a failed mask check
     (``mask_problems``) gives the typical portion, and a volume outside the category's plausible
     range its nearest end (:mod:`realscale.plausible`), unless ``category_guessed`` by a probe of
@@ -117,12 +116,13 @@ def estimate_photo(
     volume = Volume(seen.volume_ml, seen.std_ml, blend or card.get("method"))
     if blend:
         volume = _blended(name, blend, volume, seen, inputs, category, reference, log)
+    two_view, cross_check_warnings = checked_against_one_photo(two_view, volume.ml) if two_view else (None, [])
     two_photos = two_view is not None and two_view.volume_ml is not None
     if two_photos:
         volume = _with_side_photo(name, volume, two_view, log)
     # a two-photo volume is scaled by the coins of both photos (perhaps cross-checked ones)
     has_scale_cue = seen.plate_found or reference is not None or two_photos
-    warnings = [*extra_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None or two_photos, category_guessed)]
+    warnings = [*extra_warnings, *cross_check_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None or two_photos, category_guessed)]
     model_ml = volume.ml
     # a category that a probe of rendered foods guessed is no ground for the food's size range
     trusted = not _untrusted_guess(card.get("training_data"), category_guessed)
@@ -252,7 +252,7 @@ def _blended(name: str, blend: str, volume: Volume, seen: SeenVolume, inputs: Es
     return Volume(ml, std_ml, volume.method, parts, correction)
 
 
-def _with_side_photo(name: str, volume: Volume, two_view: "TwoViewAnswer", log: Log) -> Volume:
+def _with_side_photo(name: str, volume: Volume, two_view: TwoViewAnswer, log: Log) -> Volume:
     """The two-photo volume (coin_two_view's, or its blend with the learned two-view model's) in
     place of the one-photo volume."""
     ml = two_view.volume_ml
