@@ -22,6 +22,7 @@ import json
 import re
 import subprocess
 import sys
+from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
@@ -200,7 +201,7 @@ def main() -> None:
     answers = [f"estimates/{name}.json" for staged in [*names.values(), *((b, g) for b, g, _ in mixes.values())] for name in staged]
     command += [*args.snakemake_args.split(), "--", "estimates/all.csv", *answers]
     subprocess.run(command, cwd=args.run, check=True)
-    rows = {kind: [] for kind in ("bare", "given", "coin", "category", "two", "twogiven", "twocoin", "twocategory")}
+    rows = defaultdict(list)  # the answers of each kind (bare, given, two, twogiven, ...)
     for item, staged in names.items():
         truth, mass = workbook[item].volume_ml, workbook[item].mass_g
         boxes = annotated_boxes(args.ecustfd / "Annotations" / f"{unseen[item]}.xml")

@@ -60,7 +60,8 @@ with logs.reported_errors(log):
         card_object=params.card_object,
     )
     two_view, two_view_warnings = None, []
-    if "side_mask" in inputs.keys():  # a side photo of the food: estimate.two_photo.method, where both show a coin
+    has_side_photo = "side_mask" in inputs.keys()
+    if has_side_photo:  # a side photo of the food: estimate.two_photo.method, where both show a coin
         side_scale = scale_object(
             inputs.get("side_ref_file"), inputs.get("side_coins"), references, params.coin_object,
             read_json(inputs.side_meta)["original_size"], image_size(inputs.side_photo),
@@ -109,7 +110,7 @@ with logs.reported_errors(log):
         category_guessed=category.source == "found",
     )
     two_photos = answer["method"] in TWO_PHOTO_METHODS  # not where the side photo was refused
-    if "side_mask" in inputs.keys():
+    if has_side_photo:
         answer["side_photo"] = side_photo_record(side_scale, two_photos, top_ref, side_ref, cross_checked)
     calibration = read_json(inputs.interval, "interval calibration") if "interval" in inputs.keys() else None
     if calibration is not None and two_photos:

@@ -108,9 +108,9 @@ def estimate_photo(
     side photo too (:mod:`realscale.two_view`), takes the one-photo volume's place, unless its
     coins were only cross-checked and it lies far from the one-photo volume
     (:func:`~realscale.two_view.checked_against_one_photo`); ``parts`` keeps them all. ``extra``
-    keys are added to the answer, ``extra_warnings`` to its warnings. With ``plausibility``, nothing of known size or a failed mask check
-    (``mask_problems``) gives the typical portion, and a volume outside the category's plausible
-    range its nearest end (:mod:`realscale.plausible`), unless ``category_guessed`` by a probe of
+    keys are added to the answer, ``extra_warnings`` to its warnings. With ``plausibility``,
+    nothing of known size or a failed mask check (``mask_problems``) gives the typical portion,
+    and a volume outside the category's plausible range its nearest end (:mod:`realscale.plausible`), unless ``category_guessed`` by a probe of
     rendered foods alone (:func:`photo_warnings`); ``model_volume_ml`` keeps the model's number."""
     seen = _model_volume(inputs, reference, view_idx)
     volume = Volume(seen.volume_ml, seen.std_ml, blend or card.get("method"))
