@@ -7,7 +7,7 @@ with the dataset's food box, coin box and category typed in.
 One top-view photo per test item, from shots that no workflow run reads (``--min-shot``, 5 by
 default; ``--nth`` picks a later one), is copied into RUN/inputs/ once per kind: ``bare_<stem>.jpg``
 alone, ``given_<stem>.jpg`` with ``.box.txt``, ``.ref.txt`` and ``.txt`` from the dataset's
-annotation, ``coin_`` or ``category_`` with only that one. Then ``snakemake -j2
+annotation, ``coin_`` or ``category_`` with only that one, ``coincategory_`` with both. Then ``snakemake -j2
 estimates/all.csv`` runs in RUN (with ``--configfile`` where given), and the APE of each answer
 against the workbook's volume is tabulated, with the mass's against the workbook's weighing (an
 estimate's mass uses its category's density from ``config/foods.csv``) and of its kcal against the weighed mass at the true food's kcal per gram, how often the coin and
@@ -63,7 +63,10 @@ def _put(path: Path, data: bytes | str) -> None:
 
 
 #: What each kind of copy has typed in beside the photo: the food box, the category, the coin box.
-TYPED_IN = {"bare": (), "given": ("box", "category", "coin"), "coin": ("coin",), "category": ("category",)}
+TYPED_IN = {
+    "bare": (), "given": ("box", "category", "coin"), "coin": ("coin",), "category": ("category",),
+    "coincategory": ("coin", "category"),
+}
 
 
 def stage(run: Path, root: Path, item: str, stem: str, kinds=("bare", "given"), name: str = "", suffix: str = "") -> tuple[str, ...]:
@@ -170,7 +173,7 @@ def main() -> None:
     )
     parser.add_argument(
         "--kinds", default="bare,given",
-        help="which copies of each photo: bare (the photo alone), given (food box, category and coin typed in), coin or category (only that typed in)",
+        help="which copies of each photo: bare (the photo alone), given (food box, category and coin typed in), coin or category (only that typed in), coincategory (both)",
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--mix", type=int, default=0, help="two-food (mix) test photos to estimate too")
@@ -253,10 +256,12 @@ def main() -> None:
         "bare": "the photo alone",
         "coin": "the coin box typed in",
         "category": "the category typed in",
+        "coincategory": "the coin box and the category typed in",
         "twogiven": "top and side photo, boxes and category typed in",
         "two": "top and side photo alone",
         "twocoin": "top and side photo, coin boxes typed in",
         "twocategory": "top and side photo, category typed in",
+        "twocoincategory": "top and side photo, coin boxes and category typed in",
     }
     for kind, label in labels.items():
         r = rows[kind]

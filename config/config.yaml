@@ -162,6 +162,9 @@ find:
 estimate:
   segment: grabcut
   plausibility: true  # no scale cue: the category's typical portion; implausible: the range's end
+  # no coin trusted by the coin finder: its best disc, where under its scale the plate seen from
+  # above is 0.12-0.40 m across (docs/experiments.md#a-coin-checked-against-the-plate)
+  coin_plate_check: true
   category: ""
   # pairwise_geom blended with coin_prior where <name>.ref.txt gives a coin; pairwise: the paper's
   # see docs/experiments.md#the-estimates-method

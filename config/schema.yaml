@@ -807,6 +807,15 @@ properties:
           model_volume_ml and says why in its warnings. false answers the model's number alone.
         default: true
         type: boolean
+      coin_plate_check:
+        description: >
+          Where the coin finder is not used (find.coin_min_found_share), a photo's best scoring
+          disc is taken for the coin if, under its scale, the plate seen from above is a plate's
+          size (0.12-0.40 m across; realscale.find.given_or_found.PLATE_DIAMETER_M). The answer
+          warns that the coin was found so. A side photo's plate is no check: its disc is
+          cross-checked against the top photo's instead.
+        default: true
+        type: boolean
       category:
         description: Food category used when a photo has no <name>.txt; empty leaves kcal blank with a reason.
         default: ""

@@ -175,6 +175,7 @@ rule estimate:
         model_method=ESTIMATE_MODEL,
         coin_object=config["find"]["coin_object"],
         card_object=config["find"]["card_object"],
+        coin_plate_check=config["estimate"]["coin_plate_check"],
         plausibility=config["estimate"]["plausibility"],
     script:
         "../workflow_scripts/estimate.py"

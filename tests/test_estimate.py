@@ -436,9 +436,10 @@ def test_a_blend_averages_the_model_with_the_coin_prior_where_the_photo_shows_a_
     card = {"method": "pairwise_geom", "encoder": "efficientnet-lite0"}
     coin = Reference(name="coin_cny_1yuan", box="10,10,30,30", size_m=0.025)  # 20 px across: 1.25 mm/px
 
-    def answer(reference, blend):
-        return estimate_photo("lunch", inputs, card, "apple", FOODS, np.arange(views), str(tmp_path / "lunch.json"),
-                              str(tmp_path / "lunch.glb"), log=lambda *_: None, reference=reference, blend=blend)
+    def answer(reference, blend, guessed=False, model_card=card):
+        return estimate_photo("lunch", inputs, model_card, "apple", FOODS, np.arange(views), str(tmp_path / "lunch.json"),
+                              str(tmp_path / "lunch.glb"), log=lambda *_: None, reference=reference, blend=blend,
+                              category_guessed=guessed)
 
     learned = answer(coin, None)
     blended = answer(coin, "pairwise_geom_coin")
@@ -454,6 +455,15 @@ def test_a_blend_averages_the_model_with_the_coin_prior_where_the_photo_shows_a_
     alone = answer(None, "pairwise_geom_coin")
     assert alone["parts"]["coin_prior"] is None
     assert alone["volume_ml"] == pytest.approx(answer(None, None)["volume_ml"])
+    # A category guessed by a probe of rendered foods sets no correction: the model's volume with the coin's cues.
+    rendered = {**card, "training_data": SUMMARY}
+    guessed = answer(coin, "pairwise_geom_coin", guessed=True, model_card=rendered)
+    assert guessed["parts"] == {"pairwise_geom": pytest.approx(learned["volume_ml"]), "coin_prior": None}
+    assert guessed["volume_ml"] == pytest.approx(learned["volume_ml"]) and guessed["reference_correction"] is None
+    # a guess of a probe that saw real photos is trusted, and so is a category typed in
+    real = {**card, "training_data": {**SUMMARY, "datasets": ["ecustfd"]}}
+    assert answer(coin, "pairwise_geom_coin", guessed=True, model_card=real)["volume_ml"] == pytest.approx(blended["volume_ml"])
+    assert answer(coin, "pairwise_geom_coin", model_card=rendered)["volume_ml"] == pytest.approx(blended["volume_ml"])
 
 
 def test_a_two_view_model_reads_both_photos_cues_and_its_categorys_prior(tmp_path):

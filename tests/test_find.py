@@ -21,7 +21,7 @@ from realscale.find.coins import (
     photo_proposals,
 )
 from realscale.find.food import mask_box
-from realscale.find.given_or_found import food_category, scale_object
+from realscale.find.given_or_found import PLATE_DIAMETER_M, food_category, plate_checked_coin, plate_diameter_px, scale_object
 from realscale.find.logistic import Logistic, fit_logistic
 from realscale.references import load_references
 from workflow_utils import REPO
@@ -227,6 +227,47 @@ def test_given_files_override_what_was_found(tmp_path):
     np.save(feature, np.array([0.5, 0.5, 0.5, 0.5], dtype=np.float32))
     assert food_category(None, str(probe), str(feature), "").source == "unknown"
     assert food_category(None, str(probe), str(feature), "apple").source == "default"
+
+
+def _plate_png(path, axes, size=(480, 640), centre=(320, 240)):
+    """A white filled ellipse of full ``axes`` (width, height) on black, clipped by the photo's edge where it runs off."""
+    canvas = np.zeros(size, np.uint8)
+    cv2.ellipse(canvas, centre, (axes[0] // 2, axes[1] // 2), 0, 0, 360, 255, -1)
+    Image.fromarray(canvas).save(path)
+    return str(path)
+
+
+def test_a_plate_seen_from_above_measures_its_diameter_even_cut_by_the_photos_edge(tmp_path):
+    read = lambda path: np.asarray(Image.open(path)) > 127
+    assert plate_diameter_px(read(_plate_png(tmp_path / "round.png", (300, 280)))) == pytest.approx(300, abs=4)
+    # half the plate off the photo: its rim's ellipse keeps the whole width
+    assert plate_diameter_px(read(_plate_png(tmp_path / "cut.png", (300, 280), centre=(320, 470)))) == pytest.approx(300, abs=8)
+    assert plate_diameter_px(read(_plate_png(tmp_path / "side.png", (300, 90)))) is None  # seen from the side
+    assert plate_diameter_px(np.zeros((40, 40), bool)) is None
+
+
+@pytest.mark.parametrize("disc_px, taken", [(30, True), (9, False), (100, False)])
+def test_an_untrusted_best_disc_is_the_coin_only_where_the_plate_it_implies_is_plate_sized(tmp_path, disc_px, taken):
+    # a 300-pixel plate: a 30-pixel disc makes it 0.25 m across, a 9-pixel highlight 0.83 m, a 100-pixel bowl 0.075 m
+    coin = REFERENCES["coin_cny_1yuan"]
+    coins = tmp_path / "coins.json"
+    coins.write_text(json.dumps({"candidates": [{"box": [50, 60, 50 + disc_px, 60 + disc_px], "score": 0.4}], "coins": []}))
+    plate = _plate_png(tmp_path / "plate.png", (300, 290))
+    none = scale_object(None, str(coins), REFERENCES, "coin_cny_1yuan", [640, 480], [640, 480])
+    assert none.reference is None
+    checked, warnings = plate_checked_coin(none, str(coins), plate, coin)
+    assert (checked.reference is not None) == taken and bool(warnings) == taken
+    if taken:
+        assert checked.source == "plate_checked" and checked.reference.box == f"50.0,60.0,{50 + disc_px:.1f},{60 + disc_px:.1f}"
+        implied = checked.to_dict()["plate_diameter_m"]
+        assert PLATE_DIAMETER_M[0] <= implied <= PLATE_DIAMETER_M[1] and implied == pytest.approx(300 / disc_px * coin.size_m, rel=0.03)
+        assert "0.25 m across" in warnings[0]
+    # a plate seen from the side checks nothing, and a coin of the user's own is never replaced
+    assert plate_checked_coin(none, str(coins), _plate_png(tmp_path / "flat.png", (300, 80)), coin)[0].reference is None
+    ref = tmp_path / "lunch.ref.txt"
+    ref.write_text("coin_eur_1 200,200,260,260")
+    given = scale_object(str(ref), str(coins), REFERENCES, "coin_cny_1yuan", [640, 480], [640, 480])
+    assert plate_checked_coin(given, str(coins), plate, coin) == (given, [])
 
 
 def test_mask_quality_passes_a_food_and_flags_slivers_rags_and_cut_offs():

@@ -11,7 +11,7 @@ from functools import partial
 from realscale.estimate.answer import EstimateInputs, check_model_card, estimate_photo, learned_volume
 from realscale.estimate.figure import estimate_figure
 from realscale.find.food import mask_quality, photo_foods
-from realscale.find.given_or_found import food_category, scale_object
+from realscale.find.given_or_found import food_category, plate_checked_coin, scale_object
 from realscale.foods import load_foods
 from realscale.interval import with_interval
 from realscale.io import image_size, load_image, read_json, write_json
@@ -59,6 +59,9 @@ with logs.reported_errors(log):
         cards_json=inputs.get("cards"),
         card_object=params.card_object,
     )
+    coin_warnings = []
+    if params.coin_plate_check:  # no coin trusted alone: the best disc, where the plate's size agrees
+        scale, coin_warnings = plate_checked_coin(scale, inputs.get("coins"), inputs.plate_mask, references.get(params.coin_object))
     two_view, two_view_warnings = None, []
     has_side_photo = "side_mask" in inputs.keys()
     if has_side_photo:  # a side photo of the food: estimate.two_photo.method, where both show a coin
@@ -104,7 +107,7 @@ with logs.reported_errors(log):
             "category_found": category.to_dict(),
             "mask_quality": quality.to_dict(),
         },
-        extra_warnings=[*quality.problems, *two_view_warnings],
+        extra_warnings=[*quality.problems, *coin_warnings, *two_view_warnings],
         plausibility=params.plausibility,
         mask_problems=quality.problems,
         category_guessed=category.source == "found",

@@ -77,7 +77,9 @@ def _blended(predictions: pd.DataFrame) -> np.ndarray:
 
 def fit_interval(predictions: pd.DataFrame, level: float = LEVEL) -> dict:
     """The interval's quantiles from held-out ``predictions`` (``V_est_ml``, ``gt_volume_ml``, and
-    ``blended`` for a blend): for all photos, and for those with and without a reference object."""
+    ``blended`` for a blend): for all photos, and for those with and without a reference object.
+    A blend's ``V_learned_ml`` gives a third, ``reference_learned``: its learned part alone on the
+    photos with a reference object, for an answer that did not blend (a guessed category)."""
     r = log_residuals(predictions)
     fit = {"level": level, "all": _stratum(r, level)}
     if "blended" in predictions:
@@ -85,6 +87,9 @@ def fit_interval(predictions: pd.DataFrame, level: float = LEVEL) -> dict:
         if min(np.isfinite(r[blended]).sum(), np.isfinite(r[~blended]).sum()) >= MIN_PHOTOS:
             fit["reference"] = _stratum(r[blended], level)
             fit["no_reference"] = _stratum(r[~blended], level)
+            if "V_learned_ml" in predictions:
+                learned = log_residuals(predictions.assign(V_est_ml=predictions.V_learned_ml))
+                fit["reference_learned"] = _stratum(learned[blended], level)
     return fit
 
 
@@ -104,10 +109,17 @@ def _q(stratum: Mapping) -> float:
     return math.inf if stratum.get("log_q") is None else float(stratum["log_q"])
 
 
-def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_reference: bool, method: str = "") -> dict:
+#: What each stratum of a blend's interval holds, in an answer's ``interval_basis``.
+STRATUM_WORDS = {"reference": "reference", "no_reference": "no reference", "reference_learned": "reference, its learned part alone"}
+
+
+def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_reference: bool, method: str = "",
+                    reference_unblended: bool = False) -> dict:
     """The interval of an answer of ``volume_ml`` whose ``volume_source`` is ``source``, of
     ``method``, from the calibration (``{"model": fit, "typical_portion": fit}``, and
-    ``"two_view"``: the two-photo method's fit for a two-photo answer)."""
+    ``"two_view"``: the two-photo method's fit for a two-photo answer). ``with_reference``: a
+    blend's reference part was used; ``reference_unblended``: the photo has a reference object
+    that the blend left out, so its learned part's errors on such photos apply."""
     if source == "typical portion":
         fit, stratum = calibration["typical_portion"], "all"
         basis = "the typical_portion baseline's held-out photos"
@@ -119,7 +131,9 @@ def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_re
     else:
         fit = calibration["model"]
         stratum = ("reference" if with_reference else "no_reference") if "reference" in fit else "all"
-        basis = f"the model's held-out training photos ({stratum.replace('_', ' ')})" if stratum != "all" else "the model's held-out training photos"
+        if reference_unblended and "reference_learned" in fit:
+            stratum = "reference_learned"
+        basis = f"the model's held-out training photos ({STRATUM_WORDS[stratum]})" if stratum != "all" else "the model's held-out training photos"
     q = _q(fit[stratum])
     if math.isinf(q):
         return {"interval_ml": None, "interval_level": fit["level"], "interval_basis": f"too few of {basis} ({fit[stratum]['photos']})"}
@@ -141,10 +155,12 @@ def with_interval(answer: Mapping, calibration: Mapping | None) -> dict:
     interval is a warning of its own."""
     parts = list((answer.get("parts") or {}).values())
     with_reference = len(parts) > 1 and parts[1] is not None  # a blend's reference part was used
+    unblended = len(parts) > 1 and not with_reference and answer.get("reference_object") is not None
     if calibration is None:
         found = {"interval_ml": None, "interval_level": LEVEL, "interval_basis": "none: the model comes without interval.json"}
     else:
-        found = answer_interval(calibration, answer["volume_ml"], answer.get("volume_source", "model"), with_reference, answer.get("method", ""))
+        found = answer_interval(calibration, answer["volume_ml"], answer.get("volume_source", "model"), with_reference,
+                                answer.get("method", ""), reference_unblended=unblended)
     out = {**answer, **found}
     interval, warnings = found["interval_ml"], list(answer["warnings"])
     if interval:

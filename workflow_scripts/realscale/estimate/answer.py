@@ -104,7 +104,8 @@ def estimate_photo(
     ``card``: the model's ``model.json`` (:func:`check_model_card`). A model with geometric cues
     reads them from the food mask, the plate mask and the ``reference`` object. A ``blend``
     (``methods.BLEND_METHODS``) averages the model's volume in log space with its reference part's
-    (``inputs.reference_fit``) where there is a reference object. ``two_view``, the volume from a
+    (``inputs.reference_fit``) where there is a reference object, unless ``category_guessed`` by a
+    probe of rendered foods alone. ``two_view``, the volume from a
     side photo too (:mod:`realscale.two_view`), takes the one-photo volume's place, unless its
     coins were only cross-checked and it lies far from the one-photo volume
     (:func:`~realscale.two_view.checked_against_one_photo`); ``parts`` keeps them all. ``extra``
@@ -114,8 +115,11 @@ def estimate_photo(
     rendered foods alone (:func:`photo_warnings`); ``model_volume_ml`` keeps the model's number."""
     seen = _model_volume(inputs, reference, view_idx)
     volume = Volume(seen.volume_ml, seen.std_ml, blend or card.get("method"))
+    # a category that a probe of rendered foods guessed is no ground for the food's size range,
+    # nor for the correction of a blend's reference part
+    trusted = not _untrusted_guess(card.get("training_data"), category_guessed)
     if blend:
-        volume = _blended(name, blend, volume, seen, inputs, category, reference, log)
+        volume = _blended(name, blend, volume, seen, inputs, category, reference, log, category_trusted=trusted)
     two_view, cross_check_warnings = checked_against_one_photo(two_view, volume.ml) if two_view else (None, [])
     two_photos = two_view is not None and two_view.volume_ml is not None
     if two_photos:
@@ -124,8 +128,6 @@ def estimate_photo(
     has_scale_cue = seen.plate_found or reference is not None or two_photos
     warnings = [*extra_warnings, *cross_check_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None or two_photos, category_guessed)]
     model_ml = volume.ml
-    # a category that a probe of rendered foods guessed is no ground for the food's size range
-    trusted = not _untrusted_guess(card.get("training_data"), category_guessed)
     checked = plausible_volume(volume.ml, foods.get(category), has_scale_cue, mask_problems) if plausibility and trusted else None
     if checked is not None and checked.warning:
         volume = replace(volume, ml=checked.volume_ml, std_ml=volume.std_ml * checked.volume_ml / volume.ml)
@@ -229,10 +231,17 @@ def _model_volume(inputs: EstimateInputs, reference: Reference | None, view_idx:
 
 
 def _blended(name: str, blend: str, volume: Volume, seen: SeenVolume, inputs: EstimateInputs, category: str,
-             reference: Reference | None, log: Log) -> Volume:
-    """The blend of the model's volume with its reference part's, where the photo shows a reference object."""
+             reference: Reference | None, log: Log, category_trusted: bool = True) -> Volume:
+    """The blend of the model's volume with its reference part's, where the photo shows a reference
+    object and the category is not an untrusted guess (``category_trusted``): the reference part
+    scales the food's area by its category's correction, and a wrong category sets it off by the
+    ratio of two foods' corrections (docs/experiments.md#a-coin-checked-against-the-plate)."""
     learned_name, reference_name = BLEND_METHODS[blend]
     v_reference, correction = None, None
+    if reference is not None and not category_trusted:
+        log(f"{name}: {blend} = {learned_name} {volume.ml:.1f} mL alone: {reference_name} needs the category's "
+            f"correction, and {category!r} is a guess")
+        return Volume(volume.ml, volume.std_ml, volume.method, {learned_name: volume.ml, reference_name: None})
     if reference is not None:
         geom = seen.geom if seen.geom is not None else geom_cues(inputs.mask, None, reference.box, reference.size_m)[None, :]
         fit = ReferencePriors.from_dict(read_json(inputs.reference_fit)["priors"])

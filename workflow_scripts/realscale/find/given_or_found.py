@@ -14,7 +14,17 @@ import numpy as np
 from ..errors import ConfigError
 from ..estimate.given import Reference, read_category, read_reference
 from ..io import load_image, load_npy, read_json
+from ..references import box_measure_px
+from ..segment.boxes import parse_box
+from ..segment.ellipse import fit_outline_ellipse
+from ..segment.plates import SIDE_VIEW_ASPECT
 from .category import CategoryProbe, look_features
+
+#: The diameters (m) of the plates food is served on, from a saucer to a charger (about 0.15 to
+#: 0.33 m), with a margin either way. A disc under whose scale the photo's plate falls outside
+#: them is not the coin: on ECUSTFD's trainval top photos the coin's scale puts the plate at
+#: 0.18-0.24 m, a false disc's at 0.52 m or more (docs/experiments.md#a-coin-checked-against-the-plate).
+PLATE_DIAMETER_M = (0.12, 0.40)
 
 
 @dataclass(frozen=True)
@@ -22,7 +32,9 @@ class ScaleObject:
     """The object of known size that sets the scale, if any, and where it came from."""
 
     reference: Reference | None
-    source: str  # "given" (<name>.ref.txt), "found" (the coin or card detector) or "none"
+    # "given" (<name>.ref.txt), "found" (the coin or card detector), "plate_checked" (the coin
+    # detector's best disc, checked against the plate: plate_checked_coin) or "none"
+    source: str
     score: float | None = None
     found: dict = field(default_factory=dict)  # a found card's quad and its scale from the quad
 
@@ -55,6 +67,44 @@ def scale_object(
     if not coins:
         return ScaleObject(None, "none")
     return _found(coins[0], coin_object, references, "find.coin_object")
+
+
+def plate_diameter_px(plate_mask: np.ndarray) -> float | None:
+    """The diameter (pixels) of a plate seen from above: its fitted ellipse's major axis (its rim
+    less where the photo crops it). None without a plate, or where the ellipse is flat: seen from
+    the side, the plate's mask is often a part of it, and its width no measure."""
+    fitted = fit_outline_ellipse(plate_mask, rim=True) if plate_mask.any() else None
+    if fitted is None:
+        return None
+    (_, _), (axis_a, axis_b), _ = fitted[1]
+    major, minor = max(axis_a, axis_b), min(axis_a, axis_b)
+    return float(major) if minor >= SIDE_VIEW_ASPECT * major else None
+
+
+def plate_checked_coin(scale: ScaleObject, coins_json: str | None, plate_mask: str, coin) -> tuple[ScaleObject, list[str]]:
+    """``scale`` where it holds an object or no coin is sought (``coin``, find.coin_object's row
+    of the reference objects, None). Else the coin finder's best disc (its file's
+    ``candidates``, from a detector not trusted on its own) taken for ``coin`` where, under that
+    disc's scale, the plate seen from above (``plate_mask``) measures a plate's diameter
+    (:data:`PLATE_DIAMETER_M`), with a warning that says so; else ``scale`` as it was."""
+    if scale.reference is not None or coin is None or not coins_json:
+        return scale, []
+    best = read_json(coins_json, "found coins").get("candidates", [])[:1]
+    plate_px = plate_diameter_px(load_image(plate_mask, mode="L") > 127) if best else None
+    if plate_px is None:
+        return scale, []
+    size_m = float(coin.size_m)
+    reference = found_reference(best[0], coin.name, size_m)
+    plate_m = plate_px * size_m / box_measure_px(parse_box(reference.box), "disc")
+    low, high = PLATE_DIAMETER_M
+    if not low <= plate_m <= high:
+        return scale, []
+    warning = (
+        f"the coin is the best disc of a coin finder not trusted on its own, taken for a {coin.name} because "
+        f"under its scale the plate is {plate_m:.2f} m across (plates are {low:g}-{high:g} m): put a "
+        "<name>.ref.txt beside the photo to be sure"
+    )
+    return ScaleObject(reference, "plate_checked", float(best[0]["score"]), {"plate_diameter_m": round(plate_m, 3)}), [warning]
 
 
 def _quad_scale(best: dict, size_m: float) -> dict:
