@@ -255,8 +255,10 @@ def test_an_untrusted_best_disc_is_the_coin_only_where_the_plate_it_implies_is_p
     plate = _plate_png(tmp_path / "plate.png", (300, 290))
     none = scale_object(None, str(coins), REFERENCES, "coin_cny_1yuan", [640, 480], [640, 480])
     assert none.reference is None
-    checked, warnings = plate_checked_coin(none, str(coins), plate, coin)
+    said = []
+    checked, warnings = plate_checked_coin(none, str(coins), plate, coin, log=said.append)
     assert (checked.reference is not None) == taken and bool(warnings) == taken
+    assert len(said) == 1 and ("is the coin" if taken else "is no coin") in said[0]  # the log says why
     if taken:
         assert checked.source == "plate_checked" and checked.reference.box == f"50.0,60.0,{50 + disc_px:.1f},{60 + disc_px:.1f}"
         implied = checked.to_dict()["plate_diameter_m"]

@@ -61,7 +61,10 @@ with logs.reported_errors(log):
     )
     coin_warnings = []
     if params.coin_plate_check:  # no coin trusted alone: the best disc, where the plate's size agrees
-        scale, coin_warnings = plate_checked_coin(scale, inputs.get("coins"), inputs.plate_mask, references.get(params.coin_object))
+        scale, coin_warnings = plate_checked_coin(
+            scale, inputs.get("coins"), inputs.plate_mask, references.get(params.coin_object),
+            log=lambda message: log.info("%s: %s", snakemake.wildcards.name, message),
+        )
     two_view, two_view_warnings = None, []
     has_side_photo = "side_mask" in inputs.keys()
     if has_side_photo:  # a side photo of the food: estimate.two_photo.method, where both show a coin

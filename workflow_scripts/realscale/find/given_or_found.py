@@ -81,7 +81,8 @@ def plate_diameter_px(plate_mask: np.ndarray) -> float | None:
     return float(major) if minor >= SIDE_VIEW_ASPECT * major else None
 
 
-def plate_checked_coin(scale: ScaleObject, coins_json: str | None, plate_mask: str, coin) -> tuple[ScaleObject, list[str]]:
+def plate_checked_coin(scale: ScaleObject, coins_json: str | None, plate_mask: str, coin,
+                       log=lambda message: None) -> tuple[ScaleObject, list[str]]:
     """``scale`` where it holds an object or no coin is sought (``coin``, find.coin_object's row
     of the reference objects, None). Else the coin finder's best disc (its file's
     ``candidates``, from a detector not trusted on its own) taken for ``coin`` where, under that
@@ -92,13 +93,16 @@ def plate_checked_coin(scale: ScaleObject, coins_json: str | None, plate_mask: s
     best = read_json(coins_json, "found coins").get("candidates", [])[:1]
     plate_px = plate_diameter_px(load_image(plate_mask, mode="L") > 127) if best else None
     if plate_px is None:
+        log("no coin checked against the plate: " + ("no plate seen from above" if best else "no disc"))
         return scale, []
     size_m = float(coin.size_m)
     reference = found_reference(best[0], coin.name, size_m)
     plate_m = plate_px * size_m / box_measure_px(parse_box(reference.box), "disc")
     low, high = PLATE_DIAMETER_M
     if not low <= plate_m <= high:
+        log(f"the best disc at {reference.box} is no coin: it makes the plate {plate_m:.2f} m across")
         return scale, []
+    log(f"the best disc at {reference.box} is the coin: it makes the plate {plate_m:.2f} m across")
     warning = (
         f"the coin is the best disc of a coin finder not trusted on its own, taken for a {coin.name} because "
         f"under its scale the plate is {plate_m:.2f} m across (plates are {low:g}-{high:g} m): put a "
