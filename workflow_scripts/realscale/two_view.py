@@ -21,8 +21,8 @@ from .blend import geometric_blend
 from .estimate.given import Reference
 from .extents import TWO_VIEWS, reference_scaled_extents, view_cues, view_means
 from .fill import FillFit
-from .find.given_or_found import ScaleObject, found_reference
-from .io import load_image, read_json
+from .find.given_or_found import ScaleObject, best_disc
+from .io import load_image
 from .references import binary_mask, box_measure_px
 from .segment.boxes import parse_box
 
@@ -143,8 +143,8 @@ def paired_references(top: ScaleObject, side: ScaleObject, top_coins_json: str |
     paired = dict(own)
     for view, path in (("top", top_coins_json), ("side", side_coins_json)):
         if paired[view] is None and path:
-            best = read_json(path, "found coins").get("candidates", [])[:1]
-            paired[view] = found_reference(best[0], coin.name, float(coin.size_m)) if best else None
+            best = best_disc(path, coin)
+            paired[view] = best[0] if best else None
     if not all(paired.values()) or not widths_agree(top_mask, paired["top"], side_mask, paired["side"]):
         return own["top"], own["side"], ()
     return paired["top"], paired["side"], tuple(view for view in own if own[view] is None)

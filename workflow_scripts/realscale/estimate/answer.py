@@ -238,11 +238,7 @@ def _blended(name: str, blend: str, volume: Volume, seen: SeenVolume, inputs: Es
     ratio of two foods' corrections (docs/experiments.md#a-coin-checked-against-the-plate)."""
     learned_name, reference_name = BLEND_METHODS[blend]
     v_reference, correction = None, None
-    if reference is not None and not category_trusted:
-        log(f"{name}: {blend} = {learned_name} {volume.ml:.1f} mL alone: {reference_name} needs the category's "
-            f"correction, and {category!r} is a guess")
-        return Volume(volume.ml, volume.std_ml, volume.method, {learned_name: volume.ml, reference_name: None})
-    if reference is not None:
+    if reference is not None and category_trusted:
         geom = seen.geom if seen.geom is not None else geom_cues(inputs.mask, None, reference.box, reference.size_m)[None, :]
         fit = ReferencePriors.from_dict(read_json(inputs.reference_fit)["priors"])
         # the view of a user's photo is unknown: the category's correction over all views
@@ -256,8 +252,9 @@ def _blended(name: str, blend: str, volume: Volume, seen: SeenVolume, inputs: Es
     if v_reference is not None and math.isfinite(v_reference) and v_reference > 0:
         ml = float(geometric_blend(volume.ml, v_reference))
         std_ml *= WEIGHT * ml / volume.ml  # first order: dV/dV_learned of the blend
+    unused = "no reference object in the photo" if reference is None else f"it needs the category's correction, and {category!r} is a guess"
     log(f"{name}: {blend} = {learned_name} {parts[learned_name]:.1f} mL with {reference_name} "
-        + ("(no reference object in the photo: not blended)" if v_reference is None else f"{v_reference:.1f} mL"))
+        + (f"({unused}: not blended)" if v_reference is None else f"{v_reference:.1f} mL"))
     return Volume(ml, std_ml, volume.method, parts, correction)
 
 

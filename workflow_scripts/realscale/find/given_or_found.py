@@ -81,6 +81,13 @@ def plate_diameter_px(plate_mask: np.ndarray) -> float | None:
     return float(major) if minor >= SIDE_VIEW_ASPECT * major else None
 
 
+def best_disc(coins_json: str, coin) -> tuple[Reference, float] | None:
+    """The coin finder's best scoring disc in its file (its ``candidates``, whatever their score)
+    taken for ``coin`` (a row of the reference objects), and its score; None where it lists none."""
+    best = read_json(coins_json, "found coins").get("candidates", [])[:1]
+    return (found_reference(best[0], coin.name, float(coin.size_m)), float(best[0]["score"])) if best else None
+
+
 def plate_checked_coin(scale: ScaleObject, coins_json: str | None, plate_mask: str, coin,
                        log=lambda message: None) -> tuple[ScaleObject, list[str]]:
     """``scale`` where it holds an object or no coin is sought (``coin``, find.coin_object's row
@@ -90,14 +97,13 @@ def plate_checked_coin(scale: ScaleObject, coins_json: str | None, plate_mask: s
     (:data:`PLATE_DIAMETER_M`), with a warning that says so; else ``scale`` as it was."""
     if scale.reference is not None or coin is None or not coins_json:
         return scale, []
-    best = read_json(coins_json, "found coins").get("candidates", [])[:1]
+    best = best_disc(coins_json, coin)
     plate_px = plate_diameter_px(load_image(plate_mask, mode="L") > 127) if best else None
     if plate_px is None:
         log("no coin checked against the plate: " + ("no plate seen from above" if best else "no disc"))
         return scale, []
-    size_m = float(coin.size_m)
-    reference = found_reference(best[0], coin.name, size_m)
-    plate_m = plate_px * size_m / box_measure_px(parse_box(reference.box), "disc")
+    reference, score = best
+    plate_m = plate_px * float(coin.size_m) / box_measure_px(parse_box(reference.box), "disc")
     low, high = PLATE_DIAMETER_M
     if not low <= plate_m <= high:
         log(f"the best disc at {reference.box} is no coin: it makes the plate {plate_m:.2f} m across")
@@ -108,7 +114,7 @@ def plate_checked_coin(scale: ScaleObject, coins_json: str | None, plate_mask: s
         f"under its scale the plate is {plate_m:.2f} m across (plates are {low:g}-{high:g} m): put a "
         "<name>.ref.txt beside the photo to be sure"
     )
-    return ScaleObject(reference, "plate_checked", float(best[0]["score"]), {"plate_diameter_m": round(plate_m, 3)}), [warning]
+    return ScaleObject(reference, "plate_checked", score, {"plate_diameter_m": round(plate_m, 3)}), [warning]
 
 
 def _quad_scale(best: dict, size_m: float) -> dict:
