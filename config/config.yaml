@@ -165,6 +165,9 @@ estimate:
   # no coin trusted by the coin finder: its best disc, where under its scale the plate seen from
   # above is 0.12-0.40 m across (docs/experiments.md#a-coin-checked-against-the-plate)
   coin_plate_check: true
+  # the blend's coin_prior takes the correction of the view that the plate's ellipse shows (top,
+  # oblique, side), not the mean over all views (docs/experiments.md#a-photos-view-from-its-plate)
+  view_from_plate: true
   category: ""
   # pairwise_geom blended with coin_prior where <name>.ref.txt gives a coin; pairwise: the paper's
   # see docs/experiments.md#the-estimates-method

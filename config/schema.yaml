@@ -807,6 +807,15 @@ properties:
           model_volume_ml and says why in its warnings. false answers the model's number alone.
         default: true
         type: boolean
+      view_from_plate:
+        description: >
+          The blend's reference part (coin_prior) takes the correction of the photo's view: the
+          view kind of dataset.synthfood.photo (top_elevation_deg, elevation_deg,
+          side_elevation_deg) nearest the elevation that the plate's fitted ellipse shows (its minor
+          to major axis is the sine of the elevation; realscale.find.view). A photo without a plate,
+          or false, takes the correction over all views.
+        default: true
+        type: boolean
       coin_plate_check:
         description: >
           Where the coin finder is not used (find.coin_min_found_share), a photo's best scoring

@@ -176,6 +176,11 @@ rule estimate:
         coin_object=config["find"]["coin_object"],
         card_object=config["find"]["card_object"],
         coin_plate_check=config["estimate"]["coin_plate_check"],
+        view_from_plate=config["estimate"]["view_from_plate"],
+        view_ranges={
+            key: config["dataset"]["synthfood"]["photo"][key]
+            for key in ("top_elevation_deg", "elevation_deg", "side_elevation_deg")
+        },
         plausibility=config["estimate"]["plausibility"],
     script:
         "../workflow_scripts/estimate.py"

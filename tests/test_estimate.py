@@ -292,6 +292,9 @@ def test_estimates_of_fresh_photos(tmp_path):
     assert card["train"]["epochs"] == 3  # the rest from train (the tiny config's)
     assert not (workdir / "results/models/efficientnet-lite0/silhouette/pairwise_geom").exists()
     assert apple["reference_correction"] == "category"
+    # the view read from the plate, where the photo shows one, in the answer and the table
+    view = table.set_index("name").view.fillna("")["lunch_apple"]
+    assert "view" in apple and (apple["view"] or {}).get("view", "") == view
     assert apple["trained_on"].startswith("synthfood (procedural foods photographed by Blender)")
     assert apple["model"]["training_data"]["categories"] == ["apple", "cheese"]
     assert apple["confident"] == (not apple["warnings"])
@@ -428,7 +431,7 @@ def test_a_geometric_model_reads_the_coin_and_the_plate_of_the_photo(tmp_path):
 def test_a_blend_averages_the_model_with_the_coin_prior_where_the_photo_shows_a_coin(tmp_path):
     from realscale.priors import CategoryPriors, ReferencePriors
 
-    # apple photos needed twice their coin-scaled area^1.5 (log 2); the view is unknown for a user's photo
+    # apple photos needed twice their coin-scaled area^1.5 (log 2) over all views, e^5 times seen from above
     fit = ReferencePriors({"apple|top": 5.0}, {"apple": math.log(2.0)}, 0.0, CategoryPriors({"apple": 150.0}, 150.0))
     (tmp_path / "coin_prior.json").write_text(json.dumps({"method": "coin_prior", "priors": fit.to_dict()}))
     inputs = _geometric_model_inputs(tmp_path, seed=1, reference_fit=str(tmp_path / "coin_prior.json"))
@@ -436,10 +439,10 @@ def test_a_blend_averages_the_model_with_the_coin_prior_where_the_photo_shows_a_
     card = {"method": "pairwise_geom", "encoder": "efficientnet-lite0"}
     coin = Reference(name="coin_cny_1yuan", box="10,10,30,30", size_m=0.025)  # 20 px across: 1.25 mm/px
 
-    def answer(reference, blend, guessed=False, model_card=card):
+    def answer(reference, blend, guessed=False, model_card=card, view=""):
         return estimate_photo("lunch", inputs, model_card, "apple", FOODS, np.arange(views), str(tmp_path / "lunch.json"),
                               str(tmp_path / "lunch.glb"), log=lambda *_: None, reference=reference, blend=blend,
-                              category_guessed=guessed)
+                              category_guessed=guessed, view=view)
 
     learned = answer(coin, None)
     blended = answer(coin, "pairwise_geom_coin")
@@ -451,15 +454,22 @@ def test_a_blend_averages_the_model_with_the_coin_prior_where_the_photo_shows_a_
     assert blended["method"] == "pairwise_geom_coin" and learned["method"] == "pairwise_geom"
     # the real-scale mesh is scaled to the blended volume
     assert blended["mesh_volume_ml"] / learned["mesh_volume_ml"] == pytest.approx(v_coin**0.5 / learned["volume_ml"] ** 0.5, rel=1e-4)
+    # A photo seen from above (its plate's ellipse) takes the top photos' correction, e^5 where it was 2;
+    # a view that no training photo of the category shows, the category's over all views.
+    top = answer(coin, "pairwise_geom_coin", view="top")
+    assert top["parts"]["coin_prior"] == pytest.approx(math.exp(5.0) * area_m2**1.5 * 1e6, rel=1e-5)
+    assert answer(coin, "pairwise_geom_coin", view="side")["volume_ml"] == pytest.approx(blended["volume_ml"])
     # Without a coin there is nothing to blend with: the model's volume alone.
     alone = answer(None, "pairwise_geom_coin")
     assert alone["parts"]["coin_prior"] is None
     assert alone["volume_ml"] == pytest.approx(answer(None, None)["volume_ml"])
-    # A category guessed by a probe of rendered foods sets no correction: the model's volume with the coin's cues.
+    # A category guessed by a probe of rendered foods takes the correction of all foods (here 1), not its own.
     rendered = {**card, "training_data": SUMMARY}
     guessed = answer(coin, "pairwise_geom_coin", guessed=True, model_card=rendered)
-    assert guessed["parts"] == {"pairwise_geom": pytest.approx(learned["volume_ml"]), "coin_prior": None}
-    assert guessed["volume_ml"] == pytest.approx(learned["volume_ml"]) and guessed["reference_correction"] is None
+    v_any = area_m2**1.5 * 1e6
+    assert guessed["parts"] == {"pairwise_geom": pytest.approx(learned["volume_ml"]), "coin_prior": pytest.approx(v_any, rel=1e-5)}
+    assert guessed["volume_ml"] == pytest.approx(math.sqrt(learned["volume_ml"] * v_any), rel=1e-5)
+    assert guessed["reference_correction"] == "all foods"
     # a guess of a probe that saw real photos is trusted, and so is a category typed in
     real = {**card, "training_data": {**SUMMARY, "datasets": ["ecustfd"]}}
     assert answer(coin, "pairwise_geom_coin", guessed=True, model_card=real)["volume_ml"] == pytest.approx(blended["volume_ml"])

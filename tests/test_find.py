@@ -237,6 +237,29 @@ def _plate_png(path, axes, size=(480, 640), centre=(320, 240)):
     return str(path)
 
 
+def test_a_photos_view_is_read_from_its_plates_ellipse(tmp_path):
+    from realscale.errors import ConfigError
+    from realscale.find.view import nearest_view, photo_view, view_ranges
+
+    ranges = view_ranges({"top_elevation_deg": [80, 89.5], "elevation_deg": [30, 75], "side_elevation_deg": [10, 25]})
+    read = lambda path: np.asarray(Image.open(path)) > 127
+    # a round plate is seen from above, minor/major 0.8 at 53 degrees up, 0.2 at 12
+    top = photo_view(read(_plate_png(tmp_path / "round.png", (300, 298))), ranges)
+    assert top.view == "top" and top.elevation_deg > 80
+    oblique = photo_view(read(_plate_png(tmp_path / "oblique.png", (300, 240))), ranges)
+    assert oblique.view == "oblique" and oblique.elevation_deg == pytest.approx(53.1, abs=1.5)
+    assert photo_view(read(_plate_png(tmp_path / "side.png", (400, 80))), ranges).view == "side"
+    # half a round plate off the photo is still seen from above: the photo's edge is no rim
+    assert photo_view(read(_plate_png(tmp_path / "cut.png", (300, 298), centre=(320, 470))), ranges).view == "top"
+    assert photo_view(np.zeros((40, 40), bool), ranges) is None
+    # the nearest range's middle: 77 degrees is nearer the top's (84.75) than the oblique's (52.5)
+    assert nearest_view(77.0, ranges) == "top" and nearest_view(68.0, ranges) == "oblique"
+    assert nearest_view(34.0, ranges) == "side" and nearest_view(90.0, ranges) == "top"
+    assert top.to_dict()["from"] == "plate"
+    with pytest.raises(ConfigError, match="side_elevation_deg"):
+        view_ranges({"top_elevation_deg": [80, 89.5], "elevation_deg": [30, 75], "side_elevation_deg": [25, 10]})
+
+
 def test_a_plate_seen_from_above_measures_its_diameter_even_cut_by_the_photos_edge(tmp_path):
     read = lambda path: np.asarray(Image.open(path)) > 127
     assert plate_diameter_px(read(_plate_png(tmp_path / "round.png", (300, 280)))) == pytest.approx(300, abs=4)

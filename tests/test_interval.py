@@ -83,6 +83,10 @@ def test_the_answer_takes_its_sources_interval_and_is_confident_only_when_it_is_
     assert unblended["interval_ml"][1] == round(100 * math.exp(0.3), 1)
     assert "(reference, its learned part alone)" in unblended["interval_basis"]
     assert with_interval({**bare, "warnings": []}, {**calibration, "model": learned_fit})["interval_ml"][1] == round(100 * math.exp(0.5), 1)
+    # blended with the correction of all foods (a guessed category): its learned part's errors bound it
+    any_food = with_interval({**coin, "warnings": [], "reference_object": {"name": "coin_cny_1yuan"}, "reference_correction": "all foods"},
+                             {**calibration, "model": learned_fit})
+    assert any_food["interval_ml"][1] == round(100 * math.exp(0.3), 1)
     typical = answer_interval(calibration, 100.0, "typical portion", with_reference=False)
     assert typical["interval_ml"][1] == round(100 * math.exp(0.6), 1) and "typical_portion" in typical["interval_basis"]
     two_view = with_interval({**base, "method": "coin_two_view"}, {**calibration, "two_view": {"level": 0.8, "all": {"photos": 30, "log_q": 0.15}}})

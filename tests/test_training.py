@@ -18,7 +18,7 @@ from realscale.evaluate import cv_summary
 from realscale.folds import proportional_counts, split_validation, stratified_folds
 from realscale.optim import Adam, EarlyStopping
 from realscale.predict import predict_method
-from realscale.priors import PRIOR_FOLDS, reference_metric_ml, reference_priors, training_priors
+from realscale.priors import ANY_FOOD, PRIOR_FOLDS, reference_metric_ml, reference_priors, training_priors
 from realscale.references import GEOM_CUE_NAMES
 from realscale.scale_model import CategoryPriors, PairData, ReferencePriors, load_model, predict_scale, priors_from_dict, save_model
 from realscale.method_study import Study
@@ -450,11 +450,12 @@ def test_reference_priors_correct_the_coin_scaled_area_per_category_and_view():
     assert priors.by_category["apple"] == pytest.approx((2 * math.log(2.0) + math.log(4.0)) / 3)
     v = priors.lookup(["apple", "bread", "bread", "kiwi"], ["side", "side", "top", "top"], [10.0, 20.0, np.nan, 5.0])
     # apple side x4; bread has no side photo: its category's mean; no coin: the category prior;
-    # kiwi was never seen: the correction over all photos.
+    # kiwi was never seen: the correction over all top photos (apple's two x2, bread's x3).
     assert v[0] == pytest.approx(40.0)
     assert v[1] == pytest.approx(20.0 * 3.0)
     assert v[2] == pytest.approx(math.sqrt(30.0 * 45.0))
-    assert v[3] == pytest.approx(5.0 * math.exp(priors.overall))
+    assert v[3] == pytest.approx(5.0 * (2.0 * 2.0 * 3.0) ** (1 / 3))
+    assert priors.by_view == pytest.approx({"top": math.log(12.0) / 3, "side": math.log(4.0)})
     assert priors_from_dict(priors.to_dict()) == priors
     assert priors_from_dict(priors.categories.to_dict()) == priors.categories
 
@@ -477,13 +478,15 @@ def test_an_unseen_category_takes_its_shape_family_correction():
     assert v[0] == pytest.approx(2.5)  # the family's top-view correction
     assert v[1] == pytest.approx(20.0)
     assert v[2] == pytest.approx(10.0 * math.sqrt(0.25 * 2.0))  # an unknown view: the family's mean
-    assert v[3] == pytest.approx(10.0 * math.exp(priors.overall))  # no family: all photos
+    assert v[3] == pytest.approx(10.0 * math.sqrt(0.25 * 2.0))  # no family: all foods' top photos
+    assert priors.lookup(["grape", ANY_FOOD], ["", "side"], [10.0, 10.0]) == pytest.approx(
+        [10.0 * math.exp(priors.overall), 20.0])  # and of no view, all photos; no food in particular, all foods
     assert v[4] == pytest.approx(2.5)  # a seen category keeps its own
     assert [priors.correction_source(c) for c in ("bread_slice", "bread", "grape")] == [
         "category", "family bread_slice", "overall"]
     assert priors_from_dict(priors.to_dict()) == priors
     # A fit saved before shape families loads, and its unseen categories take the overall correction.
-    old = {k: v for k, v in priors.to_dict().items() if k not in ("by_family_view", "by_family", "family_of")}
+    old = {k: v for k, v in priors.to_dict().items() if k not in ("by_family_view", "by_family", "family_of", "by_view")}
     assert priors_from_dict(old).lookup(["bread"], ["top"], [10.0])[0] == pytest.approx(10.0 * math.exp(priors.overall))
 
 def ref_study(n_items: int = 40, seed: int = 0) -> Study:

@@ -12,6 +12,7 @@ from realscale.estimate.answer import EstimateInputs, check_model_card, estimate
 from realscale.estimate.figure import estimate_figure
 from realscale.find.food import mask_quality, photo_foods
 from realscale.find.given_or_found import food_category, plate_checked_coin, scale_object
+from realscale.find.view import photo_view, view_ranges
 from realscale.foods import load_foods
 from realscale.interval import with_interval
 from realscale.io import image_size, load_image, read_json, write_json
@@ -65,6 +66,10 @@ with logs.reported_errors(log):
             scale, inputs.get("coins"), inputs.plate_mask, references.get(params.coin_object),
             log=lambda message: log.info("%s: %s", snakemake.wildcards.name, message),
         )
+    # the view from the plate's ellipse: the blend's reference part takes that view's correction
+    view = photo_view(load_image(inputs.plate_mask, mode="L") > 127, view_ranges(params.view_ranges)) if params.view_from_plate else None
+    if view is not None:
+        log.info("%s: a %s view (the plate's minor to major axis %.3f: %.0f degrees up)", snakemake.wildcards.name, view.view, view.plate_aspect, view.elevation_deg)
     two_view, two_view_warnings = None, []
     has_side_photo = "side_mask" in inputs.keys()
     if has_side_photo:  # a side photo of the food: estimate.two_photo.method, where both show a coin
@@ -108,12 +113,14 @@ with logs.reported_errors(log):
             "plate": food.get("plate"),
             "reference_object": scale.to_dict(),
             "category_found": category.to_dict(),
+            "view": None if view is None else view.to_dict(),
             "mask_quality": quality.to_dict(),
         },
         extra_warnings=[*quality.problems, *coin_warnings, *two_view_warnings],
         plausibility=params.plausibility,
         mask_problems=quality.problems,
         category_guessed=category.source == "found",
+        view="" if view is None else view.view,
     )
     two_photos = answer["method"] in TWO_PHOTO_METHODS  # not where the side photo was refused
     if has_side_photo:

@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from .methods import TWO_PHOTO_BASELINES, TWO_PHOTO_METHODS
+from .priors import ANY_FOOD_CORRECTION
 
 #: The share of held-out photos that the interval is calibrated to hold.
 LEVEL = 0.8
@@ -155,7 +156,9 @@ def with_interval(answer: Mapping, calibration: Mapping | None) -> dict:
     interval is a warning of its own."""
     parts = list((answer.get("parts") or {}).values())
     with_reference = len(parts) > 1 and parts[1] is not None  # a blend's reference part was used
-    unblended = len(parts) > 1 and not with_reference and answer.get("reference_object") is not None
+    # the learned part's errors bound a blend with the correction of all foods (a guessed category)
+    any_food = answer.get("reference_correction") == ANY_FOOD_CORRECTION
+    unblended = len(parts) > 1 and (any_food or not with_reference) and answer.get("reference_object") is not None
     if calibration is None:
         found = {"interval_ml": None, "interval_level": LEVEL, "interval_basis": "none: the model comes without interval.json"}
     else:

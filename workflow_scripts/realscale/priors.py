@@ -73,13 +73,22 @@ class CategoryPriors:
         )
 
 
+#: The category of no food in particular: its correction is that of all training photos of the view.
+ANY_FOOD = ""
+#: An estimate's ``reference_correction`` where its reference part took :data:`ANY_FOOD`'s: a guessed
+#: category would set it off by the ratio of two foods' corrections
+#: (docs/experiments.md#a-photos-view-from-its-plate).
+ANY_FOOD_CORRECTION = "all foods"
+
+
 @dataclass
 class ReferencePriors:
     """Prior volume per photo from its reference object: c(category, view) x (food area in m^2)^1.5.
 
     The food area is the mask's area at the scale of the reference object the photo shows (a
     coin; the ``log_food_area_m2`` cue). The log correction c is the mean of log(V_gt / area^1.5)
-    over the training photos of that category and view, else of that category, else of all (the
+    over the training photos of that category and view, else of that category, else of all of that
+    view, else of all (the
     ``coin_prior`` peer's formula). A category no training photo shows takes, before that last
     resort, the correction of its shape family (``family_of``: the synthfood generator that
     ``config/foods.csv`` names for it; a bread loaf is a bread slice's shape): c is a shape factor,
@@ -94,6 +103,7 @@ class ReferencePriors:
     by_family_view: dict[str, float] = field(default_factory=dict)  # "family|view" -> log correction
     by_family: dict[str, float] = field(default_factory=dict)
     family_of: dict[str, str] = field(default_factory=dict)  # category -> shape family
+    by_view: dict[str, float] = field(default_factory=dict)  # view -> log correction over all foods
 
     @classmethod
     def from_photos(
@@ -126,11 +136,13 @@ class ReferencePriors:
             by_family_view=_mean_by(log_ratio, family, seen["view"]),
             by_family=_mean_by(log_ratio, family),
             family_of=family_of,
+            by_view=_mean_by(log_ratio, seen["view"]),
         )
 
     def log_corrections(self, categories, views) -> np.ndarray:
         """log c per photo: of its category and view, else of its category; for a category no
-        training photo shows, of its family and view, else of its family; else of all photos."""
+        training photo shows, of its family and view, else of its family; else of all photos of
+        its view, else of all photos. :data:`ANY_FOOD` takes the correction of all foods."""
         pairs = zip(np.asarray(categories).astype(str), np.asarray(views).astype(str))
         return np.array([self._correction(cat, view)[0] for cat, view in pairs], dtype=np.float64)
 
@@ -149,6 +161,8 @@ class ReferencePriors:
                 return by_view[f"{key}|{view}"], source
             if key in by_key:
                 return by_key[key], source
+        if view in self.by_view:
+            return self.by_view[view], "overall"
         return self.overall, "overall"
 
     def lookup(self, categories, views, metric_ml) -> np.ndarray:
@@ -171,6 +185,7 @@ class ReferencePriors:
             "by_family_view": dict(self.by_family_view),
             "by_family": dict(self.by_family),
             "family_of": dict(self.family_of),
+            "by_view": dict(self.by_view),
         }
 
     @classmethod
@@ -184,6 +199,8 @@ class ReferencePriors:
             by_family_view={str(k): float(v) for k, v in values.get("by_family_view", {}).items()},
             by_family={str(k): float(v) for k, v in values.get("by_family", {}).items()},
             family_of={str(k): str(v) for k, v in values.get("family_of", {}).items()},
+            # and fits saved before views over all foods take the overall for every view
+            by_view={str(k): float(v) for k, v in values.get("by_view", {}).items()},
         )
 
 

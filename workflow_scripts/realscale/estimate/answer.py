@@ -16,7 +16,7 @@ from ..errors import ConfigError
 from ..io import load_image, load_npy, read_json, write_json
 from ..methods import BLEND_METHODS
 from ..plausible import plausible_volume
-from ..priors import ReferencePriors, prior_volumes, reference_metric_ml
+from ..priors import ANY_FOOD, ANY_FOOD_CORRECTION, ReferencePriors, prior_volumes, reference_metric_ml
 from ..references import geom_cues
 from ..real_scale_mesh import write_real_scale_mesh
 from ..scale_model import PairData, load_model, predict_scale, scaled_volumes, uses_prior
@@ -97,15 +97,16 @@ def estimate_photo(
     name: str, inputs: EstimateInputs, card: Mapping, category: str, foods: Mapping, view_idx: np.ndarray,
     out_json: str, out_glb: str, log: Log = print, reference: Reference | None = None, blend: str | None = None,
     two_view: TwoViewAnswer | None = None, extra: Mapping | None = None, extra_warnings: Sequence[str] = (),
-    plausibility: bool = True, mask_problems: Sequence[str] = (), category_guessed: bool = False,
+    plausibility: bool = True, mask_problems: Sequence[str] = (), category_guessed: bool = False, view: str = "",
 ) -> dict:
     """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
 
     ``card``: the model's ``model.json`` (:func:`check_model_card`). A model with geometric cues
     reads them from the food mask, the plate mask and the ``reference`` object. A ``blend``
     (``methods.BLEND_METHODS``) averages the model's volume in log space with its reference part's
-    (``inputs.reference_fit``) where there is a reference object, unless ``category_guessed`` by a
-    probe of rendered foods alone. ``two_view``, the volume from a
+    (``inputs.reference_fit``) where there is a reference object; the reference part takes the
+    correction of the photo's ``view`` (:mod:`realscale.find.view`; "" unknown: over all views),
+    and that of all foods where the category was ``category_guessed`` by a probe of rendered foods alone. ``two_view``, the volume from a
     side photo too (:mod:`realscale.two_view`), takes the one-photo volume's place, unless its
     coins were only cross-checked and it lies far from the one-photo volume
     (:func:`~realscale.two_view.checked_against_one_photo`); ``parts`` keeps them all. ``extra``
@@ -119,7 +120,7 @@ def estimate_photo(
     # nor for the correction of a blend's reference part
     trusted = not _untrusted_guess(card.get("training_data"), category_guessed)
     if blend:
-        volume = _blended(name, blend, volume, seen, inputs, category, reference, log, category_trusted=trusted)
+        volume = _blended(name, blend, volume, seen, inputs, category, reference, log, category_trusted=trusted, view=view)
     two_view, cross_check_warnings = checked_against_one_photo(two_view, volume.ml) if two_view else (None, [])
     two_photos = two_view is not None and two_view.volume_ml is not None
     if two_photos:
@@ -231,20 +232,24 @@ def _model_volume(inputs: EstimateInputs, reference: Reference | None, view_idx:
 
 
 def _blended(name: str, blend: str, volume: Volume, seen: SeenVolume, inputs: EstimateInputs, category: str,
-             reference: Reference | None, log: Log, category_trusted: bool = True) -> Volume:
+             reference: Reference | None, log: Log, category_trusted: bool = True, view: str = "") -> Volume:
     """The blend of the model's volume with its reference part's, where the photo shows a reference
-    object and the category is not an untrusted guess (``category_trusted``): the reference part
-    scales the food's area by its category's correction, and a wrong category sets it off by the
-    ratio of two foods' corrections (docs/experiments.md#a-coin-checked-against-the-plate)."""
+    object. The reference part scales the food's area by its category's correction at the photo's
+    ``view`` (over all its views where the training photos show none so, or the view is unknown).
+    A category that is an untrusted guess (not ``category_trusted``) would set it off by the ratio
+    of two foods' corrections, so it takes the correction of all foods at that view instead
+    (docs/experiments.md#a-photos-view-from-its-plate)."""
     learned_name, reference_name = BLEND_METHODS[blend]
     v_reference, correction = None, None
-    if reference is not None and category_trusted:
+    if reference is not None:
         geom = seen.geom if seen.geom is not None else geom_cues(inputs.mask, None, reference.box, reference.size_m)[None, :]
         fit = ReferencePriors.from_dict(read_json(inputs.reference_fit)["priors"])
-        # the view of a user's photo is unknown: the category's correction over all views
-        v_reference = float(fit.lookup([category], [""], reference_metric_ml(geom))[0])
-        correction = fit.correction_source(category)
-        if correction != "category":
+        food = category if category_trusted else ANY_FOOD
+        v_reference = float(fit.lookup([food], [view], reference_metric_ml(geom))[0])
+        correction = fit.correction_source(category) if category_trusted else ANY_FOOD_CORRECTION
+        if not category_trusted:
+            log(f"{name}: {category!r} is a guess; {reference_name} takes the correction of all foods")
+        elif correction != "category":
             whose = "all training photos" if correction == "overall" else f"its {correction}"
             log(f"{name}: no training photo shows a {category!r}; {reference_name} takes the correction of {whose}")
     parts = {learned_name: volume.ml, reference_name: v_reference}
@@ -252,9 +257,8 @@ def _blended(name: str, blend: str, volume: Volume, seen: SeenVolume, inputs: Es
     if v_reference is not None and math.isfinite(v_reference) and v_reference > 0:
         ml = float(geometric_blend(volume.ml, v_reference))
         std_ml *= WEIGHT * ml / volume.ml  # first order: dV/dV_learned of the blend
-    unused = "no reference object in the photo" if reference is None else f"it needs the category's correction, and {category!r} is a guess"
     log(f"{name}: {blend} = {learned_name} {parts[learned_name]:.1f} mL with {reference_name} "
-        + (f"({unused}: not blended)" if v_reference is None else f"{v_reference:.1f} mL"))
+        + ("(no reference object in the photo: not blended)" if v_reference is None else f"{v_reference:.1f} mL (the correction of {view or 'all'} views)"))
     return Volume(ml, std_ml, volume.method, parts, correction)
 
 

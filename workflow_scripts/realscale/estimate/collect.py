@@ -44,6 +44,7 @@ def collect_estimates(json_paths: Sequence[str], out_csv: str) -> None:
                 "category_source": (answer.get("category_found") or {}).get("source", ""),
                 "scale_object": (answer.get("reference_object") or {}).get("name", ""),
                 "scale_source": (answer.get("reference_object") or {}).get("source", ""),
+                "view": (answer.get("view") or {}).get("view", ""),
                 "note": answer["photo"].get("note", ""),
             }
         )

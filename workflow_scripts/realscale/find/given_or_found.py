@@ -16,9 +16,9 @@ from ..estimate.given import Reference, read_category, read_reference
 from ..io import load_image, load_npy, read_json
 from ..references import box_measure_px
 from ..segment.boxes import parse_box
-from ..segment.ellipse import fit_outline_ellipse
 from ..segment.plates import SIDE_VIEW_ASPECT
 from .category import CategoryProbe, look_features
+from .view import plate_axes_px
 
 #: The diameters (m) of the plates food is served on, from a saucer to a charger (about 0.15 to
 #: 0.33 m), with a margin either way. A disc under whose scale the photo's plate falls outside
@@ -73,12 +73,11 @@ def plate_diameter_px(plate_mask: np.ndarray) -> float | None:
     """The diameter (pixels) of a plate seen from above: its fitted ellipse's major axis (its rim
     less where the photo crops it). None without a plate, or where the ellipse is flat: seen from
     the side, the plate's mask is often a part of it, and its width no measure."""
-    fitted = fit_outline_ellipse(plate_mask, rim=True) if plate_mask.any() else None
-    if fitted is None:
+    axes = plate_axes_px(plate_mask)
+    if axes is None:
         return None
-    (_, _), (axis_a, axis_b), _ = fitted[1]
-    major, minor = max(axis_a, axis_b), min(axis_a, axis_b)
-    return float(major) if minor >= SIDE_VIEW_ASPECT * major else None
+    major, minor = axes
+    return major if minor >= SIDE_VIEW_ASPECT * major else None
 
 
 def best_disc(coins_json: str, coin) -> tuple[Reference, float] | None:
