@@ -185,5 +185,8 @@ estimate:
   # docs/experiments.md#the-two-photo-estimates-method
   two_photo:
     method: coin_fill
+    # the answer: the two-photo volume blended with the top photo's own (geometric mean at this
+    # weight; 0: the two-photo volume alone); docs/experiments.md#the-top-photo-beside-the-pair
+    top_weight: 0.5
     # pairwise_two_view_coin's learned part, over estimate.train: config/sim2real.yaml's settings
     train: {val_fraction: 0.0, epochs: 60, lr: 1.0e-3, feature_noise: 10.0, weight_decay: 1.0e-3, ensemble: 5}

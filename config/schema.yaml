@@ -884,6 +884,15 @@ properties:
               top photo's features.
             default: coin_fill
             enum: [coin_two_view, coin_fill, pairwise_two_view_coin]  # derived: two_photo_methods
+          top_weight:
+            description: >
+              The weight of the top photo's own volume (estimate.method's) in a two-photo answer:
+              exp(w ln V_top + (1 - w) ln V_two_photo). 0 answers the two-photo method's volume
+              alone. The interval is the wider of the two methods'.
+            default: 0.5
+            type: number
+            minimum: 0
+            maximum: 1
           train:
             description: >
               Settings of pairwise_two_view for estimates that differ from estimate.train's (over

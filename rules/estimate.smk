@@ -177,6 +177,7 @@ rule estimate:
         card_object=config["find"]["card_object"],
         coin_plate_check=config["estimate"]["coin_plate_check"],
         view_from_plate=config["estimate"]["view_from_plate"],
+        two_photo_top_weight=config["estimate"]["two_photo"]["top_weight"],
         view_ranges={
             key: config["dataset"]["synthfood"]["photo"][key]
             for key in ("top_elevation_deg", "elevation_deg", "side_elevation_deg")

@@ -511,4 +511,10 @@ def test_a_two_view_model_reads_both_photos_cues_and_its_categorys_prior(tmp_pat
     assert answer["volume_ml"] == 90.0 and answer["method"] == "pairwise_two_view_coin"
     assert set(answer["parts"]) == {"pairwise_geom", "pairwise_two_view", "coin_two_view"}
     assert answer["v_hat"] == pytest.approx(90.0 / 4.0)  # the mesh is scaled to it (V_recon 4)
+    # with the top photo's own volume at weight 0.5: their geometric mean, and every part kept
+    both = estimate_photo("lunch", inputs, card, "apple", FOODS, np.arange(GEOM_VIEWS), str(tmp_path / "lunch.json"),
+                          str(tmp_path / "lunch.glb"), log=lambda *_: None, reference=coin, two_view=side, plausibility=False,
+                          top_weight=0.5)
+    assert both["volume_ml"] == pytest.approx(math.sqrt(90.0 * answer["parts"]["pairwise_geom"]))
+    assert both["parts"] == answer["parts"] and both["two_photo_top_weight"] == 0.5 and answer["two_photo_top_weight"] == 0.0
 

@@ -83,14 +83,22 @@ def test_the_answer_takes_its_sources_interval_and_is_confident_only_when_it_is_
     assert unblended["interval_ml"][1] == round(100 * math.exp(0.3), 1)
     assert "(reference, its learned part alone)" in unblended["interval_basis"]
     assert with_interval({**bare, "warnings": []}, {**calibration, "model": learned_fit})["interval_ml"][1] == round(100 * math.exp(0.5), 1)
-    # blended with the correction of all foods (a guessed category): its learned part's errors bound it
+    # blended with the correction of all foods (a guessed category): the blend's own stratum
     any_food = with_interval({**coin, "warnings": [], "reference_object": {"name": "coin_cny_1yuan"}, "reference_correction": "all foods"},
                              {**calibration, "model": learned_fit})
-    assert any_food["interval_ml"][1] == round(100 * math.exp(0.3), 1)
+    assert any_food["interval_ml"][1] == round(100 * math.exp(0.1), 1)
     typical = answer_interval(calibration, 100.0, "typical portion", with_reference=False)
     assert typical["interval_ml"][1] == round(100 * math.exp(0.6), 1) and "typical_portion" in typical["interval_basis"]
     two_view = with_interval({**base, "method": "coin_two_view"}, {**calibration, "two_view": {"level": 0.8, "all": {"photos": 30, "log_q": 0.15}}})
     assert two_view["interval_ml"][1] == round(100 * math.exp(0.15), 1) and "coin_two_view" in two_view["interval_basis"]
+    # blended with the top photo's own volume: the wider of the two intervals (the pair's 0.15 over the top photo's 0.1)
+    top = with_interval({**base, "method": "coin_two_view", "two_photo_top_weight": 0.5, "parts": {"pairwise_geom": 120.0, "coin_prior": 90.0}},
+                        {**calibration, "two_view": {"level": 0.8, "all": {"photos": 30, "log_q": 0.15}}})
+    assert top["interval_ml"][1] == round(100 * math.exp(0.15), 1) and "coin_two_view" in top["interval_basis"]
+    # (and the top photo's 0.5 without its reference part over the pair's 0.15)
+    wide_top = with_interval({**base, "method": "coin_two_view", "two_photo_top_weight": 0.5, "parts": {"pairwise_geom": 100.0, "coin_prior": None}},
+                             {**calibration, "two_view": {"level": 0.8, "all": {"photos": 30, "log_q": 0.15}}})
+    assert wide_top["interval_ml"][1] == round(100 * math.exp(0.5), 1) and wide_top["interval_basis"].startswith("the wider of coin_two_view's")
     # the learned two-photo blend takes its held-out photos whose two views both showed a coin
     blend_fit = {"level": 0.8, "all": {"photos": 60, "log_q": 0.5}, "reference": {"photos": 24, "log_q": 0.2},
                  "no_reference": {"photos": 36, "log_q": 0.7}}

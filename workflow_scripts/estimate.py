@@ -121,6 +121,7 @@ with logs.reported_errors(log):
         mask_problems=quality.problems,
         category_guessed=category.source == "found",
         view="" if view is None else view.view,
+        top_weight=params.two_photo_top_weight,
     )
     two_photos = answer["method"] in TWO_PHOTO_METHODS  # not where the side photo was refused
     if has_side_photo:

@@ -23,7 +23,6 @@ import numpy as np
 import pandas as pd
 
 from .methods import TWO_PHOTO_BASELINES, TWO_PHOTO_METHODS
-from .priors import ANY_FOOD_CORRECTION
 
 #: The share of held-out photos that the interval is calibrated to hold.
 LEVEL = 0.8
@@ -115,12 +114,14 @@ STRATUM_WORDS = {"reference": "reference", "no_reference": "no reference", "refe
 
 
 def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_reference: bool, method: str = "",
-                    reference_unblended: bool = False) -> dict:
+                    reference_unblended: bool = False, top_weight: float = 0.0) -> dict:
     """The interval of an answer of ``volume_ml`` whose ``volume_source`` is ``source``, of
     ``method``, from the calibration (``{"model": fit, "typical_portion": fit}``, and
     ``"two_view"``: the two-photo method's fit for a two-photo answer). ``with_reference``: a
     blend's reference part was used; ``reference_unblended``: the photo has a reference object
-    that the blend left out, so its learned part's errors on such photos apply."""
+    that the blend left out, so its learned part's errors on such photos apply. A two-photo
+    answer blended with the top photo's own volume (``top_weight`` > 0) takes the wider of the two
+    intervals: a weighted mean of two log errors is no larger than the larger of them."""
     if source == "typical portion":
         fit, stratum = calibration["typical_portion"], "all"
         basis = "the typical_portion baseline's held-out photos"
@@ -129,6 +130,10 @@ def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_re
         fit = calibration["two_view"]
         stratum = "reference" if "reference" in fit else "all"
         basis = f"{method}'s held-out training " + ("items" if method in TWO_PHOTO_BASELINES else "photos")
+        if top_weight > 0:
+            top = answer_interval(calibration, volume_ml, source, with_reference, reference_unblended=reference_unblended)
+            if top["interval_ml"] is None or top["interval_ml"][1] > volume_ml * math.exp(_q(fit[stratum])):
+                return {**top, "interval_basis": f"the wider of {basis} and the top photo's: {top['interval_basis']}"}
     else:
         fit = calibration["model"]
         stratum = ("reference" if with_reference else "no_reference") if "reference" in fit else "all"
@@ -156,14 +161,13 @@ def with_interval(answer: Mapping, calibration: Mapping | None) -> dict:
     interval is a warning of its own."""
     parts = list((answer.get("parts") or {}).values())
     with_reference = len(parts) > 1 and parts[1] is not None  # a blend's reference part was used
-    # the learned part's errors bound a blend with the correction of all foods (a guessed category)
-    any_food = answer.get("reference_correction") == ANY_FOOD_CORRECTION
-    unblended = len(parts) > 1 and (any_food or not with_reference) and answer.get("reference_object") is not None
+    unblended = len(parts) > 1 and not with_reference and answer.get("reference_object") is not None
     if calibration is None:
         found = {"interval_ml": None, "interval_level": LEVEL, "interval_basis": "none: the model comes without interval.json"}
     else:
         found = answer_interval(calibration, answer["volume_ml"], answer.get("volume_source", "model"), with_reference,
-                                answer.get("method", ""), reference_unblended=unblended)
+                                answer.get("method", ""), reference_unblended=unblended,
+                                top_weight=answer.get("two_photo_top_weight") or 0.0)
     out = {**answer, **found}
     interval, warnings = found["interval_ml"], list(answer["warnings"])
     if interval:

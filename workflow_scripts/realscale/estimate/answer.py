@@ -98,6 +98,7 @@ def estimate_photo(
     out_json: str, out_glb: str, log: Log = print, reference: Reference | None = None, blend: str | None = None,
     two_view: TwoViewAnswer | None = None, extra: Mapping | None = None, extra_warnings: Sequence[str] = (),
     plausibility: bool = True, mask_problems: Sequence[str] = (), category_guessed: bool = False, view: str = "",
+    top_weight: float = 0.0,
 ) -> dict:
     """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
 
@@ -107,7 +108,8 @@ def estimate_photo(
     (``inputs.reference_fit``) where there is a reference object; the reference part takes the
     correction of the photo's ``view`` (:mod:`realscale.find.view`; "" unknown: over all views),
     and that of all foods where the category was ``category_guessed`` by a probe of rendered foods alone. ``two_view``, the volume from a
-    side photo too (:mod:`realscale.two_view`), takes the one-photo volume's place, unless its
+    side photo too (:mod:`realscale.two_view`), takes the one-photo volume's place (or, with
+    ``top_weight``, is blended with it in log space at that weight), unless its
     coins were only cross-checked and it lies far from the one-photo volume
     (:func:`~realscale.two_view.checked_against_one_photo`); ``parts`` keeps them all. ``extra``
     keys are added to the answer, ``extra_warnings`` to its warnings. With ``plausibility``,
@@ -124,7 +126,7 @@ def estimate_photo(
     two_view, cross_check_warnings = checked_against_one_photo(two_view, volume.ml) if two_view else (None, [])
     two_photos = two_view is not None and two_view.volume_ml is not None
     if two_photos:
-        volume = _with_side_photo(name, volume, two_view, log)
+        volume = _with_side_photo(name, volume, two_view, log, top_weight)
     # a two-photo volume is scaled by the coins of both photos (perhaps cross-checked ones)
     has_scale_cue = seen.plate_found or reference is not None or two_photos
     warnings = [*extra_warnings, *cross_check_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None or two_photos, category_guessed)]
@@ -147,6 +149,8 @@ def estimate_photo(
         "parts": volume.parts,
         # whose correction the reference part took: "category", "family <shape>" or "overall"
         "reference_correction": volume.correction,
+        # the top photo's own volume's weight in a two-photo answer (docs/estimate.md#two-photos-of-one-food)
+        "two_photo_top_weight": top_weight if two_photos else None,
         "mesh": str(out_glb),
         "mesh_volume_ml": write_real_scale_mesh(inputs.mesh, v_used, out_glb),
         "v_hat": v_used,
@@ -262,13 +266,15 @@ def _blended(name: str, blend: str, volume: Volume, seen: SeenVolume, inputs: Es
     return Volume(ml, std_ml, volume.method, parts, correction)
 
 
-def _with_side_photo(name: str, volume: Volume, two_view: TwoViewAnswer, log: Log) -> Volume:
-    """The two-photo volume (coin_two_view's, or its blend with the learned two-view model's) in
-    place of the one-photo volume."""
-    ml = two_view.volume_ml
-    log(f"{name}: {two_view.method} {ml:.1f} mL from the top and the side photo, in place of "
-        f"{volume.method} {volume.ml:.1f} mL")
-    parts = {**(volume.parts or {volume.method: volume.ml}), **(two_view.parts or {two_view.method: ml})}
+def _with_side_photo(name: str, volume: Volume, two_view: TwoViewAnswer, log: Log, top_weight: float = 0.0) -> Volume:
+    """The two-photo volume (coin_fill's, coin_two_view's, or the latter's blend with the learned
+    two-view model's) blended in log space with the top photo's own volume at ``top_weight`` (0:
+    the two-photo volume alone). ``parts`` keeps each, the top photo's under its method's name."""
+    ml = float(np.exp(top_weight * math.log(volume.ml) + (1.0 - top_weight) * math.log(two_view.volume_ml)))
+    log(f"{name}: {two_view.method} {two_view.volume_ml:.1f} mL from the top and the side photo"
+        + (f", blended at weight {top_weight:g} with the top photo's {volume.method} {volume.ml:.1f} mL: {ml:.1f} mL"
+           if top_weight else f", in place of {volume.method} {volume.ml:.1f} mL"))
+    parts = {**(volume.parts or {}), volume.method: volume.ml, **(two_view.parts or {two_view.method: two_view.volume_ml})}
     return Volume(ml, volume.std_ml * ml / volume.ml, two_view.method, parts, volume.correction)
 
 
