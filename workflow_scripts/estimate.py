@@ -67,9 +67,12 @@ with logs.reported_errors(log):
             log=lambda message: log.info("%s: %s", snakemake.wildcards.name, message),
         )
     # the view from the plate's ellipse: the blend's reference part takes that view's correction
-    view = photo_view(load_image(inputs.plate_mask, mode="L") > 127, view_ranges(params.view_ranges)) if params.view_from_plate else None
+    view = None
+    if params.view_from_plate:
+        view = photo_view(load_image(inputs.plate_mask, mode="L") > 127, view_ranges(params.view_ranges))
     if view is not None:
-        log.info("%s: a %s view (the plate's minor to major axis %.3f: %.0f degrees up)", snakemake.wildcards.name, view.view, view.plate_aspect, view.elevation_deg)
+        log.info("%s: %s view (the plate's minor to major axis %.3f: %.0f degrees up)",
+                 snakemake.wildcards.name, view.view, view.plate_aspect, view.elevation_deg)
     two_view, two_view_warnings = None, []
     has_side_photo = "side_mask" in inputs.keys()
     if has_side_photo:  # a side photo of the food: estimate.two_photo.method, where both show a coin

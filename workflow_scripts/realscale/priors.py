@@ -87,9 +87,8 @@ class ReferencePriors:
 
     The food area is the mask's area at the scale of the reference object the photo shows (a
     coin; the ``log_food_area_m2`` cue). The log correction c is the mean of log(V_gt / area^1.5)
-    over the training photos of that category and view, else of that category, else of all of that
-    view, else of all (the
-    ``coin_prior`` peer's formula). A category no training photo shows takes, before that last
+    over the training photos of that category and view, else of that category, else of all of
+    that view, else of all (the ``coin_prior`` peer's formula). A category no training photo shows takes, before that last
     resort, the correction of its shape family (``family_of``: the synthfood generator that
     ``config/foods.csv`` names for it; a bread loaf is a bread slice's shape): c is a shape factor,
     so a food of the same shape needs the same one. A photo without a reference object gets its

@@ -1,10 +1,10 @@
 """A photo's view (top, oblique or side) from the plate it shows.
 
 A round plate seen at elevation e is an ellipse whose minor to major axis is sin e, whatever the
-camera's distance. The view is the training photos' view kind whose elevation range's middle lies nearest,
-so that a blend's reference part takes the correction of photos taken as this one was: a food
-seen from above shows more of its area than from the side, and its correction is smaller
-(docs/experiments.md#a-photos-view-from-its-plate).
+camera's distance. The view is the training photos' view kind whose elevation range's middle
+lies nearest, so that a blend's reference part takes the correction of photos taken as this one
+was: a food seen from above shows more of its area than from the side, and its correction is
+smaller (docs/experiments.md#a-photos-view-from-its-plate).
 """
 
 from __future__ import annotations
