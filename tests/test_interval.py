@@ -52,12 +52,6 @@ def test_photos_with_a_reference_get_their_own_narrower_interval():
     assert 0.75 < coverage(fit, table) < 0.86
     few = fit_interval(pd.concat([_predictions(rng, 10, 0.1, True), _predictions(rng, 200, 0.5, False)]))
     assert "reference" not in few  # too few photos with a reference for a stratum of their own
-    # a blend's learned part alone, on the photos with a reference: its own errors, not the blend's
-    assert "reference_learned" not in fit
-    learned = table.V_est_ml * np.exp(rng.normal(0, 0.3, len(table)))
-    fit = fit_interval(table.assign(V_learned_ml=learned))
-    assert fit["reference"]["log_q"] < fit["reference_learned"]["log_q"] < fit["no_reference"]["log_q"]
-    assert fit["reference_learned"]["photos"] == 200
 
 
 def test_the_answer_takes_its_sources_interval_and_is_confident_only_when_it_is_narrow():
@@ -76,16 +70,9 @@ def test_the_answer_takes_its_sources_interval_and_is_confident_only_when_it_is_
     assert ratio == pytest.approx(math.exp(1.0), rel=1e-2) and ratio > CONFIDENT_MAX_RATIO
     assert "(no reference)" in bare["interval_basis"]
     assert not bare["confident"] and "spans more than a factor 1.62" in bare["warnings"][0]
-    # a coin that the blend left out (a guessed category): the learned part's errors on photos with a coin
-    learned_fit = {**calibration["model"], "reference_learned": {"photos": 50, "log_q": 0.3}}
-    unblended = with_interval({**bare, "warnings": [], "reference_object": {"name": "coin_cny_1yuan"}},
-                              {**calibration, "model": learned_fit})
-    assert unblended["interval_ml"][1] == round(100 * math.exp(0.3), 1)
-    assert "(reference, its learned part alone)" in unblended["interval_basis"]
-    assert with_interval({**bare, "warnings": []}, {**calibration, "model": learned_fit})["interval_ml"][1] == round(100 * math.exp(0.5), 1)
     # blended with the correction of all foods (a guessed category): the blend's own stratum
     any_food = with_interval({**coin, "warnings": [], "reference_object": {"name": "coin_cny_1yuan"}, "reference_correction": "all foods"},
-                             {**calibration, "model": learned_fit})
+                             calibration)
     assert any_food["interval_ml"][1] == round(100 * math.exp(0.1), 1)
     typical = answer_interval(calibration, 100.0, "typical portion", with_reference=False)
     assert typical["interval_ml"][1] == round(100 * math.exp(0.6), 1) and "typical_portion" in typical["interval_basis"]

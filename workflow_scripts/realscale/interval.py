@@ -77,9 +77,7 @@ def _blended(predictions: pd.DataFrame) -> np.ndarray:
 
 def fit_interval(predictions: pd.DataFrame, level: float = LEVEL) -> dict:
     """The interval's quantiles from held-out ``predictions`` (``V_est_ml``, ``gt_volume_ml``, and
-    ``blended`` for a blend): for all photos, and for those with and without a reference object.
-    A blend's ``V_learned_ml`` gives a third, ``reference_learned``: its learned part alone on the
-    photos with a reference object, for an answer that did not blend (a guessed category)."""
+    ``blended`` for a blend): for all photos, and for those with and without a reference object."""
     r = log_residuals(predictions)
     fit = {"level": level, "all": _stratum(r, level)}
     if "blended" in predictions:
@@ -87,9 +85,6 @@ def fit_interval(predictions: pd.DataFrame, level: float = LEVEL) -> dict:
         if min(np.isfinite(r[blended]).sum(), np.isfinite(r[~blended]).sum()) >= MIN_PHOTOS:
             fit["reference"] = _stratum(r[blended], level)
             fit["no_reference"] = _stratum(r[~blended], level)
-            if "V_learned_ml" in predictions:
-                learned = log_residuals(predictions.assign(V_est_ml=predictions.V_learned_ml))
-                fit["reference_learned"] = _stratum(learned[blended], level)
     return fit
 
 
@@ -109,17 +104,12 @@ def _q(stratum: Mapping) -> float:
     return math.inf if stratum.get("log_q") is None else float(stratum["log_q"])
 
 
-#: What each stratum of a blend's interval holds, in an answer's ``interval_basis``.
-STRATUM_WORDS = {"reference": "reference", "no_reference": "no reference", "reference_learned": "reference, its learned part alone"}
-
-
 def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_reference: bool, method: str = "",
-                    reference_unblended: bool = False, top_weight: float = 0.0) -> dict:
+                    top_weight: float = 0.0) -> dict:
     """The interval of an answer of ``volume_ml`` whose ``volume_source`` is ``source``, of
     ``method``, from the calibration (``{"model": fit, "typical_portion": fit}``, and
     ``"two_view"``: the two-photo method's fit for a two-photo answer). ``with_reference``: a
-    blend's reference part was used; ``reference_unblended``: the photo has a reference object
-    that the blend left out, so its learned part's errors on such photos apply. A two-photo
+    blend's reference part was used. A two-photo
     answer blended with the top photo's own volume (``top_weight`` > 0) takes the wider of the two
     intervals: a weighted mean of two log errors is no larger than the larger of them."""
     if source == "typical portion":
@@ -131,15 +121,13 @@ def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_re
         stratum = "reference" if "reference" in fit else "all"
         basis = f"{method}'s held-out training " + ("items" if method in TWO_PHOTO_BASELINES else "photos")
         if top_weight > 0:
-            top = answer_interval(calibration, volume_ml, source, with_reference, reference_unblended=reference_unblended)
+            top = answer_interval(calibration, volume_ml, source, with_reference)
             if top["interval_ml"] is None or top["interval_ml"][1] > volume_ml * math.exp(_q(fit[stratum])):
                 return {**top, "interval_basis": f"the wider of {basis} and the top photo's: {top['interval_basis']}"}
     else:
         fit = calibration["model"]
         stratum = ("reference" if with_reference else "no_reference") if "reference" in fit else "all"
-        if reference_unblended and "reference_learned" in fit:
-            stratum = "reference_learned"
-        basis = f"the model's held-out training photos ({STRATUM_WORDS[stratum]})" if stratum != "all" else "the model's held-out training photos"
+        basis = f"the model's held-out training photos ({stratum.replace('_', ' ')})" if stratum != "all" else "the model's held-out training photos"
     q = _q(fit[stratum])
     if math.isinf(q):
         return {"interval_ml": None, "interval_level": fit["level"], "interval_basis": f"too few of {basis} ({fit[stratum]['photos']})"}
@@ -161,13 +149,11 @@ def with_interval(answer: Mapping, calibration: Mapping | None) -> dict:
     interval is a warning of its own."""
     parts = list((answer.get("parts") or {}).values())
     with_reference = len(parts) > 1 and parts[1] is not None  # a blend's reference part was used
-    unblended = len(parts) > 1 and not with_reference and answer.get("reference_object") is not None
     if calibration is None:
         found = {"interval_ml": None, "interval_level": LEVEL, "interval_basis": "none: the model comes without interval.json"}
     else:
         found = answer_interval(calibration, answer["volume_ml"], answer.get("volume_source", "model"), with_reference,
-                                answer.get("method", ""), reference_unblended=unblended,
-                                top_weight=answer.get("two_photo_top_weight") or 0.0)
+                                answer.get("method", ""), top_weight=answer.get("two_photo_top_weight") or 0.0)
     out = {**answer, **found}
     interval, warnings = found["interval_ml"], list(answer["warnings"])
     if interval:

@@ -270,7 +270,7 @@ def _with_side_photo(name: str, volume: Volume, two_view: TwoViewAnswer, log: Lo
     """The two-photo volume (coin_fill's, coin_two_view's, or the latter's blend with the learned
     two-view model's) blended in log space with the top photo's own volume at ``top_weight`` (0:
     the two-photo volume alone). ``parts`` keeps each, the top photo's under its method's name."""
-    ml = float(np.exp(top_weight * math.log(volume.ml) + (1.0 - top_weight) * math.log(two_view.volume_ml)))
+    ml = float(geometric_blend(volume.ml, two_view.volume_ml, top_weight))
     log(f"{name}: {two_view.method} {two_view.volume_ml:.1f} mL from the top and the side photo"
         + (f", blended at weight {top_weight:g} with the top photo's {volume.method} {volume.ml:.1f} mL: {ml:.1f} mL"
            if top_weight else f", in place of {volume.method} {volume.ml:.1f} mL"))
