@@ -12,7 +12,8 @@ estimates/all.csv`` runs in RUN (with ``--configfile`` where given), and the APE
 against the workbook's volume is tabulated, with the mass's against the workbook's weighing (an
 estimate's mass uses its category's density from ``config/foods.csv``) and of its kcal against the weighed mass at the true food's kcal per gram, how often the coin and
 the category were found and right, and how often the food was found (the box of the food
-finder, ``estimate.segment: learned``, with IoU >= 0.7 against the annotated one). Photos already estimated are not redone.
+finder, ``estimate.segment: learned``, with IoU >= 0.7 against the annotated one), and how often the
+volume's, the mass's and the kcal's 80% intervals hold the truth. Photos already estimated are not redone.
 """
 
 from __future__ import annotations
@@ -132,10 +133,11 @@ def _kcal_ape(answer: dict, mass_g: float, truth_food) -> float:
     return abs(answer["kcal"] - truth) / truth * 100
 
 
-def _inside(answer: dict, truth_ml: float) -> float:
-    """1 where the true volume lies in the answer's interval, 0 where not, NaN without one."""
-    interval = answer.get("interval_ml")
-    return float(interval[0] <= truth_ml <= interval[1]) if interval else float("nan")
+def _inside(answer: dict, truth: float | None, key: str = "interval_ml") -> float:
+    """1 where the truth lies in the answer's interval ``key`` (the volume's, ``mass_g_interval``
+    or ``kcal_interval``), 0 where not, NaN without one or without a truth."""
+    interval = answer.get(key)
+    return float(interval[0] <= truth <= interval[1]) if interval and truth is not None else float("nan")
 
 
 def mix_food_rows(answers: list[dict], boxes: dict, truths: dict) -> list[dict]:
@@ -210,6 +212,7 @@ def main() -> None:
         boxes = annotated_boxes(args.ecustfd / "Annotations" / f"{unseen[item]}.xml")
         food_box = next(b[0] for n, b in boxes.items() if n != "coin")
         coin = boxes.get("coin", [None])[0]
+        truth_food = foods.get(CATEGORY_NAMES.get(item.rstrip("0123456789"), item.rstrip("0123456789")))
         for name in staged:
             kind = name.split("_", 1)[0]
             answer = json.loads((args.run / "estimates" / f"{name}.json").read_text())
@@ -220,7 +223,7 @@ def main() -> None:
                 "item": item,
                 "ape": abs(answer["volume_ml"] - truth) / truth * 100,
                 "mass_ape": abs(answer["mass_g"] - mass) / mass * 100 if answer.get("mass_g") else float("nan"),
-                "kcal_ape": _kcal_ape(answer, mass, foods.get(CATEGORY_NAMES.get(item.rstrip("0123456789"), item.rstrip("0123456789")))),
+                "kcal_ape": _kcal_ape(answer, mass, truth_food),
                 "food_right": bool((answer.get("food_found") or {}).get("box"))
                 and box_iou(food_box, np.array([answer["food_found"]["box"]]))[0] >= 0.7,
                 "coin": bool(ref),
@@ -228,6 +231,8 @@ def main() -> None:
                 "category_right": answer["category"] == CATEGORY_NAMES.get(item.rstrip("0123456789"), item.rstrip("0123456789")),
                 "confident": answer["confident"],
                 "inside": _inside(answer, truth),
+                "mass_inside": _inside(answer, mass, "mass_g_interval"),
+                "kcal_inside": _inside(answer, None if truth_food is None else mass * truth_food.kcal_per_g, "kcal_interval"),
                 "two_view": answer.get("method") in TWO_PHOTO_METHODS,
             })
     if mixes:
@@ -249,8 +254,11 @@ def main() -> None:
             )
         print()
     print("**One food per photo**\n")
-    print("| what the user gives | photos | MAPE (%) | mass MAPE (%) | kcal MAPE (%) | food box right | coin used | coin right | category right | confident | inside the 80% interval | MAPE of the confident |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print(
+        "| what the user gives | photos | MAPE (%) | mass MAPE (%) | kcal MAPE (%) | food box right | coin used | coin right | category right "
+        "| confident | inside the 80% interval | mass inside | kcal inside | MAPE of the confident |"
+    )
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     labels = {
         "given": "food box, coin box and category typed in",
         "bare": "the photo alone",
@@ -274,6 +282,7 @@ def main() -> None:
             f"{np.nanmean([x['kcal_ape'] for x in r]):.1f} | {np.mean([x['food_right'] for x in r]):.0%} | {np.mean([x['coin'] for x in r]):.0%} | "
             f"{np.mean([x['coin_right'] for x in r]):.0%} | {np.mean([x['category_right'] for x in r]):.0%} | "
             f"{np.mean([x['confident'] for x in r]):.0%} | {np.nanmean([x['inside'] for x in r]):.0%} | "
+            f"{np.nanmean([x['mass_inside'] for x in r]):.0%} | {np.nanmean([x['kcal_inside'] for x in r]):.0%} | "
             f"{np.mean([x['ape'] for x in r if x['confident']] or [np.nan]):.1f} |"
         )
 

@@ -14,7 +14,8 @@ import trimesh
 from PIL import Image
 
 from realscale.errors import ConfigError, InputError
-from realscale.estimate.answer import EstimateInputs, check_model_card, energy, estimate_photo, photo_warnings, trained_on
+from realscale.estimate.answer import EstimateInputs, check_model_card, estimate_photo, photo_warnings, trained_on
+from realscale.estimate.energy import energy, guess_weights, mixture_interval, with_guessed_food_intervals
 from realscale.estimate.given import Reference, read_category, read_reference
 from realscale.estimate.prepare import prepare_photo
 from realscale.find.plates import write_plate_mask
@@ -62,6 +63,43 @@ def test_unknown_category_keeps_volume_and_explains_kcal():
     assert known["kcal"] == pytest.approx(100.0 * FOODS["apple"].density_g_per_ml * FOODS["apple"].kcal_per_g)
     unknown = energy(100.0, "pizza", FOODS)
     assert unknown["kcal"] is None and "pizza" in unknown["kcal_reason"]
+
+
+def test_guess_weights_share_the_probe_and_the_table():
+    top = [{"category": "apple", "probability": 0.6}, {"category": "bread", "probability": 0.2}, {"category": "pizza", "probability": 0.2}]
+    weights = guess_weights(top, FOODS, probe_share=0.75)
+    rest = 0.25 / len(FOODS)
+    # pizza is not in the table: the probe's share goes to the guesses that are, in proportion
+    assert weights["apple"] == pytest.approx(rest + 0.75 * 0.75) and weights["bread"] == pytest.approx(rest + 0.75 * 0.25)
+    assert weights["cheese"] == pytest.approx(rest) and sum(weights.values()) == pytest.approx(1.0)
+    assert guess_weights([{"category": "pizza", "probability": 1.0}], FOODS) == pytest.approx({name: 1 / len(FOODS) for name in FOODS})
+
+
+def test_mixture_interval_of_one_food_is_the_volume_interval_in_proportion():
+    lo, hi = mixture_interval(100.0, 0.3, {"apple": 0.8}, {"apple": 1.0}, level=0.8)
+    assert (lo, hi) == (pytest.approx(80.0 / math.exp(0.3), rel=1e-6), pytest.approx(80.0 * math.exp(0.3), rel=1e-6))
+    # half an airy food and half a dense one: the 80% interval reaches into both
+    lo, hi = mixture_interval(100.0, 0.1, {"bread": 0.27, "egg": 1.08}, {"bread": 0.5, "egg": 0.5}, level=0.8)
+    assert lo < 27.0 and hi > 108.0
+    # an exact volume: the interval of the foods' masses alone, its ends between them
+    lo, hi = mixture_interval(100.0, 0.0, {"bread": 0.27, "egg": 1.08}, {"bread": 0.5, "egg": 0.5}, level=0.8)
+    assert lo == pytest.approx(27.0, rel=1e-3) and hi == pytest.approx(108.0, rel=1e-3)
+
+
+def test_a_guessed_foods_intervals_span_the_foods_it_may_be():
+    weights = guess_weights([{"category": "doughnut", "probability": 0.5}, {"category": "apple", "probability": 0.5}], FOODS)
+    answer = {"volume_ml": 100.0, "interval_ml": [80.0, 125.0], "interval_level": 0.8, "food_weights": weights,
+              **energy(100.0, "apple", FOODS)}
+    out = with_guessed_food_intervals(answer, FOODS)
+    assert out["mass_g"] == answer["mass_g"] and out["kcal"] == answer["kcal"]  # the number stays the guess's
+    doughnut_mass, apple_mass = 100.0 * FOODS["doughnut"].density_g_per_ml, 100.0 * FOODS["apple"].density_g_per_ml
+    assert out["mass_g_interval"][0] < doughnut_mass < apple_mass < out["mass_g_interval"][1]
+    apple_kcal = answer["kcal"]
+    doughnut_kcal = doughnut_mass * FOODS["doughnut"].kcal_per_g
+    assert out["kcal_interval"][0] < apple_kcal and out["kcal_interval"][1] > doughnut_kcal
+    assert "mixture" in out["energy_basis"]
+    # without food_weights (a food typed in) the answer is left as with_interval made it
+    assert with_guessed_food_intervals({**answer, "food_weights": None}, FOODS) == {**answer, "food_weights": None}
 
 
 def test_category_file(tmp_path):
@@ -212,8 +250,13 @@ def test_a_photo_with_nothing_of_known_size_gets_its_category_typical_portion(tm
     guess = answer(spec.category, coin, guessed=True, model_card=rendered)
     assert guess["volume_source"] == "model" and guess["volume_ml"] == pytest.approx(model_ml, rel=1e-5)
     assert any("is a guess" in w for w in guess["warnings"]) and not guess["confident"]
+    # such a guess names the foods whose masses its intervals span (energy.guess_weights)
+    assert guess["food_weights"][spec.category] == pytest.approx(max(guess["food_weights"].values()))
+    assert sum(guess["food_weights"].values()) == pytest.approx(1.0, abs=1e-3) and set(guess["food_weights"]) == set(FOODS)
     real = {**card, "training_data": {**SUMMARY, "datasets": ["ecustfd"]}}
-    assert answer(spec.category, coin, guessed=True, model_card=real)["volume_source"] == "plausible range"
+    trusted = answer(spec.category, coin, guessed=True, model_card=real)
+    assert trusted["volume_source"] == "plausible range" and trusted["food_weights"] is None
+    assert clipped["food_weights"] is None  # a category typed in
     unknown = answer("", coin)  # no category: nothing to check against
     assert unknown["volume_source"] == "model" and unknown["volume_ml"] == pytest.approx(model_ml, rel=1e-5)
 
@@ -292,6 +335,9 @@ def test_estimates_of_fresh_photos(tmp_path):
     assert card["train"]["epochs"] == 3  # the rest from train (the tiny config's)
     assert not (workdir / "results/models/efficientnet-lite0/silhouette/pairwise_geom").exists()
     assert apple["reference_correction"] == "category"
+    # the table's mass and kcal interval are the answer's
+    row = table.set_index("name").loc["lunch_apple"]
+    assert row.mass_g == pytest.approx(apple["mass_g"]) and [row.kcal_lo, row.kcal_hi] == pytest.approx(apple["kcal_interval"])
     # the view read from the plate, where the photo shows one, in the answer and the table
     view = table.set_index("name").view.fillna("")["lunch_apple"]
     assert "view" in apple and (apple["view"] or {}).get("view", "") == view
@@ -316,6 +362,13 @@ def test_estimates_of_fresh_photos(tmp_path):
     assert apple["reference_object"]["source"] == "given" and apple["category_found"]["source"] == "given"
     assert cheese["category_found"]["source"] in ("found", "unknown")
     assert sorted(g["category"] for g in cheese["category_found"]["top"]) == ["apple", "cheese"]
+    if cheese["category_found"]["source"] == "found":  # a guess of a probe of rendered foods: its mass spans the table's foods
+        assert set(cheese["food_weights"]) == set(FOODS) and "mixture" in cheese["energy_basis"]
+        lo, hi = cheese["mass_g_interval"]
+        densities = [spec.density_g_per_ml for spec in FOODS.values()]
+        assert lo <= cheese["mass_g"] <= hi  # it holds the guess's own mass, within the lightest and the heaviest food's
+        assert cheese["interval_ml"][0] * min(densities) - 0.1 <= lo and hi <= cheese["interval_ml"][1] * max(densities) + 0.1
+    assert apple["food_weights"] is None  # typed in
     coin_finder = json.loads((workdir / "results/models/find/coins.json").read_text())
     if coin_finder["model"] is None:  # 96 px training photos: their coins are too small to propose
         assert "training photos" in coin_finder["reason"] and cheese["reference_object"] is None

@@ -9,6 +9,7 @@ from dataclasses import replace
 from functools import partial
 
 from realscale.estimate.answer import EstimateInputs, check_model_card, estimate_photo, learned_volume
+from realscale.estimate.energy import with_guessed_food_intervals
 from realscale.estimate.figure import estimate_figure
 from realscale.find.food import mask_quality, photo_foods
 from realscale.find.given_or_found import food_category, plate_checked_coin, scale_object
@@ -96,6 +97,7 @@ with logs.reported_errors(log):
             foods_in_photo=len(inputs.get("others", [])) + 1, learned=learned, cross_checked=cross_checked,
         )
     quality = mask_quality(load_image(inputs.mask, mode="L") > 127)
+    foods = load_foods(inputs.foods)
     for problem in quality.problems:
         log.info("%s: mask check: %s", snakemake.wildcards.name, problem)
     answer = estimate_photo(
@@ -103,7 +105,7 @@ with logs.reported_errors(log):
         files,
         card,
         category.name,
-        load_foods(inputs.foods),
+        foods,
         view_idx,
         snakemake.output.answer,
         snakemake.output.mesh,
@@ -125,6 +127,7 @@ with logs.reported_errors(log):
         category_guessed=category.source == "found",
         view="" if view is None else view.view,
         top_weight=params.two_photo_top_weight,
+        category_top=category.top,
     )
     two_photos = answer["method"] in TWO_PHOTO_METHODS  # not where the side photo was refused
     if has_side_photo:
@@ -135,7 +138,8 @@ with logs.reported_errors(log):
             read_json(inputs.two_view_interval, "two-photo interval calibration")["model"]
             if "two_view_interval" in inputs.keys() else two_view_fit["interval"]
         )
-    answer = with_interval(answer, calibration)
+    # a guessed food's mass and kcal intervals span the foods it may be, not its guess's alone
+    answer = with_guessed_food_intervals(with_interval(answer, calibration), foods)
     log.info("%s: %s interval %s mL (%s)", snakemake.wildcards.name, f"{answer['interval_level']:.0%}", answer["interval_ml"], answer["interval_basis"])
     others = [read_json(path, "another food's estimate") for path in inputs.get("others", [])]
     if others:  # the first food's answer lists every food of the photo

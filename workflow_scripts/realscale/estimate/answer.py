@@ -21,6 +21,7 @@ from ..references import geom_cues
 from ..real_scale_mesh import write_real_scale_mesh
 from ..scale_model import PairData, load_model, predict_scale, scaled_volumes, uses_prior
 from ..two_view import TwoViewAnswer, checked_against_one_photo
+from .energy import energy, guess_weights
 from .given import Reference
 
 Log = Callable[[str], None]
@@ -57,27 +58,6 @@ def check_model_card(card_path: str, expected: Mapping, render_config: Mapping, 
     return card
 
 
-def energy(volume_ml: float, category: str, foods: Mapping) -> dict:
-    """kcal from volume via the category's density and energy density; empty with a reason if unknown."""
-    spec = foods.get(category)
-    if spec is None:
-        reason = f"category {category!r} is not in the foods table" if category else "no category given"
-        return {"kcal": None, "mass_g": None, "food": None, "kcal_reason": reason}
-    mass_g = volume_ml * spec.density_g_per_ml
-    return {
-        "kcal": mass_g * spec.kcal_per_g,
-        "mass_g": mass_g,
-        "food": {
-            "category": category,
-            "fndds_code": spec.fndds_code,
-            "description": spec.fndds_description,
-            "density_g_per_ml": spec.density_g_per_ml,
-            "kcal_per_g": spec.kcal_per_g,
-        },
-        "kcal_reason": "",
-    }
-
-
 @dataclass(frozen=True)
 class EstimateInputs:
     """The files one photo's estimate reads: the model and what the chain made of the photo."""
@@ -98,7 +78,7 @@ def estimate_photo(
     out_json: str, out_glb: str, log: Log = print, reference: Reference | None = None, blend: str | None = None,
     two_view: TwoViewAnswer | None = None, extra: Mapping | None = None, extra_warnings: Sequence[str] = (),
     plausibility: bool = True, mask_problems: Sequence[str] = (), category_guessed: bool = False, view: str = "",
-    top_weight: float = 0.0,
+    top_weight: float = 0.0, category_top: Sequence[Mapping] = (),
 ) -> dict:
     """Predict the volume scale, write the real-scale mesh (metres) and the JSON answer.
 
@@ -115,7 +95,9 @@ def estimate_photo(
     keys are added to the answer, ``extra_warnings`` to its warnings. With ``plausibility``,
     nothing of known size or a failed mask check (``mask_problems``) gives the typical portion,
     and a volume outside the category's plausible range its nearest end (:mod:`realscale.plausible`), unless ``category_guessed`` by a probe of
-    rendered foods alone (:func:`photo_warnings`); ``model_volume_ml`` keeps the model's number."""
+    rendered foods alone (:func:`photo_warnings`); ``model_volume_ml`` keeps the model's number.
+    Such a guess, with the probe's ``category_top`` guesses, gives ``food_weights``: the mixture
+    of foods whose masses and kcal its intervals span (:mod:`realscale.estimate.energy`)."""
     seen = _model_volume(inputs, reference, view_idx)
     volume = Volume(seen.volume_ml, seen.std_ml, blend or card.get("method"))
     # a category that a probe of rendered foods guessed is no ground for the food's size range,
@@ -144,6 +126,8 @@ def estimate_photo(
         **(checked.to_dict() if checked else {"volume_source": "model", "plausible_range_ml": None}),
         "views": int(len(view_idx)),
         **energy(volume.ml, category, foods),
+        # a guess of a probe of rendered foods: the foods whose mass and kcal its intervals span
+        "food_weights": guessed_food_weights(category, category_top, foods) if not trusted else None,
         "category": category,
         "method": volume.method,
         "parts": volume.parts,
@@ -283,6 +267,14 @@ def learned_volume(inputs: EstimateInputs, reference: Reference | None, view_idx
     """A two-view model's volume (mL) of the photo of ``inputs`` (whose ``model`` it is), with
     its food's ``item_cues`` from both photos."""
     return _model_volume(inputs, reference, view_idx, category, item_cues).volume_ml
+
+
+def guessed_food_weights(category: str, top: Sequence[Mapping], foods: Mapping) -> dict | None:
+    """A guessed food's mixture (:func:`energy.guess_weights`, rounded), where the food is in the
+    foods table; None where not (the answer then has no mass)."""
+    if category not in foods:
+        return None
+    return {name: round(w, 4) for name, w in guess_weights(top or [{"category": category, "probability": 1.0}], foods).items()}
 
 
 def _log_answer(name: str, answer: Mapping, log: Log) -> None:
