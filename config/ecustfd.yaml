@@ -57,6 +57,13 @@ train:
 # see docs/experiments.md#the-food-finder-on-ecustfd
 estimate:
   segment: learned
+  # A top and a side photo: the learned two-view blend, with the top photo's own volume at a
+  # quarter, both chosen by this run's cross-validation on the trainval items
+  # (docs/experiments.md#the-two-photo-estimate-trained-on-ecustfd)
+  two_photo:
+    method: pairwise_two_view_coin
+    top_weight: 0.25
+    train: {hidden: [64, 32]}  # as pairwise_two_view's above, over config.yaml's
 
 
 # Finders trained on real photos read the encoder's features
