@@ -98,6 +98,10 @@ def test_a_guessed_foods_intervals_span_the_foods_it_may_be():
     doughnut_kcal = doughnut_mass * FOODS["doughnut"].kcal_per_g
     assert out["kcal_interval"][0] < apple_kcal and out["kcal_interval"][1] > doughnut_kcal
     assert "mixture" in out["energy_basis"]
+    # no category (the probe was unsure): the intervals of its guesses' mixture, and no number
+    unknown = with_guessed_food_intervals({**answer, **energy(100.0, "", FOODS), "food_weights": weights}, FOODS)
+    assert unknown["mass_g"] is None and unknown["kcal"] is None and unknown["energy_basis"].startswith("no category")
+    assert unknown["mass_g_interval"][0] < doughnut_mass < apple_mass < unknown["mass_g_interval"][1]
     # without food_weights (a food typed in) the answer is left as with_interval made it
     assert with_guessed_food_intervals({**answer, "food_weights": None}, FOODS) == {**answer, "food_weights": None}
 
@@ -258,6 +262,10 @@ def test_a_photo_with_nothing_of_known_size_gets_its_category_typical_portion(tm
     assert trusted["volume_source"] == "plausible range" and trusted["food_weights"] is None
     assert clipped["food_weights"] is None  # a category typed in
     unknown = answer("", coin)  # no category: nothing to check against
+    assert unknown["food_weights"] is None  # nor any guess to weigh
+    unsure = estimate_photo("snack", inputs, card, "", FOODS, np.arange(views), str(tmp_path / "snack.json"), str(tmp_path / "snack.glb"),
+                            log=lambda *_: None, reference=coin, category_top=[{"category": "bread", "probability": 0.3}])
+    assert unsure["mass_g"] is None and unsure["food_weights"]["bread"] == pytest.approx(max(unsure["food_weights"].values()))
     assert unknown["volume_source"] == "model" and unknown["volume_ml"] == pytest.approx(model_ml, rel=1e-5)
 
 

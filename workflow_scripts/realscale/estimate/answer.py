@@ -96,8 +96,9 @@ def estimate_photo(
     nothing of known size or a failed mask check (``mask_problems``) gives the typical portion,
     and a volume outside the category's plausible range its nearest end (:mod:`realscale.plausible`), unless ``category_guessed`` by a probe of
     rendered foods alone (:func:`photo_warnings`); ``model_volume_ml`` keeps the model's number.
-    Such a guess, with the probe's ``category_top`` guesses, gives ``food_weights``: the mixture
-    of foods whose masses and kcal its intervals span (:mod:`realscale.estimate.energy`)."""
+    Such a guess, or no category at all, with the probe's ``category_top`` guesses, gives
+    ``food_weights``: the mixture of foods whose masses and kcal its intervals span
+    (:mod:`realscale.estimate.energy`)."""
     seen = _model_volume(inputs, reference, view_idx)
     volume = Volume(seen.volume_ml, seen.std_ml, blend or card.get("method"))
     # a category that a probe of rendered foods guessed is no ground for the food's size range,
@@ -126,8 +127,8 @@ def estimate_photo(
         **(checked.to_dict() if checked else {"volume_source": "model", "plausible_range_ml": None}),
         "views": int(len(view_idx)),
         **energy(volume.ml, category, foods),
-        # a guess of a probe of rendered foods: the foods whose mass and kcal its intervals span
-        "food_weights": guessed_food_weights(category, category_top, foods) if not trusted else None,
+        # a guess of a probe of rendered foods, or no category: the foods whose mass and kcal its intervals span
+        "food_weights": guessed_food_weights(category, category_top, foods) if not trusted or not category else None,
         "category": category,
         "method": volume.method,
         "parts": volume.parts,
@@ -271,10 +272,12 @@ def learned_volume(inputs: EstimateInputs, reference: Reference | None, view_idx
 
 def guessed_food_weights(category: str, top: Sequence[Mapping], foods: Mapping) -> dict | None:
     """A guessed food's mixture (:func:`energy.guess_weights`, rounded), where the food is in the
-    foods table; None where not (the answer then has no mass)."""
-    if category not in foods:
+    foods table, or where there is no category but the probe's ``top`` guesses; None otherwise."""
+    if category in foods:
+        top = top or [{"category": category, "probability": 1.0}]
+    elif category or not top:
         return None
-    return {name: round(w, 4) for name, w in guess_weights(top or [{"category": category, "probability": 1.0}], foods).items()}
+    return {name: round(w, 4) for name, w in guess_weights(top, foods).items()}
 
 
 def _log_answer(name: str, answer: Mapping, log: Log) -> None:
@@ -325,7 +328,7 @@ def photo_warnings(
     if not category:
         warnings.append(
             "the food's category is unknown (no <name>.txt, and the category probe was unsure): the "
-            "size takes no category's correction, and kcal cannot be computed"
+            "size takes no category's correction, and mass and kcal have no single number, only the interval of the foods it may be"
         )
     if not plate_found and not has_reference:
         warnings.append(

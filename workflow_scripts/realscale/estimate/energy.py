@@ -8,7 +8,9 @@ in density (0.25-1.1 g/mL) and far more in energy per mL (0.18-4.6 kcal/mL): the
 density and energy say little. Its mass and kcal intervals are then those of a mixture over the
 foods table (:func:`guess_weights`): the probe's top guesses at :data:`PROBE_SHARE`, every food
 of the table at the rest, each food's mass or kcal spread as the volume's error. The number
-itself stays the guessed food's (docs/experiments.md#mass-and-kcal-of-a-guessed-food).
+itself stays the guessed food's; a photo with no category (the probe was unsure) gets the
+intervals of its top guesses' mixture and no number
+(docs/experiments.md#mass-and-kcal-of-a-guessed-food).
 """
 
 from __future__ import annotations
@@ -84,10 +86,10 @@ def mixture_interval(volume_ml: float, log_half_width: float, per_ml: Mapping[st
 
 def with_guessed_food_intervals(answer: Mapping, foods: Mapping) -> dict:
     """The answer with the mass and kcal intervals of its guessed food's mixture, where it has
-    ``food_weights`` (a guess of a probe that saw only rendered foods) and a mass; each interval
-    still holds the answer's own number."""
+    ``food_weights``: a guess of a probe that saw only rendered foods, whose number each interval
+    still holds, or no category (no number, the interval alone)."""
     weights = answer.get("food_weights")
-    if not weights or answer.get("mass_g") is None:
+    if not weights:
         return dict(answer)
     out = dict(answer)
     interval, volume = answer.get("interval_ml"), answer["volume_ml"]
@@ -95,9 +97,11 @@ def with_guessed_food_intervals(answer: Mapping, foods: Mapping) -> dict:
     level = float(answer.get("interval_level") or 0.8)
     for key, per in PER_ML.items():
         lo, hi = mixture_interval(volume, half, {name: per(foods[name]) for name in weights}, weights, level)
-        out[f"{key}_interval"] = [round(min(lo, answer[key]), 1), round(max(hi, answer[key]), 1)]
+        number = answer.get(key)
+        out[f"{key}_interval"] = [round(lo, 1), round(hi, 1)] if number is None else [round(min(lo, number), 1), round(max(hi, number), 1)]
     out["energy_basis"] = (
-        f"the volume's interval and a mixture over the foods table's {len(weights)} foods: the probe's top guesses "
+        ("no category, so no single number: " if answer.get("mass_g") is None else "")
+        + f"the volume's interval and a mixture over the foods table's {len(weights)} foods: the probe's top guesses "
         f"at {PROBE_SHARE:.0%}, every food at the rest"
     )
     return out
