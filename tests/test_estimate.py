@@ -81,6 +81,9 @@ def test_mixture_interval_of_one_food_is_the_volume_interval_in_proportion():
     # half an airy food and half a dense one: the 80% interval reaches into both
     lo, hi = mixture_interval(100.0, 0.1, {"bread": 0.27, "egg": 1.08}, {"bread": 0.5, "egg": 0.5}, level=0.8)
     assert lo < 27.0 and hi > 108.0
+    # a food of no energy (its log would be -inf) takes the interval down to next to nothing, not to NaN
+    lo, hi = mixture_interval(100.0, 0.1, {"water": 0.0, "egg": 1.08}, {"water": 0.5, "egg": 0.5}, level=0.8)
+    assert 0 < lo < 1e-3 and hi == pytest.approx(108.0, rel=0.15)
     # an exact volume: the interval of the foods' masses alone, its ends between them
     lo, hi = mixture_interval(100.0, 0.0, {"bread": 0.27, "egg": 1.08}, {"bread": 0.5, "egg": 0.5}, level=0.8)
     assert lo == pytest.approx(27.0, rel=1e-3) and hi == pytest.approx(108.0, rel=1e-3)

@@ -25,6 +25,8 @@ import numpy as np
 #: shares the rest equally. Chosen by the coverage of the mass and kcal intervals on ECUSTFD
 #: trainval photos (docs/experiments.md#mass-and-kcal-of-a-guessed-food).
 PROBE_SHARE = 0.75
+#: What a food of no mass or energy per mL counts as (its log must be finite).
+NEXT_TO_NONE = 1e-6
 #: Per food of the table: what one mL of it weighs (g) and holds (kcal).
 PER_ML = {"mass_g": lambda spec: spec.density_g_per_ml, "kcal": lambda spec: spec.density_g_per_ml * spec.kcal_per_g}
 
@@ -66,10 +68,11 @@ def mixture_interval(volume_ml: float, log_half_width: float, per_ml: Mapping[st
                      level: float) -> tuple[float, float]:
     """The central ``level`` interval of ``volume_ml`` times a food's ``per_ml`` value, the food
     drawn with ``weights`` and the volume's log error normal with the volume interval's
-    ``log_half_width`` at ``level`` (0: the volume taken as exact)."""
+    ``log_half_width`` at ``level`` (0: the volume taken as exact). A food of no mass or energy
+    (a kcal-free drink) counts as :data:`NEXT_TO_NONE` per mL, so the interval reaches down to it."""
     names = [name for name in weights if weights[name] > 0]
     w = np.array([weights[name] for name in names]) / sum(weights[name] for name in names)
-    centres = np.log(volume_ml) + np.log([per_ml[name] for name in names])
+    centres = np.log(volume_ml) + np.log([max(per_ml[name], NEXT_TO_NONE) for name in names])
     z = NormalDist().inv_cdf((1.0 + level) / 2.0)
     sigma = max(log_half_width / z, 1e-9)
 
