@@ -21,7 +21,7 @@ from ..references import geom_cues
 from ..real_scale_mesh import write_real_scale_mesh
 from ..scale_model import PairData, load_model, predict_scale, scaled_volumes, uses_prior
 from ..two_view import TwoViewAnswer, checked_against_one_photo
-from .energy import energy, guess_weights
+from .energy import energy, guessed_food_weights
 from .given import Reference
 
 Log = Callable[[str], None]
@@ -268,16 +268,6 @@ def learned_volume(inputs: EstimateInputs, reference: Reference | None, view_idx
     """A two-view model's volume (mL) of the photo of ``inputs`` (whose ``model`` it is), with
     its food's ``item_cues`` from both photos."""
     return _model_volume(inputs, reference, view_idx, category, item_cues).volume_ml
-
-
-def guessed_food_weights(category: str, top: Sequence[Mapping], foods: Mapping) -> dict | None:
-    """A guessed food's mixture (:func:`energy.guess_weights`, rounded), where the food is in the
-    foods table, or where there is no category but the probe's ``top`` guesses; None otherwise."""
-    if category in foods:
-        top = top or [{"category": category, "probability": 1.0}]
-    elif category or not top:
-        return None
-    return {name: round(w, 4) for name, w in guess_weights(top, foods).items()}
 
 
 def _log_answer(name: str, answer: Mapping, log: Log) -> None:

@@ -64,6 +64,16 @@ def guess_weights(top: Sequence[Mapping], foods: Mapping, probe_share: float = P
     return {name: (1.0 - share) / len(foods) + (share * guesses[name] / total if name in guesses else 0.0) for name in foods}
 
 
+def guessed_food_weights(category: str, top: Sequence[Mapping], foods: Mapping) -> dict | None:
+    """An answer's ``food_weights``: :func:`guess_weights` (rounded) where the guessed ``category``
+    is in the foods table, or where there is none but the probe's ``top`` guesses; None otherwise."""
+    if category in foods:
+        top = top or [{"category": category, "probability": 1.0}]
+    elif category or not top:
+        return None
+    return {name: round(w, 4) for name, w in guess_weights(top, foods).items()}
+
+
 def mixture_interval(volume_ml: float, log_half_width: float, per_ml: Mapping[str, float], weights: Mapping[str, float],
                      level: float) -> tuple[float, float]:
     """The central ``level`` interval of ``volume_ml`` times a food's ``per_ml`` value, the food
