@@ -158,7 +158,8 @@ def test_a_photo_without_a_coin_takes_its_best_disc_where_the_two_photos_agree_o
     assert not widths_agree(top, as_coin(right_top), much_narrower, as_coin(right_side))
 
     paths = {}
-    for name, discs in (("top", [right_top, wrong_top]), ("side", [right_side, wrong_side]), ("wrong", [wrong_side])):
+    for name, discs in (("top", [right_top, wrong_top]), ("side", [right_side, wrong_side]), ("wrong", [wrong_side]),
+                        ("second", [wrong_side, right_side]), ("top_second", [wrong_top, right_top])):
         paths[name] = str(tmp_path / f"{name}_coins.json")
         (tmp_path / f"{name}_coins.json").write_text(json.dumps({"coins": [], "threshold": None, "candidates": discs}))
     coin = ReferenceObject("coin_cny_1yuan", "coin", "disc", COIN, "test")
@@ -171,6 +172,13 @@ def test_a_photo_without_a_coin_takes_its_best_disc_where_the_two_photos_agree_o
     assert paired_references(given, none, None, paths["side"], top, side, coin) == (given.reference, as_coin(right_side), ("side",))
     assert paired_references(given, none, None, paths["wrong"], top, side, coin) == (given.reference, None, ())
     assert paired_references(given, given, None, None, top, side, coin) == (given.reference, given.reference, ())
+    # beside a photo's own coin the other's next discs are tried where its best does not agree ...
+    assert paired_references(given, none, None, paths["second"], top, side, coin) == (given.reference, as_coin(right_side), ("side",))
+    side_given = ScaleObject(as_coin(right_side), "given")
+    assert paired_references(none, side_given, paths["top_second"], None, top, side, coin) == (as_coin(right_top), side_given.reference, ("top",))
+    # ... but where neither photo has its own coin, only the two best discs are
+    assert paired_references(none, none, paths["top"], paths["second"], top, side, coin) == (None, None, ())
+    assert paired_references(none, none, paths["top_second"], paths["side"], top, side, coin) == (None, None, ())
     assert paired_references(none, none, paths["top"], paths["side"], top, side, None) == (None, None, ())
     fit = FillFit({"apple": 0.7}, 0.8).to_dict()
     answer, warnings = side_photo_volume(fit, "apple", top, top_ref, side, side_ref, cross_checked=checked)

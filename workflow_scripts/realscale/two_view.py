@@ -9,6 +9,7 @@ is shot from the top and from the side, are in docs/datasets.md.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, replace
 from typing import Callable
 
@@ -21,7 +22,7 @@ from .blend import geometric_blend
 from .estimate.given import Reference
 from .extents import TWO_VIEWS, reference_scaled_extents, view_cues, view_means
 from .fill import FillFit
-from .find.given_or_found import ScaleObject, best_disc
+from .find.given_or_found import ScaleObject, discs
 from .io import load_image
 from .references import binary_mask, box_measure_px
 from .segment.boxes import parse_box
@@ -104,6 +105,11 @@ WIDTH_TOLERANCE_BELOW, WIDTH_TOLERANCE_ABOVE = 1.4, 1.15
 CROSS_CHECK_MAX_RATIO = 3.0
 
 
+#: Beside the other photo's own coin, a photo's best discs tried in turn against it: as many as the
+#: coin finder's file lists (rule find, ``coin_candidates``'s ``keep``).
+MAX_DISCS_TRIED = 3
+
+
 def _footprint_px(mask: np.ndarray) -> tuple[float, float]:
     """The food's narrowest and widest extent (pixels) seen from the top: its mask's smallest
     enclosing rotated rectangle."""
@@ -121,7 +127,14 @@ def widths_agree(top_mask: str, top_reference: Reference, side_mask: str, side_r
     its narrowest and widest extent seen from the top (its mask's smallest rotated rectangle),
     within WIDTH_TOLERANCE_BELOW and WIDTH_TOLERANCE_ABOVE. A wrong disc sets its photo's scale
     off by its size against the coin's, which the other photo's coin does not share."""
-    top, side = binary_mask(load_image(top_mask, mode="L")), binary_mask(load_image(side_mask, mode="L"))
+    return _widths_agree(_load_mask(top_mask), top_reference, _load_mask(side_mask), side_reference)
+
+
+def _load_mask(path: str) -> np.ndarray:
+    return binary_mask(load_image(path, mode="L"))
+
+
+def _widths_agree(top: np.ndarray, top_reference: Reference, side: np.ndarray, side_reference: Reference) -> bool:
     if not top.any() or not side.any():
         return False
     narrow_px, wide_px = _footprint_px(top)
@@ -134,20 +147,27 @@ def widths_agree(top_mask: str, top_reference: Reference, side_mask: str, side_r
 def paired_references(top: ScaleObject, side: ScaleObject, top_coins_json: str | None, side_coins_json: str | None,
                       top_mask: str, side_mask: str, coin) -> tuple[Reference | None, Reference | None, tuple[str, ...]]:
     """The references that the two-photo estimate reads, and the views whose coin is only
-    cross-checked. Each photo keeps its own (given or found); a photo without one takes its
-    best disc (the coin finder's file's ``candidates``) as ``coin`` (find.coin_object's row of
-    the reference objects, or None), where the two photos then agree (:func:`widths_agree`)."""
+    cross-checked. Each photo keeps its own (given or found); a photo without one takes a disc of
+    the coin finder's file (its ``candidates``) as ``coin`` (find.coin_object's row of the
+    reference objects, or None), where the two photos then agree (:func:`widths_agree`). Beside
+    the other photo's own coin that is the first of its best discs that agrees (the best is
+    often a bolt or a cable's bend where the coin is the second or third); where neither photo
+    has its own, only both best discs, since pairs of false discs of one size agree as well
+    (docs/experiments.md#coins-cross-checked-between-two-photos)."""
     own = {"top": top.reference, "side": side.reference}
     if all(own.values()) or coin is None:
         return own["top"], own["side"], ()
-    paired = dict(own)
+    tried = MAX_DISCS_TRIED if any(own.values()) else 1
+    choices = {}
     for view, path in (("top", top_coins_json), ("side", side_coins_json)):
-        if paired[view] is None and path:
-            best = best_disc(path, coin)
-            paired[view] = best[0] if best else None
-    if not all(paired.values()) or not widths_agree(top_mask, paired["top"], side_mask, paired["side"]):
+        choices[view] = [own[view]] if own[view] is not None else [ref for ref, _ in discs(path, coin)[:tried]] if path else []
+    if not (choices["top"] and choices["side"]):
         return own["top"], own["side"], ()
-    return paired["top"], paired["side"], tuple(view for view in own if own[view] is None)
+    top_array, side_array = _load_mask(top_mask), _load_mask(side_mask)
+    for top_ref, side_ref in itertools.product(choices["top"], choices["side"]):
+        if _widths_agree(top_array, top_ref, side_array, side_ref):
+            return top_ref, side_ref, tuple(view for view in own if own[view] is None)
+    return own["top"], own["side"], ()
 
 
 def side_photo_record(side: ScaleObject, used: bool, top_ref: Reference | None,

@@ -80,11 +80,16 @@ def plate_diameter_px(plate_mask: np.ndarray) -> float | None:
     return major if minor >= SIDE_VIEW_ASPECT * major else None
 
 
+def discs(coins_json: str, coin) -> list[tuple[Reference, float]]:
+    """The coin finder's best scoring discs in its file (its ``candidates``, whatever their
+    score), best first, each taken for ``coin`` (a row of the reference objects), with its score."""
+    candidates = read_json(coins_json, "found coins").get("candidates", [])
+    return [(found_reference(disc, coin.name, float(coin.size_m)), float(disc["score"])) for disc in candidates]
+
+
 def best_disc(coins_json: str, coin) -> tuple[Reference, float] | None:
-    """The coin finder's best scoring disc in its file (its ``candidates``, whatever their score)
-    taken for ``coin`` (a row of the reference objects), and its score; None where it lists none."""
-    best = read_json(coins_json, "found coins").get("candidates", [])[:1]
-    return (found_reference(best[0], coin.name, float(coin.size_m)), float(best[0]["score"])) if best else None
+    """The first of :func:`discs`; None where the file lists none."""
+    return next(iter(discs(coins_json, coin)), None)
 
 
 def plate_checked_coin(scale: ScaleObject, coins_json: str | None, plate_mask: str, coin,
