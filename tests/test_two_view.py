@@ -193,4 +193,37 @@ def test_a_photo_without_a_coin_takes_its_best_disc_where_the_two_photos_agree_o
     given_answer = replace(answer, cross_checked=())
     assert checked_against_one_photo(given_answer, answer.volume_ml / 10) == (given_answer, [])
     record = side_photo_record(none, kept.volume_ml is not None, top_ref, side_ref, checked)
-    assert record["used"] and record["cross_checked_coins"] == {"top": top_ref.box, "side": side_ref.box, "views": ["top", "side"]}
+    assert record["used"] and record["cross_checked_coins"] == {
+        "name": "coin_cny_1yuan", "top": top_ref.box, "side": side_ref.box, "views": ["top", "side"]}
+
+
+def test_the_answers_picture_shows_the_side_photo_its_coin_and_why_it_was_not_used():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from realscale.estimate.figure import _draw_photo, _draw_side_photo
+
+    photo, mask = np.zeros((120, 160, 3), np.uint8), np.zeros((120, 160), bool)
+    mask[40:80, 60:100] = True
+    checked = {"name": "coin_cny_1yuan", "top": "10,10,30,30", "side": "100,90,120,110", "views": ["top", "side"]}
+    used = {"side_photo": {"reference_object": None, "used": True, "cross_checked_coins": checked}, "category": "apple", "warnings": []}
+    figure, (top_axis, side_axis) = plt.subplots(1, 2)
+    _draw_photo(top_axis, photo, mask, {**used, "reference_object": None})
+    _draw_side_photo(side_axis, photo, mask, used)
+    # each photo shows the disc that scaled it, said to be cross-checked
+    assert [p.get_xy() for p in top_axis.patches] == [(10.0, 10.0)] and [p.get_xy() for p in side_axis.patches] == [(100.0, 90.0)]
+    assert "coin_cny_1yuan (cross-checked)" in [t.get_text() for t in side_axis.texts]
+    assert side_axis.get_title() == "side photo (used)"
+    # a side photo that was not used says why, and shows no coin it did not use
+    refused = {
+        "side_photo": {"reference_object": None, "used": False, "cross_checked_coins": checked}, "category": "apple",
+        "warnings": ["the side photo is not used: no coin in the side photo: the top photo is estimated alone"],
+    }
+    figure_b, axis = plt.subplots()
+    _draw_side_photo(axis, photo, np.zeros_like(mask), refused)
+    assert axis.get_title() == "side photo (not used)" and not axis.patches
+    assert any("no coin in the side photo" in t.get_text() for t in axis.texts)
+    plt.close(figure)
+    plt.close(figure_b)

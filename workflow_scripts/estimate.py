@@ -149,4 +149,5 @@ with logs.reported_errors(log):
     estimate_figure(
         snakemake.output.answer, inputs.photo, inputs.mask, inputs.renders, render_settings(params.render),
         snakemake.output.figure, plate_png=inputs.plate_mask,
+        side=(inputs.side_photo, inputs.side_mask) if has_side_photo else None,
     )

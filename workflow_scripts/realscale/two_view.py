@@ -176,7 +176,7 @@ def side_photo_record(side: ScaleObject, used: bool, top_ref: Reference | None,
     coins of both photos where one of them was cross-checked (``views``: whose)."""
     record = {"reference_object": side.to_dict(), "used": bool(used)}
     if cross_checked:
-        record["cross_checked_coins"] = {"top": top_ref.box, "side": side_ref.box, "views": list(cross_checked)}
+        record["cross_checked_coins"] = {"name": side_ref.name, "top": top_ref.box, "side": side_ref.box, "views": list(cross_checked)}
     return record
 
 

@@ -4,6 +4,7 @@ with a ruler, and the numbers."""
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 from typing import Mapping
 
@@ -19,12 +20,17 @@ from ..segment.boxes import parse_box  # noqa: E402
 from ..units import CM_PER_METRE, ML_PER_CUBIC_METRE  # noqa: E402
 
 
+#: Characters a line of the side photo's note holds under its panel.
+NOTE_WIDTH = 48
+
+
 def estimate_figure(
     answer_json: str, photo_png: str, mask_png: str, render_dir: str, render_settings, out_png: str, n_views: int = 3,
-    plate_png: str | None = None,
+    plate_png: str | None = None, side: tuple[str, str] | None = None,
 ) -> None:
-    """One page: the photo with the mask outline (and the plate's, where one was found), renders of
-    the scaled mesh with a cm ruler, and the numbers."""
+    """One page: the photo with the mask outline (and the plate's, where one was found), the side
+    photo with its own (``side``: its photo and mask, for a two-photo estimate), renders of the
+    scaled mesh with a cm ruler, and the numbers."""
     answer = read_json(answer_json)
     photo = load_image(photo_png)
     mask = load_image(mask_png, mode="L") > 127
@@ -35,11 +41,14 @@ def estimate_figure(
     frame_width_units = render_settings.camera_distance * render_settings.sensor_mm / render_settings.focal_mm
     frame_width_cm = CM_PER_METRE * frame_width_units * metres_per_unit
 
-    fig, axes = plt.subplots(1, n_views + 1, figsize=(3.2 * (n_views + 1), 4.2))
+    panels = n_views + 1 + (side is not None)
+    fig, axes = plt.subplots(1, panels, figsize=(3.2 * panels, 4.2))
     _draw_photo(axes[0], photo, mask, answer)
     if plate_png:
         _draw_plate(axes[0], load_image(plate_png, mode="L") > 127, answer.get("plate") or {})
-    for axis, view in zip(axes[1:], picks):
+    if side is not None:
+        _draw_side_photo(axes[1], load_image(side[0]), load_image(side[1], mode="L") > 127, answer)
+    for axis, view in zip(axes[1 + (side is not None):], picks):
         image = load_image(Path(render_dir) / view["file"])
         axis.imshow(image)
         width_px = image.shape[1]
@@ -62,7 +71,7 @@ def _draw_photo(axis, photo: np.ndarray, mask: np.ndarray, answer: Mapping) -> N
     """The photo with the mask outline and the boxes of what was found or given."""
     axis.imshow(photo)
     axis.contour(mask, levels=[0.5], colors="lime", linewidths=1.5)
-    scale_object = answer.get("reference_object")
+    scale_object = answer.get("reference_object") or _cross_checked(answer, "top")
     if scale_object:  # what set the scale, and whether it was given or found
         x0, y0, x1, y1 = parse_box(scale_object["box"])
         axis.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="yellow", linewidth=1.5))
@@ -84,6 +93,37 @@ def _draw_photo(axis, photo: np.ndarray, mask: np.ndarray, answer: Mapping) -> N
         label = f"{other['category'] or 'food'} {other['volume_ml']:.0f} mL ({other['name']})"
         axis.text(x0, y1 + 12, label, color="orange", fontsize=7)
     axis.set_title("photo and mask")
+
+
+def _draw_side_photo(axis, photo: np.ndarray, mask: np.ndarray, answer: Mapping) -> None:
+    """The side photo with its mask outline and the coin it was scaled by: its own, or the disc
+    cross-checked against the top photo's; the title says whether it was used, and the note
+    under it why not."""
+    axis.imshow(photo)
+    if mask.any():
+        axis.contour(mask, levels=[0.5], colors="lime", linewidths=1.5)
+    record = answer.get("side_photo") or {}
+    coin = record.get("reference_object") or _cross_checked(answer, "side")
+    if coin:
+        x0, y0, x1, y1 = parse_box(coin["box"])
+        axis.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="yellow", linewidth=1.5))
+        axis.text(x0, y0 - 4, f"{coin['name']} ({coin.get('source', 'given')})", color="yellow", fontsize=7)
+    used = bool(record.get("used"))
+    axis.set_title("side photo (used)" if used else "side photo (not used)")
+    if not used:
+        prefix = "the side photo is not used: "
+        reason = next((w[len(prefix):] for w in answer.get("warnings", []) if w.startswith(prefix)), "")
+        axis.text(0.0, -0.04, textwrap.fill(reason, NOTE_WIDTH), transform=axis.transAxes, fontsize=7, va="top")
+
+
+def _cross_checked(answer: Mapping, view: str) -> dict | None:
+    """The disc that scaled ``view``'s photo of a two-photo answer where it was only cross-checked
+    against the other photo's coin (and the side photo was used), as a reference object's record."""
+    record = answer.get("side_photo") or {}
+    checked = record.get("cross_checked_coins") or {}
+    if not record.get("used") or view not in checked.get("views", []):
+        return None
+    return {"name": checked.get("name", "coin"), "box": checked[view], "source": "cross-checked"}
 
 
 def _draw_plate(axis, plate: np.ndarray, found: Mapping) -> None:
