@@ -165,21 +165,28 @@ def test_a_photo_without_a_coin_takes_its_best_disc_where_the_two_photos_agree_o
     coin = ReferenceObject("coin_cny_1yuan", "coin", "disc", COIN, "test")
     none = ScaleObject(None, "none")
     # neither photo has a coin: both best discs, which agree
-    top_ref, side_ref, checked = paired_references(none, none, paths["top"], paths["side"], top, side, coin)
-    assert checked == ("top", "side") and (top_ref, side_ref) == (as_coin(right_top), as_coin(right_side))
+    top_ref, side_ref, checked, disagreed = paired_references(none, none, paths["top"], paths["side"], top, side, coin)
+    assert checked == ("top", "side") and (top_ref, side_ref) == (as_coin(right_top), as_coin(right_side)) and disagreed == ()
     # a given coin is kept, and the other photo's best disc is checked against it
     given = ScaleObject(as_coin(right_top), "given")
-    assert paired_references(given, none, None, paths["side"], top, side, coin) == (given.reference, as_coin(right_side), ("side",))
-    assert paired_references(given, none, None, paths["wrong"], top, side, coin) == (given.reference, None, ())
-    assert paired_references(given, given, None, None, top, side, coin) == (given.reference, given.reference, ())
+    assert paired_references(given, none, None, paths["side"], top, side, coin) == (given.reference, as_coin(right_side), ("side",), ())
+    # a disc that does not agree is not taken, and the pairing says whose discs were tried in vain
+    assert paired_references(given, none, None, paths["wrong"], top, side, coin) == (given.reference, None, (), ("side",))
+    assert paired_references(given, given, None, None, top, side, coin) == (given.reference, given.reference, (), ())
     # beside a photo's own coin the other's next discs are tried where its best does not agree ...
-    assert paired_references(given, none, None, paths["second"], top, side, coin) == (given.reference, as_coin(right_side), ("side",))
+    assert paired_references(given, none, None, paths["second"], top, side, coin) == (given.reference, as_coin(right_side), ("side",), ())
     side_given = ScaleObject(as_coin(right_side), "given")
-    assert paired_references(none, side_given, paths["top_second"], None, top, side, coin) == (as_coin(right_top), side_given.reference, ("top",))
+    assert paired_references(none, side_given, paths["top_second"], None, top, side, coin)[:3] == (as_coin(right_top), side_given.reference, ("top",))
     # ... but where neither photo has its own coin, only the two best discs are
-    assert paired_references(none, none, paths["top"], paths["second"], top, side, coin) == (None, None, ())
-    assert paired_references(none, none, paths["top_second"], paths["side"], top, side, coin) == (None, None, ())
-    assert paired_references(none, none, paths["top"], paths["side"], top, side, None) == (None, None, ())
+    assert paired_references(none, none, paths["top"], paths["second"], top, side, coin) == (None, None, (), ("top", "side"))
+    assert paired_references(none, none, paths["top_second"], paths["side"], top, side, coin) == (None, None, (), ("top", "side"))
+    # no coin sought: nothing is tried
+    assert paired_references(none, none, paths["top"], paths["side"], top, side, None) == (None, None, (), ())
+    # the answer says that the discs disagreed, not that there was no coin
+    fit = FillFit({"apple": 0.7}, 0.8).to_dict()
+    refused, warnings = side_photo_volume(fit, "apple", top, given.reference, side, None, disagreed=("side",))
+    assert refused.volume_ml is None and warnings[0].startswith("the side photo is not used: no disc of the side photo agrees")
+    assert "no coin" not in warnings[0]
     fit = FillFit({"apple": 0.7}, 0.8).to_dict()
     answer, warnings = side_photo_volume(fit, "apple", top, top_ref, side, side_ref, cross_checked=checked)
     assert answer.volume_ml > 0 and answer.cross_checked == checked and warnings == []

@@ -82,7 +82,7 @@ with logs.reported_errors(log):
             read_json(inputs.side_meta)["original_size"], image_size(inputs.side_photo),
         )
         # where the finder trusts no coin in either photo alone, the best discs of both that agree
-        top_ref, side_ref, cross_checked = paired_references(
+        top_ref, side_ref, cross_checked, disagreed = paired_references(
             scale, side_scale, inputs.get("coins"), inputs.get("side_coins"), inputs.mask, inputs.side_mask,
             references.get(params.coin_object),
         )
@@ -95,6 +95,7 @@ with logs.reported_errors(log):
         two_view, two_view_warnings = side_photo_volume(
             two_view_fit, category.name, inputs.mask, top_ref, inputs.side_mask, side_ref,
             foods_in_photo=len(inputs.get("others", [])) + 1, learned=learned, cross_checked=cross_checked,
+            disagreed=disagreed,
         )
     quality = mask_quality(load_image(inputs.mask, mode="L") > 127)
     foods = load_foods(inputs.foods)

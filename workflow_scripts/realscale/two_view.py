@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, replace
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import cv2
 import numpy as np
@@ -144,10 +144,20 @@ def _widths_agree(top: np.ndarray, top_reference: Reference, side: np.ndarray, s
     return narrow_px * top_m / WIDTH_TOLERANCE_BELOW <= width <= wide_px * top_m * WIDTH_TOLERANCE_ABOVE
 
 
+class Pairing(NamedTuple):
+    """The two photos' references as the two-photo estimate reads them (:func:`paired_references`)."""
+
+    top: Reference | None
+    side: Reference | None
+    cross_checked: tuple[str, ...] = ()  # the views whose coin is only a cross-checked disc
+    disagreed: tuple[str, ...] = ()  # the views without a coin of their own whose discs were tried in vain
+
+
 def paired_references(top: ScaleObject, side: ScaleObject, top_coins_json: str | None, side_coins_json: str | None,
-                      top_mask: str, side_mask: str, coin) -> tuple[Reference | None, Reference | None, tuple[str, ...]]:
-    """The references that the two-photo estimate reads, and the views whose coin is only
-    cross-checked. Each photo keeps its own (given or found); a photo without one takes a disc of
+                      top_mask: str, side_mask: str, coin) -> Pairing:
+    """The references that the two-photo estimate reads, the views whose coin is only
+    cross-checked, and those whose discs were tried but did not agree. Each photo keeps its own
+    (given or found); a photo without one takes a disc of
     the coin finder's file (its ``candidates``) as ``coin`` (find.coin_object's row of the
     reference objects, or None), where the two photos then agree (:func:`widths_agree`). Beside
     the other photo's own coin that is the first of its best discs that agrees (the best is
@@ -156,18 +166,35 @@ def paired_references(top: ScaleObject, side: ScaleObject, top_coins_json: str |
     (docs/experiments.md#coins-cross-checked-between-two-photos)."""
     own = {"top": top.reference, "side": side.reference}
     if all(own.values()) or coin is None:
-        return own["top"], own["side"], ()
+        return Pairing(own["top"], own["side"])
     tried = MAX_DISCS_TRIED if any(own.values()) else 1
     choices = {}
     for view, path in (("top", top_coins_json), ("side", side_coins_json)):
         choices[view] = [own[view]] if own[view] is not None else [ref for ref, _ in discs(path, coin)[:tried]] if path else []
     if not (choices["top"] and choices["side"]):
-        return own["top"], own["side"], ()
+        return Pairing(own["top"], own["side"])
     top_array, side_array = _load_mask(top_mask), _load_mask(side_mask)
+    lacking = tuple(view for view in own if own[view] is None)
     for top_ref, side_ref in itertools.product(choices["top"], choices["side"]):
         if _widths_agree(top_array, top_ref, side_array, side_ref):
-            return top_ref, side_ref, tuple(view for view in own if own[view] is None)
-    return own["top"], own["side"], ()
+            return Pairing(top_ref, side_ref, lacking)
+    return Pairing(own["top"], own["side"], disagreed=lacking)
+
+
+def disagreed_reason(disagreed: tuple[str, ...]) -> str:
+    """Why a pair whose discs were tried in vain (``disagreed``: the views without a coin of their
+    own) is not used: most often a mask that holds more than the food (a plate seen from the side)."""
+    if len(disagreed) == 2:
+        found = "the best discs of the top and the side photo do not agree on the food's width"
+    else:
+        other = "top" if disagreed == ("side",) else "side"
+        found = f"no disc of the {disagreed[0]} photo agrees with the {other} photo's coin on the food's width"
+    return (
+        f"{found}: a mask may hold more than the food (the side photo's often takes its plate; the answer's "
+        "picture shows both masks), or the coin is not among the finder's best discs; a food box or the coin's "
+        "box beside each photo (<name>.box.txt, <name>.side.box.txt, <name>.ref.txt, <name>.side.ref.txt) "
+        "settles it. The top photo is estimated alone"
+    )
 
 
 def side_photo_record(side: ScaleObject, used: bool, top_ref: Reference | None,
@@ -183,11 +210,12 @@ def side_photo_record(side: ScaleObject, used: bool, top_ref: Reference | None,
 def side_photo_volume(
     fit_json: dict, category: str, top_mask: str, top_reference: Reference | None, side_mask: str,
     side_reference: Reference | None, foods_in_photo: int = 1, learned: LearnedVolume | None = None,
-    cross_checked: tuple[str, ...] = (),
+    cross_checked: tuple[str, ...] = (), disagreed: tuple[str, ...] = (),
 ) -> tuple[TwoViewAnswer | None, list[str]]:
     """The two-photo answer for a photo with a side photo (None where it is not used), and the
-    warnings that say why not: several foods on the top photo, no fit, or a coin missing (and
-    whose coin was only cross-checked: the views ``cross_checked``). The volume is the fit's
+    warnings that say why not: several foods on the top photo, no fit, a coin missing, or discs
+    that did not agree with the other photo (the views ``disagreed``, :class:`Pairing`); and
+    whose coin was only cross-checked (the views ``cross_checked``). The volume is the fit's
     baseline's (``fit_json["method"]``), blended with ``learned``'s from the two photos' cues
     where given."""
     method = fit_json.get("method", "coin_two_view")
@@ -195,6 +223,9 @@ def side_photo_volume(
         return None, [f"the side photo is not used: the photo shows {foods_in_photo} foods"]
     if fit_json.get("model", "") is None:
         return None, [f"the side photo is not used: {method} is not fitted ({fit_json['reason']})"]
+    if disagreed:
+        reason = disagreed_reason(disagreed)
+        return TwoViewAnswer(None, reason), [f"the side photo is not used: {reason}"]
     fit = FITS[method].from_dict(fit_json)
     answer = two_view_volume(fit, category, top_mask, top_reference, side_mask, side_reference, learned)
     if answer.volume_ml is None:
