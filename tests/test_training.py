@@ -449,15 +449,22 @@ def test_reference_priors_correct_the_coin_scaled_area_per_category_and_view():
                                                      "bread|top": math.log(3.0)})
     assert priors.by_category["apple"] == pytest.approx((2 * math.log(2.0) + math.log(4.0)) / 3)
     v = priors.lookup(["apple", "bread", "bread", "kiwi"], ["side", "side", "top", "top"], [10.0, 20.0, np.nan, 5.0])
-    # apple side x4; bread has no side photo: its category's mean; no coin: the category prior;
+    # apple side x4; bread has no side photo: all foods' side correction (x4) times bread's own
+    # offset from all foods' top photos (x3 against their 12^(1/3)); no coin: the category prior;
     # kiwi was never seen: the correction over all top photos (apple's two x2, bread's x3).
     assert v[0] == pytest.approx(40.0)
-    assert v[1] == pytest.approx(20.0 * 3.0)
+    assert v[1] == pytest.approx(20.0 * 4.0 * 3.0 / 12.0 ** (1 / 3))
     assert v[2] == pytest.approx(math.sqrt(30.0 * 45.0))
     assert v[3] == pytest.approx(5.0 * (2.0 * 2.0 * 3.0) ** (1 / 3))
     assert priors.by_view == pytest.approx({"top": math.log(12.0) / 3, "side": math.log(4.0)})
+    # apple's photos lie on their views' corrections on average; bread's above all foods' top
+    assert priors.category_offset == pytest.approx({"apple": (2 * math.log(2.0) - 2 * math.log(12.0) / 3) / 3,
+                                                    "bread": math.log(3.0) - math.log(12.0) / 3})
     assert priors_from_dict(priors.to_dict()) == priors
     assert priors_from_dict(priors.categories.to_dict()) == priors.categories
+    # a fit saved before the offsets takes the category's mean over all views for a missing view
+    old = {k: v for k, v in priors.to_dict().items() if k not in ("category_offset", "family_offset")}
+    assert priors_from_dict(old).lookup(["bread"], ["side"], [20.0])[0] == pytest.approx(60.0)
 
 
 

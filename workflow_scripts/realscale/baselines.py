@@ -255,9 +255,10 @@ def coin_prior(study: ReferenceStudy, seed: int = 0, family_of: Mapping[str, str
     """Reference-object scaling: V = c(category, view) · (food area in m²)^1.5 · 10^6 mL.
 
     The correction c is the geometric mean of V_gt / V_metric over the training photos of that
-    category and view, else of that category; for a category no training photo shows, of its
-    shape family (``family_of``) and view, else of that family; else of all. Photos without the
-    reference are skipped with a note (they get no prediction).
+    category and view, else all foods' of that view times the category's offset from it, else of
+    that category; for a category no training photo shows, of its shape family (``family_of``) in
+    the same way; else of all (:class:`priors.ReferencePriors`). Photos without the reference are
+    skipped with a note (they get no prediction).
     """
     items, test = study.items, study.test
     fit = fit_coin_prior(study, family_of)

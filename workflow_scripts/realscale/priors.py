@@ -87,12 +87,19 @@ class ReferencePriors:
 
     The food area is the mask's area at the scale of the reference object the photo shows (a
     coin; the ``log_food_area_m2`` cue). The log correction c is the mean of log(V_gt / area^1.5)
-    over the training photos of that category and view, else of that category, else of all of
-    that view, else of all (the ``coin_prior`` peer's formula). A category no training photo shows takes, before that last
-    resort, the correction of its shape family (``family_of``: the synthfood generator that
-    ``config/foods.csv`` names for it; a bread loaf is a bread slice's shape): c is a shape factor,
-    so a food of the same shape needs the same one. A photo without a reference object gets its
-    category's prior (``categories``). Fitted on training photos only and saved with the model.
+    over the training photos of that category and view; where the category has no photo of that
+    view, all foods' correction of the view plus the category's own offset from it (the mean,
+    over its photos, of their log ratio less their view's correction over all foods: a two-way
+    additive model of food and view); else that of the category over all views; else of all of
+    that view, else of all (the ``coin_prior`` peer's formula). The view matters as much as the
+    food: seen from above a food reads larger against its volume than from the side, by a factor
+    2.2 over the embedded default's foods, so a category's mean over its few photos of other views
+    is no stand-in for its top view (docs/experiments.md#a-missing-view-of-a-food). A category no
+    training photo shows takes, before that last resort, the correction of its shape family
+    (``family_of``: the synthfood generator that ``config/foods.csv`` names for it; a bread loaf
+    is a bread slice's shape) in the same way: c is a shape factor, so a food of the same shape
+    needs the same one. A photo without a reference object gets its category's prior
+    (``categories``). Fitted on training photos only and saved with the model.
     """
 
     by_category_view: dict[str, float]  # "category|view" -> log correction
@@ -103,6 +110,9 @@ class ReferencePriors:
     by_family: dict[str, float] = field(default_factory=dict)
     family_of: dict[str, str] = field(default_factory=dict)  # category -> shape family
     by_view: dict[str, float] = field(default_factory=dict)  # view -> log correction over all foods
+    # category (family) -> mean of its photos' log ratio less their view's correction over all foods
+    category_offset: dict[str, float] = field(default_factory=dict)
+    family_offset: dict[str, float] = field(default_factory=dict)
 
     @classmethod
     def from_photos(
@@ -127,6 +137,8 @@ class ReferencePriors:
             return cls({}, {}, 0.0, priors, family_of=family_of)
         log_ratio = np.log(seen["gt"] / seen["metric"])
         family = seen["category"].map(family_of)
+        by_view = _mean_by(log_ratio, seen["view"])
+        off_view = log_ratio - seen["view"].map(by_view)  # each photo against all foods of its view
         return cls(
             by_category_view=_mean_by(log_ratio, seen["category"], seen["view"]),
             by_category=_mean_by(log_ratio, seen["category"]),
@@ -135,13 +147,16 @@ class ReferencePriors:
             by_family_view=_mean_by(log_ratio, family, seen["view"]),
             by_family=_mean_by(log_ratio, family),
             family_of=family_of,
-            by_view=_mean_by(log_ratio, seen["view"]),
+            by_view=by_view,
+            category_offset=_mean_by(off_view, seen["category"]),
+            family_offset=_mean_by(off_view, family),
         )
 
     def log_corrections(self, categories, views) -> np.ndarray:
-        """log c per photo: of its category and view, else of its category; for a category no
-        training photo shows, of its family and view, else of its family; else of all photos of
-        its view, else of all photos. :data:`ANY_FOOD` takes the correction of all foods."""
+        """log c per photo: of its category and view, else all foods' of its view plus the
+        category's offset, else of its category; for a category no training photo shows, of its
+        family in the same way; else of all photos of its view, else of all photos.
+        :data:`ANY_FOOD` takes the correction of all foods."""
         pairs = zip(np.asarray(categories).astype(str), np.asarray(views).astype(str))
         return np.array([self._correction(cat, view)[0] for cat, view in pairs], dtype=np.float64)
 
@@ -152,12 +167,14 @@ class ReferencePriors:
     def _correction(self, category: str, view: str) -> tuple[float, str]:
         """(log c, its source): the category's, else (unseen) its family's, each by view first."""
         family = self.family_of.get(category)
-        levels = [(category, self.by_category_view, self.by_category, "category")]
+        levels = [(category, self.by_category_view, self.category_offset, self.by_category, "category")]
         if family is not None:
-            levels.append((family, self.by_family_view, self.by_family, f"family {family}"))
-        for key, by_view, by_key, source in levels:
+            levels.append((family, self.by_family_view, self.family_offset, self.by_family, f"family {family}"))
+        for key, by_view, offset, by_key, source in levels:
             if f"{key}|{view}" in by_view:
                 return by_view[f"{key}|{view}"], source
+            if view in self.by_view and key in offset:  # the view over all foods, and the food's offset
+                return self.by_view[view] + offset[key], source
             if key in by_key:
                 return by_key[key], source
         if view in self.by_view:
@@ -185,6 +202,8 @@ class ReferencePriors:
             "by_family": dict(self.by_family),
             "family_of": dict(self.family_of),
             "by_view": dict(self.by_view),
+            "category_offset": dict(self.category_offset),
+            "family_offset": dict(self.family_offset),
         }
 
     @classmethod
@@ -200,6 +219,9 @@ class ReferencePriors:
             family_of={str(k): str(v) for k, v in values.get("family_of", {}).items()},
             # and fits saved before views over all foods take the overall for every view
             by_view={str(k): float(v) for k, v in values.get("by_view", {}).items()},
+            # and fits saved before the offsets take a category's mean over all views for a missing view
+            category_offset={str(k): float(v) for k, v in values.get("category_offset", {}).items()},
+            family_offset={str(k): float(v) for k, v in values.get("family_offset", {}).items()},
         )
 
 
