@@ -157,9 +157,9 @@ def paired_references(top: ScaleObject, side: ScaleObject, top_coins_json: str |
                       top_mask: str, side_mask: str, coin) -> Pairing:
     """The references that the two-photo estimate reads, the views whose coin is only
     cross-checked, and those whose discs were tried but did not agree. Each photo keeps its own
-    (given or found); a photo without one takes a disc of
-    the coin finder's file (its ``candidates``) as ``coin`` (find.coin_object's row of the
-    reference objects, or None), where the two photos then agree (:func:`widths_agree`). Beside
+    (given or found); a photo without one takes a disc of the coin finder's file (its
+    ``candidates``) as ``coin`` (find.coin_object's row of the reference objects, or None),
+    where the two photos then agree (:func:`widths_agree`). Beside
     the other photo's own coin that is the first of its best discs that agrees (the best is
     often a bolt or a cable's bend where the coin is the second or third); where neither photo
     has its own, only both best discs, since pairs of false discs of one size agree as well
