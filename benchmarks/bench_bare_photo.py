@@ -212,7 +212,8 @@ def main() -> None:
         boxes = annotated_boxes(args.ecustfd / "Annotations" / f"{unseen[item]}.xml")
         food_box = next(b[0] for n, b in boxes.items() if n != "coin")
         coin = boxes.get("coin", [None])[0]
-        truth_food = foods.get(CATEGORY_NAMES.get(item.rstrip("0123456789"), item.rstrip("0123456789")))
+        truth_category = CATEGORY_NAMES.get(item.rstrip("0123456789"), item.rstrip("0123456789"))
+        truth_food = foods.get(truth_category)
         for name in staged:
             kind = name.split("_", 1)[0]
             answer = json.loads((args.run / "estimates" / f"{name}.json").read_text())
@@ -228,7 +229,7 @@ def main() -> None:
                 and box_iou(food_box, np.array([answer["food_found"]["box"]]))[0] >= 0.7,
                 "coin": bool(ref),
                 "coin_right": coin_right,
-                "category_right": answer["category"] == CATEGORY_NAMES.get(item.rstrip("0123456789"), item.rstrip("0123456789")),
+                "category_right": answer["category"] == truth_category,
                 "confident": answer["confident"],
                 "inside": _inside(answer, truth),
                 "mass_inside": _inside(answer, mass, "mass_g_interval"),

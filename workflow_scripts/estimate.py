@@ -81,7 +81,7 @@ with logs.reported_errors(log):
             inputs.get("side_ref_file"), inputs.get("side_coins"), references, params.coin_object,
             read_json(inputs.side_meta)["original_size"], image_size(inputs.side_photo),
         )
-        # where the finder trusts no coin in either photo alone, the best discs of both that agree
+        # a photo without a coin of its own takes a disc of the finder's that agrees with the other photo
         top_ref, side_ref, cross_checked, disagreed = paired_references(
             scale, side_scale, inputs.get("coins"), inputs.get("side_coins"), inputs.mask, inputs.side_mask,
             references.get(params.coin_object),

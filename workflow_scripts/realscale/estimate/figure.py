@@ -73,10 +73,8 @@ def _draw_photo(axis, photo: np.ndarray, mask: np.ndarray, answer: Mapping) -> N
     axis.contour(mask, levels=[0.5], colors="lime", linewidths=1.5)
     scale_object = answer.get("reference_object") or _cross_checked(answer, "top")
     if scale_object:  # what set the scale, and whether it was given or found
-        x0, y0, x1, y1 = parse_box(scale_object["box"])
-        axis.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="yellow", linewidth=1.5))
         score = f" {scale_object['score']:.2f}" if scale_object.get("score") is not None else ""
-        axis.text(x0, y0 - 4, f"{scale_object['name']} ({scale_object.get('source', 'given')}{score})", color="yellow", fontsize=7)
+        _draw_scale_box(axis, scale_object["box"], f"{scale_object['name']} ({scale_object.get('source', 'given')}{score})")
         if scale_object.get("quad"):  # a found card's corners
             axis.add_patch(plt.Polygon(scale_object["quad"], closed=True, fill=False, edgecolor="orange", linewidth=1))
     food = answer.get("food_found") or {}
@@ -105,15 +103,20 @@ def _draw_side_photo(axis, photo: np.ndarray, mask: np.ndarray, answer: Mapping)
     record = answer.get("side_photo") or {}
     coin = record.get("reference_object") or _cross_checked(answer, "side")
     if coin:
-        x0, y0, x1, y1 = parse_box(coin["box"])
-        axis.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="yellow", linewidth=1.5))
-        axis.text(x0, y0 - 4, f"{coin['name']} ({coin.get('source', 'given')})", color="yellow", fontsize=7)
+        _draw_scale_box(axis, coin["box"], f"{coin['name']} ({coin.get('source', 'given')})")
     used = bool(record.get("used"))
     axis.set_title("side photo (used)" if used else "side photo (not used)")
     if not used:
         prefix = "the side photo is not used: "
         reason = next((w[len(prefix):] for w in answer.get("warnings", []) if w.startswith(prefix)), "")
         axis.text(0.0, -0.04, textwrap.fill(reason, NOTE_WIDTH), transform=axis.transAxes, fontsize=7, va="top")
+
+
+def _draw_scale_box(axis, box: str, label: str) -> None:
+    """The box of the object that set a photo's scale, labelled above it."""
+    x0, y0, x1, y1 = parse_box(box)
+    axis.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="yellow", linewidth=1.5))
+    axis.text(x0, y0 - 4, label, color="yellow", fontsize=7)
 
 
 def _cross_checked(answer: Mapping, view: str) -> dict | None:
