@@ -2,7 +2,8 @@
 workflow run reads, with and without the settings under study.
 
     python benchmarks/bench_unprompted.py --ecustfd ROOT [--split trainval] [--view t] [--nth 0] \
-        [--baseline shadow_chroma=0] [--variant shadow_chroma=24 [--variant shadow_chroma=20 ...]]
+        [--baseline shadow_chroma=0] [--variant shadow_chroma=24 [--variant shadow_chroma=20 ...]] \
+        [--plates RUN/results/models/find/plates.json]
 
 Each ``split`` item's ``nth`` photo of ``view`` (t: top, s: side) of shot ``--min-shot`` or later
 is segmented three ways: from its annotated food box (the ECUSTFD paper's prompt, taken as the
@@ -10,7 +11,9 @@ reference mask), and without a box under the ``--baseline`` settings and each ``
 (``SegmentConfig`` fields; by default the food's shadow test off and on). For each unprompted
 way: the IoU with the reference mask (median, mean, share at least 0.8), the median
 |ln(area / reference area)|, and the MAPE of area^1.5 (the error a volume from the mask's area
-would carry), with the seconds per photo.
+would carry), with the seconds per photo. ``--plates``, a run's fitted plate scorer, adds the
+baseline's settings with the plate that the scorer chooses (what an estimate's GrabCut uses)
+in place of the widest candidate.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "workflow_scripts")
 
 from bench_bare_photo import unseen_top_photos  # noqa: E402
 from bench_find import annotated_boxes  # noqa: E402
+from realscale.find.plates import load_plate_scorer  # noqa: E402
 from realscale.segment.segmenters import segment  # noqa: E402
 
 
@@ -52,12 +56,18 @@ def main() -> None:
     parser.add_argument("--photos", type=int, default=0, help="at most this many (0: all)")
     parser.add_argument("--baseline", nargs="*", default=["shadow_chroma=0"])
     parser.add_argument("--variant", nargs="+", action="append", help="a set of settings to measure (repeatable; default shadow_chroma=24)")
+    parser.add_argument("--plates", type=Path, default=None, help="a run's plate scorer: also the baseline on its chosen plate")
     args = parser.parse_args()
 
     stems = list(unseen_top_photos(args.ecustfd, args.min_shot, args.view, args.split, args.nth).values())
     stems = stems[: args.photos] if args.photos else stems
     ways = {" ".join(args.baseline) or "defaults": _params(args.baseline)}
     ways |= {" ".join(variant): _params(variant) for variant in args.variant or [["shadow_chroma=24"]]}
+    if args.plates is not None:
+        scorer = load_plate_scorer(str(args.plates))
+        if scorer is None:
+            parser.error(f"{args.plates} holds no fitted plate scorer")
+        ways[f"{' '.join(args.baseline) or 'defaults'}, the scorer's plate"] = _params(args.baseline) | {"choose_plate": scorer.choose}
     ious = {name: [] for name in ways}
     ratios = {name: [] for name in ways}
     seconds = dict.fromkeys(ways, 0.0)

@@ -20,7 +20,7 @@ from realscale.find.plates import (
     plate_photo,
     write_plate_mask,
 )
-from realscale.segment.plates import CANDIDATE_FEATURES
+from realscale.segment.plates import CANDIDATE_FEATURES, Plate, PlateCandidate
 
 
 def _disc(shape, cx, cy, rx, ry):
@@ -79,6 +79,26 @@ def test_fitted_scorer_ranks_plates_first_and_sets_a_threshold_that_keeps_false_
         fit_plate_scorer([PlatePhoto(x, np.zeros(3, bool), np.ones(3, bool), False)])
     with pytest.raises(ValueError, match="refit"):
         PlateScorer.from_dict({**scorer.to_dict(), "features": ["major_share"]})
+
+
+def test_the_plate_chosen_for_segmenting_is_the_best_scoring_candidate_not_the_widest():
+    d = len(SCORED_FEATURES)
+    weights = np.zeros((d, 2))
+    weights[SCORED_FEATURES.index("contrast"), 1] = 1.0  # p(plate) = sigmoid(contrast)
+    scorer = PlateScorer(Logistic(("other", "plate"), np.zeros(d), np.ones(d), weights, np.zeros(2)), 0.7, {})
+
+    def candidate(rank, contrast, ry=40):
+        features = np.zeros(len(CANDIDATE_FEATURES))
+        features[CANDIDATE_FEATURES.index("contrast")] = contrast
+        plate = Plate(np.zeros(2), 10.0, 80.0, _disc((100, 120), 60, 50, 50, ry), 100.0)
+        return PlateCandidate(plate, rank, features)
+
+    table, plate = candidate(500.0, 0.0), candidate(400.0, 3.0)
+    assert scorer.choose([table, plate]) is plate.plate  # the widest is a patch of table that fades into it
+    assert scorer.choose([table]) is None  # its score, 0.5, is under the threshold: no plate
+    assert scorer.choose([]) is None
+    side = candidate(500.0, 0.0, ry=12)  # a flat ellipse: a plate seen from the side
+    assert side.plate.seen_from_side and scorer.choose([side, plate]) is side.plate
 
 
 def test_a_drawn_plate_is_a_candidate_on_the_plate(tmp_path):

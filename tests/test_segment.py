@@ -12,7 +12,7 @@ from PIL import Image
 from realscale.errors import ConfigError, InputError
 from realscale.segment.boxes import parse_box
 from realscale.segment.masks import load_mask, save_mask
-from realscale.segment.plates import find_plate, plate_in_photo
+from realscale.segment.plates import Plate, find_plate, plate_in_photo, widest_plate
 from realscale.segment.segmenters import available_segmenters, segment, segment_to_file
 
 HEIGHT, WIDTH = 200, 260
@@ -230,6 +230,29 @@ def test_unprompted_grabcut_leaves_the_foods_shadow_on_a_white_plate_out(tmp_pat
     if food_rgb == (200, 40, 35):  # without the shadow test, GrabCut takes the shadow as food
         unchecked = segment("grabcut", tmp_path / "scene.png", params={"shadow_chroma": 0.0})
         assert (unchecked & truth["shadow"]).sum() > 0.5 * truth["shadow"].sum()
+
+
+def test_unprompted_grabcut_masks_the_food_on_the_plate_its_chooser_picks(tmp_path):
+    photo, truth = _plate_scene(seed=1)
+    path = tmp_path / "scene.png"
+    Image.fromarray(photo).save(path)
+    offered = []
+
+    def widest(candidates):
+        offered.append(len(candidates))
+        return widest_plate(candidates)
+
+    default = segment("grabcut", path)
+    assert np.array_equal(segment("grabcut", path, params={"choose_plate": widest}), default)
+    assert offered and offered[0] >= 1
+
+    def the_table(candidates):  # a chooser that takes the wood around the plate for the plate
+        wood = ~widest_plate(candidates).ellipse
+        return Plate(np.array([12.0, 30.0]), 10.0, 60.0, wood, float(max(wood.shape)))
+
+    wrong = segment("grabcut", path, params={"choose_plate": the_table})
+    assert (wrong & truth["plate"]).sum() > 0.5 * truth["plate"].sum()  # the white plate then differs from "the plate"
+    assert (default & truth["plate"]).sum() < 0.05 * truth["plate"].sum()
 
 
 def test_find_plate_finds_the_plate_ellipse(scene):

@@ -17,12 +17,15 @@ with logs.reported_errors(log):
     unit, inputs, method = snakemake.wildcards.name, snakemake.input, snakemake.params.method
     food = food_entry(read_json(inputs.foods, "the photo's foods"), unit, inputs.foods)
     box = tuple(food["box"]) if food.get("box") else None
+    # without a box, GrabCut masks the food on the plate that the estimate reports
+    plates = load_plate_scorer(inputs.plate_model)
+    choice = {"choose_plate": plates.choose} if plates is not None else {}
     if food["source"] == "found" and box is not None:  # the food finder's box prompts GrabCut
         try:
             mask = segment("grabcut", inputs.photo, box=box)
             log.info("%s: food %d/%d in box %s (score %.2f), masked by GrabCut", unit, food["index"], food["of"], box, food["score"])
         except InputError as exc:  # GrabCut took nothing in the found box: search the photo without it
-            mask = segment("grabcut", inputs.photo)
+            mask = segment("grabcut", inputs.photo, params=choice)
             food.update(segmenter="grabcut", note=f"the found box gave no mask ({exc.message}): GrabCut without a box")
             log.info("%s: %s", unit, food["note"])
         save_mask(mask, snakemake.output.mask)
@@ -34,11 +37,11 @@ with logs.reported_errors(log):
             photo_paths=[inputs.photo],
             provided_mask_paths=[inputs.get("given")],
             out_paths=[snakemake.output.mask],
-            params={"sam_checkpoint": snakemake.params.sam_checkpoint},
+            params={"sam_checkpoint": snakemake.params.sam_checkpoint, **choice},
             log=log.info,
             boxes=[box],
         )
-    food["plate"] = write_plate_mask(inputs.photo, snakemake.output.plate_mask, load_plate_scorer(inputs.plate_model))
+    food["plate"] = write_plate_mask(inputs.photo, snakemake.output.plate_mask, plates)
     score = food["plate"]["score"]
     log.info("%s: %s%s", unit, "plate found" if food["plate"]["found"] else "no plate found",
              "" if score is None else f" (best candidate's score {score:.2f}, threshold {food['plate']['threshold']:.2f})")

@@ -24,7 +24,7 @@ from ..errors import InputError
 from ..io import load_image, read_json, save_image
 from ..segment.config import DEFAULT_SEGMENT_CONFIG, SegmentConfig
 from ..segment.image import load_small, upsample
-from ..segment.plates import CANDIDATE_FEATURES, Plate, plate_candidates, plate_in_photo
+from ..segment.plates import CANDIDATE_FEATURES, Plate, PlateCandidate, plate_candidates, plate_in_photo, widest_plate
 from .coins import top_score
 from .logistic import Logistic, fit_logistic, photo_balanced_weights
 
@@ -78,6 +78,19 @@ class PlateScorer:
         """Scores of (n, len(CANDIDATE_FEATURES)) candidates."""
         rows = np.asarray(features, dtype=np.float64).reshape(-1, len(CANDIDATE_FEATURES))
         return self.model.probabilities(rows[:, _COLUMNS])[:, 1]
+
+    def choose(self, candidates: Sequence[PlateCandidate]) -> Plate | None:
+        """The plate for the prompt-free GrabCut to mask the food on
+        (``realscale.segment.grabcut.PlateChoice``): the best scoring of a photo's candidates
+        where its score clears the threshold (the plate that an estimate reports), else None.
+        Where the widest candidate is seen from the side, it stays the plate: the scorer's own
+        pick there is often a piece of it (docs/experiments.md#the-plate-under-a-bare-photos-food)."""
+        widest = widest_plate(candidates)
+        if widest is None or widest.seen_from_side:
+            return widest
+        scores = self.scores(np.array([c.features for c in candidates]))
+        top = int(np.argmax(scores))
+        return candidates[top].plate if scores[top] >= self.threshold else None
 
 
 def _small_config(config: SegmentConfig) -> SegmentConfig:

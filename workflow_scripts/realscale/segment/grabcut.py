@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Callable, Sequence
 
 import cv2
 import numpy as np
@@ -12,8 +13,11 @@ from ..errors import InputError
 from .boxes import Box
 from .config import DEFAULT_SEGMENT_CONFIG, SegmentConfig
 from .image import border_band, border_bands, largest_component_filled, load_small, small_box, to_lab, upsample
-from .plates import Plate, find_plate
+from .plates import Plate, PlateCandidate, plate_candidates, widest_plate
 
+#: Picks the plate among a photo's candidates (None: no plate): the widest by default, or a
+#: run's plate scorer (:meth:`realscale.find.plates.PlateScorer.choose`).
+PlateChoice = Callable[[Sequence[PlateCandidate]], "Plate | None"]
 
 def food_seed(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG) -> np.ndarray:
     """A rough food mask without any prompt: what differs from the plate and the table.
@@ -26,14 +30,15 @@ def food_seed(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG)
     return _food_candidates(photo, config)[0]
 
 
-def _food_candidates(photo: np.ndarray, config: SegmentConfig) -> tuple[np.ndarray, np.ndarray]:
-    """(the food seed, every pixel that differs from plate and table); see :func:`food_seed`."""
+def _food_candidates(photo: np.ndarray, config: SegmentConfig, choose_plate: PlateChoice = widest_plate) -> tuple[np.ndarray, np.ndarray]:
+    """(the food seed, every pixel that differs from plate and table); see :func:`food_seed`.
+    ``choose_plate`` picks the plate among the photo's candidates."""
     height, width = photo.shape[:2]
     lab = to_lab(cv2.GaussianBlur(photo, (0, 0), 1.0))
     weights = np.array([config.lightness_weight, 1.0, 1.0], np.float32)
     table = np.min([np.linalg.norm((lab - side) * weights, axis=2) for side in _side_colours(lab, config)], axis=0)
     candidate = table > config.table_distance
-    plate = find_plate(photo, config)
+    plate = choose_plate(plate_candidates(photo, config))
     grow_px = max(1, round(config.plate_zone * max(height, width)))
     if plate is not None:
         inner = ndimage.binary_erosion(plate.ellipse, iterations=grow_px)
@@ -130,9 +135,10 @@ def _grabcut(photo: np.ndarray, labels: np.ndarray, photo_path: Path, config: Se
     return largest_component_filled((labels == cv2.GC_FGD) | (labels == cv2.GC_PR_FGD))
 
 
-def segment_grabcut(photo_path: Path, box: Box | None, config: SegmentConfig) -> np.ndarray:
+def segment_grabcut(photo_path: Path, box: Box | None, config: SegmentConfig,
+                    choose_plate: PlateChoice | None = None) -> np.ndarray:
     """The food mask at the photo's size, from the food box (photo pixels) or, without one, from
-    :func:`food_seed`."""
+    :func:`food_seed`, on the plate that ``choose_plate`` picks (the widest by default)."""
     photo, full = load_small(photo_path, config)
     height, width = photo.shape[:2]
     labels = np.full((height, width), cv2.GC_BGD, np.uint8)
@@ -147,7 +153,7 @@ def segment_grabcut(photo_path: Path, box: Box | None, config: SegmentConfig) ->
         if not mask.any():
             raise InputError(f"GrabCut found no food inside the food box {box} of photo {photo_path}", path=photo_path)
         return upsample(mask, full)
-    seed, candidate = _food_candidates(photo, config)
+    seed, candidate = _food_candidates(photo, config, choose_plate or widest_plate)
     x0, y0, x1, y1 = prompt_box(photo, config, seed)
     labels[y0 : y1 + 1, x0 : x1 + 1] = cv2.GC_PR_FGD
     if seed.any():

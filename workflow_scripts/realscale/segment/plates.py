@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Iterator
+from typing import Iterator, Sequence
 
 import cv2
 import numpy as np
@@ -253,11 +253,15 @@ def _candidate(
     return PlateCandidate(plate, major if neutral else major / config.plate_colour_width_margin, features)
 
 
-def find_plate(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG) -> Plate | None:
-    """The plate: the widest of :func:`plate_candidates` (the first, where two are as wide), since a
-    plate is wider than the food on it; None if there is none."""
-    candidates = plate_candidates(photo, config)
+def widest_plate(candidates: Sequence[PlateCandidate]) -> Plate | None:
+    """The widest candidate (the first, where two are as wide), since a plate is wider than the
+    food on it; None if there is none."""
     return max(candidates, key=lambda c: c.rank).plate if candidates else None
+
+
+def find_plate(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG) -> Plate | None:
+    """The plate: the :func:`widest_plate` of :func:`plate_candidates`; None if there is none."""
+    return widest_plate(plate_candidates(photo, config))
 
 
 def plate_in_photo(

@@ -91,7 +91,7 @@ def _image_segmenters():
 def _segment_grabcut(
     photo_path: Path, mask_path: Path | None, box: Box | None, config: SegmentConfig, extra: dict
 ) -> np.ndarray:
-    return _image_segmenters()[0].segment_grabcut(photo_path, box, config)
+    return _image_segmenters()[0].segment_grabcut(photo_path, box, config, extra.get("choose_plate"))
 
 
 def _segment_sam(
@@ -124,7 +124,8 @@ def segment(
     """Foreground mask (bool, H x W at the photo's size) of ``photo_path`` by segmenter ``name``.
 
     ``params`` may override any :class:`SegmentConfig` field and carry backend extras
-    (``checkpoint`` for ``sam``). ``box`` is the food box (x0, y0, x1, y1) in photo pixels:
+    (``checkpoint`` for ``sam``; ``choose_plate`` for ``grabcut`` without a box, the plate
+    chooser of :func:`.grabcut.segment_grabcut`). ``box`` is the food box (x0, y0, x1, y1) in photo pixels:
     the prompt of ``grabcut`` and ``sam``; the other segmenters ignore it.
     """
     if name not in _SEGMENTERS:
@@ -181,8 +182,11 @@ def segment_frames(
     """Write the food mask of every frame of one item; errors name the item, frame and file.
 
     ``boxes``: a food box per frame (photo pixels) or None; grabcut and sam take it as their prompt.
+    ``params["choose_plate"]``, where set, picks the plate for grabcut without a box.
     """
     extra = {"checkpoint": params["sam_checkpoint"]} if params.get("sam_checkpoint") else {}
+    if params.get("choose_plate") is not None:
+        extra["choose_plate"] = params["choose_plate"]
     boxes = list(boxes) if boxes is not None else [None] * len(frame_ids)
     for frame, photo, provided, out, box in zip(frame_ids, photo_paths, provided_mask_paths, out_paths, boxes, strict=True):
         prompt = box if method in ("grabcut", "sam") else None
