@@ -19,6 +19,7 @@ from .plates import Plate, PlateCandidate, plate_candidates, widest_plate
 #: run's plate scorer (:meth:`realscale.find.plates.PlateScorer.choose`).
 PlateChoice = Callable[[Sequence[PlateCandidate]], "Plate | None"]
 
+
 def food_seed(photo: np.ndarray, config: SegmentConfig = DEFAULT_SEGMENT_CONFIG) -> np.ndarray:
     """A rough food mask without any prompt: what differs from the plate and the table.
 
