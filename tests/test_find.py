@@ -295,6 +295,44 @@ def test_an_untrusted_best_disc_is_the_coin_only_where_the_plate_it_implies_is_p
     assert plate_checked_coin(given, str(coins), plate, coin) == (given, [])
 
 
+def test_a_best_disc_that_no_plate_can_check_sets_no_scale_but_names_the_line_that_would(tmp_path):
+    coin = REFERENCES["coin_cny_1yuan"]
+    coins = tmp_path / "coins.json"
+    coins.write_text(json.dumps({"candidates": [{"box": [50, 60, 80, 90], "score": 0.4}], "coins": []}))
+    none = scale_object(None, str(coins), REFERENCES, "coin_cny_1yuan", [1280, 960], [640, 480])
+    Image.fromarray(np.zeros((480, 640), np.uint8)).save(tmp_path / "none.png")  # no plate found
+    for plate in (_plate_png(tmp_path / "flat.png", (300, 80)), str(tmp_path / "none.png")):
+        unchecked, warnings = plate_checked_coin(none, str(coins), plate, coin, sizes=([1280, 960], [640, 480]))
+        assert unchecked.reference is None and unchecked.to_dict() is None and unchecked.source == "unchecked"
+        disc = unchecked.found["disc"]
+        assert disc["box"] == "50.0,60.0,80.0,90.0" and disc["score"] == pytest.approx(0.4)
+        assert disc["ref_line"] == "coin_cny_1yuan 100,120,160,180"  # the original photo's pixels, twice the prepared
+        assert len(warnings) == 1 and "'coin_cny_1yuan 100,120,160,180' in <name>.ref.txt" in warnings[0]
+    coins.write_text(json.dumps({"candidates": [], "coins": []}))
+    assert plate_checked_coin(none, str(coins), plate, coin) == (none, [])  # no disc: nothing to name
+
+
+def test_the_estimates_picture_draws_an_unchecked_disc_dashed_and_a_coin_that_set_the_scale_solid():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from realscale.estimate.figure import _draw_photo
+
+    disc = {"name": "coin_cny_1yuan", "box": "50.0,60.0,80.0,90.0", "score": 0.87, "ref_line": "coin_cny_1yuan 50,60,80,90"}
+    for answer, style, label in (
+        ({"unchecked_disc": disc, "reference_object": None}, "--", "coin_cny_1yuan? (unchecked 0.87)"),
+        ({"unchecked_disc": None, "reference_object": {**disc, "source": "plate_checked"}}, "-", "coin_cny_1yuan (plate_checked 0.87)"),
+    ):
+        figure, axis = plt.subplots()
+        _draw_photo(axis, np.zeros((128, 128, 3), np.uint8), np.zeros((128, 128)), {**answer, "category": "apple"})
+        (box,) = axis.patches
+        assert box.get_linestyle() == style and box.get_xy() == (50.0, 60.0)
+        assert label in [t.get_text() for t in axis.texts]
+        plt.close(figure)
+
+
 def test_mask_quality_passes_a_food_and_flags_slivers_rags_and_cut_offs():
     from realscale.find.food import mask_quality
 

@@ -65,7 +65,7 @@ with logs.reported_errors(log):
     if params.coin_plate_check:  # no coin trusted alone: the best disc, where the plate's size agrees
         scale, coin_warnings = plate_checked_coin(
             scale, inputs.get("coins"), inputs.plate_mask, references.get(params.coin_object),
-            log=lambda message: log.info("%s: %s", snakemake.wildcards.name, message),
+            log=lambda message: log.info("%s: %s", snakemake.wildcards.name, message), sizes=(original_size, photo_size),
         )
     # the view from the plate's ellipse: the blend's reference part takes that view's correction
     view = None
@@ -97,6 +97,9 @@ with logs.reported_errors(log):
             foods_in_photo=len(inputs.get("others", [])) + 1, learned=learned, cross_checked=cross_checked,
             disagreed=disagreed,
         )
+    unchecked = scale.found.get("disc") if scale.source == "unchecked" else None
+    if unchecked and two_view is not None and "top" in cross_checked:  # the side photo's coin checked it
+        unchecked, coin_warnings = None, []
     quality = mask_quality(load_image(inputs.mask, mode="L") > 127)
     foods = load_foods(inputs.foods)
     for problem in quality.problems:
@@ -118,6 +121,7 @@ with logs.reported_errors(log):
             "food_found": {k: v for k, v in food.items() if k != "plate"},
             "plate": food.get("plate"),
             "reference_object": scale.to_dict(),
+            "unchecked_disc": unchecked,
             "category_found": category.to_dict(),
             "view": None if view is None else view.to_dict(),
             "mask_quality": quality.to_dict(),

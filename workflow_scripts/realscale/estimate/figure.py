@@ -77,6 +77,9 @@ def _draw_photo(axis, photo: np.ndarray, mask: np.ndarray, answer: Mapping) -> N
         _draw_scale_box(axis, scale_object["box"], f"{scale_object['name']} ({scale_object.get('source', 'given')}{score})")
         if scale_object.get("quad"):  # a found card's corners
             axis.add_patch(plt.Polygon(scale_object["quad"], closed=True, fill=False, edgecolor="orange", linewidth=1))
+    elif answer.get("unchecked_disc"):  # a disc that may be the coin, which nothing could check
+        disc = answer["unchecked_disc"]
+        _draw_scale_box(axis, disc["box"], f"{disc['name']}? (unchecked {disc['score']:.2f})", linestyle="--")
     food = answer.get("food_found") or {}
     if food.get("box"):  # the food's box: found (with its score) or given
         x0, y0, x1, y1 = food["box"]
@@ -112,10 +115,10 @@ def _draw_side_photo(axis, photo: np.ndarray, mask: np.ndarray, answer: Mapping)
         axis.text(0.0, -0.04, textwrap.fill(reason, NOTE_WIDTH), transform=axis.transAxes, fontsize=7, va="top")
 
 
-def _draw_scale_box(axis, box: str, label: str) -> None:
-    """The box of the object that set a photo's scale, labelled above it."""
+def _draw_scale_box(axis, box: str, label: str, linestyle: str = "-") -> None:
+    """The box of the object that set a photo's scale (dashed: one that may have), labelled above it."""
     x0, y0, x1, y1 = parse_box(box)
-    axis.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="yellow", linewidth=1.5))
+    axis.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="yellow", linewidth=1.5, linestyle=linestyle))
     axis.text(x0, y0 - 4, label, color="yellow", fontsize=7)
 
 

@@ -15,7 +15,7 @@ from ..errors import ConfigError
 from ..estimate.given import Reference, read_category, read_reference
 from ..io import load_image, load_npy, read_json
 from ..references import box_measure_px
-from ..segment.boxes import parse_box
+from ..segment.boxes import parse_box, scaled_box
 from ..segment.plates import SIDE_VIEW_ASPECT
 from .category import CategoryProbe, look_features
 from .view import plate_axes_px
@@ -33,7 +33,8 @@ class ScaleObject:
 
     reference: Reference | None
     # "given" (<name>.ref.txt), "found" (the coin or card detector), "plate_checked" (the coin
-    # detector's best disc, checked against the plate: plate_checked_coin) or "none"
+    # detector's best disc, checked against the plate: plate_checked_coin), "unchecked" (no
+    # scale: a best disc that no plate could check, in found["disc"]) or "none"
     source: str
     score: float | None = None
     found: dict = field(default_factory=dict)  # a found card's quad and its scale from the quad
@@ -93,19 +94,25 @@ def best_disc(coins_json: str, coin) -> tuple[Reference, float] | None:
 
 
 def plate_checked_coin(scale: ScaleObject, coins_json: str | None, plate_mask: str, coin,
-                       log=lambda message: None) -> tuple[ScaleObject, list[str]]:
+                       log=lambda message: None, sizes: tuple[Sequence[int], Sequence[int]] | None = None,
+                       ) -> tuple[ScaleObject, list[str]]:
     """``scale`` where it holds an object or no coin is sought (``coin``, find.coin_object's row
     of the reference objects, None). Else the coin finder's best disc (its file's
     ``candidates``, from a detector not trusted on its own) taken for ``coin`` where, under that
     disc's scale, the plate seen from above (``plate_mask``) measures a plate's diameter
-    (:data:`PLATE_DIAMETER_M`), with a warning that says so; else ``scale`` as it was."""
+    (:data:`PLATE_DIAMETER_M`), with a warning that says so; else ``scale`` as it was.
+
+    Where no plate seen from above can check the disc, the disc sets no scale, but ``scale``
+    comes back as :func:`unchecked_disc`'s record with a warning that tells the user how to
+    confirm it; ``sizes`` (the original and the prepared photo's width, height) give its box in
+    the original photo's pixels, as ``<name>.ref.txt`` takes it."""
     if scale.reference is not None or coin is None or not coins_json:
         return scale, []
     best = best_disc(coins_json, coin)
     plate_px = plate_diameter_px(load_image(plate_mask, mode="L") > 127) if best else None
     if plate_px is None:
         log("no coin checked against the plate: " + ("no plate seen from above" if best else "no disc"))
-        return scale, []
+        return unchecked_disc(best, coin, sizes) if best else (scale, [])
     reference, score = best
     plate_m = plate_px * float(coin.size_m) / box_measure_px(parse_box(reference.box), "disc")
     low, high = PLATE_DIAMETER_M
@@ -119,6 +126,26 @@ def plate_checked_coin(scale: ScaleObject, coins_json: str | None, plate_mask: s
         "<name>.ref.txt beside the photo to be sure"
     )
     return ScaleObject(reference, "plate_checked", score, {"plate_diameter_m": round(plate_m, 3)}), [warning]
+
+
+def unchecked_disc(best: tuple[Reference, float], coin, sizes: tuple[Sequence[int], Sequence[int]] | None) -> tuple[ScaleObject, list[str]]:
+    """No scale (source ``unchecked``), with the coin finder's best disc (``best``: its reference
+    taken for ``coin``, and its score) in ``found["disc"]``, and a warning that names the line of
+    ``<name>.ref.txt`` that would make it the coin: the box in the original photo's pixels where
+    ``sizes`` (original, prepared) are known, else in the prepared photo's."""
+    reference, score = best
+    box = parse_box(reference.box)
+    if sizes is not None:
+        original, prepared = sizes
+        box = scaled_box(box, prepared, original)
+    line = f"{coin.name} {','.join(str(int(round(v))) for v in box)}"
+    warning = (
+        f"a disc that may be a {coin.name} lies at {reference.box} of the prepared photo (the coin finder's best, "
+        f"score {score:.2f}), but no plate seen from above could check it, so it sets no scale: if it is one, "
+        f"write '{line}' in <name>.ref.txt beside the photo"
+    )
+    disc = {"name": coin.name, "box": reference.box, "score": round(score, 4), "ref_line": line}
+    return ScaleObject(None, "unchecked", score, {"disc": disc}), [warning]
 
 
 def _quad_scale(best: dict, size_m: float) -> dict:
