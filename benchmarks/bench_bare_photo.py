@@ -7,7 +7,9 @@ with the dataset's food box, coin box and category typed in.
 One top-view photo per test item, from shots that no workflow run reads (``--min-shot``, 5 by
 default; ``--nth`` picks a later one), is copied into RUN/inputs/ once per kind: ``bare_<stem>.jpg``
 alone, ``given_<stem>.jpg`` with ``.box.txt``, ``.ref.txt`` and ``.txt`` from the dataset's
-annotation, ``coin_`` or ``category_`` with only that one, ``coincategory_`` with both. Then ``snakemake -j2
+annotation, ``coin_`` or ``category_`` with only that one, ``coincategory_`` with both, and
+``nocoin_`` alone with its annotated coin painted out (OpenCV's inpainting), where a coin found
+is a false one. Then ``snakemake -j2
 estimates/all.csv`` runs in RUN (with ``--configfile`` where given), and the APE of each answer
 against the workbook's volume is tabulated, with the mass's against the workbook's weighing (an
 estimate's mass uses its category's density from ``config/foods.csv``) and of its kcal against the weighed mass at the true food's kcal per gram, how often the coin and
@@ -66,8 +68,22 @@ def _put(path: Path, data: bytes | str) -> None:
 #: What each kind of copy has typed in beside the photo: the food box, the category, the coin box.
 TYPED_IN = {
     "bare": (), "given": ("box", "category", "coin"), "coin": ("coin",), "category": ("category",),
-    "coincategory": ("coin", "category"),
+    "coincategory": ("coin", "category"), "nocoin": (),
 }
+
+
+def without_coin(photo: Path, coins: list) -> bytes:
+    """The JPEG of ``photo`` with each annotated coin (x0, y0, x1, y1) painted out: an ellipse a
+    third wider than its box, filled from its surroundings (Telea's inpainting)."""
+    import cv2
+
+    image = cv2.imread(str(photo))
+    mask = np.zeros(image.shape[:2], np.uint8)
+    for x0, y0, x1, y1 in coins:
+        centre, axes = (int((x0 + x1) / 2), int((y0 + y1) / 2)), (int(0.65 * (x1 - x0)), int(0.65 * (y1 - y0)))
+        cv2.ellipse(mask, centre, axes, 0, 0, 360, 255, -1)
+    ok, data = cv2.imencode(".jpg", cv2.inpaint(image, mask, 7, cv2.INPAINT_TELEA), [cv2.IMWRITE_JPEG_QUALITY, 92])
+    return data.tobytes()
 
 
 def stage(run: Path, root: Path, item: str, stem: str, kinds=("bare", "given"), name: str = "", suffix: str = "") -> tuple[str, ...]:
@@ -81,7 +97,8 @@ def stage(run: Path, root: Path, item: str, stem: str, kinds=("bare", "given"), 
     food_name, food_box = next((n, b[0]) for n, b in boxes.items() if n != "coin")
     for kind in kinds:
         photo = f"{kind}_{name}{suffix}"
-        _put(inputs / f"{photo}.jpg", (root / "JPEGImages" / f"{stem}.JPG").read_bytes())
+        source = root / "JPEGImages" / f"{stem}.JPG"
+        _put(inputs / f"{photo}.jpg", without_coin(source, boxes.get("coin", [])) if kind == "nocoin" else source.read_bytes())
         typed = TYPED_IN[kind.removeprefix("two") or "bare"]
         if "box" in typed:
             _put(inputs / f"{photo}.box.txt", box_text(food_box) + "\n")
@@ -175,7 +192,7 @@ def main() -> None:
     )
     parser.add_argument(
         "--kinds", default="bare,given",
-        help="which copies of each photo: bare (the photo alone), given (food box, category and coin typed in), coin or category (only that typed in), coincategory (both)",
+        help="which copies of each photo: bare (the photo alone), given (food box, category and coin typed in), coin or category (only that typed in), coincategory (both), nocoin (the photo alone, its coin painted out)",
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--mix", type=int, default=0, help="two-food (mix) test photos to estimate too")
@@ -266,6 +283,7 @@ def main() -> None:
         "coin": "the coin box typed in",
         "category": "the category typed in",
         "coincategory": "the coin box and the category typed in",
+        "nocoin": "the photo alone, its coin painted out (a coin used is a false one)",
         "twogiven": "top and side photo, boxes and category typed in",
         "two": "top and side photo alone",
         "twocoin": "top and side photo, coin boxes typed in",

@@ -21,7 +21,7 @@ from realscale.find.coins import (
     photo_proposals,
 )
 from realscale.find.food import mask_box
-from realscale.find.given_or_found import PLATE_DIAMETER_M, food_category, plate_checked_coin, plate_diameter_px, scale_object
+from realscale.find.given_or_found import MIN_DISC_SCORE, PLATE_DIAMETER_M, food_category, plate_checked_coin, plate_diameter_px, scale_object
 from realscale.find.logistic import Logistic, fit_logistic
 from realscale.references import load_references
 from workflow_utils import REPO
@@ -274,7 +274,7 @@ def test_an_untrusted_best_disc_is_the_coin_only_where_the_plate_it_implies_is_p
     # a 300-pixel plate: a 30-pixel disc makes it 0.25 m across, a 9-pixel highlight 0.83 m, a 100-pixel bowl 0.075 m
     coin = REFERENCES["coin_cny_1yuan"]
     coins = tmp_path / "coins.json"
-    coins.write_text(json.dumps({"candidates": [{"box": [50, 60, 50 + disc_px, 60 + disc_px], "score": 0.4}], "coins": []}))
+    coins.write_text(json.dumps({"candidates": [{"box": [50, 60, 50 + disc_px, 60 + disc_px], "score": 0.9}], "coins": []}))
     plate = _plate_png(tmp_path / "plate.png", (300, 290))
     none = scale_object(None, str(coins), REFERENCES, "coin_cny_1yuan", [640, 480], [640, 480])
     assert none.reference is None
@@ -293,19 +293,24 @@ def test_an_untrusted_best_disc_is_the_coin_only_where_the_plate_it_implies_is_p
     ref.write_text("coin_eur_1 200,200,260,260")
     given = scale_object(str(ref), str(coins), REFERENCES, "coin_cny_1yuan", [640, 480], [640, 480])
     assert plate_checked_coin(given, str(coins), plate, coin) == (given, [])
+    # a disc that scores under MIN_DISC_SCORE is no coin, whatever the plate it implies
+    coins.write_text(json.dumps({"candidates": [{"box": [50, 60, 50 + disc_px, 60 + disc_px], "score": MIN_DISC_SCORE - 0.01}], "coins": []}))
+    said = []
+    assert plate_checked_coin(none, str(coins), plate, coin, log=said.append) == (none, [])
+    assert "under 0.8" in said[0]
 
 
 def test_a_best_disc_that_no_plate_can_check_sets_no_scale_but_names_the_line_that_would(tmp_path):
     coin = REFERENCES["coin_cny_1yuan"]
     coins = tmp_path / "coins.json"
-    coins.write_text(json.dumps({"candidates": [{"box": [50, 60, 80, 90], "score": 0.4}], "coins": []}))
+    coins.write_text(json.dumps({"candidates": [{"box": [50, 60, 80, 90], "score": 0.9}], "coins": []}))
     none = scale_object(None, str(coins), REFERENCES, "coin_cny_1yuan", [1280, 960], [640, 480])
     Image.fromarray(np.zeros((480, 640), np.uint8)).save(tmp_path / "none.png")  # no plate found
     for plate in (_plate_png(tmp_path / "flat.png", (300, 80)), str(tmp_path / "none.png")):
         unchecked, warnings = plate_checked_coin(none, str(coins), plate, coin, sizes=([1280, 960], [640, 480]))
         assert unchecked.reference is None and unchecked.to_dict() is None and unchecked.source == "unchecked"
         disc = unchecked.found["disc"]
-        assert disc["box"] == "50.0,60.0,80.0,90.0" and disc["score"] == pytest.approx(0.4)
+        assert disc["box"] == "50.0,60.0,80.0,90.0" and disc["score"] == pytest.approx(0.9)
         assert disc["ref_line"] == "coin_cny_1yuan 100,120,160,180"  # the original photo's pixels, twice the prepared
         assert len(warnings) == 1 and "'coin_cny_1yuan 100,120,160,180' in <name>.ref.txt" in warnings[0]
     coins.write_text(json.dumps({"candidates": [], "coins": []}))

@@ -25,6 +25,12 @@ from .view import plate_axes_px
 #: them is not the coin: on ECUSTFD's trainval top photos the coin's scale puts the plate at
 #: 0.18-0.24 m, a false disc's at 0.52 m or more (docs/experiments.md#a-coin-checked-against-the-plate).
 PLATE_DIAMETER_M = (0.12, 0.40)
+#: The coin finder's score below which its best disc is not checked against the plate (nor named
+#: where no plate can check it). A coin-sized disc on the food or the plate often passes the
+#: plate's test: on ECUSTFD trainval photos with their coin painted out, 36 of 90 took a false
+#: coin, scoring 0.35-0.89, while the coins of the same photos scored 0.75-1.0
+#: (docs/experiments.md#a-coin-checked-against-the-plate-on-photos-without-a-coin).
+MIN_DISC_SCORE = 0.8
 
 
 @dataclass(frozen=True)
@@ -98,9 +104,10 @@ def plate_checked_coin(scale: ScaleObject, coins_json: str | None, plate_mask: s
                        ) -> tuple[ScaleObject, list[str]]:
     """``scale`` where it holds an object or no coin is sought (``coin``, find.coin_object's row
     of the reference objects, None). Else the coin finder's best disc (its file's
-    ``candidates``, from a detector not trusted on its own) taken for ``coin`` where, under that
-    disc's scale, the plate seen from above (``plate_mask``) measures a plate's diameter
-    (:data:`PLATE_DIAMETER_M`), with a warning that says so; else ``scale`` as it was.
+    ``candidates``, from a detector not trusted on its own) taken for ``coin`` where it scores
+    at least :data:`MIN_DISC_SCORE` and, under that disc's scale, the plate seen from above
+    (``plate_mask``) measures a plate's diameter (:data:`PLATE_DIAMETER_M`), with a warning
+    that says so; else ``scale`` as it was.
 
     Where no plate seen from above can check the disc, the disc sets no scale, but ``scale``
     comes back as :func:`unchecked_disc`'s record with a warning that tells the user how to
@@ -109,6 +116,9 @@ def plate_checked_coin(scale: ScaleObject, coins_json: str | None, plate_mask: s
     if scale.reference is not None or coin is None or not coins_json:
         return scale, []
     best = best_disc(coins_json, coin)
+    if best and best[1] < MIN_DISC_SCORE:
+        log(f"no coin checked against the plate: the best disc, at {best[0].box}, scores {best[1]:.2f} (under {MIN_DISC_SCORE})")
+        return scale, []
     plate_px = plate_diameter_px(load_image(plate_mask, mode="L") > 127) if best else None
     if plate_px is None:
         log("no coin checked against the plate: " + ("no plate seen from above" if best else "no disc"))
