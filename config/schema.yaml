@@ -819,8 +819,9 @@ properties:
       coin_plate_check:
         description: >
           Where the coin finder is not used (find.coin_min_found_share), a photo's best scoring
-          disc is taken for the coin if, under its scale, the plate seen from above is a plate's
-          size (0.12-0.40 m across; realscale.find.given_or_found.PLATE_DIAMETER_M). The answer
+          disc is taken for the coin if it scores at least 0.8
+          (realscale.find.given_or_found.MIN_DISC_SCORE) and, under its scale, the plate seen
+          from above is a plate's size (0.12-0.40 m across; PLATE_DIAMETER_M). The answer
           warns that the coin was found so. A side photo's plate is no check: its disc is
           cross-checked against the top photo's instead.
         default: true
