@@ -98,8 +98,6 @@ with logs.reported_errors(log):
             disagreed=disagreed,
         )
     unchecked = scale.found.get("disc") if scale.source == "unchecked" else None
-    if unchecked and two_view is not None and "top" in cross_checked:  # the side photo's coin checked it
-        unchecked, coin_warnings = None, []
     quality = mask_quality(load_image(inputs.mask, mode="L") > 127)
     foods = load_foods(inputs.foods)
     for problem in quality.problems:
@@ -135,6 +133,8 @@ with logs.reported_errors(log):
         category_top=category.top,
     )
     two_photos = answer["method"] in TWO_PHOTO_METHODS  # not where the side photo was refused
+    if unchecked and two_photos and "top" in cross_checked:  # the pair used the top photo's disc: no hint
+        answer = {**answer, "unchecked_disc": None, "warnings": [w for w in answer["warnings"] if w not in coin_warnings]}
     if has_side_photo:
         answer["side_photo"] = side_photo_record(side_scale, two_photos, top_ref, side_ref, cross_checked)
     calibration = read_json(inputs.interval, "interval calibration") if "interval" in inputs.keys() else None
