@@ -78,11 +78,15 @@ def without_coin(photo: Path, coins: list) -> bytes:
     import cv2
 
     image = cv2.imread(str(photo))
+    if image is None:
+        raise SystemExit(f"cannot read photo {photo}")
     mask = np.zeros(image.shape[:2], np.uint8)
     for x0, y0, x1, y1 in coins:
         centre, axes = (int((x0 + x1) / 2), int((y0 + y1) / 2)), (int(0.65 * (x1 - x0)), int(0.65 * (y1 - y0)))
         cv2.ellipse(mask, centre, axes, 0, 0, 360, 255, -1)
     ok, data = cv2.imencode(".jpg", cv2.inpaint(image, mask, 7, cv2.INPAINT_TELEA), [cv2.IMWRITE_JPEG_QUALITY, 92])
+    if not ok:
+        raise SystemExit(f"cannot encode {photo} with its coin painted out")
     return data.tobytes()
 
 
