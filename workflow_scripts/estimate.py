@@ -135,6 +135,8 @@ with logs.reported_errors(log):
     two_photos = answer["method"] in TWO_PHOTO_METHODS  # not where the side photo was refused
     if unchecked and two_photos and "top" in cross_checked:  # the pair used the top photo's disc: no hint
         answer = {**answer, "unchecked_disc": None, "warnings": [w for w in answer["warnings"] if w not in coin_warnings]}
+        log.info("%s: the pair's coins cross-checked the top photo's unchecked disc: its warning above is dropped",
+                 snakemake.wildcards.name)
     if has_side_photo:
         answer["side_photo"] = side_photo_record(side_scale, two_photos, top_ref, side_ref, cross_checked)
     calibration = read_json(inputs.interval, "interval calibration") if "interval" in inputs.keys() else None
