@@ -165,6 +165,9 @@ estimate:
   # no coin trusted by the coin finder: its best disc, where under its scale the plate seen from
   # above is 0.12-0.40 m across (docs/experiments.md#a-coin-checked-against-the-plate)
   coin_plate_check: true
+  # no coin or card found: blend the model's number with the food's share of its plate seen from
+  # above, a plate taken as synthfood's are (docs/estimate.md#a-plate-as-the-scale)
+  plate_share: true
   # the blend's coin_prior takes the correction of the view that the plate's ellipse shows (top,
   # oblique, side), not the mean over all views (docs/experiments.md#a-photos-view-from-its-plate)
   view_from_plate: true

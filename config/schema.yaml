@@ -816,6 +816,16 @@ properties:
           or false, takes the correction over all views.
         default: true
         type: boolean
+      plate_share:
+        description: >
+          Where an estimate finds no reference object but its plate seen from above, its number is
+          blended in log space, half and half, with the plate part (realscale.plate_share): the
+          food's share of the plate to the power 1.5, times a correction per category and view
+          fitted on the training photos (rule plate_share_fit), whose plates set the size a plate
+          is taken to have. The interval of such answers is calibrated on the held-out training
+          photos blended so. Only with estimate.own_model and a blend estimate.method.
+        default: true
+        type: boolean
       coin_plate_check:
         description: >
           Where the coin finder is not used (find.coin_min_found_share), a photo's best scoring

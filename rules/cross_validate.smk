@@ -133,6 +133,10 @@ use rule cross_validate_blend as cross_validate_blend_for_estimates with:
     input:
         learned=lambda wildcards: f"results/cv/{wildcards.encoder}/{wildcards.recon}/for_estimates/{BLEND_METHODS[wildcards.method][0]}.csv",
         reference=lambda wildcards: f"{ESTIMATE_BASELINE_CV}{BLEND_METHODS[wildcards.method][1]}.csv",
+        # the photos without a reference object that an estimate blends with the plate part
+        plate=lambda wildcards: (
+            ["results/cv/plate_share/held_out.csv"] if plate_share_on() else []
+        ),
     output:
         predictions="results/cv/{encoder}/{recon}/for_estimates/{method}.csv",
         summary="results/cv/{encoder}/{recon}/for_estimates/{method}.json",

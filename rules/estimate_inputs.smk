@@ -107,6 +107,18 @@ def estimate_scope():
     return "for_estimates" if ESTIMATE["own_model"] else "main"
 
 
+def plate_share_on():
+    """Whether an estimate without a reference object blends the plate part (estimate.plate_share):
+    only the estimates' own model's blend, whose interval is calibrated with that part.
+    """
+    return (
+        ESTIMATE["plate_share"]
+        and ESTIMATE["own_model"]
+        and not ESTIMATE["model_dir"]
+        and ESTIMATE_METHOD in BLEND_METHODS
+    )
+
+
 def two_view_inputs(photo):
     """The side photo's mask and coin, and the two-photo baseline's fit (and interval), of a
     two-photo estimate; a blend's learned model and its interval beside them."""
@@ -193,4 +205,6 @@ def estimate_inputs(wildcards):
         inputs["reference_fit"] = (
             f"results/models/reference/{BLEND_METHODS[ESTIMATE_METHOD][1]}.json"
         )
+    if plate_share_on():  # where no reference object is found
+        inputs["plate_fit"] = "results/models/reference/plate_share.json"
     return inputs

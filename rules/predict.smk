@@ -114,6 +114,34 @@ rule coin_prior_fit:
         "../workflow_scripts/coin_prior_fit.py"
 
 
+rule plate_share_fit:
+    """The plate part's corrections (realscale.plate_share) fitted on the estimates' training
+    photos, and each photo's part held out in the cross-validation's folds: an estimate without
+    a reference object blends it (estimate.plate_share), calibrated on the held-out parts.
+    """
+    input:
+        item_sheet=ESTIMATE_ITEM_SHEET,
+        frame_sheet="results/frames.csv",
+        masks=lambda wildcards: every_mask(),
+        foods=DATASET["synthfood"]["foods_table"],
+    output:
+        fit="results/models/reference/plate_share.json",
+        held_out="results/cv/plate_share/held_out.csv",
+    log:
+        "logs/baseline/plate_share_fit.log",
+    localrule: True
+    conda:
+        "../envs/realscale.yaml"
+    params:
+        code=code_version_of("../workflow_scripts/plate_share_fit.py"),
+        folds=config["cross_validate"]["folds"],
+        fold_seed=config["train"]["seed"],
+        seed=SEED,
+        recon_frames=config["reconstruct"]["frames"],
+    script:
+        "../workflow_scripts/plate_share_fit.py"
+
+
 rule two_photo_fit:
     """A two-photo baseline (coin_two_view's ridge, or coin_fill's factors) fitted on the
     training items with a top and a side photo, and its interval from their cross-validation:

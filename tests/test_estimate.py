@@ -540,6 +540,50 @@ def test_a_blend_averages_the_model_with_the_coin_prior_where_the_photo_shows_a_
     assert answer(coin, "pairwise_geom_coin", model_card=rendered)["volume_ml"] == pytest.approx(blended["volume_ml"])
 
 
+def test_without_a_coin_the_blend_takes_the_foods_share_of_its_plate_seen_from_above(tmp_path):
+    from dataclasses import replace
+
+    from realscale.priors import CategoryPriors, ReferencePriors
+
+    # a food that fills its whole plate is 2 L seen from above (log 2000), 1 L at an angle
+    fit = ReferencePriors({"apple|top": math.log(2000.0), "apple|oblique": math.log(1000.0)}, {"apple": math.log(1500.0)},
+                          0.0, CategoryPriors({"apple": 150.0}, 150.0))
+    (tmp_path / "plate_share.json").write_text(json.dumps({"method": "plate_share", "priors": fit.to_dict(), "training_photos": 30}))
+    inputs = _geometric_model_inputs(tmp_path, seed=1)
+    import cv2
+
+    plate = cv2.circle(np.zeros((120, 160), np.uint8), (85, 60), 55, 255, -1)  # around the 40 x 50 px food
+    Image.fromarray(plate).save(tmp_path / "plate.png")
+    share = 2000 / (plate > 0).sum()
+    (tmp_path / "coin_prior.json").write_text(json.dumps({"method": "coin_prior", "priors": fit.to_dict()}))
+    inputs = replace(inputs, plate_mask=str(tmp_path / "plate.png"), plate_fit=str(tmp_path / "plate_share.json"),
+                     reference_fit=str(tmp_path / "coin_prior.json"))
+    card = {"method": "pairwise_geom", "encoder": "efficientnet-lite0"}
+    coin = Reference(name="coin_cny_1yuan", box="10,10,30,30", size_m=0.025)
+
+    def answer(reference, view, files=inputs):
+        return estimate_photo("lunch", files, card, "apple", FOODS, np.arange(GEOM_VIEWS), str(tmp_path / "lunch.json"),
+                              str(tmp_path / "lunch.glb"), log=lambda *_: None, reference=reference,
+                              blend="pairwise_geom_coin", view=view)
+
+    top = answer(None, "top")
+    v_plate = 2000.0 * share**1.5
+    assert top["parts"]["plate_share"] == pytest.approx(v_plate, rel=1e-6)
+    assert top["volume_ml"] == pytest.approx(math.sqrt(top["parts"]["pairwise_geom"] * v_plate), rel=1e-6)
+    assert any("half of the size comes from the plate" in w for w in top["warnings"]) and not top["confident"]
+    # a coin, a plate at an angle or from the side, or no fit: the part is not used
+    assert answer(coin, "top")["parts"]["plate_share"] is None
+    for view in ("oblique", "side", ""):
+        other = answer(None, view)
+        assert other["parts"]["plate_share"] is None, view
+        assert not any("comes from the plate" in w for w in other["warnings"])
+        assert other["model_volume_ml"] == pytest.approx(other["parts"]["pairwise_geom"])
+    assert "plate_share" not in answer(None, "top", replace(inputs, plate_fit=""))["parts"]
+    # a fit whose training photos showed no plate from above gives no part
+    (tmp_path / "empty.json").write_text(json.dumps({"method": "plate_share", "priors": fit.to_dict(), "training_photos": 0}))
+    assert answer(None, "top", replace(inputs, plate_fit=str(tmp_path / "empty.json")))["parts"]["plate_share"] is None
+
+
 def test_a_two_view_model_reads_both_photos_cues_and_its_categorys_prior(tmp_path):
     from realscale.cues import with_prior_cue
     from realscale.estimate.answer import learned_volume

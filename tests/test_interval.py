@@ -106,3 +106,29 @@ def test_a_confident_interval_is_one_whose_errors_average_at_most_15_percent():
     assert np.abs(errors).mean() == pytest.approx(CONFIDENT_ERROR, rel=0.01)
     assert math.exp(2 * conformal_quantile(np.abs(errors))) == pytest.approx(CONFIDENT_MAX_RATIO, rel=0.01)
     assert confident_max_ratio(0.10) < CONFIDENT_MAX_RATIO < confident_max_ratio(0.20)
+
+
+def test_photos_blended_with_the_plate_part_get_a_stratum_of_their_own():
+    rng = np.random.default_rng(2)
+    coin = _predictions(rng, 100, 0.1, True)
+    alone = _predictions(rng, 100, 0.6, False).assign(plate_blended=False)
+    plate = _predictions(rng, 100, 0.3, False).assign(plate_blended=True)
+    fit = fit_interval(pd.concat([coin.assign(plate_blended=False), alone, plate], ignore_index=True))
+    # the model alone is the photos that neither part scaled, not those the plate part did
+    assert fit["plate"]["photos"] == 100 and fit["no_reference"]["photos"] == 100
+    assert fit["reference"]["log_q"] < fit["plate"]["log_q"] < fit["no_reference"]["log_q"]
+    assert fit["plate"]["log_q"] == pytest.approx(0.3 * 1.2816, rel=0.25)
+    calibration = {"model": fit, "typical_portion": {"level": 0.8, "all": {"photos": 100, "log_q": 0.6}}}
+    base = {"volume_ml": 100.0, "warnings": [], "volume_source": "model"}
+    answer = with_interval({**base, "parts": {"pairwise_geom": 80.0, "coin_prior": None, "plate_share": 125.0}}, calibration)
+    assert answer["interval_ml"][1] == round(100 * math.exp(fit["plate"]["log_q"]), 1)
+    assert "blended with the plate part" in answer["interval_basis"]
+    # the plate part unused (a plate seen from the side): the model alone's stratum
+    unused = with_interval({**base, "parts": {"pairwise_geom": 100.0, "coin_prior": None, "plate_share": None}}, calibration)
+    assert unused["interval_ml"][1] == round(100 * math.exp(fit["no_reference"]["log_q"]), 1)
+    # a calibration made without the plate part gives a plate-blended answer no interval, rather than another's
+    without = {**calibration, "model": {k: v for k, v in fit.items() if k != "plate"}}
+    none = with_interval({**base, "parts": {"pairwise_geom": 80.0, "coin_prior": None, "plate_share": 125.0}}, without)
+    assert none["interval_ml"] is None and not none["confident"]
+    few = fit_interval(pd.concat([coin.assign(plate_blended=False), alone, plate[:5]], ignore_index=True))
+    assert few["plate"]["log_q"] is None  # too few such photos: no interval for them

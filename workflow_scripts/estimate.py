@@ -47,6 +47,7 @@ with logs.reported_errors(log):
         mask=inputs.mask,
         plate_mask=inputs.plate_mask,
         reference_fit=inputs.get("reference_fit", ""),
+        plate_fit=inputs.get("plate_fit", ""),
     )
     original_size, photo_size = read_json(inputs.meta)["original_size"], image_size(inputs.photo)
     view_idx = inference_view_indices(params.render, params.views)

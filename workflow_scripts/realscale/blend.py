@@ -98,3 +98,27 @@ def blend_cv(method: str, learned: pd.DataFrame, reference: pd.DataFrame) -> pd.
             item=str(differ[0]),
         )
     return _blended(learned, reference, WEIGHT)
+
+
+def with_plate_part(predictions: pd.DataFrame, plate: pd.DataFrame, weight: float = WEIGHT) -> pd.DataFrame:
+    """A blend's cross-validation ``predictions`` (:func:`blend_cv`) where each photo that no
+    reference object scaled but the plate part predicts (``plate``: ``item_id``, ``frame_id``,
+    ``V_plate_ml`` and ``fold``, from :mod:`realscale.plate_share`) is blended with it, as an
+    estimate blends it; ``plate_blended`` flags those photos. Both must have held each item out
+    in the same fold."""
+    plate = plate.assign(item_id=plate.item_id.astype(str), frame_id=plate.frame_id.astype(str))
+    folds = predictions.groupby(predictions.item_id.astype(str)).fold.first()
+    plate_folds = plate.groupby("item_id").fold.first()
+    shared = folds.index.intersection(plate_folds.index)
+    differ = shared[folds.loc[shared].to_numpy() != plate_folds.loc[shared].to_numpy()]
+    if len(differ):
+        raise InputError(f"the plate part was cross-validated in other folds than the blend ({len(differ)} items differ, "
+                         f"e.g. {differ[0]})", item=str(differ[0]))
+    v_plate = plate.set_index(KEYS)["V_plate_ml"].astype(float).reindex(pd.MultiIndex.from_frame(predictions[KEYS].astype(str))).to_numpy()
+    v_est = predictions["V_est_ml"].to_numpy(dtype=float)
+    usable = ~predictions["blended"].to_numpy(dtype=bool) & np.isfinite(v_plate) & (v_plate > 0) & np.isfinite(v_est) & (v_est > 0)
+    out = predictions.copy()
+    out.loc[usable, "V_est_ml"] = geometric_blend(v_est[usable], v_plate[usable], weight)
+    out["V_plate_ml"] = v_plate
+    out["plate_blended"] = usable
+    return out

@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from .methods import TWO_PHOTO_BASELINES, TWO_PHOTO_METHODS
+from .plate_share import PART as PLATE_PART
 
 #: The share of held-out photos that the interval is calibrated to hold.
 LEVEL = 0.8
@@ -70,21 +71,30 @@ def log_residuals(predictions: pd.DataFrame) -> np.ndarray:
     return np.where((est > 0) & (true > 0), r, np.nan)
 
 
-def _blended(predictions: pd.DataFrame) -> np.ndarray:
-    """A blend's rows whose reference part was used (its ``blended`` column, read from CSV as text)."""
-    return predictions.blended.astype(str).str.lower().eq("true").to_numpy()
+def _blended(predictions: pd.DataFrame, column: str = "blended") -> np.ndarray:
+    """A blend's rows whose reference part (or, ``plate_blended``, plate part) was used (read from CSV as text)."""
+    if column not in predictions:
+        return np.zeros(len(predictions), bool)
+    return predictions[column].astype(str).str.lower().eq("true").to_numpy()
 
 
 def fit_interval(predictions: pd.DataFrame, level: float = LEVEL) -> dict:
     """The interval's quantiles from held-out ``predictions`` (``V_est_ml``, ``gt_volume_ml``, and
-    ``blended`` for a blend): for all photos, and for those with and without a reference object."""
+    ``blended`` for a blend): for all photos, and for those with and without a reference object;
+    where a ``plate_blended`` column flags photos blended with the plate part
+    (:mod:`realscale.plate_share`), for those as a stratum of their own (``plate``), apart from
+    the photos without either (``no_reference``)."""
     r = log_residuals(predictions)
     fit = {"level": level, "all": _stratum(r, level)}
     if "blended" in predictions:
-        blended = _blended(predictions)
-        if min(np.isfinite(r[blended]).sum(), np.isfinite(r[~blended]).sum()) >= MIN_PHOTOS:
+        blended, plate = _blended(predictions), _blended(predictions, "plate_blended")
+        alone = ~blended & ~plate
+        if min(np.isfinite(r[blended]).sum(), np.isfinite(r[alone]).sum()) >= MIN_PHOTOS:
             fit["reference"] = _stratum(r[blended], level)
-            fit["no_reference"] = _stratum(r[~blended], level)
+            fit["no_reference"] = _stratum(r[alone], level)
+        if "plate_blended" in predictions:
+            fit["plate"] = _stratum(r[plate], level) if np.isfinite(r[plate]).sum() >= MIN_PHOTOS else {
+                "photos": int(np.isfinite(r[plate]).sum()), "log_q": None}
     return fit
 
 
@@ -94,6 +104,8 @@ def coverage(fit: Mapping, predictions: pd.DataFrame) -> float:
     if "reference" in fit and "blended" in predictions:
         blended = _blended(predictions)
         q = np.where(blended, _q(fit["reference"]), _q(fit["no_reference"]))
+        if "plate" in fit:
+            q = np.where(_blended(predictions, "plate_blended"), _q(fit["plate"]), q)
     else:
         q = np.full(len(r), _q(fit["all"]))
     keep = np.isfinite(r)
@@ -105,11 +117,12 @@ def _q(stratum: Mapping) -> float:
 
 
 def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_reference: bool, method: str = "",
-                    top_weight: float = 0.0) -> dict:
+                    top_weight: float = 0.0, with_plate: bool = False) -> dict:
     """The interval of an answer of ``volume_ml`` whose ``volume_source`` is ``source``, of
     ``method``, from the calibration (``{"model": fit, "typical_portion": fit}``, and
     ``"two_view"``: the two-photo method's fit for a two-photo answer). ``with_reference``: a
-    blend's reference part was used. A two-photo
+    blend's reference part was used; ``with_plate``: its plate part (a calibration without that
+    stratum gives no interval). A two-photo
     answer blended with the top photo's own volume (``top_weight`` > 0) takes the wider of the two
     intervals: a weighted mean of two log errors is no larger than the larger of them."""
     if source == "typical portion":
@@ -121,9 +134,14 @@ def answer_interval(calibration: Mapping, volume_ml: float, source: str, with_re
         stratum = "reference" if "reference" in fit else "all"
         basis = f"{method}'s held-out training " + ("items" if method in TWO_PHOTO_BASELINES else "photos")
         if top_weight > 0:
-            top = answer_interval(calibration, volume_ml, source, with_reference)
+            top = answer_interval(calibration, volume_ml, source, with_reference, with_plate=with_plate)
             if top["interval_ml"] is None or top["interval_ml"][1] > volume_ml * math.exp(_q(fit[stratum])):
                 return {**top, "interval_basis": f"the wider of {basis} and the top photo's: {top['interval_basis']}"}
+    elif with_plate:
+        fit, stratum = calibration["model"], "plate"
+        basis = "the model's held-out training photos blended with the plate part"
+        if stratum not in fit:
+            return {"interval_ml": None, "interval_level": fit["level"], "interval_basis": f"none of {basis}"}
     else:
         fit = calibration["model"]
         stratum = ("reference" if with_reference else "no_reference") if "reference" in fit else "all"
@@ -149,11 +167,13 @@ def with_interval(answer: Mapping, calibration: Mapping | None) -> dict:
     interval is a warning of its own."""
     parts = list((answer.get("parts") or {}).values())
     with_reference = len(parts) > 1 and parts[1] is not None  # a blend's reference part was used
+    with_plate = (answer.get("parts") or {}).get(PLATE_PART) is not None
     if calibration is None:
         found = {"interval_ml": None, "interval_level": LEVEL, "interval_basis": "none: the model comes without interval.json"}
     else:
         found = answer_interval(calibration, answer["volume_ml"], answer.get("volume_source", "model"), with_reference,
-                                answer.get("method", ""), top_weight=answer.get("two_photo_top_weight") or 0.0)
+                                answer.get("method", ""), top_weight=answer.get("two_photo_top_weight") or 0.0,
+                                with_plate=with_plate)
     out = {**answer, **found}
     interval, warnings = found["interval_ml"], list(answer["warnings"])
     if interval:

@@ -15,6 +15,7 @@ from ..cues import with_prior_cue
 from ..errors import ConfigError
 from ..io import load_image, load_npy, read_json, write_json
 from ..methods import BLEND_METHODS
+from ..plate_share import PART as PLATE_PART, VIEWS as PLATE_VIEWS, share_metric
 from ..plausible import plausible_volume
 from ..priors import ANY_FOOD, ANY_FOOD_CORRECTION, ReferencePriors, prior_volumes, reference_metric_ml
 from ..references import geom_cues
@@ -26,6 +27,12 @@ from .given import Reference
 
 Log = Callable[[str], None]
 
+#: An answer whose size rests on its plate (realscale.plate_share) says what that assumes.
+PLATE_WARNING = (
+    "no coin or card was found, so half of the size comes from the plate, taken to be as large as the plates of "
+    "the model's training photos (synthfood's are 0.18-0.31 m across): a smaller plate makes the food come out "
+    "larger; put a coin beside the food, or give <name>.ref.txt, to be sure"
+)
 #: Settings a model must share with the current run for its features to mean the same.
 CARD_KEYS = ("encoder", "feature_version", "recon")
 RENDER_KEYS = ("elevations_deg", "views", "resolution", "samples", "background", "colour")
@@ -71,6 +78,7 @@ class EstimateInputs:
     mask: str = ""  # the food mask (the geometric cues of pairwise_geom)
     plate_mask: str = ""  # the plate found in the photo (all black: none); "" when not searched
     reference_fit: str = ""  # a blend's reference part, fitted on the training photos (coin_prior's JSON)
+    plate_fit: str = ""  # its plate part where no reference object is found (realscale.plate_share's JSON); "" off
 
 
 def estimate_photo(
@@ -113,6 +121,8 @@ def estimate_photo(
     # a two-photo volume is scaled by the coins of both photos (perhaps cross-checked ones)
     has_scale_cue = seen.plate_found or reference is not None or two_photos
     warnings = [*extra_warnings, *cross_check_warnings, *photo_warnings(card.get("training_data"), category, seen.plate_found, reference is not None or two_photos, category_guessed)]
+    if (volume.parts or {}).get(PLATE_PART) is not None and not two_photos:
+        warnings.append(PLATE_WARNING)
     model_ml = volume.ml
     checked = plausible_volume(volume.ml, foods.get(category), has_scale_cue, mask_problems) if plausibility and trusted else None
     if checked is not None and checked.warning:
@@ -248,7 +258,30 @@ def _blended(name: str, blend: str, volume: Volume, seen: SeenVolume, inputs: Es
         std_ml *= WEIGHT * ml / volume.ml  # first order: dV/dV_learned of the blend
     log(f"{name}: {blend} = {learned_name} {parts[learned_name]:.1f} mL with {reference_name} "
         + ("(no reference object in the photo: not blended)" if v_reference is None else f"{v_reference:.1f} mL (the correction of {view or 'all'} views)"))
+    if inputs.plate_fit:
+        v_plate = _plate_part(inputs, reference, seen, category if category_trusted else ANY_FOOD, view)
+        parts[PLATE_PART] = v_plate
+        if v_plate is not None:
+            ml = float(geometric_blend(volume.ml, v_plate))
+            std_ml *= WEIGHT * ml / volume.ml
+            log(f"{name}: no reference object, so {learned_name} is blended with {PLATE_PART} {v_plate:.1f} mL "
+                f"(the food's share of the plate seen from above): {ml:.1f} mL")
     return Volume(ml, std_ml, volume.method, parts, correction)
+
+
+def _plate_part(inputs: EstimateInputs, reference: Reference | None, seen: "SeenVolume", food: str, view: str) -> float | None:
+    """:mod:`realscale.plate_share`'s volume of the food where the photo has no reference object
+    and its plate is seen from above (``view``); else None."""
+    if reference is not None or not seen.plate_found or view not in PLATE_VIEWS:
+        return None
+    fitted = read_json(inputs.plate_fit, "plate part fit")
+    if not fitted.get("training_photos"):  # no training photo had a plate seen from above
+        return None
+    metric = share_metric(load_image(inputs.mask, mode="L") > 127, load_image(inputs.plate_mask, mode="L") > 127)
+    if not math.isfinite(metric):
+        return None
+    v_plate = float(ReferencePriors.from_dict(fitted["priors"]).lookup([food], [view], [metric])[0])
+    return v_plate if math.isfinite(v_plate) and v_plate > 0 else None
 
 
 def _with_side_photo(name: str, volume: Volume, two_view: TwoViewAnswer, log: Log, top_weight: float = 0.0) -> Volume:
