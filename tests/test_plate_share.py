@@ -74,3 +74,25 @@ def test_the_blends_held_out_photos_without_a_reference_take_the_plate_part():
     with pytest.raises(InputError, match="other folds"):
         with_plate_part(predictions, plate.assign(fold=[1, 0, 0]))
     assert PART == "plate_share"
+
+
+def test_a_dataset_without_plates_fits_no_part_and_says_so(tmp_path):
+    import json
+
+    from realscale.plate_share import write_plate_share
+
+    items = pd.DataFrame({"item_id": ["a_0", "a_1", "b_0", "b_1"], "category": ["a", "a", "b", "b"],
+                          "split": ["train"] * 4, "gt_volume_ml": [100.0, 120.0, 200.0, 220.0]})
+    frames = pd.DataFrame({"item_id": items.item_id, "frame_id": ["f00"] * 4})  # no view, no plate_mask
+    items.to_csv(tmp_path / "items.csv", index=False)
+    frames.to_csv(tmp_path / "frames.csv", index=False)
+    masks = []
+    for item in items.item_id:
+        (tmp_path / item).mkdir()
+        Image.fromarray(np.full((8, 8), 255, np.uint8)).save(tmp_path / item / "f00.png")
+        masks.append(str(tmp_path / item / "f00.png"))
+    write_plate_share(str(tmp_path / "items.csv"), str(tmp_path / "frames.csv"), masks, 2, 0,
+                      str(tmp_path / "fit.json"), str(tmp_path / "held.csv"), log=lambda *_: None)
+    assert json.loads((tmp_path / "fit.json").read_text())["training_photos"] == 0
+    held = pd.read_csv(tmp_path / "held.csv")
+    assert len(held) == 4 and held.V_plate_ml.isna().all() and sorted(held.fold.unique()) == [0, 1]

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from .dataset import item_frame_of, load_sheets
+from .extents import view_of
 from .folds import training_item_folds
 from .io import load_image, write_csv, write_json
 from .priors import ReferencePriors
@@ -83,6 +84,7 @@ def write_plate_share(items_csv: str, frames_csv: str, mask_paths, folds: int, f
     ``fold_seed`` (``out_csv``: the interval of an estimate that blends it is calibrated on these)."""
     items, frames = load_sheets(items_csv, frames_csv, recon_frames_setting, seed)
     train = frames[frames["split"] == "train"].reset_index(drop=True)
+    train["view"] = view_of(train)  # "" where the sheet names none: no part
     metrics = frame_metrics(train, {item_frame_of(p): p for p in mask_paths})
     volumes = items["gt_volume_ml"].astype(float).to_dict()
     fit = fit_plate_share(train, metrics, volumes, family_of)
