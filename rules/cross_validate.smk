@@ -135,7 +135,9 @@ use rule cross_validate_blend as cross_validate_blend_for_estimates with:
         reference=lambda wildcards: f"{ESTIMATE_BASELINE_CV}{BLEND_METHODS[wildcards.method][1]}.csv",
         # the photos without a reference object that an estimate blends with the plate part
         plate=lambda wildcards: (
-            ["results/cv/plate_share/held_out.csv"] if plate_share_on() else []
+            ["results/cv/plate_share/held_out.csv"]
+            if plate_share_on() and wildcards.method == ESTIMATE_METHOD
+            else []
         ),
     output:
         predictions="results/cv/{encoder}/{recon}/for_estimates/{method}.csv",

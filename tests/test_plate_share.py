@@ -50,6 +50,7 @@ def test_the_fit_learns_a_plates_volume_per_view_and_holds_items_out(tmp_path):
     frames, masks = _frames(tmp_path, views, shares, categories)
     metrics = frame_metrics(frames, masks)
     assert np.isnan(metrics[6]) and np.isnan(metrics[7])  # seen from the side; no plate
+    assert np.isnan(frame_metrics(frames, {})).all()  # no food mask (an item left out of the run)
     volumes = {item: 2000.0 * s**1.5 if s else 100.0 for item, s in zip(frames.item_id, shares)}
     fit = fit_plate_share(frames, metrics, volumes)
     assert math.exp(fit.by_view["top"]) == pytest.approx(2000.0, rel=0.02)

@@ -40,13 +40,15 @@ def share_metric(food: np.ndarray, plate: np.ndarray) -> float:
 
 def frame_metrics(frames: pd.DataFrame, mask_paths: Mapping[tuple[str, str], str]) -> np.ndarray:
     """:func:`share_metric` of each frame (``item_id``, ``frame_id``, ``plate_mask``, ``view``)
-    with its food mask from ``mask_paths``; NaN for a frame seen from the side or without a plate."""
+    with its food mask from ``mask_paths``; NaN for a frame seen from the side, without a plate,
+    or without a food mask (an item left out of the run)."""
     out = np.full(len(frames), np.nan)
     for i, row in enumerate(frames.itertuples(index=False)):
         plate_path = str(getattr(row, "plate_mask", "") or "")
-        if str(row.view) not in VIEWS or plate_path in ("", "nan"):
+        food_path = mask_paths.get((str(row.item_id), str(row.frame_id)))
+        if str(row.view) not in VIEWS or plate_path in ("", "nan") or food_path is None:
             continue
-        food = load_image(mask_paths[(str(row.item_id), str(row.frame_id))], mode="L") > 127
+        food = load_image(food_path, mode="L") > 127
         out[i] = share_metric(food, load_image(plate_path, mode="L") > 127)
     return out
 
