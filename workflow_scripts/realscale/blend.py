@@ -78,6 +78,14 @@ def blend_method(
     return out
 
 
+def _fold_mismatches(a: pd.DataFrame, b: pd.DataFrame) -> pd.Index:
+    """The items that two cross-validation tables (each with ``item_id`` and ``fold``) held out in different folds."""
+    a_fold = a.groupby(a.item_id.astype(str)).fold.first()
+    b_fold = b.groupby(b.item_id.astype(str)).fold.first()
+    shared = a_fold.index.intersection(b_fold.index)
+    return shared[a_fold.loc[shared].to_numpy() != b_fold.loc[shared].to_numpy()]
+
+
 def blend_cv(method: str, learned: pd.DataFrame, reference: pd.DataFrame) -> pd.DataFrame:
     """Blend ``method``'s cross-validation predictions from its parts' (each with a ``fold``).
 
@@ -87,10 +95,7 @@ def blend_cv(method: str, learned: pd.DataFrame, reference: pd.DataFrame) -> pd.
     (the parts' tables read with string ``item_id`` and ``frame_id``).
     """
     learned_name, reference_name = BLEND_METHODS[method]
-    learned_fold = learned.groupby(learned.item_id.astype(str)).fold.first()
-    reference_fold = reference.groupby(reference.item_id.astype(str)).fold.first()
-    shared = learned_fold.index.intersection(reference_fold.index)
-    differ = shared[learned_fold.loc[shared].to_numpy() != reference_fold.loc[shared].to_numpy()]
+    differ = _fold_mismatches(learned, reference)
     if len(differ):
         raise InputError(
             f"{method}: {learned_name} and {reference_name} were cross-validated in different folds "
@@ -107,10 +112,7 @@ def with_plate_part(predictions: pd.DataFrame, plate: pd.DataFrame, weight: floa
     estimate blends it; ``plate_blended`` flags those photos. Both must have held each item out
     in the same fold."""
     plate = plate.assign(item_id=plate.item_id.astype(str), frame_id=plate.frame_id.astype(str))
-    folds = predictions.groupby(predictions.item_id.astype(str)).fold.first()
-    plate_folds = plate.groupby("item_id").fold.first()
-    shared = folds.index.intersection(plate_folds.index)
-    differ = shared[folds.loc[shared].to_numpy() != plate_folds.loc[shared].to_numpy()]
+    differ = _fold_mismatches(predictions, plate)
     if len(differ):
         raise InputError(f"the plate part was cross-validated in other folds than the blend ({len(differ)} items differ, "
                          f"e.g. {differ[0]})", item=str(differ[0]))

@@ -252,20 +252,18 @@ def _blended(name: str, blend: str, volume: Volume, seen: SeenVolume, inputs: Es
             whose = "all training photos" if correction == "overall" else f"its {correction}"
             log(f"{name}: no training photo shows a {category!r}; {reference_name} takes the correction of {whose}")
     parts = {learned_name: volume.ml, reference_name: v_reference}
-    ml, std_ml = volume.ml, volume.std_ml
-    if v_reference is not None and math.isfinite(v_reference) and v_reference > 0:
-        ml = float(geometric_blend(volume.ml, v_reference))
-        std_ml *= WEIGHT * ml / volume.ml  # first order: dV/dV_learned of the blend
     log(f"{name}: {blend} = {learned_name} {parts[learned_name]:.1f} mL with {reference_name} "
         + ("(no reference object in the photo: not blended)" if v_reference is None else f"{v_reference:.1f} mL (the correction of {view or 'all'} views)"))
-    if inputs.plate_fit:
-        v_plate = _plate_part(inputs, reference, seen, category if category_trusted else ANY_FOOD, view)
-        parts[PLATE_PART] = v_plate
-        if v_plate is not None:
-            ml = float(geometric_blend(volume.ml, v_plate))
-            std_ml *= WEIGHT * ml / volume.ml
-            log(f"{name}: no reference object, so {learned_name} is blended with {PLATE_PART} {v_plate:.1f} mL "
-                f"(the food's share of the plate seen from above): {ml:.1f} mL")
+    if inputs.plate_fit:  # used only where there is no reference object
+        parts[PLATE_PART] = _plate_part(inputs, reference, seen, category if category_trusted else ANY_FOOD, view)
+    ml, std_ml = volume.ml, volume.std_ml
+    v_part = v_reference if v_reference is not None else parts.get(PLATE_PART)
+    if v_part is not None and math.isfinite(v_part) and v_part > 0:
+        ml = float(geometric_blend(volume.ml, v_part))
+        std_ml *= WEIGHT * ml / volume.ml  # first order: dV/dV_learned of the blend
+    if parts.get(PLATE_PART) is not None:
+        log(f"{name}: no reference object, so {learned_name} is blended with {PLATE_PART} {parts[PLATE_PART]:.1f} mL "
+            f"(the food's share of the plate seen from above): {ml:.1f} mL")
     return Volume(ml, std_ml, volume.method, parts, correction)
 
 
